@@ -1,0 +1,129 @@
+"""Command line: ``ice-melt-sim run SCENE ...`` (headless) and ``ice-melt-sim scenes``."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import os
+import sys
+from pathlib import Path
+
+
+def _configure_warp(quiet: bool = True):
+    import warp as wp
+
+    if quiet:
+        wp.config.log_level = 40  # errors only: the CPU-only "no CUDA driver" notice is expected
+    wp.init()
+    return wp
+
+
+def _cmd_scenes(args) -> int:
+    import yaml
+
+    from .scene.loader import builtin_scenes
+
+    scenes = builtin_scenes()
+    if not scenes:
+        print("no built-in scenes found", file=sys.stderr)
+        return 1
+    width = max(len(n) for n in scenes)
+    for name, path in scenes.items():
+        try:
+            desc = (yaml.safe_load(path.read_text()) or {}).get("description", "")
+        except Exception:  # a broken file is still listed; `run` will report the error
+            desc = "(unreadable)"
+        first = str(desc).strip().splitlines()[0] if str(desc).strip() else ""
+        print(f"{name:<{width}}  {first}")
+    return 0
+
+
+def _write_npz(path: Path, parts: dict) -> None:
+    import numpy as np
+
+    np.savez_compressed(path, position=parts["position"], velocity=parts["velocity"],
+                        temperature_k=parts["temperature_k"], phase=parts["phase"],
+                        body_id=parts["body_id"], mass_kg=parts["mass_kg"])
+
+
+def _cmd_run(args) -> int:
+    from .scene.loader import SceneError
+
+    wp = _configure_warp()
+    from .solver import CSV_COLUMNS, Simulation
+
+    try:
+        sim = Simulation(args.scene, overrides=args.set, device=args.device)
+    except (SceneError, ValueError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    duration = args.duration if args.duration is not None else sim.scene.duration_s
+    if not (math.isfinite(duration) and duration > 0):
+        print("error: --duration must be a positive number of seconds", file=sys.stderr)
+        return 2
+    out = Path(args.out or f"out/{sim.scene.name}")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        csv_file = open(out / "stats.csv", "w", newline="")
+    except OSError as e:
+        print(f"error: cannot write to {out}: {e}", file=sys.stderr)
+        return 2
+    steps = max(1, int(round(duration / sim.scene.time_step_s)))
+    print(f"{sim.scene.name}: {sim.state.n} particles on {sim.device}, {steps} steps of "
+          f"{sim.scene.time_step_s:g} s ({sim.substeps} substeps each) -> {out}", file=sys.stderr)
+    with csv_file:
+        w = csv.DictWriter(csv_file, fieldnames=CSV_COLUMNS, extrasaction="ignore")
+        w.writeheader()
+        w.writerow(sim.last_stats.as_dict())
+        bar = None
+        if not args.no_progress:
+            from tqdm import tqdm
+
+            bar = tqdm(total=steps, unit="step", file=sys.stderr, dynamic_ncols=True)
+        try:
+            for _ in range(steps):
+                s = sim.step()
+                w.writerow(s.as_dict())
+                if bar is not None:
+                    bar.update(1)
+                    bar.set_postfix(t=f"{s.time_s:.2f}s", ice=s.n_ice, water=s.n_water, bodies=s.n_bodies,
+                                    refresh=False)
+        except KeyboardInterrupt:
+            print("\ninterrupted: writing what was computed", file=sys.stderr)
+        finally:
+            if bar is not None:
+                bar.close()
+    for msg in sim.warnings:
+        print(f"warning: {msg}", file=sys.stderr)
+    _write_npz(out / "final_state.npz", sim.particles())
+    s = sim.last_stats
+    print(f"done: t={s.time_s:.3f} s, ice {s.ice_mass_kg * 1e3:.2f} g, water {s.water_mass_kg * 1e3:.2f} g, "
+          f"{s.n_bodies} bodies, {s.wall_ms_per_step:.1f} ms/step", file=sys.stderr)
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="ice-melt-sim", description=__doc__)
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    r = sub.add_parser("run", help="run a scene headless, writing stats.csv and final_state.npz")
+    r.add_argument("scene", help="scene YAML file or built-in scene name (see `ice-melt-sim scenes`)")
+    r.add_argument("--duration", type=float, default=None, help="seconds of simulated time (default: scene)")
+    r.add_argument("--device", default=None, help="cpu or cuda:0 (default: Warp's preferred device)")
+    r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a scene field by dotted path, e.g. objects.0.temperature_k=260")
+    r.add_argument("--out", default=None, help="output folder (default: out/<scene name>)")
+    r.add_argument("--no-progress", action="store_true", help="no progress bar")
+    r.set_defaults(func=_cmd_run)
+    s = sub.add_parser("scenes", help="list the built-in scenes")
+    s.set_defaults(func=_cmd_scenes)
+    return ap
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    return args.func(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,307 @@
+"""The one schema of a scene: types, SI units, ranges and defaults.
+
+Every field names its unit in its name (``temperature_k``, ``voxel_size_m``) or, where a name
+would get too long, in its ``description``. The same schema validates YAML scene files, builds the
+``--set`` overrides of the CLI and (later) the ROS parameter descriptors, so a range or a unit is
+stated exactly once, here.
+
+Coordinates: right-handed, z up (the ROS convention); quaternions are (x, y, z, w).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Literal, Union
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+Vec3 = tuple[float, float, float]
+Quat = tuple[float, float, float, float]
+
+
+class _Strict(BaseModel):
+    # extra="forbid": a misspelt field is an error, not silently ignored.
+    model_config = ConfigDict(extra="forbid", validate_assignment=True)
+
+
+def _finite(v):
+    vals = v if isinstance(v, (tuple, list)) else (v,)
+    for x in vals:
+        if not math.isfinite(x):
+            raise ValueError("must be finite")
+    return v
+
+
+# --------------------------------------------------------------------------------------------
+# Materials (SI defaults for ice Ih and water near 0 degC)
+# --------------------------------------------------------------------------------------------
+class IceMaterial(_Strict):
+    density_kg_m3: float = Field(917.0, gt=1.0, le=1.0e5, description="ice density [kg/m^3]")
+    specific_heat_j_kgk: float = Field(2050.0, gt=0.0, le=1.0e5, description="specific heat of ice [J/(kg K)]")
+    conductivity_w_mk: float = Field(2.22, ge=0.0, le=1.0e5, description="thermal conductivity of ice [W/(m K)]")
+    latent_heat_j_kg: float = Field(333.55e3, gt=0.0, le=1.0e8, description="latent heat of fusion [J/kg]")
+    melting_point_k: float = Field(273.15, gt=0.0, le=2000.0, description="melting / freezing point [K]")
+
+
+class WaterMaterial(_Strict):
+    density_kg_m3: float = Field(1000.0, gt=1.0, le=1.0e5, description="rest density of water [kg/m^3]")
+    specific_heat_j_kgk: float = Field(4186.0, gt=0.0, le=1.0e5, description="specific heat of water [J/(kg K)]")
+    conductivity_w_mk: float = Field(0.561, ge=0.0, le=1.0e5, description="thermal conductivity of water [W/(m K)]")
+    viscosity_pa_s: float = Field(1.79e-3, ge=0.0, le=1.0e3, description="dynamic viscosity at 0 degC [Pa s]")
+    # Eq. 4 coefficients. The paper gives no SI values; these defaults were tuned (test_sph_drops)
+    # so that at 5 mm voxels meltwater wets ice (k_ice > k_w) and a drop of a few particles hangs
+    # before gravity wins. They scale with the voxel size: see README "Interfacial tension".
+    interfacial_k_water_n_m: float = Field(
+        2.0e-7, ge=0.0, le=1.0, description="Eq. 4 water-water coefficient k_w [N m]")
+    interfacial_k_ice_n_m: float = Field(
+        4.0e-7, ge=0.0, le=1.0, description="Eq. 4 water-ice coefficient k_ice [N m]")
+
+
+class Materials(_Strict):
+    ice: IceMaterial = IceMaterial()
+    water: WaterMaterial = WaterMaterial()
+
+
+# --------------------------------------------------------------------------------------------
+# Shapes
+# --------------------------------------------------------------------------------------------
+class Box(_Strict):
+    type: Literal["box"]
+    size_m: Vec3 = Field(description="full extents along local x, y, z [m]")
+
+    @field_validator("size_m")
+    @classmethod
+    def _pos(cls, v):
+        _finite(v)
+        if min(v) <= 0:
+            raise ValueError("every extent must be > 0")
+        return v
+
+
+class Sphere(_Strict):
+    type: Literal["sphere"]
+    radius_m: float = Field(gt=0.0, le=100.0)
+
+
+class Cylinder(_Strict):
+    """Axis along local z, centred on the origin."""
+    type: Literal["cylinder"]
+    radius_m: float = Field(gt=0.0, le=100.0)
+    height_m: float = Field(gt=0.0, le=100.0)
+
+
+class Cone(_Strict):
+    """Axis along local z, base at z = -height/2, apex at z = +height/2."""
+    type: Literal["cone"]
+    radius_m: float = Field(gt=0.0, le=100.0)
+    height_m: float = Field(gt=0.0, le=100.0)
+
+
+class OpenBox(_Strict):
+    """A tray or tank: walls and floor of the given thickness, open at the top (+z). Outer size."""
+    type: Literal["open_box"]
+    size_m: Vec3
+    wall_thickness_m: float = Field(gt=0.0, le=10.0)
+
+    @model_validator(mode="after")
+    def _walls_fit(self):
+        _finite(self.size_m)
+        if min(self.size_m) <= 2 * self.wall_thickness_m:
+            raise ValueError("size_m must exceed twice wall_thickness_m on every axis")
+        return self
+
+
+class Glass(_Strict):
+    """A cylindrical glass along local z: side wall and bottom, open at the top. Outer size."""
+    type: Literal["glass"]
+    radius_m: float = Field(gt=0.0, le=100.0)
+    height_m: float = Field(gt=0.0, le=100.0)
+    wall_thickness_m: float = Field(gt=0.0, le=10.0)
+
+    @model_validator(mode="after")
+    def _walls_fit(self):
+        if self.radius_m <= self.wall_thickness_m or self.height_m <= self.wall_thickness_m:
+            raise ValueError("radius_m and height_m must exceed wall_thickness_m")
+        return self
+
+
+class MeshShape(_Strict):
+    """A closed triangle mesh (OBJ, STL, PLY, ... anything trimesh reads). Path relative to the scene."""
+    type: Literal["mesh"]
+    path: str = Field(min_length=1)
+    scale: float | Vec3 = Field(1.0, description="scale applied to the mesh vertices before the pose")
+    center: bool = Field(True, description="move the mesh's bounding-box centre to the object origin")
+
+
+Shape = Annotated[Union[Box, Sphere, Cylinder, Cone, OpenBox, Glass, MeshShape], Field(discriminator="type")]
+
+
+class Pose(_Strict):
+    position_m: Vec3 = (0.0, 0.0, 0.0)
+    orientation_xyzw: Quat = (0.0, 0.0, 0.0, 1.0)
+
+    @field_validator("position_m")
+    @classmethod
+    def _pf(cls, v):
+        return _finite(v)
+
+    @field_validator("orientation_xyzw")
+    @classmethod
+    def _unit(cls, v):
+        _finite(v)
+        n = math.sqrt(sum(x * x for x in v))
+        if abs(n - 1.0) > 1e-3:
+            raise ValueError(f"quaternion must be unit length (norm is {n:.6g})")
+        return tuple(x / n for x in v)
+
+
+class RigidThermal(_Strict):
+    """How a rigid object takes part in heat transfer."""
+    mode: Literal["insulated", "conducting", "fixed"] = Field(
+        "insulated", description="insulated: no heat exchange; conducting: Eq. 1 with its own "
+        "material; fixed: held at temperature_k (a hot plate), an unlimited heat source/sink")
+    density_kg_m3: float = Field(2700.0, gt=0.0, le=1.0e5, description="[kg/m^3] (default: aluminium)")
+    specific_heat_j_kgk: float = Field(900.0, gt=0.0, le=1.0e5, description="[J/(kg K)]")
+    conductivity_w_mk: float = Field(237.0, ge=0.0, le=1.0e5, description="[W/(m K)]")
+
+
+class SceneObject(_Strict):
+    name: str = Field(min_length=1, max_length=64, pattern=r"^[A-Za-z_][A-Za-z0-9_]*$")
+    material: Literal["ice", "water", "rigid"]
+    shape: Shape
+    pose: Pose = Pose()
+    temperature_k: float = Field(gt=0.0, le=5000.0, description="initial temperature [K]")
+    velocity_m_s: Vec3 = Field((0.0, 0.0, 0.0), description="initial velocity of water [m/s]")
+    pinned: bool = Field(False, description="ice: held in place (an icicle under a roof); it still melts")
+    thermal: RigidThermal = RigidThermal()
+
+    @field_validator("velocity_m_s")
+    @classmethod
+    def _vf(cls, v):
+        return _finite(v)
+
+
+class Emitter(_Strict):
+    """A nozzle pouring water: a disc of area flow/(rho v) facing `direction`."""
+    name: str = Field(min_length=1, max_length=64, pattern=r"^[A-Za-z_][A-Za-z0-9_]*$")
+    position_m: Vec3
+    direction: Vec3 = Field((0.0, 0.0, -1.0), description="jet direction (normalised at load)")
+    speed_m_s: float = Field(gt=0.0, le=100.0)
+    flow_rate_kg_s: float = Field(gt=0.0, le=1.0e3)
+    temperature_k: float = Field(gt=0.0, le=5000.0)
+    start_s: float = Field(0.0, ge=0.0)
+    stop_s: float = Field(1.0e9, gt=0.0)
+
+    @field_validator("position_m")
+    @classmethod
+    def _pf(cls, v):
+        return _finite(v)
+
+    @field_validator("direction")
+    @classmethod
+    def _dir(cls, v):
+        _finite(v)
+        n = math.sqrt(sum(x * x for x in v))
+        if n < 1e-9:
+            raise ValueError("direction must be non-zero")
+        return tuple(x / n for x in v)
+
+    @model_validator(mode="after")
+    def _times(self):
+        if self.stop_s <= self.start_s:
+            raise ValueError("stop_s must be after start_s")
+        return self
+
+
+class Ambient(_Strict):
+    temperature_k: float = Field(293.15, gt=0.0, le=5000.0, description="air temperature T_air [K]")
+    heat_transfer_coefficient_w_m2k: float = Field(
+        10.0, ge=0.0, le=1.0e5, description="Newton cooling coefficient h [W/(m^2 K)]; 0 turns the air off")
+
+
+class Domain(_Strict):
+    """An axis-aligned box nothing may leave (its faces stop particles). Default: the scene's
+    bounding box grown by `margin_m`."""
+    min_m: Vec3 | None = None
+    max_m: Vec3 | None = None
+    margin_m: float = Field(0.1, ge=0.0, le=100.0)
+
+    @model_validator(mode="after")
+    def _order(self):
+        if (self.min_m is None) != (self.max_m is None):
+            raise ValueError("give both min_m and max_m, or neither")
+        if self.min_m is not None and any(a >= b for a, b in zip(self.min_m, self.max_m)):
+            raise ValueError("min_m must be below max_m on every axis")
+        return self
+
+
+class SolverSettings(_Strict):
+    smoothing_factor: float = Field(
+        2.0, ge=1.0, le=4.0, description="c in r_e = c d: SPH support radius over voxel size (paper Sec. 3)")
+    contact_radius_factor: float = Field(
+        1.4, ge=1.01, le=1.41, description="radius (over d) that counts a neighbour as touching: heat "
+        "conduction (Eq. 1), exposed area dA, connected components. Below sqrt(2) so that on the voxel "
+        "lattice only the six face neighbours touch")
+    heat_operator: Literal["brookshaw", "paper"] = Field(
+        "brookshaw", description="brookshaw: consistent, conservative Laplacian (default); "
+        "paper: Eq. 1 with the viscosity-kernel Laplacian (misestimates diffusion; see README)")
+    pressure_model: Literal["tait", "muller"] = Field(
+        "tait", description="tait: weakly compressible Tait EOS (Becker & Teschner 2007); "
+        "muller: p = k (rho - rho0) as in Mueller et al. 2003")
+    sound_speed_m_s: float = Field(8.0, gt=0.0, le=1.0e3, description="numerical speed of sound [m/s]")
+    tait_exponent: float = Field(7.0, ge=1.0, le=10.0)
+    artificial_viscosity: float = Field(
+        0.05, ge=0.0, le=1.0, description="Monaghan alpha (dimensionless); damps particle noise")
+    cfl_number: float = Field(0.4, gt=0.0, le=1.0)
+    max_substeps: int = Field(4000, ge=1, le=1_000_000, description="cap on substeps per time step")
+    max_particles: int | None = Field(
+        None, ge=1, le=100_000_000, description="capacity for emitted water (default: what the emitters "
+        "pour over duration_s)")
+
+
+class Scene(_Strict):
+    name: str = Field(min_length=1, max_length=64)
+    description: str = ""
+    seed: int = Field(0, ge=0, le=2**31 - 1)
+    voxel_size_m: float = Field(0.005, gt=1.0e-5, le=1.0, description="voxel width d [m]")
+    time_step_s: float = Field(
+        1.0 / 60.0, gt=0.0, le=10.0, description="one step() = one publish; substepped internally for stability [s]")
+    duration_s: float = Field(10.0, gt=0.0, le=1.0e7, description="length of a headless run [s]")
+    thermal_time_scale: float = Field(
+        1.0, gt=0.0, le=1.0e6, description="multiplies every heat flow (1 = physical); >1 melts faster "
+        "than the water moves, for demos")
+    gravity_m_s2: Vec3 = (0.0, 0.0, -9.81)
+    fluid_enabled: bool = Field(True, description="false: water does not move (heat conduction alone)")
+    ambient: Ambient = Ambient()
+    domain: Domain = Domain()
+    materials: Materials = Materials()
+    solver: SolverSettings = SolverSettings()
+    objects: list[SceneObject] = Field(min_length=1)
+    emitters: list[Emitter] = []
+
+    @field_validator("gravity_m_s2")
+    @classmethod
+    def _g(cls, v):
+        _finite(v)
+        if math.sqrt(sum(x * x for x in v)) > 1000.0:
+            raise ValueError("gravity above 1000 m/s^2")
+        return v
+
+    @model_validator(mode="after")
+    def _consistent(self):
+        names = [o.name for o in self.objects] + [e.name for e in self.emitters]
+        dup = {n for n in names if names.count(n) > 1}
+        if dup:
+            raise ValueError(f"object/emitter names must be unique: {sorted(dup)}")
+        tm = self.materials.ice.melting_point_k
+        for i, o in enumerate(self.objects):
+            if o.material == "ice" and o.temperature_k > tm:
+                raise ValueError(f"objects.{i}.temperature_k: ice above the melting point ({tm} K)")
+            if o.material == "water" and o.temperature_k < tm:
+                raise ValueError(f"objects.{i}.temperature_k: water below the melting point ({tm} K)")
+            if o.material != "rigid" and o.shape.type in ("open_box", "glass"):
+                raise ValueError(f"objects.{i}.shape: {o.shape.type} is for rigid containers")
+        for i, e in enumerate(self.emitters):
+            if e.temperature_k < tm:
+                raise ValueError(f"emitters.{i}.temperature_k: water below the melting point ({tm} K)")
+        return self

@@ -1,0 +1,110 @@
+"""Connected components of the ice (paper Sec. 6, Fig. 4).
+
+Each ice particle starts with its own index as label. Repeatedly, every particle takes the maximum
+of its label, its touching ice neighbours' labels, and the label of the particle its label refers
+to (the particle whose initial index equals the label: a pointer jump, which is what makes the
+paper's scheme converge in far fewer sweeps than plain propagation). Labels only grow and are
+bounded by the largest index in the component, so the sweep stops when nothing changes; each
+component ends labelled by its largest particle index. Sweeps are Jacobi (read one buffer, write
+the other), so the result does not depend on thread order.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import warp as wp
+
+from .params import ICE
+
+wp.set_module_options({"enable_backward": False})
+
+# Sweeps between two host checks for convergence: the check is a device-to-host copy of one int.
+SWEEPS_PER_CHECK = 4
+
+
+@wp.kernel
+def init_labels(phase: wp.array[wp.int32], label: wp.array[wp.int32]):
+    i = wp.tid()
+    label[i] = wp.where(phase[i] == ICE, i, -1)
+
+
+@wp.kernel
+def sweep_labels(grid: wp.uint64, radius: float, x: wp.array[wp.vec3], label_in: wp.array[wp.int32],
+                 label_out: wp.array[wp.int32], changed: wp.array[wp.int32]):
+    tid = wp.tid()
+    i = wp.hash_grid_point_id(grid, tid)
+    li = label_in[i]
+    if li < 0:
+        label_out[i] = li
+        return
+    m = wp.max(li, label_in[li])  # jump through the particle the label refers to
+    xi = x[i]
+    for j in wp.hash_grid_query(grid, xi, radius):
+        lj = label_in[j]
+        if lj > m and wp.length(x[j] - xi) < radius:
+            m = lj
+    label_out[i] = m
+    if m != li:
+        changed[0] = 1
+
+
+@wp.kernel
+def count_roots(label: wp.array[wp.int32], count: wp.array[wp.int32]):
+    i = wp.tid()
+    if label[i] == i:
+        wp.atomic_add(count, 0, 1)
+
+
+class ConnectedComponents:
+    """Reusable buffers for labelling up to `capacity` particles."""
+
+    def __init__(self, capacity: int, device):
+        self.device = device
+        self.a = wp.zeros(capacity, dtype=wp.int32, device=device)
+        self.b = wp.zeros(capacity, dtype=wp.int32, device=device)
+        self.changed = wp.zeros(1, dtype=wp.int32, device=device)
+        self.count = wp.zeros(1, dtype=wp.int32, device=device)
+        self.last_sweeps = 0
+
+    def label(self, grid: wp.HashGrid, x: wp.array, phase: wp.array, n: int, radius: float,
+              max_sweeps: int = 100_000) -> wp.array:
+        """Labels (device array, first n valid): -1 for non-ice, else the component's max index.
+        `grid` must have been built over x[:n] with a cell size >= radius."""
+        dev = self.device
+        wp.launch(init_labels, dim=n, inputs=[phase, self.a], device=dev)
+        src, dst = self.a, self.b
+        sweeps = 0
+        while sweeps < max_sweeps:
+            self.changed.zero_()
+            for _ in range(SWEEPS_PER_CHECK):
+                wp.launch(sweep_labels, dim=n, inputs=[grid.id, radius, x, src, dst, self.changed], device=dev)
+                src, dst = dst, src
+                sweeps += 1
+            if int(self.changed.numpy()[0]) == 0:
+                break
+        self.last_sweeps = sweeps
+        return src
+
+    def count_components(self, label: wp.array, n: int) -> int:
+        self.count.zero_()
+        wp.launch(count_roots, dim=n, inputs=[label, self.count], device=self.device)
+        return int(self.count.numpy()[0])
+
+
+def connected_components(positions: np.ndarray, radius: float, device=None) -> np.ndarray:
+    """Stand-alone labelling: points closer than `radius` are connected. Returns one label per point,
+    0..k-1 in order of first appearance."""
+    device = wp.get_device(device)
+    pts = np.ascontiguousarray(positions, dtype=np.float32).reshape(-1, 3)
+    n = len(pts)
+    if n == 0:
+        return np.zeros(0, dtype=np.int32)
+    x = wp.array(pts, dtype=wp.vec3, device=device)
+    phase = wp.zeros(n, dtype=wp.int32, device=device)  # all ICE (0)
+    grid = wp.HashGrid(128, 128, 128, device=device)
+    grid.build(x, float(radius))
+    cc = ConnectedComponents(n, device)
+    lab = cc.label(grid, x, phase, n, float(radius)).numpy()[:n]
+    _, first, inv = np.unique(lab, return_index=True, return_inverse=True)
+    order = np.argsort(np.argsort(first))
+    return order[inv].astype(np.int32)

@@ -1,0 +1,94 @@
+"""Water emitters: a nozzle disc that pours water at a mass flow rate, speed and temperature.
+
+The schedule is computed on the host from the scene alone (layer k leaves the nozzle at
+t_k = start + k * layer_mass / flow), so the host always knows how many particles are live without
+reading anything back from the device. A layer is a disc of lattice points normal to the jet;
+consecutive layers are one voxel apart along it at the given speed.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import warp as wp
+
+from .model import Model, State, disc_offsets
+from .params import THERMAL_CONDUCTING, WATER, Params
+from .phase_change import enthalpy_of
+
+wp.set_module_options({"enable_backward": False})
+
+
+@wp.kernel
+def emit_layer(p: Params, first: int, offsets: wp.array[wp.vec3], origin: wp.vec3, velocity: wp.vec3,
+               t: float, m: float, x: wp.array[wp.vec3], v: wp.array[wp.vec3], h: wp.array[wp.float64],
+               temp: wp.array[float], phase: wp.array[wp.int32], body: wp.array[wp.int32],
+               mass: wp.array[float], mode: wp.array[wp.int32], obj: wp.array[wp.int32],
+               e_air: wp.array[wp.float64], e_fixed: wp.array[wp.float64], e_src: wp.array[wp.float64],
+               f_fluid: wp.array[wp.vec3], e_emitted: wp.array[wp.float64]):
+    k = wp.tid()
+    i = first + k
+    x[i] = origin + offsets[k]
+    v[i] = velocity
+    hk = enthalpy_of(WATER, t, m, 0.0, p)
+    h[i] = hk
+    # booked from the very value stored, so the energy books stay exact
+    wp.atomic_add(e_emitted, 0, hk)
+    temp[i] = t
+    phase[i] = WATER
+    body[i] = -1
+    mass[i] = m
+    mode[i] = THERMAL_CONDUCTING
+    obj[i] = -1
+    e_air[i] = wp.float64(0.0)
+    e_fixed[i] = wp.float64(0.0)
+    e_src[i] = wp.float64(0.0)
+    f_fluid[i] = wp.vec3(0.0)
+
+
+class EmitterRuntime:
+    def __init__(self, model: Model):
+        self.model = model
+        sc = model.scene
+        d = sc.voxel_size_m
+        self.m = sc.materials.water.density_kg_m3 * d**3
+        self.emitters = []
+        for e in sc.emitters:
+            offs = disc_offsets(e, sc)
+            self.emitters.append({
+                "spec": e,
+                "offsets": wp.array(offs.astype(np.float32), dtype=wp.vec3, device=model.device),
+                "count": len(offs),
+                "layer_dt": len(offs) * self.m / e.flow_rate_kg_s,
+                "emitted_layers": 0,
+            })
+        self.full_warned = False
+
+    def emit(self, state: State, t0: float, dt: float) -> list[str]:
+        """Emit the layers due in [t0, t0 + dt). Returns warnings (capacity reached)."""
+        warnings = []
+        m = self.model
+        for em in self.emitters:
+            e = em["spec"]
+            while True:
+                tk = e.start_s + em["emitted_layers"] * em["layer_dt"]
+                if tk >= t0 + dt or tk >= e.stop_s:
+                    break
+                cnt = em["count"]
+                if state.n + cnt > m.capacity:
+                    if not self.full_warned:
+                        warnings.append(f"emitter {e.name}: particle capacity {m.capacity} reached; "
+                                        "raise solver.max_particles to pour longer")
+                        self.full_warned = True
+                    break
+                # a layer due later in this step starts upstream by the distance it has not yet flown
+                lag = max(tk - t0, 0.0)
+                a = np.asarray(e.direction)
+                origin = np.asarray(e.position_m) - a * e.speed_m_s * lag
+                wp.launch(emit_layer, dim=cnt, device=m.device, inputs=[
+                    m.params, state.n, em["offsets"], wp.vec3(*origin), wp.vec3(*(a * e.speed_m_s)),
+                    float(e.temperature_k), float(self.m), state.x, state.v, state.h, state.temperature,
+                    state.phase, state.body_id, m.mass, m.thermal_mode, m.object_id, state.e_air,
+                    state.e_fixed, state.e_sources, state.f_fluid, state.e_emitted])
+                state.n += cnt
+                em["emitted_layers"] += 1
+        return warnings

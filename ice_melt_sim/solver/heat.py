@@ -1,0 +1,132 @@
+"""Heat transfer between particles (Eq. 1) and from the air (Newton cooling over dA), paper Sec. 4.
+
+State variable: each particle's enthalpy H [J], relative to ice at the melting point (ice at T_m has
+H = 0; water at T_m has H = m L). Temperatures follow from H and the phase (phase_change.py). Heat
+moves in pairs with a symmetric conductance C_ij [W/K], so what i gains j loses, bit for bit
+(T_j - T_i == -(T_i - T_j) in floating point), and total energy is conserved by construction.
+
+Operators (``solver.heat_operator``):
+
+* ``brookshaw`` (default): Brookshaw (1985) / Cleary & Monaghan (1999),
+      dQ_i/dt = sum_j 2 kbar_ij V_i V_j (T_j - T_i) |grad W_ij| / r_ij,  kbar = 2 k_i k_j / (k_i + k_j),
+  with a compact kernel of radius r_c = contact_radius_factor * d < sqrt(2) d, normalised so that it
+  is exact for quadratics on the voxel lattice. On the lattice only face neighbours fall within r_c
+  and the operator is the 7-point finite-volume Laplacian: pair conductance kbar * d (= k A / dx),
+  consistent in the bulk and with the exact zero-flux condition at a free surface. The harmonic
+  mean is the series conductance of the two half voxels (ice against a hot plate, water on ice).
+* ``paper``: Eq. 1 as printed, dT_i/dt = c_d sum_j m_j/rho_j (T_j - T_i) lap W_visc(r_ij, r_e), with
+  c_d = k/(rho c) and kbar in place of k so that it still conserves energy. On the voxel lattice
+  with r_e = 2 d its discrete sum overestimates the diffusivity (see test_heat.py and README).
+
+Air (Sec. 4): Q_i = h (T_air - T_i) dA, dA = max(6 - n_i, 0)/6 * A with A = 6 d^2 and n_i the
+number of touching particles of any kind within r_c (a face on a floor is not in the air either).
+Fixed-temperature rigid particles are unlimited sources: their H never changes and the heat they
+give is booked in ``e_fixed``. Every rate is multiplied by ``thermal_scale``.
+"""
+
+from __future__ import annotations
+
+import warp as wp
+
+from .params import (HEAT_PAPER, ICE, RIGID, THERMAL_CONDUCTING, THERMAL_FIXED, THERMAL_INSULATED,
+                     WATER, Params, lap_viscosity)
+
+wp.set_module_options({"enable_backward": False})
+
+
+@wp.func
+def conductivity(phase: int, rigid_k: float, p: Params) -> float:
+    if phase == ICE:
+        return p.k_ice
+    if phase == WATER:
+        return p.k_water
+    return rigid_k
+
+
+@wp.func
+def harmonic_mean(a: float, b: float) -> float:
+    s = a + b
+    if s <= 0.0:
+        return 0.0
+    return 2.0 * a * b / s
+
+
+@wp.func
+def pair_conductance(r: float, kbar: float, p: Params) -> float:
+    """C_ij [W/K] of a pair at distance r."""
+    if p.heat_op == HEAT_PAPER:
+        d3 = p.d * p.d * p.d
+        return kbar * d3 * d3 * lap_viscosity(r, p.h)
+    rc = p.r_contact
+    if r >= rc:
+        return 0.0
+    # compact kernel with |grad W|/r proportional to (1 - (r/rc)^2)^2, scaled to 1 at r = d
+    qd = p.d / rc
+    s = (1.0 - (r / rc) * (r / rc)) / (1.0 - qd * qd)
+    return kbar * p.d * s * s
+
+
+@wp.func
+def exposed_area(n_touching: int, p: Params) -> float:
+    """dA = (6 - n_i)/6 * 6 d^2, clamped at 0 (paper Sec. 4)."""
+    return float(wp.max(6 - n_touching, 0)) * p.d * p.d
+
+
+@wp.kernel
+def heat_transfer(
+    grid: wp.uint64,
+    p: Params,
+    t_air: float,
+    dt: float,
+    x: wp.array[wp.vec3],
+    phase: wp.array[wp.int32],
+    thermal_mode: wp.array[wp.int32],
+    rigid_k: wp.array[float],
+    temp: wp.array[float],
+    h_in: wp.array[wp.float64],
+    e_air_in: wp.array[wp.float64],
+    e_fixed_in: wp.array[wp.float64],
+    # outputs (may alias the inputs: each thread writes only its own particle)
+    h_out: wp.array[wp.float64],
+    e_air_out: wp.array[wp.float64],
+    e_fixed_out: wp.array[wp.float64],
+    n_touch_out: wp.array[wp.int32],
+):
+    tid = wp.tid()
+    i = wp.hash_grid_point_id(grid, tid)
+    mode_i = thermal_mode[i]
+    xi = x[i]
+    ti = temp[i]
+    ph_i = phase[i]
+    ki = conductivity(ph_i, rigid_k[i], p)
+    radius = p.r_contact
+    if p.heat_op == HEAT_PAPER:
+        radius = wp.max(p.h, p.r_contact)
+    n_touch = int(0)
+    q = wp.float64(0.0)
+    for j in wp.hash_grid_query(grid, xi, radius):
+        if j != i:
+            r = wp.length(x[j] - xi)
+            if r < p.r_contact:
+                n_touch += 1
+            if mode_i != THERMAL_INSULATED and thermal_mode[j] != THERMAL_INSULATED:
+                kbar = harmonic_mean(ki, conductivity(phase[j], rigid_k[j], p))
+                c = pair_conductance(r, kbar, p)
+                if c > 0.0:
+                    q += wp.float64(c) * (wp.float64(temp[j]) - wp.float64(ti))
+    n_touch_out[i] = n_touch
+    scale = wp.float64(dt * p.thermal_scale)
+    if mode_i == THERMAL_INSULATED:
+        h_out[i] = h_in[i]
+        e_air_out[i] = e_air_in[i]
+        e_fixed_out[i] = e_fixed_in[i]
+    elif mode_i == THERMAL_FIXED:
+        # an unlimited reservoir: what flows into the scene from it is booked, its H stays
+        h_out[i] = h_in[i]
+        e_air_out[i] = e_air_in[i]
+        e_fixed_out[i] = e_fixed_in[i] - q * scale
+    else:
+        q_air = wp.float64(p.h_air * exposed_area(n_touch, p)) * (wp.float64(t_air) - wp.float64(ti))
+        h_out[i] = h_in[i] + (q + q_air) * scale
+        e_air_out[i] = e_air_in[i] + q_air * scale
+        e_fixed_out[i] = e_fixed_in[i]

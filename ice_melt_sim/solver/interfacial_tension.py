@@ -1,0 +1,60 @@
+"""Interfacial tension between water-water and water-ice pairs, the paper's Eq. 4:
+
+    f_i = sum_{j in water} k_w (x_j - x_i)/|x_j - x_i|^2 + sum_{j in ice} k_ice (x_j - x_i)/|x_j - x_i|^2
+
+over neighbours within r_e. In the bulk the terms cancel; at a free surface they pull a water
+particle inwards (drops form), near ice they pull it onto the ice (a film runs along the surface).
+k_ice > k_w makes water wet ice. Every pair force has its reaction on the other particle, so ice
+particles feel the pull of the water on them (needed by the ice bodies: momentum is conserved).
+
+|x_j - x_i|^2 is floored at r_min^2 (half a voxel) so two particles pushed together by a splash do
+not get an unbounded pull; the SPH pressure keeps them apart long before that in normal flow.
+"""
+
+from __future__ import annotations
+
+import warp as wp
+
+from .params import ICE, WATER, Params
+
+wp.set_module_options({"enable_backward": False})
+
+
+@wp.func
+def tension_coefficient(ph_i: int, ph_j: int, p: Params) -> float:
+    if ph_i == WATER and ph_j == WATER:
+        return p.k_w
+    if (ph_i == WATER and ph_j == ICE) or (ph_i == ICE and ph_j == WATER):
+        return p.k_ice_w
+    return 0.0
+
+
+@wp.func
+def tension_pair(xij_to_j: wp.vec3, k: float, p: Params) -> wp.vec3:
+    """Eq. 4 term: k (x_j - x_i)/|x_j - x_i|^2 [N]."""
+    r2 = wp.dot(xij_to_j, xij_to_j)
+    return k / wp.max(r2, p.r_min * p.r_min) * xij_to_j
+
+
+@wp.kernel
+def interfacial_tension(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
+                        mass: wp.array[float], acc: wp.array[wp.vec3], f_fluid: wp.array[wp.vec3]):
+    """Adds Eq. 4 to the water's acceleration and, as reaction, to the fluid force on ice."""
+    tid = wp.tid()
+    i = wp.hash_grid_point_id(grid, tid)
+    ph_i = phase[i]
+    if ph_i != WATER and ph_i != ICE:
+        return
+    xi = x[i]
+    f = wp.vec3(0.0)
+    for j in wp.hash_grid_query(grid, xi, p.h):
+        if j != i:
+            dx = x[j] - xi
+            if wp.dot(dx, dx) < p.h * p.h:
+                k = tension_coefficient(ph_i, phase[j], p)
+                if k > 0.0:
+                    f += tension_pair(dx, k, p)
+    if ph_i == WATER:
+        acc[i] = acc[i] + f / mass[i]
+    else:
+        f_fluid[i] = f_fluid[i] + f

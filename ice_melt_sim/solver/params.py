@@ -1,0 +1,105 @@
+"""Constants shared by all kernels: phases, thermal modes, the parameter struct, smoothing kernels.
+
+Smoothing kernels are those of Mueller et al. 2003 [MCG03], which the paper uses: poly6 for density,
+spiky for the pressure gradient, the viscosity kernel for viscosity (and for the paper's form of
+Eq. 1). Support radius h = r_e = c d (paper Sec. 3).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import warp as wp
+
+wp.set_module_options({"enable_backward": False})
+
+ICE = wp.constant(0)
+WATER = wp.constant(1)
+RIGID = wp.constant(2)
+
+THERMAL_INSULATED = wp.constant(0)
+THERMAL_CONDUCTING = wp.constant(1)
+THERMAL_FIXED = wp.constant(2)
+
+HEAT_BROOKSHAW = wp.constant(0)
+HEAT_PAPER = wp.constant(1)
+
+PHASE_NAMES = {0: "ice", 1: "water", 2: "rigid"}
+
+
+@wp.struct
+class Params:
+    d: float  # voxel size [m]
+    h: float  # SPH support radius r_e [m]
+    r_contact: float  # touching-neighbour radius [m]
+    # heat
+    heat_op: int
+    t_melt: float  # [K]
+    latent: float  # [J/kg]
+    c_ice: float  # [J/(kg K)]
+    c_water: float
+    k_ice: float  # [W/(m K)]
+    k_water: float
+    h_air: float  # [W/(m^2 K)]
+    thermal_scale: float
+    # fluid
+    rho0: float  # water rest density [kg/m^3]
+    eos_b: float  # [Pa]
+    eos_gamma: float
+    sound_speed: float  # [m/s]
+    alpha_visc: float
+    mu: float  # [Pa s]
+    w_norm: float  # lattice calibration of poly6 (dimensionless)
+    k_w: float  # Eq. 4 [N m]
+    k_ice_w: float  # Eq. 4 [N m]
+    r_min: float  # Eq. 4 distance floor [m]
+    gravity: wp.vec3
+    domain_lo: wp.vec3
+    domain_hi: wp.vec3
+
+
+# --- smoothing kernels [MCG03] --------------------------------------------------------------
+@wp.func
+def w_poly6(r2: float, h: float) -> float:
+    h2 = h * h
+    if r2 >= h2:
+        return 0.0
+    x = h2 - r2
+    return 315.0 / (64.0 * wp.pi * wp.pow(h, 9.0)) * x * x * x
+
+
+@wp.func
+def grad_spiky(rij: wp.vec3, r: float, h: float) -> wp.vec3:
+    """Gradient w.r.t. x_i of the spiky kernel, rij = x_i - x_j."""
+    if r >= h or r < 1.0e-9:
+        return wp.vec3(0.0)
+    x = h - r
+    return (-45.0 / (wp.pi * wp.pow(h, 6.0)) * x * x / r) * rij
+
+
+@wp.func
+def lap_viscosity(r: float, h: float) -> float:
+    if r >= h:
+        return 0.0
+    return 45.0 / (wp.pi * wp.pow(h, 6.0)) * (h - r)
+
+
+# --- host-side versions for calibration -----------------------------------------------------
+def poly6_np(r2, h):
+    return np.where(r2 < h * h, 315.0 / (64.0 * math.pi * h**9) * np.clip(h * h - r2, 0, None) ** 3, 0.0)
+
+
+def lattice_offsets(d: float, radius: float) -> np.ndarray:
+    """Offsets (m) of the cubic-lattice neighbours within `radius`, self included."""
+    n = int(math.ceil(radius / d)) + 1
+    g = np.arange(-n, n + 1)
+    o = np.stack(np.meshgrid(g, g, g, indexing="ij"), -1).reshape(-1, 3) * d
+    return o[np.einsum("ij,ij->i", o, o) < radius * radius]
+
+
+def poly6_lattice_sum(d: float, h: float) -> float:
+    """sum_j d^3 W(r_j) over a full lattice; 1 in the continuum limit. Dividing W by it makes a
+    full block of particles exactly at rest density (MCG03's kernel alone is off by several %)."""
+    o = lattice_offsets(d, h)
+    return float(np.sum(poly6_np(np.einsum("ij,ij->i", o, o), h)) * d**3)

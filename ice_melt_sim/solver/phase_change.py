@@ -1,0 +1,79 @@
+"""Melting and freezing with latent heat (paper Sec. 4, last paragraph), as an enthalpy method.
+
+An ice particle at the melting point keeps absorbing heat as latent heat (its H goes from 0 to m L
+at T = T_m); once it has absorbed all of m L it becomes water. A water particle at the freezing point
+releases latent heat (H from m L down to 0 at T = T_m) and becomes ice once all is released. The two
+thresholds differ, so a particle does not flicker between phases, and since the phase is a function
+of the enthalpy history alone no energy is created or lost by a transition.
+"""
+
+from __future__ import annotations
+
+import warp as wp
+
+from .params import ICE, RIGID, THERMAL_CONDUCTING, WATER, Params
+
+wp.set_module_options({"enable_backward": False})
+
+
+@wp.func
+def temperature_of(phase: int, h: wp.float64, m: float, c_rigid: float, p: Params) -> float:
+    """T [K] from enthalpy H [J] (reference: ice at T_m) for a particle of mass m [kg]."""
+    hf = float(h)
+    if phase == ICE:
+        if hf < 0.0:
+            return p.t_melt + hf / (m * p.c_ice)
+        return p.t_melt  # absorbing latent heat
+    if phase == WATER:
+        lat = m * p.latent
+        if hf > lat:
+            return p.t_melt + (hf - lat) / (m * p.c_water)
+        return p.t_melt  # releasing latent heat
+    return p.t_melt + hf / (m * c_rigid)
+
+
+@wp.func
+def enthalpy_of(phase: int, t: float, m: float, c_rigid: float, p: Params) -> wp.float64:
+    """Inverse of temperature_of for a particle not in the middle of a transition."""
+    if phase == ICE:
+        return wp.float64(m * p.c_ice) * wp.float64(t - p.t_melt)
+    if phase == WATER:
+        return wp.float64(m * p.latent) + wp.float64(m * p.c_water) * wp.float64(t - p.t_melt)
+    return wp.float64(m * c_rigid) * wp.float64(t - p.t_melt)
+
+
+@wp.kernel
+def change_phase(
+    p: Params,
+    mass: wp.array[float],
+    rigid_c: wp.array[float],
+    thermal_mode: wp.array[wp.int32],
+    h: wp.array[wp.float64],
+    phase_in: wp.array[wp.int32],
+    v_in: wp.array[wp.vec3],
+    temp_in: wp.array[float],
+    phase_out: wp.array[wp.int32],
+    v_out: wp.array[wp.vec3],
+    temp_out: wp.array[float],
+    n_changed: wp.array[wp.int32],
+):
+    i = wp.tid()
+    ph = phase_in[i]
+    m = mass[i]
+    hi = h[i]
+    v = v_in[i]
+    if ph == ICE and hi >= wp.float64(m * p.latent):
+        ph = WATER
+        wp.atomic_add(n_changed, 0, 1)
+    elif ph == WATER and hi <= wp.float64(0.0):
+        # frozen water sticks where it is (it becomes part of the ice it touches)
+        ph = ICE
+        v = wp.vec3(0.0)
+        wp.atomic_add(n_changed, 0, 1)
+    phase_out[i] = ph
+    v_out[i] = v
+    if ph == RIGID and thermal_mode[i] != THERMAL_CONDUCTING:
+        # insulated or fixed: the temperature stays what it was set to
+        temp_out[i] = temp_in[i]
+    else:
+        temp_out[i] = temperature_of(ph, hi, m, rigid_c[i], p)

@@ -1,0 +1,167 @@
+"""The solver's small Python API: a simulation built from a scene, stepped, inspected.
+
+    sim = Simulation("icicle", overrides=["voxel_size_m=0.01"], device="cpu")
+    for _ in range(100):
+        stats = sim.step()
+    p = sim.particles()          # numpy: position, velocity, temperature_k, phase, body_id, mass_kg
+
+One ``step()`` advances ``scene.time_step_s`` in as many substeps as the stiffest process needs
+(``sim.substeps``, reasons in ``sim.model.substep_limits_s``). Data stays on the device; ``stats``
+reads back one small vector per step and ``particles()`` copies the live particles once per call.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+import warp as wp
+
+from ..scene.loader import SceneError, load_scene
+from ..scene.schema import Scene
+from . import stats as S
+from .connected_components import ConnectedComponents
+from .emitters import EmitterRuntime
+from .model import Control, Model, State, build_model
+from .solver import Solver
+
+
+class Simulation:
+    def __init__(self, scene: str | Path | dict | Scene, overrides=None, device=None, profile: bool = False,
+                 base_dir: Path | None = None):
+        if isinstance(scene, Scene):
+            if overrides:
+                scene, base = load_scene(scene.model_dump(mode="json"), overrides)
+            base = base_dir or Path.cwd()
+        else:
+            scene, base = load_scene(scene, overrides)
+            base = base_dir or base
+        self.scene = scene
+        self.base_dir = base
+        self.device = wp.get_device(device)
+        self.profile = profile
+        self._build()
+
+    # ------------------------------------------------------------------------------------------
+    def _build(self) -> None:
+        self.model, self.state, self.control = build_model(self.scene, self.base_dir, self.device)
+        self.solver = Solver(self.model, profile=self.profile)
+        self.emitters = EmitterRuntime(self.model)
+        self.cc = ConnectedComponents(self.model.capacity, self.device)
+        dt = self.scene.time_step_s
+        dt_min = min(self.model.substep_limits_s.values(), default=math.inf)
+        self.substeps = max(1, math.ceil(dt / dt_min - 1e-9)) if math.isfinite(dt_min) else 1
+        if self.substeps > self.scene.solver.max_substeps:
+            worst = min(self.model.substep_limits_s, key=self.model.substep_limits_s.get)
+            raise SceneError(
+                f"time_step_s={dt} needs {self.substeps} substeps (limited by {worst}: "
+                f"{self.model.substep_limits_s[worst]:.3g} s) > solver.max_substeps="
+                f"{self.scene.solver.max_substeps}; lower time_step_s or thermal_time_scale, "
+                "or raise max_substeps")
+        self.dt_sub = dt / self.substeps
+        self._stats_buf = wp.zeros(S.N_SLOTS, dtype=wp.float64, device=self.device)
+        self.warnings: list[str] = []
+        self.n_bodies = self._label_bodies()
+        self._last_ice_mass = None
+        self.last_stats = self._stats(wall_ms=0.0)
+        self._last_ice_mass = self.last_stats.ice_mass_kg
+
+    def reset(self) -> None:
+        """Back to the scene's initial state (recompiles nothing)."""
+        self._build()
+
+    # ------------------------------------------------------------------------------------------
+    def step(self, n: int = 1) -> S.Stats:
+        for _ in range(n):
+            t_wall = time.perf_counter()
+            st = self.state
+            self.warnings += self.emitters.emit(st, st.time_s, self.scene.time_step_s)
+            self.solver.n_changed.zero_()
+            for _ in range(self.substeps):
+                self.solver.step(st, st, self.control, self.dt_sub)
+            st.step += 1
+            st.time_s = st.step * self.scene.time_step_s
+            if int(self.solver.n_changed.numpy()[0]) > 0:
+                self.n_bodies = self._label_bodies()
+            self.last_stats = self._stats(wall_ms=(time.perf_counter() - t_wall) * 1e3)
+        return self.last_stats
+
+    def run(self, duration_s: float, callback=None) -> S.Stats:
+        steps = int(round(duration_s / self.scene.time_step_s))
+        for _ in range(steps):
+            s = self.step()
+            if callback is not None:
+                callback(s)
+        return self.last_stats
+
+    # ------------------------------------------------------------------------------------------
+    def _label_bodies(self) -> int:
+        st = self.state
+        if st.n == 0:
+            return 0
+        # the neighbour grid holds the positions of the last substep, which is where ice is now
+        # (ice does not move within a step); rebuild it if no substep ran yet
+        self.solver.grid.build(st.x[: st.n], self.model.params.h)
+        labels = self.cc.label(self.solver.grid, st.x, st.phase, st.n, self.model.params.r_contact)
+        wp.copy(st.body_id, labels, count=st.n)
+        return self.cc.count_components(labels, st.n)
+
+    def _stats(self, wall_ms: float) -> S.Stats:
+        st, m = self.state, self.model
+        buf = self._stats_buf
+        buf.zero_()
+        if st.n:
+            wp.launch(S.reduce_stats, dim=st.n, device=self.device, inputs=[
+                st.phase, m.mass, m.thermal_mode, st.h, st.e_air, st.e_fixed, st.e_sources, st.v, buf])
+        wp.copy(buf, st.e_emitted, dest_offset=S.S_E_EMITTED, count=1)
+        b = buf.numpy()
+        ice_mass = float(b[S.S_M_ICE])
+        dt = self.scene.time_step_s
+        rate = 0.0 if self._last_ice_mass is None else (self._last_ice_mass - ice_mass) / dt
+        self._last_ice_mass = ice_mass
+        return S.Stats(
+            time_s=st.time_s, step=st.step, n_ice=int(b[S.S_N_ICE]), n_water=int(b[S.S_N_WATER]),
+            n_rigid=int(b[S.S_N_RIGID]), ice_mass_kg=ice_mass, water_mass_kg=float(b[S.S_M_WATER]),
+            total_energy_j=float(b[S.S_E_TOTAL]), energy_in_air_j=float(b[S.S_E_AIR]),
+            energy_in_sources_j=float(b[S.S_E_SOURCES]), energy_in_fixed_j=float(b[S.S_E_FIXED]),
+            energy_in_emitters_j=float(b[S.S_E_EMITTED]), kinetic_energy_water_j=float(b[S.S_KE_WATER]),
+            n_bodies=self.n_bodies, melt_rate_kg_s=rate, wall_ms_per_step=wall_ms)
+
+    # ------------------------------------------------------------------------------------------
+    def particles(self, include_rigid: bool = True) -> dict[str, np.ndarray]:
+        """The live particles as numpy arrays (one copy each from the device)."""
+        st, m = self.state, self.model
+        n = st.n
+        out = {
+            "position": st.x.numpy()[:n],
+            "velocity": st.v.numpy()[:n],
+            "temperature_k": st.temperature.numpy()[:n],
+            "phase": st.phase.numpy()[:n],
+            "body_id": st.body_id.numpy()[:n],
+            "mass_kg": m.mass.numpy()[:n],
+        }
+        if not include_rigid:
+            keep = out["phase"] != 2
+            out = {k: v[keep] for k, v in out.items()}
+        return out
+
+    def enthalpy(self) -> np.ndarray:
+        return self.state.h.numpy()[: self.state.n]
+
+    @property
+    def time_s(self) -> float:
+        return self.state.time_s
+
+    # ------------------------------------------------------------------------------------------
+    def set_ambient(self, temperature_k: float | None = None, heat_transfer_coefficient_w_m2k: float | None = None):
+        if temperature_k is not None:
+            if not (math.isfinite(temperature_k) and 0.0 < temperature_k <= 5000.0):
+                raise ValueError(f"ambient temperature_k must be in (0, 5000] K, got {temperature_k}")
+            self.control.ambient_temperature_k = float(temperature_k)
+        if heat_transfer_coefficient_w_m2k is not None:
+            h = heat_transfer_coefficient_w_m2k
+            if not (math.isfinite(h) and 0.0 <= h <= 1.0e5):
+                raise ValueError(f"heat_transfer_coefficient_w_m2k must be in [0, 1e5], got {h}")
+            self.control.heat_transfer_coefficient_w_m2k = float(h)

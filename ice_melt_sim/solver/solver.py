@@ -1,0 +1,82 @@
+"""One substep of the method (paper Fig. 1b): neighbours, heat, phase change, SPH, Eq. 4, motion."""
+
+from __future__ import annotations
+
+import time
+from collections import defaultdict
+
+import warp as wp
+
+from . import heat, interfacial_tension, phase_change, sph
+from .model import Control, Model, State
+
+PHASES = ("neighbours", "heat", "phase_change", "sph", "interfacial_tension", "integrate")
+
+
+class Solver:
+    def __init__(self, model: Model, profile: bool = False):
+        self.model = model
+        dev = model.device
+        cap = model.capacity
+        # the hash grid's cells are r_e wide; 128^3 hashed cells is Warp's usual choice
+        self.grid = wp.HashGrid(128, 128, 128, device=dev)
+        self.acc = wp.zeros(cap, dtype=wp.vec3, device=dev)
+        self.rho = wp.zeros(cap, dtype=float, device=dev)
+        self.pressure = wp.zeros(cap, dtype=float, device=dev)
+        self.vol = wp.zeros(cap, dtype=float, device=dev)
+        self.n_touch = wp.zeros(cap, dtype=wp.int32, device=dev)
+        self.n_changed = wp.zeros(1, dtype=wp.int32, device=dev)
+        # profile=True synchronises after each phase (for bench/ only: it costs throughput on a GPU)
+        self.profile = profile
+        self.timings_ms: dict[str, float] = defaultdict(float)
+
+    def _tick(self, name: str, t0: float) -> float:
+        if not self.profile:
+            return t0
+        wp.synchronize_device(self.model.device)
+        t1 = time.perf_counter()
+        self.timings_ms[name] += (t1 - t0) * 1e3
+        return t1
+
+    def step(self, state_in: State, state_out: State, control: Control, dt: float) -> None:
+        """Advance one substep of dt seconds. state_out may be state_in (updated in place)."""
+        m = self.model
+        p = m.params
+        p.h_air = control.heat_transfer_coefficient_w_m2k
+        dev = m.device
+        if state_out is not state_in:
+            state_out.assign(state_in)
+        s = state_out
+        n = s.n
+        if n == 0:
+            return
+        t0 = time.perf_counter() if self.profile else 0.0
+        self.grid.build(s.x[:n], p.h)
+        t0 = self._tick("neighbours", t0)
+
+        wp.launch(heat.heat_transfer, dim=n, device=dev, inputs=[
+            self.grid.id, p, float(control.ambient_temperature_k), dt, s.x, s.phase, m.thermal_mode,
+            m.rigid_k, s.temperature, s.h, s.e_air, s.e_fixed], outputs=[s.h, s.e_air, s.e_fixed, self.n_touch])
+        t0 = self._tick("heat", t0)
+
+        wp.launch(phase_change.change_phase, dim=n, device=dev, inputs=[
+            p, m.mass, m.rigid_c, m.thermal_mode, s.h, s.phase, s.v, s.temperature],
+            outputs=[s.phase, s.v, s.temperature, self.n_changed])
+        t0 = self._tick("phase_change", t0)
+
+        if not m.scene.fluid_enabled:
+            return
+        wp.launch(sph.boundary_volume, dim=n, device=dev, inputs=[self.grid.id, p, s.x, s.phase, self.vol])
+        wp.launch(sph.density_pressure, dim=n, device=dev, inputs=[
+            self.grid.id, p, s.x, s.phase, m.mass, self.vol, self.rho, self.pressure])
+        wp.launch(sph.fluid_forces, dim=n, device=dev, inputs=[
+            self.grid.id, p, s.x, s.v, s.phase, m.mass, self.vol, self.rho, self.pressure, self.acc, s.f_fluid])
+        t0 = self._tick("sph", t0)
+
+        wp.launch(interfacial_tension.interfacial_tension, dim=n, device=dev, inputs=[
+            self.grid.id, p, s.x, s.phase, m.mass, self.acc, s.f_fluid])
+        t0 = self._tick("interfacial_tension", t0)
+
+        wp.launch(sph.integrate_water, dim=n, device=dev, inputs=[p, dt, s.phase, self.acc, s.x, s.v],
+                  outputs=[s.x, s.v])
+        self._tick("integrate", t0)

@@ -1,0 +1,167 @@
+"""Meltwater by SPH (paper Sec. 5, Eq. 2-3), with ice and rigid particles as boundaries.
+
+Choices, and why:
+
+* Pressure: the weakly compressible Tait equation p = B ((rho/rho0)^gamma - 1), B = rho0 c^2/gamma
+  (Becker & Teschner 2007), by default. The paper's Mueller 2003 state equation p = k (rho - rho0)
+  lets a water column compress by ~(g H / k) and drift; the Tait stiffness keeps density errors
+  near (v/c)^2 at the same cost and keeps the pressure force explicit, so the force the water puts
+  on each ice particle (Sec. 5: "considering an ice particle as if it were a water particle") is
+  exactly the reaction of the force the ice puts on the water. ``pressure_model: muller`` keeps
+  the paper's. Negative pressures are clamped to 0: cohesion comes from Eq. 4, not from tension
+  in the state equation (which would clump particles).
+* Boundaries: ice and rigid particles enter the water's density with Akinci et al. 2012 volumes
+  V_b = 1 / sum_k W_bk (over boundary neighbours), which compensates for thin walls and for the
+  missing particles at a surface, and push with mirrored pressure (p_b = p_i). The force on a
+  boundary particle is minus the sum of what it does to the water (momentum is conserved).
+* Viscosity: Mueller's Laplacian form with the physical viscosity, plus Monaghan's artificial
+  viscosity (alpha) against particle noise, also against boundaries (a no-penetration friction).
+* Kernel calibration: poly6 divided by its sum over the voxel lattice, so a block of water on the
+  lattice is exactly at rest density (the raw kernel is a few % off at h = 2 d).
+"""
+
+from __future__ import annotations
+
+import warp as wp
+
+from .params import ICE, RIGID, WATER, Params, grad_spiky, lap_viscosity, w_poly6
+
+wp.set_module_options({"enable_backward": False})
+
+
+@wp.func
+def is_boundary(phase: int) -> bool:
+    return phase == ICE or phase == RIGID
+
+
+@wp.func
+def pressure_of(rho: float, p: Params) -> float:
+    pr = p.eos_b * (wp.pow(rho / p.rho0, p.eos_gamma) - 1.0)
+    return wp.max(pr, 0.0)
+
+
+@wp.func
+def artificial_viscosity(xij: wp.vec3, vij: wp.vec3, r: float, rho_i: float, rho_j: float, p: Params) -> float:
+    """Monaghan's Pi_ij [m^5/(kg s^2)]; nonzero only for approaching pairs."""
+    vx = wp.dot(vij, xij)
+    if vx >= 0.0:
+        return 0.0
+    nu = 2.0 * p.alpha_visc * p.h * p.sound_speed / (rho_i + rho_j)
+    return -nu * vx / (r * r + 0.01 * p.h * p.h)
+
+
+@wp.kernel
+def boundary_volume(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
+                    vol: wp.array[float]):
+    tid = wp.tid()
+    i = wp.hash_grid_point_id(grid, tid)
+    if not is_boundary(phase[i]):
+        vol[i] = 0.0
+        return
+    xi = x[i]
+    s = float(0.0)
+    for j in wp.hash_grid_query(grid, xi, p.h):
+        if is_boundary(phase[j]):
+            dx = xi - x[j]
+            s += w_poly6(wp.dot(dx, dx), p.h)
+    vol[i] = 1.0 / (p.w_norm * s)
+
+
+@wp.kernel
+def density_pressure(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
+                     mass: wp.array[float], vol: wp.array[float],
+                     rho: wp.array[float], pressure: wp.array[float]):
+    tid = wp.tid()
+    i = wp.hash_grid_point_id(grid, tid)
+    if phase[i] != WATER:
+        rho[i] = p.rho0
+        pressure[i] = 0.0
+        return
+    xi = x[i]
+    s = float(0.0)
+    for j in wp.hash_grid_query(grid, xi, p.h):
+        ph = phase[j]
+        dx = xi - x[j]
+        w = w_poly6(wp.dot(dx, dx), p.h)
+        if ph == WATER:
+            s += mass[j] * w
+        elif is_boundary(ph):
+            s += p.rho0 * vol[j] * w
+    r = p.w_norm * s
+    rho[i] = r
+    pressure[i] = pressure_of(r, p)
+
+
+@wp.func
+def pair_acceleration(xi: wp.vec3, vi: wp.vec3, rho_i: float, pr_i: float,
+                      xj: wp.vec3, vj: wp.vec3, mj: float, rho_j: float, pr_j: float, p: Params) -> wp.vec3:
+    """Acceleration of water particle i due to particle j (water, or a boundary particle given as
+    mass rho0 V_b, density rho0 and mirrored pressure)."""
+    xij = xi - xj
+    r = wp.length(xij)
+    if r >= p.h or r < 1.0e-9:
+        return wp.vec3(0.0)
+    g = grad_spiky(xij, r, p.h)
+    vij = vi - vj
+    a = -mj * (pr_i / (rho_i * rho_i) + pr_j / (rho_j * rho_j) +
+               artificial_viscosity(xij, vij, r, rho_i, rho_j, p)) * g
+    # Mueller 2003 viscosity: (mu / rho_i) sum m_j (v_j - v_i)/rho_j lap W
+    a += (p.mu / rho_i) * mj / rho_j * lap_viscosity(r, p.h) * (vj - vi)
+    return a
+
+
+@wp.kernel
+def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[wp.vec3],
+                 phase: wp.array[wp.int32], mass: wp.array[float], vol: wp.array[float],
+                 rho: wp.array[float], pressure: wp.array[float],
+                 acc: wp.array[wp.vec3], f_fluid: wp.array[wp.vec3]):
+    """acc [m/s^2] of water particles; f_fluid [N] the water exerts on each boundary particle."""
+    tid = wp.tid()
+    i = wp.hash_grid_point_id(grid, tid)
+    ph_i = phase[i]
+    xi = x[i]
+    vi = v[i]
+    a = wp.vec3(0.0)
+    f = wp.vec3(0.0)
+    if ph_i == WATER:
+        rho_i = rho[i]
+        pr_i = pressure[i]
+        for j in wp.hash_grid_query(grid, xi, p.h):
+            if j != i:
+                ph_j = phase[j]
+                if ph_j == WATER:
+                    a += pair_acceleration(xi, vi, rho_i, pr_i, x[j], v[j], mass[j], rho[j], pressure[j], p)
+                elif is_boundary(ph_j):
+                    a += pair_acceleration(xi, vi, rho_i, pr_i, x[j], v[j], p.rho0 * vol[j], p.rho0, pr_i, p)
+    elif is_boundary(ph_i):
+        mb = p.rho0 * vol[i]
+        for j in wp.hash_grid_query(grid, xi, p.h):
+            if phase[j] == WATER:
+                rho_j = rho[j]
+                pr_j = pressure[j]
+                # minus the force this boundary particle exerts on water particle j
+                f -= mass[j] * pair_acceleration(x[j], v[j], rho_j, pr_j, xi, vi, mb, p.rho0, pr_j, p)
+    acc[i] = a
+    f_fluid[i] = f
+
+
+@wp.kernel
+def integrate_water(p: Params, dt: float, phase: wp.array[wp.int32], acc: wp.array[wp.vec3],
+                    x_in: wp.array[wp.vec3], v_in: wp.array[wp.vec3],
+                    x_out: wp.array[wp.vec3], v_out: wp.array[wp.vec3]):
+    """Symplectic Euler for water; the domain box stops particles (normal velocity removed)."""
+    i = wp.tid()
+    x = x_in[i]
+    v = v_in[i]
+    if phase[i] == WATER:
+        v = v + dt * (acc[i] + p.gravity)
+        x = x + dt * v
+        for k in range(3):
+            if x[k] < p.domain_lo[k]:
+                x[k] = p.domain_lo[k]
+                v[k] = wp.max(v[k], 0.0)
+            if x[k] > p.domain_hi[k]:
+                x[k] = p.domain_hi[k]
+                v[k] = wp.min(v[k], 0.0)
+    x_out[i] = x
+    v_out[i] = v

@@ -1,0 +1,212 @@
+"""Voxelisation (paper Sec. 3): shapes become voxels on one world lattice, one particle per voxel.
+
+All objects share one lattice with voxel centres at (i + 1/2) d, so that an ice cube resting on a
+floor sits exactly one voxel above it and touching objects have face neighbours at distance d
+(Eq. 1 and the exposed area dA rely on that). The inside test runs on the device: analytic for the
+primitives, the fast winding number of ``wp.Mesh`` for meshes (robust to small defects, but we
+still refuse meshes that are not closed, since "inside" is then not defined).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import warp as wp
+
+wp.set_module_options({"enable_backward": False})
+
+SHAPE_BOX, SHAPE_SPHERE, SHAPE_CYLINDER, SHAPE_CONE, SHAPE_OPEN_BOX, SHAPE_GLASS, SHAPE_MESH = range(7)
+
+
+class VoxelizeError(ValueError):
+    pass
+
+
+@wp.func
+def inside_primitive(kind: int, p: wp.vec3, a: wp.vec4) -> bool:
+    x = p[0]
+    y = p[1]
+    z = p[2]
+    if kind == SHAPE_BOX:
+        return wp.abs(x) <= a[0] and wp.abs(y) <= a[1] and wp.abs(z) <= a[2]
+    if kind == SHAPE_SPHERE:
+        return x * x + y * y + z * z <= a[0] * a[0]
+    if kind == SHAPE_CYLINDER:
+        return x * x + y * y <= a[0] * a[0] and wp.abs(z) <= a[1]
+    if kind == SHAPE_CONE:
+        # base radius a0 at z = -a1, apex at z = +a1
+        if wp.abs(z) > a[1]:
+            return False
+        r = a[0] * (a[1] - z) / (2.0 * a[1])
+        return x * x + y * y <= r * r
+    if kind == SHAPE_OPEN_BOX:
+        outer = wp.abs(x) <= a[0] and wp.abs(y) <= a[1] and wp.abs(z) <= a[2]
+        t = a[3]
+        hollow = wp.abs(x) < a[0] - t and wp.abs(y) < a[1] - t and z > -a[2] + t
+        return outer and not hollow
+    if kind == SHAPE_GLASS:
+        rr = x * x + y * y
+        outer = rr <= a[0] * a[0] and wp.abs(z) <= a[1]
+        ri = a[0] - a[2]
+        hollow = rr < ri * ri and z > -a[1] + a[2]
+        return outer and not hollow
+    return False
+
+
+@wp.kernel
+def classify_cells(
+    lo: wp.vec3i,
+    dims: wp.vec3i,
+    d: float,
+    rot: wp.quat,
+    trans: wp.vec3,
+    kind: int,
+    params: wp.vec4,
+    mesh: wp.uint64,
+    inside: wp.array[wp.int32],
+):
+    tid = wp.tid()
+    nx = dims[0]
+    ny = dims[1]
+    i = tid % nx
+    j = (tid // nx) % ny
+    k = tid // (nx * ny)
+    c = wp.vec3(
+        (float(lo[0] + i) + 0.5) * d,
+        (float(lo[1] + j) + 0.5) * d,
+        (float(lo[2] + k) + 0.5) * d,
+    )
+    # world -> object frame. The tiny shift breaks ties for centres exactly on a face: a 5 cm
+    # box at 1 cm voxels gets 5 voxels a side, not 6, wherever the lattice happens to fall.
+    tie = 1.0e-4 * d
+    p = wp.quat_rotate_inv(rot, c + wp.vec3(tie, tie, tie) - trans)
+    ok = False
+    if kind == SHAPE_MESH:
+        q = wp.mesh_query_point_sign_winding_number(mesh, p, 1.0e6)
+        if q.result:
+            ok = q.sign < 0.0
+    else:
+        ok = inside_primitive(kind, p, params)
+    inside[tid] = wp.where(ok, 1, 0)
+
+
+@dataclass
+class Voxels:
+    ijk: np.ndarray  # (n, 3) int32 lattice indices; centre = (ijk + 0.5) d
+
+
+def _shape_params(shape, base: Path):
+    """(kind, params vec4, local half-extent for the bounding box, mesh or None)."""
+    t = shape.type
+    if t == "box":
+        h = np.array(shape.size_m) / 2
+        return SHAPE_BOX, (*h, 0.0), h, None
+    if t == "sphere":
+        r = shape.radius_m
+        return SHAPE_SPHERE, (r, 0, 0, 0), np.array([r, r, r]), None
+    if t == "cylinder":
+        r, hh = shape.radius_m, shape.height_m / 2
+        return SHAPE_CYLINDER, (r, hh, 0, 0), np.array([r, r, hh]), None
+    if t == "cone":
+        r, hh = shape.radius_m, shape.height_m / 2
+        return SHAPE_CONE, (r, hh, 0, 0), np.array([r, r, hh]), None
+    if t == "open_box":
+        h = np.array(shape.size_m) / 2
+        return SHAPE_OPEN_BOX, (*h, shape.wall_thickness_m), h, None
+    if t == "glass":
+        r, hh = shape.radius_m, shape.height_m / 2
+        return SHAPE_GLASS, (r, hh, shape.wall_thickness_m, 0), np.array([r, r, hh]), None
+    if t == "mesh":
+        verts, faces = load_closed_mesh(base / shape.path, shape.scale, shape.center)
+        h = np.abs(verts).max(axis=0)
+        return SHAPE_MESH, (0, 0, 0, 0), h, (verts, faces)
+    raise VoxelizeError(f"unknown shape {t}")
+
+
+def load_closed_mesh(path: Path, scale, center: bool) -> tuple[np.ndarray, np.ndarray]:
+    import trimesh  # heavy import, only when a scene has a mesh
+
+    if not path.is_file():
+        raise VoxelizeError(f"mesh file {path} does not exist")
+    try:
+        mesh = trimesh.load(str(path), force="mesh", process=True)
+    except Exception as e:  # trimesh raises many types for bad files
+        raise VoxelizeError(f"mesh file {path} could not be read: {e}") from None
+    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
+        raise VoxelizeError(f"mesh file {path} has no triangles")
+    if not mesh.is_watertight:
+        raise VoxelizeError(f"mesh file {path} is not closed (watertight); inside is undefined")
+    verts = np.asarray(mesh.vertices, dtype=np.float64) * np.broadcast_to(np.asarray(scale, float), (3,))
+    if center:
+        verts = verts - (verts.min(axis=0) + verts.max(axis=0)) / 2
+    return verts, np.asarray(mesh.faces, dtype=np.int32)
+
+
+def _rotation_matrix(q_xyzw) -> np.ndarray:
+    x, y, z, w = q_xyzw
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+def voxelize_object(obj, d: float, base: Path, device) -> np.ndarray:
+    """Lattice indices (n, 3) of the voxels whose centres lie inside the object."""
+    kind, params, half, mesh_data = _shape_params(obj.shape, base)
+    R = _rotation_matrix(obj.pose.orientation_xyzw)
+    t = np.array(obj.pose.position_m)
+    corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * half
+    world = corners @ R.T + t
+    lo = np.floor(world.min(axis=0) / d - 0.5).astype(np.int64) - 1
+    hi = np.ceil(world.max(axis=0) / d - 0.5).astype(np.int64) + 1
+    dims = hi - lo + 1
+    n = int(np.prod(dims))
+    if n > 200_000_000:
+        raise VoxelizeError(f"object {obj.name}: {n} candidate voxels; voxel_size_m too small for its size")
+    mesh = None
+    mesh_id = wp.uint64(0)
+    if mesh_data is not None:
+        verts, faces = mesh_data
+        mesh = wp.Mesh(points=wp.array(verts.astype(np.float32), dtype=wp.vec3, device=device),
+                       indices=wp.array(faces.reshape(-1), dtype=wp.int32, device=device),
+                       support_winding_number=True)
+        mesh_id = mesh.id
+    inside = wp.zeros(n, dtype=wp.int32, device=device)
+    wp.launch(classify_cells, dim=n, device=device, inputs=[
+        wp.vec3i(*lo.astype(int)), wp.vec3i(*dims.astype(int)), float(d),
+        wp.quat(*obj.pose.orientation_xyzw), wp.vec3(*t), kind, wp.vec4(*params), mesh_id, inside])
+    flat = np.nonzero(inside.numpy())[0]
+    nx, ny = int(dims[0]), int(dims[1])
+    ijk = np.stack([flat % nx, (flat // nx) % ny, flat // (nx * ny)], axis=1) + lo
+    del mesh
+    return ijk.astype(np.int32)
+
+
+def voxelize_scene(objects, d: float, base: Path, device) -> list[np.ndarray]:
+    """One (n_k, 3) index array per object. Where objects overlap, the earlier object keeps the
+    voxel (a scene lists the floor before what rests on it, or not at all: overlaps are rare and
+    reported by the caller as a count)."""
+    taken: set[int] = set()
+    out = []
+    for k, obj in enumerate(objects):
+        ijk = voxelize_object(obj, d, base, device)
+        if len(ijk) == 0:
+            raise VoxelizeError(f"objects.{k} ({obj.name}): yields no voxel at voxel_size_m={d}; "
+                                "the object is smaller than a voxel")
+        keys = _keys(ijk)
+        if taken:
+            fresh = np.fromiter((key not in taken for key in keys.tolist()), bool, len(keys))
+            ijk, keys = ijk[fresh], keys[fresh]
+            if len(ijk) == 0:
+                raise VoxelizeError(f"objects.{k} ({obj.name}): lies entirely inside earlier objects")
+        taken.update(keys.tolist())
+        out.append(ijk)
+    return out
+
+
+def _keys(ijk: np.ndarray) -> np.ndarray:
+    o = ijk.astype(np.int64) + (1 << 20)
+    return (o[:, 0] << 42) | (o[:, 1] << 21) | o[:, 2]

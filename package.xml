@@ -1,0 +1,21 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>ice_melt_sim</name>
+  <version>0.1.0</version>
+  <description>GPU particle simulation of melting ice (Iwasaki et al. 2010) on NVIDIA Warp, wrapped in a ROS 2 node.</description>
+  <maintainer email="dev@ice-melt-sim.invalid">ice_melt_sim developers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-pydantic</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
+  <exec_depend>python3-trimesh</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,95 @@
+"""Heat transfer (Eq. 1, Newton cooling) against analytic solutions."""
+
+import math
+
+import numpy as np
+import pytest
+
+from ice_melt_sim.solver import Simulation
+from scenes import box, scene
+
+D = 0.01  # voxel size [m]
+T_HOT, T_COLD = 263.15, 243.15  # both below melting: pure conduction in ice
+
+
+def conduction_bar(heat_operator: str, thermal_scale=1000.0):
+    # a 40-voxel bar along x (2x2 cross-section), left half hot, right half cold, no air, no fluid
+    objs = [box("hot", "ice", (0.2, 0.02, 0.02), (-0.1, 0.0, 0.0), T_HOT),
+            box("cold", "ice", (0.2, 0.02, 0.02), (0.1, 0.0, 0.0), T_COLD)]
+    return scene(objs, voxel_size_m=D, time_step_s=0.05, thermal_time_scale=thermal_scale,
+                 fluid_enabled=False, gravity_m_s2=[0, 0, 0],
+                 ambient={"heat_transfer_coefficient_w_m2k": 0.0},
+                 solver={"heat_operator": heat_operator})
+
+
+def erf_error(heat_operator: str, device) -> float:
+    sim = Simulation(conduction_bar(heat_operator), device=device)
+    sim.run(1.0)
+    p = sim.particles()
+    x = p["position"][:, 0]
+    t_eff = sim.time_s * sim.scene.thermal_time_scale
+    m = sim.scene.materials.ice
+    alpha = m.conductivity_w_mk / (m.density_kg_m3 * m.specific_heat_j_kgk)
+    # interface at x = 0 (the shared voxel face) of two semi-infinite rods
+    expect = 0.5 * (T_HOT + T_COLD) - 0.5 * (T_HOT - T_COLD) * np.vectorize(math.erf)(x / (2 * math.sqrt(alpha * t_eff)))
+    return float(np.max(np.abs(p["temperature_k"] - expect)) / (T_HOT - T_COLD))
+
+
+def test_conduction_matches_erf_solution(device):
+    # Diffusion length 2 sqrt(alpha t) ~ 7 voxels; the bar ends are 20 voxels away, where erfc is
+    # ~1e-4, so the semi-infinite solution holds. On the lattice the default operator is the
+    # 7-point finite-volume Laplacian: its truncation error for this profile is O((d/L)^2) ~ 0.3 %
+    # of the step; float32 temperatures add ~1e-6. 1 % of the temperature step is a safe bound.
+    err = erf_error("brookshaw", device)
+    assert err < 0.01, f"max error {err:.4f} of the temperature step"
+
+
+def test_paper_operator_misestimates_diffusion(device):
+    # Why the default is not Eq. 1 as printed: with the viscosity-kernel Laplacian at r_e = 2d the
+    # discrete sum over the voxel lattice overestimates the diffusivity; the profile is off by many
+    # percent of the step (measured ~5-10x the default's error). This documents the README claim.
+    err_paper = erf_error("paper", device)
+    err_default = erf_error("brookshaw", device)
+    assert err_paper > 0.03 and err_paper > 5 * err_default, (err_paper, err_default)
+
+
+def newton_scene(size, T0, Ta, hc, k):
+    return scene([box("b", "ice", size, (0, 0, 0), T0)], voxel_size_m=D, time_step_s=0.1,
+                 thermal_time_scale=100.0, fluid_enabled=False, gravity_m_s2=[0, 0, 0],
+                 ambient={"temperature_k": Ta, "heat_transfer_coefficient_w_m2k": hc},
+                 materials={"ice": {"conductivity_w_mk": k}})
+
+
+@pytest.mark.parametrize("n_side,k,tol", [
+    # one particle: dA = 6 d^2 exactly; only explicit Euler's error remains (added below)
+    (1, 2.22, 0.0),
+    # a 3x3x3 block: A = 6 faces x 9 voxel faces x d^2, counted from the geometry, which is what
+    # the exposed areas (6 - n_i)/6 * 6 d^2 must sum to. k is raised to make the block a lumped
+    # capacitance (Biot number h L / k = 50 * 0.015 / 100 ~ 0.008): the surface runs ~Bi/3 colder
+    # than the mean, so 1 % of the step bounds the lumped model's own error.
+    (3, 100.0, 0.01),
+])
+def test_newton_cooling(device, n_side, k, tol):
+    T0, Ta, hc = 233.15, 263.15, 50.0
+    sim = Simulation(newton_scene((n_side * D,) * 3, T0, Ta, hc, k), device=device)
+    e0 = sim.last_stats.total_energy_j
+    mi = sim.scene.materials.ice
+    n = n_side**3
+    mass = n * mi.density_kg_m3 * D**3
+    area = 6 * n_side**2 * D**2
+    tau = mass * mi.specific_heat_j_kgk / (hc * area)
+    t_end, errs = 0.0, []
+    while t_end < 1.2 * tau:
+        sim.run(0.5)
+        t_end = sim.time_s * sim.scene.thermal_time_scale
+        T = sim.particles()["temperature_k"].mean()
+        expect = Ta + (T0 - Ta) * math.exp(-t_end / tau)
+        errs.append(abs(T - expect) / (Ta - T0))
+    # explicit Euler's error on exp(-t/tau) peaks at dt/(2 e tau) (dt: the substep in thermal time);
+    # 10 % on top of it for float32 temperatures
+    dt_eff = sim.dt_sub * sim.scene.thermal_time_scale
+    tol += 1.1 * dt_eff / (2 * math.e * tau)
+    assert max(errs) < tol, (errs, tol)
+    # the books: what came from the air is what the block gained (float64 sums of float64 terms)
+    st = sim.last_stats
+    assert st.total_energy_j - e0 == pytest.approx(st.energy_in_air_j, rel=1e-9)
