@@ -18,14 +18,17 @@ class Solver:
         self.model = model
         dev = model.device
         cap = model.capacity
-        # the hash grid's cells are r_e wide; 128^3 hashed cells is Warp's usual choice
-        self.grid = wp.HashGrid(128, 128, 128, device=dev)
+        # cells r_e wide, hashed into dim^3 buckets: ~8 buckets per particle up to Warp's usual 128^3
+        # (clearing 2M buckets every substep dominated small CPU scenes)
+        dim = int(min(128, max(16, round(2 * cap ** (1 / 3)))))
+        self.grid = wp.HashGrid(dim, dim, dim, device=dev)
         self.acc = wp.zeros(cap, dtype=wp.vec3, device=dev)
         self.rho = wp.zeros(cap, dtype=float, device=dev)
         self.pressure = wp.zeros(cap, dtype=float, device=dev)
         self.vol = wp.zeros(cap, dtype=float, device=dev)
         self.n_touch = wp.zeros(cap, dtype=wp.int32, device=dev)
         self.n_changed = wp.zeros(1, dtype=wp.int32, device=dev)
+        self._grid_n = -1  # particle count the grid was last built for
         # profile=True synchronises after each phase (for bench/ only: it costs throughput on a GPU)
         self.profile = profile
         self.timings_ms: dict[str, float] = defaultdict(float)
@@ -51,7 +54,10 @@ class Solver:
         if n == 0:
             return
         t0 = time.perf_counter() if self.profile else 0.0
-        self.grid.build(s.x[:n], p.h)
+        # with the fluid off nothing moves: the grid stays valid until particles are added
+        if m.scene.fluid_enabled or self._grid_n != n:
+            self.grid.build(s.x[:n], p.h)
+            self._grid_n = n
         t0 = self._tick("neighbours", t0)
 
         wp.launch(heat.heat_transfer, dim=n, device=dev, inputs=[

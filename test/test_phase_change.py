@@ -1,0 +1,103 @@
+"""Melting and freezing: the Stefan problem and energy books."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+from scipy.special import erf
+
+from ice_melt_sim.solver import Simulation
+from scenes import box, scene
+
+D = 0.01
+
+
+def stefan_lambda(st: float) -> float:
+    """Root of lambda exp(lambda^2) erf(lambda) = St / sqrt(pi) (one-phase Stefan problem)."""
+    return brentq(lambda l: l * math.exp(l * l) * math.erf(l) - st / math.sqrt(math.pi), 1e-6, 5.0)
+
+
+def test_stefan_slab_melted_by_hot_plate(device):
+    # One-phase Stefan problem: ice at the melting point, one face held at T_w by a hot plate.
+    # Melt front s(t) = 2 lambda sqrt(alpha_w t). The water does not move (fluid off), so it keeps
+    # the ice's density: alpha_w = k_w / (rho_ice c_w), the classical equal-density assumption.
+    # The plate conducts 1e4 W/(m K): the harmonic mean then puts T_w on the ice face itself.
+    tw = 353.15
+    objs = [box("plate", "rigid", (D, 2 * D, 2 * D), (0.5 * D, D, D), tw,
+                thermal={"mode": "fixed", "conductivity_w_mk": 1.0e4}),
+            box("slab", "ice", (30 * D, 2 * D, 2 * D), (16 * D, D, D), 273.15)]
+    s = scene(objs, voxel_size_m=D, time_step_s=0.5, thermal_time_scale=1.0e4, fluid_enabled=False,
+              gravity_m_s2=[0, 0, 0], ambient={"heat_transfer_coefficient_w_m2k": 0.0})
+    sim = Simulation(s, device=device)
+    mi, mw = sim.scene.materials.ice, sim.scene.materials.water
+    st = mw.specific_heat_j_kgk * (tw - mi.melting_point_k) / mi.latent_heat_j_kg
+    lam = stefan_lambda(st)
+    alpha_w = mw.conductivity_w_mk / (mi.density_kg_m3 * mw.specific_heat_j_kgk)
+    e0 = sim.last_stats.total_energy_j
+    err = []
+    for _ in range(6):
+        sim.run(0.75)
+        t = sim.time_s * sim.scene.thermal_time_scale
+        p = sim.particles()
+        ice_or_water = p["phase"] != 2
+        frac = np.clip(sim.enthalpy()[ice_or_water] / (p["mass_kg"][ice_or_water] * mi.latent_heat_j_kg), 0, 1)
+        s_num = frac.sum() / 4 * D  # 4 particles per cross-section
+        s_ana = 2 * lam * math.sqrt(alpha_w * t)
+        err.append((s_num - s_ana) / D)
+    assert 5 * D < s_ana < 25 * D  # the front crossed several voxels but is far from the far end
+    # The front is resolved to a voxel: the partly melted voxel holds latent heat at T_m but none
+    # of the sensible heat the continuous profile has there, so the front runs ahead by a constant
+    # fraction of a voxel (~St/4 d plus the half-voxel discreteness; ~0.35 d measured). Half a
+    # voxel is the resolution limit; the relative error falls as 1/s.
+    assert max(abs(e) for e in err) < 0.5, err
+    # energy books: everything the slab gained came from the plate
+    stats = sim.last_stats
+    assert stats.total_energy_j - e0 == pytest.approx(stats.energy_in_fixed_j, rel=1e-9)
+
+
+def closed_scene():
+    # hot water poured on cold ice in an insulated tray, no air: melting and freezing both happen
+    tray = {"name": "tray", "material": "rigid", "temperature_k": 293.15,
+            "shape": {"type": "open_box", "size_m": [0.08, 0.08, 0.08], "wall_thickness_m": 0.01},
+            "pose": {"position_m": [0, 0, 0.03]}}
+    objs = [tray, box("ice", "ice", (0.06, 0.06, 0.02), (0, 0, 0.0), 250.0),
+            box("water", "water", (0.04, 0.04, 0.04), (0, 0, 0.06), 330.0)]
+    return scene(objs, voxel_size_m=D, time_step_s=0.02, thermal_time_scale=3000.0,
+                 ambient={"heat_transfer_coefficient_w_m2k": 0.0})
+
+
+def test_energy_books_closed_scene(device):
+    sim = Simulation(closed_scene(), device=device)
+    s0 = sim.last_stats
+    scale = float(np.sum(np.abs(sim.enthalpy())))
+    n_changes = 0
+    for _ in range(40):
+        s = sim.step()
+        n_changes += abs(s.n_ice - s0.n_ice)
+    assert s.n_water > 0 and s.n_ice > 0
+    p = sim.particles()
+    assert np.any(p["phase"] == 1) and p["temperature_k"][p["phase"] == 1].max() < 330.0  # heat moved
+    assert s.ice_mass_kg != s0.ice_mass_kg or n_changes > 0  # phase changes happened
+    # Pairwise exchange is exactly antisymmetric and summed in float64: the total may drift only
+    # by float64 rounding of the per-particle additions (~1e-16 each, ~1e5 of them).
+    assert abs(s.total_energy_j - s0.total_energy_j) < 1e-10 * scale, (s.total_energy_j, s0.total_energy_j)
+    assert s.energy_in_air_j == 0.0 and s.energy_in_fixed_j == 0.0
+
+
+def test_energy_books_open_scene(device):
+    # air, a fixed-temperature hot plate and a nozzle all bring heat in; the books must add up
+    objs = [box("plate", "rigid", (0.08, 0.08, 0.02), (0, 0, -0.01), 320.0, thermal={"mode": "fixed"}),
+            box("ice", "ice", (0.04, 0.04, 0.03), (0, 0, 0.015), 260.0)]
+    s = scene(objs, voxel_size_m=D, time_step_s=0.02, thermal_time_scale=200.0,
+              ambient={"temperature_k": 300.0, "heat_transfer_coefficient_w_m2k": 25.0},
+              emitters=[{"name": "nozzle", "position_m": [0, 0, 0.09], "speed_m_s": 0.5,
+                         "flow_rate_kg_s": 0.05, "temperature_k": 285.0}])
+    sim = Simulation(s, device=device)
+    s0 = sim.last_stats
+    for _ in range(15):
+        st = sim.step()
+    assert st.energy_in_air_j > 0 and st.energy_in_fixed_j > 0 and st.energy_in_emitters_j > 0
+    assert st.n_water > 0
+    gained = st.total_energy_j - s0.total_energy_j
+    assert gained == pytest.approx(st.energy_in_total_j, rel=1e-9), (gained, st)
