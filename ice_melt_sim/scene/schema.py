@@ -251,7 +251,7 @@ class SolverSettings(_Strict):
     sound_speed_m_s: float = Field(8.0, gt=0.0, le=1.0e3, description="numerical speed of sound [m/s]")
     tait_exponent: float = Field(7.0, ge=1.0, le=10.0)
     artificial_viscosity: float = Field(
-        0.05, ge=0.0, le=1.0, description="Monaghan alpha (dimensionless); damps particle noise")
+        0.1, ge=0.0, le=1.0, description="Monaghan alpha (dimensionless); damps particle noise")
     cfl_number: float = Field(0.4, gt=0.0, le=1.0)
     max_substeps: int = Field(4000, ge=1, le=1_000_000, description="cap on substeps per time step")
     max_particles: int | None = Field(

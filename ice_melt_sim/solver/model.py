@@ -193,6 +193,7 @@ def build_model(scene: Scene, base_dir: Path, device=None) -> tuple[Model, State
     p.alpha_visc = sv.artificial_viscosity
     p.mu = mat.water.viscosity_pa_s
     p.w_norm = 1.0 / P.poly6_lattice_sum(d, hsup)
+    p.grad_norm = 1.0 / P.spiky_gradient_lattice_moment(d, hsup)
     p.k_w, p.k_ice_w = mat.water.interfacial_k_water_n_m, mat.water.interfacial_k_ice_n_m
     p.r_min = 0.5 * d
     p.gravity = wp.vec3(*scene.gravity_m_s2)

@@ -51,6 +51,7 @@ class Params:
     alpha_visc: float
     mu: float  # [Pa s]
     w_norm: float  # lattice calibration of poly6 (dimensionless)
+    grad_norm: float  # lattice calibration of the spiky gradient (dimensionless)
     k_w: float  # Eq. 4 [N m]
     k_ice_w: float  # Eq. 4 [N m]
     r_min: float  # Eq. 4 distance floor [m]
@@ -71,7 +72,8 @@ def w_poly6(r2: float, h: float) -> float:
 
 @wp.func
 def grad_spiky(rij: wp.vec3, r: float, h: float) -> wp.vec3:
-    """Gradient w.r.t. x_i of the spiky kernel, rij = x_i - x_j."""
+    """Gradient w.r.t. x_i of the spiky kernel, rij = x_i - x_j (uncalibrated: see
+    spiky_gradient_lattice_moment)."""
     if r >= h or r < 1.0e-9:
         return wp.vec3(0.0)
     x = h - r
@@ -103,3 +105,16 @@ def poly6_lattice_sum(d: float, h: float) -> float:
     full block of particles exactly at rest density (MCG03's kernel alone is off by several %)."""
     o = lattice_offsets(d, h)
     return float(np.sum(poly6_np(np.einsum("ij,ij->i", o, o), h)) * d**3)
+
+
+def spiky_gradient_lattice_moment(d: float, h: float) -> float:
+    """-sum_j d^3 x_j dW/dx_j over a full lattice (x_j the offset): 1 in the continuum limit, so
+    that the SPH gradient of a linear field is exact. At h = 2d the spiky kernel gives ~0.85, and a
+    resting column then balances gravity with a pressure gradient 18 % too steep; dividing the
+    gradient by this moment makes the lattice exact (measured in test_sph.py::test_hydrostatics)."""
+    o = lattice_offsets(d, h)
+    r = np.linalg.norm(o, axis=1)
+    ok = (r > 0) & (r < h)
+    dw_dr = -45.0 / (math.pi * h**6) * (h - r[ok]) ** 2
+    gx = dw_dr * o[ok, 0] / r[ok]
+    return float(-np.sum(o[ok, 0] * gx) * d**3)

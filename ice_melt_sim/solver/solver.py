@@ -25,7 +25,6 @@ class Solver:
         self.acc = wp.zeros(cap, dtype=wp.vec3, device=dev)
         self.rho = wp.zeros(cap, dtype=float, device=dev)
         self.pressure = wp.zeros(cap, dtype=float, device=dev)
-        self.vol = wp.zeros(cap, dtype=float, device=dev)
         self.n_touch = wp.zeros(cap, dtype=wp.int32, device=dev)
         self.n_changed = wp.zeros(1, dtype=wp.int32, device=dev)
         self._grid_n = -1  # particle count the grid was last built for
@@ -72,11 +71,10 @@ class Solver:
 
         if not m.scene.fluid_enabled:
             return
-        wp.launch(sph.boundary_volume, dim=n, device=dev, inputs=[self.grid.id, p, s.x, s.phase, self.vol])
         wp.launch(sph.density_pressure, dim=n, device=dev, inputs=[
-            self.grid.id, p, s.x, s.phase, m.mass, self.vol, self.rho, self.pressure])
+            self.grid.id, p, s.x, s.phase, m.mass, self.rho, self.pressure])
         wp.launch(sph.fluid_forces, dim=n, device=dev, inputs=[
-            self.grid.id, p, s.x, s.v, s.phase, m.mass, self.vol, self.rho, self.pressure, self.acc, s.f_fluid])
+            self.grid.id, p, s.x, s.v, s.phase, m.mass, self.rho, self.pressure, self.acc, s.f_fluid])
         t0 = self._tick("sph", t0)
 
         wp.launch(interfacial_tension.interfacial_tension, dim=n, device=dev, inputs=[

@@ -10,14 +10,18 @@ Choices, and why:
   exactly the reaction of the force the ice puts on the water. ``pressure_model: muller`` keeps
   the paper's. Negative pressures are clamped to 0: cohesion comes from Eq. 4, not from tension
   in the state equation (which would clump particles).
-* Boundaries: ice and rigid particles enter the water's density with Akinci et al. 2012 volumes
-  V_b = 1 / sum_k W_bk (over boundary neighbours), which compensates for thin walls and for the
-  missing particles at a surface, and push with mirrored pressure (p_b = p_i). The force on a
-  boundary particle is minus the sum of what it does to the water (momentum is conserved).
+* Boundaries: ice and rigid particles are voxels of solid, so each enters the water's density
+  with its voxel volume d^3 (mass rho0 d^3), and pushes with mirrored pressure (p_b = p_i, as in
+  Akinci et al. 2012 / Band et al. 2018). With the lattice-calibrated kernel a water particle in a
+  voxel next to a wall then sees exactly rest density; one voxel of wall already fills the
+  support for h = 2d. (Akinci's V_b = 1/sum_k W_bk was tried: on voxel walls it counts the solid
+  twice, +25 % density at a floor.) The force on a boundary particle is minus the sum of what it
+  does to the water, so momentum is conserved and ice feels buoyancy.
 * Viscosity: Mueller's Laplacian form with the physical viscosity, plus Monaghan's artificial
   viscosity (alpha) against particle noise, also against boundaries (a no-penetration friction).
 * Kernel calibration: poly6 divided by its sum over the voxel lattice, so a block of water on the
-  lattice is exactly at rest density (the raw kernel is a few % off at h = 2 d).
+  lattice is exactly at rest density (the raw kernel is a few % off at h = 2 d), and the spiky
+  gradient by its first moment, so the gradient of a linear pressure is exact (hydrostatics).
 """
 
 from __future__ import annotations
@@ -51,26 +55,8 @@ def artificial_viscosity(xij: wp.vec3, vij: wp.vec3, r: float, rho_i: float, rho
 
 
 @wp.kernel
-def boundary_volume(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
-                    vol: wp.array[float]):
-    tid = wp.tid()
-    i = wp.hash_grid_point_id(grid, tid)
-    if not is_boundary(phase[i]):
-        vol[i] = 0.0
-        return
-    xi = x[i]
-    s = float(0.0)
-    for j in wp.hash_grid_query(grid, xi, p.h):
-        if is_boundary(phase[j]):
-            dx = xi - x[j]
-            s += w_poly6(wp.dot(dx, dx), p.h)
-    vol[i] = 1.0 / (p.w_norm * s)
-
-
-@wp.kernel
 def density_pressure(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
-                     mass: wp.array[float], vol: wp.array[float],
-                     rho: wp.array[float], pressure: wp.array[float]):
+                     mass: wp.array[float], rho: wp.array[float], pressure: wp.array[float]):
     tid = wp.tid()
     i = wp.hash_grid_point_id(grid, tid)
     if phase[i] != WATER:
@@ -86,7 +72,7 @@ def density_pressure(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp
         if ph == WATER:
             s += mass[j] * w
         elif is_boundary(ph):
-            s += p.rho0 * vol[j] * w
+            s += p.rho0 * p.d * p.d * p.d * w
     r = p.w_norm * s
     rho[i] = r
     pressure[i] = pressure_of(r, p)
@@ -101,7 +87,7 @@ def pair_acceleration(xi: wp.vec3, vi: wp.vec3, rho_i: float, pr_i: float,
     r = wp.length(xij)
     if r >= p.h or r < 1.0e-9:
         return wp.vec3(0.0)
-    g = grad_spiky(xij, r, p.h)
+    g = p.grad_norm * grad_spiky(xij, r, p.h)
     vij = vi - vj
     a = -mj * (pr_i / (rho_i * rho_i) + pr_j / (rho_j * rho_j) +
                artificial_viscosity(xij, vij, r, rho_i, rho_j, p)) * g
@@ -110,9 +96,24 @@ def pair_acceleration(xi: wp.vec3, vi: wp.vec3, rho_i: float, pr_i: float,
     return a
 
 
+@wp.func
+def boundary_repulsion(xib: wp.vec3, p: Params) -> wp.vec3:
+    """Short-range push [m/s^2] of a boundary particle on a water particle closer than one voxel.
+
+    The mirrored pressure vanishes where the water's pressure is clamped to 0 (a thin film, the top
+    of a column), and nothing else would stop a particle slipping between the particles of a
+    one-voxel wall; this penalty, c^2/d (1 - r/d)^2, is zero at the rest distance d and reaches
+    the stiffness of the state equation at contact."""
+    r = wp.length(xib)
+    if r >= p.d or r < 1.0e-9:
+        return wp.vec3(0.0)
+    q = 1.0 - r / p.d
+    return (p.sound_speed * p.sound_speed / p.d * q * q / r) * xib
+
+
 @wp.kernel
 def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[wp.vec3],
-                 phase: wp.array[wp.int32], mass: wp.array[float], vol: wp.array[float],
+                 phase: wp.array[wp.int32], mass: wp.array[float],
                  rho: wp.array[float], pressure: wp.array[float],
                  acc: wp.array[wp.vec3], f_fluid: wp.array[wp.vec3]):
     """acc [m/s^2] of water particles; f_fluid [N] the water exerts on each boundary particle."""
@@ -123,6 +124,7 @@ def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[w
     vi = v[i]
     a = wp.vec3(0.0)
     f = wp.vec3(0.0)
+    mb = p.rho0 * p.d * p.d * p.d  # mass a boundary voxel stands for
     if ph_i == WATER:
         rho_i = rho[i]
         pr_i = pressure[i]
@@ -132,15 +134,16 @@ def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[w
                 if ph_j == WATER:
                     a += pair_acceleration(xi, vi, rho_i, pr_i, x[j], v[j], mass[j], rho[j], pressure[j], p)
                 elif is_boundary(ph_j):
-                    a += pair_acceleration(xi, vi, rho_i, pr_i, x[j], v[j], p.rho0 * vol[j], p.rho0, pr_i, p)
+                    a += pair_acceleration(xi, vi, rho_i, pr_i, x[j], v[j], mb, p.rho0, pr_i, p)
+                    a += boundary_repulsion(xi - x[j], p)
     elif is_boundary(ph_i):
-        mb = p.rho0 * vol[i]
         for j in wp.hash_grid_query(grid, xi, p.h):
             if phase[j] == WATER:
                 rho_j = rho[j]
                 pr_j = pressure[j]
                 # minus the force this boundary particle exerts on water particle j
-                f -= mass[j] * pair_acceleration(x[j], v[j], rho_j, pr_j, xi, vi, mb, p.rho0, pr_j, p)
+                f -= mass[j] * (pair_acceleration(x[j], v[j], rho_j, pr_j, xi, vi, mb, p.rho0, pr_j, p) +
+                                boundary_repulsion(x[j] - xi, p))
     acc[i] = a
     f_fluid[i] = f
 
