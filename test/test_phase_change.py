@@ -101,3 +101,28 @@ def test_energy_books_open_scene(device):
     assert st.n_water > 0
     gained = st.total_energy_j - s0.total_energy_j
     assert gained == pytest.approx(st.energy_in_total_j, rel=1e-9), (gained, st)
+
+
+def test_water_freezes_on_cold_ice(device):
+    # a 2x2x2 drop at 1 degC set on a block of ice at -33 degC: the block has ~2.5x the cold needed
+    # to take the drop's sensible and latent heat, so the drop must freeze onto it, where it sits
+    objs = [box("block", "ice", (0.06, 0.06, 0.03), (0, 0, 0.015), 240.0, pinned=True),
+            box("drop", "water", (0.02, 0.02, 0.02), (0, 0, 0.04), 274.15)]
+    s = scene(objs, voxel_size_m=D, time_step_s=0.02, thermal_time_scale=1000.0,
+              ambient={"heat_transfer_coefficient_w_m2k": 0.0})
+    sim = Simulation(s, device=device)
+    e0 = sim.last_stats.total_energy_j
+    drop = sim.particles()["phase"] == 1
+    for _ in range(30):
+        st = sim.step(5)
+        if st.n_water == 0:
+            break
+    assert st.n_water == 0, st
+    p = sim.particles()
+    assert np.all(p["phase"][drop] == 0)  # the drop's particles are ice now ...
+    # ... on top of the block (top voxel centres at z = 0.025 m), where they froze
+    assert np.all(p["position"][drop][:, 2] > 0.025)
+    assert np.all(p["temperature_k"] < 273.15)
+    assert st.n_bodies == 1  # frozen onto the block: one body
+    scale = float(np.sum(np.abs(sim.enthalpy())))
+    assert abs(st.total_energy_j - e0) < 1e-10 * scale

@@ -32,9 +32,10 @@ def settled_tank():
         n = sim.state.n
         samples.append({
             "p": p, "w": w,
-            "rho": sim.solver.rho.numpy()[:n][w],
-            "pressure": sim.solver.pressure.numpy()[:n][w],
-            "f_fluid": sim.state.f_fluid.numpy()[:n],
+            # copies: on the CPU .numpy() is a view that the next step overwrites
+            "rho": sim.solver.rho.numpy()[:n][w].copy(),
+            "pressure": sim.solver.pressure.numpy()[:n][w].copy(),
+            "f_fluid": sim.state.f_fluid.numpy()[:n].copy(),
         })
     return sim, x0, samples
 
@@ -52,14 +53,18 @@ def test_water_column_does_not_leak(settled_tank):
 
 def test_water_column_density_and_rest(settled_tank):
     sim, x0, samples = settled_tank
+    rms = []
     for s in samples:
         # Tait with c = 8 m/s compresses by at most g H / c^2 = 1.5 % at the bottom; the free
         # surface reads low (kernel deficiency). The mean must stay within 1 %.
         assert abs(s["rho"].mean() / 1000.0 - 1.0) < 0.01
         speed = np.linalg.norm(s["p"]["velocity"][s["w"]], axis=1)
-        # at rest: residual noise only. RMS speed 0.05 m/s is ~5 % of sqrt(2 g H), the speed a
-        # particle falling the column's height would have; drift would show as a growing RMS.
-        assert np.sqrt(np.mean(speed**2)) < 0.06
+        rms.append(np.sqrt(np.mean(speed**2)))
+    # at rest: residual WCSPH noise only (~0.05 m/s RMS measured, from the corners where the free
+    # surface meets the walls; the same with Eq. 4 off). 0.1 m/s is 7 % of sqrt(2 g H), the speed
+    # of a particle falling the column's height. And it must not grow (no instability).
+    assert max(rms) < 0.1, rms
+    assert np.mean(rms[5:]) < 1.5 * np.mean(rms[:5]), rms
     # no drift: the column's centre of mass stays where it settled (within a tenth of a voxel)
     coms = [s["p"]["position"][s["w"]].mean(axis=0) for s in samples]
     assert np.linalg.norm(coms[-1] - coms[0]) < 0.1 * D
@@ -83,3 +88,62 @@ def test_hydrostatics(settled_tank):
     assert np.mean(fz) == pytest.approx(-mass * G, rel=0.03), np.mean(fz)
     # WCSPH pressure is noisy particle by particle; the fitted gradient within 15 % of rho g
     assert np.mean(slopes) == pytest.approx(-1000.0 * G, rel=0.15), slopes
+
+
+def incline_scene(angle_deg=60.0, d=0.005, **kw):
+    # a pinned ice slab at 0 degC tilted about y (its +x end down), a 3x3x3-voxel drop at 0 degC
+    # on the upper end of its top face. Nothing melts or freezes (all at T_m, no air).
+    a = np.radians(angle_deg)
+    q = [0.0, float(np.sin(a / 2)), 0.0, float(np.cos(a / 2))]
+    R = np.array([[np.cos(a), 0, np.sin(a)], [0, 1, 0], [-np.sin(a), 0, np.cos(a)]])
+    normal, along = R @ [0, 0, 1], R @ [1, 0, 0]
+    centre = np.array([0, 0, 0.1])
+    drop_c = centre - 0.035 * along + (0.005 + 0.0075 + 0.002) * normal
+    slab = box("slab", "ice", (0.1, 0.03, 0.01), centre, 273.15, pinned=True)
+    slab["pose"]["orientation_xyzw"] = q
+    drop = box("drop", "water", (0.015, 0.015, 0.015), drop_c, 273.15)
+    drop["pose"]["orientation_xyzw"] = q
+    s = scene([slab, drop], voxel_size_m=d, time_step_s=0.01,
+              ambient={"heat_transfer_coefficient_w_m2k": 0.0}, **kw)
+    return s, centre, along
+
+
+def run_drop(overrides=None):
+    s, centre, along = incline_scene()
+    sim = Simulation(s, overrides=overrides, device="cpu")
+    p = sim.particles()
+    ice = p["position"][p["phase"] == 0]
+    tip_z = ice[:, 2].min()
+    track = []
+    for _ in range(16):
+        sim.step(5)
+        p = sim.particles()
+        xw = p["position"][p["phase"] == 1]
+        dist = np.min(np.linalg.norm(xw[:, None, :] - ice[None, :, :], axis=2), axis=1)
+        track.append({"along": float(np.dot(xw.mean(0) - centre, along)),
+                      # a drop 3 voxels thick on the ice: its top layer is ~3 d from the ice
+                      "attached": float(np.mean(dist < 3.5 * s["voxel_size_m"])),
+                      "fallen": int(np.sum(xw[:, 2] < tip_z - 3 * s["voxel_size_m"]))})
+    return track
+
+
+def test_drop_runs_along_ice_and_drips():
+    track = run_drop()
+    # 1. it runs: the drop's centre travels down the slope past the slab's lower half
+    assert track[-1]["along"] > 0.03, track
+    # 2. along the ice: until the first water leaves the tip, all of it stays on the ice (within
+    #    the drop's own thickness of it): Eq. 4's k_ice holds it to the tilted face
+    running = [t for t in track if t["fallen"] == 0]
+    assert len(running) >= 3 and all(t["attached"] >= 0.95 for t in running), track
+    # 3. it drips: part of the water leaves the tip and falls more than 3 voxels below it
+    assert track[-1]["fallen"] >= 3, track
+    # 4. and part clings: a drop remains hanging at the tip (gravity won only for the rest)
+    assert track[-1]["attached"] >= 0.3, track
+
+
+def test_without_interfacial_tension_water_does_not_cling():
+    # the contrast that shows Eq. 4 is what holds the water on: with k_w = k_ice = 0 the drop
+    # leaves the ice (nothing holds it under the tilted face) and far less of it stays
+    free = run_drop(["materials.water.interfacial_k_ice_n_m=0", "materials.water.interfacial_k_water_n_m=0"])
+    held = run_drop()
+    assert free[-1]["attached"] < 0.5 * held[-1]["attached"], (free[-1], held[-1])

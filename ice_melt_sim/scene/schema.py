@@ -15,6 +15,14 @@ from typing import Annotated, Literal, Union
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
+# Eq. 4 reference coefficients at 5 mm voxels, tuned in test_sph.py (drops on ice): on a flat
+# ice face a water particle feels k_ice * 4.33/d ~ 0.8 of its weight (more in the hollows of a
+# voxel staircase), so a drop runs down a 60 degree face, a film and a hanging drop stay at the
+# tip and the rest drips; k_w < k_ice so water wets ice.
+INTERFACIAL_REFERENCE_VOXEL_M = 0.005
+INTERFACIAL_K_ICE_REF = 1.0e-6
+INTERFACIAL_K_WATER_REF = 0.6e-6
+
 Vec3 = tuple[float, float, float]
 Quat = tuple[float, float, float, float]
 
@@ -48,13 +56,14 @@ class WaterMaterial(_Strict):
     specific_heat_j_kgk: float = Field(4186.0, gt=0.0, le=1.0e5, description="specific heat of water [J/(kg K)]")
     conductivity_w_mk: float = Field(0.561, ge=0.0, le=1.0e5, description="thermal conductivity of water [W/(m K)]")
     viscosity_pa_s: float = Field(1.79e-3, ge=0.0, le=1.0e3, description="dynamic viscosity at 0 degC [Pa s]")
-    # Eq. 4 coefficients. The paper gives no SI values; these defaults were tuned (test_sph_drops)
-    # so that at 5 mm voxels meltwater wets ice (k_ice > k_w) and a drop of a few particles hangs
-    # before gravity wins. They scale with the voxel size: see README "Interfacial tension".
-    interfacial_k_water_n_m: float = Field(
-        2.0e-7, ge=0.0, le=1.0, description="Eq. 4 water-water coefficient k_w [N m]")
-    interfacial_k_ice_n_m: float = Field(
-        4.0e-7, ge=0.0, le=1.0, description="Eq. 4 water-ice coefficient k_ice [N m]")
+    # Eq. 4 coefficients. The paper gives no SI values. Left unset, they are the 5 mm reference
+    # values below scaled by (d / 5 mm)^4 (solver/model.py: interfacial_coefficients).
+    interfacial_k_water_n_m: float | None = Field(
+        None, ge=0.0, le=1.0, description="Eq. 4 water-water coefficient k_w [N m]; unset: "
+        f"{INTERFACIAL_K_WATER_REF:g} at 5 mm voxels, scaled by (d/5mm)^4")
+    interfacial_k_ice_n_m: float | None = Field(
+        None, ge=0.0, le=1.0, description="Eq. 4 water-ice coefficient k_ice [N m]; unset: "
+        f"{INTERFACIAL_K_ICE_REF:g} at 5 mm voxels, scaled by (d/5mm)^4")
 
 
 class Materials(_Strict):

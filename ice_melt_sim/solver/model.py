@@ -14,7 +14,8 @@ from pathlib import Path
 import numpy as np
 import warp as wp
 
-from ..scene.schema import Scene
+from ..scene.schema import (INTERFACIAL_K_ICE_REF, INTERFACIAL_K_WATER_REF, INTERFACIAL_REFERENCE_VOXEL_M,
+                             Scene)
 from . import params as P
 from .voxelize import voxelize_scene
 
@@ -194,7 +195,7 @@ def build_model(scene: Scene, base_dir: Path, device=None) -> tuple[Model, State
     p.mu = mat.water.viscosity_pa_s
     p.w_norm = 1.0 / P.poly6_lattice_sum(d, hsup)
     p.grad_norm = 1.0 / P.spiky_gradient_lattice_moment(d, hsup)
-    p.k_w, p.k_ice_w = mat.water.interfacial_k_water_n_m, mat.water.interfacial_k_ice_n_m
+    p.k_w, p.k_ice_w = interfacial_coefficients(scene)
     p.r_min = 0.5 * d
     p.gravity = wp.vec3(*scene.gravity_m_s2)
     p.domain_lo, p.domain_hi = wp.vec3(*lo), wp.vec3(*hi)
@@ -222,6 +223,17 @@ def build_model(scene: Scene, base_dir: Path, device=None) -> tuple[Model, State
     control = Control(ambient_temperature_k=scene.ambient.temperature_k,
                       heat_transfer_coefficient_w_m2k=scene.ambient.heat_transfer_coefficient_w_m2k)
     return model, state, control
+
+
+def interfacial_coefficients(scene: Scene) -> tuple[float, float]:
+    """(k_w, k_ice) of Eq. 4 [N m]: the scene's values, or the 5 mm reference values scaled by
+    (d / 5 mm)^4. Eq. 4 sums ~1/d per neighbour while a particle's weight goes as d^3, so this
+    keeps drops the same size in voxels, and their behaviour the same, at any resolution."""
+    w = scene.materials.water
+    s = (scene.voxel_size_m / INTERFACIAL_REFERENCE_VOXEL_M) ** 4
+    kw = w.interfacial_k_water_n_m if w.interfacial_k_water_n_m is not None else INTERFACIAL_K_WATER_REF * s
+    ki = w.interfacial_k_ice_n_m if w.interfacial_k_ice_n_m is not None else INTERFACIAL_K_ICE_REF * s
+    return kw, ki
 
 
 def substep_limits(scene: Scene, p: P.Params, mode, rk, rc, mass, phase) -> dict[str, float]:
@@ -258,9 +270,10 @@ def substep_limits(scene: Scene, p: P.Params, mode, rk, rc, mass, phase) -> dict
             out["gravity"] = 0.25 * math.sqrt(p.h / g)
         if p.mu > 0:
             out["viscosity"] = 0.125 * p.h * p.h * p.rho0 / p.mu
-        # Eq. 4 at the distance floor, per unit mass: an upper bound on the tension acceleration
+        # Eq. 4 on a particle at a flat surface (one-sided lattice sum sum z_j/r_j^2 = 4.33/d)
+        # plus one neighbour at the distance floor: the largest tension acceleration in practice
         kmax = max(p.k_w, p.k_ice_w)
         if kmax > 0:
-            a_t = 12 * kmax / (p.r_min * ice_m)
+            a_t = kmax * (4.34 / d + 1.0 / p.r_min) / ice_m
             out["interfacial_tension"] = 0.25 * math.sqrt(p.h / a_t)
     return out

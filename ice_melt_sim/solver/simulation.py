@@ -131,16 +131,17 @@ class Simulation:
 
     # ------------------------------------------------------------------------------------------
     def particles(self, include_rigid: bool = True) -> dict[str, np.ndarray]:
-        """The live particles as numpy arrays (one copy each from the device)."""
+        """The live particles as numpy arrays, copies that later steps do not change (on the CPU
+        device ``wp.array.numpy()`` is a view of the simulation's own memory)."""
         st, m = self.state, self.model
         n = st.n
         out = {
-            "position": st.x.numpy()[:n],
-            "velocity": st.v.numpy()[:n],
-            "temperature_k": st.temperature.numpy()[:n],
-            "phase": st.phase.numpy()[:n],
-            "body_id": st.body_id.numpy()[:n],
-            "mass_kg": m.mass.numpy()[:n],
+            "position": _host(st.x, n),
+            "velocity": _host(st.v, n),
+            "temperature_k": _host(st.temperature, n),
+            "phase": _host(st.phase, n),
+            "body_id": _host(st.body_id, n),
+            "mass_kg": _host(m.mass, n),
         }
         if not include_rigid:
             keep = out["phase"] != 2
@@ -148,7 +149,7 @@ class Simulation:
         return out
 
     def enthalpy(self) -> np.ndarray:
-        return self.state.h.numpy()[: self.state.n]
+        return _host(self.state.h, self.state.n)
 
     @property
     def time_s(self) -> float:
@@ -165,3 +166,8 @@ class Simulation:
             if not (math.isfinite(h) and 0.0 <= h <= 1.0e5):
                 raise ValueError(f"heat_transfer_coefficient_w_m2k must be in [0, 1e5], got {h}")
             self.control.heat_transfer_coefficient_w_m2k = float(h)
+
+
+def _host(a: wp.array, n: int) -> np.ndarray:
+    """First n entries of a device array as an independent numpy array (one device-to-host copy)."""
+    return a[:n].numpy().copy() if a.device.is_cpu else a[:n].numpy()

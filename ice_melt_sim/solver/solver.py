@@ -83,4 +83,6 @@ class Solver:
 
         wp.launch(sph.integrate_water, dim=n, device=dev, inputs=[p, dt, s.phase, self.acc, s.x, s.v],
                   outputs=[s.x, s.v])
+        wp.launch(sph.keep_out_of_boundaries, dim=n, device=dev, inputs=[self.grid.id, p, s.phase, s.x, s.v],
+                  outputs=[s.x, s.v])
         self._tick("integrate", t0)

@@ -96,21 +96,6 @@ def pair_acceleration(xi: wp.vec3, vi: wp.vec3, rho_i: float, pr_i: float,
     return a
 
 
-@wp.func
-def boundary_repulsion(xib: wp.vec3, p: Params) -> wp.vec3:
-    """Short-range push [m/s^2] of a boundary particle on a water particle closer than one voxel.
-
-    The mirrored pressure vanishes where the water's pressure is clamped to 0 (a thin film, the top
-    of a column), and nothing else would stop a particle slipping between the particles of a
-    one-voxel wall; this penalty, c^2/d (1 - r/d)^2, is zero at the rest distance d and reaches
-    the stiffness of the state equation at contact."""
-    r = wp.length(xib)
-    if r >= p.d or r < 1.0e-9:
-        return wp.vec3(0.0)
-    q = 1.0 - r / p.d
-    return (p.sound_speed * p.sound_speed / p.d * q * q / r) * xib
-
-
 @wp.kernel
 def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[wp.vec3],
                  phase: wp.array[wp.int32], mass: wp.array[float],
@@ -135,15 +120,13 @@ def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[w
                     a += pair_acceleration(xi, vi, rho_i, pr_i, x[j], v[j], mass[j], rho[j], pressure[j], p)
                 elif is_boundary(ph_j):
                     a += pair_acceleration(xi, vi, rho_i, pr_i, x[j], v[j], mb, p.rho0, pr_i, p)
-                    a += boundary_repulsion(xi - x[j], p)
     elif is_boundary(ph_i):
         for j in wp.hash_grid_query(grid, xi, p.h):
             if phase[j] == WATER:
                 rho_j = rho[j]
                 pr_j = pressure[j]
                 # minus the force this boundary particle exerts on water particle j
-                f -= mass[j] * (pair_acceleration(x[j], v[j], rho_j, pr_j, xi, vi, mb, p.rho0, pr_j, p) +
-                                boundary_repulsion(x[j] - xi, p))
+                f -= mass[j] * pair_acceleration(x[j], v[j], rho_j, pr_j, xi, vi, mb, p.rho0, pr_j, p)
     acc[i] = a
     f_fluid[i] = f
 
@@ -168,3 +151,37 @@ def integrate_water(p: Params, dt: float, phase: wp.array[wp.int32], acc: wp.arr
                 v[k] = wp.min(v[k], 0.0)
     x_out[i] = x
     v_out[i] = v
+
+
+@wp.kernel
+def keep_out_of_boundaries(grid: wp.uint64, p: Params, phase: wp.array[wp.int32], x: wp.array[wp.vec3],
+                           v: wp.array[wp.vec3], x_out: wp.array[wp.vec3], v_out: wp.array[wp.vec3]):
+    """No-penetration: a water particle closer than r_c = 0.75 d to a boundary particle is moved
+    back to r_c and loses its velocity towards it (relative to the boundary particle's).
+
+    The mirrored pressure vanishes where the water's pressure is clamped to 0 (a thin film, the top
+    of a column), and nothing else would stop a particle slipping through the square gap between
+    four particles of a one-voxel wall (0.71 d from each). A projection, unlike a penalty force,
+    adds no energy: water next to a neighbour that has just frozen is nudged aside, not shot off.
+    The grid holds the positions from the start of the substep; boundary particles have not moved
+    since (water has, by < 0.4 h, which the query radius h covers)."""
+    tid = wp.tid()
+    i = wp.hash_grid_point_id(grid, tid)
+    xi = x[i]
+    vi = v[i]
+    if phase[i] == WATER:
+        rc = 0.75 * p.d
+        dx = wp.vec3(0.0)
+        for j in wp.hash_grid_query(grid, xi, p.h):
+            if is_boundary(phase[j]):
+                xjb = xi - x[j]
+                r = wp.length(xjb)
+                if r < rc and r > 1.0e-9:
+                    n = xjb / r
+                    dx += (rc - r) * n
+                    vn = wp.dot(vi - v[j], n)
+                    if vn < 0.0:
+                        vi = vi - vn * n
+        xi = xi + dx
+    x_out[i] = xi
+    v_out[i] = vi
