@@ -1,0 +1,155 @@
+"""Scene files: validation errors name the file and the field; --set overrides; built-ins load."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from ice_melt_sim.scene import SceneError, builtin_scenes, load_scene
+from ice_melt_sim.scene.loader import apply_overrides
+from ice_melt_sim.solver import Simulation
+from scenes import box, scene
+
+GOOD = scene([box("cube", "ice", (0.02, 0.02, 0.02), (0, 0, 0), 260.0)], voxel_size_m=0.01)
+
+
+def write(tmp_path, data, name="s.yaml"):
+    p = tmp_path / name
+    p.write_text(yaml.safe_dump(data) if not isinstance(data, str) else data)
+    return p
+
+
+@pytest.mark.parametrize("mutate,field,words", [
+    (lambda d: d.update(voxel_sise_m=0.01), "voxel_sise_m", "unknown field"),
+    (lambda d: d.pop("objects"), "objects", "missing"),
+    (lambda d: d.update(voxel_size_m="fine"), "voxel_size_m", "number"),
+    (lambda d: d.update(voxel_size_m=-1.0), "voxel_size_m", "greater than"),
+    (lambda d: d["objects"][0].update(temperature_k=300.0), "objects.0.temperature_k", "melting point"),
+    (lambda d: d["objects"][0]["shape"].update(type="torus"), "objects.0.shape", "torus"),
+    (lambda d: d["objects"][0]["pose"].update(orientation_xyzw=[0, 0, 0, 2]), "orientation_xyzw", "unit length"),
+    (lambda d: d.update(gravity_m_s2=[0, 0, float("nan")]), "gravity_m_s2", "finite"),
+    (lambda d: d["solver"].update(heat_operator="magic") if "solver" in d else d.update(solver={"heat_operator": "magic"}),
+     "solver.heat_operator", "brookshaw"),
+])
+def test_bad_scene_fails_at_load_naming_file_and_field(tmp_path, mutate, field, words):
+    data = yaml.safe_load(yaml.safe_dump(GOOD))
+    mutate(data)
+    p = write(tmp_path, data)
+    with pytest.raises(SceneError) as e:
+        load_scene(p)
+    msg = str(e.value)
+    assert str(p) in msg and field in msg and words in msg, msg
+
+
+def test_malformed_yaml_and_missing_file(tmp_path):
+    with pytest.raises(SceneError, match="not valid YAML"):
+        load_scene(write(tmp_path, "objects: [unclosed"))
+    with pytest.raises(SceneError, match="no such scene"):
+        load_scene(tmp_path / "nope.yaml")
+    with pytest.raises(SceneError, match="mapping"):
+        load_scene(write(tmp_path, "- a\n- b\n"))
+
+
+def test_overrides_by_dotted_path():
+    d = apply_overrides(GOOD, ["objects.0.temperature_k=250", "solver.sound_speed_m_s=12",
+                               "gravity_m_s2=[0, 0, 0]", "fluid_enabled=false"])
+    s, _ = load_scene(d)
+    assert s.objects[0].temperature_k == 250 and s.solver.sound_speed_m_s == 12
+    assert s.gravity_m_s2 == (0, 0, 0) and s.fluid_enabled is False
+    with pytest.raises(SceneError, match="index 3 out of range"):
+        apply_overrides(GOOD, ["objects.3.temperature_k=250"])
+    with pytest.raises(SceneError, match="key=value"):
+        apply_overrides(GOOD, ["voxel_size_m"])
+
+
+def test_every_builtin_scene_validates_and_builds_tiny():
+    scenes = builtin_scenes()
+    assert "ice_cube_in_tray" in scenes
+    for name in scenes:
+        sim = Simulation(name, overrides=["voxel_size_m=0.01"], device="cpu")
+        assert sim.state.n > 0
+
+
+def test_voxel_counts_of_primitives():
+    d = 0.01
+    sim = Simulation(scene([
+        box("b", "ice", (0.05, 0.05, 0.05), (0, 0, 0), 260.0),
+        {"name": "s", "material": "ice", "temperature_k": 260.0, "shape": {"type": "sphere", "radius_m": 0.05},
+         "pose": {"position_m": [0.5, 0, 0]}},
+        {"name": "c", "material": "ice", "temperature_k": 260.0,
+         "shape": {"type": "cylinder", "radius_m": 0.05, "height_m": 0.1}, "pose": {"position_m": [1.0, 0, 0]}},
+    ], voxel_size_m=d, fluid_enabled=False), device="cpu")
+    counts = dict(zip(sim.model.object_names, sim.model.object_counts))
+    assert counts["b"] == 125  # a 5 cm cube is 5 voxels a side wherever the lattice falls
+    # centre sampling: the count differs from V / d^3 only in the voxels the surface cuts (S / d^2
+    # of them); lattice-point counts of spheres deviate by a small fraction of that. 15 % of S/d^2.
+    r = 0.05
+    assert abs(counts["s"] - 4 / 3 * np.pi * r**3 / d**3) < 0.15 * 4 * np.pi * r**2 / d**2
+    assert abs(counts["c"] - np.pi * r**2 * 0.1 / d**3) < 0.15 * (2 * np.pi * r * 0.1 + 2 * np.pi * r**2) / d**2
+
+
+def test_mesh_objects_closed_open_and_empty(tmp_path):
+    import trimesh
+
+    sphere = trimesh.creation.icosphere(subdivisions=3, radius=0.04)
+    sphere.export(tmp_path / "ball.stl")
+    sphere.export(tmp_path / "ball.obj")
+    opened = sphere.copy()
+    opened.update_faces(np.arange(len(opened.faces)) > 10)  # punch a hole
+    opened.export(tmp_path / "open.ply")
+    base = {"name": "m", "material": "ice", "temperature_k": 260.0, "pose": {"position_m": [0, 0, 0]}}
+    for fname in ("ball.stl", "ball.obj"):
+        obj = dict(base, shape={"type": "mesh", "path": fname})
+        sc = scene([obj], voxel_size_m=0.01, fluid_enabled=False)
+        p = write(tmp_path, sc, "mesh_scene.yaml")
+        sim = Simulation(p, device="cpu")
+        n = sim.model.object_counts[0]
+        assert n == pytest.approx(4 / 3 * np.pi * 0.04**3 / 0.01**3, rel=0.1), (fname, n)
+    for fname, words in (("open.ply", "not closed"), ("missing.obj", "does not exist")):
+        sc = scene([dict(base, shape={"type": "mesh", "path": fname})], voxel_size_m=0.01)
+        with pytest.raises(ValueError, match=words):
+            Simulation(write(tmp_path, sc, "bad.yaml"), device="cpu")
+    tiny = scene([dict(base, shape={"type": "sphere", "radius_m": 0.001}, pose={"position_m": [0.0033, 0.0033, 0.0033]})],
+                 voxel_size_m=0.01)
+    with pytest.raises(ValueError, match="no voxel"):
+        Simulation(tiny, device="cpu")
+
+
+def test_emitter_pours_at_its_rate():
+    # 0.02 kg/s for 0.5 s from a nozzle: the emitted mass matches rate x time to within one layer
+    rate = 0.02
+    s = scene([box("floor", "rigid", (0.2, 0.2, 0.02), (0, 0, 0), 293.15)], voxel_size_m=0.005,
+              time_step_s=0.01, emitters=[{"name": "n", "position_m": [0, 0, 0.1], "speed_m_s": 1.0,
+                                            "flow_rate_kg_s": rate, "temperature_k": 293.15, "stop_s": 0.5}],
+              duration_s=1.0)
+    sim = Simulation(s, device="cpu")
+    layer = sim.emitters.emitters[0]["count"] * sim.emitters.m
+    sim.step(60)
+    st = sim.last_stats
+    assert abs(st.water_mass_kg - rate * 0.5) <= layer
+    v = sim.particles()["velocity"][sim.particles()["phase"] == 1]
+    assert np.all(np.isfinite(v))
+
+
+def test_cli_run_writes_stats_and_state(tmp_path):
+    out = tmp_path / "out"
+    r = subprocess.run([sys.executable, "-m", "ice_melt_sim.cli", "run", "ice_cube_in_tray", "--duration", "0.05",
+                        "--device", "cpu", "--set", "voxel_size_m=0.01", "--out", str(out), "--no-progress"],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    header = (out / "stats.csv").read_text().splitlines()[0].split(",")
+    for col in ("time_s", "step", "n_ice", "n_water", "ice_mass_kg", "water_mass_kg", "total_energy_j",
+                "energy_in_air_j", "energy_in_sources_j", "n_bodies", "wall_ms_per_step"):
+        assert col in header
+    z = np.load(out / "final_state.npz")
+    n = len(z["position"])
+    assert z["position"].shape == (n, 3) and z["velocity"].shape == (n, 3)
+    for k in ("temperature_k", "phase", "body_id", "mass_kg"):
+        assert z[k].shape == (n,)
+    assert set(np.unique(z["phase"])) <= {0, 1, 2}
+    bad = subprocess.run([sys.executable, "-m", "ice_melt_sim.cli", "run", "ice_cube_in_tray", "--set",
+                          "voxel_size_m=-1", "--out", str(out)], capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2 and "voxel_size_m" in bad.stderr
