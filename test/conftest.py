@@ -6,6 +6,10 @@ import pytest
 
 os.environ.setdefault("RERUN", "off")
 
+# The suite runs on Warp's CPU backend (CI has no GPU); ICE_MELT_TEST_DEVICE=cuda:0 runs the same
+# tests on a GPU (done through the device tool, see bench/RESULTS.md).
+DEVICE = os.environ.get("ICE_MELT_TEST_DEVICE", "cpu")
+
 
 def pytest_configure(config):
     import warp as wp
@@ -16,4 +20,4 @@ def pytest_configure(config):
 
 @pytest.fixture(scope="session")
 def device():
-    return "cpu"
+    return DEVICE

@@ -4,8 +4,6 @@ import math
 
 import numpy as np
 import pytest
-from scipy.optimize import brentq
-from scipy.special import erf
 
 from ice_melt_sim.solver import Simulation
 from scenes import box, scene
@@ -14,8 +12,14 @@ D = 0.01
 
 
 def stefan_lambda(st: float) -> float:
-    """Root of lambda exp(lambda^2) erf(lambda) = St / sqrt(pi) (one-phase Stefan problem)."""
-    return brentq(lambda l: l * math.exp(l * l) * math.erf(l) - st / math.sqrt(math.pi), 1e-6, 5.0)
+    """Root of lambda exp(lambda^2) erf(lambda) = St / sqrt(pi) (one-phase Stefan problem), by
+    bisection (the left side is increasing in lambda)."""
+    f = lambda l: l * math.exp(l * l) * math.erf(l) - st / math.sqrt(math.pi)  # noqa: E731
+    lo, hi = 1e-9, 5.0
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if f(mid) < 0 else (lo, mid)
+    return 0.5 * (lo + hi)
 
 
 def test_stefan_slab_melted_by_hot_plate(device):

@@ -11,6 +11,7 @@ import yaml
 from ice_melt_sim.scene import SceneError, builtin_scenes, load_scene
 from ice_melt_sim.scene.loader import apply_overrides
 from ice_melt_sim.solver import Simulation
+from conftest import DEVICE
 from scenes import box, scene
 
 GOOD = scene([box("cube", "ice", (0.02, 0.02, 0.02), (0, 0, 0), 260.0)], voxel_size_m=0.01)
@@ -69,7 +70,7 @@ def test_every_builtin_scene_validates_and_builds_tiny():
     scenes = builtin_scenes()
     assert "ice_cube_in_tray" in scenes
     for name in scenes:
-        sim = Simulation(name, overrides=["voxel_size_m=0.01"], device="cpu")
+        sim = Simulation(name, overrides=["voxel_size_m=0.01"], device=DEVICE)
         assert sim.state.n > 0
 
 
@@ -81,7 +82,7 @@ def test_voxel_counts_of_primitives():
          "pose": {"position_m": [0.5, 0, 0]}},
         {"name": "c", "material": "ice", "temperature_k": 260.0,
          "shape": {"type": "cylinder", "radius_m": 0.05, "height_m": 0.1}, "pose": {"position_m": [1.0, 0, 0]}},
-    ], voxel_size_m=d, fluid_enabled=False), device="cpu")
+    ], voxel_size_m=d, fluid_enabled=False), device=DEVICE)
     counts = dict(zip(sim.model.object_names, sim.model.object_counts))
     assert counts["b"] == 125  # a 5 cm cube is 5 voxels a side wherever the lattice falls
     # centre sampling: the count differs from V / d^3 only in the voxels the surface cuts (S / d^2
@@ -105,17 +106,17 @@ def test_mesh_objects_closed_open_and_empty(tmp_path):
         obj = dict(base, shape={"type": "mesh", "path": fname})
         sc = scene([obj], voxel_size_m=0.01, fluid_enabled=False)
         p = write(tmp_path, sc, "mesh_scene.yaml")
-        sim = Simulation(p, device="cpu")
+        sim = Simulation(p, device=DEVICE)
         n = sim.model.object_counts[0]
         assert n == pytest.approx(4 / 3 * np.pi * 0.04**3 / 0.01**3, rel=0.1), (fname, n)
     for fname, words in (("open.ply", "not closed"), ("missing.obj", "does not exist")):
         sc = scene([dict(base, shape={"type": "mesh", "path": fname})], voxel_size_m=0.01)
         with pytest.raises(ValueError, match=words):
-            Simulation(write(tmp_path, sc, "bad.yaml"), device="cpu")
+            Simulation(write(tmp_path, sc, "bad.yaml"), device=DEVICE)
     tiny = scene([dict(base, shape={"type": "sphere", "radius_m": 0.001}, pose={"position_m": [0.0033, 0.0033, 0.0033]})],
                  voxel_size_m=0.01)
     with pytest.raises(ValueError, match="no voxel"):
-        Simulation(tiny, device="cpu")
+        Simulation(tiny, device=DEVICE)
 
 
 def test_emitter_pours_at_its_rate():
@@ -125,7 +126,7 @@ def test_emitter_pours_at_its_rate():
               time_step_s=0.01, emitters=[{"name": "n", "position_m": [0, 0, 0.1], "speed_m_s": 1.0,
                                             "flow_rate_kg_s": rate, "temperature_k": 293.15, "stop_s": 0.5}],
               duration_s=1.0)
-    sim = Simulation(s, device="cpu")
+    sim = Simulation(s, device=DEVICE)
     layer = sim.emitters.emitters[0]["count"] * sim.emitters.m
     sim.step(60)
     st = sim.last_stats

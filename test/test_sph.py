@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from ice_melt_sim.solver import Simulation
+from conftest import DEVICE
 from scenes import box, scene
 
 D = 0.01
@@ -21,7 +22,7 @@ def tank_scene(**kw):
 
 @pytest.fixture(scope="module")
 def settled_tank():
-    sim = Simulation(tank_scene(), device="cpu")
+    sim = Simulation(tank_scene(), device=DEVICE)
     x0 = sim.particles()["position"]
     samples = []
     sim.step(25)  # 0.5 s: the start-up pressure wave (period 2H/c ~ 25 ms) has died down
@@ -110,7 +111,7 @@ def incline_scene(angle_deg=60.0, d=0.005, **kw):
 
 def run_drop(overrides=None):
     s, centre, along = incline_scene()
-    sim = Simulation(s, overrides=overrides, device="cpu")
+    sim = Simulation(s, overrides=overrides, device=DEVICE)
     p = sim.particles()
     ice = p["position"][p["phase"] == 0]
     tip_z = ice[:, 2].min()

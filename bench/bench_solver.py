@@ -1,0 +1,156 @@
+"""Solver benchmark: ms per substep split by phase, for a small and a large scene, next to Warp's own
+example_sph at the same particle count.
+
+    .venv/bin/python bench/bench_solver.py --device cuda:0 --sizes 10000,240000
+    .venv/bin/python bench/bench_solver.py --device cpu --sizes 10000 --substeps 20
+
+The scene: an ice cube melting in a tank of warm water (every process active: conduction, air,
+melting, SPH, Eq. 4). Timings synchronise the device after each phase (Solver(profile=True)), after
+a warm-up, and report the median over steps. example_sph runs with its smoothing length chosen so
+that it has the same particle count; its substep is density + forces + integration, comparable to
+our "neighbours + sph + integrate" columns (it has no heat, phase change or Eq. 4).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+import time
+
+import numpy as np
+import warp as wp
+
+
+def bench_scene(n_target: int) -> dict:
+    # tank 0.2 x 0.2 (inner), water 0.1 deep, a 0.08 ice cube in the middle: volume ~4e-3 m^3
+    vol = 0.2 * 0.2 * 0.1 + 0.08**3 * 0.4
+    d = (vol / n_target) ** (1 / 3)
+    wall = d
+    return {
+        "name": "bench", "voxel_size_m": d, "time_step_s": 1.0 / 60.0, "thermal_time_scale": 100.0,
+        "ambient": {"temperature_k": 293.15, "heat_transfer_coefficient_w_m2k": 10.0},
+        "objects": [
+            {"name": "tank", "material": "rigid", "temperature_k": 293.15,
+             "shape": {"type": "open_box", "size_m": [0.2 + 2 * wall, 0.2 + 2 * wall, 0.16], "wall_thickness_m": wall},
+             "pose": {"position_m": [0, 0, 0.08 - wall]}},
+            {"name": "ice", "material": "ice", "temperature_k": 268.15,
+             "shape": {"type": "box", "size_m": [0.08, 0.08, 0.08]}, "pose": {"position_m": [0, 0, 0.06]}},
+            {"name": "water", "material": "water", "temperature_k": 303.15,
+             "shape": {"type": "box", "size_m": [0.2, 0.2, 0.1]}, "pose": {"position_m": [0, 0, 0.05]}},
+        ],
+    }
+
+
+def time_solver(device: str, n_target: int, substeps: int) -> dict:
+    from ice_melt_sim.solver import Simulation
+    from ice_melt_sim.solver.solver import PHASES
+
+    sim = Simulation(bench_scene(n_target), device=device, profile=True)
+    solver = sim.solver
+    st = sim.state
+    for _ in range(3):  # warm-up (kernel load, first grid build)
+        solver.step(st, st, sim.control, sim.dt_sub)
+    wp.synchronize_device(device)
+    per_phase = {k: [] for k in PHASES}
+    totals = []
+    for _ in range(substeps):
+        solver.timings_ms.clear()
+        wp.synchronize_device(device)
+        t0 = time.perf_counter()
+        solver.step(st, st, sim.control, sim.dt_sub)
+        wp.synchronize_device(device)
+        totals.append((time.perf_counter() - t0) * 1e3)
+        for k in PHASES:
+            per_phase[k].append(solver.timings_ms.get(k, 0.0))
+    # unprofiled throughput (no synchronisation between phases): what a real step costs
+    plain = Simulation(bench_scene(n_target), device=device, profile=False)
+    plain.step(2)
+    wp.synchronize_device(device)
+    t0 = time.perf_counter()
+    for _ in range(substeps):
+        plain.solver.step(plain.state, plain.state, plain.control, plain.dt_sub)
+    wp.synchronize_device(device)
+    unprofiled = (time.perf_counter() - t0) * 1e3 / substeps
+    return {
+        "particles": st.n, "water": int(np.sum(sim.particles()["phase"] == 1)),
+        "voxel_size_m": sim.scene.voxel_size_m, "substeps_per_step": sim.substeps,
+        "phases_ms": {k: statistics.median(v) for k, v in per_phase.items()},
+        "substep_ms_profiled": statistics.median(totals), "substep_ms": unprofiled,
+        "step_ms": unprofiled * sim.substeps,
+    }
+
+
+def time_warp_example_sph(device: str, n_target: int, substeps: int) -> dict:
+    import contextlib
+    import io
+
+    from warp.examples.core import example_sph
+
+    # example_sph: n = 32000 / smoothing_length^3 (its box of 80 x 20 x 20 units)
+    sl = (32000.0 / n_target) ** (1 / 3)
+
+    class Sized(example_sph.Example):
+        @property
+        def smoothing_length(self):
+            return sl
+
+        @smoothing_length.setter
+        def smoothing_length(self, value):  # the example sets 0.8; keep ours
+            pass
+
+    with wp.ScopedDevice(device), contextlib.redirect_stdout(io.StringIO()):
+        ex = Sized(stage_path=None)
+        ratio = ex.sim_step_to_frame_ratio
+        ex.step()  # warm-up: compiles/loads, builds the grid
+        wp.synchronize_device(device)
+        frames = max(1, substeps // ratio)
+        t0 = time.perf_counter()
+        for _ in range(frames):
+            ex.step()
+        wp.synchronize_device(device)
+        dt = (time.perf_counter() - t0) * 1e3 / (frames * ratio)
+    return {"particles": ex.n, "substep_ms": dt}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--device", default="cpu")
+    ap.add_argument("--sizes", default="10000", help="comma-separated target particle counts")
+    ap.add_argument("--substeps", type=int, default=50)
+    ap.add_argument("--no-example-sph", action="store_true")
+    ap.add_argument("--json", default=None, help="also write the results here")
+    args = ap.parse_args(argv)
+    wp.config.log_level = 40
+    wp.init()
+    dev = wp.get_device(args.device)
+    rows = []
+    for n in (int(s) for s in args.sizes.split(",")):
+        r = {"device": str(dev), "device_name": dev.name, "target": n, "ours": time_solver(args.device, n, args.substeps)}
+        if not args.no_example_sph:  # at our scene's particle count (water, ice and tank)
+            r["example_sph"] = time_warp_example_sph(args.device, r["ours"]["particles"], args.substeps)
+        rows.append(r)
+        print(json.dumps(r), file=sys.stderr, flush=True)
+    from ice_melt_sim.solver.solver import PHASES
+
+    head = ["device", "particles", "substeps/step"] + list(PHASES) + ["substep", "step", "example_sph (N)", "example_sph substep"]
+    print("| " + " | ".join(head) + " |")
+    print("|" + "---|" * len(head))
+    for r in rows:
+        o = r["ours"]
+        e = r.get("example_sph", {})
+        cells = [r["device_name"], str(o["particles"]), str(o["substeps_per_step"])]
+        cells += [f"{o['phases_ms'][k]:.3f}" for k in PHASES]
+        cells += [f"{o['substep_ms']:.3f}", f"{o['step_ms']:.1f}",
+                  str(e.get("particles", "-")), f"{e['substep_ms']:.3f}" if e else "-"]
+        print("| " + " | ".join(cells) + " |")
+    print("(ms; phases are medians with a device sync after each phase; 'substep' and 'step' unprofiled)")
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(rows, f, indent=1)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
