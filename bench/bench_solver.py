@@ -114,6 +114,37 @@ def time_warp_example_sph(device: str, n_target: int, substeps: int) -> dict:
     return {"particles": ex.n, "substep_ms": dt}
 
 
+def time_radiation(device: str, n_particles: int, photons: list[int], steps: int) -> list[dict]:
+    """Radiation alone (occupancy grid + tracing + deposit) on an ice ball the size of the paper's
+    bunny (Fig. 8, 141k particles), lit by a disc heater at 0.15 m."""
+    from ice_melt_sim.solver import Simulation
+
+    d = 0.0025
+    r = (3 * n_particles / (4 * np.pi)) ** (1 / 3) * d
+    out = []
+    for n in photons:
+        sc = {"name": "bench_rad", "voxel_size_m": d, "time_step_s": 1.0 / 60.0, "fluid_enabled": False,
+              "gravity_m_s2": [0, 0, 0], "domain": {"margin_m": 0.05},
+              "objects": [{"name": "ball", "material": "ice", "temperature_k": 260.0,
+                           "shape": {"type": "sphere", "radius_m": r}}],
+              "heat_sources": [{"name": "heater", "pose": {"position_m": [0.0, 0.0, r + 0.04],
+                                                            "orientation_xyzw": [1.0, 0.0, 0.0, 0.0]},
+                                "radius_m": 0.05, "temperature_k": 900.0, "photons_per_step": n}]}
+        sim = Simulation(sc, device=device)
+        rad = sim.radiation
+        rad.step(sim.state, sim.control.heat_sources, 0)  # warm-up
+        wp.synchronize_device(device)
+        times = []
+        for k in range(steps):
+            t0 = time.perf_counter()
+            rad.step(sim.state, sim.control.heat_sources, k + 1)
+            wp.synchronize_device(device)
+            times.append((time.perf_counter() - t0) * 1e3)
+        out.append({"particles": sim.state.n, "photons": n, "grid_cells": rad.ncell,
+                    "ms_per_step": statistics.median(times)})
+    return out
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--device", default="cpu")
@@ -121,12 +152,14 @@ def main(argv=None) -> int:
     ap.add_argument("--substeps", type=int, default=50)
     ap.add_argument("--no-example-sph", action="store_true")
     ap.add_argument("--json", default=None, help="also write the results here")
+    ap.add_argument("--radiation", default="", help="photon counts to time radiation with, e.g. 100000,1000000")
+    ap.add_argument("--radiation-particles", type=int, default=140_000)
     args = ap.parse_args(argv)
     wp.config.log_level = 40
     wp.init()
     dev = wp.get_device(args.device)
     rows = []
-    for n in (int(s) for s in args.sizes.split(",")):
+    for n in (int(s) for s in args.sizes.split(",") if s):
         r = {"device": str(dev), "device_name": dev.name, "target": n, "ours": time_solver(args.device, n, args.substeps)}
         if not args.no_example_sph:  # at our scene's particle count (water, ice and tank)
             r["example_sph"] = time_warp_example_sph(args.device, r["ours"]["particles"], args.substeps)
@@ -146,9 +179,18 @@ def main(argv=None) -> int:
                   str(e.get("particles", "-")), f"{e['substep_ms']:.3f}" if e else "-"]
         print("| " + " | ".join(cells) + " |")
     print("(ms; phases are medians with a device sync after each phase; 'substep' and 'step' unprofiled)")
+    rad_rows = []
+    if args.radiation:
+        rad_rows = time_radiation(args.device, args.radiation_particles,
+                                  [int(x) for x in args.radiation.split(",")], max(3, args.substeps // 5))
+        print()
+        print("| device | particles | grid voxels | photons/step | radiation ms/step |")
+        print("|---|---|---|---|---|")
+        for r in rad_rows:
+            print(f"| {dev.name} | {r['particles']} | {r['grid_cells']} | {r['photons']} | {r['ms_per_step']:.2f} |")
     if args.json:
         with open(args.json, "w") as f:
-            json.dump(rows, f, indent=1)
+            json.dump({"solver": rows, "radiation": rad_rows}, f, indent=1)
     return 0
 
 

@@ -222,6 +222,43 @@ class Emitter(_Strict):
         return self
 
 
+class HeatSource(_Strict):
+    """An external heat source (an electric heater, a lamp): a disc or rectangle at `pose`, emitting
+    from its local +z face thermal photons that carry eps sigma T^4 H dt / N each (paper Sec. 4)."""
+    name: str = Field(min_length=1, max_length=64, pattern=r"^[A-Za-z_][A-Za-z0-9_]*$")
+    pose: Pose = Pose()
+    shape: Literal["disc", "rectangle"] = "disc"
+    radius_m: float = Field(0.05, gt=0.0, le=100.0, description="disc radius [m]")
+    size_m: tuple[float, float] = Field((0.1, 0.1), description="rectangle extents along local x, y [m]")
+    temperature_k: float = Field(800.0, gt=0.0, le=1.0e4, description="emitter temperature T_s [K]")
+    emissivity: float = Field(0.9, gt=0.0, le=1.0, description="epsilon")
+    photons_per_step: int = Field(100_000, ge=1, le=100_000_000, description="N photons per time step")
+    enabled: bool = True
+
+    @field_validator("size_m")
+    @classmethod
+    def _size(cls, v):
+        _finite(v)
+        if min(v) <= 0 or max(v) > 100.0:
+            raise ValueError("extents must be in (0, 100] m")
+        return v
+
+    @property
+    def area_m2(self) -> float:
+        return math.pi * self.radius_m**2 if self.shape == "disc" else self.size_m[0] * self.size_m[1]
+
+
+class Radiation(_Strict):
+    """Beyond the paper (Sec. 8 names single-bounce photons as a limitation)."""
+    max_bounces: int = Field(
+        0, ge=0, le=16, description="0: the first voxel hit absorbs the photon (paper). n > 0: at each "
+        "hit a fraction `absorptivity` is absorbed and the rest re-emitted diffusely from the hit face, "
+        "up to n times; the last hit absorbs what is left")
+    absorptivity_ice: float = Field(0.95, ge=0.0, le=1.0)
+    absorptivity_water: float = Field(0.95, ge=0.0, le=1.0)
+    absorptivity_rigid: float = Field(0.5, ge=0.0, le=1.0)
+
+
 class Ambient(_Strict):
     temperature_k: float = Field(293.15, gt=0.0, le=5000.0, description="air temperature T_air [K]")
     heat_transfer_coefficient_w_m2k: float = Field(
@@ -287,6 +324,8 @@ class Scene(_Strict):
     solver: SolverSettings = SolverSettings()
     objects: list[SceneObject] = Field(min_length=1)
     emitters: list[Emitter] = []
+    heat_sources: list[HeatSource] = []
+    radiation: Radiation = Radiation()
 
     @field_validator("gravity_m_s2")
     @classmethod
@@ -298,7 +337,8 @@ class Scene(_Strict):
 
     @model_validator(mode="after")
     def _consistent(self):
-        names = [o.name for o in self.objects] + [e.name for e in self.emitters]
+        names = [o.name for o in self.objects] + [e.name for e in self.emitters] + [
+            h.name for h in self.heat_sources]
         dup = {n for n in names if names.count(n) > 1}
         if dup:
             raise ValueError(f"object/emitter names must be unique: {sorted(dup)}")

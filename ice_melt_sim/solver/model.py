@@ -76,7 +76,7 @@ class Control:
     """Inputs that may change between any two steps."""
     ambient_temperature_k: float
     heat_transfer_coefficient_w_m2k: float
-    heat_sources: list = field(default_factory=list)
+    heat_sources: list = field(default_factory=list)  # scene.schema.HeatSource, validated
 
 
 def _quat_rotate(q, v):
@@ -221,7 +221,8 @@ def build_model(scene: Scene, base_dir: Path, device=None) -> tuple[Model, State
         e_fixed=dev(zeros64, wp.float64), e_sources=dev(zeros64, wp.float64),
         e_emitted=wp.zeros(1, dtype=wp.float64, device=device))
     control = Control(ambient_temperature_k=scene.ambient.temperature_k,
-                      heat_transfer_coefficient_w_m2k=scene.ambient.heat_transfer_coefficient_w_m2k)
+                      heat_transfer_coefficient_w_m2k=scene.ambient.heat_transfer_coefficient_w_m2k,
+                      heat_sources=[hs.model_copy() for hs in scene.heat_sources])
     return model, state, control
 
 

@@ -24,7 +24,9 @@ from ..scene.schema import Scene
 from . import stats as S
 from .connected_components import ConnectedComponents
 from .emitters import EmitterRuntime
+from ..scene.schema import HeatSource
 from .model import Control, Model, State, build_model
+from .radiation import Radiation
 from .solver import Solver
 
 
@@ -49,6 +51,7 @@ class Simulation:
         self.model, self.state, self.control = build_model(self.scene, self.base_dir, self.device)
         self.solver = Solver(self.model, profile=self.profile)
         self.emitters = EmitterRuntime(self.model)
+        self.radiation = Radiation(self.model)
         self.cc = ConnectedComponents(self.model.capacity, self.device)
         dt = self.scene.time_step_s
         dt_min = min(self.model.substep_limits_s.values(), default=math.inf)
@@ -78,6 +81,8 @@ class Simulation:
             t_wall = time.perf_counter()
             st = self.state
             self.warnings += self.emitters.emit(st, st.time_s, self.scene.time_step_s)
+            # radiation once per step (the paper's N photons per time step), where particles are now
+            self.radiation.step(st, self.control.heat_sources, st.step)
             self.solver.n_changed.zero_()
             for _ in range(self.substeps):
                 self.solver.step(st, st, self.control, self.dt_sub)
@@ -117,6 +122,7 @@ class Simulation:
                 st.phase, m.mass, m.thermal_mode, st.h, st.e_air, st.e_fixed, st.e_sources, st.v, buf])
         wp.copy(buf, st.e_emitted, dest_offset=S.S_E_EMITTED, count=1)
         b = buf.numpy()
+        r_emitted, r_lost, r_blocked = self.radiation.books()
         ice_mass = float(b[S.S_M_ICE])
         dt = self.scene.time_step_s
         rate = 0.0 if self._last_ice_mass is None else (self._last_ice_mass - ice_mass) / dt
@@ -126,7 +132,8 @@ class Simulation:
             n_rigid=int(b[S.S_N_RIGID]), ice_mass_kg=ice_mass, water_mass_kg=float(b[S.S_M_WATER]),
             total_energy_j=float(b[S.S_E_TOTAL]), energy_in_air_j=float(b[S.S_E_AIR]),
             energy_in_sources_j=float(b[S.S_E_SOURCES]), energy_in_fixed_j=float(b[S.S_E_FIXED]),
-            energy_in_emitters_j=float(b[S.S_E_EMITTED]), kinetic_energy_water_j=float(b[S.S_KE_WATER]),
+            energy_in_emitters_j=float(b[S.S_E_EMITTED]), radiation_emitted_j=r_emitted,
+            radiation_lost_j=r_lost, radiation_blocked_j=r_blocked, kinetic_energy_water_j=float(b[S.S_KE_WATER]),
             n_bodies=self.n_bodies, melt_rate_kg_s=rate, wall_ms_per_step=wall_ms)
 
     # ------------------------------------------------------------------------------------------
@@ -155,6 +162,43 @@ class Simulation:
     def time_s(self) -> float:
         return self.state.time_s
 
+    # --- heat sources at run time (the ROS node drives these from topics) ----------------------
+    @property
+    def heat_sources(self) -> list[HeatSource]:
+        return list(self.control.heat_sources)
+
+    def _source_index(self, name: str) -> int:
+        for k, s in enumerate(self.control.heat_sources):
+            if s.name == name:
+                return k
+        raise KeyError(f"no heat source named {name!r}")
+
+    def add_heat_source(self, spec: dict | HeatSource) -> HeatSource:
+        """Add a source (validated by the scene schema); it shines from the next step."""
+        src = spec if isinstance(spec, HeatSource) else HeatSource.model_validate(spec)
+        if any(s.name == src.name for s in self.control.heat_sources):
+            raise ValueError(f"a heat source named {src.name!r} exists; use set_heat_source")
+        self.control.heat_sources.append(src)
+        return src
+
+    def set_heat_source(self, name: str, **changes) -> HeatSource:
+        """Change fields of a source (position_m, orientation_xyzw, temperature_k, enabled, ...),
+        all or nothing: an invalid value raises ValueError and leaves the source as it was."""
+        k = self._source_index(name)
+        merged = self.control.heat_sources[k].model_dump()
+        for key, value in changes.items():
+            if key in ("position_m", "orientation_xyzw"):
+                merged["pose"][key] = value
+            else:
+                merged[key] = value
+        merged["name"] = name
+        src = HeatSource.model_validate(merged)
+        self.control.heat_sources[k] = src
+        return src
+
+    def remove_heat_source(self, name: str) -> None:
+        del self.control.heat_sources[self._source_index(name)]
+
     # ------------------------------------------------------------------------------------------
     def set_ambient(self, temperature_k: float | None = None, heat_transfer_coefficient_w_m2k: float | None = None):
         if temperature_k is not None:
@@ -171,3 +215,4 @@ class Simulation:
 def _host(a: wp.array, n: int) -> np.ndarray:
     """First n entries of a device array as an independent numpy array (one device-to-host copy)."""
     return a[:n].numpy().copy() if a.device.is_cpu else a[:n].numpy()
+

@@ -54,6 +54,9 @@ class Stats:
     energy_in_sources_j: float  # radiant heat absorbed, cumulative
     energy_in_fixed_j: float  # from fixed-temperature rigid objects, cumulative
     energy_in_emitters_j: float  # enthalpy of the water the emitters poured, cumulative
+    radiation_emitted_j: float  # by all heat sources, cumulative
+    radiation_lost_j: float  # photons that left the scene, cumulative
+    radiation_blocked_j: float  # taken by insulated / fixed-temperature rigid objects, cumulative
     kinetic_energy_water_j: float
     n_bodies: int
     melt_rate_kg_s: float  # ice mass lost per second over the last step (negative: freezing)
@@ -69,4 +72,4 @@ class Stats:
 
 CSV_COLUMNS = ["time_s", "step", "n_ice", "n_water", "ice_mass_kg", "water_mass_kg", "total_energy_j",
                "energy_in_air_j", "energy_in_sources_j", "energy_in_fixed_j", "energy_in_emitters_j",
-               "n_bodies", "melt_rate_kg_s", "wall_ms_per_step"]
+               "radiation_emitted_j", "radiation_lost_j", "radiation_blocked_j", "n_bodies", "melt_rate_kg_s", "wall_ms_per_step"]
