@@ -122,7 +122,7 @@ def test_mesh_objects_closed_open_and_empty(tmp_path):
 def test_emitter_pours_at_its_rate():
     # 0.02 kg/s for 0.5 s from a nozzle: the emitted mass matches rate x time to within one layer
     rate = 0.02
-    s = scene([box("floor", "rigid", (0.2, 0.2, 0.02), (0, 0, 0), 293.15)], voxel_size_m=0.005,
+    s = scene([box("floor", "rigid", (0.1, 0.1, 0.01), (0, 0, 0), 293.15)], voxel_size_m=0.005,
               time_step_s=0.01, emitters=[{"name": "n", "position_m": [0, 0, 0.1], "speed_m_s": 1.0,
                                             "flow_rate_kg_s": rate, "temperature_k": 293.15, "stop_s": 0.5}],
               duration_s=1.0)

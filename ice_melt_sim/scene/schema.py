@@ -180,11 +180,13 @@ class SceneObject(_Strict):
     shape: Shape
     pose: Pose = Pose()
     temperature_k: float = Field(gt=0.0, le=5000.0, description="initial temperature [K]")
-    velocity_m_s: Vec3 = Field((0.0, 0.0, 0.0), description="initial velocity of water [m/s]")
+    velocity_m_s: Vec3 = Field((0.0, 0.0, 0.0), description="initial velocity of water or ice [m/s]")
+    angular_velocity_rad_s: Vec3 = Field(
+        (0.0, 0.0, 0.0), description="initial spin of ice about its centre of mass [rad/s]")
     pinned: bool = Field(False, description="ice: held in place (an icicle under a roof); it still melts")
     thermal: RigidThermal = RigidThermal()
 
-    @field_validator("velocity_m_s")
+    @field_validator("velocity_m_s", "angular_velocity_rad_s")
     @classmethod
     def _vf(cls, v):
         return _finite(v)
@@ -259,6 +261,19 @@ class Radiation(_Strict):
     absorptivity_rigid: float = Field(0.5, ge=0.0, le=1.0)
 
 
+class Contact(_Strict):
+    """Discrete-element contact between ice particles of different bodies, and between ice and rigid
+    particles or the domain box (spring-dashpot normal force, Coulomb-capped viscous friction, after
+    the DEM the paper cites [TSK07]). One contact per pair of particles closer than d."""
+    stiffness_n_m: float | None = Field(
+        None, gt=0.0, le=1.0e9, description="normal spring per particle pair [N/m]; unset: "
+        "m (2 pi / (20 dt_sub))^2, a contact resolved over ~20 substeps whatever the voxel size")
+    damping_ratio: float = Field(0.3, ge=0.0, le=2.0, description="normal damping over critical (sets restitution)")
+    friction: float = Field(0.4, ge=0.0, le=5.0, description="Coulomb coefficient mu")
+    tangential_damping_ratio: float = Field(
+        1.0, ge=0.0, le=10.0, description="viscous tangential force over critical damping, capped at mu f_n")
+
+
 class Ambient(_Strict):
     temperature_k: float = Field(293.15, gt=0.0, le=5000.0, description="air temperature T_air [K]")
     heat_transfer_coefficient_w_m2k: float = Field(
@@ -318,6 +333,8 @@ class Scene(_Strict):
         "than the water moves, for demos")
     gravity_m_s2: Vec3 = (0.0, 0.0, -9.81)
     fluid_enabled: bool = Field(True, description="false: water does not move (heat conduction alone)")
+    rigid_bodies_enabled: bool = Field(True, description="false: ice bodies stay where they are")
+    contact: Contact = Contact()
     ambient: Ambient = Ambient()
     domain: Domain = Domain()
     materials: Materials = Materials()

@@ -29,8 +29,8 @@ def init_labels(phase: wp.array[wp.int32], label: wp.array[wp.int32]):
 
 
 @wp.kernel
-def sweep_labels(grid: wp.uint64, radius: float, x: wp.array[wp.vec3], label_in: wp.array[wp.int32],
-                 label_out: wp.array[wp.int32], changed: wp.array[wp.int32]):
+def sweep_labels(grid: wp.uint64, radius: float, x: wp.array[wp.vec3], group: wp.array[wp.int32],
+                 label_in: wp.array[wp.int32], label_out: wp.array[wp.int32], changed: wp.array[wp.int32]):
     tid = wp.tid()
     i = wp.hash_grid_point_id(grid, tid)
     li = label_in[i]
@@ -39,10 +39,14 @@ def sweep_labels(grid: wp.uint64, radius: float, x: wp.array[wp.vec3], label_in:
         return
     m = wp.max(li, label_in[li])  # jump through the particle the label refers to
     xi = x[i]
+    gi = group[i]
     for j in wp.hash_grid_query(grid, xi, radius):
         lj = label_in[j]
         if lj > m and wp.length(x[j] - xi) < radius:
-            m = lj
+            gj = group[j]
+            # touching is not fusing: two bodies join only through ice that froze onto both
+            if gi == gj or gi < 0 or gj < 0:
+                m = lj
     label_out[i] = m
     if m != li:
         changed[0] = 1
@@ -66,10 +70,11 @@ class ConnectedComponents:
         self.count = wp.zeros(1, dtype=wp.int32, device=device)
         self.last_sweeps = 0
 
-    def label(self, grid: wp.HashGrid, x: wp.array, phase: wp.array, n: int, radius: float,
+    def label(self, grid: wp.HashGrid, x: wp.array, phase: wp.array, group: wp.array, n: int, radius: float,
               max_sweeps: int = 100_000) -> wp.array:
         """Labels (device array, first n valid): -1 for non-ice, else the component's max index.
-        `grid` must have been built over x[:n] with a cell size >= radius."""
+        `grid` must have been built over x[:n] with a cell size >= radius. Touching particles
+        connect when their `group` (the body they were in) is equal or either is -1 (new ice)."""
         dev = self.device
         wp.launch(init_labels, dim=n, inputs=[phase, self.a], device=dev)
         src, dst = self.a, self.b
@@ -77,7 +82,7 @@ class ConnectedComponents:
         while sweeps < max_sweeps:
             self.changed.zero_()
             for _ in range(SWEEPS_PER_CHECK):
-                wp.launch(sweep_labels, dim=n, inputs=[grid.id, radius, x, src, dst, self.changed], device=dev)
+                wp.launch(sweep_labels, dim=n, inputs=[grid.id, radius, x, group, src, dst, self.changed], device=dev)
                 src, dst = dst, src
                 sweeps += 1
             if int(self.changed.numpy()[0]) == 0:
@@ -100,11 +105,11 @@ def connected_components(positions: np.ndarray, radius: float, device=None) -> n
     if n == 0:
         return np.zeros(0, dtype=np.int32)
     x = wp.array(pts, dtype=wp.vec3, device=device)
-    phase = wp.zeros(n, dtype=wp.int32, device=device)  # all ICE (0)
+    phase = wp.zeros(n, dtype=wp.int32, device=device)  # all ICE (0), all in one group
     grid = wp.HashGrid(128, 128, 128, device=device)
     grid.build(x, float(radius))
     cc = ConnectedComponents(n, device)
-    lab = cc.label(grid, x, phase, n, float(radius)).numpy()[:n]
+    lab = cc.label(grid, x, phase, phase, n, float(radius)).numpy()[:n]
     _, first, inv = np.unique(lab, return_index=True, return_inverse=True)
     order = np.argsort(np.argsort(first))
     return order[inv].astype(np.int32)

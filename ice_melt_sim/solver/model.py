@@ -17,6 +17,7 @@ import warp as wp
 from ..scene.schema import (INTERFACIAL_K_ICE_REF, INTERFACIAL_K_WATER_REF, INTERFACIAL_REFERENCE_VOXEL_M,
                              Scene)
 from . import params as P
+from .contact import contact_substep_limit, rigid_face_normals
 from .voxelize import voxelize_scene
 
 
@@ -36,11 +37,13 @@ class Model:
     object_id: wp.array  # index into scene.objects; -1 for emitted water
     pinned: wp.array  # 1 where the object is pinned
     voxel_ijk: wp.array  # initial lattice index (vec3i); voxel centre = (ijk + 1/2) d
+    face_normal: wp.array  # rigid particles on a flat face: outward lattice-axis normal; else 0
     object_names: list[str]
     object_counts: list[int]
     domain_lo: np.ndarray
     domain_hi: np.ndarray
     substep_limits_s: dict[str, float]
+    bodies_can_move: bool  # something (fluid, gravity, an initial velocity) can set ice moving
 
     @property
     def voxel_size_m(self) -> float:
@@ -129,6 +132,7 @@ def build_model(scene: Scene, base_dir: Path, device=None) -> tuple[Model, State
 
     ijk = np.concatenate(voxels).astype(np.int32)
     pos = (ijk.astype(np.float64) + 0.5) * d
+    vel = np.zeros((n0, 3), np.float32)
     phase = np.empty(n0, np.int32)
     mass = np.empty(n0, np.float32)
     temp = np.empty(n0, np.float32)
@@ -137,7 +141,6 @@ def build_model(scene: Scene, base_dir: Path, device=None) -> tuple[Model, State
     rk = np.zeros(n0, np.float32)
     obj = np.empty(n0, np.int32)
     pin = np.zeros(n0, np.int32)
-    vel = np.zeros((n0, 3), np.float32)
     start = 0
     for k, (o, cnt) in enumerate(zip(scene.objects, counts)):
         s = slice(start, start + cnt)
@@ -147,6 +150,9 @@ def build_model(scene: Scene, base_dir: Path, device=None) -> tuple[Model, State
         pin[s] = 1 if o.pinned else 0
         if o.material == "ice":
             phase[s], mass[s], mode[s] = P.ICE, mat.ice.density_kg_m3 * d**3, P.THERMAL_CONDUCTING
+            r = (ijk[s].astype(np.float64) + 0.5) * d
+            r -= r.mean(axis=0)
+            vel[s] = np.asarray(o.velocity_m_s) + np.cross(np.asarray(o.angular_velocity_rad_s), r)
         elif o.material == "water":
             phase[s], mass[s], mode[s] = P.WATER, mat.water.density_kg_m3 * d**3, P.THERMAL_CONDUCTING
             vel[s] = o.velocity_m_s
@@ -200,7 +206,8 @@ def build_model(scene: Scene, base_dir: Path, device=None) -> tuple[Model, State
     p.gravity = wp.vec3(*scene.gravity_m_s2)
     p.domain_lo, p.domain_hi = wp.vec3(*lo), wp.vec3(*hi)
 
-    limits = substep_limits(scene, p, mode, rk, rc, mass, phase)
+    limits = substep_limits(scene, p, mode, rk, rc, mass, phase, pin)
+    can_move = scene.rigid_bodies_enabled and bodies_can_move(scene)
 
     def dev(a, dtype, fill=0):
         full = np.full((capacity,) + a.shape[1:], fill, dtype=a.dtype)
@@ -211,8 +218,9 @@ def build_model(scene: Scene, base_dir: Path, device=None) -> tuple[Model, State
         device=device, scene=scene, base_dir=base_dir, params=p, capacity=capacity, n_initial=n0,
         mass=dev(mass, float), thermal_mode=dev(mode, wp.int32), rigid_c=dev(rc, float),
         rigid_k=dev(rk, float), object_id=dev(obj, wp.int32, -1), pinned=dev(pin, wp.int32),
-        voxel_ijk=dev(ijk, wp.vec3i), object_names=[o.name for o in scene.objects], object_counts=counts,
-        domain_lo=lo, domain_hi=hi, substep_limits_s=limits)
+        voxel_ijk=dev(ijk, wp.vec3i), face_normal=dev(rigid_face_normals(ijk, obj, phase == P.RIGID), wp.vec3),
+        object_names=[o.name for o in scene.objects], object_counts=counts,
+        domain_lo=lo, domain_hi=hi, substep_limits_s=limits, bodies_can_move=can_move)
     zeros64 = np.zeros(n0, np.float64)
     state = State(
         n=n0, x=dev(pos.astype(np.float32), wp.vec3), v=dev(vel, wp.vec3), h=dev(h, wp.float64),
@@ -226,6 +234,11 @@ def build_model(scene: Scene, base_dir: Path, device=None) -> tuple[Model, State
     return model, state, control
 
 
+def bodies_can_move(scene: Scene) -> bool:
+    return scene.fluid_enabled or float(np.linalg.norm(scene.gravity_m_s2)) > 0 or any(
+        any(o.velocity_m_s) or any(o.angular_velocity_rad_s) for o in scene.objects)
+
+
 def interfacial_coefficients(scene: Scene) -> tuple[float, float]:
     """(k_w, k_ice) of Eq. 4 [N m]: the scene's values, or the 5 mm reference values scaled by
     (d / 5 mm)^4. Eq. 4 sums ~1/d per neighbour while a particle's weight goes as d^3, so this
@@ -237,7 +250,7 @@ def interfacial_coefficients(scene: Scene) -> tuple[float, float]:
     return kw, ki
 
 
-def substep_limits(scene: Scene, p: P.Params, mode, rk, rc, mass, phase) -> dict[str, float]:
+def substep_limits(scene: Scene, p: P.Params, mode, rk, rc, mass, phase, pin=None) -> dict[str, float]:
     """Largest stable substep [s] for each process; the solver takes the smallest."""
     d = scene.voxel_size_m
     mat = scene.materials
@@ -277,4 +290,8 @@ def substep_limits(scene: Scene, p: P.Params, mode, rk, rc, mass, phase) -> dict
         if kmax > 0:
             a_t = kmax * (4.34 / d + 1.0 / p.r_min) / ice_m
             out["interfacial_tension"] = 0.25 * math.sqrt(p.h / a_t)
+    # ice bodies in contact: only where something can set them moving
+    free_ice = bool(np.any((phase == P.ICE) & (pin == 0))) if pin is not None else has(P.ICE)
+    if scene.rigid_bodies_enabled and bodies_can_move(scene) and (free_ice or has(P.WATER) or scene.emitters):
+        out["contact"] = contact_substep_limit(scene)
     return out

@@ -66,7 +66,7 @@ class Simulation:
         self.dt_sub = dt / self.substeps
         self._stats_buf = wp.zeros(S.N_SLOTS, dtype=wp.float64, device=self.device)
         self.warnings: list[str] = []
-        self.n_bodies = self._label_bodies()
+        self.n_bodies = self._label_bodies(first=True)
         self._last_ice_mass = None
         self.last_stats = self._stats(wall_ms=0.0)
         self._last_ice_mass = self.last_stats.ice_mass_kg
@@ -102,16 +102,22 @@ class Simulation:
         return self.last_stats
 
     # ------------------------------------------------------------------------------------------
-    def _label_bodies(self) -> int:
+    def _label_bodies(self, first: bool = False) -> int:
+        """Connected components of the ice -> bodies with stable ids (rigid_bodies.py)."""
         st = self.state
         if st.n == 0:
             return 0
-        # the neighbour grid holds the positions of the last substep, which is where ice is now
-        # (ice does not move within a step); rebuild it if no substep ran yet
         self.solver.grid.build(st.x[: st.n], self.model.params.h)
-        labels = self.cc.label(self.solver.grid, st.x, st.phase, st.n, self.model.params.r_contact)
-        wp.copy(st.body_id, labels, count=st.n)
-        return self.cc.count_components(labels, st.n)
+        # initially each scene object is its own body, even where objects touch
+        group = self.model.object_id if first else self.solver.rigid.slot
+        labels = self.cc.label(self.solver.grid, st.x, st.phase, group, st.n, self.model.params.r_contact)
+        self.solver.rigid.relabel(st, labels, first)
+        return self.solver.rigid.count
+
+    def bodies(self) -> list[dict]:
+        """Per ice body: id, mass_kg, center_of_mass_m, orientation_xyzw, linear_velocity_m_s,
+        angular_velocity_rad_s, angular_momentum_kg_m2_s, particle_count, pinned."""
+        return self.solver.rigid.bodies()
 
     def _stats(self, wall_ms: float) -> S.Stats:
         st, m = self.state, self.model

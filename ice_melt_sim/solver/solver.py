@@ -7,10 +7,27 @@ from collections import defaultdict
 
 import warp as wp
 
-from . import heat, interfacial_tension, phase_change, sph
-from .model import Control, Model, State
+import math
 
-PHASES = ("neighbours", "heat", "phase_change", "sph", "interfacial_tension", "integrate")
+from . import contact, heat, interfacial_tension, phase_change, sph
+from .model import Control, Model, State
+from .rigid_bodies import RigidBodies
+
+PHASES = ("neighbours", "heat", "phase_change", "sph", "interfacial_tension", "contacts", "rigid_bodies",
+          "integrate")
+
+
+def contact_params(model: Model) -> contact.ContactParams:
+    sc = model.scene
+    m = contact.particle_mass(sc)
+    c = contact.ContactParams()
+    c.diameter = sc.voxel_size_m
+    c.k = contact.contact_stiffness(sc)
+    crit = 2.0 * math.sqrt(m * c.k)
+    c.eta = sc.contact.damping_ratio * crit
+    c.eta_t = sc.contact.tangential_damping_ratio * crit
+    c.mu = sc.contact.friction
+    return c
 
 
 class Solver:
@@ -27,6 +44,8 @@ class Solver:
         self.pressure = wp.zeros(cap, dtype=float, device=dev)
         self.n_touch = wp.zeros(cap, dtype=wp.int32, device=dev)
         self.n_changed = wp.zeros(1, dtype=wp.int32, device=dev)
+        self.rigid = RigidBodies(model)
+        self.contact = contact_params(model)
         self._grid_n = -1  # particle count the grid was last built for
         # profile=True synchronises after each phase (for bench/ only: it costs throughput on a GPU)
         self.profile = profile
@@ -53,8 +72,9 @@ class Solver:
         if n == 0:
             return
         t0 = time.perf_counter() if self.profile else 0.0
-        # with the fluid off nothing moves: the grid stays valid until particles are added
-        if m.scene.fluid_enabled or self._grid_n != n:
+        # with the fluid off and no free ice body nothing moves: the grid stays valid until
+        # particles are added
+        if m.scene.fluid_enabled or self.bodies_move() or self._grid_n != n:
             self.grid.build(s.x[:n], p.h)
             self._grid_n = n
         t0 = self._tick("neighbours", t0)
@@ -69,8 +89,29 @@ class Solver:
             outputs=[s.phase, s.v, s.temperature, self.n_changed])
         t0 = self._tick("phase_change", t0)
 
-        if not m.scene.fluid_enabled:
-            return
+        if m.scene.fluid_enabled:
+            self._fluid(s, p, dt)
+        t0 = time.perf_counter() if self.profile else 0.0
+        if self.bodies_move():
+            wp.launch(contact.ice_contacts, dim=n, device=dev, inputs=[
+                self.grid.id, p, self.contact, s.x, s.v, s.phase, self.rigid.slot, m.face_normal,
+                self.rigid.f_contact])
+            t0 = self._tick("contacts", t0)
+            self.rigid.step(s, dt, p.gravity)
+            t0 = self._tick("rigid_bodies", t0)
+        if m.scene.fluid_enabled:
+            wp.launch(sph.keep_out_of_boundaries, dim=n, device=dev, inputs=[self.grid.id, p, s.phase, s.x, s.v],
+                      outputs=[s.x, s.v])
+            self._tick("integrate", t0)
+
+    def bodies_move(self) -> bool:
+        return self.model.bodies_can_move and self.rigid.count > 0 and not bool(self.rigid.pinned_host.all())
+
+    def _fluid(self, s: State, p, dt: float) -> None:
+        m = self.model
+        dev = m.device
+        n = s.n
+        t0 = time.perf_counter() if self.profile else 0.0
         wp.launch(sph.density_pressure, dim=n, device=dev, inputs=[
             self.grid.id, p, s.x, s.phase, m.mass, self.rho, self.pressure])
         wp.launch(sph.fluid_forces, dim=n, device=dev, inputs=[
@@ -82,7 +123,5 @@ class Solver:
         t0 = self._tick("interfacial_tension", t0)
 
         wp.launch(sph.integrate_water, dim=n, device=dev, inputs=[p, dt, s.phase, self.acc, s.x, s.v],
-                  outputs=[s.x, s.v])
-        wp.launch(sph.keep_out_of_boundaries, dim=n, device=dev, inputs=[self.grid.id, p, s.phase, s.x, s.v],
                   outputs=[s.x, s.v])
         self._tick("integrate", t0)

@@ -1,0 +1,373 @@
+"""Ice bodies as rigid bodies (paper Sec. 5 and Sec. 6).
+
+Each connected component of ice is a body. Per body, by parallel reduction over its particles:
+mass M, centre of mass, inertia, force F = sum_i (f_fluid_i + f_rigid_i) + M g and torque
+T = sum_i (x_i - x_cm) x (f_fluid_i + f_rigid_i). Then (Sec. 5) v += F/M dt, L += T dt,
+omega = I^-1 L with I = R I_body R^T in the world frame from the current orientation R, and the
+orientation advances by the rotation omega dt. Particles follow rigidly: x_i = x_cm + R r_i with
+r_i their fixed offsets in the body frame (no drift of the shape, whatever the number of steps).
+
+Identity (done on the device but for a table of (component, previous body, count) triples): a
+body keeps its id while it shrinks; when it splits, the part holding most of its particles keeps
+the id and each other part gets a new one; when bodies freeze together, the merged body keeps the
+id of the one that gave it most particles; ids are never reused. A pinned body stays where it is;
+of a pinned body that splits only the part keeping the id stays pinned; a body that freezes onto a
+pinned one is pinned with it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import warp as wp
+
+from .params import ICE
+
+wp.set_module_options({"enable_backward": False})
+
+
+# --- relabelling ---------------------------------------------------------------------------------
+@wp.kernel
+def root_flags(label: wp.array[wp.int32], flag: wp.array[wp.int32]):
+    i = wp.tid()
+    flag[i] = wp.where(label[i] == i, 1, 0)
+
+
+@wp.kernel
+def pair_keys(label: wp.array[wp.int32], rank: wp.array[wp.int32], flag: wp.array[wp.int32],
+              old_slot: wp.array[wp.int32], n_old: int, sentinel: int,
+              comp: wp.array[wp.int32], keys: wp.array[wp.int32], vals: wp.array[wp.int32]):
+    i = wp.tid()
+    lab = label[i]
+    if lab < 0:
+        comp[i] = -1
+        keys[i] = sentinel
+    else:
+        c = rank[lab] - flag[lab]  # inclusive scan -> exclusive rank of the root
+        comp[i] = c
+        keys[i] = c * (n_old + 1) + (old_slot[i] + 1)
+    vals[i] = i
+
+
+@wp.kernel
+def assign_bodies(comp: wp.array[wp.int32], new_id: wp.array[wp.int32], slot: wp.array[wp.int32],
+                  body_id: wp.array[wp.int32]):
+    i = wp.tid()
+    c = comp[i]
+    slot[i] = c
+    body_id[i] = wp.where(c >= 0, new_id[wp.max(c, 0)], -1)
+
+
+@wp.kernel
+def inherit_orientation(inherit: wp.array[wp.int32], q_old: wp.array[wp.quat], q_new: wp.array[wp.quat]):
+    b = wp.tid()
+    s = inherit[b]
+    q_new[b] = wp.where(s >= 0, q_old[wp.max(s, 0)], wp.quat_identity())
+
+
+@wp.kernel
+def reduce_mass(slot: wp.array[wp.int32], mass: wp.array[float], x: wp.array[wp.vec3], v: wp.array[wp.vec3],
+                m_b: wp.array[wp.float64], mx_b: wp.array[wp.vec3d], mv_b: wp.array[wp.vec3d],
+                count_b: wp.array[wp.int32]):
+    i = wp.tid()
+    s = slot[i]
+    if s < 0:
+        return
+    m = wp.float64(mass[i])
+    wp.atomic_add(m_b, s, m)
+    wp.atomic_add(mx_b, s, m * wp.vec3d(x[i]))
+    wp.atomic_add(mv_b, s, m * wp.vec3d(v[i]))
+    wp.atomic_add(count_b, s, 1)
+
+
+@wp.kernel
+def finish_mass(m_b: wp.array[wp.float64], mx_b: wp.array[wp.vec3d], mv_b: wp.array[wp.vec3d],
+                com: wp.array[wp.vec3], vel: wp.array[wp.vec3]):
+    b = wp.tid()
+    inv = wp.float64(1.0) / m_b[b]
+    com[b] = wp.vec3(mx_b[b] * inv)
+    vel[b] = wp.vec3(mv_b[b] * inv)
+
+
+@wp.kernel
+def body_frame(slot: wp.array[wp.int32], mass: wp.array[float], x: wp.array[wp.vec3], v: wp.array[wp.vec3],
+               com: wp.array[wp.vec3], q: wp.array[wp.quat], self_inertia: float,
+               r_body: wp.array[wp.vec3], inertia_b: wp.array[wp.mat33d], ang_b: wp.array[wp.vec3d]):
+    """Offsets in the body frame, body-frame inertia and world angular momentum about the centre."""
+    i = wp.tid()
+    s = slot[i]
+    if s < 0:
+        return
+    m = mass[i]
+    rw = x[i] - com[s]
+    rb = wp.quat_rotate_inv(q[s], rw)
+    r_body[i] = rb
+    # a voxel's own inertia m d^2 / 6 keeps one-particle bodies invertible
+    ii = m * (wp.dot(rb, rb) * wp.identity(3, float) - wp.outer(rb, rb)) + (m * self_inertia) * wp.identity(3, float)
+    wp.atomic_add(inertia_b, s, wp.mat33d(ii))
+    wp.atomic_add(ang_b, s, wp.vec3d(m * wp.cross(rw, v[i])))
+
+
+@wp.kernel
+def finish_frame(inertia_b: wp.array[wp.mat33d], ang_b: wp.array[wp.vec3d], m_b: wp.array[wp.float64],
+                 self_inertia: float, q: wp.array[wp.quat], vel: wp.array[wp.vec3], pinned: wp.array[wp.int32],
+                 inertia_inv: wp.array[wp.mat33], ang: wp.array[wp.vec3]):
+    """The particles' orbital angular momentum gives the spin omega = I_orbital^-1 sum m r x v;
+    the body's L = I omega then includes each voxel's own inertia, so a body keeps spinning as its
+    particles did (a one-particle body has no orbital inertia and starts without spin)."""
+    b = wp.tid()
+    ib = inertia_b[b]
+    inertia_inv[b] = wp.inverse(wp.mat33(ib))
+    if pinned[b] != 0:
+        vel[b] = wp.vec3(0.0)
+        ang[b] = wp.vec3(0.0)
+        return
+    own = m_b[b] * wp.float64(self_inertia)
+    i_orb = ib - own * wp.identity(3, wp.float64)
+    R = wp.quat_to_matrix(q[b])
+    i_orb_w = wp.mat33(R) * wp.mat33(i_orb) * wp.transpose(wp.mat33(R))
+    i_w = wp.mat33(R) * wp.mat33(ib) * wp.transpose(wp.mat33(R))
+    tr = i_orb_w[0, 0] + i_orb_w[1, 1] + i_orb_w[2, 2]
+    if wp.abs(wp.determinant(i_orb_w)) > 1.0e-9 * tr * tr * tr:
+        w = wp.inverse(i_orb_w) * wp.vec3(ang_b[b])
+        ang[b] = i_w * w
+    else:
+        ang[b] = wp.vec3(0.0)
+
+
+# --- motion ----------------------------------------------------------------------------------------
+@wp.kernel
+def accumulate_forces(slot: wp.array[wp.int32], phase: wp.array[wp.int32], x: wp.array[wp.vec3],
+                      f_fluid: wp.array[wp.vec3], f_contact: wp.array[wp.vec3], com: wp.array[wp.vec3],
+                      force: wp.array[wp.vec3d], torque: wp.array[wp.vec3d]):
+    i = wp.tid()
+    s = slot[i]
+    if s < 0 or phase[i] != ICE:
+        return  # a particle that melted during this step has left its body already
+    f = f_fluid[i] + f_contact[i]
+    wp.atomic_add(force, s, wp.vec3d(f))
+    wp.atomic_add(torque, s, wp.vec3d(wp.cross(x[i] - com[s], f)))
+
+
+@wp.kernel
+def integrate_bodies(dt: float, gravity: wp.vec3, m_b: wp.array[wp.float64], inertia_inv: wp.array[wp.mat33],
+                     pinned: wp.array[wp.int32], force: wp.array[wp.vec3d], torque: wp.array[wp.vec3d],
+                     com: wp.array[wp.vec3], vel: wp.array[wp.vec3], ang: wp.array[wp.vec3],
+                     q: wp.array[wp.quat], omega: wp.array[wp.vec3]):
+    b = wp.tid()
+    f = wp.vec3(force[b])
+    t = wp.vec3(torque[b])
+    force[b] = wp.vec3d(0.0)
+    torque[b] = wp.vec3d(0.0)
+    if pinned[b] != 0:
+        vel[b] = wp.vec3(0.0)
+        ang[b] = wp.vec3(0.0)
+        omega[b] = wp.vec3(0.0)
+        return
+    v = vel[b] + dt * (f / float(m_b[b]) + gravity)
+    L = ang[b] + dt * t
+    qb = q[b]
+    R = wp.quat_to_matrix(qb)
+    w = R * inertia_inv[b] * wp.transpose(R) * L  # omega = I^-1 L, I in the world frame
+    angle = wp.length(w) * dt
+    if angle > 1.0e-12:
+        qb = wp.normalize(wp.quat_from_axis_angle(wp.normalize(w), angle) * qb)
+    # the spin the particles get: omega at the new orientation, so that their sum m r x v (plus the
+    # voxels' own spin) is exactly L
+    R = wp.quat_to_matrix(qb)
+    vel[b] = v
+    ang[b] = L
+    omega[b] = R * inertia_inv[b] * wp.transpose(R) * L
+    q[b] = qb
+    com[b] = com[b] + dt * v
+
+
+@wp.kernel
+def follow_bodies(slot: wp.array[wp.int32], phase: wp.array[wp.int32], r_body: wp.array[wp.vec3],
+                  com: wp.array[wp.vec3], q: wp.array[wp.quat], vel: wp.array[wp.vec3], omega: wp.array[wp.vec3],
+                  x: wp.array[wp.vec3], v: wp.array[wp.vec3]):
+    i = wp.tid()
+    s = slot[i]
+    if s < 0 or phase[i] != ICE:
+        return
+    r = wp.quat_rotate(q[s], r_body[i])
+    x[i] = com[s] + r
+    v[i] = vel[s] + wp.cross(omega[s], r)
+
+
+class RigidBodies:
+    """Per-body state on the device (slots 0..count-1) and the relabelling that maps components to
+    stable ids. Only tables of size ~count cross to the host, and only when a phase changed."""
+
+    def __init__(self, model):
+        self.model = model
+        self.device = model.device
+        cap = model.capacity
+        dev = self.device
+        self.slot = wp.full(cap, -1, dtype=wp.int32, device=dev)  # body slot of each particle
+        self.r_body = wp.zeros(cap, dtype=wp.vec3, device=dev)
+        self.f_contact = wp.zeros(cap, dtype=wp.vec3, device=dev)
+        self._flag = wp.zeros(cap, dtype=wp.int32, device=dev)
+        self._rank = wp.zeros(cap, dtype=wp.int32, device=dev)
+        self._comp = wp.zeros(cap, dtype=wp.int32, device=dev)
+        self._keys = wp.zeros(2 * cap, dtype=wp.int32, device=dev)
+        self._vals = wp.zeros(2 * cap, dtype=wp.int32, device=dev)
+        self._run_vals = wp.zeros(cap, dtype=wp.int32, device=dev)
+        self._run_lens = wp.zeros(cap, dtype=wp.int32, device=dev)
+        self.count = 0
+        self.ids = np.zeros(0, np.int32)  # id of each slot
+        self.pinned_host = np.zeros(0, bool)
+        self.next_id = 0
+        self._alloc(16)
+        self.last_relabel_pairs = 0
+
+    def _alloc(self, cap_b: int) -> None:
+        dev = self.device
+        self.cap_b = cap_b
+        self.m = wp.zeros(cap_b, dtype=wp.float64, device=dev)
+        self.com = wp.zeros(cap_b, dtype=wp.vec3, device=dev)
+        self.vel = wp.zeros(cap_b, dtype=wp.vec3, device=dev)
+        self.ang = wp.zeros(cap_b, dtype=wp.vec3, device=dev)  # angular momentum L (world)
+        self.omega = wp.zeros(cap_b, dtype=wp.vec3, device=dev)
+        self.q = wp.array([wp.quat_identity()] * cap_b, dtype=wp.quat, device=dev)
+        self.inertia_inv = wp.zeros(cap_b, dtype=wp.mat33, device=dev)
+        self.pinned = wp.zeros(cap_b, dtype=wp.int32, device=dev)
+        self.n_particles = wp.zeros(cap_b, dtype=wp.int32, device=dev)
+        self.force = wp.zeros(cap_b, dtype=wp.vec3d, device=dev)
+        self.torque = wp.zeros(cap_b, dtype=wp.vec3d, device=dev)
+        self._mx = wp.zeros(cap_b, dtype=wp.vec3d, device=dev)
+        self._mv = wp.zeros(cap_b, dtype=wp.vec3d, device=dev)
+        self._inertia = wp.zeros(cap_b, dtype=wp.mat33d, device=dev)
+        self._angd = wp.zeros(cap_b, dtype=wp.vec3d, device=dev)
+
+    # ------------------------------------------------------------------------------------------
+    def relabel(self, state, labels: wp.array, first: bool) -> None:
+        """Turn component labels (max particle index per component, -1 off ice) into bodies."""
+        dev = self.device
+        n = state.n
+        m = self.model
+        wp.launch(root_flags, dim=n, inputs=[labels, self._flag], device=dev)
+        wp.utils.array_scan(self._flag[:n], self._rank[:n], inclusive=True)
+        k = int(self._rank[n - 1: n].numpy()[0]) if n else 0
+        n_old = self.count
+        sentinel = k * (n_old + 1) + n_old + 1
+        wp.launch(pair_keys, dim=n, device=dev, inputs=[labels, self._rank, self._flag, self.slot, n_old,
+                                                      sentinel, self._comp, self._keys, self._vals])
+        wp.utils.radix_sort_pairs(self._keys, self._vals, n)
+        runs = wp.utils.runlength_encode(self._keys, self._run_vals, self._run_lens, value_count=n)
+        keys = self._run_vals[:runs].numpy()
+        lens = self._run_lens[:runs].numpy()
+        keep = keys != sentinel
+        keys, lens = keys[keep], lens[keep]
+        self.last_relabel_pairs = len(keys)
+        comp = keys // (n_old + 1)
+        old = keys % (n_old + 1) - 1
+        new_id, inherit, pinned = self._decide(k, comp, old, lens, first, state)
+        if k > self.cap_b:
+            q_old = self.q
+            self._alloc(max(k, 2 * self.cap_b))
+        else:
+            q_old = wp.clone(self.q)
+        self.count = k
+        self.ids = new_id
+        self.pinned_host = pinned
+        if k == 0:
+            wp.launch(assign_bodies, dim=n, device=dev, inputs=[self._comp, wp.zeros(1, dtype=wp.int32, device=dev),
+                                                               self.slot, state.body_id])
+            return
+        ids_d = wp.array(new_id, dtype=wp.int32, device=dev)
+        wp.launch(assign_bodies, dim=n, device=dev, inputs=[self._comp, ids_d, self.slot, state.body_id])
+        wp.launch(inherit_orientation, dim=k, device=dev,
+                  inputs=[wp.array(inherit, dtype=wp.int32, device=dev), q_old, self.q])
+        wp.copy(self.pinned, wp.array(pinned.astype(np.int32), dtype=wp.int32, device=dev), count=k)
+        for a in (self.m, self._mx, self._mv, self.n_particles, self._inertia, self._angd):
+            a.zero_()
+        wp.launch(reduce_mass, dim=n, device=dev, inputs=[self.slot, m.mass, state.x, state.v, self.m, self._mx,
+                                                        self._mv, self.n_particles])
+        wp.launch(finish_mass, dim=k, device=dev, inputs=[self.m, self._mx, self._mv, self.com, self.vel])
+        d = m.scene.voxel_size_m
+        wp.launch(body_frame, dim=n, device=dev, inputs=[self.slot, m.mass, state.x, state.v, self.com, self.q,
+                                                       d * d / 6.0, self.r_body, self._inertia, self._angd])
+        wp.launch(finish_frame, dim=k, device=dev, inputs=[self._inertia, self._angd, self.m, d * d / 6.0, self.q,
+                                                         self.vel, self.pinned, self.inertia_inv, self.ang])
+        self.omega.zero_()
+
+    def _decide(self, k, comp, old, lens, first, state):
+        """Ids, orientation source and pinned flag of each new component (host, O(#pairs))."""
+        new_id = np.full(k, -1, np.int32)
+        inherit = np.full(k, -1, np.int32)
+        pinned = np.zeros(k, bool)
+        if first:
+            # the scene's objects: pinned where the object says so
+            pin = self.model.pinned.numpy()[: state.n] if k else None
+            slot_of = self._comp.numpy()[: state.n]
+            for c in range(k):
+                new_id[c] = self.next_id
+                self.next_id += 1
+            if k:
+                np.logical_or.at(pinned, slot_of[slot_of >= 0], pin[slot_of >= 0] != 0)
+            return new_id, inherit, pinned
+        # main previous body of each component: the one that gave it most particles (ties: older id)
+        best = {}
+        for c, s, n in zip(comp.tolist(), old.tolist(), lens.tolist()):
+            if s < 0:
+                continue
+            cur = best.get(c)
+            if cur is None or n > cur[1] or (n == cur[1] and self.ids[s] < self.ids[cur[0]]):
+                best[c] = (s, n)
+        # each previous body's id goes to the component holding most of its particles
+        winner = {}
+        for c, s, n in zip(comp.tolist(), old.tolist(), lens.tolist()):
+            if s < 0:
+                continue
+            w = winner.get(s)
+            if w is None or n > w[1]:
+                winner[s] = (c, n)
+        for c in range(k):
+            b = best.get(c)
+            if b is not None and winner[b[0]][0] == c:
+                new_id[c] = self.ids[b[0]]
+                inherit[c] = b[0]
+            else:
+                new_id[c] = self.next_id
+                self.next_id += 1
+                if b is not None:
+                    inherit[c] = b[0]  # a fragment keeps its parent's orientation
+        # pinned: a previous pinned body pins the component that took most of it (so a free body
+        # frozen onto a pinned one is pinned too; a fragment breaking off is free)
+        for s, (c, _) in winner.items():
+            if self.pinned_host[s]:
+                pinned[c] = True
+        return new_id, inherit, pinned
+
+    # ------------------------------------------------------------------------------------------
+    def step(self, state, dt: float, gravity) -> None:
+        if self.count == 0:
+            return
+        dev = self.device
+        n = state.n
+        k = self.count
+        wp.launch(accumulate_forces, dim=n, device=dev, inputs=[
+            self.slot, state.phase, state.x, state.f_fluid, self.f_contact, self.com, self.force, self.torque])
+        wp.launch(integrate_bodies, dim=k, device=dev, inputs=[
+            dt, gravity, self.m, self.inertia_inv, self.pinned, self.force, self.torque, self.com, self.vel,
+            self.ang, self.q, self.omega])
+        wp.launch(follow_bodies, dim=n, device=dev, inputs=[
+            self.slot, state.phase, self.r_body, self.com, self.q, self.vel, self.omega], outputs=[state.x, state.v])
+
+    def bodies(self) -> list[dict]:
+        """Per body: id, mass, centre of mass, orientation (xyzw), velocities, particle count, pinned."""
+        k = self.count
+        if k == 0:
+            return []
+        m = self.m.numpy()[:k]
+        com = self.com.numpy()[:k]
+        q = self.q.numpy()[:k]
+        v = self.vel.numpy()[:k]
+        L = self.ang.numpy()[:k]
+        w = self.omega.numpy()[:k]
+        cnt = self.n_particles.numpy()[:k]
+        return [{"id": int(self.ids[b]), "mass_kg": float(m[b]), "center_of_mass_m": com[b].astype(float).copy(),
+                 "orientation_xyzw": q[b].astype(float).copy(), "linear_velocity_m_s": v[b].astype(float).copy(),
+                 "angular_velocity_rad_s": w[b].astype(float).copy(),
+                 "angular_momentum_kg_m2_s": L[b].astype(float).copy(), "particle_count": int(cnt[b]),
+                 "pinned": bool(self.pinned_host[b])} for b in range(k)]

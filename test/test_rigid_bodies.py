@@ -1,0 +1,282 @@
+"""Ice bodies: connected components, stable ids, rigid motion, contact, buoyancy."""
+
+import math
+
+import numpy as np
+import pytest
+
+from conftest import DEVICE
+from ice_melt_sim.solver import Simulation, connected_components
+from scenes import box, scene
+
+D = 0.01
+G = 9.81
+
+
+def reference_components(pts, radius):
+    """Union-find over all pairs closer than radius (the reference labelling)."""
+    n = len(pts)
+    parent = list(range(n))
+
+    def find(a):
+        while parent[a] != a:
+            parent[a] = parent[parent[a]]
+            a = parent[a]
+        return a
+
+    d2 = np.sum((pts[:, None, :] - pts[None, :, :]) ** 2, axis=2)
+    for i, j in zip(*np.nonzero(np.triu(d2 < radius * radius, 1))):
+        parent[find(i)] = find(j)
+    roots = [find(i) for i in range(n)]
+    _, lab = np.unique(roots, return_inverse=True)
+    return lab
+
+
+def same_partition(a, b):
+    # equal up to renaming: the pairs (a_i, b_i) form a bijection
+    pairs = set(zip(a.tolist(), b.tolist()))
+    return len(pairs) == len(set(a.tolist())) == len(set(b.tolist()))
+
+
+@pytest.mark.parametrize("seed,n,radius", [(0, 400, 0.06), (1, 800, 0.045), (2, 300, 0.1)])
+def test_labels_match_reference_on_random_clouds(seed, n, radius):
+    pts = np.random.default_rng(seed).random((n, 3)).astype(np.float32)
+    lab = connected_components(pts, radius, device=DEVICE)
+    ref = reference_components(pts.astype(np.float64), radius)
+    assert same_partition(lab, ref)
+    assert len(set(lab.tolist())) > 1  # a case with several components, not a trivial one
+
+
+def test_labels_of_a_dumbbell_with_and_without_its_bridge():
+    g = np.arange(5) * 1.0
+    block = np.stack(np.meshgrid(g, g, g, indexing="ij"), -1).reshape(-1, 3)
+    left, right = block, block + [10.0, 0, 0]
+    bridge = np.array([[x, 2.0, 2.0] for x in range(5, 10)])
+    pts = np.concatenate([left, bridge, right]).astype(np.float32)
+    lab = connected_components(pts, 1.4, device=DEVICE)
+    assert len(set(lab.tolist())) == 1
+    cut = np.concatenate([left, bridge[:2], bridge[3:], right]).astype(np.float32)
+    lab2 = connected_components(cut, 1.4, device=DEVICE)
+    assert same_partition(lab2, reference_components(cut.astype(np.float64), 1.4))
+    assert len(set(lab2.tolist())) == 2
+
+
+def dumbbell_scene():
+    # blocks of 4^3 and 3^3 voxels joined by a 1x1 bridge of 3 voxels, on the floor of a fixed hot
+    # plate that only the bridge touches (blocks raised on their own pedestal height above it)
+    objs = [
+        box("left", "ice", (0.04, 0.04, 0.04), (-0.035, 0, 0.02), 268.15),
+        box("bridge", "ice", (0.03, 0.01, 0.01), (0.0, 0, 0.005), 273.15),
+        box("right", "ice", (0.03, 0.03, 0.03), (0.03, 0, 0.015), 268.15),
+        box("plate", "rigid", (0.01, 0.01, 0.01), (0.0, 0, -0.005), 400.0, thermal={"mode": "fixed"}),
+    ]
+    return scene(objs, voxel_size_m=D, time_step_s=0.02, thermal_time_scale=500.0, fluid_enabled=False,
+                 gravity_m_s2=[0, 0, 0], ambient={"heat_transfer_coefficient_w_m2k": 0.0})
+
+
+def test_dumbbell_splits_when_its_bridge_melts():
+    sim = Simulation(dumbbell_scene(), device=DEVICE)
+    # scene objects start as separate bodies even though they touch (touching is not fusing)
+    assert sim.last_stats.n_bodies == 3
+    first = {b["id"]: b for b in sim.bodies()}
+    for _ in range(200):
+        st = sim.step()
+        bridge_left = np.sum(sim.particles()["phase"][64:67] == 0)
+        if bridge_left == 0:
+            break
+    assert bridge_left == 0, "the bridge did not melt"
+    bodies = sim.bodies()
+    p = sim.particles()
+    ice_mass = p["mass_kg"][p["phase"] == 0].sum()
+    assert sum(b["mass_kg"] for b in bodies) == pytest.approx(ice_mass, rel=1e-6)
+    # the blocks keep their ids (they only shrank); the bridge's body is gone
+    ids = {b["id"] for b in bodies}
+    assert ids <= set(first) and len(bodies) == 2
+    assert st.n_bodies == 2
+
+
+def test_a_split_gives_the_largest_part_the_id_and_new_ids_are_fresh():
+    # one ice object: two blocks joined by a bridge of ice (all one body), the bridge melted by the
+    # plate beneath it: the larger block must keep the id, the smaller get a new one
+    objs = [box("plate", "rigid", (0.01, 0.01, 0.01), (0.0, 0, -0.005), 400.0, thermal={"mode": "fixed"})]
+    s = dumbbell_scene()
+    s["objects"] = objs
+    s["objects"].append({"name": "dumbbell", "material": "ice", "temperature_k": 268.15,
+                         "shape": {"type": "box", "size_m": [0.1, 0.01, 0.01]}, "pose": {"position_m": [0, 0, 0.005]}})
+    sim = Simulation(s, device=DEVICE)
+    (b0,) = sim.bodies()
+    # the plate is under the middle voxel only; bar of 10: left part 5, right part 4 after the split
+    for _ in range(300):
+        st = sim.step()
+        if st.n_bodies >= 2:
+            break
+    bodies = sorted(sim.bodies(), key=lambda b: -b["particle_count"])
+    assert len(bodies) == 2, bodies
+    assert bodies[0]["id"] == b0["id"] and bodies[0]["particle_count"] > bodies[1]["particle_count"]
+    assert bodies[1]["id"] > b0["id"]  # a fresh id, never one used before
+
+
+def test_block_dropped_on_floor_comes_to_rest_without_sinking_or_gaining_energy():
+    s = scene([box("floor", "rigid", (0.2, 0.2, 0.02), (0, 0, -0.01), 273.15),
+               box("b", "ice", (0.03, 0.03, 0.03), (0, 0, 0.065), 260.0)],
+              voxel_size_m=D, time_step_s=0.01, fluid_enabled=False, ambient={"heat_transfer_coefficient_w_m2k": 0.0})
+    sim = Simulation(s, device=DEVICE)
+    (b,) = sim.bodies()
+    M = b["mass_kg"]
+
+    def energy(b):
+        return 0.5 * M * float(np.dot(b["linear_velocity_m_s"], b["linear_velocity_m_s"])) + M * G * b["center_of_mass_m"][2]
+
+    e0 = energy(b)
+    energies, zmins = [], []
+    for _ in range(60):
+        sim.step()
+        (b,) = sim.bodies()
+        energies.append(energy(b))
+        p = sim.particles()
+        zmins.append(p["position"][p["phase"] == 0][:, 2].min())
+    # never more mechanical energy than at the start (the dashpot only takes energy away); the
+    # 1e-4 slack is the symplectic integrator's bounded energy error in flight
+    assert max(energies) <= e0 * (1 + 1e-4)
+    # at rest on the floor: floor top particles at z = -0.005, contact at one voxel; overlap
+    # under the block's weight (9 contacts, 3 particles each) ~1.5 % of d; never 20 %
+    assert min(zmins) > -0.005 + 0.8 * D
+    assert abs(zmins[-1] - (-0.005 + D)) < 0.05 * D
+    assert np.linalg.norm(b["linear_velocity_m_s"]) < 1e-3
+
+
+def L_from_omega(sim, b, omega):
+    p = sim.particles()
+    r = p["position"] - b["center_of_mass_m"]
+    m = p["mass_kg"]
+    inertia = np.sum(m[:, None, None] * (np.einsum("ij,ij->i", r, r)[:, None, None] * np.eye(3) -
+                                          r[:, :, None] * r[:, None, :]), axis=0) + m.sum() * D * D / 6 * np.eye(3)
+    return inertia @ np.asarray(omega)
+
+
+def test_spinning_block_keeps_its_angular_momentum():
+    # an asymmetric block in free space spinning about a non-principal axis: no torque, so L is
+    # constant exactly; omega precesses (I changes with the orientation) and the kinetic energy
+    # 1/2 omega.L stays within the exponential-map integrator's small drift
+    s = scene([box("b", "ice", (0.05, 0.03, 0.02), (0, 0, 0), 260.0, angular_velocity_rad_s=[3.0, 1.0, 2.0])],
+              voxel_size_m=D, time_step_s=0.01, fluid_enabled=False, gravity_m_s2=[0, 0, 0],
+              ambient={"heat_transfer_coefficient_w_m2k": 0.0})
+    sim = Simulation(s, device=DEVICE)
+    (b0,) = sim.bodies()
+    L0 = b0["angular_momentum_kg_m2_s"]
+    b0_check = L_from_omega(sim, b0, [3.0, 1.0, 2.0])
+    p0 = sim.particles()["position"]
+    d0 = np.linalg.norm(p0[:, None] - p0[None], axis=2)
+    ke, omegas = [], []
+    for _ in range(50):
+        sim.step()
+        (b,) = sim.bodies()
+        ke.append(0.5 * float(np.dot(b["angular_velocity_rad_s"], b["angular_momentum_kg_m2_s"])))
+        omegas.append(b["angular_velocity_rad_s"])
+    assert np.allclose(b["angular_momentum_kg_m2_s"], L0, rtol=1e-5, atol=1e-12)
+    # L from the particles themselves: orbital sum m r x v plus each voxel's own spin m d^2/6 omega
+    p = sim.particles()
+    r = p["position"] - b["center_of_mass_m"]
+    L_particles = np.sum(p["mass_kg"][:, None] * np.cross(r, p["velocity"]), axis=0)
+    L_particles += p["mass_kg"].sum() * D * D / 6 * b["angular_velocity_rad_s"]
+    assert np.allclose(L_particles, L0, rtol=1e-4)
+    # and the body spins as the scene asked: its initial omega is the object's angular velocity
+    assert np.allclose(L0, b0_check, rtol=1e-4)
+    assert np.ptp(np.array(omegas), axis=0).max() > 0.05  # it precesses: not a trivial spin
+    assert max(ke) / min(ke) - 1 < 0.01
+    # rigid: all pairwise distances kept
+    d1 = np.linalg.norm(p["position"][:, None] - p["position"][None], axis=2)
+    assert np.abs(d1 - d0).max() < 1e-5
+
+
+def test_ice_block_floats_with_submerged_fraction_near_density_ratio():
+    # a 4-voxel ice cube dropped into a tank of water 7 voxels deep (Eq. 4 off: buoyancy alone)
+    tank = {"name": "tank", "material": "rigid", "temperature_k": 273.15,
+            "shape": {"type": "open_box", "size_m": [0.12, 0.12, 0.14], "wall_thickness_m": 0.01},
+            "pose": {"position_m": [0, 0, 0.06]}}
+    water = box("water", "water", (0.10, 0.10, 0.06), (0, 0, 0.03), 273.15)
+    ice = box("ice", "ice", (0.04, 0.04, 0.04), (0, 0, 0.085), 273.15)
+    s = scene([tank, water, ice], voxel_size_m=D, time_step_s=0.02, ambient={"heat_transfer_coefficient_w_m2k": 0.0},
+              materials={"water": {"interfacial_k_water_n_m": 0.0, "interfacial_k_ice_n_m": 0.0}})
+    sim = Simulation(s, device=DEVICE)
+    sim.step(40)  # settle: 0.8 s
+    frac, vz = [], []
+    for _ in range(10):
+        sim.step(3)
+        p = sim.particles()
+        ice_z = p["position"][p["phase"] == 0][:, 2]
+        xw = p["position"][p["phase"] == 1]
+        far = (np.abs(xw[:, 0]) > 0.025) | (np.abs(xw[:, 1]) > 0.025)  # water beside the block
+        level = np.percentile(xw[far][:, 2], 99) + D / 2  # top of the top layer of water voxels
+        bottom, top = ice_z.min() - D / 2, ice_z.max() + D / 2
+        frac.append((level - bottom) / (top - bottom))
+        vz.append(sim.bodies()[0]["linear_velocity_m_s"][2])
+    # it floats: neither on the tank floor (z = 0) nor thrown out, and bobs only gently
+    assert bottom > 0.01 and top < 0.12
+    assert np.sqrt(np.mean(np.square(vz))) < 0.1
+    # Archimedes: 917/1000 under water. Measured 0.70 at this resolution (block 4 voxels high) and
+    # 0.75 at 8 voxels (5 mm, too slow for CPU CI): the SPH free surface carries no pressure over
+    # about a voxel (kernel deficiency, p clamped at 0), so the block rides ~1 voxel higher than
+    # the visible level says. One voxel of the block's height (0.25) bounds that at 4 voxels.
+    assert 0.917 - 0.25 < np.mean(frac) < 1.0, frac
+
+
+def tilted(mu, angle_deg=20.0):
+    # a flat floor with gravity tilted by the angle: the same physics as a tilted floor without
+    # the voxel staircase a rotated floor would have
+    a = math.radians(angle_deg)
+    g = [G * math.sin(a), 0.0, -G * math.cos(a)]
+    s = scene([box("floor", "rigid", (0.4, 0.1, 0.02), (0, 0, -0.01), 273.15),
+               box("b", "ice", (0.03, 0.03, 0.02), (-0.1, 0, 0.01), 260.0)],
+              voxel_size_m=D, time_step_s=0.01, fluid_enabled=False, gravity_m_s2=g,
+              ambient={"heat_transfer_coefficient_w_m2k": 0.0}, contact={"friction": mu})
+    return Simulation(s, device=DEVICE), a
+
+
+def test_friction_holds_a_block_on_a_slope_below_the_friction_angle():
+    held, _ = tilted(mu=0.6)  # tan 20 deg = 0.36 < 0.6: held by friction
+    free, _ = tilted(mu=0.1)
+    held.step(10)
+    free.step(10)
+    x_held, x_free = held.bodies()[0]["center_of_mass_m"][0], free.bodies()[0]["center_of_mass_m"][0]
+    held.step(30)
+    free.step(30)
+    moved_held = held.bodies()[0]["center_of_mass_m"][0] - x_held
+    moved_free = free.bodies()[0]["center_of_mass_m"][0] - x_free
+    # The friction is viscous, capped by Coulomb (no tangential spring): a held block creeps at
+    # (tangential load per contact) / eta_t, ~1.4 cm/s here, while one below the friction angle
+    # accelerates away. Held: under 10 % of the sliding block's travel over the same 0.3 s.
+    assert moved_free > 0.05
+    assert abs(moved_held) < 0.1 * moved_free, (moved_held, moved_free)
+
+
+def test_block_slides_down_a_slope_with_coulomb_friction():
+    sim, a = tilted(mu=0.1)  # tan 20 deg > 0.1: slides with a = g (sin - mu cos)
+    sim.step(5)
+    t0, v0 = sim.time_s, sim.bodies()[0]["linear_velocity_m_s"][0]
+    sim.step(15)
+    acc = (sim.bodies()[0]["linear_velocity_m_s"][0] - v0) / (sim.time_s - t0)
+    expect = G * (math.sin(a) - 0.1 * math.cos(a))
+    # on a flat face kinetic friction is mu f_n exactly once sliding and f_n settles to the weight's
+    # normal part (measured: to 1e-5); 1 % leaves room for the contact springs' ringing
+    assert acc == pytest.approx(expect, rel=0.01)
+
+
+def test_blocks_stack_and_rest():
+    s = scene([box("floor", "rigid", (0.2, 0.2, 0.02), (0, 0, -0.01), 273.15),
+               box("base", "ice", (0.04, 0.04, 0.02), (0, 0, 0.01), 260.0),
+               box("top", "ice", (0.02, 0.02, 0.02), (0, 0, 0.035), 260.0)],
+              voxel_size_m=D, time_step_s=0.01, fluid_enabled=False, ambient={"heat_transfer_coefficient_w_m2k": 0.0})
+    sim = Simulation(s, device=DEVICE)
+    assert sim.last_stats.n_bodies == 2  # touching objects stay separate bodies
+    sim.step(40)
+    base, top = sorted(sim.bodies(), key=lambda b: b["center_of_mass_m"][2])
+    p = sim.particles()
+    nb = sim.model.object_counts[1]
+    nfl = sim.model.object_counts[0]
+    zb = p["position"][nfl:nfl + nb][:, 2]
+    zt = p["position"][nfl + nb:][:, 2]
+    # the top block rests one voxel above the base's top layer (contact overlap under its
+    # weight: 2 layers on 4 contacts, ~1 % of d); both at rest, none passing into the other
+    assert zt.min() - zb.max() == pytest.approx(D, abs=0.05 * D)
+    assert np.linalg.norm(base["linear_velocity_m_s"]) < 1e-3 and np.linalg.norm(top["linear_velocity_m_s"]) < 1e-3
