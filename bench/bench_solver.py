@@ -145,6 +145,57 @@ def time_radiation(device: str, n_particles: int, photons: list[int], steps: int
     return out
 
 
+def time_bodies(device: str, n_particles: int, steps: int) -> dict:
+    """Connected components + ice bodies on a pile of ice: a 'statue' (a tall block) on a pedestal
+    slab, beside 7 x 7 cubes on a floor, all free; N particles of ice in all (fluid off: the solid
+    phases alone)."""
+    from ice_melt_sim.solver import Simulation
+
+    d = 0.0025
+    n_cube = n_particles // 2 // 49
+    side = max(2, round(n_cube ** (1 / 3)))
+    statue = n_particles // 2
+    h = max(4, round((statue / 4) ** (1 / 3)))
+    pitch = (side + 2) * d
+    width = 7 * pitch
+    x_statue = -(h * d) / 2 - 2 * d
+    floor_x = (x_statue - h * d / 2 - 2 * d, width + 2 * d)
+    objs = [{"name": "floor", "material": "rigid", "temperature_k": 273.15,
+             "shape": {"type": "box", "size_m": [floor_x[1] - floor_x[0], max(width, h * d) + 4 * d, 2 * d]},
+             "pose": {"position_m": [(floor_x[0] + floor_x[1]) / 2, 0, -d]}},
+            {"name": "statue", "material": "ice", "temperature_k": 270.0,
+             "shape": {"type": "box", "size_m": [h * d, h * d, 4 * h * d]},
+             "pose": {"position_m": [x_statue, 0, 2 * h * d + d]}}]
+    for i in range(7):
+        for j in range(7):
+            objs.append({"name": f"c{i}{j}", "material": "ice", "temperature_k": 270.0,
+                         "shape": {"type": "box", "size_m": [side * d] * 3},
+                         "pose": {"position_m": [(i + 0.5) * pitch, (j - 3) * pitch, side * d / 2 + d]}})
+    sc = {"name": "bench_bodies", "voxel_size_m": d, "time_step_s": 1.0 / 60.0, "fluid_enabled": False,
+          "ambient": {"heat_transfer_coefficient_w_m2k": 0.0}, "domain": {"margin_m": 0.05}, "objects": objs}
+    sim = Simulation(sc, device=device, profile=True)
+    st = sim.state
+    for _ in range(3):
+        sim.solver.step(st, st, sim.control, sim.dt_sub)
+    wp.synchronize_device(device)
+    label_ms, sweeps = [], []
+    for _ in range(max(3, steps // 10)):
+        t0 = time.perf_counter()
+        sim._label_bodies()  # what a step with a phase change pays: labels, ids, body frames
+        wp.synchronize_device(device)
+        label_ms.append((time.perf_counter() - t0) * 1e3)
+        sweeps.append(sim.cc.last_sweeps)
+    sim.solver.timings_ms.clear()
+    for _ in range(steps):
+        sim.solver.step(st, st, sim.control, sim.dt_sub)
+    ph = {k: v / steps for k, v in sim.solver.timings_ms.items()}
+    ice = int(np.sum(sim.particles()["phase"] == 0))
+    return {"particles": st.n, "ice": ice, "bodies": sim.solver.rigid.count,
+            "label_and_relabel_ms": statistics.median(label_ms), "label_sweeps": int(statistics.median(sweeps)),
+            "contacts_ms": ph.get("contacts", 0.0), "rigid_bodies_ms": ph.get("rigid_bodies", 0.0),
+            "neighbours_ms": ph.get("neighbours", 0.0)}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--device", default="cpu")
@@ -154,6 +205,7 @@ def main(argv=None) -> int:
     ap.add_argument("--json", default=None, help="also write the results here")
     ap.add_argument("--radiation", default="", help="photon counts to time radiation with, e.g. 100000,1000000")
     ap.add_argument("--radiation-particles", type=int, default=140_000)
+    ap.add_argument("--bodies", default="", help="ice particle counts for the bodies benchmark, e.g. 60000,1000000")
     args = ap.parse_args(argv)
     wp.config.log_level = 40
     wp.init()
@@ -188,9 +240,21 @@ def main(argv=None) -> int:
         print("|---|---|---|---|---|")
         for r in rad_rows:
             print(f"| {dev.name} | {r['particles']} | {r['grid_cells']} | {r['photons']} | {r['ms_per_step']:.2f} |")
+    body_rows = []
+    if args.bodies:
+        print()
+        print("| device | particles (ice) | bodies | label sweeps | labels + ids ms | neighbours ms/substep | "
+              "contacts ms/substep | rigid bodies ms/substep |")
+        print("|---|---|---|---|---|---|---|---|")
+        for n in (int(x) for x in args.bodies.split(",")):
+            r = time_bodies(args.device, n, max(5, args.substeps // 2))
+            body_rows.append(r)
+            print(f"| {dev.name} | {r['particles']} ({r['ice']}) | {r['bodies']} | {r['label_sweeps']} | "
+                  f"{r['label_and_relabel_ms']:.2f} | {r['neighbours_ms']:.3f} | {r['contacts_ms']:.3f} | "
+                  f"{r['rigid_bodies_ms']:.3f} |", flush=True)
     if args.json:
         with open(args.json, "w") as f:
-            json.dump({"solver": rows, "radiation": rad_rows}, f, indent=1)
+            json.dump({"solver": rows, "radiation": rad_rows, "bodies": body_rows}, f, indent=1)
     return 0
 
 

@@ -280,3 +280,29 @@ def test_blocks_stack_and_rest():
     # weight: 2 layers on 4 contacts, ~1 % of d); both at rest, none passing into the other
     assert zt.min() - zb.max() == pytest.approx(D, abs=0.05 * D)
     assert np.linalg.norm(base["linear_velocity_m_s"]) < 1e-3 and np.linalg.norm(top["linear_velocity_m_s"]) < 1e-3
+
+
+def test_pinned_body_melts_and_splits_and_the_part_that_breaks_off_falls():
+    # an icicle-like bar pinned in place (gravity on): the plate melts it near one end; the long
+    # part keeps the id and stays pinned, the short part breaks off free and falls
+    objs = [box("plate", "rigid", (0.01, 0.01, 0.01), (0.025, 0, 0.105), 400.0, thermal={"mode": "fixed"}),
+            {"name": "bar", "material": "ice", "temperature_k": 268.15, "pinned": True,
+             "shape": {"type": "box", "size_m": [0.1, 0.01, 0.01]}, "pose": {"position_m": [0, 0, 0.095]}}]
+    s = scene(objs, voxel_size_m=D, time_step_s=0.02, thermal_time_scale=500.0, fluid_enabled=False,
+              ambient={"heat_transfer_coefficient_w_m2k": 0.0})
+    sim = Simulation(s, device=DEVICE)
+    (b0,) = sim.bodies()
+    assert b0["pinned"]
+    for _ in range(300):
+        st = sim.step()
+        if st.n_bodies >= 2:
+            break
+    assert st.n_bodies == 2
+    z_split = min(b["center_of_mass_m"][2] for b in sim.bodies())
+    sim.step(4)  # 0.08 s: in free fall, before it reaches the floor of the domain
+    big, small = sorted(sim.bodies(), key=lambda b: -b["particle_count"])
+    assert big["id"] == b0["id"] and big["pinned"] and np.allclose(big["linear_velocity_m_s"], 0)
+    assert not small["pinned"] and small["id"] > b0["id"]
+    # falling freely: v = -g t after the 4 steps (the split step's own fall included, within one step)
+    assert small["linear_velocity_m_s"][2] == pytest.approx(-G * 0.08, abs=G * 0.021)
+    assert small["center_of_mass_m"][2] < z_split - 0.02
