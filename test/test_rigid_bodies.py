@@ -306,3 +306,24 @@ def test_pinned_body_melts_and_splits_and_the_part_that_breaks_off_falls():
     # falling freely: v = -g t after the 4 steps (the split step's own fall included, within one step)
     assert small["linear_velocity_m_s"][2] == pytest.approx(-G * 0.08, abs=G * 0.021)
     assert small["center_of_mass_m"][2] < z_split - 0.02
+
+
+def test_bodies_frozen_together_keep_the_larger_ones_id():
+    # two very cold blocks a voxel apart, bridged by water at 0 degC: the water freezes onto both
+    # and the merged body keeps the id of the larger block; the smaller block's id is not reused
+    objs = [box("big", "ice", (0.04, 0.04, 0.04), (-0.03, 0, 0.02), 230.0),  # x in [-0.05, -0.01)
+            box("bridge", "water", (0.01, 0.02, 0.02), (-0.005, 0, 0.01), 273.15),  # [-0.01, 0)
+            box("small", "ice", (0.02, 0.02, 0.02), (0.01, 0, 0.01), 230.0)]  # [0, 0.02)
+    s = scene(objs, voxel_size_m=D, time_step_s=0.02, thermal_time_scale=1000.0, fluid_enabled=False,
+              gravity_m_s2=[0, 0, 0], ambient={"heat_transfer_coefficient_w_m2k": 0.0})
+    sim = Simulation(s, device=DEVICE)
+    before = {b["particle_count"]: b["id"] for b in sim.bodies()}
+    assert sim.last_stats.n_bodies == 2
+    for _ in range(200):
+        st = sim.step()
+        if st.n_water == 0:
+            break
+    assert st.n_water == 0 and st.n_bodies == 1
+    (b,) = sim.bodies()
+    assert b["id"] == before[64] and b["particle_count"] == 64 + 4 + 8
+    assert b["id"] < before[8]  # the larger (first) block's id; the smaller's is gone for good
