@@ -32,6 +32,7 @@ setup(
     entry_points={
         "console_scripts": [
             "ice-melt-sim = ice_melt_sim.cli:main",
+            "ice_melt_node = ice_melt_sim.ros.node:main",
         ],
     },
 )

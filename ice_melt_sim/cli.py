@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import csv
 import math
-import os
 import sys
 from pathlib import Path
 
@@ -103,6 +102,19 @@ def _cmd_run(args) -> int:
     return 0
 
 
+def _cmd_node(args, rest) -> int:
+    from .ros.node import main as node_main
+
+    ros = list(rest)
+    if "--ros-args" not in ros:
+        ros.insert(0, "--ros-args")
+    i = ros.index("--ros-args") + 1
+    extra = ["-p", f"scene:={args.scene}"]
+    if args.device:
+        extra += ["-p", f"device:={args.device}"]
+    return node_main(["ice_melt_node"] + ros[:i] + extra + ros[i:])
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="ice-melt-sim", description=__doc__)
     sub = ap.add_subparsers(dest="cmd", required=True)
@@ -117,11 +129,25 @@ def build_parser() -> argparse.ArgumentParser:
     r.set_defaults(func=_cmd_run)
     s = sub.add_parser("scenes", help="list the built-in scenes")
     s.set_defaults(func=_cmd_scenes)
+    nd = sub.add_parser("node", help="run the ROS 2 node on a scene (then --ros-args ... as for ice_melt_node)")
+    nd.add_argument("scene", help="scene YAML file or built-in scene name")
+    nd.add_argument("--device", default=None, help="cpu or cuda:0")
+    nd.set_defaults(func=_cmd_node)
     return ap
 
 
 def main(argv=None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    rest = []
+    if "--ros-args" in argv:
+        k = argv.index("--ros-args")
+        argv, rest = argv[:k], argv[k:]
     args = build_parser().parse_args(argv)
+    if args.cmd == "node":
+        return _cmd_node(args, rest)
+    if rest:
+        print("error: --ros-args is for `ice-melt-sim node`", file=sys.stderr)
+        return 2
     return args.func(args)
 
 

@@ -205,17 +205,40 @@ class Simulation:
     def remove_heat_source(self, name: str) -> None:
         del self.control.heat_sources[self._source_index(name)]
 
-    # ------------------------------------------------------------------------------------------
-    def set_ambient(self, temperature_k: float | None = None, heat_transfer_coefficient_w_m2k: float | None = None):
-        if temperature_k is not None:
-            if not (math.isfinite(temperature_k) and 0.0 < temperature_k <= 5000.0):
-                raise ValueError(f"ambient temperature_k must be in (0, 5000] K, got {temperature_k}")
-            self.control.ambient_temperature_k = float(temperature_k)
-        if heat_transfer_coefficient_w_m2k is not None:
-            h = heat_transfer_coefficient_w_m2k
-            if not (math.isfinite(h) and 0.0 <= h <= 1.0e5):
-                raise ValueError(f"heat_transfer_coefficient_w_m2k must be in [0, 1e5], got {h}")
-            self.control.heat_transfer_coefficient_w_m2k = float(h)
+    # --- live settings (the ROS parameters) ------------------------------------------------------
+    LIVE_FIELDS = ("ambient.temperature_k", "ambient.heat_transfer_coefficient_w_m2k", "thermal_time_scale",
+                   "gravity_m_s2", "contact.friction")
+
+    def set_live(self, path: str, value) -> None:
+        """Change a scene field that may change while running (LIVE_FIELDS), validated by the scene
+        schema; all or nothing (ValueError and no change on a bad value)."""
+        if path not in self.LIVE_FIELDS:
+            raise ValueError(f"{path} cannot change at run time (live: {', '.join(self.LIVE_FIELDS)})")
+        try:
+            scene, _ = load_scene(self.scene.model_dump(mode="json"), {path: value})
+        except SceneError as e:
+            raise ValueError(str(e).split("\n", 1)[-1].strip()) from None
+        p = self.model.params
+        limits = dict(self.model.substep_limits_s)
+        if path == "thermal_time_scale":
+            if "heat" in limits:
+                limits["heat"] *= self.scene.thermal_time_scale / scene.thermal_time_scale
+            n = max(1, math.ceil(scene.time_step_s / min(limits.values()) - 1e-9))
+            if n > scene.solver.max_substeps:
+                raise ValueError(f"thermal_time_scale={value} needs {n} substeps > solver.max_substeps")
+            self.model.substep_limits_s = limits
+            self.substeps, self.dt_sub = n, scene.time_step_s / n
+            p.thermal_scale = scene.thermal_time_scale
+        elif path == "gravity_m_s2":
+            p.gravity = wp.vec3(*scene.gravity_m_s2)
+        elif path == "contact.friction":
+            self.solver.contact.mu = scene.contact.friction
+        elif path == "ambient.temperature_k":
+            self.control.ambient_temperature_k = scene.ambient.temperature_k
+        elif path == "ambient.heat_transfer_coefficient_w_m2k":
+            self.control.heat_transfer_coefficient_w_m2k = scene.ambient.heat_transfer_coefficient_w_m2k
+        self.scene = scene
+        self.model.scene = scene
 
 
 def _host(a: wp.array, n: int) -> np.ndarray:

@@ -1,0 +1,148 @@
+"""Every conversion between the solver's data and ROS messages, in one place."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Pose, PoseArray, Twist
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import PointCloud2, PointField
+from std_msgs.msg import Header
+
+from ice_melt_msgs.msg import HeatSource as HeatSourceMsg
+from ice_melt_msgs.msg import HeatSourceArray, IceBody, IceBodyArray, MeltStats
+
+# PointCloud2 layout: x, y, z, temperature (FLOAT32 at 0, 4, 8, 12), body_id (INT32 at 16),
+# phase (UINT8 at 20; 0 ice, 1 water, 2 rigid), 3 bytes padding: 24 bytes a point, little-endian.
+POINT_DTYPE = np.dtype({"names": ["x", "y", "z", "temperature", "body_id", "phase"],
+                        "formats": ["<f4", "<f4", "<f4", "<f4", "<i4", "u1"],
+                        "offsets": [0, 4, 8, 12, 16, 20], "itemsize": 24})
+POINT_FIELDS = [
+    PointField(name="x", offset=0, datatype=PointField.FLOAT32, count=1),
+    PointField(name="y", offset=4, datatype=PointField.FLOAT32, count=1),
+    PointField(name="z", offset=8, datatype=PointField.FLOAT32, count=1),
+    PointField(name="temperature", offset=12, datatype=PointField.FLOAT32, count=1),
+    PointField(name="body_id", offset=16, datatype=PointField.INT32, count=1),
+    PointField(name="phase", offset=20, datatype=PointField.UINT8, count=1),
+]
+
+
+def stamp(sim_time_s: float) -> Time:
+    sec = int(math.floor(sim_time_s))
+    return Time(sec=sec, nanosec=int(round((sim_time_s - sec) * 1e9)) % 1_000_000_000)
+
+
+def header(sim_time_s: float, frame_id: str) -> Header:
+    return Header(stamp=stamp(sim_time_s), frame_id=frame_id)
+
+
+class CloudPacker:
+    """Packs particle arrays into PointCloud2 without per-point Python, reusing its buffer."""
+
+    def __init__(self):
+        self._buf = np.zeros(0, dtype=POINT_DTYPE)
+
+    def pack(self, parts: dict, sim_time_s: float, frame_id: str, include_rigid: bool) -> PointCloud2:
+        phase = parts["phase"]
+        keep = slice(None) if include_rigid else (phase != 2)
+        pos = parts["position"][keep]
+        n = len(pos)
+        if len(self._buf) < n:
+            self._buf = np.zeros(max(n, 2 * len(self._buf)), dtype=POINT_DTYPE)
+        b = self._buf[:n]
+        b["x"], b["y"], b["z"] = pos[:, 0], pos[:, 1], pos[:, 2]
+        b["temperature"] = parts["temperature_k"][keep]
+        b["body_id"] = parts["body_id"][keep]
+        b["phase"] = phase[keep]
+        msg = PointCloud2(header=header(sim_time_s, frame_id), height=1, width=n, fields=POINT_FIELDS,
+                          is_bigendian=False, point_step=POINT_DTYPE.itemsize,
+                          row_step=POINT_DTYPE.itemsize * n, is_dense=True)
+        msg.data = b.tobytes()  # bytes: the setter takes them in one copy (an array goes element by element)
+        return msg
+
+
+def cloud_to_numpy(msg: PointCloud2) -> np.ndarray:
+    """The inverse of CloudPacker.pack (tests and tools)."""
+    return np.frombuffer(bytes(msg.data), dtype=POINT_DTYPE, count=msg.width * msg.height)
+
+
+def _pose(position, q_xyzw) -> Pose:
+    p = Pose()
+    p.position.x, p.position.y, p.position.z = (float(v) for v in position)
+    p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w = (float(v) for v in q_xyzw)
+    return p
+
+
+def bodies_msgs(bodies: list[dict], sim_time_s: float, frame_id: str) -> tuple[IceBodyArray, PoseArray]:
+    h = header(sim_time_s, frame_id)
+    arr = IceBodyArray(header=h)
+    poses = PoseArray(header=h)
+    for b in bodies:
+        pose = _pose(b["center_of_mass_m"], b["orientation_xyzw"])
+        tw = Twist()
+        tw.linear.x, tw.linear.y, tw.linear.z = (float(v) for v in b["linear_velocity_m_s"])
+        tw.angular.x, tw.angular.y, tw.angular.z = (float(v) for v in b["angular_velocity_rad_s"])
+        arr.bodies.append(IceBody(id=b["id"], pose=pose, twist=tw, mass_kg=b["mass_kg"],
+                                  particle_count=b["particle_count"], pinned=b["pinned"]))
+        poses.poses.append(pose)
+    return arr, poses
+
+
+def stats_msg(s, sim_time_s: float, frame_id: str, ambient_k: float) -> MeltStats:
+    return MeltStats(header=header(sim_time_s, frame_id), sim_time_s=s.time_s, step=s.step, n_ice=s.n_ice,
+                     n_water=s.n_water, ice_mass_kg=s.ice_mass_kg, water_mass_kg=s.water_mass_kg,
+                     melt_rate_kg_s=s.melt_rate_kg_s, total_energy_j=s.total_energy_j,
+                     energy_in_air_j=s.energy_in_air_j, energy_in_sources_j=s.energy_in_sources_j,
+                     energy_in_fixed_j=s.energy_in_fixed_j, energy_in_emitters_j=s.energy_in_emitters_j,
+                     n_bodies=s.n_bodies, wall_ms_per_step=s.wall_ms_per_step, ambient_temperature_k=ambient_k)
+
+
+def source_to_msg(src) -> HeatSourceMsg:
+    return HeatSourceMsg(name=src.name, pose=_pose(src.pose.position_m, src.pose.orientation_xyzw), shape=src.shape,
+                         radius_m=src.radius_m, size_m=[float(v) for v in src.size_m],
+                         temperature_k=src.temperature_k, emissivity=src.emissivity,
+                         photons_per_step=src.photons_per_step, enabled=src.enabled)
+
+
+def sources_msg(sources, sim_time_s: float, frame_id: str) -> HeatSourceArray:
+    return HeatSourceArray(header=header(sim_time_s, frame_id), sources=[source_to_msg(s) for s in sources])
+
+
+def pose_fields(p: Pose) -> dict:
+    """Pose -> the schema's fields (validated there: finite, unit quaternion)."""
+    return {"position_m": [p.position.x, p.position.y, p.position.z],
+            "orientation_xyzw": [p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w]}
+
+
+def source_from_msg(msg: HeatSourceMsg) -> dict:
+    """HeatSource command -> a dict for the scene schema's HeatSource (which validates it)."""
+    return {"name": msg.name, "pose": pose_fields(msg.pose), "shape": msg.shape, "radius_m": msg.radius_m,
+            "size_m": [float(msg.size_m[0]), float(msg.size_m[1])], "temperature_k": msg.temperature_k,
+            "emissivity": msg.emissivity, "photons_per_step": int(msg.photons_per_step), "enabled": msg.enabled}
+
+
+def clock_msg(sim_time_s: float) -> Clock:
+    return Clock(clock=stamp(sim_time_s))
+
+
+def tf_msg(bodies: list[dict], sim_time_s: float, frame_id: str):
+    """tf2_msgs/TFMessage with one transform per body, or None where tf2_msgs is not installed
+    (the PyPI wheels lack it; every normal Jazzy install has it)."""
+    try:
+        from geometry_msgs.msg import TransformStamped
+        from tf2_msgs.msg import TFMessage
+    except ImportError:
+        return None
+    out = TFMessage()
+    h = header(sim_time_s, frame_id)
+    for b in bodies:
+        t = TransformStamped(header=h, child_frame_id=f"ice_body_{b['id']}")
+        t.transform.translation.x, t.transform.translation.y, t.transform.translation.z = (
+            float(v) for v in b["center_of_mass_m"])
+        q = b["orientation_xyzw"]
+        t.transform.rotation.x, t.transform.rotation.y, t.transform.rotation.z, t.transform.rotation.w = (
+            float(v) for v in q)
+        out.transforms.append(t)
+    return out
