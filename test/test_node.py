@@ -1,0 +1,334 @@
+"""The ROS 2 node, in its own process, driven from this one over real rclpy and Fast DDS."""
+
+import math
+import os
+import random
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+os.environ.setdefault("FASTDDS_BUILTIN_TRANSPORTS", "DEFAULT?sockets_size=64MB")
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+# a domain of our own, so a concurrent run on the machine cannot cross-talk
+os.environ.setdefault("ROS_DOMAIN_ID", str(random.Random(os.getpid()).randint(20, 99)))
+
+rclpy = pytest.importorskip("rclpy")
+from geometry_msgs.msg import PoseStamped  # noqa: E402
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue  # noqa: E402
+from rcl_interfaces.srv import GetParameters, SetParameters  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from rclpy.parameter import Parameter as RclParameter  # noqa: E402
+from rosgraph_msgs.msg import Clock  # noqa: E402
+from sensor_msgs.msg import PointCloud2, PointField  # noqa: E402
+from std_msgs.msg import Float64  # noqa: E402
+from std_srvs.srv import SetBool, Trigger  # noqa: E402
+
+from ice_melt_msgs.msg import HeatSource, HeatSourceArray, IceBodyArray, MeltStats  # noqa: E402
+from ice_melt_msgs.srv import LoadScene, Step  # noqa: E402
+from ice_melt_sim.ros.conversions import cloud_to_numpy  # noqa: E402
+
+DOWN = [1.0, 0.0, 0.0, 0.0]
+
+
+def node_scene():
+    # two small ice blocks far apart, a heater over the left one, warm air; fluid on (tiny)
+    def block(name, x):
+        return {"name": name, "material": "ice", "temperature_k": 272.0, "pinned": True,
+                "shape": {"type": "box", "size_m": [0.03, 0.03, 0.02]}, "pose": {"position_m": [x, 0, 0.01]}}
+    return {"name": "node_test", "voxel_size_m": 0.01, "time_step_s": 0.02, "thermal_time_scale": 200.0,
+            "ambient": {"temperature_k": 280.0, "heat_transfer_coefficient_w_m2k": 5.0},
+            "objects": [{"name": "floor", "material": "rigid", "temperature_k": 273.15,
+                         "shape": {"type": "box", "size_m": [0.3, 0.06, 0.01]}, "pose": {"position_m": [0, 0, -0.005]}},
+                        block("left", -0.08), block("right", 0.08)],
+            "heat_sources": [{"name": "heater", "pose": {"position_m": [-0.08, 0, 0.05], "orientation_xyzw": DOWN},
+                              "radius_m": 0.015, "temperature_k": 1500.0, "photons_per_step": 5000}]}
+
+
+@pytest.fixture(scope="module")
+def scene_file(tmp_path_factory):
+    p = tmp_path_factory.mktemp("node") / "node_test.yaml"
+    p.write_text(yaml.safe_dump(node_scene()))
+    return p
+
+
+@pytest.fixture(scope="module")
+def ros():
+    rclpy.init()
+    yield
+    rclpy.shutdown()
+
+
+class Client:
+    def __init__(self, name="test_client", **kw):
+        self.node = Node(name, **kw)
+        self.msgs = {k: [] for k in ("particles", "ice_bodies", "melt_stats", "heat_sources/state", "clock")}
+        for topic, typ in (("particles", PointCloud2), ("ice_bodies", IceBodyArray), ("melt_stats", MeltStats),
+                           ("heat_sources/state", HeatSourceArray), ("/clock", Clock)):
+            key = topic.strip("/")
+            self.node.create_subscription(typ, topic, lambda m, k=key: self.msgs[k].append(m), 50)
+
+    def spin(self, seconds):
+        end = time.time() + seconds
+        while time.time() < end:
+            rclpy.spin_once(self.node, timeout_sec=0.02)
+
+    def wait_for(self, pred, timeout=30.0):
+        end = time.time() + timeout
+        while time.time() < end:
+            rclpy.spin_once(self.node, timeout_sec=0.05)
+            if pred():
+                return True
+        return False
+
+    def call(self, typ, name, req, timeout=60.0):
+        cli = self.node.create_client(typ, name)
+        assert cli.wait_for_service(timeout_sec=30.0), f"service {name} not available"
+        fut = cli.call_async(req)
+        end = time.time() + timeout
+        while not fut.done() and time.time() < end:
+            rclpy.spin_once(self.node, timeout_sec=0.05)
+        assert fut.done(), f"{name} timed out"
+        return fut.result()
+
+    def publisher(self, typ, topic):
+        pub = self.node.create_publisher(typ, topic, 10)
+        assert self.wait_for(lambda: pub.get_subscription_count() > 0, 20.0), f"nobody subscribes to {topic}"
+        return pub
+
+    def latest(self, key):
+        return self.msgs[key][-1] if self.msgs[key] else None
+
+
+def start_node(scene_file, *extra):
+    env = dict(os.environ)
+    cmd = [sys.executable, "-m", "ice_melt_sim.ros.node", "--ros-args", "-p", f"scene:={scene_file}",
+           "-p", "device:=cpu", *extra]
+    return subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+@pytest.fixture(scope="module")
+def node(ros, scene_file):
+    proc = start_node(scene_file, "-p", "paused:=true")
+    c = Client()
+    try:
+        assert c.wait_for(lambda: c.msgs["melt_stats"], 60.0), "the node never published"
+        yield proc, c
+    finally:
+        proc.terminate()
+        try:
+            out, _ = proc.communicate(timeout=20)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            out, _ = proc.communicate()
+        c.node.destroy_node()
+        print(out[-4000:])
+
+
+def step(c, n):
+    r = c.call(Step, "step", Step.Request(steps=n))
+    assert r.success, r.message
+    return r
+
+
+def settle(c, key="melt_stats"):
+    c.spin(0.5)
+    return c.latest(key)
+
+
+def test_cloud_layout_and_values_match_the_solver(node):
+    proc, c = node
+    c.call(Trigger, "reset", Trigger.Request())
+    step(c, 3)
+    settle(c)
+    cloud = c.latest("particles")
+    names = {f.name: (f.offset, f.datatype) for f in cloud.fields}
+    assert names["x"] == (0, PointField.FLOAT32) and names["y"] == (4, PointField.FLOAT32)
+    assert names["z"] == (8, PointField.FLOAT32) and names["temperature"][1] == PointField.FLOAT32
+    assert names["phase"][1] == PointField.UINT8 and names["body_id"][1] == PointField.INT32
+    assert not cloud.is_bigendian and cloud.height == 1 and cloud.header.frame_id == "world"
+    stats = c.latest("melt_stats")
+    assert cloud.header.stamp.sec + cloud.header.stamp.nanosec * 1e-9 == pytest.approx(stats.sim_time_s, abs=1e-6)
+    assert stats.sim_time_s == pytest.approx(3 * 0.02)
+    # the same scene stepped here on the CPU is the same simulation, bit for bit (rigid off by default)
+    from ice_melt_sim.solver import Simulation
+
+    sim = Simulation(node_scene(), device="cpu")
+    sim.step(3)
+    p = sim.particles(include_rigid=False)
+    pts = cloud_to_numpy(cloud)
+    assert cloud.width == len(p["phase"]) == len(pts)
+    assert np.array_equal(pts["x"], p["position"][:, 0]) and np.array_equal(pts["z"], p["position"][:, 2])
+    assert np.array_equal(pts["temperature"], p["temperature_k"])
+    assert np.array_equal(pts["phase"], p["phase"]) and np.array_equal(pts["body_id"], p["body_id"])
+    bodies = c.latest("ice_bodies")
+    assert sorted(b.id for b in bodies.bodies) == sorted(b["id"] for b in sim.bodies())
+
+
+def heat_split(c):
+    pts = cloud_to_numpy(c.latest("particles"))
+    ice_or_water = pts["phase"] != 2
+    left = ice_or_water & (pts["x"] < 0)
+    right = ice_or_water & (pts["x"] > 0)
+    return pts["temperature"][left].mean(), pts["temperature"][right].mean()
+
+
+def test_moving_a_heat_source_by_topic_moves_where_the_ice_warms(node):
+    proc, c = node
+    c.call(Trigger, "reset", Trigger.Request())
+    step(c, 10)
+    settle(c, "particles")
+    l1, r1 = heat_split(c)
+    pub = c.publisher(PoseStamped, "heat_sources/heater/pose")
+    msg = PoseStamped()
+    msg.header.frame_id = "world"
+    msg.pose.position.x, msg.pose.position.z = 0.08, 0.05
+    msg.pose.orientation.x, msg.pose.orientation.w = 1.0, 0.0
+    pub.publish(msg)
+    c.spin(0.5)  # the command is applied before the next step
+    step(c, 10)
+    settle(c, "particles")
+    l2, r2 = heat_split(c)
+    src = c.latest("heat_sources/state").sources[0]
+    assert src.pose.position.x == pytest.approx(0.08)
+    # before the move the left block took the heat; after it, the right block warms faster
+    assert l1 - 272.0 > r1 - 272.0
+    assert (r2 - r1) > (l2 - l1)
+
+
+def test_ambient_topic_and_live_parameters(node):
+    proc, c = node
+    c.call(Trigger, "reset", Trigger.Request())
+    c.call(SetBool, "pause", SetBool.Request(data=True))
+    step(c, 5)
+    e1 = settle(c).energy_in_air_j
+    pub = c.publisher(Float64, "ambient_temperature")
+    pub.publish(Float64(data=320.0))
+    c.spin(0.5)
+    step(c, 5)
+    s2 = settle(c)
+    assert s2.ambient_temperature_k == pytest.approx(320.0)
+    rate_warm = s2.energy_in_air_j - e1
+    # parameters: a good value takes effect, a bad one is refused with a reason
+    req = SetParameters.Request(parameters=[
+        RclParameter("scene.ambient.temperature_k", value=250.0).to_parameter_msg()])
+    res = c.call(SetParameters, "ice_melt_sim/set_parameters", req)
+    assert res.results[0].successful
+    step(c, 1)
+    e3 = settle(c).energy_in_air_j
+    step(c, 5)
+    s4 = settle(c)
+    assert s4.ambient_temperature_k == pytest.approx(250.0)
+    assert s4.energy_in_air_j - e3 < 0 < rate_warm  # cold air takes heat, warm air gave it
+    bad = SetParameters.Request(parameters=[
+        RclParameter("scene.ambient.temperature_k", value=-5.0).to_parameter_msg()])
+    res = c.call(SetParameters, "ice_melt_sim/set_parameters", bad)
+    assert not res.results[0].successful and "temperature_k" in res.results[0].reason
+    got = c.call(GetParameters, "ice_melt_sim/get_parameters",
+                 GetParameters.Request(names=["scene.ambient.temperature_k"]))
+    assert got.values[0].double_value == pytest.approx(250.0)
+
+
+def test_pause_step_reset_and_load_scene(node, scene_file, tmp_path):
+    proc, c = node
+    c.call(SetBool, "pause", SetBool.Request(data=True))
+    c.call(Trigger, "reset", Trigger.Request())
+    t0 = settle(c).sim_time_s
+    assert t0 == 0.0
+    c.spin(0.5)
+    assert settle(c).sim_time_s == t0  # paused: time stands still
+    step(c, 4)
+    assert settle(c).sim_time_s == pytest.approx(0.08)
+    c.call(SetBool, "pause", SetBool.Request(data=False))
+    r = c.call(Step, "step", Step.Request(steps=1))
+    assert not r.success and "paused" in r.message  # step only while paused
+    assert c.wait_for(lambda: c.latest("melt_stats").sim_time_s > 0.2, 30.0)  # running
+    c.call(SetBool, "pause", SetBool.Request(data=True))
+    r = c.call(Trigger, "reset", Trigger.Request())
+    assert r.success and settle(c).sim_time_s == 0.0
+    bad = c.call(LoadScene, "load_scene", LoadScene.Request(scene_yaml="name: x\nobjects: []\n"))
+    assert not bad.success and "objects" in bad.message
+    step(c, 1)
+    assert settle(c).sim_time_s == pytest.approx(0.02)  # the running scene went on
+    other = node_scene()
+    other["name"] = "other"
+    other["objects"] = other["objects"][:2]
+    ok = c.call(LoadScene, "load_scene", LoadScene.Request(scene_yaml=yaml.safe_dump(other)))
+    assert ok.success, ok.message
+    step(c, 1)
+    assert len(c.latest("ice_bodies").bodies) == 1 and settle(c).sim_time_s == pytest.approx(0.02)
+    ok = c.call(LoadScene, "load_scene", LoadScene.Request(scene_path=str(scene_file)))
+    assert ok.success, ok.message
+
+
+def test_clock_and_a_sim_time_client(node):
+    proc, c = node
+    c.call(Trigger, "reset", Trigger.Request())
+    follower = Node("follower", parameter_overrides=[RclParameter("use_sim_time", value=True)])
+    step(c, 7)
+    end = time.time() + 5
+    while time.time() < end:
+        rclpy.spin_once(c.node, timeout_sec=0.02)
+        rclpy.spin_once(follower, timeout_sec=0.02)
+    clk = c.latest("clock").clock
+    assert clk.sec + clk.nanosec * 1e-9 == pytest.approx(0.14, abs=1e-6)
+    assert follower.get_clock().now().nanoseconds * 1e-9 == pytest.approx(0.14, abs=1e-6)
+    follower.destroy_node()
+
+
+def test_fuzzed_and_malformed_messages_change_nothing(node):
+    proc, c = node
+    c.call(Trigger, "reset", Trigger.Request())
+    step(c, 1)
+    before_src = settle(c, "heat_sources/state").sources
+    before_ambient = c.latest("melt_stats").ambient_temperature_k
+    pose_pub = c.publisher(PoseStamped, "heat_sources/heater/pose")
+    cmd_pub = c.publisher(HeatSource, "heat_sources/heater/command")
+    amb_pub = c.publisher(Float64, "ambient_temperature")
+    rng = np.random.default_rng(0)
+    bad_values = [float("nan"), float("inf"), -float("inf"), -1.0e308, 1.0e308, -5.0, 0.0]
+    for k in range(60):
+        m = PoseStamped()
+        m.header.frame_id = rng.choice(["world", "map", "", "base_link"])
+        v = [float(rng.choice(bad_values)) if rng.random() < 0.5 else float(rng.normal()) for _ in range(7)]
+        m.pose.position.x, m.pose.position.y, m.pose.position.z = v[:3]
+        m.pose.orientation.x, m.pose.orientation.y, m.pose.orientation.z, m.pose.orientation.w = v[3:]
+        if all(math.isfinite(x) for x in v) and m.header.frame_id in ("world", ""):
+            m.pose.orientation.w = 5.0  # never a valid (unit) quaternion
+        pose_pub.publish(m)
+        h = HeatSource(name=str(rng.choice(["heater", "other", ""])), shape=str(rng.choice(["disc", "hexagon", ""])),
+                       radius_m=float(rng.choice(bad_values)), temperature_k=float(rng.choice(bad_values)),
+                       emissivity=float(rng.choice([2.0, -1.0, float("nan")])), photons_per_step=0, enabled=True)
+        cmd_pub.publish(h)
+        amb_pub.publish(Float64(data=float(rng.choice(bad_values))))
+    c.spin(1.0)
+    assert proc.poll() is None  # alive
+    step(c, 1)
+    after = settle(c, "heat_sources/state").sources
+    assert [(s.name, s.pose, s.temperature_k, s.radius_m, s.emissivity) for s in after] == \
+           [(s.name, s.pose, s.temperature_k, s.radius_m, s.emissivity) for s in before_src]
+    assert c.latest("melt_stats").ambient_temperature_k == before_ambient
+    # and the node still does its job
+    r = c.call(Step, "step", Step.Request(steps=2))
+    assert r.success
+
+
+def test_a_command_on_a_new_name_adds_a_source(node):
+    proc, c = node
+    c.call(Trigger, "reset", Trigger.Request())
+    pub = c.node.create_publisher(HeatSource, "heat_sources/lamp/command", 10)
+    ok = c.wait_for(lambda: pub.get_subscription_count() > 0, 20.0)  # the node discovers the topic
+    assert ok
+    lamp = HeatSource(name="lamp", shape="rectangle", size_m=[0.02, 0.03], radius_m=0.01, temperature_k=900.0,
+                      emissivity=0.8, photons_per_step=1000, enabled=True)
+    lamp.pose.position.z = 0.2
+    lamp.pose.orientation.x, lamp.pose.orientation.w = 1.0, 0.0
+    pub.publish(lamp)
+    c.spin(0.5)
+    step(c, 1)
+    names = [s.name for s in settle(c, "heat_sources/state").sources]
+    assert names == ["heater", "lamp"]
