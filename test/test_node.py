@@ -112,8 +112,12 @@ def start_node(scene_file, *extra):
 
 
 @pytest.fixture(scope="module")
-def node(ros, scene_file):
-    proc = start_node(scene_file, "-p", "paused:=true")
+def node(ros, scene_file, tmp_path_factory):
+    # started from a params file in the standard layout, as a user would
+    params = tmp_path_factory.mktemp("params") / "params.yaml"
+    params.write_text(yaml.safe_dump({"ice_melt_sim": {"ros__parameters": {
+        "paused": True, "frame_id": "world", "scene.ambient.temperature_k": 281.0}}}))
+    proc = start_node(scene_file, "--params-file", str(params))
     c = Client()
     try:
         assert c.wait_for(lambda: c.msgs["melt_stats"], 60.0), "the node never published"
@@ -152,12 +156,13 @@ def test_cloud_layout_and_values_match_the_solver(node):
     assert names["phase"][1] == PointField.UINT8 and names["body_id"][1] == PointField.INT32
     assert not cloud.is_bigendian and cloud.height == 1 and cloud.header.frame_id == "world"
     stats = c.latest("melt_stats")
+    assert stats.ambient_temperature_k == pytest.approx(281.0)  # from the params file
     assert cloud.header.stamp.sec + cloud.header.stamp.nanosec * 1e-9 == pytest.approx(stats.sim_time_s, abs=1e-6)
     assert stats.sim_time_s == pytest.approx(3 * 0.02)
     # the same scene stepped here on the CPU is the same simulation, bit for bit (rigid off by default)
     from ice_melt_sim.solver import Simulation
 
-    sim = Simulation(node_scene(), device="cpu")
+    sim = Simulation(node_scene(), overrides=["ambient.temperature_k=281.0"], device="cpu")
     sim.step(3)
     p = sim.particles(include_rigid=False)
     pts = cloud_to_numpy(cloud)

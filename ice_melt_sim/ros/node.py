@@ -113,7 +113,13 @@ class IceMeltNode(Node):
 
     def _declare_scene_parameters(self):
         for path in self.sim.LIVE_FIELDS:
-            self.declare_parameter(SCENE_PREFIX + path, scene_value(self.sim.scene, path), scene_descriptor(path))
+            value = self.declare_parameter(SCENE_PREFIX + path, scene_value(self.sim.scene, path),
+                                           scene_descriptor(path)).value
+            if value != scene_value(self.sim.scene, path):  # set by a params file or -p
+                try:
+                    self.sim.set_live(path, value)
+                except ValueError as e:
+                    raise SystemExit(f"ice_melt_sim: parameter {SCENE_PREFIX + path}: {e}") from None
 
     def _on_set_parameters(self, params) -> SetParametersResult:
         changes = []
@@ -169,6 +175,28 @@ class IceMeltNode(Node):
         self.create_service(SetBool, "pause", self._srv_pause, callback_group=g)
         self.create_service(Step, "step", self._srv_step, callback_group=g)
         self.create_service(LoadScene, "load_scene", self._srv_load_scene, callback_group=g)
+        self._make_simulation_interfaces(g)
+
+    def _make_simulation_interfaces(self, g):
+        """The standard simulation_interfaces services (what tools written for Gazebo or Isaac Sim
+        call), where that package is installed: every normal Jazzy install can have it; the PyPI
+        wheels do not, so this path is not exercised by the tests here."""
+        try:
+            from simulation_interfaces.srv import GetSimulationState, ResetSimulation, StepSimulation
+        except ImportError:
+            return
+        self.create_service(ResetSimulation, "reset_simulation",
+                            lambda q, r: _sim_result(r, *self._call("reset", None, None)), callback_group=g)
+        self.create_service(StepSimulation, "step_simulation",
+                            lambda q, r: _sim_result(r, *self._call("step", int(q.steps), None)), callback_group=g)
+
+        def get_state(q, r):
+            from simulation_interfaces.msg import SimulationState
+
+            r.state.state = SimulationState.PAUSED if self.paused else SimulationState.PLAYING
+            return _sim_result(r, True, "")
+
+        self.create_service(GetSimulationState, "get_simulation_state", get_state, callback_group=g)
 
     def _warn(self, text: str) -> None:
         self.get_logger().warning(text, throttle_duration_sec=WARN_PERIOD_S)
@@ -370,6 +398,19 @@ class IceMeltNode(Node):
     def shutdown(self):
         self._stop.set()
         self._thread.join(timeout=10.0)
+
+
+def _sim_result(res, ok: bool, message: str):
+    """Fill a simulation_interfaces response: a Result field (result, error_message) in current
+    releases, success/status_message in early ones."""
+    if hasattr(res, "result"):
+        from simulation_interfaces.msg import Result
+
+        res.result.result = Result.OK if ok else Result.OPERATION_FAILED
+        res.result.error_message = "" if ok else message
+    else:
+        res.success, res.status_message = ok, message
+    return res
 
 
 def _first_error(e: Exception) -> str:
