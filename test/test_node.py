@@ -337,3 +337,23 @@ def test_a_command_on_a_new_name_adds_a_source(node):
     step(c, 1)
     names = [s.name for s in settle(c, "heat_sources/state").sources]
     assert names == ["heater", "lamp"]
+
+
+def test_real_time_factor_paces_the_simulation(node):
+    proc, c = node
+    c.call(SetBool, "pause", SetBool.Request(data=True))
+    c.call(Trigger, "reset", Trigger.Request())
+    req = SetParameters.Request(parameters=[RclParameter("real_time_factor", value=0.25).to_parameter_msg()])
+    assert c.call(SetParameters, "ice_melt_sim/set_parameters", req).results[0].successful
+    t0 = settle(c).sim_time_s
+    c.call(SetBool, "pause", SetBool.Request(data=False))
+    w0 = time.time()
+    c.spin(2.0)
+    c.call(SetBool, "pause", SetBool.Request(data=True))
+    wall = time.time() - w0
+    advanced = settle(c).sim_time_s - t0
+    # paced: never ahead of 0.25 x wall time (plus one 0.02 s step); the CPU keeps up with ~0.25
+    assert advanced <= 0.25 * wall + 0.02 + 1e-9
+    assert advanced > 0.5 * 0.25 * wall
+    req = SetParameters.Request(parameters=[RclParameter("real_time_factor", value=0.0).to_parameter_msg()])
+    c.call(SetParameters, "ice_melt_sim/set_parameters", req)
