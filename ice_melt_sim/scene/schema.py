@@ -28,16 +28,9 @@ Quat = tuple[float, float, float, float]
 
 
 class _Strict(BaseModel):
-    # extra="forbid": a misspelt field is an error, not silently ignored.
-    model_config = ConfigDict(extra="forbid", validate_assignment=True)
-
-
-def _finite(v):
-    vals = v if isinstance(v, (tuple, list)) else (v,)
-    for x in vals:
-        if not math.isfinite(x):
-            raise ValueError("must be finite")
-    return v
+    # extra="forbid": a misspelt field is an error, not silently ignored; allow_inf_nan=False:
+    # NaN and infinities are rejected in every float, tuples included.
+    model_config = ConfigDict(extra="forbid", validate_assignment=True, allow_inf_nan=False)
 
 
 # --------------------------------------------------------------------------------------------
@@ -81,7 +74,6 @@ class Box(_Strict):
     @field_validator("size_m")
     @classmethod
     def _pos(cls, v):
-        _finite(v)
         if min(v) <= 0:
             raise ValueError("every extent must be > 0")
         return v
@@ -114,7 +106,6 @@ class OpenBox(_Strict):
 
     @model_validator(mode="after")
     def _walls_fit(self):
-        _finite(self.size_m)
         if min(self.size_m) <= 2 * self.wall_thickness_m:
             raise ValueError("size_m must exceed twice wall_thickness_m on every axis")
         return self
@@ -149,15 +140,10 @@ class Pose(_Strict):
     position_m: Vec3 = (0.0, 0.0, 0.0)
     orientation_xyzw: Quat = (0.0, 0.0, 0.0, 1.0)
 
-    @field_validator("position_m")
-    @classmethod
-    def _pf(cls, v):
-        return _finite(v)
 
     @field_validator("orientation_xyzw")
     @classmethod
     def _unit(cls, v):
-        _finite(v)
         n = math.sqrt(sum(x * x for x in v))
         if abs(n - 1.0) > 1e-3:
             raise ValueError(f"quaternion must be unit length (norm is {n:.6g})")
@@ -186,10 +172,6 @@ class SceneObject(_Strict):
     pinned: bool = Field(False, description="ice: held in place (an icicle under a roof); it still melts")
     thermal: RigidThermal = RigidThermal()
 
-    @field_validator("velocity_m_s", "angular_velocity_rad_s")
-    @classmethod
-    def _vf(cls, v):
-        return _finite(v)
 
 
 class Emitter(_Strict):
@@ -203,15 +185,10 @@ class Emitter(_Strict):
     start_s: float = Field(0.0, ge=0.0)
     stop_s: float = Field(1.0e9, gt=0.0)
 
-    @field_validator("position_m")
-    @classmethod
-    def _pf(cls, v):
-        return _finite(v)
 
     @field_validator("direction")
     @classmethod
     def _dir(cls, v):
-        _finite(v)
         n = math.sqrt(sum(x * x for x in v))
         if n < 1e-9:
             raise ValueError("direction must be non-zero")
@@ -240,7 +217,6 @@ class HeatSource(_Strict):
     @field_validator("size_m")
     @classmethod
     def _size(cls, v):
-        _finite(v)
         if min(v) <= 0 or max(v) > 100.0:
             raise ValueError("extents must be in (0, 100] m")
         return v
@@ -347,7 +323,6 @@ class Scene(_Strict):
     @field_validator("gravity_m_s2")
     @classmethod
     def _g(cls, v):
-        _finite(v)
         if math.sqrt(sum(x * x for x in v)) > 1000.0:
             raise ValueError("gravity above 1000 m/s^2")
         return v

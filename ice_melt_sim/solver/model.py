@@ -18,6 +18,7 @@ from ..scene.schema import (INTERFACIAL_K_ICE_REF, INTERFACIAL_K_WATER_REF, INTE
                              Scene)
 from . import params as P
 from .contact import contact_substep_limit, rigid_face_normals
+from .phase_change import init_enthalpy
 from .voxelize import voxelize_scene
 
 
@@ -163,12 +164,7 @@ def build_model(scene: Scene, base_dir: Path, device=None) -> tuple[Model, State
                        "fixed": P.THERMAL_FIXED}[th.mode]
             rc[s], rk[s] = th.specific_heat_j_kgk, th.conductivity_w_mk
 
-    # enthalpy relative to ice at T_m (phase_change.enthalpy_of, here in float64 on the host)
     tm, L = mat.ice.melting_point_k, mat.ice.latent_heat_j_kg
-    m64, t64 = mass.astype(np.float64), temp.astype(np.float64)
-    h = np.where(phase == P.ICE, m64 * mat.ice.specific_heat_j_kgk * (t64 - tm),
-                 np.where(phase == P.WATER, m64 * L + m64 * mat.water.specific_heat_j_kgk * (t64 - tm),
-                          m64 * rc * (t64 - tm)))
 
     # domain: what the scene holds, grown by the margin, unless given
     if scene.domain.min_m is not None:
@@ -223,11 +219,14 @@ def build_model(scene: Scene, base_dir: Path, device=None) -> tuple[Model, State
         domain_lo=lo, domain_hi=hi, substep_limits_s=limits, bodies_can_move=can_move)
     zeros64 = np.zeros(n0, np.float64)
     state = State(
-        n=n0, x=dev(pos.astype(np.float32), wp.vec3), v=dev(vel, wp.vec3), h=dev(h, wp.float64),
+        n=n0, x=dev(pos.astype(np.float32), wp.vec3), v=dev(vel, wp.vec3), h=dev(zeros64, wp.float64),
         temperature=dev(temp, float), phase=dev(phase, wp.int32), body_id=dev(np.full(n0, -1, np.int32), wp.int32, -1),
         f_fluid=dev(np.zeros((n0, 3), np.float32), wp.vec3), e_air=dev(zeros64, wp.float64),
         e_fixed=dev(zeros64, wp.float64), e_sources=dev(zeros64, wp.float64),
         e_emitted=wp.zeros(1, dtype=wp.float64, device=device))
+    # enthalpy relative to ice at T_m, by the same function the solver inverts
+    wp.launch(init_enthalpy, dim=n0, device=device,
+              inputs=[p, state.phase, state.temperature, model.mass, model.rigid_c, state.h])
     control = Control(ambient_temperature_k=scene.ambient.temperature_k,
                       heat_transfer_coefficient_w_m2k=scene.ambient.heat_transfer_coefficient_w_m2k,
                       heat_sources=[hs.model_copy() for hs in scene.heat_sources])

@@ -43,6 +43,13 @@ def enthalpy_of(phase: int, t: float, m: float, c_rigid: float, p: Params) -> wp
 
 
 @wp.kernel
+def init_enthalpy(p: Params, phase: wp.array[wp.int32], temp: wp.array[float], mass: wp.array[float],
+                  rigid_c: wp.array[float], h: wp.array[wp.float64]):
+    i = wp.tid()
+    h[i] = enthalpy_of(phase[i], temp[i], mass[i], rigid_c[i], p)
+
+
+@wp.kernel
 def change_phase(
     p: Params,
     mass: wp.array[float],
