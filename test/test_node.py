@@ -40,8 +40,8 @@ def node_scene():
     def block(name, x):
         return {"name": name, "material": "ice", "temperature_k": 272.0, "pinned": True,
                 "shape": {"type": "box", "size_m": [0.03, 0.03, 0.02]}, "pose": {"position_m": [x, 0, 0.01]}}
-    return {"name": "node_test", "voxel_size_m": 0.01, "time_step_s": 0.02, "thermal_time_scale": 200.0,
-            "ambient": {"temperature_k": 280.0, "heat_transfer_coefficient_w_m2k": 5.0},
+    return {"name": "node_test", "voxel_size_m": 0.01, "time_step_s": 0.02, "thermal_time_scale": 500.0,
+            "ambient": {"temperature_k": 280.0, "heat_transfer_coefficient_w_m2k": 50.0},
             "objects": [{"name": "floor", "material": "rigid", "temperature_k": 273.15,
                          "shape": {"type": "box", "size_m": [0.3, 0.06, 0.01]}, "pose": {"position_m": [0, 0, -0.005]}},
                         block("left", -0.08), block("right", 0.08)],
@@ -174,20 +174,32 @@ def test_cloud_layout_and_values_match_the_solver(node):
     assert sorted(b.id for b in bodies.bodies) == sorted(b["id"] for b in sim.bodies())
 
 
-def heat_split(c):
+def melted(c):
+    """Water particles over the left and the right block."""
     pts = cloud_to_numpy(c.latest("particles"))
-    ice_or_water = pts["phase"] != 2
-    left = ice_or_water & (pts["x"] < 0)
-    right = ice_or_water & (pts["x"] > 0)
-    return pts["temperature"][left].mean(), pts["temperature"][right].mean()
+    water = pts["phase"] == 1
+    return int(np.sum(water & (pts["x"] < 0))), int(np.sum(water & (pts["x"] > 0)))
 
 
-def test_moving_a_heat_source_by_topic_moves_where_the_ice_warms(node):
+def heater_command(**kw):
+    m = HeatSource(name="heater", shape="disc", radius_m=0.015, size_m=[0.1, 0.1], temperature_k=1500.0,
+                   emissivity=0.9, photons_per_step=5000, enabled=True)
+    m.pose.position.x, m.pose.position.z = -0.08, 0.05
+    m.pose.orientation.x, m.pose.orientation.w = 1.0, 0.0
+    for k, v in kw.items():
+        setattr(m, k, v)
+    return m
+
+
+def test_moving_a_heat_source_by_topic_moves_where_the_ice_melts(node):
     proc, c = node
     c.call(Trigger, "reset", Trigger.Request())
-    step(c, 10)
+    c.publisher(Float64, "ambient_temperature").publish(Float64(data=273.15))  # radiation alone
+    c.spin(0.5)
+    step(c, 8)
     settle(c, "particles")
-    l1, r1 = heat_split(c)
+    left1, right1 = melted(c)
+    assert left1 > 0 and right1 == 0  # under the heater the left block melts, the right one not yet
     pub = c.publisher(PoseStamped, "heat_sources/heater/pose")
     msg = PoseStamped()
     msg.header.frame_id = "world"
@@ -195,40 +207,39 @@ def test_moving_a_heat_source_by_topic_moves_where_the_ice_warms(node):
     msg.pose.orientation.x, msg.pose.orientation.w = 1.0, 0.0
     pub.publish(msg)
     c.spin(0.5)  # the command is applied before the next step
-    step(c, 10)
+    step(c, 8)
     settle(c, "particles")
-    l2, r2 = heat_split(c)
-    src = c.latest("heat_sources/state").sources[0]
-    assert src.pose.position.x == pytest.approx(0.08)
-    # before the move the left block took the heat; after it, the right block warms faster
-    assert l1 - 272.0 > r1 - 272.0
-    assert (r2 - r1) > (l2 - l1)
+    left2, right2 = melted(c)
+    assert c.latest("heat_sources/state").sources[0].pose.position.x == pytest.approx(0.08)
+    assert right2 > 0  # now the right block melts
 
 
-def test_ambient_topic_and_live_parameters(node):
+def test_ambient_topic_changes_the_melt_rate_and_live_parameters(node):
     proc, c = node
     c.call(Trigger, "reset", Trigger.Request())
-    c.call(SetBool, "pause", SetBool.Request(data=True))
-    step(c, 5)
-    e1 = settle(c).energy_in_air_j
-    pub = c.publisher(Float64, "ambient_temperature")
-    pub.publish(Float64(data=320.0))
+    c.publisher(HeatSource, "heat_sources/heater/command").publish(heater_command(enabled=False))  # air alone
     c.spin(0.5)
-    step(c, 5)
+    pub = c.publisher(Float64, "ambient_temperature")
+    pub.publish(Float64(data=340.0))
+    c.spin(0.5)
+    s1 = settle(c)
+    # the blocks first take latent heat throughout (ice conducts well), then melt: 40 steps
+    step(c, 40)
     s2 = settle(c)
-    assert s2.ambient_temperature_k == pytest.approx(320.0)
-    rate_warm = s2.energy_in_air_j - e1
+    assert s2.ambient_temperature_k == pytest.approx(340.0)
+    melt_warm = s1.ice_mass_kg - s2.ice_mass_kg
     # parameters: a good value takes effect, a bad one is refused with a reason
     req = SetParameters.Request(parameters=[
         RclParameter("scene.ambient.temperature_k", value=250.0).to_parameter_msg()])
     res = c.call(SetParameters, "ice_melt_sim/set_parameters", req)
     assert res.results[0].successful
-    step(c, 1)
-    e3 = settle(c).energy_in_air_j
-    step(c, 5)
+    step(c, 10)
+    s3 = settle(c)
+    step(c, 10)
     s4 = settle(c)
     assert s4.ambient_temperature_k == pytest.approx(250.0)
-    assert s4.energy_in_air_j - e3 < 0 < rate_warm  # cold air takes heat, warm air gave it
+    melt_cold = s3.ice_mass_kg - s4.ice_mass_kg
+    assert melt_warm > 0 and melt_cold <= 0  # warm air melts the ice; cold air does not (it refreezes)
     bad = SetParameters.Request(parameters=[
         RclParameter("scene.ambient.temperature_k", value=-5.0).to_parameter_msg()])
     res = c.call(SetParameters, "ice_melt_sim/set_parameters", bad)
@@ -236,6 +247,8 @@ def test_ambient_topic_and_live_parameters(node):
     got = c.call(GetParameters, "ice_melt_sim/get_parameters",
                  GetParameters.Request(names=["scene.ambient.temperature_k"]))
     assert got.values[0].double_value == pytest.approx(250.0)
+    c.publisher(HeatSource, "heat_sources/heater/command").publish(heater_command())
+    c.spin(0.5)
 
 
 def test_pause_step_reset_and_load_scene(node, scene_file, tmp_path):
