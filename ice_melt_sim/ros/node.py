@@ -369,8 +369,7 @@ class IceMeltNode(Node):
         if bool(path) == bool(text):
             return False, "give exactly one of scene_path and scene_yaml"
         try:
-            scene = load_scene(path)[0] if path else load_scene_text(text)[0]
-            base = load_scene(path)[1] if path else None
+            scene, base = load_scene(path) if path else load_scene_text(text)
             sim = self._Simulation(scene, device=str(self.sim.device), base_dir=base)
         except (SceneError, ValueError) as e:
             return False, f"scene refused, the running one goes on: {e}"
