@@ -2,9 +2,10 @@
 
     .venv/bin/python bench/bench_publish.py --particles 240000
 
-Packing is one numpy structured-array fill and one bytes copy (no per-point Python). publish() is
-measured with no subscriber (serialisation and the middleware's write) under the node's default
-Fast DDS transport.
+The host copy is what Simulation.particles_view() does (wp.copy into reused host buffers; on a
+GPU they are pinned). Packing is one numpy structured-array fill and one bytes copy (no per-point
+Python). publish() is measured with no subscriber (serialisation and the middleware's write)
+under the node's default Fast DDS transport.
 """
 
 from __future__ import annotations
@@ -41,6 +42,9 @@ def main(argv=None) -> int:
     t = wp.array(rng.random(n).astype(np.float32) + 270, dtype=float, device=dev)
     ph = wp.array(rng.integers(0, 2, n).astype(np.int32), dtype=wp.int32, device=dev)
     bid = wp.array(rng.integers(-1, 5, n).astype(np.int32), dtype=wp.int32, device=dev)
+    host = {k: wp.empty_like(a, device="cpu") for k, a in (("position", x), ("temperature_k", t), ("phase", ph),
+                                                           ("body_id", bid))}
+    src = {"position": x, "temperature_k": t, "phase": ph, "body_id": bid}
     rclpy.init()
     node = Node("bench_publish")
     pub = node.create_publisher(PointCloud2, "bench_particles", 10)
@@ -48,8 +52,9 @@ def main(argv=None) -> int:
     copy_ms, pack_ms, pub_ms = [], [], []
     for _ in range(args.repeats):
         t0 = time.perf_counter()
-        parts = {"position": x.numpy().copy(), "temperature_k": t.numpy().copy(), "phase": ph.numpy().copy(),
-                 "body_id": bid.numpy().copy()}
+        for k in host:
+            wp.copy(host[k], src[k])
+        parts = {k: a.numpy() for k, a in host.items()}
         t1 = time.perf_counter()
         msg = packer.pack(parts, 1.0, "world", include_rigid=True)
         t2 = time.perf_counter()

@@ -370,3 +370,23 @@ def test_real_time_factor_paces_the_simulation(node):
     assert advanced > 0.5 * 0.25 * wall
     req = SetParameters.Request(parameters=[RclParameter("real_time_factor", value=0.0).to_parameter_msg()])
     c.call(SetParameters, "ice_melt_sim/set_parameters", req)
+
+
+def test_cli_node_runs_under_a_namespace(ros, scene_file):
+    # `ice-melt-sim node SCENE --ros-args ...`, remapped into a namespace: every name follows
+    proc = subprocess.Popen([sys.executable, "-m", "ice_melt_sim.cli", "node", str(scene_file), "--device", "cpu",
+                             "--ros-args", "-r", "__ns:=/lab/cell1", "-p", "paused:=true"],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    c = Client("ns_client")
+    try:
+        got = []
+        c.node.create_subscription(MeltStats, "/lab/cell1/melt_stats", got.append, 10)
+        assert c.wait_for(lambda: got, 60.0)
+        r = c.call(Step, "/lab/cell1/step", Step.Request(steps=2))
+        assert r.success
+        names = dict(c.node.get_topic_names_and_types())
+        assert "/lab/cell1/particles" in names and "/lab/cell1/heat_sources/heater/pose" in names
+    finally:
+        proc.terminate()
+        proc.communicate(timeout=20)
+        c.node.destroy_node()

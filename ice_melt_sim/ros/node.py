@@ -381,7 +381,7 @@ class IceMeltNode(Node):
 
     def _publish(self):
         sim, t, frame = self.sim, self.sim.time_s, self.frame_id
-        parts = sim.particles()  # one copy from the device per publish
+        parts = sim.particles_view()  # one copy from the device per publish, into reused buffers
         self.pub_cloud.publish(self._packer.pack(parts, t, frame, self.get_parameter("publish_rigid_particles").value))
         bodies = sim.bodies()
         arr, poses = cv.bodies_msgs(bodies, t, frame)

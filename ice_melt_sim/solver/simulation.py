@@ -161,6 +161,26 @@ class Simulation:
             out = {k: v[keep] for k, v in out.items()}
         return out
 
+    def particles_view(self) -> dict[str, np.ndarray]:
+        """The live particles copied once into host buffers that are reused (pinned memory on a
+        GPU) and returned as numpy views into them: valid until the next call. For publishing at
+        every step without allocating; use particles() for arrays to keep."""
+        st, m = self.state, self.model
+        n = st.n
+        if getattr(self, "_mirror_cap", -1) < n:
+            pinned = not self.device.is_cpu
+            cap = max(n, m.capacity)
+            self._mirror = {k: wp.empty(cap, dtype=a.dtype, device="cpu", pinned=pinned)
+                            for k, a in (("position", st.x), ("velocity", st.v), ("temperature_k", st.temperature),
+                                         ("phase", st.phase), ("body_id", st.body_id), ("mass_kg", m.mass))}
+            self._mirror_cap = cap
+        src = {"position": st.x, "velocity": st.v, "temperature_k": st.temperature, "phase": st.phase,
+               "body_id": st.body_id, "mass_kg": m.mass}
+        for k, host in self._mirror.items():
+            wp.copy(host, src[k], count=n)
+        wp.synchronize_device(self.device)
+        return {k: host.numpy()[:n] for k, host in self._mirror.items()}
+
     def enthalpy(self) -> np.ndarray:
         return _host(self.state.h, self.state.n)
 
