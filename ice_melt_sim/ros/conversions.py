@@ -146,3 +146,28 @@ def tf_msg(bodies: list[dict], sim_time_s: float, frame_id: str):
             float(v) for v in q)
         out.transforms.append(t)
     return out
+
+
+def frame_outputs(sim, frame_id: str, include_rigid: bool, packer: CloudPacker, clock: bool = True,
+                  tf: bool = True) -> list[tuple[str, object]]:
+    """Everything published for one simulation frame, as (topic, message); the node publishes
+    these and the recorder (node or headless run) writes the same. One device-to-host copy."""
+    t = sim.time_s
+    parts = sim.particles_view()
+    bodies = sim.bodies()
+    arr, poses = bodies_msgs(bodies, t, frame_id)
+    out = [("particles", packer.pack(parts, t, frame_id, include_rigid)), ("ice_bodies", arr),
+           ("ice_body_poses", poses),
+           ("melt_stats", stats_msg(sim.last_stats, t, frame_id, sim.control.ambient_temperature_k)),
+           ("heat_sources/state", sources_msg(sim.heat_sources, t, frame_id))]
+    if clock:
+        out.append(("/clock", clock_msg(t)))
+    if tf and bodies:
+        m = tf_msg(bodies, t, frame_id)
+        if m is not None:
+            out.append(("/tf", m))
+    return out
+
+
+def stamp_ns(sim_time_s: float) -> int:
+    return int(round(sim_time_s * 1e9))

@@ -73,6 +73,15 @@ class IceMeltNode(Node):
         except (SceneError, ValueError) as e:
             raise SystemExit(f"ice_melt_sim: cannot load scene {scene!r}: {e}") from None
         self._declare_scene_parameters()
+        self.recorder = None
+        bag = self.get_parameter("record_bag").value
+        if bag:
+            from .recorder import BagRecorder, RecorderError
+
+            try:
+                self.recorder = BagRecorder(bag, log=lambda t: self.get_logger().error(t))
+            except RecorderError as e:
+                raise SystemExit(f"ice_melt_sim: {e}") from None
         self.frame_id = self.get_parameter("frame_id").value
         self.paused = bool(self.get_parameter("paused").value)
         self._commands: queue.Queue = queue.Queue()
@@ -110,6 +119,8 @@ class IceMeltNode(Node):
                                                read_only=True))
         d("qos_reliability", "reliable", ParameterDescriptor(description="reliable or best_effort (particles topic)",
                                                              read_only=True))
+        d("record_bag", "", ParameterDescriptor(description="record every published topic and received command to "
+                                                            "this new rosbag2 (MCAP) folder; empty: off", read_only=True))
 
     def _declare_scene_parameters(self):
         for path in self.sim.LIVE_FIELDS:
@@ -139,6 +150,7 @@ class IceMeltNode(Node):
             elif name == "real_time_factor" and not (math.isfinite(prm.value) and prm.value >= 0):
                 return SetParametersResult(successful=False, reason="real_time_factor must be >= 0")
         for path, value in changes:
+            self._record_event(parameter=SCENE_PREFIX + path, value=value)
             self._commands.put(("live", path, value, None))
         return SetParametersResult(successful=True)
 
@@ -231,7 +243,23 @@ class IceMeltNode(Node):
             return False
         return True
 
+    def _record_in(self, topic: str, msg) -> None:
+        if self.recorder is not None:
+            self.recorder.write(self.resolve_topic_name(topic), msg, cv.stamp_ns(self.sim.time_s))
+
+    def _record_event(self, **event) -> None:
+        """Service calls and parameter changes, as JSON on <node>/commands (std_msgs/String)."""
+        if self.recorder is not None:
+            import json
+
+            from std_msgs.msg import String
+
+            event["sim_time_s"] = self.sim.time_s
+            self.recorder.write(self.get_fully_qualified_name() + "/commands", String(data=json.dumps(event)),
+                                cv.stamp_ns(self.sim.time_s))
+
     def _on_source_pose(self, name: str, msg: PoseStamped):
+        self._record_in(f"heat_sources/{name}/pose", msg)
         if not self._frame_ok(msg.header.frame_id, f"heat_sources/{name}/pose"):
             return
         fields = cv.pose_fields(msg.pose)
@@ -241,6 +269,7 @@ class IceMeltNode(Node):
         self._commands.put(("source_pose", name, fields, None))
 
     def _on_source_command(self, name: str, msg: HeatSourceMsg):
+        self._record_in(f"heat_sources/{name}/command", msg)
         if msg.name not in ("", name):
             self._warn(f"rejected heat_sources/{name}/command: it names source {msg.name!r}")
             return
@@ -258,6 +287,7 @@ class IceMeltNode(Node):
     def _on_ambient(self, msg: Float64):
         from ..scene.schema import Ambient
 
+        self._record_in("ambient_temperature", msg)
         try:
             Ambient.model_validate({"temperature_k": msg.data})
         except ValueError as e:
@@ -267,6 +297,7 @@ class IceMeltNode(Node):
 
     # --- services ----------------------------------------------------------------------------
     def _call(self, kind, *args, timeout=600.0):
+        self._record_event(service=kind, args=[a for a in args if a is not None])
         fut: Future = Future()
         self._commands.put((kind, *args, fut))
         return fut.result(timeout=timeout)
@@ -289,6 +320,14 @@ class IceMeltNode(Node):
 
     # --- the solver thread -------------------------------------------------------------------
     def _run(self):
+        try:
+            self._loop()
+        except Exception as e:  # noqa: BLE001 - the thread must not die silently
+            if rclpy.ok() and not self._stop.is_set():
+                self.get_logger().fatal(f"solver thread stopped: {e!r}")
+            # else: the context went away under us (SIGINT/SIGTERM): a normal end
+
+    def _loop(self):
         wall0, sim0 = time.perf_counter(), self.sim.time_s
         self._publish()
         while not self._stop.is_set():
@@ -380,23 +419,22 @@ class IceMeltNode(Node):
         return True, f"loaded {scene.name}: {sim.state.n} particles"
 
     def _publish(self):
-        sim, t, frame = self.sim, self.sim.time_s, self.frame_id
-        parts = sim.particles_view()  # one copy from the device per publish, into reused buffers
-        self.pub_cloud.publish(self._packer.pack(parts, t, frame, self.get_parameter("publish_rigid_particles").value))
-        bodies = sim.bodies()
-        arr, poses = cv.bodies_msgs(bodies, t, frame)
-        self.pub_bodies.publish(arr)
-        self.pub_poses.publish(poses)
-        self.pub_stats.publish(cv.stats_msg(sim.last_stats, t, frame, sim.control.ambient_temperature_k))
-        self.pub_sources.publish(cv.sources_msg(sim.heat_sources, t, frame))
-        if self.pub_clock is not None:
-            self.pub_clock.publish(cv.clock_msg(t))
-        if self.pub_tf is not None and bodies:
-            self.pub_tf.publish(cv.tf_msg(bodies, t, frame))
+        outs = cv.frame_outputs(self.sim, self.frame_id, self.get_parameter("publish_rigid_particles").value,
+                                self._packer, clock=self.pub_clock is not None, tf=self.pub_tf is not None)
+        pubs = {"particles": self.pub_cloud, "ice_bodies": self.pub_bodies, "ice_body_poses": self.pub_poses,
+                "melt_stats": self.pub_stats, "heat_sources/state": self.pub_sources, "/clock": self.pub_clock,
+                "/tf": self.pub_tf}
+        t_ns = cv.stamp_ns(self.sim.time_s)
+        for topic, msg in outs:
+            pubs[topic].publish(msg)
+            if self.recorder is not None:
+                self.recorder.write(self.resolve_topic_name(topic), msg, t_ns)
 
     def shutdown(self):
         self._stop.set()
         self._thread.join(timeout=10.0)
+        if self.recorder is not None:
+            self.recorder.close()  # after the solver thread: every published message is in the bag
 
 
 def _sim_result(res, ok: bool, message: str):
