@@ -68,6 +68,34 @@ def _cmd_run(args) -> int:
     except OSError as e:
         print(f"error: cannot write to {out}: {e}", file=sys.stderr)
         return 2
+    recorder = packer = None
+    if args.bag:
+        try:
+            from .ros import conversions as cv
+            from .ros.recorder import BagRecorder, RecorderError
+        except ImportError as e:
+            print(f"error: --bag needs the ROS 2 Python packages (rclpy, rosbags): {e}", file=sys.stderr)
+            return 2
+        try:
+            recorder = BagRecorder(args.bag, log=lambda t: print(f"error: {t}", file=sys.stderr))
+        except RecorderError as e:
+            print(f"error: {e}", file=sys.stderr)
+            return 2
+        packer = cv.CloudPacker()
+
+    def record():
+        if recorder is not None:
+            t_ns = cv.stamp_ns(sim.time_s)
+            for topic, msg in cv.frame_outputs(sim, "world", False, packer):
+                recorder.write(topic if topic.startswith("/") else "/" + topic, msg, t_ns)
+
+    # SIGTERM ends a run like Ctrl-C: what was computed is written and the bag is closed
+    import signal
+
+    def _term(signum, frame):
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, _term)
     steps = max(1, int(round(duration / sim.scene.time_step_s)))
     print(f"{sim.scene.name}: {sim.state.n} particles on {sim.device}, {steps} steps of "
           f"{sim.scene.time_step_s:g} s ({sim.substeps} substeps each) -> {out}", file=sys.stderr)
@@ -75,6 +103,7 @@ def _cmd_run(args) -> int:
         w = csv.DictWriter(csv_file, fieldnames=CSV_COLUMNS, extrasaction="ignore")
         w.writeheader()
         w.writerow(sim.last_stats.as_dict())
+        record()
         bar = None
         if not args.no_progress:
             from tqdm import tqdm
@@ -84,6 +113,7 @@ def _cmd_run(args) -> int:
             for _ in range(steps):
                 s = sim.step()
                 w.writerow(s.as_dict())
+                record()
                 if bar is not None:
                     bar.update(1)
                     bar.set_postfix(t=f"{s.time_s:.2f}s", ice=s.n_ice, water=s.n_water, bodies=s.n_bodies,
@@ -93,6 +123,8 @@ def _cmd_run(args) -> int:
         finally:
             if bar is not None:
                 bar.close()
+            if recorder is not None:
+                recorder.close()
     for msg in sim.warnings:
         print(f"warning: {msg}", file=sys.stderr)
     _write_npz(out / "final_state.npz", sim.particles())
@@ -126,6 +158,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="override a scene field by dotted path, e.g. objects.0.temperature_k=260")
     r.add_argument("--out", default=None, help="output folder (default: out/<scene name>)")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
+    r.add_argument("--bag", default=None, metavar="DIR",
+                   help="also record the node's topics to this new rosbag2 (MCAP) folder")
     r.set_defaults(func=_cmd_run)
     s = sub.add_parser("scenes", help="list the built-in scenes")
     s.set_defaults(func=_cmd_scenes)

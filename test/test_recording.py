@@ -1,0 +1,169 @@
+"""rosbag2 (MCAP) recording, read back by rosbags and, independently, by mcap-ros2-support."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import yaml
+
+rclpy = pytest.importorskip("rclpy")
+pytest.importorskip("rosbags")
+from geometry_msgs.msg import PoseStamped  # noqa: E402
+from rosbags.rosbag2 import Reader  # noqa: E402
+from std_msgs.msg import String  # noqa: E402
+
+from ice_melt_msgs.msg import MeltStats  # noqa: E402
+from ice_melt_msgs.srv import Step  # noqa: E402
+from ice_melt_sim.ros.recorder import BagRecorder  # noqa: E402
+from test_node import Client, node_scene, start_node  # noqa: E402
+
+OUTPUTS = {"/particles": "sensor_msgs/msg/PointCloud2", "/ice_bodies": "ice_melt_msgs/msg/IceBodyArray",
+           "/ice_body_poses": "geometry_msgs/msg/PoseArray", "/melt_stats": "ice_melt_msgs/msg/MeltStats",
+           "/heat_sources/state": "ice_melt_msgs/msg/HeatSourceArray", "/clock": "rosgraph_msgs/msg/Clock"}
+
+
+def read_rosbags(path):
+    out = {}
+    with Reader(path) as r:
+        types = {c.topic: c.msgtype for c in r.connections}
+        for conn, t, raw in r.messages():
+            out.setdefault(conn.topic, []).append((t, bytes(raw)))
+    return types, out
+
+
+def read_mcap(path):
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    (f,) = [p for p in os.listdir(path) if p.endswith(".mcap")]
+    out = {}
+    with open(os.path.join(path, f), "rb") as fh:
+        for _, ch, _, dec in make_reader(fh, decoder_factories=[DecoderFactory()]).iter_decoded_messages():
+            out.setdefault(ch.topic, []).append(dec)
+    return out
+
+
+@pytest.fixture(scope="module")
+def ros():
+    rclpy.init()
+    yield
+    rclpy.shutdown()
+
+
+@pytest.fixture()
+def scene_file(tmp_path):
+    p = tmp_path / "rec.yaml"
+    p.write_text(yaml.safe_dump(node_scene()))
+    return p
+
+
+def stop(proc, sig=signal.SIGINT):
+    proc.send_signal(sig)
+    try:
+        out, _ = proc.communicate(timeout=30)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        out, _ = proc.communicate()
+    return out
+
+
+def test_node_bag_holds_what_it_published_and_the_commands(ros, scene_file, tmp_path):
+    bag = tmp_path / "bag"
+    proc = start_node(scene_file, "-p", "paused:=true", "-p", f"record_bag:={bag}")
+    c = Client("rec_client")
+    try:
+        assert c.wait_for(lambda: c.msgs["melt_stats"], 60.0)
+        pub = c.publisher(PoseStamped, "heat_sources/heater/pose")
+        m = PoseStamped()
+        m.header.frame_id = "world"
+        m.pose.position.x, m.pose.position.z, m.pose.orientation.w = 0.01, 0.05, 1.0
+        pub.publish(m)
+        c.spin(0.5)
+        r = c.call(Step, "step", Step.Request(steps=5))
+        assert r.success
+        c.spin(1.0)
+    finally:
+        out = stop(proc)
+        c.node.destroy_node()
+    assert proc.returncode == 0, out[-3000:]
+    types, msgs = read_rosbags(bag)
+    for topic, typ in OUTPUTS.items():
+        assert types[topic] == typ
+        assert len(msgs[topic]) == 6  # the initial frame and one per step
+    # payloads are what subscribers got: the clouds byte for byte, the stats step by step
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import PointCloud2
+
+    got_clouds = [bytes(x.data) for x in c.msgs["particles"]]
+    bag_clouds = [bytes(deserialize_message(raw, PointCloud2).data) for _, raw in msgs["/particles"]]
+    assert bag_clouds == got_clouds
+    bag_steps = [deserialize_message(raw, MeltStats).step for _, raw in msgs["/melt_stats"]]
+    assert bag_steps == [s.step for s in c.msgs["melt_stats"]] == [0, 1, 2, 3, 4, 5]
+    stamps = [t for t, _ in msgs["/melt_stats"]]
+    assert stamps == [round(k * 0.02 * 1e9) for k in range(6)]  # simulation time
+    # the commands it received: the pose message and the step call
+    assert types["/heat_sources/heater/pose"] == "geometry_msgs/msg/PoseStamped"
+    assert len(msgs["/heat_sources/heater/pose"]) == 1
+    events = [yaml.safe_load(deserialize_message(raw, String).data) for _, raw in msgs["/ice_melt_sim/commands"]]
+    assert {"service": "step", "args": [5]}.items() <= events[0].items()
+    # an independent reader decodes the same bag
+    mc = read_mcap(bag)
+    assert {t: len(v) for t, v in mc.items()} == {t: len(v) for t, v in msgs.items()}
+    assert [d.step for d in mc["/melt_stats"]] == bag_steps
+    assert mc["/particles"][-1].width == c.msgs["particles"][-1].width
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["storage_identifier"] == "mcap" and meta["message_count"] == sum(len(v) for v in msgs.values())
+
+
+def test_node_killed_mid_run_leaves_a_complete_bag(ros, scene_file, tmp_path):
+    bag = tmp_path / "bag"
+    proc = start_node(scene_file, "-p", f"record_bag:={bag}")
+    c = Client("kill_client")
+    try:
+        assert c.wait_for(lambda: len(c.msgs["melt_stats"]) >= 10, 60.0)  # running
+    finally:
+        out = stop(proc, signal.SIGINT)
+        c.spin(0.3)
+        c.node.destroy_node()
+    assert proc.returncode == 0, out[-3000:]
+    types, msgs = read_rosbags(bag)
+    bag_steps = [s.step for s in read_mcap(bag)["/melt_stats"]]
+    assert bag_steps == list(range(len(bag_steps)))  # nothing missing, in order
+    # every message a subscriber saw before the signal is in the bag
+    assert {s.step for s in c.msgs["melt_stats"]} <= set(bag_steps)
+    assert len(set(len(v) for t, v in msgs.items() if t in OUTPUTS)) <= 2  # frames complete but the last
+
+
+def test_headless_run_records_a_bag(tmp_path, scene_file):
+    bag = tmp_path / "bag"
+    r = subprocess.run([sys.executable, "-m", "ice_melt_sim.cli", "run", str(scene_file), "--duration", "0.1",
+                        "--device", "cpu", "--bag", str(bag), "--out", str(tmp_path / "out"), "--no-progress"],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    types, msgs = read_rosbags(bag)
+    for topic, typ in OUTPUTS.items():
+        assert types[topic] == typ and len(msgs[topic]) == 6
+    assert len(read_mcap(bag)["/melt_stats"]) == 6
+    again = subprocess.run([sys.executable, "-m", "ice_melt_sim.cli", "run", str(scene_file), "--duration", "0.02",
+                            "--bag", str(bag), "--out", str(tmp_path / "out")], capture_output=True, text=True,
+                           timeout=300)
+    assert again.returncode == 2 and "exists" in again.stderr  # never overwrites a recording
+
+
+def test_a_failing_write_stops_recording_not_the_simulation(tmp_path):
+    logged = []
+    rec = BagRecorder(tmp_path / "bag", log=logged.append)
+    rec.write("/a", String(data="x"), 0)
+
+    def full(*a, **k):
+        raise OSError(28, "No space left on device")
+
+    rec._writer.write = full
+    rec.write("/a", String(data="y"), 1)
+    rec.write("/a", String(data="z"), 2)  # no second report, no exception
+    assert rec.failed and len(logged) == 1 and "No space left" in logged[0]
+    rec.close()
