@@ -83,7 +83,15 @@ def _cmd_run(args) -> int:
             return 2
         packer = cv.CloudPacker()
 
+    logger = None
+    if args.rerun:
+        from .viz.rerun_log import RerunLogger
+
+        logger = RerunLogger(save=args.rerun, rate_hz=args.rerun_rate, voxel_size_m=sim.scene.voxel_size_m)
+
     def record():
+        if logger is not None:
+            logger.log_simulation(sim)
         if recorder is not None:
             t_ns = cv.stamp_ns(sim.time_s)
             for topic, msg in cv.frame_outputs(sim, "world", False, packer):
@@ -125,6 +133,8 @@ def _cmd_run(args) -> int:
                 bar.close()
             if recorder is not None:
                 recorder.close()
+            if logger is not None:
+                logger.close()
     for msg in sim.warnings:
         print(f"warning: {msg}", file=sys.stderr)
     _write_npz(out / "final_state.npz", sim.particles())
@@ -147,6 +157,23 @@ def _cmd_node(args, rest) -> int:
     return node_main(["ice_melt_node"] + ros[:i] + extra + ros[i:])
 
 
+def _cmd_replay(args) -> int:
+    from .replay import melt_curve, to_rerun
+
+    if not Path(args.bag).is_dir():
+        print(f"error: {args.bag} is not a bag folder", file=sys.stderr)
+        return 2
+    if not args.rerun and not args.stats:
+        print("error: give --rerun OUT.rrd and/or --stats", file=sys.stderr)
+        return 2
+    rc = 0
+    if args.rerun:
+        rc |= to_rerun(args.bag, args.rerun, color_by=args.color_by)
+    if args.stats:
+        rc |= melt_curve(args.bag)
+    return rc
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="ice-melt-sim", description=__doc__)
     sub = ap.add_subparsers(dest="cmd", required=True)
@@ -158,11 +185,19 @@ def build_parser() -> argparse.ArgumentParser:
                    help="override a scene field by dotted path, e.g. objects.0.temperature_k=260")
     r.add_argument("--out", default=None, help="output folder (default: out/<scene name>)")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
+    r.add_argument("--rerun", default=None, metavar="OUT.rrd", help="also log to a rerun recording")
+    r.add_argument("--rerun-rate", type=float, default=20.0, help="rerun frames per second of simulated time")
     r.add_argument("--bag", default=None, metavar="DIR",
                    help="also record the node's topics to this new rosbag2 (MCAP) folder")
     r.set_defaults(func=_cmd_run)
     s = sub.add_parser("scenes", help="list the built-in scenes")
     s.set_defaults(func=_cmd_scenes)
+    rp = sub.add_parser("replay", help="turn a recorded bag into a rerun recording, or print its melt curve")
+    rp.add_argument("bag", help="a bag folder recorded by the node or by run --bag")
+    rp.add_argument("--rerun", default=None, metavar="OUT.rrd", help="write a rerun recording")
+    rp.add_argument("--stats", action="store_true", help="print the melt curve (CSV) from melt_stats")
+    rp.add_argument("--color-by", default="temperature", choices=["temperature", "phase"])
+    rp.set_defaults(func=_cmd_replay)
     nd = sub.add_parser("node", help="run the ROS 2 node on a scene (then --ros-args ... as for ice_melt_node)")
     nd.add_argument("scene", help="scene YAML file or built-in scene name")
     nd.add_argument("--device", default=None, help="cpu or cuda:0")

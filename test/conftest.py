@@ -4,7 +4,6 @@ import os
 
 import pytest
 
-os.environ.setdefault("RERUN", "off")
 
 # The suite runs on Warp's CPU backend (CI has no GPU); ICE_MELT_TEST_DEVICE=cuda:0 runs the same
 # tests on a GPU (done through the device tool, see bench/RESULTS.md).

@@ -82,6 +82,24 @@ class IceMeltNode(Node):
                 self.recorder = BagRecorder(bag, log=lambda t: self.get_logger().error(t))
             except RecorderError as e:
                 raise SystemExit(f"ice_melt_sim: {e}") from None
+        self.rerun = None
+        sinks = [x.strip() for x in self.get_parameter("rerun").value.split(",") if x.strip()]
+        if sinks:
+            from ..viz.rerun_log import RerunLogger
+
+            save = next((x[5:] for x in sinks if x.startswith("save:")), None)
+            bad = [x for x in sinks if not (x.startswith("save:") or x in ("spawn", "serve"))]
+            if bad:
+                raise SystemExit(f"ice_melt_sim: rerun sinks must be save:PATH, spawn or serve, got {bad}")
+            try:
+                self.rerun = RerunLogger(save=save, spawn="spawn" in sinks, serve="serve" in sinks,
+                                         rate_hz=self.get_parameter("rerun_rate_hz").value,
+                                         color_by=self.get_parameter("rerun_color_by").value,
+                                         voxel_size_m=self.sim.scene.voxel_size_m)
+            except (ValueError, OSError, RuntimeError) as e:
+                raise SystemExit(f"ice_melt_sim: rerun: {e}") from None
+            if self.rerun.url:
+                self.get_logger().info(f"rerun: a viewer can connect to {self.rerun.url}")
         self.frame_id = self.get_parameter("frame_id").value
         self.paused = bool(self.get_parameter("paused").value)
         self._commands: queue.Queue = queue.Queue()
@@ -119,6 +137,11 @@ class IceMeltNode(Node):
                                                read_only=True))
         d("qos_reliability", "reliable", ParameterDescriptor(description="reliable or best_effort (particles topic)",
                                                              read_only=True))
+        d("rerun", "", ParameterDescriptor(description="rerun sinks, comma-separated: save:PATH.rrd, spawn, serve; "
+                                                       "empty: off", read_only=True))
+        d("rerun_rate_hz", 20.0, ParameterDescriptor(description="rerun frames per second of simulation time",
+                                                     read_only=True))
+        d("rerun_color_by", "temperature", ParameterDescriptor(description="temperature or phase", read_only=True))
         d("record_bag", "", ParameterDescriptor(description="record every published topic and received command to "
                                                             "this new rosbag2 (MCAP) folder; empty: off", read_only=True))
 
@@ -429,12 +452,16 @@ class IceMeltNode(Node):
             pubs[topic].publish(msg)
             if self.recorder is not None:
                 self.recorder.write(self.resolve_topic_name(topic), msg, t_ns)
+        if self.rerun is not None:
+            self.rerun.log_simulation(self.sim)
 
     def shutdown(self):
         self._stop.set()
         self._thread.join(timeout=10.0)
         if self.recorder is not None:
             self.recorder.close()  # after the solver thread: every published message is in the bag
+        if self.rerun is not None:
+            self.rerun.close()
 
 
 def _sim_result(res, ok: bool, message: str):

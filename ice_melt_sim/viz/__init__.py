@@ -1,0 +1,1 @@
+"""Visual logging (rerun)."""

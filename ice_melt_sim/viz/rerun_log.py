@@ -1,0 +1,116 @@
+"""Visual logging with rerun (0.41): particles, ice bodies, heat sources and melt curves on a
+`sim_time` timeline, at a rate of its own (``rate_hz``, in simulation time) independent of the
+step rate. Sinks: save to .rrd, spawn a viewer, serve for a viewer to connect later (any mix).
+
+Colours: by temperature, a linear ramp over ``temperature_range_k`` (default 253.15-293.15 K,
+so white is 0 degC): blue at the low end -> white at the midpoint -> red at the high end, clamped
+outside; or by phase: ice light blue, water deep blue, rigid grey. Constant attributes (the particle radius, the phase palette's legend) are logged once,
+static; a blueprint lays out the 3D view beside the plots.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+PHASE_COLORS = np.array([[170, 220, 255], [30, 90, 220], [150, 150, 150]], dtype=np.uint8)  # ice, water, rigid
+
+
+def temperature_colors(t_k: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    """Blue -> white -> red over [lo, hi] (clamped); uint8 RGB."""
+    u = np.clip((np.asarray(t_k, np.float64) - lo) / max(hi - lo, 1e-9), 0.0, 1.0)
+    rgb = np.empty((len(u), 3))
+    cold = u < 0.5
+    w = u[cold] * 2.0  # 0 blue .. 1 white
+    rgb[cold] = np.stack([w, w, np.ones_like(w)], axis=1)
+    h = (u[~cold] - 0.5) * 2.0  # 0 white .. 1 red
+    rgb[~cold] = np.stack([np.ones_like(h), 1 - h, 1 - h], axis=1)
+    return np.round(rgb * 255).astype(np.uint8)
+
+
+class RerunLogger:
+    def __init__(self, application_id: str = "ice_melt_sim", save: str | None = None, spawn: bool = False,
+                 serve: bool = False, rate_hz: float = 20.0, color_by: str = "temperature",
+                 temperature_range_k: tuple[float, float] = (253.15, 293.15), voxel_size_m: float = 0.005):
+        import rerun as rr
+        import rerun.blueprint as rrb
+
+        if color_by not in ("temperature", "phase"):
+            raise ValueError(f"color_by must be temperature or phase, got {color_by!r}")
+        self.rr = rr
+        self.rec = rr.RecordingStream(application_id)
+        sinks = []
+        if save:
+            sinks.append(rr.FileSink(str(save)))
+        self.url = None
+        if serve:
+            self.url = self.rec.serve_grpc()
+        blueprint = rrb.Blueprint(rrb.Horizontal(
+            rrb.Spatial3DView(origin="/world", name="scene"),
+            rrb.Vertical(rrb.TimeSeriesView(origin="/plots/mass", name="ice and water mass [kg]"),
+                         rrb.TimeSeriesView(origin="/plots/melt_rate", name="melt rate [kg/s]"),
+                         rrb.TimeSeriesView(origin="/plots/energy_in", name="energy in [J]")),
+            column_shares=[3, 2]))
+        if sinks:
+            self.rec.set_sinks(*sinks, default_blueprint=blueprint)
+        if spawn:
+            self.rec.spawn(default_blueprint=blueprint)
+        if serve:
+            self.rec.send_blueprint(blueprint)
+        self.rate_hz = rate_hz
+        self.color_by = color_by
+        self.t_range = temperature_range_k
+        self._next = -1.0
+        self.frames = 0
+        rr.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True, recording=self.rec)
+        rr.log("world/particles", rr.Points3D.from_fields(radii=0.5 * voxel_size_m), static=True, recording=self.rec)
+        for k, name in enumerate(("ice", "water")):
+            rr.log(f"plots/mass/{name}", rr.SeriesLines(colors=PHASE_COLORS[k], names=name), static=True,
+                   recording=self.rec)
+
+    def due(self, t: float) -> bool:
+        return self.rate_hz <= 0 or t + 1e-9 >= self._next
+
+    def log(self, t: float, positions, temperature_k, phase, bodies=(), sources=(), stats=None) -> bool:
+        """Log one frame if it is due (rate_hz in simulation time). bodies: dicts with id,
+        center_of_mass_m, orientation_xyzw; sources: scene HeatSource-like objects; stats: Stats."""
+        if not self.due(t):
+            return False
+        rr = self.rr
+        self._next = t + (1.0 / self.rate_hz if self.rate_hz > 0 else 0.0)
+        rec = self.rec
+        rr.set_time("sim_time", duration=float(t), recording=rec)
+        phase = np.asarray(phase)
+        colors = (PHASE_COLORS[np.clip(phase, 0, 2)] if self.color_by == "phase"
+                  else temperature_colors(temperature_k, *self.t_range))
+        rr.log("world/particles", rr.Points3D(np.asarray(positions, np.float32), colors=colors), recording=rec)
+        for b in bodies:
+            rr.log(f"world/bodies/{b['id']}", rr.Transform3D(translation=b["center_of_mass_m"],
+                                                             quaternion=rr.Quaternion(xyzw=b["orientation_xyzw"])),
+                   rr.Points3D([[0.0, 0.0, 0.0]], labels=[f"body {b['id']}"], radii=0.002), recording=rec)
+        for s in sources:
+            q = np.asarray(s.pose.orientation_xyzw, np.float64)
+            x, y, z, w = q
+            facing = np.array([2 * (x * z + y * w), 2 * (y * z - x * w), 1 - 2 * (x * x + y * y)])  # R e_z
+            rr.log(f"world/heat_sources/{s.name}", rr.Arrows3D(
+                origins=[s.pose.position_m], vectors=[0.05 * facing],
+                colors=[[255, 120, 0] if s.enabled else [120, 120, 120]],
+                labels=[f"{s.name} {s.temperature_k:.0f} K {'on' if s.enabled else 'off'}"]), recording=rec)
+        if stats is not None:
+            rr.log("plots/mass/ice", rr.Scalars(stats.ice_mass_kg), recording=rec)
+            rr.log("plots/mass/water", rr.Scalars(stats.water_mass_kg), recording=rec)
+            rr.log("plots/melt_rate", rr.Scalars(stats.melt_rate_kg_s), recording=rec)
+            rr.log("plots/energy_in/air", rr.Scalars(stats.energy_in_air_j), recording=rec)
+            rr.log("plots/energy_in/sources", rr.Scalars(stats.energy_in_sources_j), recording=rec)
+        self.frames += 1
+        return True
+
+    def log_simulation(self, sim) -> bool:
+        if not self.due(sim.time_s):
+            return False
+        p = sim.particles_view()
+        return self.log(sim.time_s, p["position"], p["temperature_k"], p["phase"], sim.bodies(), sim.heat_sources,
+                        sim.last_stats)
+
+    def close(self) -> None:
+        self.rec.flush()
+        self.rec.disconnect()

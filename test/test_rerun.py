@@ -1,0 +1,94 @@
+"""rerun logging, read back with rerun's own reader; bag -> rerun replay; the melt curve."""
+
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+rr = pytest.importorskip("rerun")
+
+from conftest import DEVICE  # noqa: E402
+from ice_melt_sim.solver import Simulation  # noqa: E402
+from ice_melt_sim.viz.rerun_log import RerunLogger, temperature_colors  # noqa: E402
+
+
+@pytest.fixture(autouse=True)
+def quiet_rerun(tmp_path, monkeypatch):
+    # the rerun SDK writes config/analytics under HOME: keep it in the test's folder
+    monkeypatch.setenv("HOME", str(tmp_path))
+    monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path / "cfg"))
+    monkeypatch.setenv("RERUN_ANALYTICS", "false")
+
+
+def read_rrd(path):
+    """{entity: (rows, static, timelines, points per row)} from rerun's reader."""
+    import rerun.chunk as rc
+
+    out = {}
+    for ch in rc.RrdReader(str(path)).store().stream():
+        e = ch.entity_path
+        rows, static, tl, pts = out.get(e, (0, False, set(), []))
+        batch = ch.to_record_batch()
+        if "Points3D:positions" in batch.schema.names:
+            col = batch.column("Points3D:positions")
+            pts = pts + [len(v) for v in col.to_pylist() if v is not None]
+        out[e] = (rows + ch.num_rows, static or ch.is_static, tl | set(ch.timeline_names), pts)
+    return out
+
+
+def scene():
+    return {"name": "rr", "voxel_size_m": 0.01, "time_step_s": 0.01, "thermal_time_scale": 500.0,
+            "objects": [{"name": "cube", "material": "ice", "temperature_k": 265.0, "pinned": True,
+                         "shape": {"type": "box", "size_m": [0.03, 0.03, 0.03]}}],
+            "heat_sources": [{"name": "lamp", "pose": {"position_m": [0, 0, 0.1], "orientation_xyzw": [1, 0, 0, 0]},
+                              "radius_m": 0.02, "photons_per_step": 2000}]}
+
+
+def test_live_logging_reads_back_with_rerun(tmp_path):
+    sim = Simulation(scene(), device=DEVICE)
+    path = tmp_path / "live.rrd"
+    log = RerunLogger(save=str(path), rate_hz=50.0, voxel_size_m=0.01)  # every other step of 0.01 s
+    for _ in range(10):
+        sim.step()
+        log.log_simulation(sim)
+    log.close()
+    assert log.frames == 5
+    e = read_rrd(path)
+    rows, static, tl, pts = e["/world/particles"]
+    assert "sim_time" in tl and pts == [27] * 5  # one frame of all particles per logged time
+    assert e["/world/particles"][1]  # the radius went in once, static
+    assert "/world/heat_sources/lamp" in e and "/world/bodies/0" in e
+    for plot in ("/plots/mass/ice", "/plots/mass/water", "/plots/melt_rate", "/plots/energy_in/sources"):
+        assert plot in e and "sim_time" in e[plot][2]
+
+
+def test_colour_map_is_blue_white_red():
+    c = temperature_colors(np.array([200.0, 253.15, 273.15, 293.15, 400.0]), 253.15, 293.15)
+    assert c[0].tolist() == [0, 0, 255] and c[1].tolist() == [0, 0, 255]
+    assert c[2].tolist() == [255, 255, 255] and c[3].tolist() == [255, 0, 0] and c[4].tolist() == [255, 0, 0]
+
+
+@pytest.mark.skipif(pytest.importorskip("rosbags") is None, reason="rosbags")
+def test_bag_replays_into_the_same_view_and_prints_the_melt_curve(tmp_path):
+    import yaml
+
+    sc = tmp_path / "rr.yaml"
+    sc.write_text(yaml.safe_dump(scene()))
+    env = dict(os.environ)
+    bag = tmp_path / "bag"
+    r = subprocess.run([sys.executable, "-m", "ice_melt_sim.cli", "run", str(sc), "--duration", "0.05", "--device",
+                        "cpu", "--bag", str(bag), "--rerun", str(tmp_path / "live.rrd"), "--rerun-rate", "0",
+                        "--out", str(tmp_path / "o"), "--no-progress"], capture_output=True, text=True, env=env,
+                       timeout=300)
+    assert r.returncode == 0, r.stderr
+    r = subprocess.run([sys.executable, "-m", "ice_melt_sim.cli", "replay", str(bag), "--rerun",
+                        str(tmp_path / "replay.rrd"), "--stats"], capture_output=True, text=True, env=env, timeout=300)
+    assert r.returncode == 0, r.stderr
+    curve = [line.split(",") for line in r.stdout.strip().splitlines()]
+    assert curve[0][:3] == ["time_s", "ice_mass_kg", "water_mass_kg"] and len(curve) == 1 + 6
+    live, replay = read_rrd(tmp_path / "live.rrd"), read_rrd(tmp_path / "replay.rrd")
+    # the same entities, on the same timeline, with the same point counts per frame
+    assert set(replay) == set(live)
+    assert replay["/world/particles"][3] == live["/world/particles"][3] == [27] * 6
