@@ -384,8 +384,10 @@ def test_cli_node_runs_under_a_namespace(ros, scene_file):
         assert c.wait_for(lambda: got, 60.0)
         r = c.call(Step, "/lab/cell1/step", Step.Request(steps=2))
         assert r.success
-        names = dict(c.node.get_topic_names_and_types())
-        assert "/lab/cell1/particles" in names and "/lab/cell1/heat_sources/heater/pose" in names
+        want = {"/lab/cell1/particles", "/lab/cell1/heat_sources/heater/pose", "/lab/cell1/ice_bodies"}
+        # the graph fills in as discovery proceeds: wait for the names rather than read it once
+        assert c.wait_for(lambda: want <= set(dict(c.node.get_topic_names_and_types())), 20.0), \
+            sorted(dict(c.node.get_topic_names_and_types()))
     finally:
         proc.terminate()
         proc.communicate(timeout=20)
