@@ -100,6 +100,13 @@ class Client:
         assert self.wait_for(lambda: pub.get_subscription_count() > 0, 20.0), f"nobody subscribes to {topic}"
         return pub
 
+    def ready(self, ns="", timeout=60.0):
+        """Wait until the node's outputs are matched, then make it publish a frame (reset): the
+        first frame it publishes at start can go out before discovery has matched us."""
+        topic = f"{ns}/melt_stats" if ns else "melt_stats"
+        assert self.wait_for(lambda: self.node.count_publishers(topic) > 0, timeout), f"no publisher of {topic}"
+        assert self.call(Trigger, f"{ns}/reset" if ns else "reset", Trigger.Request()).success
+
     def latest(self, key):
         return self.msgs[key][-1] if self.msgs[key] else None
 
@@ -120,7 +127,8 @@ def node(ros, scene_file, tmp_path_factory):
     proc = start_node(scene_file, "--params-file", str(params))
     c = Client()
     try:
-        assert c.wait_for(lambda: c.msgs["melt_stats"], 60.0), "the node never published"
+        c.ready()
+        assert c.wait_for(lambda: c.msgs["melt_stats"], 30.0), "the node never published"
         yield proc, c
     finally:
         proc.terminate()
@@ -381,7 +389,8 @@ def test_cli_node_runs_under_a_namespace(ros, scene_file):
     try:
         got = []
         c.node.create_subscription(MeltStats, "/lab/cell1/melt_stats", got.append, 10)
-        assert c.wait_for(lambda: got, 60.0)
+        c.ready("/lab/cell1")
+        assert c.wait_for(lambda: got, 30.0)
         r = c.call(Step, "/lab/cell1/step", Step.Request(steps=2))
         assert r.success
         want = {"/lab/cell1/particles", "/lab/cell1/heat_sources/heater/pose", "/lab/cell1/ice_bodies"}

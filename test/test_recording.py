@@ -76,7 +76,9 @@ def test_node_bag_holds_what_it_published_and_the_commands(ros, scene_file, tmp_
     proc = start_node(scene_file, "-p", "paused:=true", "-p", f"record_bag:={bag}")
     c = Client("rec_client")
     try:
-        assert c.wait_for(lambda: c.msgs["melt_stats"], 60.0)
+        # matched (the very first frame, sent at start, may predate the match: compared below)
+        assert c.wait_for(lambda: c.node.count_publishers("melt_stats") > 0 and
+                          c.node.count_publishers("particles") > 0, 60.0)
         pub = c.publisher(PoseStamped, "heat_sources/heater/pose")
         m = PoseStamped()
         m.header.frame_id = "world"
@@ -100,9 +102,10 @@ def test_node_bag_holds_what_it_published_and_the_commands(ros, scene_file, tmp_
 
     got_clouds = [bytes(x.data) for x in c.msgs["particles"]]
     bag_clouds = [bytes(deserialize_message(raw, PointCloud2).data) for _, raw in msgs["/particles"]]
-    assert bag_clouds == got_clouds
+    assert len(got_clouds) >= 5 and bag_clouds[-len(got_clouds):] == got_clouds
     bag_steps = [deserialize_message(raw, MeltStats).step for _, raw in msgs["/melt_stats"]]
-    assert bag_steps == [s.step for s in c.msgs["melt_stats"]] == [0, 1, 2, 3, 4, 5]
+    assert bag_steps == [0, 1, 2, 3, 4, 5]
+    assert [s.step for s in c.msgs["melt_stats"]] == bag_steps[-len(c.msgs["melt_stats"]):]
     stamps = [t for t, _ in msgs["/melt_stats"]]
     assert stamps == [round(k * 0.02 * 1e9) for k in range(6)]  # simulation time
     # the commands it received: the pose message and the step call
@@ -124,6 +127,7 @@ def test_node_killed_mid_run_leaves_a_complete_bag(ros, scene_file, tmp_path):
     proc = start_node(scene_file, "-p", f"record_bag:={bag}")
     c = Client("kill_client")
     try:
+        assert c.wait_for(lambda: c.node.count_publishers("melt_stats") > 0, 60.0)
         assert c.wait_for(lambda: len(c.msgs["melt_stats"]) >= 10, 60.0)  # running
     finally:
         out = stop(proc, signal.SIGINT)
