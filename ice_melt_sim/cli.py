@@ -49,7 +49,7 @@ def _write_npz(path: Path, parts: dict) -> None:
 def _cmd_run(args) -> int:
     from .scene.loader import SceneError
 
-    wp = _configure_warp()
+    _configure_warp()
     from .solver import CSV_COLUMNS, Simulation
 
     try:

@@ -31,7 +31,7 @@ def test_tf_conversion_with_tf2_msgs_where_installed(monkeypatch):
     # plain container with `transforms`, which is all the conversion uses); on a normal Jazzy
     # install the real one is imported instead.
     try:
-        import tf2_msgs.msg  # noqa: F401
+        import tf2_msgs.msg  # noqa: F401  (only whether it exists)
     except ImportError:
         fake = types.ModuleType("tf2_msgs.msg")
 

@@ -28,8 +28,7 @@ from __future__ import annotations
 
 import warp as wp
 
-from .params import (HEAT_PAPER, ICE, RIGID, THERMAL_CONDUCTING, THERMAL_FIXED, THERMAL_INSULATED,
-                     WATER, Params, lap_viscosity)
+from .params import HEAT_PAPER, ICE, THERMAL_FIXED, THERMAL_INSULATED, WATER, Params, lap_viscosity
 
 wp.set_module_options({"enable_backward": False})
 

@@ -25,7 +25,6 @@ THERMAL_FIXED = wp.constant(2)
 HEAT_BROOKSHAW = wp.constant(0)
 HEAT_PAPER = wp.constant(1)
 
-PHASE_NAMES = {0: "ice", 1: "water", 2: "rigid"}
 
 
 @wp.struct

@@ -25,7 +25,7 @@ from . import stats as S
 from .connected_components import ConnectedComponents
 from .emitters import EmitterRuntime
 from ..scene.schema import HeatSource
-from .model import Control, Model, State, build_model
+from .model import build_model
 from .radiation import Radiation
 from .solver import Solver
 

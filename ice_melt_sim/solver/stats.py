@@ -6,7 +6,7 @@ from dataclasses import asdict, dataclass
 
 import warp as wp
 
-from .params import ICE, RIGID, THERMAL_FIXED, THERMAL_INSULATED, WATER
+from .params import ICE, THERMAL_FIXED, THERMAL_INSULATED, WATER
 
 wp.set_module_options({"enable_backward": False})
 
