@@ -1,0 +1,37 @@
+"""The paper's scenes, tiny on the CPU, do qualitatively what their figures show."""
+
+import numpy as np
+
+from conftest import DEVICE
+from ice_melt_sim.solver import Simulation
+
+
+def test_icicle_drips_from_its_tip():
+    # Fig. 6, sped up (x3000, 300 K air) so that it melts within a second of simulated time
+    sim = Simulation("icicle", overrides=["voxel_size_m=0.006", "thermal_time_scale=3000.0",
+                                          "ambient.temperature_k=300.0"], device=DEVICE)
+    p = sim.particles()
+    tip = p["position"][p["phase"] == 0][:, 2].min()
+    dripped_while_ice_left = False
+    for _ in range(20):
+        st = sim.step(5)
+        p = sim.particles()
+        fallen = np.sum((p["phase"] == 1) & (p["position"][:, 2] < tip - 0.02))
+        if fallen > 0 and st.n_ice > 0:
+            dripped_while_ice_left = True
+            break
+    # water has left the icicle and fallen more than 2 cm below its tip while the icicle still hangs
+    assert dripped_while_ice_left
+
+
+def test_ice_spike_grows_from_freezing_drops():
+    # Fig. 10: drops at 0 degC on ice at -40 degC freeze where they land: the ice grows upward
+    sim = Simulation("ice_spike", overrides=["voxel_size_m=0.01"], device=DEVICE)
+    p = sim.particles()
+    n0, top0 = sim.last_stats.n_ice, p["position"][:, 2].max()
+    sim.run(4.0)
+    p = sim.particles()
+    ice = p["phase"] == 0
+    assert sim.last_stats.n_ice > n0 + 3
+    assert p["position"][ice][:, 2].max() > top0 + 0.004  # above the block's top layer
+    assert sim.last_stats.n_bodies == 1  # frozen onto the base, not loose
