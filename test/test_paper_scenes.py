@@ -35,3 +35,18 @@ def test_ice_spike_grows_from_freezing_drops():
     assert sim.last_stats.n_ice > n0 + 3
     assert p["position"][ice][:, 2].max() > top0 + 0.004  # above the block's top layer
     assert sim.last_stats.n_bodies == 1  # frozen onto the base, not loose
+
+
+def test_statue_splits_into_two_bodies_when_its_legs_melt():
+    # Fig. 9: one body of four primitives (a scene group); hot water melts the thin legs first
+    sim = Simulation("statue_in_hot_water", overrides=["voxel_size_m=0.01"], device=DEVICE)
+    assert sim.last_stats.n_bodies == 1
+    (statue,) = sim.bodies()
+    for _ in range(20):
+        st = sim.step(5)
+        if st.n_bodies >= 2:
+            break
+    assert st.n_bodies == 2
+    bodies = sorted(sim.bodies(), key=lambda b: -b["particle_count"])
+    assert bodies[0]["id"] == statue["id"] and bodies[1]["id"] > statue["id"]  # the larger part keeps the id
+    assert sum(b["particle_count"] for b in bodies) == st.n_ice

@@ -170,6 +170,9 @@ class SceneObject(_Strict):
     angular_velocity_rad_s: Vec3 = Field(
         (0.0, 0.0, 0.0), description="initial spin of ice about its centre of mass [rad/s]")
     pinned: bool = Field(False, description="ice: held in place (an icicle under a roof); it still melts")
+    group: str | None = Field(
+        None, min_length=1, max_length=64, description="ice objects with the same group start as one body "
+        "where they touch (a statue of several primitives); by default each object is its own body")
     thermal: RigidThermal = RigidThermal()
 
 

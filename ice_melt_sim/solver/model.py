@@ -36,6 +36,7 @@ class Model:
     rigid_c: wp.array  # specific heat of rigid particles [J/(kg K)], 0 elsewhere
     rigid_k: wp.array  # conductivity of rigid particles [W/(m K)], 0 elsewhere
     object_id: wp.array  # index into scene.objects; -1 for emitted water
+    body_group: wp.array  # initial body grouping: objects of one scene `group` share an index
     pinned: wp.array  # 1 where the object is pinned
     voxel_ijk: wp.array  # initial lattice index (vec3i); voxel centre = (ijk + 1/2) d
     face_normal: wp.array  # rigid particles on a flat face: outward lattice-axis normal; else 0
@@ -213,7 +214,8 @@ def build_model(scene: Scene, base_dir: Path, device=None) -> tuple[Model, State
     model = Model(
         device=device, scene=scene, base_dir=base_dir, params=p, capacity=capacity, n_initial=n0,
         mass=dev(mass, float), thermal_mode=dev(mode, wp.int32), rigid_c=dev(rc, float),
-        rigid_k=dev(rk, float), object_id=dev(obj, wp.int32, -1), pinned=dev(pin, wp.int32),
+        rigid_k=dev(rk, float), object_id=dev(obj, wp.int32, -1), body_group=dev(group_index(scene)[obj], wp.int32, -1),
+        pinned=dev(pin, wp.int32),
         voxel_ijk=dev(ijk, wp.vec3i), face_normal=dev(rigid_face_normals(ijk, obj, phase == P.RIGID), wp.vec3),
         object_names=[o.name for o in scene.objects], object_counts=counts,
         domain_lo=lo, domain_hi=hi, substep_limits_s=limits, bodies_can_move=can_move)
@@ -231,6 +233,17 @@ def build_model(scene: Scene, base_dir: Path, device=None) -> tuple[Model, State
                       heat_transfer_coefficient_w_m2k=scene.ambient.heat_transfer_coefficient_w_m2k,
                       heat_sources=[hs.model_copy() for hs in scene.heat_sources])
     return model, state, control
+
+
+def group_index(scene: Scene) -> np.ndarray:
+    """Per object, the index of its body group: objects sharing a `group` name share the index of
+    the first of them; every other object has its own."""
+    first: dict[str, int] = {}
+    out = np.arange(len(scene.objects), dtype=np.int32)
+    for k, o in enumerate(scene.objects):
+        if o.group is not None:
+            out[k] = first.setdefault(o.group, k)
+    return out
 
 
 def bodies_can_move(scene: Scene) -> bool:

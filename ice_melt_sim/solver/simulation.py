@@ -108,8 +108,8 @@ class Simulation:
         if st.n == 0:
             return 0
         self.solver.grid.build(st.x[: st.n], self.model.params.h)
-        # initially each scene object is its own body, even where objects touch
-        group = self.model.object_id if first else self.solver.rigid.slot
+        # initially each scene object (or object group) is its own body, even where they touch
+        group = self.model.body_group if first else self.solver.rigid.slot
         labels = self.cc.label(self.solver.grid, st.x, st.phase, group, st.n, self.model.params.r_contact)
         self.solver.rigid.relabel(st, labels, first)
         return self.solver.rigid.count
