@@ -37,7 +37,7 @@ def test_ice_spike_grows_from_freezing_drops():
     assert sim.last_stats.n_bodies == 1  # frozen onto the base, not loose
 
 
-def test_statue_splits_into_two_bodies_when_its_legs_melt():
+def test_statue_splits_into_two_bodies_and_both_float():
     # Fig. 9: one body of four primitives (a scene group); hot water melts the thin legs first
     sim = Simulation("statue_in_hot_water", overrides=["voxel_size_m=0.01"], device=DEVICE)
     assert sim.last_stats.n_bodies == 1
@@ -50,3 +50,11 @@ def test_statue_splits_into_two_bodies_when_its_legs_melt():
     bodies = sorted(sim.bodies(), key=lambda b: -b["particle_count"])
     assert bodies[0]["id"] == statue["id"] and bodies[1]["id"] > statue["id"]  # the larger part keeps the id
     assert sum(b["particle_count"] for b in bodies) == st.n_ice
+    z_split = {b["id"]: b["center_of_mass_m"][2] for b in bodies}
+    sim.step(20)
+    after = {b["id"]: b for b in sim.bodies()}
+    pedestal = after[bodies[1]["id"]]
+    # the freed pedestal rises through the water (buoyancy), both parts float up near the surface
+    # (water 0.01-0.11 m), far above the tank floor at 0.01 m
+    assert pedestal["center_of_mass_m"][2] > z_split[pedestal["id"]] + 0.01
+    assert all(b["center_of_mass_m"][2] > 0.07 for b in after.values())

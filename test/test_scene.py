@@ -71,6 +71,8 @@ def test_every_builtin_scene_validates_and_builds_tiny():
     for name in scenes:
         sim = Simulation(name, overrides=["voxel_size_m=0.01"], device=DEVICE)
         assert sim.state.n > 0
+        st = sim.step(2)  # and it runs
+        assert st.step == 2 and np.isfinite(st.total_energy_j)
 
 
 def test_voxel_counts_of_primitives():

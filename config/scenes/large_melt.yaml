@@ -1,9 +1,9 @@
 name: large_melt
 description: >
-  Paper Fig. 5: a large ice object (~240k particles at the default 2.5 mm voxels; a "dragon" of
+  Paper Fig. 5: a large ice object (~236k ice particles at the default 1.6 mm voxels; a "dragon" of
   boxes and spheres) melting in warm air on a tray. For the GPU; tests run it with
   --set voxel_size_m=0.01.
-voxel_size_m: 0.0025
+voxel_size_m: 0.0016
 time_step_s: 0.0166667
 duration_s: 5.0
 thermal_time_scale: 1000.0
