@@ -81,7 +81,7 @@ def trace_photons(
     seed: int, center: wp.vec3, rot: wp.quat, shape: int, ext: wp.vec2, e_photon: wp.float64,
     lo: wp.vec3, d: float, dims: wp.vec3i, occ: wp.array[wp.int32], phase: wp.array[wp.int32],
     max_bounces: int, a_ice: float, a_water: float, a_rigid: float,
-    absorbed: wp.array[wp.float64], lost: wp.array[wp.float64], counts: wp.array[wp.int32],
+    absorbed: wp.array[wp.float64], lost: wp.array[wp.float64],
 ):
     tid = wp.tid()
     state = wp.rand_init(seed, tid)
@@ -160,14 +160,12 @@ def trace_photons(
                 t_max[k] = t_max[k] + t_delta[k]
         if hit < 0:
             wp.atomic_add(lost, 0, w * e_photon)
-            wp.atomic_add(counts, 1, 1)
             alive = False
         else:
             a = wp.float64(absorptivity(phase[hit], a_ice, a_water, a_rigid))
             if bounce >= max_bounces or axis < 0:
                 a = wp.float64(1.0)  # last allowed hit (or born inside a voxel): absorb the rest
             wp.atomic_add(absorbed, hit, a * w * e_photon)
-            wp.atomic_add(counts, 0, 1)
             w = w * (wp.float64(1.0) - a)
             if w <= wp.float64(0.0):
                 alive = False
@@ -214,7 +212,6 @@ class Radiation:
         self.occ = None  # allocated when a source first shines (sources may be added at run time)
         self.absorbed = wp.zeros(model.capacity, dtype=wp.float64, device=dev)
         self.acc = wp.zeros(2, dtype=wp.float64, device=dev)  # lost, blocked (cumulative) [J]
-        self.counts = wp.zeros(2, dtype=wp.int32, device=dev)  # hits, lost photons (last step)
         self.emitted_j = 0.0  # cumulative, host (exact: N E_p per source per step)
 
     def photon_energy_j(self, src, dt_thermal: float) -> float:
@@ -235,7 +232,6 @@ class Radiation:
                   inputs=[state.x, wp.vec3(*self.lo), 1.0 / d, wp.vec3i(*self.dims.tolist()), self.occ])
         rad = sc.radiation
         dt_thermal = sc.time_step_s * sc.thermal_time_scale
-        self.counts.zero_()
         for k, s in active:
             ep = self.photon_energy_j(s, dt_thermal)
             seed = (sc.seed * 1_000_003 + step_index * 7_919 + k * 104_729 + 12_345) % (2**31 - 1)
@@ -245,7 +241,7 @@ class Radiation:
                 SHAPE_DISC if s.shape == "disc" else SHAPE_RECT, wp.vec2(*ext), wp.float64(ep),
                 wp.vec3(*self.lo), float(d), wp.vec3i(*self.dims.tolist()), self.occ, state.phase,
                 int(rad.max_bounces), rad.absorptivity_ice, rad.absorptivity_water, rad.absorptivity_rigid,
-                self.absorbed, self.acc[0:1], self.counts])
+                self.absorbed, self.acc[0:1]])
             self.emitted_j += ep * s.photons_per_step
         wp.launch(deposit, dim=state.n, device=dev, inputs=[
             self.absorbed, m.thermal_mode, state.h, state.e_sources, self.acc[1:2]])

@@ -143,19 +143,14 @@ class Simulation:
             n_bodies=self.n_bodies, melt_rate_kg_s=rate, wall_ms_per_step=wall_ms)
 
     # ------------------------------------------------------------------------------------------
-    def particles(self, include_rigid: bool = True) -> dict[str, np.ndarray]:
-        """The live particles as numpy arrays, copies that later steps do not change (on the CPU
-        device ``wp.array.numpy()`` is a view of the simulation's own memory)."""
+    def _particle_arrays(self) -> dict[str, wp.array]:
         st, m = self.state, self.model
-        n = st.n
-        out = {
-            "position": _host(st.x, n),
-            "velocity": _host(st.v, n),
-            "temperature_k": _host(st.temperature, n),
-            "phase": _host(st.phase, n),
-            "body_id": _host(st.body_id, n),
-            "mass_kg": _host(m.mass, n),
-        }
+        return {"position": st.x, "velocity": st.v, "temperature_k": st.temperature, "phase": st.phase,
+                "body_id": st.body_id, "mass_kg": m.mass}
+
+    def particles(self, include_rigid: bool = True) -> dict[str, np.ndarray]:
+        """The live particles as numpy arrays, copies that later steps do not change."""
+        out = {k: v.copy() for k, v in self.particles_view().items()}
         if not include_rigid:
             keep = out["phase"] != 2
             out = {k: v[keep] for k, v in out.items()}
@@ -165,17 +160,13 @@ class Simulation:
         """The live particles copied once into host buffers that are reused (pinned memory on a
         GPU) and returned as numpy views into them: valid until the next call. For publishing at
         every step without allocating; use particles() for arrays to keep."""
-        st, m = self.state, self.model
-        n = st.n
+        n = self.state.n
+        src = self._particle_arrays()
         if getattr(self, "_mirror_cap", -1) < n:
             pinned = not self.device.is_cpu
-            cap = max(n, m.capacity)
-            self._mirror = {k: wp.empty(cap, dtype=a.dtype, device="cpu", pinned=pinned)
-                            for k, a in (("position", st.x), ("velocity", st.v), ("temperature_k", st.temperature),
-                                         ("phase", st.phase), ("body_id", st.body_id), ("mass_kg", m.mass))}
+            cap = max(n, self.model.capacity)
+            self._mirror = {k: wp.empty(cap, dtype=a.dtype, device="cpu", pinned=pinned) for k, a in src.items()}
             self._mirror_cap = cap
-        src = {"position": st.x, "velocity": st.v, "temperature_k": st.temperature, "phase": st.phase,
-               "body_id": st.body_id, "mass_kg": m.mass}
         for k, host in self._mirror.items():
             wp.copy(host, src[k], count=n)
         wp.synchronize_device(self.device)
