@@ -91,6 +91,14 @@ class Cylinder(_Strict):
     height_m: float = Field(gt=0.0, le=100.0)
 
 
+class Capsule(_Strict):
+    """A cylinder with hemispherical ends, axis along local z: `height_m` is the cylindrical part, so
+    the capsule is height_m + 2 radius_m long (a finger tip, a tool shaft)."""
+    type: Literal["capsule"]
+    radius_m: float = Field(gt=0.0, le=100.0)
+    height_m: float = Field(ge=0.0, le=100.0)
+
+
 class Cone(_Strict):
     """Axis along local z, base at z = -height/2, apex at z = +height/2."""
     type: Literal["cone"]
@@ -133,7 +141,7 @@ class MeshShape(_Strict):
     center: bool = Field(True, description="move the mesh's bounding-box centre to the object origin")
 
 
-Shape = Annotated[Union[Box, Sphere, Cylinder, Cone, OpenBox, Glass, MeshShape], Field(discriminator="type")]
+Shape = Annotated[Union[Box, Sphere, Cylinder, Capsule, Cone, OpenBox, Glass, MeshShape], Field(discriminator="type")]
 
 
 class Pose(_Strict):
@@ -175,6 +183,44 @@ class SceneObject(_Strict):
         "where they touch (a statue of several primitives); by default each object is its own body")
     thermal: RigidThermal = RigidThermal()
 
+
+
+class ColliderThermal(_Strict):
+    mode: Literal["insulated", "fixed"] = Field(
+        "insulated", description="insulated: no heat exchange; fixed: held at temperature_k (a heated "
+        "tool, a warm finger), booked as heat from the collider")
+    temperature_k: float = Field(293.15, gt=0.0, le=5000.0, description="held temperature in mode fixed [K]")
+    conductivity_w_mk: float = Field(
+        16.0, gt=0.0, le=1.0e5, description="conductivity in Eq. 1 against ice and water [W/(m K)] "
+        "(default: stainless steel)")
+
+
+class Collider(_Strict):
+    """A kinematic shape of boundary particles that only commands move (a gripper finger, a spatula,
+    a hot wire). Water, ice and ice bodies feel it; the force and torque they exert on it, and the
+    heat it gives, are measured."""
+    name: str = Field(min_length=1, max_length=64, pattern=r"^[A-Za-z_][A-Za-z0-9_]*$")
+    shape: Shape
+    pose: Pose = Field(Pose(), description="initial pose of the collider frame in parent_frame")
+    parent_frame: str = Field(
+        "world", min_length=1, max_length=256, description="frame of the pose commands; the simulation's "
+        "frame, or any TF frame where tf2_ros is installed")
+    follow_tf_frame: str | None = Field(
+        None, min_length=1, max_length=256, description="follow this TF frame instead of pose commands "
+        "(needs tf2_ros: a normal Jazzy install)")
+    thermal: ColliderThermal = ColliderThermal()
+    friction: float = Field(0.6, ge=0.0, le=5.0, description="Coulomb coefficient mu against ice")
+    restitution: float = Field(
+        0.2, ge=0.0, le=1.0, description="normal restitution of an ice particle bouncing off it (sets the "
+        "contact damping)")
+    max_jump_m: float = Field(
+        0.02, gt=0.0, le=10.0, description="largest distance a point of the collider may move in one "
+        "time_step_s; a command that needs more is refused [m]")
+    max_interpolation_s: float = Field(
+        0.25, gt=0.0, le=100.0, description="longest time over which the move to a new command is spread; "
+        "it is otherwise the time between the stamps of the last two commands [s]")
+    wrench_frame: Literal["collider", "world"] = Field(
+        "collider", description="axes of the published wrench (always about the collider frame origin)")
 
 
 class Emitter(_Strict):
@@ -321,6 +367,7 @@ class Scene(_Strict):
     objects: list[SceneObject] = Field(min_length=1)
     emitters: list[Emitter] = []
     heat_sources: list[HeatSource] = []
+    colliders: list[Collider] = []
     radiation: Radiation = Radiation()
 
     @field_validator("gravity_m_s2")
@@ -333,10 +380,10 @@ class Scene(_Strict):
     @model_validator(mode="after")
     def _consistent(self):
         names = [o.name for o in self.objects] + [e.name for e in self.emitters] + [
-            h.name for h in self.heat_sources]
+            h.name for h in self.heat_sources] + [c.name for c in self.colliders]
         dup = {n for n in names if names.count(n) > 1}
         if dup:
-            raise ValueError(f"object/emitter names must be unique: {sorted(dup)}")
+            raise ValueError(f"object/emitter/heat source/collider names must be unique: {sorted(dup)}")
         tm = self.materials.ice.melting_point_k
         for i, o in enumerate(self.objects):
             if o.material == "ice" and o.temperature_k > tm:

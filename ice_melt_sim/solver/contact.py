@@ -41,6 +41,9 @@ def contact_stiffness(scene) -> float:
     return particle_mass(scene) * G_REF / (DEFAULT_SAG * scene.voxel_size_m)
 
 
+TANGENTIAL_STIFFNESS_RATIO = 2.0 / 7.0  # k_t / k, the usual linear-DEM choice (Cundall & Strack)
+
+
 def contact_substep_limit(scene) -> float:
     """A contact oscillation (period 2 pi sqrt(m/k)) resolved over 20 substeps."""
     return 2.0 * 3.141592653589793 / 20.0 * (particle_mass(scene) / contact_stiffness(scene)) ** 0.5
@@ -52,6 +55,7 @@ class ContactParams:
     k: float  # [N/m]
     eta: float  # [N s/m]
     eta_t: float  # [N s/m]
+    k_t: float  # tangential spring against rigid particles [N/m]
     mu: float
 
 
@@ -65,22 +69,38 @@ def dem_pair(xij: wp.vec3, vij: wp.vec3, c: ContactParams) -> wp.vec3:
 
 
 @wp.func
-def dem_face(xij: wp.vec3, vij: wp.vec3, n: wp.vec3, c: ContactParams) -> wp.vec3:
-    """Contact with the flat face (outward normal n, along a lattice axis) of rigid particle j.
+def normal_force(n: wp.vec3, r: float, vij: wp.vec3, c: ContactParams) -> wp.vec3:
+    """Spring-dashpot along n (from j to i) at centre distance r; never pulls."""
+    fn = wp.max(c.k * (c.diameter - r) - c.eta * wp.dot(vij, n), 0.0)
+    return fn * n
 
-    Only the ice particle whose lateral position lies in j's face cell (half-open, so exactly one
-    cell of a flat face) touches it, at the gap measured along n: the face is flat to a sliding
-    block, where sphere-sphere contacts would make a lattice of bumps that interlock two voxel
-    surfaces (a block on a 20 degree slope with mu = 0 did not slide)."""
-    s = wp.dot(xij, n)
-    if s <= 0.0 or s >= c.diameter:
-        return wp.vec3(0.0)
-    lat = xij - s * n
-    h = 0.5 * c.diameter
-    for k in range(3):
-        if wp.abs(n[k]) < 0.5 and (lat[k] < -h or lat[k] >= h):
+
+@wp.func
+def rigid_normal_force(xij: wp.vec3, vij: wp.vec3, n_lat: wp.vec3, q: wp.quat, c: ContactParams) -> wp.vec3:
+    """Normal contact force on ice particle i from rigid particle j.
+
+    On a flat face of its object j carries the face's outward normal n_lat along an axis of the
+    lattice it was voxelised on, which is turned by q since (identity for static objects, the
+    collider's rotation for colliders). Then only the ice particle whose lateral position lies in
+    j's face cell (half-open, so exactly one cell of a flat face) touches it, at the gap measured
+    along the normal: the face is flat to a sliding block, where sphere-sphere contacts would make
+    a lattice of bumps that interlock two voxel surfaces (a block on a 20 degree slope with mu = 0
+    did not slide). Edges, corners and curved walls are spheres."""
+    if wp.dot(n_lat, n_lat) > 0.5:
+        xl = wp.quat_rotate_inv(q, xij)
+        s = wp.dot(xl, n_lat)
+        if s <= 0.0 or s >= c.diameter:
             return wp.vec3(0.0)
-    return dem_contact(n, s, vij, c)
+        lat = xl - s * n_lat
+        h = 0.5 * c.diameter
+        for k in range(3):
+            if wp.abs(n_lat[k]) < 0.5 and (lat[k] < -h or lat[k] >= h):
+                return wp.vec3(0.0)
+        return normal_force(wp.quat_rotate(q, n_lat), s, vij, c)
+    r = wp.length(xij)
+    if r >= c.diameter or r < 1.0e-9:
+        return wp.vec3(0.0)
+    return normal_force(xij / r, r, vij, c)
 
 
 @wp.func
@@ -108,31 +128,103 @@ def wall_contact(x: wp.vec3, v: wp.vec3, lo: wp.vec3, hi: wp.vec3, c: ContactPar
     return f
 
 
+@wp.func
+def rigid_pair_params(c: ContactParams, cj: int, coll_mu: wp.array[float], coll_eta: wp.array[float]) -> ContactParams:
+    """The scene's contact parameters, or a collider's material (friction, restitution)."""
+    out = c
+    if cj >= 0:
+        out.mu = coll_mu[cj]
+        out.eta = coll_eta[cj]
+    return out
+
+
+@wp.func
+def lattice_rotation(cj: int, coll_rot_rel: wp.array[wp.quat]) -> wp.quat:
+    if cj >= 0:
+        return coll_rot_rel[cj]
+    return wp.quat_identity()
+
+
 @wp.kernel
-def ice_contacts(grid: wp.uint64, p: Params, c: ContactParams, x: wp.array[wp.vec3], v: wp.array[wp.vec3],
-                 phase: wp.array[wp.int32], slot: wp.array[wp.int32], face_normal: wp.array[wp.vec3],
-                 f_contact: wp.array[wp.vec3]):
+def ice_contacts(grid: wp.uint64, p: Params, c: ContactParams, dt: float, x: wp.array[wp.vec3],
+                 v: wp.array[wp.vec3], phase: wp.array[wp.int32], slot: wp.array[wp.int32],
+                 face_normal: wp.array[wp.vec3], collider_of: wp.array[wp.int32],
+                 coll_pos: wp.array[wp.vec3], coll_rot_rel: wp.array[wp.quat], coll_mu: wp.array[float],
+                 coll_eta: wp.array[float], spring: wp.array[wp.vec3], f_contact: wp.array[wp.vec3],
+                 coll_force: wp.array[wp.vec3d], coll_torque: wp.array[wp.vec3d], coll_contacts: wp.array[wp.int32]):
+    """Contact force on every ice particle of a body; reactions summed on the colliders.
+
+    Against rigid particles (static objects and colliders) friction has a tangential spring (after
+    Cundall & Strack 1979): each ice particle keeps the tangential displacement `spring` of its
+    rigid contacts, f_t = -k_t xi - eta_t v_t capped at mu f_n, xi reset to the cap when it slips,
+    to 0 when contact ends. Static friction then holds a block on a slope or between two fingers
+    instead of letting it creep at load/eta_t. The rigid contacts of one particle share one spring
+    (they are one surface, in practice one face), the relative velocity and mu weighted by their
+    normal forces. Ice-ice contacts (no per-pair memory) keep the viscous, Coulomb-capped form."""
     tid = wp.tid()
     i = wp.hash_grid_point_id(grid, tid)
     s_i = slot[i]
     if phase[i] != ICE or s_i < 0:
         f_contact[i] = wp.vec3(0.0)
+        spring[i] = wp.vec3(0.0)
         return
     xi = x[i]
     vi = v[i]
     f = wall_contact(xi, vi, p.domain_lo, p.domain_hi, c)
+    fn_sum = float(0.0)
+    n_sum = wp.vec3(0.0)
+    v_sum = wp.vec3(0.0)
+    mu_sum = float(0.0)
+    touches_collider = bool(False)
     for j in wp.hash_grid_query(grid, xi, 1.5 * c.diameter):
         if j != i:
             ph = phase[j]
             if ph == RIGID:
-                n = face_normal[j]
-                if wp.dot(n, n) > 0.5:
-                    f += dem_face(xi - x[j], vi - v[j], n, c)
-                else:
-                    f += dem_pair(xi - x[j], vi - v[j], c)  # edges, corners, curved walls
+                cj = collider_of[j]
+                cc = rigid_pair_params(c, cj, coll_mu, coll_eta)
+                fn = rigid_normal_force(xi - x[j], vi - v[j], face_normal[j], lattice_rotation(cj, coll_rot_rel), cc)
+                m = wp.length(fn)
+                if m > 0.0:
+                    f += fn
+                    fn_sum += m
+                    n_sum += fn
+                    v_sum += m * (vi - v[j])
+                    mu_sum += m * cc.mu
+                    if cj >= 0:
+                        touches_collider = True
             elif ph == ICE and slot[j] != s_i:
                 f += dem_pair(xi - x[j], vi - v[j], c)
+    ft = wp.vec3(0.0)
+    xi_t = wp.vec3(0.0)
+    if fn_sum > 0.0:
+        n = wp.normalize(n_sum)
+        vr = v_sum / fn_sum
+        vt = vr - wp.dot(vr, n) * n
+        xi_t = spring[i]
+        xi_t = xi_t - wp.dot(xi_t, n) * n + dt * vt  # kept in the current tangent plane
+        ft = -c.k_t * xi_t - c.eta_t * vt
+        cap = mu_sum  # sum over contacts of mu f_n
+        ftn = wp.length(ft)
+        if ftn > cap:
+            ft = ft * (cap / ftn)
+            xi_t = -ft / c.k_t  # slipping: the spring stays at the Coulomb limit
+        f += ft
+    spring[i] = xi_t
     f_contact[i] = f
+    if touches_collider:
+        # the reaction on each collider particle: its normal force and its share of the friction
+        for j in wp.hash_grid_query(grid, xi, 1.5 * c.diameter):
+            if j != i and phase[j] == RIGID:
+                cj = collider_of[j]
+                if cj >= 0:
+                    cc = rigid_pair_params(c, cj, coll_mu, coll_eta)
+                    fn = rigid_normal_force(xi - x[j], vi - v[j], face_normal[j], coll_rot_rel[cj], cc)
+                    m = wp.length(fn)
+                    if m > 0.0:
+                        fij = fn + (m / fn_sum) * ft  # on i from j
+                        wp.atomic_add(coll_force, cj, wp.vec3d(-fij))
+                        wp.atomic_add(coll_torque, cj, wp.vec3d(wp.cross(x[j] - coll_pos[cj], -fij)))
+                        wp.atomic_add(coll_contacts, cj, 1)
 
 
 def rigid_face_normals(ijk: np.ndarray, object_id: np.ndarray, is_rigid: np.ndarray) -> np.ndarray:

@@ -17,9 +17,10 @@ import warp as wp
 from ..scene.schema import (INTERFACIAL_K_ICE_REF, INTERFACIAL_K_WATER_REF, INTERFACIAL_REFERENCE_VOXEL_M,
                              Scene)
 from . import params as P
+from .colliders import ColliderControl
 from .contact import contact_substep_limit, rigid_face_normals
 from .phase_change import init_enthalpy
-from .voxelize import voxelize_scene
+from .voxelize import voxelize_colliders, voxelize_scene
 
 
 @dataclass
@@ -42,6 +43,13 @@ class Model:
     face_normal: wp.array  # rigid particles on a flat face: outward lattice-axis normal; else 0
     object_names: list[str]
     object_counts: list[int]
+    # kinematic colliders (colliders.py): their particles are [collider_first, + n_collider_particles)
+    collider_of: wp.array  # collider index of each particle, -1 elsewhere
+    collider_offset: wp.array  # x_i - p_0 at the initial pose [m], world axes; 0 elsewhere
+    collider_first: int
+    n_collider_particles: int
+    collider_counts: list[int]
+    collider_radius_m: list[float]  # farthest particle from each collider's frame origin
     domain_lo: np.ndarray
     domain_hi: np.ndarray
     substep_limits_s: dict[str, float]
@@ -82,6 +90,7 @@ class Control:
     ambient_temperature_k: float
     heat_transfer_coefficient_w_m2k: float
     heat_sources: list = field(default_factory=list)  # scene.schema.HeatSource, validated
+    colliders: ColliderControl | None = None  # pose commands of the kinematic colliders
 
 
 def _quat_rotate(q, v):
@@ -127,7 +136,11 @@ def build_model(scene: Scene, base_dir: Path, device=None) -> tuple[Model, State
     mat = scene.materials
     voxels = voxelize_scene(scene.objects, d, base_dir, device)
     counts = [len(v) for v in voxels]
-    n0 = sum(counts)
+    n_obj = sum(counts)
+    col_voxels = voxelize_colliders(scene.colliders, voxels, scene.objects, d, base_dir, device)
+    col_counts = [len(v) for v in col_voxels]
+    voxels = voxels + col_voxels
+    n0 = n_obj + sum(col_counts)
     capacity = n0 + emitter_capacity(scene)
     if scene.solver.max_particles is not None:
         capacity = max(n0, min(capacity, scene.solver.max_particles)) if scene.emitters else n0
@@ -143,6 +156,23 @@ def build_model(scene: Scene, base_dir: Path, device=None) -> tuple[Model, State
     rk = np.zeros(n0, np.float32)
     obj = np.empty(n0, np.int32)
     pin = np.zeros(n0, np.int32)
+    col_of = np.full(n0, -1, np.int32)
+    col_off = np.zeros((n0, 3), np.float32)
+    col_radius = []
+    start = n_obj
+    for k, (c, cnt) in enumerate(zip(scene.colliders, col_counts)):
+        s = slice(start, start + cnt)
+        start += cnt
+        obj[s] = len(scene.objects) + k
+        col_of[s] = k
+        off = (ijk[s].astype(np.float64) + 0.5) * d - np.asarray(c.pose.position_m)
+        col_off[s] = off
+        col_radius.append(float(np.linalg.norm(off, axis=1).max()))
+        th = c.thermal
+        # kinematic: mass and heat capacity play no part (fixed: H never changes; insulated: no flow)
+        phase[s], mass[s], temp[s] = P.RIGID, 7800.0 * d**3, th.temperature_k
+        mode[s] = P.THERMAL_FIXED if th.mode == "fixed" else P.THERMAL_INSULATED
+        rc[s], rk[s] = 500.0, th.conductivity_w_mk
     start = 0
     for k, (o, cnt) in enumerate(zip(scene.objects, counts)):
         s = slice(start, start + cnt)
@@ -168,10 +198,10 @@ def build_model(scene: Scene, base_dir: Path, device=None) -> tuple[Model, State
     tm, L = mat.ice.melting_point_k, mat.ice.latent_heat_j_kg
 
     # domain: what the scene holds, grown by the margin, unless given
-    if scene.domain.min_m is not None:
+    if scene.domain.min_m is not None:  # (colliders move: they do not grow the box)
         lo, hi = np.array(scene.domain.min_m), np.array(scene.domain.max_m)
     else:
-        pts = [pos]
+        pts = [pos[:n_obj]]
         pts += [np.asarray(e.position_m)[None] for e in scene.emitters]
         allp = np.concatenate(pts)
         lo = allp.min(axis=0) - scene.domain.margin_m - d
@@ -214,10 +244,14 @@ def build_model(scene: Scene, base_dir: Path, device=None) -> tuple[Model, State
     model = Model(
         device=device, scene=scene, base_dir=base_dir, params=p, capacity=capacity, n_initial=n0,
         mass=dev(mass, float), thermal_mode=dev(mode, wp.int32), rigid_c=dev(rc, float),
-        rigid_k=dev(rk, float), object_id=dev(obj, wp.int32, -1), body_group=dev(group_index(scene)[obj], wp.int32, -1),
+        rigid_k=dev(rk, float), object_id=dev(obj, wp.int32, -1),
+        body_group=dev(np.where(col_of < 0, group_index(scene)[np.minimum(obj, len(scene.objects) - 1)], -1).astype(np.int32),
+                       wp.int32, -1),
         pinned=dev(pin, wp.int32),
         voxel_ijk=dev(ijk, wp.vec3i), face_normal=dev(rigid_face_normals(ijk, obj, phase == P.RIGID), wp.vec3),
         object_names=[o.name for o in scene.objects], object_counts=counts,
+        collider_of=dev(col_of, wp.int32, -1), collider_offset=dev(col_off, wp.vec3), collider_first=n_obj,
+        n_collider_particles=n0 - n_obj, collider_counts=col_counts, collider_radius_m=col_radius,
         domain_lo=lo, domain_hi=hi, substep_limits_s=limits, bodies_can_move=can_move)
     zeros64 = np.zeros(n0, np.float64)
     state = State(
@@ -231,7 +265,8 @@ def build_model(scene: Scene, base_dir: Path, device=None) -> tuple[Model, State
               inputs=[p, state.phase, state.temperature, model.mass, model.rigid_c, state.h])
     control = Control(ambient_temperature_k=scene.ambient.temperature_k,
                       heat_transfer_coefficient_w_m2k=scene.ambient.heat_transfer_coefficient_w_m2k,
-                      heat_sources=[hs.model_copy() for hs in scene.heat_sources])
+                      heat_sources=[hs.model_copy() for hs in scene.heat_sources],
+                      colliders=ColliderControl.from_scene(scene.colliders, col_radius))
     return model, state, control
 
 
@@ -247,7 +282,7 @@ def group_index(scene: Scene) -> np.ndarray:
 
 
 def bodies_can_move(scene: Scene) -> bool:
-    return scene.fluid_enabled or float(np.linalg.norm(scene.gravity_m_s2)) > 0 or any(
+    return bool(scene.colliders) or scene.fluid_enabled or float(np.linalg.norm(scene.gravity_m_s2)) > 0 or any(
         any(o.velocity_m_s) or any(o.angular_velocity_rad_s) for o in scene.objects)
 
 
@@ -306,4 +341,9 @@ def substep_limits(scene: Scene, p: P.Params, mode, rk, rc, mass, phase, pin=Non
     free_ice = bool(np.any((phase == P.ICE) & (pin == 0))) if pin is not None else has(P.ICE)
     if scene.rigid_bodies_enabled and bodies_can_move(scene) and (free_ice or has(P.WATER) or scene.emitters):
         out["contact"] = contact_substep_limit(scene)
+    # a collider point moves at most max_jump_m per step: keep that under 0.2 d per substep, so a
+    # contact builds up over several substeps and water is not stepped through
+    if scene.colliders:
+        v_max = max(c.max_jump_m for c in scene.colliders) / scene.time_step_s
+        out["colliders"] = 0.2 * d / v_max
     return out

@@ -84,10 +84,14 @@ class Simulation:
             # radiation once per step (the paper's N photons per time step), where particles are now
             self.radiation.step(st, self.control.heat_sources, st.step)
             self.solver.n_changed.zero_()
-            for _ in range(self.substeps):
+            self.solver.colliders.begin_step()
+            t_start = st.time_s
+            for k in range(self.substeps):
+                st.time_s = t_start + k * self.dt_sub  # (not summed: no drift over long runs)
                 self.solver.step(st, st, self.control, self.dt_sub)
             st.step += 1
             st.time_s = st.step * self.scene.time_step_s
+            self.solver.colliders.end_step(st)
             if int(self.solver.n_changed.numpy()[0]) > 0:
                 self.n_bodies = self._label_bodies()
             self.last_stats = self._stats(wall_ms=(time.perf_counter() - t_wall) * 1e3)
@@ -215,6 +219,29 @@ class Simulation:
 
     def remove_heat_source(self, name: str) -> None:
         del self.control.heat_sources[self._source_index(name)]
+
+    # --- kinematic colliders (the ROS node drives these from colliders/<name>/pose) -------------
+    @property
+    def collider_names(self) -> list[str]:
+        return [c.name for c in self.scene.colliders]
+
+    def set_collider_pose(self, name: str, position_m, orientation_xyzw=(0.0, 0.0, 0.0, 1.0),
+                          stamp_s: float | None = None):
+        """Command a collider to a pose (simulation frame), reached smoothly (colliders.py). stamp_s:
+        the command's time (default now), which orders commands and spaces the interpolation.
+        Raises ColliderCommandError (a ValueError; StaleCommand for an old stamp) and changes
+        nothing on an unknown name, a non-finite or non-unit pose, a stale stamp or a jump larger
+        than the collider's max_jump_m per step."""
+        return self.control.colliders.command(name, position_m, orientation_xyzw, now_s=self.state.time_s,
+                                              time_step_s=self.scene.time_step_s, stamp_s=stamp_s)
+
+    def colliders(self) -> list[dict]:
+        """Per collider: name, position_m, orientation_xyzw, linear_velocity_m_s,
+        angular_velocity_rad_s, force_n and torque_nm (what the scene exerts on it, mean over the last
+        step, world axes, torque about its frame origin), heat_j (cumulative heat it gave the
+        scene), heat_flow_w (over the last step; < 0: it takes heat from the scene),
+        n_contacts, insulated, temperature_k, commands, refused."""
+        return self.solver.colliders.readout(self.control.colliders, self.state.time_s, self.scene.time_step_s)
 
     # --- live settings (the ROS parameters) ------------------------------------------------------
     LIVE_FIELDS = ("ambient.temperature_k", "ambient.heat_transfer_coefficient_w_m2k", "thermal_time_scale",

@@ -10,11 +10,12 @@ import warp as wp
 import math
 
 from . import contact, heat, interfacial_tension, phase_change, sph
+from .colliders import ColliderRuntime
 from .model import Control, Model, State
 from .rigid_bodies import RigidBodies
 
 PHASES = ("neighbours", "heat", "phase_change", "sph", "interfacial_tension", "contacts", "rigid_bodies",
-          "integrate")
+          "colliders", "integrate")
 
 
 def contact_params(model: Model) -> contact.ContactParams:
@@ -27,6 +28,7 @@ def contact_params(model: Model) -> contact.ContactParams:
     c.eta = sc.contact.damping_ratio * crit
     c.eta_t = sc.contact.tangential_damping_ratio * crit
     c.mu = sc.contact.friction
+    c.k_t = contact.TANGENTIAL_STIFFNESS_RATIO * c.k
     return c
 
 
@@ -46,6 +48,11 @@ class Solver:
         self.n_changed = wp.zeros(1, dtype=wp.int32, device=dev)
         self.rigid = RigidBodies(model)
         self.contact = contact_params(model)
+        self.spring = wp.zeros(cap, dtype=wp.vec3, device=dev)  # tangential contact springs (contact.py)
+        self.colliders = ColliderRuntime(model)
+        crit = 2.0 * math.sqrt(contact.particle_mass(model.scene) * self.contact.k)
+        self.colliders.eta = wp.array([z * crit for z in self.colliders.damping_ratio] or [0.0], dtype=float,
+                                      device=dev)
         self._grid_n = -1  # particle count the grid was last built for
         # profile=True synchronises after each phase (for bench/ only: it costs throughput on a GPU)
         self.profile = profile
@@ -74,7 +81,11 @@ class Solver:
         t0 = time.perf_counter() if self.profile else 0.0
         # with the fluid off and no free ice body nothing moves: the grid stays valid until
         # particles are added
-        if m.scene.fluid_enabled or self.bodies_move() or self._grid_n != n:
+        cols = self.colliders
+        if cols.count:
+            cols.upload(control.colliders)
+            cols.begin_substep()
+        if m.scene.fluid_enabled or self.bodies_move() or cols.count or self._grid_n != n:
             self.grid.build(s.x[:n], p.h)
             self._grid_n = n
         t0 = self._tick("neighbours", t0)
@@ -92,13 +103,21 @@ class Solver:
         if m.scene.fluid_enabled:
             self._fluid(s, p, dt)
         t0 = time.perf_counter() if self.profile else 0.0
-        if self.bodies_move():
+        # with colliders, contacts also run for pinned bodies: a finger pressing an icicle feels it
+        if self.bodies_move() or (cols.count and self.rigid.count):
             wp.launch(contact.ice_contacts, dim=n, device=dev, inputs=[
-                self.grid.id, p, self.contact, s.x, s.v, s.phase, self.rigid.slot, m.face_normal,
-                self.rigid.f_contact])
+                self.grid.id, p, self.contact, dt, s.x, s.v, s.phase, self.rigid.slot, m.face_normal,
+                m.collider_of, cols.pos, cols.rot_rel, cols.mu, cols.eta, self.spring, self.rigid.f_contact,
+                cols.force, cols.torque, cols.contacts])
             t0 = self._tick("contacts", t0)
             self.rigid.step(s, dt, p.gravity)
             t0 = self._tick("rigid_bodies", t0)
+        if cols.count:
+            if m.scene.fluid_enabled:
+                cols.add_fluid_wrench(s)
+            cols.move(s, s.time_s + dt, dt)
+            t0 = self._tick("colliders", t0)
+        s.time_s += dt
         if m.scene.fluid_enabled:
             wp.launch(sph.keep_out_of_boundaries, dim=n, device=dev, inputs=[self.grid.id, p, s.phase, s.x, s.v],
                       outputs=[s.x, s.v])

@@ -17,7 +17,7 @@ import warp as wp
 
 wp.set_module_options({"enable_backward": False})
 
-SHAPE_BOX, SHAPE_SPHERE, SHAPE_CYLINDER, SHAPE_CONE, SHAPE_OPEN_BOX, SHAPE_GLASS, SHAPE_MESH = range(7)
+SHAPE_BOX, SHAPE_SPHERE, SHAPE_CYLINDER, SHAPE_CONE, SHAPE_OPEN_BOX, SHAPE_GLASS, SHAPE_MESH, SHAPE_CAPSULE = range(8)
 
 
 class VoxelizeError(ValueError):
@@ -35,6 +35,9 @@ def inside_primitive(kind: int, p: wp.vec3, a: wp.vec4) -> bool:
         return x * x + y * y + z * z <= a[0] * a[0]
     if kind == SHAPE_CYLINDER:
         return x * x + y * y <= a[0] * a[0] and wp.abs(z) <= a[1]
+    if kind == SHAPE_CAPSULE:
+        zc = wp.clamp(z, -a[1], a[1])  # nearest point of the axis segment
+        return x * x + y * y + (z - zc) * (z - zc) <= a[0] * a[0]
     if kind == SHAPE_CONE:
         # base radius a0 at z = -a1, apex at z = +a1
         if wp.abs(z) > a[1]:
@@ -109,6 +112,9 @@ def _shape_params(shape, base: Path):
     if t == "cylinder":
         r, hh = shape.radius_m, shape.height_m / 2
         return SHAPE_CYLINDER, (r, hh, 0, 0), np.array([r, r, hh]), None
+    if t == "capsule":
+        r, hh = shape.radius_m, shape.height_m / 2
+        return SHAPE_CAPSULE, (r, hh, 0, 0), np.array([r, r, hh + r]), None
     if t == "cone":
         r, hh = shape.radius_m, shape.height_m / 2
         return SHAPE_CONE, (r, hh, 0, 0), np.array([r, r, hh]), None
@@ -203,6 +209,30 @@ def voxelize_scene(objects, d: float, base: Path, device) -> list[np.ndarray]:
             if len(ijk) == 0:
                 raise VoxelizeError(f"objects.{k} ({obj.name}): lies entirely inside earlier objects")
         taken.update(keys.tolist())
+        out.append(ijk)
+    return out
+
+
+def voxelize_colliders(colliders, object_voxels: list[np.ndarray], objects, d: float, base: Path,
+                       device) -> list[np.ndarray]:
+    """One (n_k, 3) index array per collider, voxelised at its initial pose on the same lattice as
+    the objects (so a cube resting on a collider starts exactly one voxel above it). Colliders may
+    overlap each other (they never interact) but not an object at the start: that would start with
+    contact forces of many particle weights per voxel, so it is refused with both names."""
+    owner = {}
+    for k, ijk in enumerate(object_voxels):
+        for key in _keys(ijk).tolist():
+            owner[key] = k
+    out = []
+    for k, col in enumerate(colliders):
+        ijk = voxelize_object(col, d, base, device)
+        if len(ijk) == 0:
+            raise VoxelizeError(f"colliders.{k} ({col.name}): yields no voxel at voxel_size_m={d}; "
+                                "the collider is smaller than a voxel")
+        hit = next((owner[key] for key in _keys(ijk).tolist() if key in owner), None)
+        if hit is not None:
+            raise VoxelizeError(f"colliders.{k} ({col.name}): overlaps objects.{hit} ({objects[hit].name}) "
+                                "at its initial pose; move it clear (a voxel apart is touching)")
         out.append(ijk)
     return out
 
