@@ -33,6 +33,7 @@ setup(
         "console_scripts": [
             "ice-melt-sim = ice_melt_sim.cli:main",
             "ice_melt_node = ice_melt_sim.ros.node:main",
+            "ice_melt_gripper_driver = ice_melt_sim.demos.gripper_driver:main",
         ],
     },
 )

@@ -57,6 +57,15 @@ def _cmd_run(args) -> int:
     except (SceneError, ValueError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
+    before_step = None
+    if args.drive:
+        from .demos.gripper_driver import drive_headless
+
+        try:
+            before_step = {"gripper": drive_headless}[args.drive](sim)
+        except ValueError as e:
+            print(f"error: --drive {args.drive}: {e}", file=sys.stderr)
+            return 2
     duration = args.duration if args.duration is not None else sim.scene.duration_s
     if not (math.isfinite(duration) and duration > 0):
         print("error: --duration must be a positive number of seconds", file=sys.stderr)
@@ -119,6 +128,8 @@ def _cmd_run(args) -> int:
             bar = tqdm(total=steps, unit="step", file=sys.stderr, dynamic_ncols=True)
         try:
             for _ in range(steps):
+                if before_step is not None:
+                    before_step()
                 s = sim.step()
                 w.writerow(s.as_dict())
                 record()
@@ -189,6 +200,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--rerun-rate", type=float, default=20.0, help="rerun frames per second of simulated time")
     r.add_argument("--bag", default=None, metavar="DIR",
                    help="also record the node's topics to this new rosbag2 (MCAP) folder")
+    r.add_argument("--drive", default=None, choices=["gripper"],
+                   help="move the scene's colliders by a built-in plan (gripper: close the first two "
+                        "colliders on what is between them, lift, hold), as the ROS demo driver does")
     r.set_defaults(func=_cmd_run)
     s = sub.add_parser("scenes", help="list the built-in scenes")
     s.set_defaults(func=_cmd_scenes)

@@ -9,23 +9,24 @@ import numpy as np
 
 
 def read_frames(bag: str | Path):
-    """Yield (sim_time_s, points, bodies, sources, stats) per recorded /particles message, with the
-    bodies, sources and stats recorded at the same stamp."""
+    """Yield (sim_time_s, points, bodies, sources, stats, colliders) per recorded /particles message,
+    with the bodies, sources, stats and collider states recorded at the same stamp."""
     from rclpy.serialization import deserialize_message
     from rosbags.rosbag2 import Reader
     from sensor_msgs.msg import PointCloud2
 
-    from ice_melt_msgs.msg import HeatSourceArray, IceBodyArray, MeltStats
+    from ice_melt_msgs.msg import ColliderStateArray, HeatSourceArray, IceBodyArray, MeltStats
 
     types = {"particles": PointCloud2, "ice_bodies": IceBodyArray, "heat_sources/state": HeatSourceArray,
-             "melt_stats": MeltStats}
+             "melt_stats": MeltStats, "colliders/state": ColliderStateArray}
     latest: dict = {}
     pending = None
     with Reader(bag) as r:
         conns = [c for c in r.connections if c.topic.rsplit("/", 1)[-1] in ("particles", "ice_bodies", "melt_stats")
-                 or c.topic.endswith("heat_sources/state")]
+                 or c.topic.endswith("heat_sources/state") or c.topic.endswith("colliders/state")]
         for conn, t_ns, raw in r.messages(connections=conns):
-            key = "heat_sources/state" if conn.topic.endswith("heat_sources/state") else conn.topic.rsplit("/", 1)[-1]
+            key = next((k for k in ("heat_sources/state", "colliders/state") if conn.topic.endswith(k)),
+                       conn.topic.rsplit("/", 1)[-1])
             msg = deserialize_message(bytes(raw), types[key])
             if pending is not None and t_ns != pending[0]:
                 yield _frame(pending, latest)
@@ -52,18 +53,23 @@ def _frame(pending, latest):
             sources.append(HeatSource.model_validate(source_from_msg(s)))
         except ValueError:
             pass  # a source the schema refuses cannot have been published; skip, do not fail
-    return t_ns * 1e-9, pts, bodies, sources, latest.get("melt_stats")
+    colliders = []
+    for c in getattr(latest.get("colliders/state"), "colliders", []):
+        f, p, q = c.wrench.force, c.pose.position, c.pose.orientation
+        colliders.append({"name": c.name, "position_m": [p.x, p.y, p.z], "orientation_xyzw": [q.x, q.y, q.z, q.w],
+                          "force_n": [f.x, f.y, f.z], "heat_flow_w": c.heat_flow_w})
+    return t_ns * 1e-9, pts, bodies, sources, latest.get("melt_stats"), colliders
 
 
 def to_rerun(bag, out, color_by="temperature", rate_hz=0.0) -> int:
     from .viz.rerun_log import RerunLogger
 
     logger = None
-    for t, pts, bodies, sources, stats in read_frames(bag):
+    for t, pts, bodies, sources, stats, colliders in read_frames(bag):
         if logger is None:
             logger = RerunLogger(save=str(out), rate_hz=rate_hz, color_by=color_by, voxel_size_m=_voxel(pts))
         pos = np.stack([pts["x"], pts["y"], pts["z"]], axis=1)
-        logger.log(t, pos, pts["temperature"], pts["phase"], bodies, sources, stats)
+        logger.log(t, pos, pts["temperature"], pts["phase"], bodies, sources, stats, colliders)
     if logger is None:
         print(f"{bag}: no particles recorded", file=sys.stderr)
         return 1

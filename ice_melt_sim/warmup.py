@@ -28,12 +28,16 @@ def main(argv=None) -> int:
             {"name": "ice", "material": "ice", "temperature_k": 260.0,
              "shape": {"type": "sphere", "radius_m": 0.012}, "pose": {"position_m": [0, 0, 0.025]}},
         ],
+        # a collider, so that its kernels and the collider branch of the contacts compile too
+        "colliders": [{"name": "finger", "shape": {"type": "capsule", "radius_m": 0.01, "height_m": 0.01},
+                       "pose": {"position_m": [0.05, 0, 0.02]}, "thermal": {"mode": "fixed"}}],
         "emitters": [{"name": "nozzle", "position_m": [0, 0, 0.06], "speed_m_s": 0.5,
                       "flow_rate_kg_s": 0.05, "temperature_k": 300.0}],
     }
     for dev in devices:
         t = time.perf_counter()
         sim = Simulation(scene, device=dev)
+        sim.set_collider_pose("finger", (0.049, 0, 0.02))
         sim.step(2)
         connected_components([[0, 0, 0], [0.5, 0, 0]], 0.1, device=dev)
         print(f"warmup: kernels ready on {dev} in {time.perf_counter() - t:.1f} s", file=sys.stderr)

@@ -6,13 +6,13 @@ import math
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Pose, PoseArray, Twist
+from geometry_msgs.msg import Pose, PoseArray, Twist, Vector3, Wrench, WrenchStamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import PointCloud2, PointField
 from std_msgs.msg import Header
 
 from ice_melt_msgs.msg import HeatSource as HeatSourceMsg
-from ice_melt_msgs.msg import HeatSourceArray, IceBody, IceBodyArray, MeltStats
+from ice_melt_msgs.msg import ColliderState, ColliderStateArray, HeatSourceArray, IceBody, IceBodyArray, MeltStats
 
 # PointCloud2 layout: x, y, z, temperature (FLOAT32 at 0, 4, 8, 12), body_id (INT32 at 16),
 # phase (UINT8 at 20; 0 ice, 1 water, 2 rigid), 3 bytes padding: 24 bytes a point, little-endian.
@@ -123,13 +123,60 @@ def source_from_msg(msg: HeatSourceMsg) -> dict:
             "emissivity": msg.emissivity, "photons_per_step": int(msg.photons_per_step), "enabled": msg.enabled}
 
 
+def time_s(stamp_msg) -> float:
+    """builtin_interfaces/Time -> seconds."""
+    return stamp_msg.sec + 1e-9 * stamp_msg.nanosec
+
+
+def _vec(v) -> Vector3:
+    return Vector3(x=float(v[0]), y=float(v[1]), z=float(v[2]))
+
+
+def _rotate_inv(q_xyzw, v) -> np.ndarray:
+    """R(q)^T v: world axes -> the frame's axes."""
+    x, y, z, w = q_xyzw
+    u = np.array([-x, -y, -z])
+    v = np.asarray(v, float)
+    return 2 * np.dot(u, v) * u + (w * w - np.dot(u, u)) * v + 2 * w * np.cross(u, v)
+
+
+def collider_frame(name: str) -> str:
+    return f"collider_{name}"
+
+
+def collider_msgs(colliders: list[dict], specs, sim_time_s: float, frame_id: str) -> list[tuple[str, object]]:
+    """colliders/state (every collider) and colliders/<name>/wrench (WrenchStamped: in the collider's
+    own axes, frame_id collider_<name> (on /tf too), as a wrist force-torque sensor reads it, or in the simulation
+    frame when its wrench_frame is world; about the collider frame origin either way)."""
+    h = header(sim_time_s, frame_id)
+    arr = ColliderStateArray(header=h)
+    out = []
+    for c, spec in zip(colliders, specs):
+        tw = Twist(linear=_vec(c["linear_velocity_m_s"]), angular=_vec(c["angular_velocity_rad_s"]))
+        arr.colliders.append(ColliderState(
+            name=c["name"], pose=_pose(c["position_m"], c["orientation_xyzw"]), twist=tw,
+            wrench=Wrench(force=_vec(c["force_n"]), torque=_vec(c["torque_nm"])), n_contacts=c["n_contacts"],
+            insulated=c["insulated"], temperature_k=float(c["temperature_k"]), heat_flow_w=c["heat_flow_w"],
+            heat_j=c["heat_j"], commands_accepted=c["commands"], commands_refused=c["refused"]))
+        f, t = c["force_n"], c["torque_nm"]
+        if spec.wrench_frame == "collider":
+            q = c["orientation_xyzw"]
+            f, t = _rotate_inv(q, f), _rotate_inv(q, t)
+            wh = header(sim_time_s, collider_frame(c["name"]))
+        else:
+            wh = h
+        out.append((f"colliders/{c['name']}/wrench", WrenchStamped(header=wh, wrench=Wrench(force=_vec(f), torque=_vec(t)))))
+    return [("colliders/state", arr)] + out
+
+
 def clock_msg(sim_time_s: float) -> Clock:
     return Clock(clock=stamp(sim_time_s))
 
 
-def tf_msg(bodies: list[dict], sim_time_s: float, frame_id: str):
-    """tf2_msgs/TFMessage with one transform per body, or None where tf2_msgs is not installed
-    (the PyPI wheels lack it; every normal Jazzy install has it)."""
+def tf_msg(bodies: list[dict], sim_time_s: float, frame_id: str, colliders: list[dict] = ()):
+    """tf2_msgs/TFMessage with one transform per body (ice_body_<id>) and per collider (collider_<name>),
+    or None where tf2_msgs is not installed (the PyPI wheels lack it; every normal Jazzy install
+    has it)."""
     try:
         from geometry_msgs.msg import TransformStamped
         from tf2_msgs.msg import TFMessage
@@ -137,11 +184,11 @@ def tf_msg(bodies: list[dict], sim_time_s: float, frame_id: str):
         return None
     out = TFMessage()
     h = header(sim_time_s, frame_id)
-    for b in bodies:
-        t = TransformStamped(header=h, child_frame_id=f"ice_body_{b['id']}")
-        t.transform.translation.x, t.transform.translation.y, t.transform.translation.z = (
-            float(v) for v in b["center_of_mass_m"])
-        q = b["orientation_xyzw"]
+    frames = [(f"ice_body_{b['id']}", b["center_of_mass_m"], b["orientation_xyzw"]) for b in bodies]
+    frames += [(collider_frame(c["name"]), c["position_m"], c["orientation_xyzw"]) for c in colliders]
+    for child, pos, q in frames:
+        t = TransformStamped(header=h, child_frame_id=child)
+        t.transform.translation.x, t.transform.translation.y, t.transform.translation.z = (float(v) for v in pos)
         t.transform.rotation.x, t.transform.rotation.y, t.transform.rotation.z, t.transform.rotation.w = (
             float(v) for v in q)
         out.transforms.append(t)
@@ -160,10 +207,13 @@ def frame_outputs(sim, frame_id: str, include_rigid: bool, packer: CloudPacker, 
            ("ice_body_poses", poses),
            ("melt_stats", stats_msg(sim.last_stats, t, frame_id, sim.control.ambient_temperature_k)),
            ("heat_sources/state", sources_msg(sim.heat_sources, t, frame_id))]
+    cols = sim.colliders()
+    if cols:
+        out += collider_msgs(cols, sim.scene.colliders, t, frame_id)
     if clock:
         out.append(("/clock", clock_msg(t)))
-    if tf and bodies:
-        m = tf_msg(bodies, t, frame_id)
+    if tf and (bodies or cols):
+        m = tf_msg(bodies, t, frame_id, cols)
         if m is not None:
             out.append(("/tf", m))
     return out

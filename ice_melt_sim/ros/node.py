@@ -32,7 +32,7 @@ def configure_transport() -> None:
 configure_transport()
 
 import rclpy  # noqa: E402
-from geometry_msgs.msg import PoseArray, PoseStamped  # noqa: E402
+from geometry_msgs.msg import PoseArray, PoseStamped, WrenchStamped  # noqa: E402
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult  # noqa: E402
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup  # noqa: E402
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor  # noqa: E402
@@ -44,7 +44,7 @@ from std_msgs.msg import Float64  # noqa: E402
 from std_srvs.srv import SetBool, Trigger  # noqa: E402
 
 from ice_melt_msgs.msg import HeatSource as HeatSourceMsg  # noqa: E402
-from ice_melt_msgs.msg import HeatSourceArray, IceBodyArray, MeltStats  # noqa: E402
+from ice_melt_msgs.msg import ColliderStateArray, HeatSourceArray, IceBodyArray, MeltStats  # noqa: E402
 from ice_melt_msgs.srv import LoadScene, Step  # noqa: E402
 
 from ..scene.loader import SceneError, load_scene, load_scene_text  # noqa: E402
@@ -106,6 +106,13 @@ class IceMeltNode(Node):
         self._packer = cv.CloudPacker()
         self._next_publish = 0.0
         self._source_subs: dict[str, list] = {}
+        self._collider_subs: dict[str, object] = {}
+        self._wrench_pubs: dict[str, object] = {}
+        self.tf_buffer = None
+        try:
+            self._check_tf_needs(self.sim.scene)
+        except ValueError as e:
+            raise SystemExit(f"ice_melt_sim: {e}") from None
         self._make_qos()
         self._make_publishers()
         self._make_services()
@@ -113,6 +120,7 @@ class IceMeltNode(Node):
         self._discovery = self.create_timer(0.5, self._discover_sources,
                                             callback_group=MutuallyExclusiveCallbackGroup())
         self._sync_source_subscriptions()
+        self._sync_colliders()
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="ice_melt_solver", daemon=True)
@@ -194,6 +202,7 @@ class IceMeltNode(Node):
         self.pub_poses = self.create_publisher(PoseArray, "ice_body_poses", self._qos_state)
         self.pub_stats = self.create_publisher(MeltStats, "melt_stats", self._qos_state)
         self.pub_sources = self.create_publisher(HeatSourceArray, "heat_sources/state", self._qos_state)
+        self.pub_colliders = self.create_publisher(ColliderStateArray, "colliders/state", self._qos_state)
         self.pub_clock = (self.create_publisher(Clock, "/clock", QoSProfile(depth=10))
                           if self.get_parameter("publish_clock").value else None)
         self.pub_tf = None
@@ -252,13 +261,116 @@ class IceMeltNode(Node):
         ]
 
     def _discover_sources(self):
-        """A command on heat_sources/<new name>/command adds a source: find such topics."""
+        """A command on heat_sources/<new name>/command adds a source: find such topics. Pose
+        commands for a collider the scene does not have are listened to as well, so that they are
+        refused with a warning rather than silently lost."""
         prefix = self.resolve_topic_name("heat_sources") + "/"
+        cprefix = self.resolve_topic_name("colliders") + "/"
         for topic, types in self.get_topic_names_and_types():
             if topic.startswith(prefix) and topic.endswith("/command") and "ice_melt_msgs/msg/HeatSource" in types:
                 name = topic[len(prefix):-len("/command")]
                 if "/" not in name:
                     self._subscribe_source(name)
+            elif topic.startswith(cprefix) and topic.endswith("/pose") and "geometry_msgs/msg/PoseStamped" in types:
+                name = topic[len(cprefix):-len("/pose")]
+                if "/" not in name:
+                    self._subscribe_collider(name)
+
+    # --- colliders ----------------------------------------------------------------------------
+    def _check_tf_needs(self, scene) -> None:
+        """Colliders that follow a TF frame, or take commands in a frame other than ours, need
+        tf2_ros (every normal Jazzy install has it; the PyPI wheels do not): refuse such a scene
+        where it is missing, naming the collider and field, instead of ignoring the setting."""
+        needs = [(k, c, "follow_tf_frame") for k, c in enumerate(scene.colliders) if c.follow_tf_frame]
+        needs += [(k, c, "parent_frame") for k, c in enumerate(scene.colliders) if c.parent_frame != self.frame_id]
+        if not needs:
+            return
+        try:
+            import tf2_ros  # noqa: F401
+        except ImportError:
+            k, c, f = needs[0]
+            raise ValueError(f"colliders.{k}.{f} ({c.name}): needs TF, and tf2_ros is not installed") from None
+        if self.tf_buffer is None:
+            import tf2_ros
+
+            self.tf_buffer = tf2_ros.Buffer()
+            self._tf_listener = tf2_ros.TransformListener(self.tf_buffer, self)
+
+    def _sync_colliders(self):
+        for name in self.sim.collider_names:
+            self._subscribe_collider(name)
+
+    def _subscribe_collider(self, name: str):
+        if name in self._collider_subs or not NAME_RE.match(name):
+            return
+        self._collider_subs[name] = self.create_subscription(
+            PoseStamped, f"colliders/{name}/pose", lambda m, n=name: self._on_collider_pose(n, m), self._qos_cmd)
+
+    def _collider_spec(self, name: str):
+        return next((c for c in self.sim.scene.colliders if c.name == name), None)
+
+    def _on_collider_pose(self, name: str, msg: PoseStamped):
+        topic = f"colliders/{name}/pose"
+        self._record_in(topic, msg)
+        spec = self._collider_spec(name)
+        if spec is None:
+            self._warn(f"rejected {topic}: unknown collider {name!r} (colliders: "
+                       f"{', '.join(self.sim.collider_names) or 'none'})")
+            return
+        if spec.follow_tf_frame:
+            self._warn(f"rejected {topic}: collider {name} follows TF frame {spec.follow_tf_frame!r}")
+            return
+        fields = cv.pose_fields(msg.pose)
+        if not all(math.isfinite(v) for v in fields["position_m"] + fields["orientation_xyzw"]):
+            self._warn(f"rejected {topic}: non-finite values")
+            return
+        frame = msg.header.frame_id or spec.parent_frame
+        if frame != spec.parent_frame:
+            self._warn(f"rejected {topic}: frame {msg.header.frame_id!r} is not the collider's parent_frame "
+                       f"{spec.parent_frame!r}")
+            return
+        st = msg.header.stamp
+        stamp = cv.time_s(st) if (st.sec, st.nanosec) != (0, 0) else None  # unstamped: now
+        if frame != self.frame_id:
+            try:
+                fields = self._to_sim_frame(frame, fields, msg.header.stamp)
+            except Exception as e:  # noqa: BLE001 - tf2 raises several lookup errors
+                self._warn(f"rejected {topic}: no transform {self.frame_id} <- {frame}: {e}")
+                return
+        self._commands.put(("collider_pose", name, (fields, stamp), None))
+
+    def _to_sim_frame(self, frame: str, fields: dict, stamp) -> dict:
+        """A pose in `frame` -> the simulation frame, through TF (tf2_ros installs only)."""
+        from rclpy.time import Time
+
+        from ..solver.colliders import compose
+
+        tf = self.tf_buffer.lookup_transform(self.frame_id, frame, Time.from_msg(stamp))
+        tr, ro = tf.transform.translation, tf.transform.rotation
+        p, q = compose((tr.x, tr.y, tr.z), (ro.x, ro.y, ro.z, ro.w), fields["position_m"], fields["orientation_xyzw"])
+        return {"position_m": p.tolist(), "orientation_xyzw": q.tolist()}
+
+    def _follow_tf(self):
+        """Colliders with follow_tf_frame take the latest transform of that frame each step."""
+        if self.tf_buffer is None:
+            return
+        from rclpy.time import Time
+
+        for c in self.sim.scene.colliders:
+            if not c.follow_tf_frame:
+                continue
+            try:
+                tf = self.tf_buffer.lookup_transform(self.frame_id, c.follow_tf_frame, Time())
+            except Exception as e:  # noqa: BLE001
+                self._warn(f"collider {c.name}: no transform {self.frame_id} <- {c.follow_tf_frame}: {e}")
+                continue
+            tr, ro = tf.transform.translation, tf.transform.rotation
+            stamp = cv.time_s(tf.header.stamp)
+            try:
+                self.sim.set_collider_pose(c.name, (tr.x, tr.y, tr.z), (ro.x, ro.y, ro.z, ro.w),
+                                           stamp_s=stamp if stamp > 0 else None)
+            except ValueError as e:
+                self._warn(f"collider {c.name} (TF {c.follow_tf_frame}): {e}")
 
     def _frame_ok(self, frame: str, what: str) -> bool:
         if frame not in ("", self.frame_id):
@@ -368,6 +480,7 @@ class IceMeltNode(Node):
                     self._stop.wait(ahead)
 
     def _step_once(self):
+        self._follow_tf()
         self.sim.step()
         for w in self.sim.warnings:
             self.get_logger().warning(w)
@@ -401,6 +514,9 @@ class IceMeltNode(Node):
                                                  **b["pose"])
                     else:
                         self.sim.add_heat_source(b)
+                elif kind == "collider_pose":
+                    fields, stamp = b
+                    self.sim.set_collider_pose(a, fields["position_m"], fields["orientation_xyzw"], stamp_s=stamp)
                 elif kind == "pause":
                     self.paused = a
                     result = (True, "paused" if a else "running")
@@ -432,12 +548,14 @@ class IceMeltNode(Node):
             return False, "give exactly one of scene_path and scene_yaml"
         try:
             scene, base = load_scene(path) if path else load_scene_text(text)
+            self._check_tf_needs(scene)
             sim = self._Simulation(scene, device=str(self.sim.device), base_dir=base)
         except (SceneError, ValueError) as e:
             return False, f"scene refused, the running one goes on: {e}"
         self.sim = sim
         self._next_publish = 0.0
         self._sync_source_subscriptions()
+        self._sync_colliders()
         self._publish()
         return True, f"loaded {scene.name}: {sim.state.n} particles"
 
@@ -446,10 +564,15 @@ class IceMeltNode(Node):
                                 self._packer, clock=self.pub_clock is not None, tf=self.pub_tf is not None)
         pubs = {"particles": self.pub_cloud, "ice_bodies": self.pub_bodies, "ice_body_poses": self.pub_poses,
                 "melt_stats": self.pub_stats, "heat_sources/state": self.pub_sources, "/clock": self.pub_clock,
-                "/tf": self.pub_tf}
+                "/tf": self.pub_tf, "colliders/state": self.pub_colliders}
         t_ns = cv.stamp_ns(self.sim.time_s)
         for topic, msg in outs:
-            pubs[topic].publish(msg)
+            pub = pubs.get(topic)
+            if pub is None:  # colliders/<name>/wrench, made on first use (scenes change colliders)
+                pub = self._wrench_pubs.get(topic)
+                if pub is None:
+                    pub = self._wrench_pubs[topic] = self.create_publisher(WrenchStamped, topic, self._qos_state)
+            pub.publish(msg)
             if self.recorder is not None:
                 self.recorder.write(self.resolve_topic_name(topic), msg, t_ns)
         if self.rerun is not None:

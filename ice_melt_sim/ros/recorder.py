@@ -20,7 +20,8 @@ from rosbags.rosbag2 import Writer
 from rosbags.rosbag2.enums import StoragePlugin
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
-CUSTOM_TYPES = ("IceBody", "IceBodyArray", "HeatSource", "HeatSourceArray", "MeltStats")
+CUSTOM_TYPES = ("IceBody", "IceBodyArray", "HeatSource", "HeatSourceArray", "MeltStats", "ColliderState",
+                "ColliderStateArray")
 
 
 class RecorderError(RuntimeError):

@@ -145,6 +145,16 @@ def rotation_between(q0, q1) -> tuple[np.ndarray, float]:
     return axis, angle
 
 
+def compose(t_xyz, r_xyzw, p_xyz, q_xyzw) -> tuple[np.ndarray, np.ndarray]:
+    """The pose (p, q) given in a frame whose pose is (t, r): (t + R(r) p, r q)."""
+    r = np.asarray(r_xyzw, float)
+    u, w = r[:3], r[3]
+    p = np.asarray(p_xyz, float)
+    rp = 2 * np.dot(u, p) * u + (w * w - np.dot(u, u)) * p + 2 * w * np.cross(u, p)
+    q = _qmul(r, np.asarray(q_xyzw, float))
+    return np.asarray(t_xyz, float) + rp, q / np.linalg.norm(q)
+
+
 def _axis_angle_quat(axis, angle):
     h = 0.5 * angle
     return np.array([*(np.asarray(axis) * math.sin(h)), math.cos(h)])

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
+FORCE_ARROW_M_PER_N = 0.02  # length of a collider's force arrow per newton [m/N]
 PHASE_COLORS = np.array([[170, 220, 255], [30, 90, 220], [150, 150, 150]], dtype=np.uint8)  # ice, water, rigid
 
 
@@ -48,7 +49,8 @@ class RerunLogger:
             rrb.Spatial3DView(origin="/world", name="scene"),
             rrb.Vertical(rrb.TimeSeriesView(origin="/plots/mass", name="ice and water mass [kg]"),
                          rrb.TimeSeriesView(origin="/plots/melt_rate", name="melt rate [kg/s]"),
-                         rrb.TimeSeriesView(origin="/plots/energy_in", name="energy in [J]")),
+                         rrb.TimeSeriesView(origin="/plots/energy_in", name="energy in [J]"),
+                         rrb.TimeSeriesView(origin="/plots/colliders", name="collider force [N], heat flow [W]")),
             column_shares=[3, 2]))
         if sinks:
             self.rec.set_sinks(*sinks, default_blueprint=blueprint)
@@ -70,9 +72,10 @@ class RerunLogger:
     def due(self, t: float) -> bool:
         return self.rate_hz <= 0 or t + 1e-9 >= self._next
 
-    def log(self, t: float, positions, temperature_k, phase, bodies=(), sources=(), stats=None) -> bool:
+    def log(self, t: float, positions, temperature_k, phase, bodies=(), sources=(), stats=None, colliders=()) -> bool:
         """Log one frame if it is due (rate_hz in simulation time). bodies: dicts with id,
-        center_of_mass_m, orientation_xyzw; sources: scene HeatSource-like objects; stats: Stats."""
+        center_of_mass_m, orientation_xyzw; sources: scene HeatSource-like objects; stats: Stats;
+        colliders: Simulation.colliders() dicts (frame, force arrow, force and heat-flow plots)."""
         if not self.due(t):
             return False
         rr = self.rr
@@ -95,6 +98,17 @@ class RerunLogger:
                 origins=[s.pose.position_m], vectors=[0.05 * facing],
                 colors=[[255, 120, 0] if s.enabled else [120, 120, 120]],
                 labels=[f"{s.name} {s.temperature_k:.0f} K {'on' if s.enabled else 'off'}"]), recording=rec)
+        for c in colliders:
+            f = np.asarray(c["force_n"], np.float64)
+            rr.log(f"world/colliders/{c['name']}", rr.Transform3D(
+                translation=c["position_m"], quaternion=rr.Quaternion(xyzw=c["orientation_xyzw"])), recording=rec)
+            # the force on the collider, drawn from its origin at FORCE_ARROW_M_PER_N
+            rr.log(f"world/collider_forces/{c['name']}", rr.Arrows3D(
+                origins=[c["position_m"]], vectors=[FORCE_ARROW_M_PER_N * f], colors=[[255, 200, 0]],
+                labels=[f"{c['name']} {np.linalg.norm(f):.2f} N"]), recording=rec)
+            for k, axis in enumerate("xyz"):
+                rr.log(f"plots/colliders/{c['name']}/force_{axis}_n", rr.Scalars(f[k]), recording=rec)
+            rr.log(f"plots/colliders/{c['name']}/heat_flow_w", rr.Scalars(c["heat_flow_w"]), recording=rec)
         if stats is not None:
             rr.log("plots/mass/ice", rr.Scalars(stats.ice_mass_kg), recording=rec)
             rr.log("plots/mass/water", rr.Scalars(stats.water_mass_kg), recording=rec)
@@ -109,7 +123,7 @@ class RerunLogger:
             return False
         p = sim.particles_view()
         return self.log(sim.time_s, p["position"], p["temperature_k"], p["phase"], sim.bodies(), sim.heat_sources,
-                        sim.last_stats)
+                        sim.last_stats, sim.colliders())
 
     def close(self) -> None:
         self.rec.flush()

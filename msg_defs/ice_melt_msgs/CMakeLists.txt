@@ -12,6 +12,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/HeatSource.msg"
   "msg/HeatSourceArray.msg"
   "msg/MeltStats.msg"
+  "msg/ColliderState.msg"
+  "msg/ColliderStateArray.msg"
   "srv/Step.srv"
   "srv/LoadScene.srv"
   DEPENDENCIES std_msgs geometry_msgs
