@@ -196,6 +196,39 @@ def time_bodies(device: str, n_particles: int, steps: int) -> dict:
             "neighbours_ms": ph.get("neighbours", 0.0)}
 
 
+def time_gripper(device: str, voxel_size_m: float, steps: int) -> dict:
+    """The gripper demo (gripper_lift: two finger colliders, a cube, a table, meltwater) driven by
+    its plan through the close and the lift: ms per step (unprofiled), then phases per substep."""
+    from ice_melt_sim.demos.gripper_driver import drive_headless
+    from ice_melt_sim.solver import Simulation
+
+    out = {}
+    for profile in (False, True):
+        sim = Simulation("gripper_lift", overrides=[f"voxel_size_m={voxel_size_m}"] if voxel_size_m else None,
+                         device=device, profile=profile)
+        drive = drive_headless(sim)
+        for _ in range(3):
+            drive()
+            sim.step()
+        wp.synchronize_device(device)
+        sim.solver.timings_ms.clear()
+        t = []
+        for _ in range(steps):
+            drive()
+            t0 = time.perf_counter()
+            sim.step()
+            wp.synchronize_device(device)
+            t.append((time.perf_counter() - t0) * 1e3)
+        if profile:
+            n_sub = steps * sim.substeps
+            out["phases_ms"] = {k: v / n_sub for k, v in sim.solver.timings_ms.items()}
+        else:
+            out.update(particles=sim.state.n, collider_particles=sim.model.n_collider_particles,
+                       substeps_per_step=sim.substeps, step_ms=statistics.median(t),
+                       real_time_factor=sim.scene.time_step_s / (statistics.median(t) * 1e-3))
+    return out
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--device", default="cpu")
@@ -206,6 +239,7 @@ def main(argv=None) -> int:
     ap.add_argument("--radiation", default="", help="photon counts to time radiation with, e.g. 100000,1000000")
     ap.add_argument("--radiation-particles", type=int, default=140_000)
     ap.add_argument("--bodies", default="", help="ice particle counts for the bodies benchmark, e.g. 60000,1000000")
+    ap.add_argument("--gripper", default="", help="voxel sizes [m] to run the gripper demo at, e.g. 0.005,0.0025")
     args = ap.parse_args(argv)
     wp.config.log_level = 40
     wp.init()
@@ -252,9 +286,22 @@ def main(argv=None) -> int:
             print(f"| {dev.name} | {r['particles']} ({r['ice']}) | {r['bodies']} | {r['label_sweeps']} | "
                   f"{r['label_and_relabel_ms']:.2f} | {r['neighbours_ms']:.3f} | {r['contacts_ms']:.3f} | "
                   f"{r['rigid_bodies_ms']:.3f} |", flush=True)
+    grip_rows = []
+    if args.gripper:
+        print()
+        print("| device | voxel m | particles (collider) | substeps/step | ms/step | x real time | "
+              "contacts ms/substep | colliders ms/substep |")
+        print("|---|---|---|---|---|---|---|---|")
+        for v in (float(x) for x in args.gripper.split(",")):
+            r = time_gripper(args.device, v, max(10, args.substeps // 2))
+            r["voxel_size_m"] = v
+            grip_rows.append(r)
+            print(f"| {dev.name} | {v:g} | {r['particles']} ({r['collider_particles']}) | {r['substeps_per_step']} | "
+                  f"{r['step_ms']:.1f} | {r['real_time_factor']:.2f} | {r['phases_ms'].get('contacts', 0):.3f} | "
+                  f"{r['phases_ms'].get('colliders', 0):.3f} |", flush=True)
     if args.json:
         with open(args.json, "w") as f:
-            json.dump({"solver": rows, "radiation": rad_rows, "bodies": body_rows}, f, indent=1)
+            json.dump({"solver": rows, "radiation": rad_rows, "bodies": body_rows, "gripper": grip_rows}, f, indent=1)
     return 0
 
 

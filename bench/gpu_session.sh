@@ -1,8 +1,11 @@
 #!/usr/bin/env bash
-# Second call of a device-tool session (see ../shared/device/README.md): unpack Warp (part a was
-# copied to /tmp/devwarp by the first call, part b is carried now), install the pure-Python
-# dependencies carried as wheels in .devwheels, run the solver tests on the GPU, then the benchmarks.
+# A call of a device-tool session (see ../shared/device/README.md), after a first call that copied
+# .devwarp/a to /tmp/devwarp/a: unpack Warp (part b carried now) and the pure-Python dependencies
+# carried as wheels in .devwheels, once per machine; then
+#   bash bench/gpu_session.sh tests   the solver tests on cuda:0
+#   bash bench/gpu_session.sh bench   the benchmarks (solver, radiation, bodies, gripper)
 set -uo pipefail
+mode="${1:-tests}"
 mkdir -p /tmp/site
 if [ ! -d /tmp/site/warp ]; then
   cat /tmp/devwarp/a .devwarp/b | xz -dc | tar -C /tmp/site -xf - || exit 1
@@ -12,8 +15,12 @@ export PYTHONPATH=/tmp/site:/tmp/site2:$PWD PYTHONUNBUFFERED=1
 OUT=${OUT:-/tmp/out}
 nvidia-smi --query-gpu=name,driver_version --format=csv,noheader | tee "$OUT/gpu.txt"
 python3 -m ice_melt_sim.warmup cuda:0 2>&1 | tail -1
-ICE_MELT_TEST_DEVICE=cuda:0 timeout 300 python3 -m pytest -q -p no:cacheprovider test \
-  --deselect test/test_scene.py::test_cli_run_writes_stats_and_state 2>&1 | tail -4 | tee "$OUT/gpu_tests.log"
-timeout 400 python3 bench/bench_solver.py --device cuda:0 --sizes "${SIZES:-10000,240000}" --substeps 50 \
-  --radiation "${PHOTONS:-100000,1000000}" --bodies "${BODIES:-60000,1000000}" --json "$OUT/bench_cuda.json" \
-  2>"$OUT/bench_err.log" | tee "$OUT/bench_cuda.md"
+if [ "$mode" = tests ]; then
+  # the ROS tests skip themselves there (no rclpy on the GPU machine); the solver tests run on cuda:0
+  ICE_MELT_TEST_DEVICE=cuda:0 timeout 540 python3 -m pytest -q -p no:cacheprovider test \
+    --deselect test/test_scene.py::test_cli_run_writes_stats_and_state 2>&1 | tail -15 | tee "$OUT/gpu_tests.log"
+else
+  timeout 560 python3 bench/bench_solver.py --device cuda:0 --sizes "${SIZES:-10000,240000}" --substeps 50 \
+    --radiation "${PHOTONS:-100000,1000000}" --bodies "${BODIES:-60000,1000000}" --gripper "${GRIPPER:-0.005,0.0025}" \
+    --json "$OUT/bench_cuda.json" 2>"$OUT/bench_err.log" | tee "$OUT/bench_cuda.md"
+fi

@@ -243,11 +243,11 @@ def test_friction_holds_a_block_on_a_slope_below_the_friction_angle():
     free.step(30)
     moved_held = held.bodies()[0]["center_of_mass_m"][0] - x_held
     moved_free = free.bodies()[0]["center_of_mass_m"][0] - x_free
-    # The friction is viscous, capped by Coulomb (no tangential spring): a held block creeps at
-    # (tangential load per contact) / eta_t, ~1.4 cm/s here, while one below the friction angle
-    # accelerates away. Held: under 10 % of the sliding block's travel over the same 0.3 s.
+    # Against rigid particles friction has a tangential spring (static friction): a held block
+    # stays (before the spring it crept at load/eta_t, ~1.4 cm/s here), while one below the friction
+    # angle accelerates away. Held: under 1 % of the sliding block's travel over the same 0.3 s.
     assert moved_free > 0.05
-    assert abs(moved_held) < 0.1 * moved_free, (moved_held, moved_free)
+    assert abs(moved_held) < 0.01 * moved_free, (moved_held, moved_free)
 
 
 def test_block_slides_down_a_slope_with_coulomb_friction():

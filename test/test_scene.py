@@ -83,6 +83,8 @@ def test_voxel_counts_of_primitives():
          "pose": {"position_m": [0.5, 0, 0]}},
         {"name": "c", "material": "ice", "temperature_k": 260.0,
          "shape": {"type": "cylinder", "radius_m": 0.05, "height_m": 0.1}, "pose": {"position_m": [1.0, 0, 0]}},
+        {"name": "k", "material": "ice", "temperature_k": 260.0,
+         "shape": {"type": "capsule", "radius_m": 0.04, "height_m": 0.1}, "pose": {"position_m": [1.5, 0, 0]}},
     ], voxel_size_m=d, fluid_enabled=False), device=DEVICE)
     counts = dict(zip(sim.model.object_names, sim.model.object_counts))
     assert counts["b"] == 125  # a 5 cm cube is 5 voxels a side wherever the lattice falls
@@ -91,6 +93,9 @@ def test_voxel_counts_of_primitives():
     r = 0.05
     assert abs(counts["s"] - 4 / 3 * np.pi * r**3 / d**3) < 0.15 * 4 * np.pi * r**2 / d**2
     assert abs(counts["c"] - np.pi * r**2 * 0.1 / d**3) < 0.15 * (2 * np.pi * r * 0.1 + 2 * np.pi * r**2) / d**2
+    rk = 0.04  # capsule: a cylinder of 0.1 m between two hemispheres
+    assert abs(counts["k"] - (np.pi * rk**2 * 0.1 + 4 / 3 * np.pi * rk**3) / d**3) < \
+        0.15 * (2 * np.pi * rk * 0.1 + 4 * np.pi * rk**2) / d**2
 
 
 def test_mesh_objects_closed_open_and_empty(tmp_path):

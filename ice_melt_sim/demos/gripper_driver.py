@@ -68,6 +68,7 @@ def drive_headless(sim, plan: GripperPlan | None = None, rate_hz: float = 20.0, 
 def main(argv=None) -> int:
     import rclpy
     from geometry_msgs.msg import PoseStamped
+    from rcl_interfaces.msg import ParameterDescriptor
     from rclpy.node import Node
     from rclpy.qos import QoSProfile, ReliabilityPolicy
 
@@ -80,11 +81,13 @@ def main(argv=None) -> int:
             super().__init__("gripper_driver")
             self.left = self.declare_parameter("left", "left_finger").value
             self.right = self.declare_parameter("right", "right_finger").value
-            self.rate_hz = self.declare_parameter("rate_hz", 20.0).value
-            self.duration_s = self.declare_parameter("duration_s", 0.0).value  # 0: run until stopped
             self.frame_id = self.declare_parameter("frame_id", "world").value
+            # numbers: 8 and 8.0 both accepted (a launch line rarely says which)
+            num = ParameterDescriptor(dynamic_typing=True)
+            self.rate_hz = float(self.declare_parameter("rate_hz", 20.0, num).value)
+            self.duration_s = float(self.declare_parameter("duration_s", 0.0, num).value)  # 0: until stopped
             defaults = GripperPlan()
-            self.plan = GripperPlan(**{k: float(self.declare_parameter(k, v).value) for k, v in vars(defaults).items()})
+            self.plan = GripperPlan(**{k: float(self.declare_parameter(k, v, num).value) for k, v in vars(defaults).items()})
             qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
             self.pubs = {n: self.create_publisher(PoseStamped, f"colliders/{n}/pose", qos) for n in (self.left, self.right)}
             self.create_subscription(ColliderStateArray, "colliders/state", self.on_state, qos)

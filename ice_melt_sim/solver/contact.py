@@ -5,14 +5,16 @@ For particles i, j of diameter d (one voxel) at distance r < d, with n = (x_i - 
 delta = d - r and relative velocity v_ij = v_i - v_j:
 
     f_n = max(k delta - eta v_ij.n, 0) n                       (repulsion + damping, never pulls)
-    f_t = -eta_t v_t, |f_t| <= mu |f_n|                        (viscous friction capped by Coulomb)
+    ice-ice:    f_t = -eta_t v_t, |f_t| <= mu |f_n|            (viscous friction capped by Coulomb)
+    ice-rigid:  f_t = -k_t xi - eta_t v_t, |f_t| <= mu |f_n|   (with a tangential spring xi: static friction)
 
 eta = 2 zeta sqrt(m k) with zeta the damping ratio (m: one particle's mass). The default k makes a
 particle's weight compress a contact by 0.5 % of a voxel; the substep then resolves a contact
-oscillation in 20 steps (model.substep_limits_s["contact"]). Ice particles collide
-with rigid particles, with ice particles of other bodies (or not yet in a body), and with the faces
-of the domain box (as with a half-particle there). The pair force is antisymmetric, so body-body
-contacts conserve momentum.
+oscillation in 20 steps (model.substep_limits_s["contact"]). Ice particles collide with rigid
+particles (static objects and the kinematic colliders, whose friction and restitution are their
+own), with ice particles of other bodies (or not yet in a body), and with the faces of the domain
+box (as with a half-particle there). The pair force is antisymmetric, so body-body contacts
+conserve momentum, and what a collider receives is exactly minus what it gives.
 """
 
 from __future__ import annotations
