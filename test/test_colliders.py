@@ -247,3 +247,31 @@ def test_collider_scene_errors_name_the_field():
         Simulation(scene(objs, colliders=[collider("c", (0.02, 0.02, 0.02), (0, 0, 0.01))], **base), device=DEVICE)
     with pytest.raises(SceneError, match="unique"):
         Simulation(scene(objs, colliders=[collider("block", (0.02, 0.02, 0.02), (0, 0, 0.1))], **base))
+
+
+def test_hot_wire_cuts_a_block_in_two():
+    # a 500 K wire (a capsule along y, one voxel thick) lowered at 1 cm/s through a pinned block at
+    # -10 degC melts its way down: the block falls apart into two bodies, water between them (the
+    # fluid is off, so the meltwater stays where it melted). At one voxel the kerf is three voxels
+    # wide: the wire passes through the middle column and conducts to its face neighbours beside.
+    q_y = (math.sin(math.pi / 4), 0.0, 0.0, math.cos(math.pi / 4))  # capsule axis z -> y
+    s = scene([box("block", "ice", (0.05, 0.03, 0.03), (0.005, 0.005, 0.015), 263.15, pinned=True)],
+              colliders=[{"name": "wire", "shape": {"type": "capsule", "radius_m": 0.004, "height_m": 0.04},
+                          "pose": {"position_m": [0.005, 0.005, 0.045], "orientation_xyzw": list(q_y)},
+                          "thermal": {"mode": "fixed", "temperature_k": 500.0}}],
+              voxel_size_m=D, time_step_s=0.02, fluid_enabled=False, gravity_m_s2=[0, 0, 0], ambient=NO_AIR,
+              thermal_time_scale=100.0)
+    sim = Simulation(s, device=DEVICE)
+    assert sim.model.collider_counts == [5] and sim.last_stats.n_bodies == 1
+    e0 = sim.last_stats.total_energy_j
+    drive(sim, lambda t: {"wire": (0.005, 0.005, 0.045 - 0.01 * t)}, 10.0, 6.0)  # 1 cm/s down to -1.5 cm
+    st = sim.last_stats
+    p = sim.particles()
+    melted = p["phase"] == 1
+    assert st.n_bodies == 2, st.n_bodies
+    # what melted is the wire's path: the middle column (x = 5 mm) and the columns beside it
+    assert np.all(np.abs(p["position"][melted][:, 0] - 0.005) < 0.011)
+    assert np.sum(np.abs(p["position"][melted][:, 0] - 0.005) < 1e-4) == 9  # the whole 3 x 3 column
+    sides = sorted(b["center_of_mass_m"][0] for b in sim.bodies())
+    assert sides[0] < 0.005 < sides[1]
+    assert st.total_energy_j - e0 == pytest.approx(st.energy_in_fixed_j, rel=1e-9)

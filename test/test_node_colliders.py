@@ -137,6 +137,32 @@ def test_bad_collider_commands_are_refused_and_change_nothing(cnode):
         t.sec * 1e9 + t.nanosec
 
 
+def test_load_scene_brings_its_colliders_and_refuses_what_needs_tf(cnode):
+    from ice_melt_msgs.srv import LoadScene
+
+    _, c = cnode
+    sc = collider_scene()
+    sc["colliders"][0]["follow_tf_frame"] = "tool0"
+    r = c.call(LoadScene, "load_scene", LoadScene.Request(scene_yaml=yaml.safe_dump(sc)))
+    try:
+        import tf2_ros  # noqa: F401
+    except ImportError:  # the PyPI wheels: a scene that needs TF is refused, naming the field
+        assert not r.success and "colliders.0.follow_tf_frame" in r.message and "tf2_ros" in r.message
+    sc = collider_scene()
+    sc["colliders"][0]["name"] = "scoop"
+    n = len(c.msgs["colliders/state"])
+    r = c.call(LoadScene, "load_scene", LoadScene.Request(scene_yaml=yaml.safe_dump(sc)))
+    assert r.success, r.message
+    assert c.wait_for(lambda: len(c.msgs["colliders/state"]) > n and
+                      [x.name for x in c.msgs["colliders/state"][-1].colliders] == ["scoop"], 20.0)
+    # the new collider takes commands on its own topic
+    pub = c.publisher(PoseStamped, "colliders/scoop/pose")
+    pub.publish(pose_msg(0.005, 0.005, 0.04))
+    time.sleep(0.5)
+    step(c, 2)
+    assert c.msgs["colliders/state"][-1].colliders[0].pose.position.z == pytest.approx(0.04, abs=1e-6)
+
+
 def test_gripper_demo_driver_lifts_the_cube_over_topics(ros, tmp_path):
     # the demo scene itself (5 mm voxels), with the fluid off to keep it quick on the CPU; the
     # driver runs in its own process and talks to the node only through topics

@@ -43,7 +43,9 @@ def scene():
             "objects": [{"name": "cube", "material": "ice", "temperature_k": 265.0, "pinned": True,
                          "shape": {"type": "box", "size_m": [0.03, 0.03, 0.03]}}],
             "heat_sources": [{"name": "lamp", "pose": {"position_m": [0, 0, 0.1], "orientation_xyzw": [1, 0, 0, 0]},
-                              "radius_m": 0.02, "photons_per_step": 2000}]}
+                              "radius_m": 0.02, "photons_per_step": 2000}],
+            "colliders": [{"name": "finger", "shape": {"type": "box", "size_m": [0.01, 0.03, 0.03]},
+                           "pose": {"position_m": [0.03, 0, 0]}}]}
 
 
 def test_live_logging_reads_back_with_rerun(tmp_path):
@@ -57,10 +59,12 @@ def test_live_logging_reads_back_with_rerun(tmp_path):
     assert log.frames == 5
     e = read_rrd(path)
     rows, static, tl, pts = e["/world/particles"]
-    assert "sim_time" in tl and pts == [27] * 5  # one frame of all particles per logged time
+    assert "sim_time" in tl and pts == [36] * 5  # one frame of all particles (27 ice, 9 collider) per logged time
     assert e["/world/particles"][1]  # the radius went in once, static
     assert "/world/heat_sources/lamp" in e and "/world/bodies/0" in e
-    for plot in ("/plots/mass/ice", "/plots/mass/water", "/plots/melt_rate", "/plots/energy_in/sources"):
+    assert "/world/colliders/finger" in e and "/world/collider_forces/finger" in e  # its frame, its force arrow
+    for plot in ("/plots/mass/ice", "/plots/mass/water", "/plots/melt_rate", "/plots/energy_in/sources",
+                 "/plots/colliders/finger/force_x_n", "/plots/colliders/finger/heat_flow_w"):
         assert plot in e and "sim_time" in e[plot][2]
 
 
@@ -91,4 +95,6 @@ def test_bag_replays_into_the_same_view_and_prints_the_melt_curve(tmp_path):
     live, replay = read_rrd(tmp_path / "live.rrd"), read_rrd(tmp_path / "replay.rrd")
     # the same entities, on the same timeline, with the same point counts per frame
     assert set(replay) == set(live)
-    assert replay["/world/particles"][3] == live["/world/particles"][3] == [27] * 6
+    # (the bag's cloud leaves out rigid particles, the live log has them: 27 ice, 9 collider)
+    assert replay["/world/particles"][3] == [27] * 6 and live["/world/particles"][3] == [36] * 6
+    assert "/world/collider_forces/finger" in replay

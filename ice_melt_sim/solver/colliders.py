@@ -228,6 +228,8 @@ class ColliderControl:
         collider keeps its motion and ColliderCommandError says why."""
         k = self.index(name)
         spec, tr = self.specs[k], self.tracks[k]
+        if orientation_xyzw is None:
+            orientation_xyzw = tr.q1.tolist()
         try:
             pose = Pose.model_validate({"position_m": list(position_m), "orientation_xyzw": list(orientation_xyzw)})
         except ValueError as e:

@@ -225,9 +225,9 @@ class Simulation:
     def collider_names(self) -> list[str]:
         return [c.name for c in self.scene.colliders]
 
-    def set_collider_pose(self, name: str, position_m, orientation_xyzw=(0.0, 0.0, 0.0, 1.0),
-                          stamp_s: float | None = None):
-        """Command a collider to a pose (simulation frame), reached smoothly (colliders.py). stamp_s:
+    def set_collider_pose(self, name: str, position_m, orientation_xyzw=None, stamp_s: float | None = None):
+        """Command a collider to a pose (simulation frame), reached smoothly (colliders.py);
+        orientation_xyzw None keeps the orientation it was last commanded to. stamp_s:
         the command's time (default now), which orders commands and spaces the interpolation.
         Raises ColliderCommandError (a ValueError; StaleCommand for an old stamp) and changes
         nothing on an unknown name, a non-finite or non-unit pose, a stale stamp or a jump larger
