@@ -116,6 +116,19 @@ def start_node(scene_file, *extra):
     return subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
 
+def stop_node(proc, client=None):
+    """Terminate the node (SIGTERM, then SIGKILL after 20 s), destroy the client, print its log tail."""
+    proc.terminate()
+    try:
+        out, _ = proc.communicate(timeout=20)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        out, _ = proc.communicate()
+    if client is not None:
+        client.node.destroy_node()
+    print((out or "")[-4000:])
+
+
 @pytest.fixture(scope="module")
 def node(ros, scene_file, tmp_path_factory):
     # started from a params file in the standard layout, as a user would
@@ -129,14 +142,7 @@ def node(ros, scene_file, tmp_path_factory):
         assert c.wait_for(lambda: c.msgs["melt_stats"], 30.0), "the node never published"
         yield proc, c
     finally:
-        proc.terminate()
-        try:
-            out, _ = proc.communicate(timeout=20)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            out, _ = proc.communicate()
-        c.node.destroy_node()
-        print(out[-4000:])
+        stop_node(proc, c)
 
 
 def step(c, n):

@@ -17,7 +17,7 @@ from rcl_interfaces.msg import Log  # noqa: E402
 from ice_melt_msgs.msg import ColliderStateArray, IceBodyArray  # noqa: E402
 from ice_melt_msgs.srv import Step  # noqa: E402
 from std_srvs.srv import SetBool  # noqa: E402
-from test_node import Client, start_node  # noqa: E402
+from test_node import Client, start_node, stop_node  # noqa: E402
 
 
 def collider_scene():
@@ -53,14 +53,7 @@ def cnode(ros, tmp_path_factory):
         assert c.wait_for(lambda: c.msgs["colliders/state"], 30.0), "no colliders/state"
         yield proc, c
     finally:
-        proc.terminate()
-        try:
-            out, _ = proc.communicate(timeout=20)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            out, _ = proc.communicate()
-        c.node.destroy_node()
-        print(out[-4000:])
+        stop_node(proc, c)
 
 
 def pose_msg(x, y, z, frame="world", stamp_s=None, q=(0.0, 0.0, 0.0, 1.0)):
@@ -171,14 +164,15 @@ def test_gripper_demo_driver_lifts_the_cube_over_topics(ros, tmp_path):
     scene, _ = load_scene("gripper_lift", ["fluid_enabled=false"])
     p = tmp_path / "gripper.yaml"
     p.write_text(yaml.safe_dump(scene.model_dump(mode="json")))
-    node = start_node(p, "-p", "paused:=true")
-    c = Client("gripper_client")
+    # a namespace of its own: the module's other node is still up on this domain
+    node = start_node(p, "-p", "paused:=true", "-r", "__ns:=/gripper")
+    c = Client("gripper_client", namespace="/gripper")
     c.msgs["ice_bodies"] = []
     drv = None
     try:
         c.ready()
         drv = subprocess.Popen([sys.executable, "-m", "ice_melt_sim.demos.gripper_driver", "--ros-args",
-                                "-p", "duration_s:=2.3"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+                                "-p", "duration_s:=2.3", "-r", "__ns:=/gripper"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         assert c.wait_for(lambda: c.node.count_subscribers("colliders/left_finger/pose") > 0 and
                           c.node.count_publishers("colliders/left_finger/pose") > 0, 30.0)
         z0 = c.latest("ice_bodies").bodies[0].pose.position.z
@@ -194,9 +188,4 @@ def test_gripper_demo_driver_lifts_the_cube_over_topics(ros, tmp_path):
     finally:
         if drv is not None and drv.poll() is None:
             drv.kill()
-        node.terminate()
-        try:
-            node.communicate(timeout=20)
-        except subprocess.TimeoutExpired:
-            node.kill()
-        c.node.destroy_node()
+        stop_node(node, c)

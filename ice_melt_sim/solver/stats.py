@@ -52,7 +52,7 @@ class Stats:
     total_energy_j: float  # sum of enthalpies (sensible + latent), reference: ice at T_m
     energy_in_air_j: float  # cumulative since the start
     energy_in_sources_j: float  # radiant heat absorbed, cumulative
-    energy_in_fixed_j: float  # from fixed-temperature rigid objects, cumulative
+    energy_in_fixed_j: float  # from fixed-temperature rigid objects and colliders, cumulative
     energy_in_emitters_j: float  # enthalpy of the water the emitters poured, cumulative
     radiation_emitted_j: float  # by all heat sources, cumulative
     radiation_lost_j: float  # photons that left the scene, cumulative

@@ -10,7 +10,7 @@ float64 melt_rate_kg_s             # ice mass lost per second over the last step
 float64 total_energy_j             # enthalpy of the scene, reference: ice at the melting point
 float64 energy_in_air_j
 float64 energy_in_sources_j
-float64 energy_in_fixed_j          # from fixed-temperature rigid objects
+float64 energy_in_fixed_j          # from fixed-temperature rigid objects and colliders
 float64 energy_in_emitters_j
 uint32 n_bodies
 float64 wall_ms_per_step
