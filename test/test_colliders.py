@@ -275,3 +275,26 @@ def test_hot_wire_cuts_a_block_in_two():
     sides = sorted(b["center_of_mass_m"][0] for b in sim.bodies())
     assert sides[0] < 0.005 < sides[1]
     assert st.total_energy_j - e0 == pytest.approx(st.energy_in_fixed_j, rel=1e-9)
+
+
+def test_compose_puts_a_pose_given_in_a_parent_frame_into_the_world():
+    # what the node does with TF for a collider whose parent_frame is not the simulation's
+    from ice_melt_sim.solver.colliders import compose
+
+    r = (0.0, 0.0, math.sin(math.pi / 4), math.cos(math.pi / 4))  # parent turned 90 deg about z
+    p, q = compose((1.0, 2.0, 3.0), r, (0.1, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0))
+    np.testing.assert_allclose(p, [1.0, 2.1, 3.0], atol=1e-12)  # its x axis is the world's y
+    np.testing.assert_allclose(q, r, atol=1e-12)
+
+
+def test_cli_drives_the_gripper_demo_headless(tmp_path, capsys):
+    from ice_melt_sim.cli import main
+
+    out = tmp_path / "o"
+    rc = main(["run", "gripper_lift", "--drive", "gripper", "--duration", "0.1", "--device", DEVICE,
+               "--set", "fluid_enabled=false", "--out", str(out), "--no-progress"])
+    assert rc == 0 and (out / "stats.csv").is_file()
+    # a scene without two colliders cannot be driven by it: a clear error, not a crash
+    rc = main(["run", "icicle", "--drive", "gripper", "--duration", "0.1", "--device", DEVICE,
+               "--set", "voxel_size_m=0.01", "--out", str(out), "--no-progress"])
+    assert rc == 2 and "needs two colliders" in capsys.readouterr().err
