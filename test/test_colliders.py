@@ -298,3 +298,31 @@ def test_cli_drives_the_gripper_demo_headless(tmp_path, capsys):
     rc = main(["run", "icicle", "--drive", "gripper", "--duration", "0.1", "--device", DEVICE,
                "--set", "voxel_size_m=0.01", "--out", str(out), "--no-progress"])
     assert rc == 2 and "needs two colliders" in capsys.readouterr().err
+
+
+def test_a_collider_displaces_water_and_the_water_pushes_it_up():
+    # a probe held under water: it takes the place of the water it starts in, and the wrench has
+    # the water's force in it: upward, of the order of the buoyancy rho g V. Measured 1.3-1.7 x
+    # rho g V at this resolution (a 4 x 4 x 2 voxel body): the SPH boundary's excess on small
+    # bodies that also makes a floating block ride high (test_rigid_bodies.py); hence the loose
+    # bounds, which still catch a missing, doubled or wrongly signed water force.
+    s = scene([{"name": "tank", "material": "rigid", "temperature_k": 273.15,
+                "shape": {"type": "open_box", "size_m": [0.12, 0.12, 0.11], "wall_thickness_m": 0.01},
+                "pose": {"position_m": [0.005, 0.005, 0.055]}},
+               box("water", "water", (0.10, 0.10, 0.08), (0.005, 0.005, 0.05), 280.0)],
+              colliders=[collider("probe", (0.04, 0.04, 0.02), (0.005, 0.005, 0.04))],
+              voxel_size_m=D, time_step_s=0.01, ambient=NO_AIR)
+    sim = Simulation(s, device=DEVICE)
+    n = sim.model.collider_counts[0]
+    assert n == 32 and sim.model.object_counts[1] == 800 - 32
+    buoyancy = 1000.0 * G * n * D**3
+    sim.step(30)
+    fz, fxy = [], []
+    for _ in range(50):
+        sim.step()
+        f = sim.colliders()[0]["force_n"]
+        fz.append(f[2])
+        fxy.append(np.hypot(f[0], f[1]))
+    ratio = np.mean(fz) / buoyancy
+    assert 0.8 < ratio < 2.0, ratio
+    assert np.mean(fxy) < 0.2 * np.mean(fz)

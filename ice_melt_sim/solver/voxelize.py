@@ -217,23 +217,35 @@ def voxelize_colliders(colliders, object_voxels: list[np.ndarray], objects, d: f
                        device) -> list[np.ndarray]:
     """One (n_k, 3) index array per collider, voxelised at its initial pose on the same lattice as
     the objects (so a cube resting on a collider starts exactly one voxel above it). Colliders may
-    overlap each other (they never interact) but not an object at the start: that would start with
-    contact forces of many particle weights per voxel, so it is refused with both names."""
+    overlap each other (they never interact), and they displace water (a spoon standing in a glass:
+    the water's voxels they take are dropped from `object_voxels`, in place), but not ice or a rigid
+    object: that would start with contact forces of many particle weights per voxel, so it is
+    refused with both names."""
     owner = {}
     for k, ijk in enumerate(object_voxels):
         for key in _keys(ijk).tolist():
             owner[key] = k
     out = []
+    displaced: dict[int, set] = {}
     for k, col in enumerate(colliders):
         ijk = voxelize_object(col, d, base, device)
         if len(ijk) == 0:
             raise VoxelizeError(f"colliders.{k} ({col.name}): yields no voxel at voxel_size_m={d}; "
                                 "the collider is smaller than a voxel")
-        hit = next((owner[key] for key in _keys(ijk).tolist() if key in owner), None)
-        if hit is not None:
-            raise VoxelizeError(f"colliders.{k} ({col.name}): overlaps objects.{hit} ({objects[hit].name}) "
-                                "at its initial pose; move it clear (a voxel apart is touching)")
+        for key in _keys(ijk).tolist():
+            hit = owner.get(key)
+            if hit is None:
+                continue
+            if objects[hit].material != "water":
+                raise VoxelizeError(f"colliders.{k} ({col.name}): overlaps objects.{hit} ({objects[hit].name}) "
+                                    "at its initial pose; move it clear (a voxel apart is touching)")
+            displaced.setdefault(hit, set()).add(key)
         out.append(ijk)
+    for k, keys in displaced.items():
+        keep = np.fromiter((key not in keys for key in _keys(object_voxels[k]).tolist()), bool, len(object_voxels[k]))
+        if not keep.any():
+            raise VoxelizeError(f"objects.{k} ({objects[k].name}): all its water is displaced by colliders")
+        object_voxels[k] = object_voxels[k][keep]
     return out
 
 
