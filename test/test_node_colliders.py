@@ -102,6 +102,13 @@ def test_bad_collider_commands_are_refused_and_change_nothing(cnode):
     _, c = cnode
     pub = c.publisher(PoseStamped, "colliders/spatula/pose")
     ghost = c.node.create_publisher(PoseStamped, "colliders/ghost/pose", 10)
+    # a good command first (where it is, stamped now > 0), so that "stale" has something to be older than
+    step(c, 1)
+    t = c.msgs["colliders/state"][-1].header.stamp
+    p = spatula(c).pose.position
+    pub.publish(pose_msg(p.x, p.y, p.z, stamp_s=t.sec + 1e-9 * t.nanosec))
+    time.sleep(0.5)
+    step(c, 1)
     before = spatula(c)
     z0, refused0 = before.pose.position.z, before.commands_refused
     t = c.msgs["colliders/state"][-1].header.stamp
@@ -123,8 +130,12 @@ def test_bad_collider_commands_are_refused_and_change_nothing(cnode):
     # three reach the solver and are refused there (quaternion, jump, stale); NaN and the frame
     # are refused by the node before
     assert after.commands_refused == refused0 + 3
-    text = " ".join(m.msg for m in c.msgs["rosout"])
-    assert "rejected colliders/spatula/pose" in text or "rejected collider_pose" in text, text
+    # each kind of refusal has its own line (repeats of one kind are throttled, not different kinds)
+    assert c.wait_for(lambda: sum("rejected" in m.msg for m in c.msgs["rosout"]) >= 6, 10.0)
+    text = " | ".join(m.msg for m in c.msgs["rosout"])
+    for why in ("non-finite", "is not the collider's parent_frame", "unit length", "max_jump_m", "older than",
+                "unknown collider 'ghost'"):
+        assert why in text, (why, text)
     # and the simulation went on
     assert c.msgs["colliders/state"][-1].header.stamp.sec * 1e9 + c.msgs["colliders/state"][-1].header.stamp.nanosec > \
         t.sec * 1e9 + t.nanosec

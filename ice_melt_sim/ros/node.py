@@ -106,6 +106,7 @@ class IceMeltNode(Node):
         self._packer = cv.CloudPacker()
         self._next_publish = 0.0
         self._source_subs: dict[str, list] = {}
+        self._warned: dict[str, float] = {}
         self._collider_subs: dict[str, object] = {}
         self._wrench_pubs: dict[str, object] = {}
         self.tf_buffer = None
@@ -243,7 +244,15 @@ class IceMeltNode(Node):
         self.create_service(GetSimulationState, "get_simulation_state", get_state, callback_group=g)
 
     def _warn(self, text: str) -> None:
-        self.get_logger().warning(text, throttle_duration_sec=WARN_PERIOD_S)
+        """A warning, at most once per WARN_PERIOD_S for each kind of message (the text with its
+        numbers blanked): a flood of one bad command is one line, different problems each get one."""
+        key = re.sub(r"[-+0-9.eE]+", "#", text)[:120]
+        now = time.monotonic()
+        last = self._warned.get(key)
+        if last is not None and now - last < WARN_PERIOD_S:
+            return
+        self._warned[key] = now
+        self.get_logger().warning(text)
 
     # --- heat sources ------------------------------------------------------------------------
     def _sync_source_subscriptions(self):
