@@ -56,6 +56,14 @@ def cnode(ros, tmp_path_factory):
         stop_node(proc, c)
 
 
+@pytest.fixture(scope="module")
+def spatula_pub(cnode):
+    _, c = cnode
+    pub = c.publisher(PoseStamped, "colliders/spatula/pose")
+    time.sleep(1.0)  # matched on our side; give the node's side the time to match us too
+    return pub
+
+
 def pose_msg(x, y, z, frame="world", stamp_s=None, q=(0.0, 0.0, 0.0, 1.0)):
     m = PoseStamped()
     m.header.frame_id = frame
@@ -77,9 +85,9 @@ def step(c, n):
     assert c.wait_for(lambda: len(c.msgs["colliders/state"]) >= before + n, 30.0)
 
 
-def test_pose_command_moves_the_collider_and_wrench_and_heat_come_back(cnode):
+def test_pose_command_moves_the_collider_and_wrench_and_heat_come_back(cnode, spatula_pub):
     _, c = cnode
-    pub = c.publisher(PoseStamped, "colliders/spatula/pose")
+    pub = spatula_pub
     s0 = spatula(c)
     assert s0.name == "spatula" and s0.pose.position.z == pytest.approx(0.035, abs=1e-6)
     # press it 1 mm into contact with the block: one voxel down (to touching) plus 1 mm
@@ -98,9 +106,9 @@ def test_pose_command_moves_the_collider_and_wrench_and_heat_come_back(cnode):
     assert s.heat_flow_w > 0 and s.heat_j > 0 and not s.insulated and s.temperature_k == pytest.approx(320.0)
 
 
-def test_bad_collider_commands_are_refused_and_change_nothing(cnode):
+def test_bad_collider_commands_are_refused_and_change_nothing(cnode, spatula_pub):
     _, c = cnode
-    pub = c.publisher(PoseStamped, "colliders/spatula/pose")
+    pub = spatula_pub
     ghost = c.node.create_publisher(PoseStamped, "colliders/ghost/pose", 10)
     # a good command first (where it is, stamped now > 0), so that "stale" has something to be older than
     step(c, 1)
@@ -122,7 +130,9 @@ def test_bad_collider_commands_are_refused_and_change_nothing(cnode):
     # the node finds the unknown collider's topic by discovery (every 0.5 s) and refuses it
     assert c.wait_for(lambda: ghost.get_subscription_count() > 0, 10.0)
     ghost.publish(pose_msg(0.0, 0.0, 0.1, stamp_s=now))
-    time.sleep(0.5)
+    # paused, the node applies commands as they come: all six are refused (and logged) before any step
+    assert c.wait_for(lambda: sum("rejected" in m.msg for m in c.msgs["rosout"]) >= 6, 10.0), \
+        [m.msg for m in c.msgs["rosout"]]
     step(c, 3)
     after = spatula(c)
     assert after.pose.position.z == pytest.approx(z0, abs=1e-9)
@@ -131,7 +141,6 @@ def test_bad_collider_commands_are_refused_and_change_nothing(cnode):
     # are refused by the node before
     assert after.commands_refused == refused0 + 3
     # each kind of refusal has its own line (repeats of one kind are throttled, not different kinds)
-    assert c.wait_for(lambda: sum("rejected" in m.msg for m in c.msgs["rosout"]) >= 6, 10.0)
     text = " | ".join(m.msg for m in c.msgs["rosout"])
     for why in ("non-finite", "is not the collider's parent_frame", "unit length", "max_jump_m", "older than",
                 "unknown collider 'ghost'"):
@@ -161,6 +170,7 @@ def test_load_scene_brings_its_colliders_and_refuses_what_needs_tf(cnode):
                       [x.name for x in c.msgs["colliders/state"][-1].colliders] == ["scoop"], 20.0)
     # the new collider takes commands on its own topic
     pub = c.publisher(PoseStamped, "colliders/scoop/pose")
+    time.sleep(1.0)  # let the node's side match this new publisher too
     pub.publish(pose_msg(0.005, 0.005, 0.04))
     time.sleep(0.5)
     step(c, 2)
