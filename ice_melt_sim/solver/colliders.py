@@ -82,10 +82,13 @@ def segment_orientation(sg: Segment, t: wp.float64) -> wp.quat:
 
 
 @wp.kernel
-def collider_poses(seg: wp.array[Segment], t: wp.float64, q_init_inv: wp.array[wp.quat],
+def collider_poses(seg: wp.array[Segment], t_now: wp.array[wp.float64], dt: float, q_init_inv: wp.array[wp.quat],
                    pos: wp.array[wp.vec3], rot: wp.array[wp.quat], rot_rel: wp.array[wp.quat]):
-    """Each collider's frame at time t; rot_rel = R(t) R_0^-1 turns the voxelisation's offsets."""
+    """Each collider's frame at t_now + dt (the end of this substep); rot_rel = R(t) R_0^-1 turns
+    the voxelisation's offsets. The time is read on the device so that a captured substep loop
+    (CUDA graph) replays at the right times."""
     c = wp.tid()
+    t = t_now[0] + wp.float64(dt)
     sg = seg[c]
     q = segment_orientation(sg, t)
     pos[c] = segment_pose_position(sg, t)
@@ -102,6 +105,11 @@ def place_collider_particles(first: int, collider_of: wp.array[wp.int32], offset
     xn = pos[c] + wp.quat_rotate(rot_rel[c], offset[i])
     v[i] = (xn - x[i]) * inv_dt  # the velocity the move implies over this substep
     x[i] = xn
+
+
+@wp.kernel
+def advance_time(t_now: wp.array[wp.float64], dt: float):
+    t_now[0] = t_now[0] + wp.float64(dt)
 
 
 @wp.kernel
@@ -293,6 +301,7 @@ class ColliderRuntime:
         self.damping_ratio = [restitution_damping_ratio(c.restitution) for c in sc.colliders]
         self._version = -1
         self.substeps_summed = 0
+        self.t_now = wp.zeros(1, dtype=wp.float64, device=dev)  # simulation time at the substep's start
 
     def upload(self, control: ColliderControl) -> None:
         if control.version == self._version or self.count == 0:
@@ -304,14 +313,17 @@ class ColliderRuntime:
             s.q0, s.q1 = wp.quat(*tr.q0), wp.quat(*tr.q1)
             s.t0, s.t1 = wp.float64(tr.t0), wp.float64(tr.t1)
             segs.append(s)
-        self.segments = wp.array(segs, dtype=Segment, device=self.model.device)
+        # into the same array: a captured substep loop keeps reading it
+        wp.copy(self.segments, wp.array(segs, dtype=Segment, device=self.model.device))
         self._version = control.version
 
-    def begin_step(self) -> None:
+    def begin_step(self, control: ColliderControl, t_start: float) -> None:
         if self.count:
+            self.upload(control)
             self.force.zero_()
             self.torque.zero_()
             self.substeps_summed = 0
+            self.t_now.fill_(t_start)
 
     def begin_substep(self) -> None:
         if self.count:
@@ -322,14 +334,15 @@ class ColliderRuntime:
         wp.launch(fluid_wrench, dim=self.n_particles, device=self.model.device, inputs=[
             self.first, self.model.collider_of, state.x, state.f_fluid, self.pos, self.force, self.torque])
 
-    def move(self, state, t_end: float, dt: float) -> None:
-        """Place the collider particles at time t_end (the end of a substep of dt)."""
+    def move(self, state, dt: float) -> None:
+        """Place the collider particles at the end of this substep of dt, and advance the time."""
         dev = self.model.device
         wp.launch(collider_poses, dim=self.count, device=dev, inputs=[
-            self.segments, wp.float64(t_end), self.q_init_inv, self.pos, self.rot, self.rot_rel])
+            self.segments, self.t_now, dt, self.q_init_inv, self.pos, self.rot, self.rot_rel])
         wp.launch(place_collider_particles, dim=self.n_particles, device=dev, inputs=[
             self.first, self.model.collider_of, self.model.collider_offset, self.pos, self.rot_rel, 1.0 / dt,
             state.x, state.v])
+        wp.launch(advance_time, dim=1, device=dev, inputs=[self.t_now, dt])
 
     def end_step(self, state) -> None:
         if self.count:

@@ -32,7 +32,7 @@ from .solver import Solver
 
 class Simulation:
     def __init__(self, scene: str | Path | dict | Scene, overrides=None, device=None, profile: bool = False,
-                 base_dir: Path | None = None):
+                 base_dir: Path | None = None, graph: bool | None = None):
         if isinstance(scene, Scene):
             if overrides:
                 scene, base = load_scene(scene.model_dump(mode="json"), overrides)
@@ -44,6 +44,10 @@ class Simulation:
         self.base_dir = base
         self.device = wp.get_device(device)
         self.profile = profile
+        # the substep loop replayed as one captured graph (a CUDA graph on a GPU; Warp records and
+        # replays on the CPU too): the same launches without Python's per-launch cost, bitwise the
+        # same results (test_graph.py). Off with graph=False, and when profiling phases.
+        self.graph = (True if graph is None else bool(graph)) and not profile
         self._build()
 
     # ------------------------------------------------------------------------------------------
@@ -64,6 +68,10 @@ class Simulation:
                 f"{self.scene.solver.max_substeps}; lower time_step_s or thermal_time_scale, "
                 "or raise max_substeps")
         self.dt_sub = dt / self.substeps
+        self._graph = None
+        self._graph_key = None
+        self._last_key = None
+        self.graph_captures = 0
         self._stats_buf = wp.zeros(S.N_SLOTS, dtype=wp.float64, device=self.device)
         self.warnings: list[str] = []
         self.n_bodies = self._label_bodies(first=True)
@@ -84,11 +92,10 @@ class Simulation:
             # radiation once per step (the paper's N photons per time step), where particles are now
             self.radiation.step(st, self.control.heat_sources, st.step)
             self.solver.n_changed.zero_()
-            self.solver.colliders.begin_step()
             t_start = st.time_s
-            for k in range(self.substeps):
-                st.time_s = t_start + k * self.dt_sub  # (not summed: no drift over long runs)
-                self.solver.step(st, st, self.control, self.dt_sub)
+            self.solver.colliders.begin_step(self.control.colliders, t_start)
+            self._substeps()
+            self.solver.colliders.substeps_summed = self.substeps
             st.step += 1
             st.time_s = st.step * self.scene.time_step_s
             self.solver.colliders.end_step(st)
@@ -96,6 +103,41 @@ class Simulation:
                 self.n_bodies = self._label_bodies()
             self.last_stats = self._stats(wall_ms=(time.perf_counter() - t_wall) * 1e3)
         return self.last_stats
+
+    def _substeps(self) -> None:
+        """The step's substeps: launched one by one, or replayed as one captured graph.
+
+        A graph bakes in every launch's arguments: the particle count, the body count and arrays,
+        the parameter structs (live settings), the substep. So it is captured only when those have
+        not changed since the previous step (a pouring emitter, which adds particles every step,
+        never captures) and replayed while they stay the same. Times that change within a step are
+        read on the device (colliders.t_now)."""
+        key = self._graph_signature() if self.graph else None
+        if key is not None and key == self._last_key:
+            if self._graph is None or self._graph_key != key:
+                with wp.ScopedCapture(device=self.device) as cap:
+                    self._loop()
+                self._graph, self._graph_key = cap.graph, key
+                self.graph_captures += 1
+            wp.capture_launch(self._graph)
+        else:
+            self._loop()
+        self._last_key = key
+
+    def _loop(self) -> None:
+        for _ in range(self.substeps):
+            self.solver.step(self.state, self.state, self.control, self.dt_sub)
+
+    def _graph_signature(self) -> tuple:
+        sv, r = self.solver, self.solver.rigid
+        p, c = self.model.params, sv.contact
+
+        def values(struct):
+            return tuple(tuple(v) if hasattr(v, "__len__") else v
+                         for v in (getattr(struct, k) for k in struct._cls.vars))
+        return (self.state.n, self.substeps, self.dt_sub, r.count, id(r.m), id(r.slot), sv.bodies_move(),
+                values(p), values(c), self.control.ambient_temperature_k,
+                self.control.heat_transfer_coefficient_w_m2k, id(sv.colliders.segments))
 
     def run(self, duration_s: float, callback=None) -> S.Stats:
         steps = int(round(duration_s / self.scene.time_step_s))

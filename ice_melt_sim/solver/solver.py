@@ -83,7 +83,7 @@ class Solver:
         # particles are added
         cols = self.colliders
         if cols.count:
-            cols.upload(control.colliders)
+            cols.upload(control.colliders)  # (a host check; Simulation.step uploads before the loop)
             cols.begin_substep()
         if m.scene.fluid_enabled or self.bodies_move() or cols.count or self._grid_n != n:
             self.grid.build(s.x[:n], p.h)
@@ -115,7 +115,7 @@ class Solver:
         if cols.count:
             if m.scene.fluid_enabled:
                 cols.add_fluid_wrench(s)
-            cols.move(s, s.time_s + dt, dt)
+            cols.move(s, dt)
             t0 = self._tick("colliders", t0)
         s.time_s += dt
         if m.scene.fluid_enabled:

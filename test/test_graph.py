@@ -1,0 +1,77 @@
+"""The substep loop replayed as a captured graph gives bitwise the results of launching it kernel by
+kernel, through the cases that must make it recapture or not capture at all."""
+
+import math
+
+import numpy as np
+
+from conftest import DEVICE
+from ice_melt_sim.demos.gripper_driver import drive_headless
+from ice_melt_sim.solver import Simulation
+from scenes import box, scene
+
+
+def same_run(make, steps, between=None):
+    sims = []
+    for graph in (False, True):
+        sim = make(graph)
+        for k in range(steps):
+            if between is not None:
+                between(sim, k)
+            sim.step()
+        sims.append(sim)
+    a, b = sims
+    pa, pb = a.particles(), b.particles()
+    for k in pa:
+        np.testing.assert_array_equal(pa[k], pb[k], err_msg=k)
+    np.testing.assert_array_equal(a.enthalpy(), b.enthalpy())
+    assert a.bodies() == [] or all(np.array_equal(x[k], y[k]) if isinstance(x[k], np.ndarray) else x[k] == y[k]
+                                   for x, y in zip(a.bodies(), b.bodies()) for k in x)
+    assert a.last_stats.total_energy_j == b.last_stats.total_energy_j
+    assert a.graph_captures == 0
+    return b
+
+
+def test_graph_replay_matches_with_colliders_contacts_and_live_changes():
+    # the gripper closing and lifting (collider commands every few steps: uploaded in place, no
+    # recapture), then a live gravity change halfway (a parameter baked into the graph: recapture)
+    drivers = {}
+
+    def make(graph):
+        sim = Simulation("gripper_lift", overrides=["voxel_size_m=0.01"], device=DEVICE, graph=graph)
+        drivers[id(sim)] = drive_headless(sim)
+        return sim
+
+    def between(sim, k):
+        drivers[id(sim)]()
+        if k == 40:
+            sim.set_live("gravity_m_s2", [0.0, 0.0, -5.0])
+
+    b = same_run(make, 70, between)
+    assert b.graph_captures == 2
+
+
+def test_graph_replay_matches_through_melting_and_splitting():
+    # a hot wire cuts a pinned block: phase changes relabel the bodies (new body count: recapture)
+    q_y = (math.sin(math.pi / 4), 0.0, 0.0, math.cos(math.pi / 4))
+    s = scene([box("block", "ice", (0.05, 0.03, 0.03), (0.005, 0.005, 0.015), 263.15, pinned=True)],
+              colliders=[{"name": "wire", "shape": {"type": "capsule", "radius_m": 0.004, "height_m": 0.04},
+                          "pose": {"position_m": [0.005, 0.005, 0.045], "orientation_xyzw": list(q_y)},
+                          "thermal": {"mode": "fixed", "temperature_k": 500.0}}],
+              voxel_size_m=0.01, time_step_s=0.02, fluid_enabled=False, gravity_m_s2=[0, 0, -9.81],
+              thermal_time_scale=100.0)
+
+    def between(sim, k):
+        if k % 5 == 0:
+            sim.set_collider_pose("wire", (0.005, 0.005, 0.045 - 0.01 * sim.time_s), stamp_s=sim.time_s)
+
+    b = same_run(lambda graph: Simulation(s, device=DEVICE, graph=graph), 250, between)
+    assert b.last_stats.n_bodies == 2 and b.graph_captures >= 2
+
+
+def test_pouring_matches_and_captures_only_between_emissions():
+    # an emitter adds a disc of particles every few steps: a graph is captured only when two
+    # steps in a row had the same particles (and dropped at the next emission)
+    b = same_run(lambda graph: Simulation("pour_on_ice", overrides=["voxel_size_m=0.01"], device=DEVICE,
+                                          graph=graph), 12)
+    assert b.graph_captures < 12 / 2
