@@ -73,13 +73,36 @@ def time_solver(device: str, n_target: int, substeps: int) -> dict:
         plain.solver.step(plain.state, plain.state, plain.control, plain.dt_sub)
     wp.synchronize_device(device)
     unprofiled = (time.perf_counter() - t0) * 1e3 / substeps
+    # whole steps (substeps + labels + stats), launched kernel by kernel and replayed as a graph
+    whole = {g: time_steps(Simulation(bench_scene(n_target), device=device, graph=g), max(5, substeps // 10))
+             for g in (False, True)}
     return {
         "particles": st.n, "water": int(np.sum(sim.particles()["phase"] == 1)),
         "voxel_size_m": sim.scene.voxel_size_m, "substeps_per_step": sim.substeps,
         "phases_ms": {k: statistics.median(v) for k, v in per_phase.items()},
         "substep_ms_profiled": statistics.median(totals), "substep_ms": unprofiled,
         "step_ms": unprofiled * sim.substeps,
+        "whole_step_ms_no_graph": whole[False], "whole_step_ms_graph": whole[True],
     }
+
+
+def time_steps(sim, steps: int, before=None) -> float:
+    """Median ms of sim.step() (after two warm-up steps: kernel load, graph capture)."""
+    dev = sim.device
+    for _ in range(3):
+        if before is not None:
+            before()
+        sim.step()
+    wp.synchronize_device(dev)
+    t = []
+    for _ in range(steps):
+        if before is not None:
+            before()
+        t0 = time.perf_counter()
+        sim.step()
+        wp.synchronize_device(dev)
+        t.append((time.perf_counter() - t0) * 1e3)
+    return statistics.median(t)
 
 
 def time_warp_example_sph(device: str, n_target: int, substeps: int) -> dict:
@@ -198,34 +221,28 @@ def time_bodies(device: str, n_particles: int, steps: int) -> dict:
 
 def time_gripper(device: str, voxel_size_m: float, steps: int) -> dict:
     """The gripper demo (gripper_lift: two finger colliders, a cube, a table, meltwater) driven by
-    its plan through the close and the lift: ms per step (unprofiled), then phases per substep."""
+    its plan through the close and the lift: ms per step launched kernel by kernel and replayed as
+    a graph, then phases per substep (profiled)."""
     from ice_melt_sim.demos.gripper_driver import drive_headless
     from ice_melt_sim.solver import Simulation
 
+    ov = [f"voxel_size_m={voxel_size_m}"]
     out = {}
-    for profile in (False, True):
-        sim = Simulation("gripper_lift", overrides=[f"voxel_size_m={voxel_size_m}"] if voxel_size_m else None,
-                         device=device, profile=profile)
-        drive = drive_headless(sim)
-        for _ in range(3):
-            drive()
-            sim.step()
-        wp.synchronize_device(device)
-        sim.solver.timings_ms.clear()
-        t = []
-        for _ in range(steps):
-            drive()
-            t0 = time.perf_counter()
-            sim.step()
-            wp.synchronize_device(device)
-            t.append((time.perf_counter() - t0) * 1e3)
-        if profile:
-            n_sub = steps * sim.substeps
-            out["phases_ms"] = {k: v / n_sub for k, v in sim.solver.timings_ms.items()}
-        else:
-            out.update(particles=sim.state.n, collider_particles=sim.model.n_collider_particles,
-                       substeps_per_step=sim.substeps, step_ms=statistics.median(t),
-                       real_time_factor=sim.scene.time_step_s / (statistics.median(t) * 1e-3))
+    for graph in (False, True):
+        sim = Simulation("gripper_lift", overrides=ov, device=device, graph=graph)
+        ms = time_steps(sim, steps, drive_headless(sim))
+        out["step_ms_graph" if graph else "step_ms"] = ms
+        out.update(particles=sim.state.n, collider_particles=sim.model.n_collider_particles,
+                   substeps_per_step=sim.substeps)
+        out["real_time_factor_graph" if graph else "real_time_factor"] = sim.scene.time_step_s / (ms * 1e-3)
+    sim = Simulation("gripper_lift", overrides=ov, device=device, profile=True)
+    time_steps(sim, max(3, steps // 4), drive_headless(sim))
+    sim.solver.timings_ms.clear()
+    drive = drive_headless(sim)
+    for _ in range(max(3, steps // 4)):
+        drive()
+        sim.step()
+    out["phases_ms"] = {k: v / (max(3, steps // 4) * sim.substeps) for k, v in sim.solver.timings_ms.items()}
     return out
 
 
@@ -253,7 +270,8 @@ def main(argv=None) -> int:
         print(json.dumps(r), file=sys.stderr, flush=True)
     from ice_melt_sim.solver.solver import PHASES
 
-    head = ["device", "particles", "substeps/step"] + list(PHASES) + ["substep", "step", "example_sph (N)", "example_sph substep"]
+    head = ["device", "particles", "substeps/step"] + list(PHASES) + ["substep", "step", "whole step", "whole step (graph)",
+                                                                      "example_sph (N)", "example_sph substep"]
     print("| " + " | ".join(head) + " |")
     print("|" + "---|" * len(head))
     for r in rows:
@@ -261,10 +279,11 @@ def main(argv=None) -> int:
         e = r.get("example_sph", {})
         cells = [r["device_name"], str(o["particles"]), str(o["substeps_per_step"])]
         cells += [f"{o['phases_ms'][k]:.3f}" for k in PHASES]
-        cells += [f"{o['substep_ms']:.3f}", f"{o['step_ms']:.1f}",
-                  str(e.get("particles", "-")), f"{e['substep_ms']:.3f}" if e else "-"]
+        cells += [f"{o['substep_ms']:.3f}", f"{o['step_ms']:.1f}", f"{o['whole_step_ms_no_graph']:.1f}",
+                  f"{o['whole_step_ms_graph']:.1f}", str(e.get("particles", "-")), f"{e['substep_ms']:.3f}" if e else "-"]
         print("| " + " | ".join(cells) + " |")
-    print("(ms; phases are medians with a device sync after each phase; 'substep' and 'step' unprofiled)")
+    print("(ms; phases are medians with a device sync after each phase; 'substep' and 'step' unprofiled; "
+          "'whole step' = sim.step(): substeps + labels + stats, kernel by kernel or replayed as a graph)")
     rad_rows = []
     if args.radiation:
         rad_rows = time_radiation(args.device, args.radiation_particles,
@@ -289,15 +308,16 @@ def main(argv=None) -> int:
     grip_rows = []
     if args.gripper:
         print()
-        print("| device | voxel m | particles (collider) | substeps/step | ms/step | x real time | "
-              "contacts ms/substep | colliders ms/substep |")
-        print("|---|---|---|---|---|---|---|---|")
+        print("| device | voxel m | particles (collider) | substeps/step | ms/step | x real time | ms/step (graph) | "
+              "x real time (graph) | contacts ms/substep | colliders ms/substep |")
+        print("|---|---|---|---|---|---|---|---|---|---|")
         for v in (float(x) for x in args.gripper.split(",")):
             r = time_gripper(args.device, v, max(10, args.substeps // 2))
             r["voxel_size_m"] = v
             grip_rows.append(r)
             print(f"| {dev.name} | {v:g} | {r['particles']} ({r['collider_particles']}) | {r['substeps_per_step']} | "
-                  f"{r['step_ms']:.1f} | {r['real_time_factor']:.2f} | {r['phases_ms'].get('contacts', 0):.3f} | "
+                  f"{r['step_ms']:.1f} | {r['real_time_factor']:.2f} | {r['step_ms_graph']:.1f} | "
+                  f"{r['real_time_factor_graph']:.2f} | {r['phases_ms'].get('contacts', 0):.3f} | "
                   f"{r['phases_ms'].get('colliders', 0):.3f} |", flush=True)
     if args.json:
         with open(args.json, "w") as f:

@@ -4,6 +4,7 @@
 # carried as wheels in .devwheels, once per machine; then
 #   bash bench/gpu_session.sh tests   the solver tests on cuda:0
 #   bash bench/gpu_session.sh bench   the benchmarks (solver, radiation, bodies, gripper)
+#   bash bench/gpu_session.sh all     both
 set -uo pipefail
 mode="${1:-tests}"
 mkdir -p /tmp/site
@@ -15,11 +16,12 @@ export PYTHONPATH=/tmp/site:/tmp/site2:$PWD PYTHONUNBUFFERED=1
 OUT=${OUT:-/tmp/out}
 nvidia-smi --query-gpu=name,driver_version --format=csv,noheader | tee "$OUT/gpu.txt"
 python3 -m ice_melt_sim.warmup cuda:0 2>&1 | tail -1
-if [ "$mode" = tests ]; then
+if [ "$mode" = tests ] || [ "$mode" = all ]; then
   # the ROS tests skip themselves there (no rclpy on the GPU machine); the solver tests run on cuda:0
   ICE_MELT_TEST_DEVICE=cuda:0 timeout 540 python3 -m pytest -q -p no:cacheprovider test \
     --deselect test/test_scene.py::test_cli_run_writes_stats_and_state 2>&1 | tail -15 | tee "$OUT/gpu_tests.log"
-else
+fi
+if [ "$mode" = bench ] || [ "$mode" = all ]; then
   timeout 560 python3 bench/bench_solver.py --device cuda:0 --sizes "${SIZES:-10000,240000}" --substeps 50 \
     --radiation "${PHOTONS:-100000,1000000}" --bodies "${BODIES:-60000,1000000}" --gripper "${GRIPPER:-0.005,0.0025}" \
     --json "$OUT/bench_cuda.json" 2>"$OUT/bench_err.log" | tee "$OUT/bench_cuda.md"
