@@ -53,7 +53,7 @@ def _cmd_run(args) -> int:
     from .solver import CSV_COLUMNS, Simulation
 
     try:
-        sim = Simulation(args.scene, overrides=args.set, device=args.device)
+        sim = Simulation(args.scene, overrides=args.set, device=args.device, graph=not args.no_graph)
     except (SceneError, ValueError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
@@ -196,6 +196,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="override a scene field by dotted path, e.g. objects.0.temperature_k=260")
     r.add_argument("--out", default=None, help="output folder (default: out/<scene name>)")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
+    r.add_argument("--no-graph", action="store_true",
+                   help="launch the substeps kernel by kernel instead of replaying them as a captured graph")
     r.add_argument("--rerun", default=None, metavar="OUT.rrd", help="also log to a rerun recording")
     r.add_argument("--rerun-rate", type=float, default=20.0, help="rerun frames per second of simulated time")
     r.add_argument("--bag", default=None, metavar="DIR",

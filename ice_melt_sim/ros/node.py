@@ -68,8 +68,9 @@ class IceMeltNode(Node):
         self._Simulation = Simulation
         scene = self.get_parameter("scene").value
         device = self.get_parameter("device").value or None
+        self._graph = bool(self.get_parameter("graph").value)
         try:
-            self.sim = Simulation(scene, device=device)
+            self.sim = Simulation(scene, device=device, graph=self._graph)
         except (SceneError, ValueError) as e:
             raise SystemExit(f"ice_melt_sim: cannot load scene {scene!r}: {e}") from None
         self._declare_scene_parameters()
@@ -134,6 +135,8 @@ class IceMeltNode(Node):
         d = self.declare_parameter
         d("scene", "ice_cube_in_tray", ParameterDescriptor(description="scene file or built-in scene name", read_only=True))
         d("device", "", ParameterDescriptor(description="Warp device: cpu, cuda:0; empty: Warp's default", read_only=True))
+        d("graph", True, ParameterDescriptor(description="replay each step's substeps as one captured graph (CUDA "
+                                                         "graph on a GPU); false: launch kernel by kernel", read_only=True))
         d("frame_id", "world", ParameterDescriptor(description="frame of every published pose and cloud", read_only=True))
         d("publish_rate_hz", 0.0, ParameterDescriptor(description="publish rate in simulation time [Hz]; 0: every step"))
         d("publish_rigid_particles", False, ParameterDescriptor(description="include rigid particles in the cloud"))
@@ -558,7 +561,7 @@ class IceMeltNode(Node):
         try:
             scene, base = load_scene(path) if path else load_scene_text(text)
             self._check_tf_needs(scene)
-            sim = self._Simulation(scene, device=str(self.sim.device), base_dir=base)
+            sim = self._Simulation(scene, device=str(self.sim.device), base_dir=base, graph=self._graph)
         except (SceneError, ValueError) as e:
             return False, f"scene refused, the running one goes on: {e}"
         self.sim = sim
