@@ -198,10 +198,10 @@ def build_model(scene: Scene, base_dir: Path, device=None) -> tuple[Model, State
     tm, L = mat.ice.melting_point_k, mat.ice.latent_heat_j_kg
 
     # domain: what the scene holds, grown by the margin, unless given
-    if scene.domain.min_m is not None:  # (colliders move: they do not grow the box)
+    if scene.domain.min_m is not None:
         lo, hi = np.array(scene.domain.min_m), np.array(scene.domain.max_m)
     else:
-        pts = [pos[:n_obj]]
+        pts = [pos]  # colliders included where they start; give domain.min_m/max_m for a robot's reach
         pts += [np.asarray(e.position_m)[None] for e in scene.emitters]
         allp = np.concatenate(pts)
         lo = allp.min(axis=0) - scene.domain.margin_m - d
