@@ -326,3 +326,30 @@ def test_a_collider_displaces_water_and_the_water_pushes_it_up():
     ratio = np.mean(fz) / buoyancy
     assert 0.8 < ratio < 2.0, ratio
     assert np.mean(fxy) < 0.2 * np.mean(fz)
+
+
+def test_teleport_places_a_collider_at_rest_without_the_jump_check():
+    s = scene([box("block", "ice", (0.02, 0.02, 0.02), (0.5, 0.5, 0.01), 260.0, pinned=True)],
+              colliders=[collider("tool", (0.02, 0.02, 0.02), (0.0, 0.0, 0.1), max_jump_m=0.01)],
+              voxel_size_m=D, time_step_s=0.01, fluid_enabled=False, gravity_m_s2=[0, 0, 0], ambient=NO_AIR)
+    sim = Simulation(s, device=DEVICE)
+    with pytest.raises(ColliderCommandError, match="max_jump_m"):
+        sim.set_collider_pose("tool", (0.3, 0.0, 0.1))  # 0.3 m in a step: refused as a command
+    k0 = sim.model.collider_first
+    x0 = sim.particles()["position"][k0:].copy()
+    q = (0.0, 0.0, math.sin(0.25), math.cos(0.25))  # and turned by 0.5 rad about z
+    sim.teleport_collider("tool", (0.3, 0.0, 0.1), q)
+    p = sim.particles()
+    np.testing.assert_array_equal(p["velocity"][k0:], 0.0)  # at rest, not flung by the jump
+    c, s_ = math.cos(0.5), math.sin(0.5)
+    r0 = x0 - np.array([0.0, 0.0, 0.1])
+    expect = np.array([0.3, 0.0, 0.1]) + r0 @ np.array([[c, s_, 0], [-s_, c, 0], [0, 0, 1]])
+    np.testing.assert_allclose(p["position"][k0:], expect, atol=1e-6)
+    sim.step()
+    assert sim.colliders()[0]["position_m"] == pytest.approx([0.3, 0.0, 0.1])
+    np.testing.assert_allclose(sim.particles()["position"][k0:], expect, atol=1e-6)  # it stays
+    sim.set_collider_pose("tool", (0.305, 0.0, 0.1), stamp_s=sim.time_s)  # and is driven from there
+    with pytest.raises(ColliderCommandError):
+        sim.teleport_collider("tool", (math.nan, 0, 0))
+    with pytest.raises(ColliderCommandError):
+        sim.teleport_collider("nope", (0, 0, 0))

@@ -150,6 +150,28 @@ def test_bad_collider_commands_are_refused_and_change_nothing(cnode, spatula_pub
         t.sec * 1e9 + t.nanosec
 
 
+def test_teleport_service_places_a_collider_far_away_and_refuses_bad_requests(cnode):
+    from geometry_msgs.msg import Pose
+
+    from ice_melt_msgs.srv import TeleportCollider
+
+    _, c = cnode
+    far = Pose()
+    far.position.x, far.position.y, far.position.z = 0.3, 0.005, 0.2  # far past max_jump_m
+    r = c.call(TeleportCollider, "colliders/teleport", TeleportCollider.Request(name="spatula", pose=far))
+    assert r.success, r.message
+    step(c, 1)
+    p = spatula(c).pose.position
+    assert (p.x, p.y, p.z) == pytest.approx((0.3, 0.005, 0.2), abs=1e-6)
+    assert spatula(c).twist.linear.x == 0.0  # held there, at rest
+    r = c.call(TeleportCollider, "colliders/teleport", TeleportCollider.Request(name="ghost", pose=far))
+    assert not r.success and "unknown collider" in r.message
+    bad = Pose()
+    bad.position.x = math.inf
+    r = c.call(TeleportCollider, "colliders/teleport", TeleportCollider.Request(name="spatula", pose=bad))
+    assert not r.success and "non-finite" in r.message
+
+
 def test_load_scene_brings_its_colliders_and_refuses_what_needs_tf(cnode):
     from ice_melt_msgs.srv import LoadScene
 

@@ -45,7 +45,7 @@ from std_srvs.srv import SetBool, Trigger  # noqa: E402
 
 from ice_melt_msgs.msg import HeatSource as HeatSourceMsg  # noqa: E402
 from ice_melt_msgs.msg import ColliderStateArray, HeatSourceArray, IceBodyArray, MeltStats  # noqa: E402
-from ice_melt_msgs.srv import LoadScene, Step  # noqa: E402
+from ice_melt_msgs.srv import LoadScene, Step, TeleportCollider  # noqa: E402
 
 from ..scene.loader import SceneError, load_scene, load_scene_text  # noqa: E402
 from . import conversions as cv  # noqa: E402
@@ -223,6 +223,7 @@ class IceMeltNode(Node):
         self.create_service(SetBool, "pause", self._srv_pause, callback_group=g)
         self.create_service(Step, "step", self._srv_step, callback_group=g)
         self.create_service(LoadScene, "load_scene", self._srv_load_scene, callback_group=g)
+        self.create_service(TeleportCollider, "colliders/teleport", self._srv_teleport, callback_group=g)
         self._make_simulation_interfaces(g)
 
     def _make_simulation_interfaces(self, g):
@@ -461,6 +462,14 @@ class IceMeltNode(Node):
         res.success, res.message = self._call("step", int(req.steps), None)
         return res
 
+    def _srv_teleport(self, req, res):
+        fields = cv.pose_fields(req.pose)
+        if not all(math.isfinite(v) for v in fields["position_m"] + fields["orientation_xyzw"]):
+            res.success, res.message = False, "non-finite pose"
+            return res
+        res.success, res.message = self._call("collider_teleport", req.name, fields)
+        return res
+
     def _srv_load_scene(self, req, res):
         res.success, res.message = self._call("load_scene", req.scene_path, req.scene_yaml)
         return res
@@ -526,6 +535,9 @@ class IceMeltNode(Node):
                                                  **b["pose"])
                     else:
                         self.sim.add_heat_source(b)
+                elif kind == "collider_teleport":
+                    self.sim.teleport_collider(a, b["position_m"], b["orientation_xyzw"])
+                    result = (True, f"collider {a} at {b['position_m']}")
                 elif kind == "collider_pose":
                     fields, stamp = b
                     self.sim.set_collider_pose(a, fields["position_m"], fields["orientation_xyzw"], stamp_s=stamp)

@@ -230,6 +230,31 @@ class ColliderControl:
             raise ColliderCommandError(f"unknown collider {name!r} (colliders: {known})")
         return k
 
+    def teleport(self, name: str, position_m, orientation_xyzw, now_s: float) -> Track:
+        """Hold the collider at a pose from now on, with no move to it (no jump check). All or
+        nothing like command()."""
+        k = self.index(name)
+        tr = self.tracks[k]
+        if orientation_xyzw is None:
+            orientation_xyzw = tr.q1.tolist()
+        pose = self._pose(name, tr, position_m, orientation_xyzw)
+        p1 = np.asarray(pose.position_m, float)
+        q1 = np.asarray(pose.orientation_xyzw, float)
+        tr.p0, tr.q0, tr.p1, tr.q1 = p1.copy(), q1.copy(), p1, q1
+        tr.t0 = tr.t1 = now_s
+        tr.commands += 1
+        self.version += 1
+        return tr
+
+    def _pose(self, name, tr, position_m, orientation_xyzw) -> Pose:
+        try:
+            return Pose.model_validate({"position_m": list(position_m), "orientation_xyzw": list(orientation_xyzw)})
+        except ValueError as e:
+            tr.refused += 1
+            errs = e.errors() if hasattr(e, "errors") else []
+            why = f"{'.'.join(str(x) for x in errs[0]['loc'])}: {errs[0]['msg']}" if errs else str(e)
+            raise ColliderCommandError(f"collider {name}: bad pose ({why})") from None
+
     def command(self, name: str, position_m, orientation_xyzw, now_s: float, time_step_s: float,
                 stamp_s: float | None = None) -> Track:
         """Validate a pose command and start the move to it. All or nothing: on any error the
@@ -238,13 +263,7 @@ class ColliderControl:
         spec, tr = self.specs[k], self.tracks[k]
         if orientation_xyzw is None:
             orientation_xyzw = tr.q1.tolist()
-        try:
-            pose = Pose.model_validate({"position_m": list(position_m), "orientation_xyzw": list(orientation_xyzw)})
-        except ValueError as e:
-            tr.refused += 1
-            errs = e.errors() if hasattr(e, "errors") else []
-            why = f"{'.'.join(str(x) for x in errs[0]['loc'])}: {errs[0]['msg']}" if errs else str(e)
-            raise ColliderCommandError(f"collider {name}: bad pose ({why})") from None
+        pose = self._pose(name, tr, position_m, orientation_xyzw)
         stamp = now_s if stamp_s is None else float(stamp_s)
         if not math.isfinite(stamp):
             tr.refused += 1
@@ -343,6 +362,17 @@ class ColliderRuntime:
             self.first, self.model.collider_of, self.model.collider_offset, self.pos, self.rot_rel, 1.0 / dt,
             state.x, state.v])
         wp.launch(advance_time, dim=1, device=dev, inputs=[self.t_now, dt])
+
+    def place_at_rest(self, control: ColliderControl, state, t_s: float) -> None:
+        """Put the particles where the tracks say they are at t_s, with zero velocity (teleport)."""
+        dev = self.model.device
+        self.upload(control)
+        self.t_now.fill_(t_s)
+        wp.launch(collider_poses, dim=self.count, device=dev, inputs=[
+            self.segments, self.t_now, 0.0, self.q_init_inv, self.pos, self.rot, self.rot_rel])
+        wp.launch(place_collider_particles, dim=self.n_particles, device=dev, inputs=[
+            self.first, self.model.collider_of, self.model.collider_offset, self.pos, self.rot_rel, 0.0,
+            state.x, state.v])
 
     def end_step(self, state) -> None:
         if self.count:

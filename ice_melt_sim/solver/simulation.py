@@ -277,6 +277,14 @@ class Simulation:
         return self.control.colliders.command(name, position_m, orientation_xyzw, now_s=self.state.time_s,
                                               time_step_s=self.scene.time_step_s, stamp_s=stamp_s)
 
+    def teleport_collider(self, name: str, position_m, orientation_xyzw=None):
+        """Place a collider at a pose now, at rest: no interpolation, no max_jump_m check (to bring
+        it to where the robot is before driving it; placing it into ice starts a hard contact).
+        ColliderCommandError on an unknown name or a bad pose, and nothing changes."""
+        tr = self.control.colliders.teleport(name, position_m, orientation_xyzw, now_s=self.state.time_s)
+        self.solver.colliders.place_at_rest(self.control.colliders, self.state, self.state.time_s)
+        return tr
+
     def colliders(self) -> list[dict]:
         """Per collider: name, position_m, orientation_xyzw, linear_velocity_m_s,
         angular_velocity_rad_s, force_n and torque_nm (what the scene exerts on it, mean over the last

@@ -16,6 +16,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ColliderStateArray.msg"
   "srv/Step.srv"
   "srv/LoadScene.srv"
+  "srv/TeleportCollider.srv"
   DEPENDENCIES std_msgs geometry_msgs
 )
 
