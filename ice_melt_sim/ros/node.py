@@ -380,6 +380,10 @@ class IceMeltNode(Node):
             tr, ro = tf.transform.translation, tf.transform.rotation
             stamp = cv.time_s(tf.header.stamp)
             try:
+                if self.sim.control.colliders.tracks[self.sim.collider_names.index(c.name)].commands == 0:
+                    # the first pose found: go there at once (the robot is where it is)
+                    self.sim.teleport_collider(c.name, (tr.x, tr.y, tr.z), (ro.x, ro.y, ro.z, ro.w))
+                    continue
                 self.sim.set_collider_pose(c.name, (tr.x, tr.y, tr.z), (ro.x, ro.y, ro.z, ro.w),
                                            stamp_s=stamp if stamp > 0 else None)
             except ValueError as e:
