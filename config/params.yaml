@@ -11,6 +11,7 @@ ice_melt_sim:
     publish_clock: true
     real_time_factor: 0.0             # 0: as fast as possible; 1: paced to wall time
     paused: false
+    graph: true                       # replay each step's substeps as a captured graph (CUDA graph on a GPU)
     qos_depth: 10
     qos_reliability: reliable         # or best_effort (the particles topic)
     scene.ambient.temperature_k: 293.15
