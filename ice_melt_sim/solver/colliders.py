@@ -52,7 +52,7 @@ class Segment:
 
 
 @wp.func
-def segment_pose_position(sg: Segment, t: wp.float64) -> wp.vec3:
+def segment_position(sg: Segment, t: wp.float64) -> wp.vec3:
     f = segment_fraction(sg, t)
     return sg.p0 + f * (sg.p1 - sg.p0)
 
@@ -91,7 +91,7 @@ def collider_poses(seg: wp.array[Segment], t_now: wp.array[wp.float64], dt: floa
     t = t_now[0] + wp.float64(dt)
     sg = seg[c]
     q = segment_orientation(sg, t)
-    pos[c] = segment_pose_position(sg, t)
+    pos[c] = segment_position(sg, t)
     rot[c] = q
     rot_rel[c] = wp.normalize(q * q_init_inv[c])
 
@@ -296,7 +296,9 @@ class ColliderControl:
 class ColliderRuntime:
     """The colliders' device arrays and the launches the solver makes for them."""
 
-    def __init__(self, model):
+    def __init__(self, model, critical_damping_n_s_m: float):
+        """critical_damping_n_s_m: 2 sqrt(m k) of one particle contact, which the colliders'
+        restitutions scale into their normal damping."""
         self.model = model
         dev = model.device
         self.count = k = len(model.scene.colliders)
@@ -317,7 +319,8 @@ class ColliderRuntime:
         self.heat_prev = wp.zeros(kk, dtype=wp.float64, device=dev)
         sc = model.scene
         self.mu = wp.array([c.friction for c in sc.colliders] or [0.0], dtype=float, device=dev)
-        self.damping_ratio = [restitution_damping_ratio(c.restitution) for c in sc.colliders]
+        self.eta = wp.array([restitution_damping_ratio(c.restitution) * critical_damping_n_s_m for c in sc.colliders]
+                            or [0.0], dtype=float, device=dev)
         self._version = -1
         self.substeps_summed = 0
         self.t_now = wp.zeros(1, dtype=wp.float64, device=dev)  # simulation time at the substep's start

@@ -49,10 +49,7 @@ class Solver:
         self.rigid = RigidBodies(model)
         self.contact = contact_params(model)
         self.spring = wp.zeros(cap, dtype=wp.vec3, device=dev)  # tangential contact springs (contact.py)
-        self.colliders = ColliderRuntime(model)
-        crit = 2.0 * math.sqrt(contact.particle_mass(model.scene) * self.contact.k)
-        self.colliders.eta = wp.array([z * crit for z in self.colliders.damping_ratio] or [0.0], dtype=float,
-                                      device=dev)
+        self.colliders = ColliderRuntime(model, 2.0 * math.sqrt(contact.particle_mass(model.scene) * self.contact.k))
         self._grid_n = -1  # particle count the grid was last built for
         # profile=True synchronises after each phase (for bench/ only: it costs throughput on a GPU)
         self.profile = profile
