@@ -353,3 +353,26 @@ def test_teleport_places_a_collider_at_rest_without_the_jump_check():
         sim.teleport_collider("tool", (math.nan, 0, 0))
     with pytest.raises(ColliderCommandError):
         sim.teleport_collider("nope", (0, 0, 0))
+
+
+def test_paddle_pushing_water_feels_minus_the_waters_change_of_momentum():
+    # zero gravity, a free block of water, nothing else within reach: every force on the water is
+    # pairwise (SPH pressure, viscosity, Eq. 4) or the paddle's, so the water's change of momentum is
+    # minus the impulse the paddle's wrench reports (measured: equal to 1e-6 relative)
+    s = scene([box("water", "water", (0.06, 0.06, 0.06), (0.005, 0.005, 0.005), 280.0)],
+              colliders=[collider("paddle", (0.01, 0.06, 0.06), (-0.035, 0.005, 0.005))],
+              voxel_size_m=D, time_step_s=0.01, gravity_m_s2=[0, 0, 0], ambient=NO_AIR)
+    sim = Simulation(s, device=DEVICE)
+
+    def water_momentum():
+        p = sim.particles()
+        w = p["phase"] == 1
+        return (p["mass_kg"][w, None] * p["velocity"][w].astype(np.float64)).sum(axis=0)
+
+    p0 = water_momentum()
+    x0 = sim.colliders()[0]["position_m"][0]
+    rec = drive(sim, lambda t: {"paddle": (x0 + 0.1 * (t + 0.02), 0.005, 0.005)}, 50.0, 0.3)
+    impulse = sum(c[0]["force_n"] for _, c, _ in rec) * sim.scene.time_step_s
+    dp = water_momentum() - p0
+    assert dp[0] > 0.01  # it was pushed (0.22 kg at ~0.1 m/s)
+    np.testing.assert_allclose(impulse, -dp, rtol=1e-4, atol=1e-4 * abs(dp[0]))
