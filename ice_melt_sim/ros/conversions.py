@@ -14,6 +14,8 @@ from std_msgs.msg import Header
 from ice_melt_msgs.msg import HeatSource as HeatSourceMsg
 from ice_melt_msgs.msg import ColliderState, ColliderStateArray, HeatSourceArray, IceBody, IceBodyArray, MeltStats
 
+from ..solver.colliders import quat_rotate_inv
+
 # PointCloud2 layout: x, y, z, temperature (FLOAT32 at 0, 4, 8, 12), body_id (INT32 at 16),
 # phase (UINT8 at 20; 0 ice, 1 water, 2 rigid), 3 bytes padding: 24 bytes a point, little-endian.
 POINT_DTYPE = np.dtype({"names": ["x", "y", "z", "temperature", "body_id", "phase"],
@@ -132,14 +134,6 @@ def _vec(v) -> Vector3:
     return Vector3(x=float(v[0]), y=float(v[1]), z=float(v[2]))
 
 
-def _rotate_inv(q_xyzw, v) -> np.ndarray:
-    """R(q)^T v: world axes -> the frame's axes."""
-    x, y, z, w = q_xyzw
-    u = np.array([-x, -y, -z])
-    v = np.asarray(v, float)
-    return 2 * np.dot(u, v) * u + (w * w - np.dot(u, u)) * v + 2 * w * np.cross(u, v)
-
-
 def collider_frame(name: str) -> str:
     return f"collider_{name}"
 
@@ -161,7 +155,7 @@ def collider_msgs(colliders: list[dict], specs, sim_time_s: float, frame_id: str
         f, t = c["force_n"], c["torque_nm"]
         if spec.wrench_frame == "collider":
             q = c["orientation_xyzw"]
-            f, t = _rotate_inv(q, f), _rotate_inv(q, t)
+            f, t = quat_rotate_inv(q, f), quat_rotate_inv(q, t)
             wh = header(sim_time_s, collider_frame(c["name"]))
         else:
             wh = h

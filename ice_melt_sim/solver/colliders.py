@@ -153,14 +153,23 @@ def rotation_between(q0, q1) -> tuple[np.ndarray, float]:
     return axis, angle
 
 
+def quat_rotate(q_xyzw, v) -> np.ndarray:
+    """R(q) v (host side, float64)."""
+    q = np.asarray(q_xyzw, float)
+    u, w = q[:3], q[3]
+    v = np.asarray(v, float)
+    return 2 * np.dot(u, v) * u + (w * w - np.dot(u, u)) * v + 2 * w * np.cross(u, v)
+
+
+def quat_rotate_inv(q_xyzw, v) -> np.ndarray:
+    """R(q)^T v: world axes -> the frame's axes."""
+    return quat_rotate(_qinv(np.asarray(q_xyzw, float)), v)
+
+
 def compose(t_xyz, r_xyzw, p_xyz, q_xyzw) -> tuple[np.ndarray, np.ndarray]:
     """The pose (p, q) given in a frame whose pose is (t, r): (t + R(r) p, r q)."""
-    r = np.asarray(r_xyzw, float)
-    u, w = r[:3], r[3]
-    p = np.asarray(p_xyz, float)
-    rp = 2 * np.dot(u, p) * u + (w * w - np.dot(u, u)) * p + 2 * w * np.cross(u, p)
-    q = _qmul(r, np.asarray(q_xyzw, float))
-    return np.asarray(t_xyz, float) + rp, q / np.linalg.norm(q)
+    q = _qmul(np.asarray(r_xyzw, float), np.asarray(q_xyzw, float))
+    return np.asarray(t_xyz, float) + quat_rotate(r_xyzw, p_xyz), q / np.linalg.norm(q)
 
 
 def _axis_angle_quat(axis, angle):

@@ -93,12 +93,6 @@ class Control:
     colliders: ColliderControl | None = None  # pose commands of the kinematic colliders
 
 
-def _quat_rotate(q, v):
-    x, y, z, w = q
-    u = np.array([x, y, z])
-    return 2 * np.dot(u, v) * u + (w * w - np.dot(u, u)) * v + 2 * w * np.cross(u, v)
-
-
 def emitter_capacity(scene: Scene) -> int:
     d = scene.voxel_size_m
     m = scene.materials.water.density_kg_m3 * d**3
