@@ -47,7 +47,7 @@ from ice_melt_msgs.msg import HeatSource as HeatSourceMsg  # noqa: E402
 from ice_melt_msgs.msg import ColliderStateArray, HeatSourceArray, IceBodyArray, MeltStats  # noqa: E402
 from ice_melt_msgs.srv import LoadScene, Step, TeleportCollider  # noqa: E402
 
-from ..scene.loader import SceneError, load_scene, load_scene_text  # noqa: E402
+from ..scene.loader import SceneError, first_error, load_scene, load_scene_text  # noqa: E402
 from . import conversions as cv  # noqa: E402
 from .params import SCENE_PREFIX, scene_descriptor, scene_value  # noqa: E402
 
@@ -432,7 +432,7 @@ class IceMeltNode(Node):
         try:
             HeatSource.model_validate(spec)
         except ValueError as e:
-            self._warn(f"rejected heat_sources/{name}/command: {_first_error(e)}")
+            self._warn(f"rejected heat_sources/{name}/command: {first_error(e)}")
             return
         self._commands.put(("source", name, spec, None))
 
@@ -443,7 +443,7 @@ class IceMeltNode(Node):
         try:
             Ambient.model_validate({"temperature_k": msg.data})
         except ValueError as e:
-            self._warn(f"rejected ambient_temperature {msg.data!r}: {_first_error(e)}")
+            self._warn(f"rejected ambient_temperature {msg.data!r}: {first_error(e)}")
             return
         self._commands.put(("live", "ambient.temperature_k", float(msg.data), None))
 
@@ -626,14 +626,6 @@ def _sim_result(res, ok: bool, message: str):
     else:
         res.success, res.status_message = ok, message
     return res
-
-
-def _first_error(e: Exception) -> str:
-    errs = getattr(e, "errors", None)
-    if callable(errs):
-        first = errs()[0]
-        return f"{'.'.join(str(x) for x in first['loc'])}: {first['msg']}"
-    return str(e)
 
 
 def main(argv=None) -> int:

@@ -104,6 +104,16 @@ def _child(node: Any, key: str, path: str, create: bool) -> Any:
     raise SceneError(f"--set {path}: cannot descend into {key!r}")
 
 
+def first_error(e: Exception) -> str:
+    """'dotted.field: message' of the first error of a pydantic ValidationError (else str(e)):
+    the one line a refused command is logged with."""
+    errs = getattr(e, "errors", None)
+    if callable(errs):
+        first = errs()[0]
+        return f"{'.'.join(str(x) for x in first['loc'])}: {first['msg']}"
+    return str(e)
+
+
 def format_validation_error(err: ValidationError, source: str) -> str:
     lines = [f"{source}: invalid scene ({err.error_count()} error{'s' if err.error_count() != 1 else ''})"]
     for e in err.errors():

@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import warp as wp
 
+from ..scene.loader import first_error
 from ..scene.schema import Collider, Pose
 
 wp.set_module_options({"enable_backward": False})
@@ -260,9 +261,7 @@ class ColliderControl:
             return Pose.model_validate({"position_m": list(position_m), "orientation_xyzw": list(orientation_xyzw)})
         except ValueError as e:
             tr.refused += 1
-            errs = e.errors() if hasattr(e, "errors") else []
-            why = f"{'.'.join(str(x) for x in errs[0]['loc'])}: {errs[0]['msg']}" if errs else str(e)
-            raise ColliderCommandError(f"collider {name}: bad pose ({why})") from None
+            raise ColliderCommandError(f"collider {name}: bad pose ({first_error(e)})") from None
 
     def command(self, name: str, position_m, orientation_xyzw, now_s: float, time_step_s: float,
                 stamp_s: float | None = None) -> Track:
