@@ -118,6 +118,11 @@ def pose_fields(p: Pose) -> dict:
             "orientation_xyzw": [p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w]}
 
 
+def pose_finite(fields: dict) -> bool:
+    """Whether every number of pose_fields() is finite (the node's first check of a pose message)."""
+    return all(math.isfinite(v) for v in fields["position_m"] + fields["orientation_xyzw"])
+
+
 def source_from_msg(msg: HeatSourceMsg) -> dict:
     """HeatSource command -> a dict for the scene schema's HeatSource (which validates it)."""
     return {"name": msg.name, "pose": pose_fields(msg.pose), "shape": msg.shape, "radius_m": msg.radius_m,

@@ -334,7 +334,7 @@ class IceMeltNode(Node):
             self._warn(f"rejected {topic}: collider {name} follows TF frame {spec.follow_tf_frame!r}")
             return
         fields = cv.pose_fields(msg.pose)
-        if not all(math.isfinite(v) for v in fields["position_m"] + fields["orientation_xyzw"]):
+        if not cv.pose_finite(fields):
             self._warn(f"rejected {topic}: non-finite values")
             return
         frame = msg.header.frame_id or spec.parent_frame
@@ -415,7 +415,7 @@ class IceMeltNode(Node):
         if not self._frame_ok(msg.header.frame_id, f"heat_sources/{name}/pose"):
             return
         fields = cv.pose_fields(msg.pose)
-        if not all(math.isfinite(v) for v in fields["position_m"] + fields["orientation_xyzw"]):
+        if not cv.pose_finite(fields):
             self._warn(f"rejected heat_sources/{name}/pose: non-finite values")
             return
         self._commands.put(("source_pose", name, fields, None))
@@ -468,7 +468,7 @@ class IceMeltNode(Node):
 
     def _srv_teleport(self, req, res):
         fields = cv.pose_fields(req.pose)
-        if not all(math.isfinite(v) for v in fields["position_m"] + fields["orientation_xyzw"]):
+        if not cv.pose_finite(fields):
             res.success, res.message = False, "non-finite pose"
             return res
         res.success, res.message = self._call("collider_teleport", req.name, fields)
