@@ -330,7 +330,7 @@ class ColliderRuntime:
         self.eta = wp.array([restitution_damping_ratio(c.restitution) * critical_damping_n_s_m for c in sc.colliders]
                             or [0.0], dtype=float, device=dev)
         self._version = -1
-        self.substeps_summed = 0
+        self.substeps_summed = 1  # substeps the force and torque sums of the last step ran over
         self.t_now = wp.zeros(1, dtype=wp.float64, device=dev)  # simulation time at the substep's start
 
     def upload(self, control: ColliderControl) -> None:
@@ -347,18 +347,17 @@ class ColliderRuntime:
         wp.copy(self.segments, wp.array(segs, dtype=Segment, device=self.model.device))
         self._version = control.version
 
-    def begin_step(self, control: ColliderControl, t_start: float) -> None:
+    def begin_step(self, control: ColliderControl, t_start: float, substeps: int) -> None:
         if self.count:
             self.upload(control)
             self.force.zero_()
             self.torque.zero_()
-            self.substeps_summed = 0
+            self.substeps_summed = substeps
             self.t_now.fill_(t_start)
 
     def begin_substep(self) -> None:
         if self.count:
             self.contacts.zero_()
-            self.substeps_summed += 1
 
     def add_fluid_wrench(self, state) -> None:
         wp.launch(fluid_wrench, dim=self.n_particles, device=self.model.device, inputs=[
@@ -397,9 +396,8 @@ class ColliderRuntime:
         axes, about the frame origin), heat given."""
         if self.count == 0:
             return []
-        n_sub = max(self.substeps_summed, 1)
-        f = self.force.numpy() / n_sub
-        tq = self.torque.numpy() / n_sub
+        f = self.force.numpy() / self.substeps_summed
+        tq = self.torque.numpy() / self.substeps_summed
         heat = self.heat.numpy()
         heat_prev = self.heat_prev.numpy()
         contacts = self.contacts.numpy()

@@ -19,6 +19,8 @@ conserve momentum, and what a collider receives is exactly minus what it gives.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import warp as wp
 
@@ -46,6 +48,11 @@ def contact_stiffness(scene) -> float:
 TANGENTIAL_STIFFNESS_RATIO = 2.0 / 7.0  # k_t / k, the usual linear-DEM choice (Cundall & Strack)
 
 
+def critical_damping(scene) -> float:
+    """2 sqrt(m k) of one particle contact [N s/m]; damping ratios scale it."""
+    return 2.0 * math.sqrt(particle_mass(scene) * contact_stiffness(scene))
+
+
 def contact_substep_limit(scene) -> float:
     """A contact oscillation (period 2 pi sqrt(m/k)) resolved over 20 substeps."""
     return 2.0 * 3.141592653589793 / 20.0 * (particle_mass(scene) / contact_stiffness(scene)) ** 0.5
@@ -71,10 +78,14 @@ def dem_pair(xij: wp.vec3, vij: wp.vec3, c: ContactParams) -> wp.vec3:
 
 
 @wp.func
-def normal_force(n: wp.vec3, r: float, vij: wp.vec3, c: ContactParams) -> wp.vec3:
+def normal_magnitude(n: wp.vec3, r: float, vij: wp.vec3, c: ContactParams) -> float:
     """Spring-dashpot along n (from j to i) at centre distance r; never pulls."""
-    fn = wp.max(c.k * (c.diameter - r) - c.eta * wp.dot(vij, n), 0.0)
-    return fn * n
+    return wp.max(c.k * (c.diameter - r) - c.eta * wp.dot(vij, n), 0.0)
+
+
+@wp.func
+def normal_force(n: wp.vec3, r: float, vij: wp.vec3, c: ContactParams) -> wp.vec3:
+    return normal_magnitude(n, r, vij, c) * n
 
 
 @wp.func
@@ -107,9 +118,9 @@ def rigid_normal_force(xij: wp.vec3, vij: wp.vec3, n_lat: wp.vec3, q: wp.quat, c
 
 @wp.func
 def dem_contact(n: wp.vec3, r: float, vij: wp.vec3, c: ContactParams) -> wp.vec3:
-    vn = wp.dot(vij, n)
-    fn = wp.max(c.k * (c.diameter - r) - c.eta * vn, 0.0)
-    vt = vij - vn * n
+    """Normal force plus viscous friction capped at mu f_n (ice-ice, domain walls)."""
+    fn = normal_magnitude(n, r, vij, c)
+    vt = vij - wp.dot(vij, n) * n
     ft = -c.eta_t * vt
     ftn = wp.length(ft)
     cap = c.mu * fn

@@ -230,6 +230,9 @@ def build_model(scene: Scene, base_dir: Path, device=None) -> tuple[Model, State
     limits = substep_limits(scene, p, mode, rk, rc, mass, phase, pin)
     can_move = scene.rigid_bodies_enabled and bodies_can_move(scene)
 
+    body_group = np.full(n0, -1, np.int32)  # colliders: no body
+    body_group[:n_obj] = group_index(scene)[obj[:n_obj]]
+
     def dev(a, dtype, fill=0):
         full = np.full((capacity,) + a.shape[1:], fill, dtype=a.dtype)
         full[:n0] = a
@@ -239,8 +242,7 @@ def build_model(scene: Scene, base_dir: Path, device=None) -> tuple[Model, State
         device=device, scene=scene, base_dir=base_dir, params=p, capacity=capacity, n_initial=n0,
         mass=dev(mass, float), thermal_mode=dev(mode, wp.int32), rigid_c=dev(rc, float),
         rigid_k=dev(rk, float), object_id=dev(obj, wp.int32, -1),
-        body_group=dev(np.where(col_of < 0, group_index(scene)[np.minimum(obj, len(scene.objects) - 1)], -1).astype(np.int32),
-                       wp.int32, -1),
+        body_group=dev(body_group, wp.int32, -1),
         pinned=dev(pin, wp.int32),
         voxel_ijk=dev(ijk, wp.vec3i), face_normal=dev(rigid_face_normals(ijk, obj, phase == P.RIGID), wp.vec3),
         object_names=[o.name for o in scene.objects], object_counts=counts,

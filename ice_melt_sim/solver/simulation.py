@@ -92,10 +92,8 @@ class Simulation:
             # radiation once per step (the paper's N photons per time step), where particles are now
             self.radiation.step(st, self.control.heat_sources, st.step)
             self.solver.n_changed.zero_()
-            t_start = st.time_s
-            self.solver.colliders.begin_step(self.control.colliders, t_start)
+            self.solver.colliders.begin_step(self.control.colliders, st.time_s, self.substeps)
             self._substeps()
-            self.solver.colliders.substeps_summed = self.substeps
             st.step += 1
             st.time_s = st.step * self.scene.time_step_s
             self.solver.colliders.end_step(st)
@@ -137,7 +135,7 @@ class Simulation:
                          for v in (getattr(struct, k) for k in struct._cls.vars))
         return (self.state.n, self.substeps, self.dt_sub, r.count, id(r.m), id(r.slot), sv.bodies_move(),
                 values(p), values(c), self.control.ambient_temperature_k,
-                self.control.heat_transfer_coefficient_w_m2k, id(sv.colliders.segments))
+                self.control.heat_transfer_coefficient_w_m2k)
 
     def run(self, duration_s: float, callback=None) -> S.Stats:
         steps = int(round(duration_s / self.scene.time_step_s))

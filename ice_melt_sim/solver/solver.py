@@ -7,8 +7,6 @@ from collections import defaultdict
 
 import warp as wp
 
-import math
-
 from . import contact, heat, interfacial_tension, phase_change, sph
 from .colliders import ColliderRuntime
 from .model import Control, Model, State
@@ -20,11 +18,10 @@ PHASES = ("neighbours", "heat", "phase_change", "sph", "interfacial_tension", "c
 
 def contact_params(model: Model) -> contact.ContactParams:
     sc = model.scene
-    m = contact.particle_mass(sc)
     c = contact.ContactParams()
     c.diameter = sc.voxel_size_m
     c.k = contact.contact_stiffness(sc)
-    crit = 2.0 * math.sqrt(m * c.k)
+    crit = contact.critical_damping(sc)
     c.eta = sc.contact.damping_ratio * crit
     c.eta_t = sc.contact.tangential_damping_ratio * crit
     c.mu = sc.contact.friction
@@ -49,7 +46,7 @@ class Solver:
         self.rigid = RigidBodies(model)
         self.contact = contact_params(model)
         self.spring = wp.zeros(cap, dtype=wp.vec3, device=dev)  # tangential contact springs (contact.py)
-        self.colliders = ColliderRuntime(model, 2.0 * math.sqrt(contact.particle_mass(model.scene) * self.contact.k))
+        self.colliders = ColliderRuntime(model, contact.critical_damping(model.scene))
         self._grid_n = -1  # particle count the grid was last built for
         # profile=True synchronises after each phase (for bench/ only: it costs throughput on a GPU)
         self.profile = profile
