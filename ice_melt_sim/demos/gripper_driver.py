@@ -46,7 +46,8 @@ class GripperPlan:
 
 
 def drive_headless(sim, plan: GripperPlan | None = None, rate_hz: float = 20.0, fingers=None):
-    """A callback for Simulation.run / the CLI: sends the plan's targets at rate_hz, stamped."""
+    """A function to call before each sim.step() (the CLI's --drive does): it sends the plan's
+    targets at rate_hz of simulation time, stamped with it."""
     plan = plan or GripperPlan()
     names = fingers or sim.collider_names[:2]
     if len(names) != 2:
