@@ -63,7 +63,7 @@ def time_solver(device: str, n_target: int, substeps: int) -> dict:
         wp.synchronize_device(device)
         totals.append((time.perf_counter() - t0) * 1e3)
         for k in PHASES:
-            per_phase[k].append(solver.timings_ms.get(k, 0.0))
+            per_phase[k].append(sum(solver.timings_ms.get(k, ())))
     # unprofiled throughput (no synchronisation between phases): what a real step costs
     plain = Simulation(bench_scene(n_target), device=device, profile=False)
     plain.step(2)
@@ -211,7 +211,7 @@ def time_bodies(device: str, n_particles: int, steps: int) -> dict:
     sim.solver.timings_ms.clear()
     for _ in range(steps):
         sim.solver.step(st, st, sim.control, sim.dt_sub)
-    ph = {k: v / steps for k, v in sim.solver.timings_ms.items()}
+    ph = {k: sum(v) / steps for k, v in sim.solver.timings_ms.items()}
     ice = int(np.sum(sim.particles()["phase"] == 0))
     return {"particles": st.n, "ice": ice, "bodies": sim.solver.rigid.count,
             "label_and_relabel_ms": statistics.median(label_ms), "label_sweeps": int(statistics.median(sweeps)),
@@ -242,7 +242,7 @@ def time_gripper(device: str, voxel_size_m: float, steps: int) -> dict:
     for _ in range(max(3, steps // 4)):
         drive()
         sim.step()
-    out["phases_ms"] = {k: v / (max(3, steps // 4) * sim.substeps) for k, v in sim.solver.timings_ms.items()}
+    out["phases_ms"] = {k: sum(v) / (max(3, steps // 4) * sim.substeps) for k, v in sim.solver.timings_ms.items()}
     return out
 
 

@@ -74,16 +74,16 @@ def gripper_figure(plt, duration_s: float = 4.0) -> None:
 
     sim = Simulation("gripper_lift", device="cpu")
     drive = drive_headless(sim)
-    weight_n = sim.bodies()[0]["mass_kg"] * 9.81
+    weight_n = sim.bodies()[0].mass_kg * 9.81
     rows = []
     for _ in range(int(round(duration_s / sim.scene.time_step_s))):
         drive()
         s = sim.step()
         left, right = sim.colliders()
-        z = sim.bodies()[0]["center_of_mass_m"][2] if sim.bodies() else float("nan")
-        rows.append((s.time_s, z * 100, 0.5 * (right["force_n"][0] - left["force_n"][0]),
-                     -(left["force_n"][2] + right["force_n"][2]), left["heat_flow_w"] + right["heat_flow_w"],
-                     left["position_m"][2] * 100))
+        z = sim.bodies()[0].center_of_mass_m[2] if sim.bodies() else float("nan")
+        rows.append((s.time_s, z * 100, 0.5 * (right.force_n[0] - left.force_n[0]),
+                     -(left.force_n[2] + right.force_n[2]), left.heat_flow_w + right.heat_flow_w,
+                     left.position_m[2] * 100))
     t, z, squeeze, carry, heat, zf = (list(c) for c in zip(*rows))
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(6, 4.4), dpi=100, sharex=True)
     a1.plot(t, z, label="cube centre of mass z [cm]", color="#4aa3df")

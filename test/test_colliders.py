@@ -47,7 +47,7 @@ def test_push_wrench_opposes_the_push_and_equals_the_blocks_momentum_change():
               colliders=[collider("pusher", (0.02, 0.05, 0.05), (-0.04, 0.005, 0.005), restitution=0.0)],
               voxel_size_m=D, time_step_s=0.01, fluid_enabled=False, gravity_m_s2=[0, 0, 0], ambient=NO_AIR)
     sim = Simulation(s, device=DEVICE)
-    x0 = sim.colliders()[0]["position_m"][0]
+    x0 = sim.colliders()[0].position_m[0]
     # accelerating at 1 m/s^2 from 1 cm short of touching: at 20 Hz its speed rises in steps, and
     # each step kicks the block ahead of it again (contact comes and goes)
     acc = 1.0
@@ -56,21 +56,21 @@ def test_push_wrench_opposes_the_push_and_equals_the_blocks_momentum_change():
     impulse = np.zeros(3)
     touched = 0
     for _, cols, _ in rec:
-        f = cols[0]["force_n"]
+        f = cols[0].force_n
         impulse += f * sim.scene.time_step_s
         if np.linalg.norm(f) > 0:
             touched += 1
             assert f[0] < 0, f  # the block pushes back, against the push (+x)
     b = sim.bodies()[0]
-    p_block = b["mass_kg"] * b["linear_velocity_m_s"]
-    assert touched >= 5 and p_block[0] > 0.5 * b["mass_kg"] * speed
+    p_block = b.mass_kg * b.linear_velocity_m_s
+    assert touched >= 5 and p_block[0] > 0.5 * b.mass_kg * speed
     # the pair forces on block and collider are the same numbers (float32 per pair, float64 sums):
     # 1e-4 of the momentum leaves room for the block's float32 velocity only
     assert impulse[0] == pytest.approx(-p_block[0], rel=1e-4)
     assert abs(impulse[1]) < 1e-4 * abs(impulse[0]) and abs(impulse[2]) < 1e-4 * abs(impulse[0])
     # a push through the block's centre line has no torque about the collider's centre line
-    torque = rec[-5][1][0]["torque_nm"]
-    assert np.linalg.norm(torque) < 1e-3 * 0.05 * np.linalg.norm(rec[-5][1][0]["force_n"]) + 1e-12
+    torque = rec[-5][1][0].torque_nm
+    assert np.linalg.norm(torque) < 1e-3 * 0.05 * np.linalg.norm(rec[-5][1][0].force_n) + 1e-12
 
 
 def test_restitution_sets_the_damping_ratio():
@@ -93,7 +93,7 @@ def gripper_scene(friction):
 
 def squeeze_and_lift(friction, lift_m=0.03):
     sim = Simulation(gripper_scene(friction), device=DEVICE)
-    z_cube0 = sim.bodies()[0]["center_of_mass_m"][2]
+    z_cube0 = sim.bodies()[0].center_of_mass_m[2]
     squeeze = 0.1 * D  # past touching (one voxel between particle centres)
 
     def targets(t):
@@ -110,22 +110,22 @@ def test_squeezed_block_is_lifted_with_friction_and_slips_out_without():
     # (2 x 0.6 x 3.6 > 1.1); mu = 0.05 cannot (0.36 < 1.1)
     held, rec_h, z0 = squeeze_and_lift(0.6)
     slip, rec_s, _ = squeeze_and_lift(0.05)
-    z_held = held.bodies()[0]["center_of_mass_m"][2] - z0
-    z_slip = slip.bodies()[0]["center_of_mass_m"][2] - z0
+    z_held = held.bodies()[0].center_of_mass_m[2] - z0
+    z_slip = slip.bodies()[0].center_of_mass_m[2] - z0
     # held: lifted with the fingers; static friction (tangential spring) lets it lag by < 3 mm
     assert z_held == pytest.approx(0.03, abs=0.003), z_held
-    assert abs(held.bodies()[0]["linear_velocity_m_s"][2]) < 0.01
+    assert abs(held.bodies()[0].linear_velocity_m_s[2]) < 0.01
     # slipping: it stays on the table (a few mm of friction drag at most)
     assert z_slip < 0.005, z_slip
     # the fingers feel the cube: they squeeze it (left finger pushed back -x), and while holding
     # it they carry its weight: vertical forces on the two fingers sum to -m g
     left, right = rec_h[-1][1]
-    assert left["force_n"][0] < 0 < right["force_n"][0]
-    m = held.bodies()[0]["mass_kg"]
-    fz = np.mean([c[0]["force_n"][2] + c[1]["force_n"][2] for _, c, _ in rec_h[-10:]])
+    assert left.force_n[0] < 0 < right.force_n[0]
+    m = held.bodies()[0].mass_kg
+    fz = np.mean([c[0].force_n[2] + c[1].force_n[2] for _, c, _ in rec_h[-10:]])
     assert fz == pytest.approx(-m * G, rel=0.05), (fz, -m * G)
     # the slipping fingers carry almost nothing once the cube rests on the table
-    fz_s = slip.colliders()[0]["force_n"][2] + slip.colliders()[1]["force_n"][2]
+    fz_s = slip.colliders()[0].force_n[2] + slip.colliders()[1].force_n[2]
     assert abs(fz_s) < 0.5 * m * G
 
 
@@ -150,12 +150,12 @@ def test_hot_collider_melts_the_ice_it_touches_and_its_heat_is_in_the_books():
     assert np.all(np.abs(xy[:, 0] - 0.005) <= 0.015 + 1e-6) and np.all(np.abs(xy[:, 1] - 0.005) <= 0.015 + 1e-6)
     # books: the scene gained exactly what the iron gave (air off), and the iron is the only
     # fixed-temperature thing there
-    assert col["heat_j"] > 0 and col["heat_flow_w"] > 0
+    assert col.heat_j > 0 and col.heat_flow_w > 0
     assert st.total_energy_j - e0 == pytest.approx(st.energy_in_fixed_j, rel=1e-9)
-    assert col["heat_j"] == pytest.approx(st.energy_in_fixed_j, rel=1e-9)
+    assert col.heat_j == pytest.approx(st.energy_in_fixed_j, rel=1e-9)
     # latent heat: melting n particles took at least n m L of it
     m = sim.model.scene.materials.ice.density_kg_m3 * D**3
-    assert col["heat_j"] >= melted.sum() * m * 333.55e3 * (1 - 1e-9)
+    assert col.heat_j >= melted.sum() * m * 333.55e3 * (1 - 1e-9)
 
 
 def test_insulated_collider_exchanges_no_heat():
@@ -165,7 +165,7 @@ def test_insulated_collider_exchanges_no_heat():
     sim = Simulation(s, device=DEVICE)
     h0 = sim.enthalpy()
     sim.step(5)
-    assert sim.colliders()[0]["heat_j"] == 0.0
+    assert sim.colliders()[0].heat_j == 0.0
     np.testing.assert_array_equal(sim.enthalpy(), h0)
 
 
@@ -188,8 +188,8 @@ def test_commands_at_10_hz_move_the_collider_smoothly_at_1_khz():
             sim.set_collider_pose("tool", p, q, stamp_s=sim.time_s)
         sim.step()
         c = sim.colliders()[0]
-        xs.append(c["position_m"][0])
-        q = c["orientation_xyzw"]
+        xs.append(c.position_m[0])
+        q = c.orientation_xyzw
         angles.append(2 * math.atan2(q[2], q[3]))
     # from the second command on, each 1 ms step moves it by the same amount: 0.2 mm and 2 mrad,
     # with no jump where a new command takes over (one command period behind the driver)
@@ -201,11 +201,11 @@ def test_commands_at_10_hz_move_the_collider_smoothly_at_1_khz():
     c = sim.colliders()[0]
     part = sim.particles()
     k0 = sim.model.collider_first
-    r = part["position"][k0:] - c["position_m"]
-    expect = c["linear_velocity_m_s"] + np.cross(c["angular_velocity_rad_s"], r)
+    r = part["position"][k0:] - c.position_m
+    expect = c.linear_velocity_m_s + np.cross(c.angular_velocity_rad_s, r)
     np.testing.assert_allclose(part["velocity"][k0:], expect, atol=1e-4)
-    assert sim.colliders()[0]["linear_velocity_m_s"][0] == pytest.approx(speed, rel=1e-6)
-    assert sim.colliders()[0]["angular_velocity_rad_s"][2] == pytest.approx(spin, rel=1e-5)
+    assert sim.colliders()[0].linear_velocity_m_s[0] == pytest.approx(speed, rel=1e-6)
+    assert sim.colliders()[0].angular_velocity_rad_s[2] == pytest.approx(spin, rel=1e-5)
 
 
 # --- refused commands ------------------------------------------------------------------------------
@@ -233,7 +233,7 @@ def test_bad_commands_are_refused_and_change_nothing():
     assert vars(sim.control.colliders.tracks[0])["p1"].tolist() == track["p1"].tolist()
     sim.step()
     np.testing.assert_array_equal(sim.particles()["position"], x_before)
-    assert sim.colliders()[0]["refused"] == 6  # the unknown name belongs to no collider
+    assert sim.colliders()[0].refused == 6  # the unknown name belongs to no collider
 
 
 def test_collider_scene_errors_name_the_field():
@@ -272,14 +272,14 @@ def test_hot_wire_cuts_a_block_in_two():
     # what melted is the wire's path: the middle column (x = 5 mm) and the columns beside it
     assert np.all(np.abs(p["position"][melted][:, 0] - 0.005) < 0.011)
     assert np.sum(np.abs(p["position"][melted][:, 0] - 0.005) < 1e-4) == 9  # the whole 3 x 3 column
-    sides = sorted(b["center_of_mass_m"][0] for b in sim.bodies())
+    sides = sorted(b.center_of_mass_m[0] for b in sim.bodies())
     assert sides[0] < 0.005 < sides[1]
     assert st.total_energy_j - e0 == pytest.approx(st.energy_in_fixed_j, rel=1e-9)
 
 
 def test_compose_puts_a_pose_given_in_a_parent_frame_into_the_world():
     # what the node does with TF for a collider whose parent_frame is not the simulation's
-    from ice_melt_sim.solver.colliders import compose
+    from ice_melt_sim.solver.transforms import compose
 
     r = (0.0, 0.0, math.sin(math.pi / 4), math.cos(math.pi / 4))  # parent turned 90 deg about z
     p, q = compose((1.0, 2.0, 3.0), r, (0.1, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0))
@@ -320,7 +320,7 @@ def test_a_collider_displaces_water_and_the_water_pushes_it_up():
     fz, fxy = [], []
     for _ in range(50):
         sim.step()
-        f = sim.colliders()[0]["force_n"]
+        f = sim.colliders()[0].force_n
         fz.append(f[2])
         fxy.append(np.hypot(f[0], f[1]))
     ratio = np.mean(fz) / buoyancy
@@ -346,7 +346,7 @@ def test_teleport_places_a_collider_at_rest_without_the_jump_check():
     expect = np.array([0.3, 0.0, 0.1]) + r0 @ np.array([[c, s_, 0], [-s_, c, 0], [0, 0, 1]])
     np.testing.assert_allclose(p["position"][k0:], expect, atol=1e-6)
     sim.step()
-    assert sim.colliders()[0]["position_m"] == pytest.approx([0.3, 0.0, 0.1])
+    assert sim.colliders()[0].position_m == pytest.approx([0.3, 0.0, 0.1])
     np.testing.assert_allclose(sim.particles()["position"][k0:], expect, atol=1e-6)  # it stays
     sim.set_collider_pose("tool", (0.305, 0.0, 0.1), stamp_s=sim.time_s)  # and is driven from there
     with pytest.raises(ColliderCommandError):
@@ -370,9 +370,9 @@ def test_paddle_pushing_water_feels_minus_the_waters_change_of_momentum():
         return (p["mass_kg"][w, None] * p["velocity"][w].astype(np.float64)).sum(axis=0)
 
     p0 = water_momentum()
-    x0 = sim.colliders()[0]["position_m"][0]
+    x0 = sim.colliders()[0].position_m[0]
     rec = drive(sim, lambda t: {"paddle": (x0 + 0.1 * (t + 0.02), 0.005, 0.005)}, 50.0, 0.3)
-    impulse = sum(c[0]["force_n"] for _, c, _ in rec) * sim.scene.time_step_s
+    impulse = sum(c[0].force_n for _, c, _ in rec) * sim.scene.time_step_s
     dp = water_momentum() - p0
     assert dp[0] > 0.01  # it was pushed (0.22 kg at ~0.1 m/s)
     np.testing.assert_allclose(impulse, -dp, rtol=1e-4, atol=1e-4 * abs(dp[0]))

@@ -25,8 +25,8 @@ def same_run(make, steps, between=None):
     for k in pa:
         np.testing.assert_array_equal(pa[k], pb[k], err_msg=k)
     np.testing.assert_array_equal(a.enthalpy(), b.enthalpy())
-    assert a.bodies() == [] or all(np.array_equal(x[k], y[k]) if isinstance(x[k], np.ndarray) else x[k] == y[k]
-                                   for x, y in zip(a.bodies(), b.bodies()) for k in x)
+    assert a.bodies() == [] or all(np.array_equal(getattr(x, k), getattr(y, k)) for x, y in zip(a.bodies(), b.bodies())
+                                   for k in vars(x))
     assert a.last_stats.total_energy_j == b.last_stats.total_energy_j
     assert a.graph_captures == 0
     return b

@@ -183,7 +183,7 @@ def test_cloud_layout_and_values_match_the_solver(node):
     assert np.array_equal(pts["temperature"], p["temperature_k"])
     assert np.array_equal(pts["phase"], p["phase"]) and np.array_equal(pts["body_id"], p["body_id"])
     bodies = c.latest("ice_bodies")
-    assert sorted(b.id for b in bodies.bodies) == sorted(b["id"] for b in sim.bodies())
+    assert sorted(b.id for b in bodies.bodies) == sorted(b.id for b in sim.bodies())
 
 
 def melted(c):

@@ -47,14 +47,14 @@ def test_statue_splits_into_two_bodies_and_both_float():
         if st.n_bodies >= 2:
             break
     assert st.n_bodies == 2
-    bodies = sorted(sim.bodies(), key=lambda b: -b["particle_count"])
-    assert bodies[0]["id"] == statue["id"] and bodies[1]["id"] > statue["id"]  # the larger part keeps the id
-    assert sum(b["particle_count"] for b in bodies) == st.n_ice
-    z_split = {b["id"]: b["center_of_mass_m"][2] for b in bodies}
+    bodies = sorted(sim.bodies(), key=lambda b: -b.particle_count)
+    assert bodies[0].id == statue.id and bodies[1].id > statue.id  # the larger part keeps the id
+    assert sum(b.particle_count for b in bodies) == st.n_ice
+    z_split = {b.id: b.center_of_mass_m[2] for b in bodies}
     sim.step(20)
-    after = {b["id"]: b for b in sim.bodies()}
-    pedestal = after[bodies[1]["id"]]
+    after = {b.id: b for b in sim.bodies()}
+    pedestal = after[bodies[1].id]
     # the freed pedestal rises through the water (buoyancy), both parts float up near the surface
     # (water 0.01-0.11 m), far above the tank floor at 0.01 m
-    assert pedestal["center_of_mass_m"][2] > z_split[pedestal["id"]] + 0.01
-    assert all(b["center_of_mass_m"][2] > 0.07 for b in after.values())
+    assert pedestal.center_of_mass_m[2] > z_split[pedestal.id] + 0.01
+    assert all(b.center_of_mass_m[2] > 0.07 for b in after.values())

@@ -78,7 +78,7 @@ def test_dumbbell_splits_when_its_bridge_melts():
     sim = Simulation(dumbbell_scene(), device=DEVICE)
     # scene objects start as separate bodies even though they touch (touching is not fusing)
     assert sim.last_stats.n_bodies == 3
-    first = {b["id"]: b for b in sim.bodies()}
+    first = {b.id: b for b in sim.bodies()}
     for _ in range(200):
         st = sim.step()
         bridge_left = np.sum(sim.particles()["phase"][64:67] == 0)
@@ -88,9 +88,9 @@ def test_dumbbell_splits_when_its_bridge_melts():
     bodies = sim.bodies()
     p = sim.particles()
     ice_mass = p["mass_kg"][p["phase"] == 0].sum()
-    assert sum(b["mass_kg"] for b in bodies) == pytest.approx(ice_mass, rel=1e-6)
+    assert sum(b.mass_kg for b in bodies) == pytest.approx(ice_mass, rel=1e-6)
     # the blocks keep their ids (they only shrank); the bridge's body is gone
-    ids = {b["id"] for b in bodies}
+    ids = {b.id for b in bodies}
     assert ids <= set(first) and len(bodies) == 2
     assert st.n_bodies == 2
 
@@ -110,10 +110,10 @@ def test_a_split_gives_the_largest_part_the_id_and_new_ids_are_fresh():
         st = sim.step()
         if st.n_bodies >= 2:
             break
-    bodies = sorted(sim.bodies(), key=lambda b: -b["particle_count"])
+    bodies = sorted(sim.bodies(), key=lambda b: -b.particle_count)
     assert len(bodies) == 2, bodies
-    assert bodies[0]["id"] == b0["id"] and bodies[0]["particle_count"] > bodies[1]["particle_count"]
-    assert bodies[1]["id"] > b0["id"]  # a fresh id, never one used before
+    assert bodies[0].id == b0.id and bodies[0].particle_count > bodies[1].particle_count
+    assert bodies[1].id > b0.id  # a fresh id, never one used before
 
 
 def test_block_dropped_on_floor_comes_to_rest_without_sinking_or_gaining_energy():
@@ -122,10 +122,10 @@ def test_block_dropped_on_floor_comes_to_rest_without_sinking_or_gaining_energy(
               voxel_size_m=D, time_step_s=0.01, fluid_enabled=False, ambient={"heat_transfer_coefficient_w_m2k": 0.0})
     sim = Simulation(s, device=DEVICE)
     (b,) = sim.bodies()
-    M = b["mass_kg"]
+    M = b.mass_kg
 
     def energy(b):
-        return 0.5 * M * float(np.dot(b["linear_velocity_m_s"], b["linear_velocity_m_s"])) + M * G * b["center_of_mass_m"][2]
+        return 0.5 * M * float(np.dot(b.linear_velocity_m_s, b.linear_velocity_m_s)) + M * G * b.center_of_mass_m[2]
 
     e0 = energy(b)
     energies, zmins = [], []
@@ -142,12 +142,12 @@ def test_block_dropped_on_floor_comes_to_rest_without_sinking_or_gaining_energy(
     # under the block's weight (9 contacts, 3 particles each) ~1.5 % of d; never 20 %
     assert min(zmins) > -0.005 + 0.8 * D
     assert abs(zmins[-1] - (-0.005 + D)) < 0.05 * D
-    assert np.linalg.norm(b["linear_velocity_m_s"]) < 1e-3
+    assert np.linalg.norm(b.linear_velocity_m_s) < 1e-3
 
 
 def L_from_omega(sim, b, omega):
     p = sim.particles()
-    r = p["position"] - b["center_of_mass_m"]
+    r = p["position"] - b.center_of_mass_m
     m = p["mass_kg"]
     inertia = np.sum(m[:, None, None] * (np.einsum("ij,ij->i", r, r)[:, None, None] * np.eye(3) -
                                           r[:, :, None] * r[:, None, :]), axis=0) + m.sum() * D * D / 6 * np.eye(3)
@@ -163,7 +163,7 @@ def test_spinning_block_keeps_its_angular_momentum():
               ambient={"heat_transfer_coefficient_w_m2k": 0.0})
     sim = Simulation(s, device=DEVICE)
     (b0,) = sim.bodies()
-    L0 = b0["angular_momentum_kg_m2_s"]
+    L0 = b0.angular_momentum_kg_m2_s
     b0_check = L_from_omega(sim, b0, [3.0, 1.0, 2.0])
     p0 = sim.particles()["position"]
     d0 = np.linalg.norm(p0[:, None] - p0[None], axis=2)
@@ -171,14 +171,14 @@ def test_spinning_block_keeps_its_angular_momentum():
     for _ in range(50):
         sim.step()
         (b,) = sim.bodies()
-        ke.append(0.5 * float(np.dot(b["angular_velocity_rad_s"], b["angular_momentum_kg_m2_s"])))
-        omegas.append(b["angular_velocity_rad_s"])
-    assert np.allclose(b["angular_momentum_kg_m2_s"], L0, rtol=1e-5, atol=1e-12)
+        ke.append(0.5 * float(np.dot(b.angular_velocity_rad_s, b.angular_momentum_kg_m2_s)))
+        omegas.append(b.angular_velocity_rad_s)
+    assert np.allclose(b.angular_momentum_kg_m2_s, L0, rtol=1e-5, atol=1e-12)
     # L from the particles themselves: orbital sum m r x v plus each voxel's own spin m d^2/6 omega
     p = sim.particles()
-    r = p["position"] - b["center_of_mass_m"]
+    r = p["position"] - b.center_of_mass_m
     L_particles = np.sum(p["mass_kg"][:, None] * np.cross(r, p["velocity"]), axis=0)
-    L_particles += p["mass_kg"].sum() * D * D / 6 * b["angular_velocity_rad_s"]
+    L_particles += p["mass_kg"].sum() * D * D / 6 * b.angular_velocity_rad_s
     assert np.allclose(L_particles, L0, rtol=1e-4)
     # and the body spins as the scene asked: its initial omega is the object's angular velocity
     assert np.allclose(L0, b0_check, rtol=1e-4)
@@ -210,7 +210,7 @@ def test_ice_block_floats_with_submerged_fraction_near_density_ratio():
         level = np.percentile(xw[far][:, 2], 99) + D / 2  # top of the top layer of water voxels
         bottom, top = ice_z.min() - D / 2, ice_z.max() + D / 2
         frac.append((level - bottom) / (top - bottom))
-        vz.append(sim.bodies()[0]["linear_velocity_m_s"][2])
+        vz.append(sim.bodies()[0].linear_velocity_m_s[2])
     # it floats: neither on the tank floor (z = 0) nor thrown out, and bobs only gently
     assert bottom > 0.01 and top < 0.12
     assert np.sqrt(np.mean(np.square(vz))) < 0.1
@@ -238,11 +238,11 @@ def test_friction_holds_a_block_on_a_slope_below_the_friction_angle():
     free, _ = tilted(mu=0.1)
     held.step(10)
     free.step(10)
-    x_held, x_free = held.bodies()[0]["center_of_mass_m"][0], free.bodies()[0]["center_of_mass_m"][0]
+    x_held, x_free = held.bodies()[0].center_of_mass_m[0], free.bodies()[0].center_of_mass_m[0]
     held.step(30)
     free.step(30)
-    moved_held = held.bodies()[0]["center_of_mass_m"][0] - x_held
-    moved_free = free.bodies()[0]["center_of_mass_m"][0] - x_free
+    moved_held = held.bodies()[0].center_of_mass_m[0] - x_held
+    moved_free = free.bodies()[0].center_of_mass_m[0] - x_free
     # Against rigid particles friction has a tangential spring (static friction): a held block
     # stays (before the spring it crept at load/eta_t, ~1.4 cm/s here), while one below the friction
     # angle accelerates away. Held: under 1 % of the sliding block's travel over the same 0.3 s.
@@ -253,9 +253,9 @@ def test_friction_holds_a_block_on_a_slope_below_the_friction_angle():
 def test_block_slides_down_a_slope_with_coulomb_friction():
     sim, a = tilted(mu=0.1)  # tan 20 deg > 0.1: slides with a = g (sin - mu cos)
     sim.step(5)
-    t0, v0 = sim.time_s, sim.bodies()[0]["linear_velocity_m_s"][0]
+    t0, v0 = sim.time_s, sim.bodies()[0].linear_velocity_m_s[0]
     sim.step(15)
-    acc = (sim.bodies()[0]["linear_velocity_m_s"][0] - v0) / (sim.time_s - t0)
+    acc = (sim.bodies()[0].linear_velocity_m_s[0] - v0) / (sim.time_s - t0)
     expect = G * (math.sin(a) - 0.1 * math.cos(a))
     # on a flat face kinetic friction is mu f_n exactly once sliding and f_n settles to the weight's
     # normal part (measured: to 1e-5); 1 % leaves room for the contact springs' ringing
@@ -270,7 +270,7 @@ def test_blocks_stack_and_rest():
     sim = Simulation(s, device=DEVICE)
     assert sim.last_stats.n_bodies == 2  # touching objects stay separate bodies
     sim.step(40)
-    base, top = sorted(sim.bodies(), key=lambda b: b["center_of_mass_m"][2])
+    base, top = sorted(sim.bodies(), key=lambda b: b.center_of_mass_m[2])
     p = sim.particles()
     nb = sim.model.object_counts[1]
     nfl = sim.model.object_counts[0]
@@ -279,7 +279,7 @@ def test_blocks_stack_and_rest():
     # the top block rests one voxel above the base's top layer (contact overlap under its
     # weight: 2 layers on 4 contacts, ~1 % of d); both at rest, none passing into the other
     assert zt.min() - zb.max() == pytest.approx(D, abs=0.05 * D)
-    assert np.linalg.norm(base["linear_velocity_m_s"]) < 1e-3 and np.linalg.norm(top["linear_velocity_m_s"]) < 1e-3
+    assert np.linalg.norm(base.linear_velocity_m_s) < 1e-3 and np.linalg.norm(top.linear_velocity_m_s) < 1e-3
 
 
 def test_pinned_body_melts_and_splits_and_the_part_that_breaks_off_falls():
@@ -292,20 +292,20 @@ def test_pinned_body_melts_and_splits_and_the_part_that_breaks_off_falls():
               ambient={"heat_transfer_coefficient_w_m2k": 0.0})
     sim = Simulation(s, device=DEVICE)
     (b0,) = sim.bodies()
-    assert b0["pinned"]
+    assert b0.pinned
     for _ in range(300):
         st = sim.step()
         if st.n_bodies >= 2:
             break
     assert st.n_bodies == 2
-    z_split = min(b["center_of_mass_m"][2] for b in sim.bodies())
+    z_split = min(b.center_of_mass_m[2] for b in sim.bodies())
     sim.step(4)  # 0.08 s: in free fall, before it reaches the floor of the domain
-    big, small = sorted(sim.bodies(), key=lambda b: -b["particle_count"])
-    assert big["id"] == b0["id"] and big["pinned"] and np.allclose(big["linear_velocity_m_s"], 0)
-    assert not small["pinned"] and small["id"] > b0["id"]
+    big, small = sorted(sim.bodies(), key=lambda b: -b.particle_count)
+    assert big.id == b0.id and big.pinned and np.allclose(big.linear_velocity_m_s, 0)
+    assert not small.pinned and small.id > b0.id
     # falling freely: v = -g t after the 4 steps (the split step's own fall included, within one step)
-    assert small["linear_velocity_m_s"][2] == pytest.approx(-G * 0.08, abs=G * 0.021)
-    assert small["center_of_mass_m"][2] < z_split - 0.02
+    assert small.linear_velocity_m_s[2] == pytest.approx(-G * 0.08, abs=G * 0.021)
+    assert small.center_of_mass_m[2] < z_split - 0.02
 
 
 def test_bodies_frozen_together_keep_the_larger_ones_id():
@@ -317,7 +317,7 @@ def test_bodies_frozen_together_keep_the_larger_ones_id():
     s = scene(objs, voxel_size_m=D, time_step_s=0.02, thermal_time_scale=1000.0, fluid_enabled=False,
               gravity_m_s2=[0, 0, 0], ambient={"heat_transfer_coefficient_w_m2k": 0.0})
     sim = Simulation(s, device=DEVICE)
-    before = {b["particle_count"]: b["id"] for b in sim.bodies()}
+    before = {b.particle_count: b.id for b in sim.bodies()}
     assert sim.last_stats.n_bodies == 2
     for _ in range(200):
         st = sim.step()
@@ -325,5 +325,5 @@ def test_bodies_frozen_together_keep_the_larger_ones_id():
             break
     assert st.n_water == 0 and st.n_bodies == 1
     (b,) = sim.bodies()
-    assert b["id"] == before[64] and b["particle_count"] == 64 + 4 + 8
-    assert b["id"] < before[8]  # the larger (first) block's id; the smaller's is gone for good
+    assert b.id == before[64] and b.particle_count == 64 + 4 + 8
+    assert b.id < before[8]  # the larger (first) block's id; the smaller's is gone for good

@@ -52,7 +52,7 @@ def drive_headless(sim, plan: GripperPlan | None = None, rate_hz: float = 20.0, 
     names = fingers or sim.collider_names[:2]
     if len(names) != 2:
         raise ValueError(f"the gripper driver needs two colliders, the scene has {sim.collider_names}")
-    start = {c["name"]: c["position_m"].copy() for c in sim.colliders()}
+    start = {c.name: c.position_m.copy() for c in sim.colliders()}
     left0, right0 = start[names[0]], start[names[1]]
     state = {"next": sim.time_s}
 

@@ -14,7 +14,14 @@ from .schema import Scene
 
 
 class SceneError(ValueError):
-    """A scene that cannot be used. The message names the file (if any) and the field."""
+    """A scene (or a scene setting) that cannot be used. The message names the file (if any) and
+    the field; ``reason`` is the first error on one line ("dotted.field: what is wrong"), for a log
+    line or a service reply, and ``field`` its dotted path where one field is to blame."""
+
+    def __init__(self, message: str, reason: str | None = None, field: str | None = None):
+        super().__init__(message)
+        self.reason = reason or message.strip().splitlines()[-1].strip()
+        self.field = field
 
 
 def builtin_scene_dirs() -> list[Path]:
@@ -148,7 +155,9 @@ def load_scene(source: str | Path | dict, overrides: list[str] | dict | None = N
     try:
         scene = Scene.model_validate(data)
     except ValidationError as e:
-        raise SceneError(format_validation_error(e, label)) from None
+        first = e.errors()[0]
+        raise SceneError(format_validation_error(e, label), reason=first_error(e),
+                         field=".".join(str(x) for x in first["loc"])) from None
     return scene, base
 
 

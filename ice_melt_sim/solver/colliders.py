@@ -30,6 +30,8 @@ import warp as wp
 
 from ..scene.loader import first_error
 from ..scene.schema import Collider, Pose
+from .frame import ColliderReadout
+from .transforms import axis_angle_quat, qinv, qmul, rotation_between
 
 wp.set_module_options({"enable_backward": False})
 
@@ -132,52 +134,6 @@ def collider_heat(first: int, collider_of: wp.array[wp.int32], e_fixed: wp.array
 
 
 # --- host side: commands and their interpolation --------------------------------------------------
-def _qmul(a, b):
-    ax, ay, az, aw = a
-    bx, by, bz, bw = b
-    return np.array([aw * bx + ax * bw + ay * bz - az * by, aw * by - ax * bz + ay * bw + az * bx,
-                     aw * bz + ax * by - ay * bx + az * bw, aw * bw - ax * bx - ay * by - az * bz])
-
-
-def _qinv(q):
-    return np.array([-q[0], -q[1], -q[2], q[3]])
-
-
-def rotation_between(q0, q1) -> tuple[np.ndarray, float]:
-    """(axis, angle in [0, pi]) of the world-frame rotation q1 q0^-1."""
-    r = _qmul(np.asarray(q1, float), _qinv(np.asarray(q0, float)))
-    if r[3] < 0:
-        r = -r
-    s = math.sqrt(max(0.0, r[0] ** 2 + r[1] ** 2 + r[2] ** 2))
-    angle = 2.0 * math.atan2(s, r[3])
-    axis = r[:3] / s if s > 1e-12 else np.array([1.0, 0.0, 0.0])
-    return axis, angle
-
-
-def quat_rotate(q_xyzw, v) -> np.ndarray:
-    """R(q) v (host side, float64)."""
-    q = np.asarray(q_xyzw, float)
-    u, w = q[:3], q[3]
-    v = np.asarray(v, float)
-    return 2 * np.dot(u, v) * u + (w * w - np.dot(u, u)) * v + 2 * w * np.cross(u, v)
-
-
-def quat_rotate_inv(q_xyzw, v) -> np.ndarray:
-    """R(q)^T v: world axes -> the frame's axes."""
-    return quat_rotate(_qinv(np.asarray(q_xyzw, float)), v)
-
-
-def compose(t_xyz, r_xyzw, p_xyz, q_xyzw) -> tuple[np.ndarray, np.ndarray]:
-    """The pose (p, q) given in a frame whose pose is (t, r): (t + R(r) p, r q)."""
-    q = _qmul(np.asarray(r_xyzw, float), np.asarray(q_xyzw, float))
-    return np.asarray(t_xyz, float) + quat_rotate(r_xyzw, p_xyz), q / np.linalg.norm(q)
-
-
-def _axis_angle_quat(axis, angle):
-    h = 0.5 * angle
-    return np.array([*(np.asarray(axis) * math.sin(h)), math.cos(h)])
-
-
 @dataclass
 class Track:
     """The motion of one collider: from (p0, q0) at t0 to (p1, q1) at t1, held after t1."""
@@ -201,7 +157,7 @@ class Track:
         axis, angle = rotation_between(self.q0, self.q1)
         if angle < 1e-9:
             return p, self.q1.copy()
-        q = _qmul(_axis_angle_quat(axis, f * angle), self.q0)
+        q = qmul(axis_angle_quat(axis, f * angle), self.q0)
         return p, q / np.linalg.norm(q)
 
     def velocity_at(self, t: float, over_s: float) -> tuple[np.ndarray, np.ndarray]:
@@ -315,7 +271,7 @@ class ColliderRuntime:
         kk = max(k, 1)
         self.segments = wp.zeros(kk, dtype=Segment, device=dev)
         q0 = [c.pose.orientation_xyzw for c in model.scene.colliders] or [(0.0, 0.0, 0.0, 1.0)]
-        self.q_init_inv = wp.array([_qinv(np.asarray(q)) for q in q0], dtype=wp.quat, device=dev)
+        self.q_init_inv = wp.array([qinv(np.asarray(q)) for q in q0], dtype=wp.quat, device=dev)
         p0 = [c.pose.position_m for c in model.scene.colliders] or [(0.0, 0.0, 0.0)]
         self.pos = wp.array(np.asarray(p0, np.float32), dtype=wp.vec3, device=dev)
         self.rot = wp.array(np.asarray(q0, np.float32), dtype=wp.quat, device=dev)
@@ -391,7 +347,7 @@ class ColliderRuntime:
             wp.launch(collider_heat, dim=self.n_particles, device=self.model.device, inputs=[
                 self.first, self.model.collider_of, state.e_fixed, self.heat])
 
-    def readout(self, control: ColliderControl, time_s: float, time_step_s: float) -> list[dict]:
+    def readout(self, control: ColliderControl, time_s: float, time_step_s: float) -> list[ColliderReadout]:
         """Per collider (small copies): pose, twist, mean force/torque over the last step (world
         axes, about the frame origin), heat given."""
         if self.count == 0:
@@ -405,12 +361,13 @@ class ColliderRuntime:
         for k, (spec, tr) in enumerate(zip(control.specs, control.tracks)):
             p, q = tr.pose_at(time_s)
             v, w = tr.velocity_at(time_s, time_step_s)
-            out.append({"name": spec.name, "position_m": p, "orientation_xyzw": q, "linear_velocity_m_s": v,
-                        "angular_velocity_rad_s": w, "force_n": f[k].astype(float), "torque_nm": tq[k].astype(float),
-                        "heat_j": float(heat[k]), "heat_flow_w": float(heat[k] - heat_prev[k]) / time_step_s,
-                        "n_contacts": int(contacts[k]), "insulated": spec.thermal.mode == "insulated",
-                        "temperature_k": spec.thermal.temperature_k if spec.thermal.mode == "fixed" else math.nan,
-                        "commands": tr.commands, "refused": tr.refused})
+            out.append(ColliderReadout(
+                name=spec.name, position_m=p, orientation_xyzw=q, linear_velocity_m_s=v, angular_velocity_rad_s=w,
+                force_n=f[k].astype(float), torque_nm=tq[k].astype(float), heat_j=float(heat[k]),
+                heat_flow_w=float(heat[k] - heat_prev[k]) / time_step_s, n_contacts=int(contacts[k]),
+                insulated=spec.thermal.mode == "insulated",
+                temperature_k=spec.thermal.temperature_k if spec.thermal.mode == "fixed" else math.nan,
+                commands=tr.commands, refused=tr.refused, wrench_frame=spec.wrench_frame))
         return out
 
 

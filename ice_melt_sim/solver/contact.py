@@ -275,3 +275,13 @@ def rigid_face_normals(ijk: np.ndarray, object_id: np.ndarray, is_rigid: np.ndar
     snapped[face, axis[face]] = np.sign(unit[face, axis[face]])
     out[idx] = snapped
     return out
+
+
+def eval_ice_contacts(model, state, grid: wp.HashGrid, c: ContactParams, dt: float, slot: wp.array,
+                      spring: wp.array, f_contact: wp.array, colliders) -> None:
+    """DEM contacts of the ice particles of every body (with each other, rigid objects, colliders
+    and the domain walls): forces into f_contact, reactions onto the colliders' sums."""
+    wp.launch(ice_contacts, dim=state.n, device=model.device, inputs=[
+        grid.id, model.params, c, dt, state.x, state.v, state.phase, slot, model.face_normal, model.collider_of,
+        colliders.pos, colliders.rot_rel, colliders.mu, colliders.eta, spring, f_contact, colliders.force,
+        colliders.torque, colliders.contacts])

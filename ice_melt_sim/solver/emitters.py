@@ -86,7 +86,7 @@ class EmitterRuntime:
                 origin = np.asarray(e.position_m) - a * e.speed_m_s * lag
                 wp.launch(emit_layer, dim=cnt, device=m.device, inputs=[
                     m.params, state.n, em["offsets"], wp.vec3(*origin), wp.vec3(*(a * e.speed_m_s)),
-                    float(e.temperature_k), float(self.m), state.x, state.v, state.h, state.temperature,
+                    float(e.temperature_k), float(self.m), state.x, state.v, state.enthalpy_j, state.temperature,
                     state.phase, state.body_id, m.mass, m.thermal_mode, m.object_id, state.e_air,
                     state.e_fixed, state.e_sources, state.f_fluid, state.e_emitted])
                 state.n += cnt

@@ -55,7 +55,7 @@ def pair_conductance(r: float, kbar: float, p: Params) -> float:
     """C_ij [W/K] of a pair at distance r."""
     if p.heat_op == HEAT_PAPER:
         d3 = p.d * p.d * p.d
-        return kbar * d3 * d3 * lap_viscosity(r, p.h)
+        return kbar * d3 * d3 * lap_viscosity(r, p.support_radius_m)
     rc = p.r_contact
     if r >= rc:
         return 0.0
@@ -76,6 +76,7 @@ def heat_transfer(
     grid: wp.uint64,
     p: Params,
     t_air: float,
+    air_htc_w_m2k: float,
     dt: float,
     x: wp.array[wp.vec3],
     phase: wp.array[wp.int32],
@@ -100,7 +101,7 @@ def heat_transfer(
     ki = conductivity(ph_i, rigid_k[i], p)
     radius = p.r_contact
     if p.heat_op == HEAT_PAPER:
-        radius = wp.max(p.h, p.r_contact)
+        radius = wp.max(p.support_radius_m, p.r_contact)
     n_touch = int(0)
     q = wp.float64(0.0)
     for j in wp.hash_grid_query(grid, xi, radius):
@@ -125,7 +126,17 @@ def heat_transfer(
         e_air_out[i] = e_air_in[i]
         e_fixed_out[i] = e_fixed_in[i] - q * scale
     else:
-        q_air = wp.float64(p.h_air * exposed_area(n_touch, p)) * (wp.float64(t_air) - wp.float64(ti))
+        q_air = wp.float64(air_htc_w_m2k * exposed_area(n_touch, p)) * (wp.float64(t_air) - wp.float64(ti))
         h_out[i] = h_in[i] + (q + q_air) * scale
         e_air_out[i] = e_air_in[i] + q_air * scale
         e_fixed_out[i] = e_fixed_in[i]
+
+
+def eval_heat_transfer(model, state, control, grid: wp.HashGrid, dt: float, n_touch: wp.array) -> None:
+    """Eq. 1 between particles and Newton cooling from the air, one substep of dt [s] (in place).
+    n_touch: per particle, the touching neighbours counted on the way (the exposed-area rule)."""
+    p = model.params
+    wp.launch(heat_transfer, dim=state.n, device=model.device, inputs=[
+        grid.id, p, float(control.ambient_temperature_k), float(control.heat_transfer_coefficient_w_m2k), dt,
+        state.x, state.phase, model.thermal_mode, model.rigid_k, state.temperature, state.enthalpy_j,
+        state.e_air, state.e_fixed], outputs=[state.enthalpy_j, state.e_air, state.e_fixed, n_touch])

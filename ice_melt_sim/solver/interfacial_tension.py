@@ -47,10 +47,10 @@ def interfacial_tension(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase:
         return
     xi = x[i]
     f = wp.vec3(0.0)
-    for j in wp.hash_grid_query(grid, xi, p.h):
+    for j in wp.hash_grid_query(grid, xi, p.support_radius_m):
         if j != i:
             dx = x[j] - xi
-            if wp.dot(dx, dx) < p.h * p.h:
+            if wp.dot(dx, dx) < p.support_radius_m * p.support_radius_m:
                 k = tension_coefficient(ph_i, phase[j], p)
                 if k > 0.0:
                     f += tension_pair(dx, k, p)
@@ -58,3 +58,9 @@ def interfacial_tension(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase:
         acc[i] = acc[i] + f / mass[i]
     else:
         f_fluid[i] = f_fluid[i] + f
+
+
+def eval_interfacial_tension(model, state, grid: wp.HashGrid, acc: wp.array) -> None:
+    """Eq. 4 between water-water and water-ice pairs: added to acc, reactions to state.f_fluid."""
+    wp.launch(interfacial_tension, dim=state.n, device=model.device, inputs=[
+        grid.id, model.params, state.x, state.phase, model.mass, acc, state.f_fluid])

@@ -23,62 +23,119 @@ from .phase_change import init_enthalpy
 from .voxelize import voxelize_colliders, voxelize_scene
 
 
+# Scene fields that may change while a simulation runs (the ROS node's live parameters).
+LIVE_FIELDS = ("ambient.temperature_k", "ambient.heat_transfer_coefficient_w_m2k", "thermal_time_scale",
+               "gravity_m_s2", "contact.friction")
+
+
 @dataclass
 class Model:
+    """What does not change while a scene runs, except through ``update_live`` (which the solver
+    is told of by ``Solver.notify_model_changed``). Per-particle arrays have ``capacity`` entries
+    (the initial particles, then room for what emitters pour); the first ``State.n`` are live."""
     device: wp.context.Device
-    scene: Scene
-    base_dir: Path
-    params: P.Params  # host copy of the kernel parameter struct (t_air comes from Control)
-    capacity: int
-    n_initial: int
-    # per particle, static once the particle exists (emission fills the tail)
-    mass: wp.array  # [kg]
-    thermal_mode: wp.array  # THERMAL_*
-    rigid_c: wp.array  # specific heat of rigid particles [J/(kg K)], 0 elsewhere
-    rigid_k: wp.array  # conductivity of rigid particles [W/(m K)], 0 elsewhere
-    object_id: wp.array  # index into scene.objects; -1 for emitted water
-    body_group: wp.array  # initial body grouping: objects of one scene `group` share an index
-    pinned: wp.array  # 1 where the object is pinned
-    voxel_ijk: wp.array  # initial lattice index (vec3i); voxel centre = (ijk + 1/2) d
-    face_normal: wp.array  # rigid particles on a flat face: outward lattice-axis normal; else 0
+    scene: Scene  # the validated scene, live fields as currently in force
+    base_dir: Path  # folder the scene's relative mesh paths are relative to
+    params: P.Params  # host copy of the kernel parameter struct (ambient inputs come from Control)
+    capacity: int  # particles the arrays hold
+    n_initial: int  # particles at the start (objects, then colliders)
+    mass: wp.array
+    """(capacity,) float32 [kg]; static once the particle exists (emission fills the tail)"""
+    thermal_mode: wp.array
+    """(capacity,) int32, THERMAL_INSULATED / CONDUCTING / FIXED"""
+    rigid_c: wp.array
+    """(capacity,) float32, specific heat of rigid particles [J/(kg K)], 0 elsewhere"""
+    rigid_k: wp.array
+    """(capacity,) float32, conductivity of rigid particles [W/(m K)], 0 elsewhere"""
+    object_id: wp.array
+    """(capacity,) int32, index into scene.objects (colliders follow: len(objects) + k); -1 for emitted water"""
+    body_group: wp.array
+    """(capacity,) int32, initial body grouping: objects of one scene `group` share an index; -1 colliders"""
+    pinned: wp.array
+    """(capacity,) int32, 1 where the object is pinned"""
+    voxel_ijk: wp.array
+    """(capacity,) vec3i, initial lattice index; voxel centre = (ijk + 1/2) d [m]"""
+    face_normal: wp.array
+    """(capacity,) vec3, rigid particles on a flat face: outward lattice-axis normal (unit); else 0"""
     object_names: list[str]
-    object_counts: list[int]
-    # kinematic colliders (colliders.py): their particles are [collider_first, + n_collider_particles)
-    collider_of: wp.array  # collider index of each particle, -1 elsewhere
-    collider_offset: wp.array  # x_i - p_0 at the initial pose [m], world axes; 0 elsewhere
+    object_counts: list[int]  # particles per scene object
+    collider_of: wp.array
+    """(capacity,) int32, collider index of each particle, -1 elsewhere; colliders' particles are
+    [collider_first, collider_first + n_collider_particles)"""
+    collider_offset: wp.array
+    """(capacity,) vec3, x_i - p_0 at the collider's initial pose [m], world axes; 0 elsewhere"""
     collider_first: int
     n_collider_particles: int
     collider_counts: list[int]
-    collider_radius_m: list[float]  # farthest particle from each collider's frame origin
-    domain_lo: np.ndarray
-    domain_hi: np.ndarray
-    substep_limits_s: dict[str, float]
+    collider_radius_m: list[float]  # farthest particle from each collider's frame origin [m]
+    domain_lo: np.ndarray  # (3,) float64 [m], the box water and ice bodies stay in
+    domain_hi: np.ndarray  # (3,) float64 [m]
+    substep_limits_s: dict[str, float]  # largest stable substep per process [s]
     bodies_can_move: bool  # something (fluid, gravity, an initial velocity) can set ice moving
 
     @property
     def voxel_size_m(self) -> float:
         return self.scene.voxel_size_m
 
+    def live_limits(self, scene: Scene) -> dict[str, float]:
+        """The substep limits under `scene`'s live settings (explicit heat scales with
+        1 / thermal_time_scale; nothing else live changes a limit)."""
+        limits = dict(self.substep_limits_s)
+        if "heat" in limits:
+            limits["heat"] *= self.scene.thermal_time_scale / scene.thermal_time_scale
+        return limits
+
+    def update_live(self, scene: Scene) -> set[str]:
+        """Take `scene`, which differs from the model's in LIVE_FIELDS only (already validated),
+        and update the parameters derived from them. Returns the dotted paths that changed; the
+        caller tells the solver (notify_model_changed) and the Control (ambient inputs)."""
+        changed = {path for path in LIVE_FIELDS if _field(scene, path) != _field(self.scene, path)}
+        self.substep_limits_s = self.live_limits(scene)
+        self.params.thermal_scale = scene.thermal_time_scale
+        self.params.gravity = wp.vec3(*scene.gravity_m_s2)
+        self.scene = scene
+        return changed
+
+
+def _field(scene: Scene, path: str):
+    v = scene
+    for name in path.split("."):
+        v = getattr(v, name)
+    return v
+
 
 @dataclass
 class State:
+    """What changes every substep. Arrays have Model.capacity entries; the first n are live."""
     n: int  # live particles
-    x: wp.array  # position [m]
-    v: wp.array  # velocity [m/s]
-    h: wp.array  # enthalpy [J] (float64), reference: ice at the melting point
-    temperature: wp.array  # [K] (derived from h and phase)
-    phase: wp.array  # 0 ice, 1 water, 2 rigid
-    body_id: wp.array  # ice body label, -1 where none
-    f_fluid: wp.array  # force of the water on boundary (ice, rigid) particles [N]
-    e_air: wp.array  # cumulative heat from the air into each particle [J] (float64)
-    e_fixed: wp.array  # cumulative heat out of each fixed-temperature particle into the scene [J]
-    e_sources: wp.array  # cumulative radiant heat absorbed [J]
-    e_emitted: wp.array  # (1,) cumulative enthalpy brought in by emitted water [J] (float64)
-    time_s: float = 0.0
-    step: int = 0
+    x: wp.array
+    """(capacity,) vec3, position [m]"""
+    v: wp.array
+    """(capacity,) vec3, velocity [m/s]"""
+    enthalpy_j: wp.array
+    """(capacity,) float64, enthalpy [J], reference: ice at the melting point (so 0..m L is
+    the latent band of a melting particle)"""
+    temperature: wp.array
+    """(capacity,) float32 [K], derived from enthalpy_j and phase"""
+    phase: wp.array
+    """(capacity,) int32, 0 ice, 1 water, 2 rigid"""
+    body_id: wp.array
+    """(capacity,) int32, ice body label, -1 where none"""
+    f_fluid: wp.array
+    """(capacity,) vec3, force of the water on boundary (ice, rigid) particles [N]"""
+    e_air: wp.array
+    """(capacity,) float64, cumulative heat from the air into each particle [J]"""
+    e_fixed: wp.array
+    """(capacity,) float64, cumulative heat out of each fixed-temperature particle into the scene [J]"""
+    e_sources: wp.array
+    """(capacity,) float64, cumulative radiant heat absorbed [J]"""
+    e_emitted: wp.array
+    """(1,) float64, cumulative enthalpy brought in by emitted water [J]"""
+    time_s: float = 0.0  # simulation time [s]
+    step: int = 0  # whole steps taken
 
     def assign(self, other: "State") -> None:
-        for name in ("x", "v", "h", "temperature", "phase", "body_id", "f_fluid", "e_air", "e_fixed",
+        for name in ("x", "v", "enthalpy_j", "temperature", "phase", "body_id", "f_fluid", "e_air", "e_fixed",
                      "e_sources", "e_emitted"):
             wp.copy(getattr(self, name), getattr(other, name))
         self.n, self.time_s, self.step = other.n, other.time_s, other.step
@@ -87,8 +144,8 @@ class State:
 @dataclass
 class Control:
     """Inputs that may change between any two steps."""
-    ambient_temperature_k: float
-    heat_transfer_coefficient_w_m2k: float
+    ambient_temperature_k: float  # air temperature [K]
+    heat_transfer_coefficient_w_m2k: float  # air-side Newton cooling coefficient [W/(m^2 K)]
     heat_sources: list = field(default_factory=list)  # scene.schema.HeatSource, validated
     colliders: ColliderControl | None = None  # pose commands of the kinematic colliders
 
@@ -204,12 +261,11 @@ def build_model(scene: Scene, base_dir: Path, device=None) -> tuple[Model, State
     sv = scene.solver
     hsup = sv.smoothing_factor * d
     p = P.Params()
-    p.d, p.h, p.r_contact = d, hsup, sv.contact_radius_factor * d
+    p.d, p.support_radius_m, p.r_contact = d, hsup, sv.contact_radius_factor * d
     p.heat_op = P.HEAT_PAPER if sv.heat_operator == "paper" else P.HEAT_BROOKSHAW
     p.t_melt, p.latent = tm, L
     p.c_ice, p.c_water = mat.ice.specific_heat_j_kgk, mat.water.specific_heat_j_kgk
     p.k_ice, p.k_water = mat.ice.conductivity_w_mk, mat.water.conductivity_w_mk
-    p.h_air = scene.ambient.heat_transfer_coefficient_w_m2k
     p.thermal_scale = scene.thermal_time_scale
     p.rho0 = mat.water.density_kg_m3
     p.sound_speed = sv.sound_speed_m_s
@@ -251,14 +307,14 @@ def build_model(scene: Scene, base_dir: Path, device=None) -> tuple[Model, State
         domain_lo=lo, domain_hi=hi, substep_limits_s=limits, bodies_can_move=can_move)
     zeros64 = np.zeros(n0, np.float64)
     state = State(
-        n=n0, x=dev(pos.astype(np.float32), wp.vec3), v=dev(vel, wp.vec3), h=dev(zeros64, wp.float64),
+        n=n0, x=dev(pos.astype(np.float32), wp.vec3), v=dev(vel, wp.vec3), enthalpy_j=dev(zeros64, wp.float64),
         temperature=dev(temp, float), phase=dev(phase, wp.int32), body_id=dev(np.full(n0, -1, np.int32), wp.int32, -1),
         f_fluid=dev(np.zeros((n0, 3), np.float32), wp.vec3), e_air=dev(zeros64, wp.float64),
         e_fixed=dev(zeros64, wp.float64), e_sources=dev(zeros64, wp.float64),
         e_emitted=wp.zeros(1, dtype=wp.float64, device=device))
     # enthalpy relative to ice at T_m, by the same function the solver inverts
     wp.launch(init_enthalpy, dim=n0, device=device,
-              inputs=[p, state.phase, state.temperature, model.mass, model.rigid_c, state.h])
+              inputs=[p, state.phase, state.temperature, model.mass, model.rigid_c, state.enthalpy_j])
     control = Control(ambient_temperature_k=scene.ambient.temperature_k,
                       heat_transfer_coefficient_w_m2k=scene.ambient.heat_transfer_coefficient_w_m2k,
                       heat_sources=[hs.model_copy() for hs in scene.heat_sources],
@@ -299,11 +355,12 @@ def substep_limits(scene: Scene, p: P.Params, mode, rk, rc, mass, phase, pin=Non
     mat = scene.materials
     out: dict[str, float] = {}
     # explicit heat: dt * sum_j C_ij / (m c) <= 1/2 with kbar <= 2 k_i, for every material present
-    offs = P.lattice_offsets(d, max(p.r_contact, p.h if p.heat_op == P.HEAT_PAPER else 0.0))
+    offs = P.lattice_offsets(d, max(p.r_contact, p.support_radius_m if p.heat_op == P.HEAT_PAPER else 0.0))
     r = np.linalg.norm(offs, axis=1)
     r = r[r > 0]
     if p.heat_op == P.HEAT_PAPER:
-        per_k = np.sum(d**6 * np.where(r < p.h, 45.0 / (math.pi * p.h**6) * (p.h - r), 0.0))
+        r_e = p.support_radius_m
+        per_k = np.sum(d**6 * np.where(r < r_e, 45.0 / (math.pi * r_e**6) * (r_e - r), 0.0))
     else:
         qd = d / p.r_contact
         s = np.where(r < p.r_contact, (1 - (r / p.r_contact) ** 2) / (1 - qd * qd), 0.0)
@@ -317,22 +374,22 @@ def substep_limits(scene: Scene, p: P.Params, mode, rk, rc, mass, phase, pin=Non
     cond = (phase == P.RIGID) & (mode == P.THERMAL_CONDUCTING)
     if np.any(cond):
         cands.append((float(np.min(mass[cond] * rc[cond])), float(np.max(rk[cond]))))
-    air = p.h_air * 6 * d * d
+    air = scene.ambient.heat_transfer_coefficient_w_m2k * 6 * d * d
     heat = min((mc / (2 * k * per_k + air) for mc, k in cands if 2 * k * per_k + air > 0), default=math.inf)
     out["heat"] = 0.5 * heat / p.thermal_scale
     if scene.fluid_enabled and (has(P.WATER) or has(P.ICE) or scene.emitters):
-        out["sound"] = scene.solver.cfl_number * p.h / p.sound_speed
+        out["sound"] = scene.solver.cfl_number * p.support_radius_m / p.sound_speed
         g = float(np.linalg.norm(scene.gravity_m_s2))
         if g > 0:
-            out["gravity"] = 0.25 * math.sqrt(p.h / g)
+            out["gravity"] = 0.25 * math.sqrt(p.support_radius_m / g)
         if p.mu > 0:
-            out["viscosity"] = 0.125 * p.h * p.h * p.rho0 / p.mu
+            out["viscosity"] = 0.125 * p.support_radius_m * p.support_radius_m * p.rho0 / p.mu
         # Eq. 4 on a particle at a flat surface (one-sided lattice sum sum z_j/r_j^2 = 4.33/d)
         # plus one neighbour at the distance floor: the largest tension acceleration in practice
         kmax = max(p.k_w, p.k_ice_w)
         if kmax > 0:
             a_t = kmax * (4.34 / d + 1.0 / p.r_min) / ice_m
-            out["interfacial_tension"] = 0.25 * math.sqrt(p.h / a_t)
+            out["interfacial_tension"] = 0.25 * math.sqrt(p.support_radius_m / a_t)
     # ice bodies in contact: only where something can set them moving
     free_ice = bool(np.any((phase == P.ICE) & (pin == 0))) if pin is not None else has(P.ICE)
     if scene.rigid_bodies_enabled and bodies_can_move(scene) and (free_ice or has(P.WATER) or scene.emitters):

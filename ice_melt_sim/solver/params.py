@@ -30,7 +30,7 @@ HEAT_PAPER = wp.constant(1)
 @wp.struct
 class Params:
     d: float  # voxel size [m]
-    h: float  # SPH support radius r_e [m]
+    support_radius_m: float  # SPH support radius r_e [m]
     r_contact: float  # touching-neighbour radius [m]
     # heat
     heat_op: int
@@ -40,7 +40,6 @@ class Params:
     c_water: float
     k_ice: float  # [W/(m K)]
     k_water: float
-    h_air: float  # [W/(m^2 K)]
     thermal_scale: float
     # fluid
     rho0: float  # water rest density [kg/m^3]

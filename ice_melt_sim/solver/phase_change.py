@@ -84,3 +84,11 @@ def change_phase(
         temp_out[i] = temp_in[i]
     else:
         temp_out[i] = temperature_of(ph, hi, m, rigid_c[i], p)
+
+
+def eval_phase_change(model, state, n_changed: wp.array) -> None:
+    """Melt or freeze where the enthalpy crossed a phase's bounds; temperatures from enthalpies.
+    n_changed: (1,) int32, incremented per particle that changed phase (relabelling is due)."""
+    wp.launch(change_phase, dim=state.n, device=model.device, inputs=[
+        model.params, model.mass, model.rigid_c, model.thermal_mode, state.enthalpy_j, state.phase, state.v,
+        state.temperature], outputs=[state.phase, state.v, state.temperature, n_changed])

@@ -231,7 +231,7 @@ class Radiation:
         wp.launch(mark_occupancy, dim=state.n, device=dev,
                   inputs=[state.x, wp.vec3(*self.lo), 1.0 / d, wp.vec3i(*self.dims.tolist()), self.occ])
         rad = sc.radiation
-        dt_thermal = sc.time_step_s * sc.thermal_time_scale
+        dt_thermal = sc.time_step_s * m.params.thermal_scale  # the live value (Params), not the scene file
         for k, s in active:
             ep = self.photon_energy_j(s, dt_thermal)
             seed = (sc.seed * 1_000_003 + step_index * 7_919 + k * 104_729 + 12_345) % (2**31 - 1)
@@ -244,7 +244,7 @@ class Radiation:
                 self.absorbed, self.acc[0:1]])
             self.emitted_j += ep * s.photons_per_step
         wp.launch(deposit, dim=state.n, device=dev, inputs=[
-            self.absorbed, m.thermal_mode, state.h, state.e_sources, self.acc[1:2]])
+            self.absorbed, m.thermal_mode, state.enthalpy_j, state.e_sources, self.acc[1:2]])
 
     def books(self) -> tuple[float, float, float]:
         """(emitted, lost, blocked) cumulative [J]."""

@@ -20,6 +20,7 @@ from __future__ import annotations
 import numpy as np
 import warp as wp
 
+from .frame import BodyState
 from .params import ICE
 
 wp.set_module_options({"enable_backward": False})
@@ -354,8 +355,8 @@ class RigidBodies:
         wp.launch(follow_bodies, dim=n, device=dev, inputs=[
             self.slot, state.phase, self.r_body, self.com, self.q, self.vel, self.omega], outputs=[state.x, state.v])
 
-    def bodies(self) -> list[dict]:
-        """Per body: id, mass, centre of mass, orientation (xyzw), velocities, particle count, pinned."""
+    def bodies(self) -> list[BodyState]:
+        """Per body (small copies): id, mass, centre of mass, orientation, velocities, counts."""
         k = self.count
         if k == 0:
             return []
@@ -366,8 +367,7 @@ class RigidBodies:
         L = self.ang.numpy()[:k]
         w = self.omega.numpy()[:k]
         cnt = self.n_particles.numpy()[:k]
-        return [{"id": int(self.ids[b]), "mass_kg": float(m[b]), "center_of_mass_m": com[b].astype(float).copy(),
-                 "orientation_xyzw": q[b].astype(float).copy(), "linear_velocity_m_s": v[b].astype(float).copy(),
-                 "angular_velocity_rad_s": w[b].astype(float).copy(),
-                 "angular_momentum_kg_m2_s": L[b].astype(float).copy(), "particle_count": int(cnt[b]),
-                 "pinned": bool(self.pinned_host[b])} for b in range(k)]
+        return [BodyState(id=int(self.ids[b]), mass_kg=float(m[b]), center_of_mass_m=com[b].astype(float),
+                          orientation_xyzw=q[b].astype(float), linear_velocity_m_s=v[b].astype(float),
+                          angular_velocity_rad_s=w[b].astype(float), angular_momentum_kg_m2_s=L[b].astype(float),
+                          particle_count=int(cnt[b]), pinned=bool(self.pinned_host[b])) for b in range(k)]

@@ -20,12 +20,12 @@ import numpy as np
 import warp as wp
 
 from ..scene.loader import SceneError, load_scene
-from ..scene.schema import Scene
+from ..scene.schema import HeatSource, Scene
 from . import stats as S
 from .connected_components import ConnectedComponents
 from .emitters import EmitterRuntime
-from ..scene.schema import HeatSource
-from .model import build_model
+from .frame import BodyState, ColliderReadout, Frame, empty_particles
+from .model import LIVE_FIELDS, build_model
 from .radiation import Radiation
 from .solver import Solver
 
@@ -58,8 +58,7 @@ class Simulation:
         self.radiation = Radiation(self.model)
         self.cc = ConnectedComponents(self.model.capacity, self.device)
         dt = self.scene.time_step_s
-        dt_min = min(self.model.substep_limits_s.values(), default=math.inf)
-        self.substeps = max(1, math.ceil(dt / dt_min - 1e-9)) if math.isfinite(dt_min) else 1
+        self.substeps = substeps_for(dt, self.model.substep_limits_s)
         if self.substeps > self.scene.solver.max_substeps:
             worst = min(self.model.substep_limits_s, key=self.model.substep_limits_s.get)
             raise SceneError(
@@ -151,17 +150,28 @@ class Simulation:
         st = self.state
         if st.n == 0:
             return 0
-        self.solver.grid.build(st.x[: st.n], self.model.params.h)
+        self.solver.grid.build(st.x[: st.n], self.model.params.support_radius_m)
         # initially each scene object (or object group) is its own body, even where they touch
         group = self.model.body_group if first else self.solver.rigid.slot
         labels = self.cc.label(self.solver.grid, st.x, st.phase, group, st.n, self.model.params.r_contact)
         self.solver.rigid.relabel(st, labels, first)
         return self.solver.rigid.count
 
-    def bodies(self) -> list[dict]:
-        """Per ice body: id, mass_kg, center_of_mass_m, orientation_xyzw, linear_velocity_m_s,
-        angular_velocity_rad_s, angular_momentum_kg_m2_s, particle_count, pinned."""
+    def bodies(self) -> list[BodyState]:
+        """The ice bodies now (small copies)."""
         return self.solver.rigid.bodies()
+
+    def frame(self, particles: bool = True) -> Frame:
+        """This step's outputs on the host (solver/frame.py): one device-to-host copy of the
+        particles into arrays the frame owns (particles=False: none), the bodies, colliders, heat
+        sources and statistics."""
+        parts = None
+        if particles:
+            parts = empty_particles(self.state.n)
+            self.particles_view(out=parts)
+        return Frame(time_s=self.time_s, step=self.state.step, stats=self.last_stats, bodies=self.bodies(),
+                     colliders=self.colliders(), heat_sources=list(self.control.heat_sources), particles=parts,
+                     ambient_temperature_k=float(self.control.ambient_temperature_k))
 
     def _stats(self, wall_ms: float) -> S.Stats:
         st, m = self.state, self.model
@@ -169,7 +179,7 @@ class Simulation:
         buf.zero_()
         if st.n:
             wp.launch(S.reduce_stats, dim=st.n, device=self.device, inputs=[
-                st.phase, m.mass, m.thermal_mode, st.h, st.e_air, st.e_fixed, st.e_sources, st.v, buf])
+                st.phase, m.mass, m.thermal_mode, st.enthalpy_j, st.e_air, st.e_fixed, st.e_sources, st.v, buf])
         wp.copy(buf, st.e_emitted, dest_offset=S.S_E_EMITTED, count=1)
         b = buf.numpy()
         r_emitted, r_lost, r_blocked = self.radiation.books()
@@ -200,12 +210,18 @@ class Simulation:
             out = {k: v[keep] for k, v in out.items()}
         return out
 
-    def particles_view(self) -> dict[str, np.ndarray]:
-        """The live particles copied once into host buffers that are reused (pinned memory on a
-        GPU) and returned as numpy views into them: valid until the next call. For publishing at
-        every step without allocating; use particles() for arrays to keep."""
+    def particles_view(self, out: dict[str, np.ndarray] | None = None) -> dict[str, np.ndarray]:
+        """The live particles copied once (one device-to-host copy per array) into `out` (host
+        arrays of frame.PARTICLE_FIELDS, n long; returned), or, without `out`, into host buffers
+        that are reused (pinned memory on a GPU) and returned as numpy views into them: valid
+        until the next call. Use particles() or frame() for arrays to keep."""
         n = self.state.n
         src = self._particle_arrays()
+        if out is not None:
+            for k, a in src.items():
+                wp.copy(wp.array(out[k], dtype=a.dtype, device="cpu", copy=False), a, count=n)
+            wp.synchronize_device(self.device)
+            return out
         if getattr(self, "_mirror_cap", -1) < n:
             pinned = not self.device.is_cpu
             cap = max(n, self.model.capacity)
@@ -217,7 +233,7 @@ class Simulation:
         return {k: host.numpy()[:n] for k, host in self._mirror.items()}
 
     def enthalpy(self) -> np.ndarray:
-        return _host(self.state.h, self.state.n)
+        return _host(self.state.enthalpy_j, self.state.n)
 
     @property
     def time_s(self) -> float:
@@ -283,48 +299,46 @@ class Simulation:
         self.solver.colliders.place_at_rest(self.control.colliders, self.state, self.state.time_s)
         return tr
 
-    def colliders(self) -> list[dict]:
-        """Per collider: name, position_m, orientation_xyzw, linear_velocity_m_s,
-        angular_velocity_rad_s, force_n and torque_nm (what the scene exerts on it, mean over the last
-        step, world axes, torque about its frame origin), heat_j (cumulative heat it gave the
-        scene), heat_flow_w (over the last step; < 0: it takes heat from the scene),
-        n_contacts, insulated, temperature_k, commands, refused."""
+    def colliders(self) -> list[ColliderReadout]:
+        """Per collider: pose, twist, what the scene exerts on it (mean over the last step, world
+        axes, torque about its frame origin), the heat it gave, commands accepted and refused."""
         return self.solver.colliders.readout(self.control.colliders, self.state.time_s, self.scene.time_step_s)
 
     # --- live settings (the ROS parameters) ------------------------------------------------------
-    LIVE_FIELDS = ("ambient.temperature_k", "ambient.heat_transfer_coefficient_w_m2k", "thermal_time_scale",
-                   "gravity_m_s2", "contact.friction")
+    LIVE_FIELDS = LIVE_FIELDS
+
+    def check_live(self, path: str, value) -> Scene:
+        """The scene with `path` set to `value`, if the running simulation can take it: a live
+        field, valid by the scene schema, within solver.max_substeps. Raises SceneError (its
+        `reason` is one line naming the field) and changes nothing otherwise."""
+        if path not in LIVE_FIELDS:
+            raise SceneError(f"{path} cannot change at run time (live: {', '.join(LIVE_FIELDS)})", field=path)
+        scene, _ = load_scene(self.scene.model_dump(mode="json"), {path: value})
+        n = substeps_for(scene.time_step_s, self.model.live_limits(scene))
+        if n > scene.solver.max_substeps:
+            raise SceneError(f"{path}: {value} needs {n} substeps per step > solver.max_substeps="
+                             f"{scene.solver.max_substeps}", field=path)
+        return scene
 
     def set_live(self, path: str, value) -> None:
-        """Change a scene field that may change while running (LIVE_FIELDS), validated by the scene
-        schema; all or nothing (ValueError and no change on a bad value)."""
-        if path not in self.LIVE_FIELDS:
-            raise ValueError(f"{path} cannot change at run time (live: {', '.join(self.LIVE_FIELDS)})")
-        try:
-            scene, _ = load_scene(self.scene.model_dump(mode="json"), {path: value})
-        except SceneError as e:
-            raise ValueError(str(e).split("\n", 1)[-1].strip()) from None
-        p = self.model.params
-        limits = dict(self.model.substep_limits_s)
-        if path == "thermal_time_scale":
-            if "heat" in limits:
-                limits["heat"] *= self.scene.thermal_time_scale / scene.thermal_time_scale
-            n = max(1, math.ceil(scene.time_step_s / min(limits.values()) - 1e-9))
-            if n > scene.solver.max_substeps:
-                raise ValueError(f"thermal_time_scale={value} needs {n} substeps > solver.max_substeps")
-            self.model.substep_limits_s = limits
-            self.substeps, self.dt_sub = n, scene.time_step_s / n
-            p.thermal_scale = scene.thermal_time_scale
-        elif path == "gravity_m_s2":
-            p.gravity = wp.vec3(*scene.gravity_m_s2)
-        elif path == "contact.friction":
-            self.solver.contact.mu = scene.contact.friction
-        elif path == "ambient.temperature_k":
+        """Change a scene field that may change while running (LIVE_FIELDS): the one path for
+        every live change. Validated first (check_live); all or nothing."""
+        scene = self.check_live(path, value)
+        changed = self.model.update_live(scene)
+        self.solver.notify_model_changed(changed)
+        self.scene = scene
+        if path == "ambient.temperature_k":  # inputs: the Control's, not the model's
             self.control.ambient_temperature_k = scene.ambient.temperature_k
         elif path == "ambient.heat_transfer_coefficient_w_m2k":
             self.control.heat_transfer_coefficient_w_m2k = scene.ambient.heat_transfer_coefficient_w_m2k
-        self.scene = scene
-        self.model.scene = scene
+        self.substeps = substeps_for(scene.time_step_s, self.model.substep_limits_s)
+        self.dt_sub = scene.time_step_s / self.substeps
+
+
+def substeps_for(time_step_s: float, limits_s: dict[str, float]) -> int:
+    """Substeps a step of time_step_s needs under the processes' stability limits."""
+    dt_min = min(limits_s.values(), default=math.inf)
+    return max(1, math.ceil(time_step_s / dt_min - 1e-9)) if math.isfinite(dt_min) else 1
 
 
 def _host(a: wp.array, n: int) -> np.ndarray:

@@ -50,8 +50,8 @@ def artificial_viscosity(xij: wp.vec3, vij: wp.vec3, r: float, rho_i: float, rho
     vx = wp.dot(vij, xij)
     if vx >= 0.0:
         return 0.0
-    nu = 2.0 * p.alpha_visc * p.h * p.sound_speed / (rho_i + rho_j)
-    return -nu * vx / (r * r + 0.01 * p.h * p.h)
+    nu = 2.0 * p.alpha_visc * p.support_radius_m * p.sound_speed / (rho_i + rho_j)
+    return -nu * vx / (r * r + 0.01 * p.support_radius_m * p.support_radius_m)
 
 
 @wp.kernel
@@ -65,10 +65,10 @@ def density_pressure(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp
         return
     xi = x[i]
     s = float(0.0)
-    for j in wp.hash_grid_query(grid, xi, p.h):
+    for j in wp.hash_grid_query(grid, xi, p.support_radius_m):
         ph = phase[j]
         dx = xi - x[j]
-        w = w_poly6(wp.dot(dx, dx), p.h)
+        w = w_poly6(wp.dot(dx, dx), p.support_radius_m)
         if ph == WATER:
             s += mass[j] * w
         elif is_boundary(ph):
@@ -85,14 +85,14 @@ def pair_acceleration(xi: wp.vec3, vi: wp.vec3, rho_i: float, pr_i: float,
     mass rho0 V_b, density rho0 and mirrored pressure)."""
     xij = xi - xj
     r = wp.length(xij)
-    if r >= p.h or r < 1.0e-9:
+    if r >= p.support_radius_m or r < 1.0e-9:
         return wp.vec3(0.0)
-    g = p.grad_norm * grad_spiky(xij, r, p.h)
+    g = p.grad_norm * grad_spiky(xij, r, p.support_radius_m)
     vij = vi - vj
     a = -mj * (pr_i / (rho_i * rho_i) + pr_j / (rho_j * rho_j) +
                artificial_viscosity(xij, vij, r, rho_i, rho_j, p)) * g
     # Mueller 2003 viscosity: (mu / rho_i) sum m_j (v_j - v_i)/rho_j lap W
-    a += (p.mu / rho_i) * mj / rho_j * lap_viscosity(r, p.h) * (vj - vi)
+    a += (p.mu / rho_i) * mj / rho_j * lap_viscosity(r, p.support_radius_m) * (vj - vi)
     return a
 
 
@@ -113,7 +113,7 @@ def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[w
     if ph_i == WATER:
         rho_i = rho[i]
         pr_i = pressure[i]
-        for j in wp.hash_grid_query(grid, xi, p.h):
+        for j in wp.hash_grid_query(grid, xi, p.support_radius_m):
             if j != i:
                 ph_j = phase[j]
                 if ph_j == WATER:
@@ -121,7 +121,7 @@ def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[w
                 elif is_boundary(ph_j):
                     a += pair_acceleration(xi, vi, rho_i, pr_i, x[j], v[j], mb, p.rho0, pr_i, p)
     elif is_boundary(ph_i):
-        for j in wp.hash_grid_query(grid, xi, p.h):
+        for j in wp.hash_grid_query(grid, xi, p.support_radius_m):
             if phase[j] == WATER:
                 rho_j = rho[j]
                 pr_j = pressure[j]
@@ -172,7 +172,7 @@ def keep_out_of_boundaries(grid: wp.uint64, p: Params, phase: wp.array[wp.int32]
     if phase[i] == WATER:
         rc = 0.75 * p.d
         dx = wp.vec3(0.0)
-        for j in wp.hash_grid_query(grid, xi, p.h):
+        for j in wp.hash_grid_query(grid, xi, p.support_radius_m):
             if is_boundary(phase[j]):
                 xjb = xi - x[j]
                 r = wp.length(xjb)
@@ -185,3 +185,28 @@ def keep_out_of_boundaries(grid: wp.uint64, p: Params, phase: wp.array[wp.int32]
         xi = xi + dx
     x_out[i] = xi
     v_out[i] = vi
+
+
+def eval_density_pressure(model, state, grid: wp.HashGrid, rho: wp.array, pressure: wp.array) -> None:
+    """SPH density of every particle and the pressure of the water (the equation of state)."""
+    wp.launch(density_pressure, dim=state.n, device=model.device, inputs=[
+        grid.id, model.params, state.x, state.phase, model.mass, rho, pressure])
+
+
+def eval_fluid_forces(model, state, grid: wp.HashGrid, rho: wp.array, pressure: wp.array, acc: wp.array) -> None:
+    """Pressure and viscosity: the water's accelerations (acc) and its force on boundary
+    particles (state.f_fluid)."""
+    wp.launch(fluid_forces, dim=state.n, device=model.device, inputs=[
+        grid.id, model.params, state.x, state.v, state.phase, model.mass, rho, pressure, acc, state.f_fluid])
+
+
+def eval_integrate_water(model, state, acc: wp.array, dt: float) -> None:
+    """Symplectic Euler for the water particles (gravity added here)."""
+    wp.launch(integrate_water, dim=state.n, device=model.device, inputs=[
+        model.params, dt, state.phase, acc, state.x, state.v], outputs=[state.x, state.v])
+
+
+def eval_keep_out_of_boundaries(model, state, grid: wp.HashGrid) -> None:
+    """Project water that came closer than the no-penetration distance to a boundary particle."""
+    wp.launch(keep_out_of_boundaries, dim=state.n, device=model.device, inputs=[
+        grid.id, model.params, state.phase, state.x, state.v], outputs=[state.x, state.v])

@@ -15,6 +15,8 @@ from pathlib import Path
 import numpy as np
 import warp as wp
 
+from .transforms import rotation_matrix
+
 wp.set_module_options({"enable_backward": False})
 
 SHAPE_BOX, SHAPE_SPHERE, SHAPE_CYLINDER, SHAPE_CONE, SHAPE_OPEN_BOX, SHAPE_GLASS, SHAPE_MESH, SHAPE_CAPSULE = range(8)
@@ -150,19 +152,10 @@ def load_closed_mesh(path: Path, scale, center: bool) -> tuple[np.ndarray, np.nd
     return verts, np.asarray(mesh.faces, dtype=np.int32)
 
 
-def _rotation_matrix(q_xyzw) -> np.ndarray:
-    x, y, z, w = q_xyzw
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ])
-
-
 def voxelize_object(obj, d: float, base: Path, device) -> np.ndarray:
     """Lattice indices (n, 3) of the voxels whose centres lie inside the object."""
     kind, params, half, mesh_data = _shape_params(obj.shape, base)
-    R = _rotation_matrix(obj.pose.orientation_xyzw)
+    R = rotation_matrix(obj.pose.orientation_xyzw)
     t = np.array(obj.pose.position_m)
     corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * half
     world = corners @ R.T + t
