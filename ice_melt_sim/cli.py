@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import csv
 import math
 import sys
 from pathlib import Path
@@ -38,31 +37,24 @@ def _cmd_scenes(args) -> int:
     return 0
 
 
-def _write_npz(path: Path, parts: dict) -> None:
-    import numpy as np
-
-    np.savez_compressed(path, position=parts["position"], velocity=parts["velocity"],
-                        temperature_k=parts["temperature_k"], phase=parts["phase"],
-                        body_id=parts["body_id"], mass_kg=parts["mass_kg"])
-
-
 def _cmd_run(args) -> int:
     from .scene.loader import SceneError
 
     _configure_warp()
-    from .solver import CSV_COLUMNS, Simulation
+    from .runtime import CallbackSink, CsvSink, NpzSink, Runner
+    from .solver import Simulation
 
     try:
         sim = Simulation(args.scene, overrides=args.set, device=args.device, graph=not args.no_graph)
     except (SceneError, ValueError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    before_step = None
+    before_step = []
     if args.drive:
         from .demos.gripper_driver import drive_headless
 
         try:
-            before_step = {"gripper": drive_headless}[args.drive](sim)
+            before_step.append({"gripper": drive_headless}[args.drive](sim))
         except ValueError as e:
             print(f"error: --drive {args.drive}: {e}", file=sys.stderr)
             return 2
@@ -73,38 +65,25 @@ def _cmd_run(args) -> int:
     out = Path(args.out or f"out/{sim.scene.name}")
     try:
         out.mkdir(parents=True, exist_ok=True)
-        csv_file = open(out / "stats.csv", "w", newline="")
+        sinks = [CsvSink(out / "stats.csv"), NpzSink(out)]
     except OSError as e:
         print(f"error: cannot write to {out}: {e}", file=sys.stderr)
         return 2
-    recorder = packer = None
     if args.bag:
         try:
-            from .ros import conversions as cv
-            from .ros.recorder import BagRecorder, RecorderError
+            from .ros.recorder import BagRecorder, BagSink, RecorderError
         except ImportError as e:
             print(f"error: --bag needs the ROS 2 Python packages (rclpy, rosbags): {e}", file=sys.stderr)
             return 2
         try:
-            recorder = BagRecorder(args.bag, log=lambda t: print(f"error: {t}", file=sys.stderr))
+            sinks.append(BagSink(BagRecorder(args.bag, log=lambda t: print(f"error: {t}", file=sys.stderr))))
         except RecorderError as e:
             print(f"error: {e}", file=sys.stderr)
             return 2
-        packer = cv.CloudPacker()
-
-    logger = None
     if args.rerun:
         from .viz.rerun_log import RerunLogger
 
-        logger = RerunLogger(save=args.rerun, rate_hz=args.rerun_rate, voxel_size_m=sim.scene.voxel_size_m)
-
-    def record():
-        if logger is not None:
-            logger.log_simulation(sim)
-        if recorder is not None:
-            t_ns = cv.stamp_ns(sim.time_s)
-            for topic, msg in cv.frame_outputs(sim, "world", False, packer):
-                recorder.write(topic if topic.startswith("/") else "/" + topic, msg, t_ns)
+        sinks.append(RerunLogger(save=args.rerun, rate_hz=args.rerun_rate, voxel_size_m=sim.scene.voxel_size_m))
 
     # SIGTERM ends a run like Ctrl-C: what was computed is written and the bag is closed
     import signal
@@ -116,39 +95,30 @@ def _cmd_run(args) -> int:
     steps = max(1, int(round(duration / sim.scene.time_step_s)))
     print(f"{sim.scene.name}: {sim.state.n} particles on {sim.device}, {steps} steps of "
           f"{sim.scene.time_step_s:g} s ({sim.substeps} substeps each) -> {out}", file=sys.stderr)
-    with csv_file:
-        w = csv.DictWriter(csv_file, fieldnames=CSV_COLUMNS, extrasaction="ignore")
-        w.writeheader()
-        w.writerow(sim.last_stats.as_dict())
-        record()
-        bar = None
-        if not args.no_progress:
-            from tqdm import tqdm
+    bar = None
+    if not args.no_progress:
+        from tqdm import tqdm
 
-            bar = tqdm(total=steps, unit="step", file=sys.stderr, dynamic_ncols=True)
-        try:
-            for _ in range(steps):
-                if before_step is not None:
-                    before_step()
-                s = sim.step()
-                w.writerow(s.as_dict())
-                record()
-                if bar is not None:
-                    bar.update(1)
-                    bar.set_postfix(t=f"{s.time_s:.2f}s", ice=s.n_ice, water=s.n_water, bodies=s.n_bodies,
-                                    refresh=False)
-        except KeyboardInterrupt:
-            print("\ninterrupted: writing what was computed", file=sys.stderr)
-        finally:
-            if bar is not None:
-                bar.close()
-            if recorder is not None:
-                recorder.close()
-            if logger is not None:
-                logger.close()
-    for msg in sim.warnings:
+        bar = tqdm(total=steps, unit="step", file=sys.stderr, dynamic_ncols=True)
+
+        def progress(f):
+            if f.step > 0:
+                bar.update(1)
+                s = f.stats
+                bar.set_postfix(t=f"{s.time_s:.2f}s", ice=s.n_ice, water=s.n_water, bodies=s.n_bodies, refresh=False)
+        sinks.append(CallbackSink(progress))
+    warnings: list[str] = []
+    runner = Runner(sim, sinks, before_step=before_step, warn=warnings.append)
+    try:
+        runner.run(steps=steps)
+    except KeyboardInterrupt:
+        print("\ninterrupted: writing what was computed", file=sys.stderr)
+    finally:
+        if bar is not None:
+            bar.close()
+        runner.close()
+    for msg in warnings:
         print(f"warning: {msg}", file=sys.stderr)
-    _write_npz(out / "final_state.npz", sim.particles())
     s = sim.last_stats
     print(f"done: t={s.time_s:.3f} s, ice {s.ice_mass_kg * 1e3:.2f} g, water {s.water_mass_kg * 1e3:.2f} g, "
           f"{s.n_bodies} bodies, {s.wall_ms_per_step:.1f} ms/step", file=sys.stderr)
@@ -169,7 +139,7 @@ def _cmd_node(args, rest) -> int:
 
 
 def _cmd_replay(args) -> int:
-    from .replay import melt_curve, to_rerun
+    from .ros.replay import melt_curve, to_rerun
 
     if not Path(args.bag).is_dir():
         print(f"error: {args.bag} is not a bag folder", file=sys.stderr)

@@ -44,7 +44,12 @@ def test_tf_conversion_with_tf2_msgs_where_installed(monkeypatch):
         pkg.msg = fake
         monkeypatch.setitem(sys.modules, "tf2_msgs", pkg)
         monkeypatch.setitem(sys.modules, "tf2_msgs.msg", fake)
-    bodies = [{"id": 7, "center_of_mass_m": np.array([1.0, 2.0, 3.0]), "orientation_xyzw": np.array([0, 0, 0, 1.0])}]
+    from ice_melt_sim.solver.frame import BodyState
+
+    z3 = np.zeros(3)
+    bodies = [BodyState(id=7, mass_kg=1.0, center_of_mass_m=np.array([1.0, 2.0, 3.0]),
+                        orientation_xyzw=np.array([0, 0, 0, 1.0]), linear_velocity_m_s=z3, angular_velocity_rad_s=z3,
+                        angular_momentum_kg_m2_s=z3, particle_count=1, pinned=False)]
     tf = cv.tf_msg(bodies, 1.5, "world")
     (t,) = tf.transforms
     assert t.child_frame_id == "ice_body_7" and t.header.frame_id == "world"

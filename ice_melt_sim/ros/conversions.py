@@ -14,7 +14,9 @@ from std_msgs.msg import Header
 from ice_melt_msgs.msg import HeatSource as HeatSourceMsg
 from ice_melt_msgs.msg import ColliderState, ColliderStateArray, HeatSourceArray, IceBody, IceBodyArray, MeltStats
 
-from ..solver.colliders import quat_rotate_inv
+from ..solver.frame import BodyState, ColliderReadout, Frame
+from ..solver.stats import Stats
+from ..solver.transforms import quat_rotate_inv
 
 # PointCloud2 layout: x, y, z, temperature (FLOAT32 at 0, 4, 8, 12), body_id (INT32 at 16),
 # phase (UINT8 at 20; 0 ice, 1 water, 2 rigid), 3 bytes padding: 24 bytes a point, little-endian.
@@ -77,22 +79,34 @@ def _pose(position, q_xyzw) -> Pose:
     return p
 
 
-def bodies_msgs(bodies: list[dict], sim_time_s: float, frame_id: str) -> tuple[IceBodyArray, PoseArray]:
+def bodies_msgs(bodies: list[BodyState], sim_time_s: float, frame_id: str) -> tuple[IceBodyArray, PoseArray]:
     h = header(sim_time_s, frame_id)
     arr = IceBodyArray(header=h)
     poses = PoseArray(header=h)
     for b in bodies:
-        pose = _pose(b["center_of_mass_m"], b["orientation_xyzw"])
-        tw = Twist()
-        tw.linear.x, tw.linear.y, tw.linear.z = (float(v) for v in b["linear_velocity_m_s"])
-        tw.angular.x, tw.angular.y, tw.angular.z = (float(v) for v in b["angular_velocity_rad_s"])
-        arr.bodies.append(IceBody(id=b["id"], pose=pose, twist=tw, mass_kg=b["mass_kg"],
-                                  particle_count=b["particle_count"], pinned=b["pinned"]))
+        pose = _pose(b.center_of_mass_m, b.orientation_xyzw)
+        tw = Twist(linear=_vec(b.linear_velocity_m_s), angular=_vec(b.angular_velocity_rad_s))
+        arr.bodies.append(IceBody(id=b.id, pose=pose, twist=tw, mass_kg=b.mass_kg,
+                                  particle_count=b.particle_count, pinned=b.pinned))
         poses.poses.append(pose)
     return arr, poses
 
 
-def stats_msg(s, sim_time_s: float, frame_id: str, ambient_k: float) -> MeltStats:
+def bodies_from_msg(msg: IceBodyArray) -> list[BodyState]:
+    """The inverse of bodies_msgs (replay); angular momentum is not published (NaN)."""
+    out = []
+    for b in msg.bodies:
+        p, q, tw = b.pose.position, b.pose.orientation, b.twist
+        out.append(BodyState(id=b.id, mass_kg=b.mass_kg, center_of_mass_m=np.array([p.x, p.y, p.z]),
+                             orientation_xyzw=np.array([q.x, q.y, q.z, q.w]),
+                             linear_velocity_m_s=np.array([tw.linear.x, tw.linear.y, tw.linear.z]),
+                             angular_velocity_rad_s=np.array([tw.angular.x, tw.angular.y, tw.angular.z]),
+                             angular_momentum_kg_m2_s=np.full(3, np.nan), particle_count=b.particle_count,
+                             pinned=b.pinned))
+    return out
+
+
+def stats_msg(s: Stats, sim_time_s: float, frame_id: str, ambient_k: float) -> MeltStats:
     return MeltStats(header=header(sim_time_s, frame_id), sim_time_s=s.time_s, step=s.step, n_ice=s.n_ice,
                      n_water=s.n_water, ice_mass_kg=s.ice_mass_kg, water_mass_kg=s.water_mass_kg,
                      melt_rate_kg_s=s.melt_rate_kg_s, total_energy_j=s.total_energy_j,
@@ -143,36 +157,52 @@ def collider_frame(name: str) -> str:
     return f"collider_{name}"
 
 
-def collider_msgs(colliders: list[dict], specs, sim_time_s: float, frame_id: str) -> list[tuple[str, object]]:
+def collider_msgs(colliders: list[ColliderReadout], sim_time_s: float, frame_id: str) -> list[tuple[str, object]]:
     """colliders/state (every collider) and colliders/<name>/wrench (WrenchStamped: in the collider's
     own axes, frame_id collider_<name> (on /tf too), as a wrist force-torque sensor reads it, or in the simulation
     frame when its wrench_frame is world; about the collider frame origin either way)."""
     h = header(sim_time_s, frame_id)
     arr = ColliderStateArray(header=h)
     out = []
-    for c, spec in zip(colliders, specs):
-        tw = Twist(linear=_vec(c["linear_velocity_m_s"]), angular=_vec(c["angular_velocity_rad_s"]))
+    for c in colliders:
+        tw = Twist(linear=_vec(c.linear_velocity_m_s), angular=_vec(c.angular_velocity_rad_s))
         arr.colliders.append(ColliderState(
-            name=c["name"], pose=_pose(c["position_m"], c["orientation_xyzw"]), twist=tw,
-            wrench=Wrench(force=_vec(c["force_n"]), torque=_vec(c["torque_nm"])), n_contacts=c["n_contacts"],
-            insulated=c["insulated"], temperature_k=float(c["temperature_k"]), heat_flow_w=c["heat_flow_w"],
-            heat_j=c["heat_j"], commands_accepted=c["commands"], commands_refused=c["refused"]))
-        f, t = c["force_n"], c["torque_nm"]
-        if spec.wrench_frame == "collider":
-            q = c["orientation_xyzw"]
+            name=c.name, pose=_pose(c.position_m, c.orientation_xyzw), twist=tw,
+            wrench=Wrench(force=_vec(c.force_n), torque=_vec(c.torque_nm)), n_contacts=c.n_contacts,
+            insulated=c.insulated, temperature_k=float(c.temperature_k), heat_flow_w=c.heat_flow_w,
+            heat_j=c.heat_j, commands_accepted=c.commands, commands_refused=c.refused))
+        f, t = c.force_n, c.torque_nm
+        if c.wrench_frame == "collider":
+            q = c.orientation_xyzw
             f, t = quat_rotate_inv(q, f), quat_rotate_inv(q, t)
-            wh = header(sim_time_s, collider_frame(c["name"]))
+            wh = header(sim_time_s, collider_frame(c.name))
         else:
             wh = h
-        out.append((f"colliders/{c['name']}/wrench", WrenchStamped(header=wh, wrench=Wrench(force=_vec(f), torque=_vec(t)))))
+        wrench = WrenchStamped(header=wh, wrench=Wrench(force=_vec(f), torque=_vec(t)))
+        out.append((f"colliders/{c.name}/wrench", wrench))
     return [("colliders/state", arr)] + out
+
+
+def colliders_from_msg(msg: ColliderStateArray) -> list[ColliderReadout]:
+    """The inverse of collider_msgs' colliders/state (replay; world-axes wrench)."""
+    out = []
+    for c in msg.colliders:
+        p, q, tw, w = c.pose.position, c.pose.orientation, c.twist, c.wrench
+        out.append(ColliderReadout(
+            name=c.name, position_m=np.array([p.x, p.y, p.z]), orientation_xyzw=np.array([q.x, q.y, q.z, q.w]),
+            linear_velocity_m_s=np.array([tw.linear.x, tw.linear.y, tw.linear.z]),
+            angular_velocity_rad_s=np.array([tw.angular.x, tw.angular.y, tw.angular.z]),
+            force_n=np.array([w.force.x, w.force.y, w.force.z]), torque_nm=np.array([w.torque.x, w.torque.y, w.torque.z]),
+            heat_j=c.heat_j, heat_flow_w=c.heat_flow_w, n_contacts=c.n_contacts, insulated=c.insulated,
+            temperature_k=c.temperature_k, commands=c.commands_accepted, refused=c.commands_refused))
+    return out
 
 
 def clock_msg(sim_time_s: float) -> Clock:
     return Clock(clock=stamp(sim_time_s))
 
 
-def tf_msg(bodies: list[dict], sim_time_s: float, frame_id: str, colliders: list[dict] = ()):
+def tf_msg(bodies: list[BodyState], sim_time_s: float, frame_id: str, colliders: list[ColliderReadout] = ()):
     """tf2_msgs/TFMessage with one transform per body (ice_body_<id>) and per collider (collider_<name>),
     or None where tf2_msgs is not installed (the PyPI wheels lack it; every normal Jazzy install
     has it)."""
@@ -183,8 +213,8 @@ def tf_msg(bodies: list[dict], sim_time_s: float, frame_id: str, colliders: list
         return None
     out = TFMessage()
     h = header(sim_time_s, frame_id)
-    frames = [(f"ice_body_{b['id']}", b["center_of_mass_m"], b["orientation_xyzw"]) for b in bodies]
-    frames += [(collider_frame(c["name"]), c["position_m"], c["orientation_xyzw"]) for c in colliders]
+    frames = [(f"ice_body_{b.id}", b.center_of_mass_m, b.orientation_xyzw) for b in bodies]
+    frames += [(collider_frame(c.name), c.position_m, c.orientation_xyzw) for c in colliders]
     for child, pos, q in frames:
         t = TransformStamped(header=h, child_frame_id=child)
         t.transform.translation.x, t.transform.translation.y, t.transform.translation.z = (float(v) for v in pos)
@@ -194,28 +224,39 @@ def tf_msg(bodies: list[dict], sim_time_s: float, frame_id: str, colliders: list
     return out
 
 
-def frame_outputs(sim, frame_id: str, include_rigid: bool, packer: CloudPacker, clock: bool = True,
-                  tf: bool = True) -> list[tuple[str, object]]:
-    """Everything published for one simulation frame, as (topic, message); the node publishes
-    these and the recorder (node or headless run) writes the same. One device-to-host copy."""
-    t = sim.time_s
-    parts = sim.particles_view()
-    bodies = sim.bodies()
-    arr, poses = bodies_msgs(bodies, t, frame_id)
-    out = [("particles", packer.pack(parts, t, frame_id, include_rigid)), ("ice_bodies", arr),
-           ("ice_body_poses", poses),
-           ("melt_stats", stats_msg(sim.last_stats, t, frame_id, sim.control.ambient_temperature_k)),
-           ("heat_sources/state", sources_msg(sim.heat_sources, t, frame_id))]
-    cols = sim.colliders()
-    if cols:
-        out += collider_msgs(cols, sim.scene.colliders, t, frame_id)
+def frame_messages(frame: Frame, frame_id: str, include_rigid: bool, packer: CloudPacker, clock: bool = True,
+                   tf: bool = True) -> list[tuple[str, object]]:
+    """Everything published for one frame, as (topic, message): the node publishes these and the
+    recorder (node or headless run) writes the same. No device access: the frame has it all."""
+    t = frame.time_s
+    out = []
+    if frame.particles is not None:
+        out.append(("particles", packer.pack(frame.particles, t, frame_id, include_rigid)))
+    arr, poses = bodies_msgs(frame.bodies, t, frame_id)
+    out += [("ice_bodies", arr), ("ice_body_poses", poses),
+            ("melt_stats", stats_msg(frame.stats, t, frame_id, frame.ambient_temperature_k)),
+            ("heat_sources/state", sources_msg(frame.heat_sources, t, frame_id))]
+    if frame.colliders:
+        out += collider_msgs(frame.colliders, t, frame_id)
     if clock:
         out.append(("/clock", clock_msg(t)))
-    if tf and (bodies or cols):
-        m = tf_msg(bodies, t, frame_id, cols)
+    if tf and (frame.bodies or frame.colliders):
+        m = tf_msg(frame.bodies, t, frame_id, frame.colliders)
         if m is not None:
             out.append(("/tf", m))
     return out
+
+
+def stats_from_msg(m: MeltStats) -> Stats:
+    """A melt_stats message back to the solver's Stats (replay). What the message does not carry
+    (rigid count, radiation books, kinetic energy) is NaN, or 0 for counts."""
+    nan = math.nan
+    return Stats(time_s=m.sim_time_s, step=m.step, n_ice=m.n_ice, n_water=m.n_water, n_rigid=0,
+                 ice_mass_kg=m.ice_mass_kg, water_mass_kg=m.water_mass_kg, total_energy_j=m.total_energy_j,
+                 energy_in_air_j=m.energy_in_air_j, energy_in_sources_j=m.energy_in_sources_j,
+                 energy_in_fixed_j=m.energy_in_fixed_j, energy_in_emitters_j=m.energy_in_emitters_j,
+                 radiation_emitted_j=nan, radiation_lost_j=nan, radiation_blocked_j=nan, kinetic_energy_water_j=nan,
+                 n_bodies=m.n_bodies, melt_rate_kg_s=m.melt_rate_kg_s, wall_ms_per_step=m.wall_ms_per_step)
 
 
 def stamp_ns(sim_time_s: float) -> int:

@@ -62,3 +62,33 @@ def scene_value(scene: Scene, path: str):
     for name in path.split("."):
         v = getattr(v, name)
     return list(v) if isinstance(v, tuple) else v
+
+
+# The node's own parameters: name -> (default, description, read_only). The scene's live settings
+# are declared beside them as scene.<dotted path>, with descriptors from the scene schema.
+NODE_PARAMETERS = {
+    "scene": ("ice_cube_in_tray", "scene file or built-in scene name", True),
+    "device": ("", "Warp device: cpu, cuda:0; empty: Warp's default", True),
+    "graph": (True, "replay each step's substeps as one captured graph (CUDA graph on a GPU); false: launch "
+                    "kernel by kernel", True),
+    "frame_id": ("world", "frame of every published pose and cloud", True),
+    "publish_rate_hz": (0.0, "publish rate in simulation time [Hz]; 0: every step", False),
+    "publish_rigid_particles": (False, "include rigid particles in the cloud", False),
+    "publish_clock": (True, "publish /clock (simulation time)", True),
+    "real_time_factor": (0.0, "pace simulation time to this multiple of wall time; 0: as fast as possible", False),
+    "paused": (False, "start paused (use the pause and step services)", True),
+    "qos_depth": (10, "history depth of the particles and bodies topics", True),
+    "qos_reliability": ("reliable", "reliable or best_effort (particles topic)", True),
+    "rerun": ("", "rerun sinks, comma-separated: save:PATH.rrd, spawn, serve; empty: off", True),
+    "rerun_rate_hz": (20.0, "rerun frames per second of simulation time", True),
+    "rerun_color_by": ("temperature", "temperature or phase", True),
+    "record_bag": ("", "record every published topic and received command to this new rosbag2 (MCAP) folder; "
+                       "empty: off", True),
+}
+# node parameters that must be finite and >= 0 (checked when set at run time)
+NON_NEGATIVE = ("publish_rate_hz", "real_time_factor")
+
+
+def declare_node_parameters(node) -> None:
+    for name, (default, description, read_only) in NODE_PARAMETERS.items():
+        node.declare_parameter(name, default, ParameterDescriptor(description=description, read_only=read_only))

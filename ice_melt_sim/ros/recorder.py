@@ -107,3 +107,28 @@ class BagRecorder:
                 except Exception as e:
                     self.log(f"closing {self.path}: {e}")
                 self._writer = None
+
+
+class BagSink:
+    """A frame sink (runtime/sinks.py) that records the frame's messages, as the node publishes
+    them, to a BagRecorder: the headless run's --bag. Topics are absolute (a leading /)."""
+
+    def __init__(self, recorder: BagRecorder, frame_id: str = "world", include_rigid: bool = False,
+                 clock: bool = True):
+        from . import conversions as cv
+
+        self.recorder = recorder
+        self.frame_id = frame_id
+        self.include_rigid = include_rigid
+        self.clock = clock
+        self._packer = cv.CloudPacker()
+        self._cv = cv
+
+    def write(self, frame) -> None:
+        cv = self._cv
+        t_ns = cv.stamp_ns(frame.time_s)
+        for topic, msg in cv.frame_messages(frame, self.frame_id, self.include_rigid, self._packer, clock=self.clock):
+            self.recorder.write(topic if topic.startswith("/") else "/" + topic, msg, t_ns)
+
+    def close(self) -> None:
+        self.recorder.close()

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..solver.transforms import axis_z
+
 FORCE_ARROW_M_PER_N = 0.02  # length of a collider's force arrow per newton [m/N]
 PHASE_COLORS = np.array([[170, 220, 255], [30, 90, 220], [150, 150, 150]], dtype=np.uint8)  # ice, water, rigid
 
@@ -69,61 +71,63 @@ class RerunLogger:
             rr.log(f"plots/mass/{name}", rr.SeriesLines(colors=PHASE_COLORS[k], names=name), static=True,
                    recording=self.rec)
 
+    needs_particles = True
+
     def due(self, t: float) -> bool:
         return self.rate_hz <= 0 or t + 1e-9 >= self._next
 
-    def log(self, t: float, positions, temperature_k, phase, bodies=(), sources=(), stats=None, colliders=()) -> bool:
-        """Log one frame if it is due (rate_hz in simulation time). bodies: dicts with id,
-        center_of_mass_m, orientation_xyzw; sources: scene HeatSource-like objects; stats: Stats;
-        colliders: Simulation.colliders() dicts (frame, force arrow, force and heat-flow plots)."""
+    def write(self, frame) -> bool:
+        """Log one frame (solver Frame: particles, bodies, heat sources, stats, colliders) if it
+        is due (rate_hz in simulation time). The frame owns its arrays, so what rerun keeps a
+        reference to is never overwritten by a later step."""
+        t = frame.time_s
         if not self.due(t):
             return False
         rr = self.rr
         self._next = t + (1.0 / self.rate_hz if self.rate_hz > 0 else 0.0)
         rec = self.rec
         rr.set_time("sim_time", duration=float(t), recording=rec)
-        phase = np.asarray(phase)
-        colors = (PHASE_COLORS[np.clip(phase, 0, 2)] if self.color_by == "phase"
-                  else temperature_colors(temperature_k, *self.t_range))
-        rr.log("world/particles", rr.Points3D(np.asarray(positions, np.float32), colors=colors), recording=rec)
-        for b in bodies:
-            rr.log(f"world/bodies/{b['id']}", rr.Transform3D(translation=b["center_of_mass_m"],
-                                                             quaternion=rr.Quaternion(xyzw=b["orientation_xyzw"])),
-                   rr.Points3D([[0.0, 0.0, 0.0]], labels=[f"body {b['id']}"], radii=0.002), recording=rec)
-        for s in sources:
-            q = np.asarray(s.pose.orientation_xyzw, np.float64)
-            x, y, z, w = q
-            facing = np.array([2 * (x * z + y * w), 2 * (y * z - x * w), 1 - 2 * (x * x + y * y)])  # R e_z
+        if frame.particles is not None:
+            p = frame.particles
+            phase = np.asarray(p["phase"])
+            colors = (PHASE_COLORS[np.clip(phase, 0, 2)] if self.color_by == "phase"
+                      else temperature_colors(p["temperature_k"], *self.t_range))
+            rr.log("world/particles", rr.Points3D(np.asarray(p["position"], np.float32), colors=colors), recording=rec)
+        for b in frame.bodies:
+            rr.log(f"world/bodies/{b.id}", rr.Transform3D(translation=b.center_of_mass_m,
+                                                          quaternion=rr.Quaternion(xyzw=b.orientation_xyzw)),
+                   rr.Points3D([[0.0, 0.0, 0.0]], labels=[f"body {b.id}"], radii=0.002), recording=rec)
+        for s in frame.heat_sources:
             rr.log(f"world/heat_sources/{s.name}", rr.Arrows3D(
-                origins=[s.pose.position_m], vectors=[0.05 * facing],
+                origins=[s.pose.position_m], vectors=[0.05 * axis_z(s.pose.orientation_xyzw)],
                 colors=[[255, 120, 0] if s.enabled else [120, 120, 120]],
                 labels=[f"{s.name} {s.temperature_k:.0f} K {'on' if s.enabled else 'off'}"]), recording=rec)
-        for c in colliders:
-            f = np.asarray(c["force_n"], np.float64)
-            rr.log(f"world/colliders/{c['name']}", rr.Transform3D(
-                translation=c["position_m"], quaternion=rr.Quaternion(xyzw=c["orientation_xyzw"])), recording=rec)
+        for c in frame.colliders:
+            f = np.asarray(c.force_n, np.float64)
+            rr.log(f"world/colliders/{c.name}", rr.Transform3D(
+                translation=c.position_m, quaternion=rr.Quaternion(xyzw=c.orientation_xyzw)), recording=rec)
             # the force on the collider, drawn from its origin at FORCE_ARROW_M_PER_N
-            rr.log(f"world/collider_forces/{c['name']}", rr.Arrows3D(
-                origins=[c["position_m"]], vectors=[FORCE_ARROW_M_PER_N * f], colors=[[255, 200, 0]],
-                labels=[f"{c['name']} {np.linalg.norm(f):.2f} N"]), recording=rec)
+            rr.log(f"world/collider_forces/{c.name}", rr.Arrows3D(
+                origins=[c.position_m], vectors=[FORCE_ARROW_M_PER_N * f], colors=[[255, 200, 0]],
+                labels=[f"{c.name} {np.linalg.norm(f):.2f} N"]), recording=rec)
             for k, axis in enumerate("xyz"):
-                rr.log(f"plots/colliders/{c['name']}/force_{axis}_n", rr.Scalars(f[k]), recording=rec)
-            rr.log(f"plots/colliders/{c['name']}/heat_flow_w", rr.Scalars(c["heat_flow_w"]), recording=rec)
-        if stats is not None:
-            rr.log("plots/mass/ice", rr.Scalars(stats.ice_mass_kg), recording=rec)
-            rr.log("plots/mass/water", rr.Scalars(stats.water_mass_kg), recording=rec)
-            rr.log("plots/melt_rate", rr.Scalars(stats.melt_rate_kg_s), recording=rec)
-            rr.log("plots/energy_in/air", rr.Scalars(stats.energy_in_air_j), recording=rec)
-            rr.log("plots/energy_in/sources", rr.Scalars(stats.energy_in_sources_j), recording=rec)
+                rr.log(f"plots/colliders/{c.name}/force_{axis}_n", rr.Scalars(f[k]), recording=rec)
+            rr.log(f"plots/colliders/{c.name}/heat_flow_w", rr.Scalars(c.heat_flow_w), recording=rec)
+        st = frame.stats
+        if st is not None:
+            rr.log("plots/mass/ice", rr.Scalars(st.ice_mass_kg), recording=rec)
+            rr.log("plots/mass/water", rr.Scalars(st.water_mass_kg), recording=rec)
+            rr.log("plots/melt_rate", rr.Scalars(st.melt_rate_kg_s), recording=rec)
+            rr.log("plots/energy_in/air", rr.Scalars(st.energy_in_air_j), recording=rec)
+            rr.log("plots/energy_in/sources", rr.Scalars(st.energy_in_sources_j), recording=rec)
         self.frames += 1
         return True
 
     def log_simulation(self, sim) -> bool:
+        """Log the simulation's current frame if one is due (a convenience for scripts)."""
         if not self.due(sim.time_s):
             return False
-        p = sim.particles_view()
-        return self.log(sim.time_s, p["position"], p["temperature_k"], p["phase"], sim.bodies(), sim.heat_sources,
-                        sim.last_stats, sim.colliders())
+        return self.write(sim.frame())
 
     def close(self) -> None:
         self.rec.flush()

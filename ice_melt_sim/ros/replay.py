@@ -1,4 +1,5 @@
-"""Replay a recorded bag: into a rerun recording (the same view as live logging) or as a melt curve."""
+"""Replay a recorded bag: bag -> Frames (solver/frame.py), then into a rerun recording (the same
+view as live logging, through the same sink) or as a melt curve."""
 
 from __future__ import annotations
 
@@ -7,10 +8,19 @@ from pathlib import Path
 
 import numpy as np
 
+from ..solver.frame import Frame
+
+# the recorded topics a frame is rebuilt from (matched by their last name parts: any namespace)
+FRAME_TOPICS = ("particles", "ice_bodies", "melt_stats", "heat_sources/state", "colliders/state")
+
+
+def _key(topic: str) -> str | None:
+    return next((k for k in FRAME_TOPICS if topic == "/" + k or topic.endswith("/" + k)), None)
+
 
 def read_frames(bag: str | Path):
-    """Yield (sim_time_s, points, bodies, sources, stats, colliders) per recorded /particles message,
-    with the bodies, sources, stats and collider states recorded at the same stamp."""
+    """Yield one Frame per recorded particles message, with the bodies, sources, stats and
+    collider states recorded with it (the latest at or before its stamp)."""
     from rclpy.serialization import deserialize_message
     from rosbags.rosbag2 import Reader
     from sensor_msgs.msg import PointCloud2
@@ -22,11 +32,9 @@ def read_frames(bag: str | Path):
     latest: dict = {}
     pending = None
     with Reader(bag) as r:
-        conns = [c for c in r.connections if c.topic.rsplit("/", 1)[-1] in ("particles", "ice_bodies", "melt_stats")
-                 or c.topic.endswith("heat_sources/state") or c.topic.endswith("colliders/state")]
+        conns = [c for c in r.connections if _key(c.topic) is not None]
         for conn, t_ns, raw in r.messages(connections=conns):
-            key = next((k for k in ("heat_sources/state", "colliders/state") if conn.topic.endswith(k)),
-                       conn.topic.rsplit("/", 1)[-1])
+            key = _key(conn.topic)
             msg = deserialize_message(bytes(raw), types[key])
             if pending is not None and t_ns != pending[0]:
                 yield _frame(pending, latest)
@@ -38,38 +46,41 @@ def read_frames(bag: str | Path):
             yield _frame(pending, latest)
 
 
-def _frame(pending, latest):
-    from .ros.conversions import cloud_to_numpy, source_from_msg
-    from .scene.schema import HeatSource
+def _frame(pending, latest) -> Frame:
+    from ..scene.schema import HeatSource
+    from . import conversions as cv
 
     t_ns, cloud = pending
-    pts = cloud_to_numpy(cloud)
-    bodies = [{"id": b.id, "center_of_mass_m": [b.pose.position.x, b.pose.position.y, b.pose.position.z],
-               "orientation_xyzw": [b.pose.orientation.x, b.pose.orientation.y, b.pose.orientation.z,
-                                    b.pose.orientation.w]} for b in getattr(latest.get("ice_bodies"), "bodies", [])]
+    pts = cv.cloud_to_numpy(cloud)
+    n = len(pts)
+    particles = {"position": np.stack([pts["x"], pts["y"], pts["z"]], axis=1),
+                 "velocity": np.full((n, 3), np.nan, np.float32),  # not in the cloud
+                 "temperature_k": pts["temperature"].copy(), "phase": pts["phase"].astype(np.int32),
+                 "body_id": pts["body_id"].copy(), "mass_kg": np.full(n, np.nan, np.float32)}
     sources = []
     for s in getattr(latest.get("heat_sources/state"), "sources", []):
         try:
-            sources.append(HeatSource.model_validate(source_from_msg(s)))
+            sources.append(HeatSource.model_validate(cv.source_from_msg(s)))
         except ValueError:
             pass  # a source the schema refuses cannot have been published; skip, do not fail
-    colliders = []
-    for c in getattr(latest.get("colliders/state"), "colliders", []):
-        f, p, q = c.wrench.force, c.pose.position, c.pose.orientation
-        colliders.append({"name": c.name, "position_m": [p.x, p.y, p.z], "orientation_xyzw": [q.x, q.y, q.z, q.w],
-                          "force_n": [f.x, f.y, f.z], "heat_flow_w": c.heat_flow_w})
-    return t_ns * 1e-9, pts, bodies, sources, latest.get("melt_stats"), colliders
+    stats_msg = latest.get("melt_stats")
+    stats = cv.stats_from_msg(stats_msg) if stats_msg is not None else None
+    bodies = cv.bodies_from_msg(latest["ice_bodies"]) if "ice_bodies" in latest else []
+    colliders = cv.colliders_from_msg(latest["colliders/state"]) if "colliders/state" in latest else []
+    return Frame(time_s=t_ns * 1e-9, step=stats.step if stats is not None else -1, stats=stats, bodies=bodies,
+                 colliders=colliders, heat_sources=sources, particles=particles,
+                 ambient_temperature_k=stats_msg.ambient_temperature_k if stats_msg is not None else np.nan)
 
 
 def to_rerun(bag, out, color_by="temperature", rate_hz=0.0) -> int:
-    from .viz.rerun_log import RerunLogger
+    from ..viz.rerun_log import RerunLogger
 
     logger = None
-    for t, pts, bodies, sources, stats, colliders in read_frames(bag):
+    for frame in read_frames(bag):
         if logger is None:
-            logger = RerunLogger(save=str(out), rate_hz=rate_hz, color_by=color_by, voxel_size_m=_voxel(pts))
-        pos = np.stack([pts["x"], pts["y"], pts["z"]], axis=1)
-        logger.log(t, pos, pts["temperature"], pts["phase"], bodies, sources, stats, colliders)
+            logger = RerunLogger(save=str(out), rate_hz=rate_hz, color_by=color_by,
+                                 voxel_size_m=_voxel(frame.particles["position"][:, 0]))
+        logger.write(frame)
     if logger is None:
         print(f"{bag}: no particles recorded", file=sys.stderr)
         return 1
@@ -78,9 +89,9 @@ def to_rerun(bag, out, color_by="temperature", rate_hz=0.0) -> int:
     return 0
 
 
-def _voxel(pts) -> float:
+def _voxel(x) -> float:
     # the particle spacing, for the point radius: the smallest non-zero gap along x
-    x = np.unique(np.round(pts["x"], 6))
+    x = np.unique(np.round(x, 6))
     gaps = np.diff(x)
     gaps = gaps[gaps > 1e-6]
     return float(np.median(gaps)) if len(gaps) else 0.005
