@@ -321,7 +321,7 @@ def test_fuzzed_and_malformed_messages_change_nothing(node):
     amb_pub = c.publisher(Float64, "ambient_temperature")
     rng = np.random.default_rng(0)
     bad_values = [float("nan"), float("inf"), -float("inf"), -1.0e308, 1.0e308, -5.0, 0.0]
-    for k in range(60):
+    for _k in range(60):
         m = PoseStamped()
         m.header.frame_id = rng.choice(["world", "map", "", "base_link"])
         v = [float(rng.choice(bad_values)) if rng.random() < 0.5 else float(rng.normal()) for _ in range(7)]

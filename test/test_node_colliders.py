@@ -6,7 +6,6 @@ import subprocess
 import sys
 import time
 
-import numpy as np
 import pytest
 import yaml
 
@@ -14,7 +13,7 @@ rclpy = pytest.importorskip("rclpy")
 from geometry_msgs.msg import PoseStamped, WrenchStamped  # noqa: E402
 from rcl_interfaces.msg import Log  # noqa: E402
 
-from ice_melt_msgs.msg import ColliderStateArray, IceBodyArray  # noqa: E402
+from ice_melt_msgs.msg import ColliderStateArray  # noqa: E402
 from ice_melt_msgs.srv import Step  # noqa: E402
 from std_srvs.srv import SetBool  # noqa: E402
 from test_node import Client, start_node, stop_node  # noqa: E402
@@ -215,7 +214,8 @@ def test_gripper_demo_driver_lifts_the_cube_over_topics(ros, tmp_path):
     try:
         c.ready()
         drv = subprocess.Popen([sys.executable, "-m", "ice_melt_sim.demos.gripper_driver", "--ros-args",
-                                "-p", "duration_s:=2.3", "-r", "__ns:=/gripper"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+                                "-p", "duration_s:=2.3", "-r", "__ns:=/gripper"],
+                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         assert c.wait_for(lambda: c.node.count_subscribers("colliders/left_finger/pose") > 0 and
                           c.node.count_publishers("colliders/left_finger/pose") > 0, 30.0)
         z0 = c.latest("ice_bodies").bodies[0].pose.position.z

@@ -14,7 +14,7 @@ D = 0.01
 def stefan_lambda(st: float) -> float:
     """Root of lambda exp(lambda^2) erf(lambda) = St / sqrt(pi) (one-phase Stefan problem), by
     bisection (the left side is increasing in lambda)."""
-    f = lambda l: l * math.exp(l * l) * math.erf(l) - st / math.sqrt(math.pi)  # noqa: E731
+    f = lambda lam: lam * math.exp(lam * lam) * math.erf(lam) - st / math.sqrt(math.pi)
     lo, hi = 1e-9, 5.0
     for _ in range(200):
         mid = 0.5 * (lo + hi)

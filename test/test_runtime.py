@@ -19,6 +19,7 @@ DOWN = [1.0, 0.0, 0.0, 0.0]
 
 def scene(**kw):
     s = {"name": "rt", "voxel_size_m": 0.01, "time_step_s": 0.01, "thermal_time_scale": 500.0, "fluid_enabled": False,
+         "solver": {"max_substeps": 100},
          "ambient": {"temperature_k": 290.0, "heat_transfer_coefficient_w_m2k": 20.0},
          "objects": [{"name": "cube", "material": "ice", "temperature_k": 270.0, "pinned": True,
                       "shape": {"type": "box", "size_m": [0.03, 0.03, 0.03]}}],
@@ -66,7 +67,7 @@ def test_commands_apply_in_order_and_refusals_change_nothing(sim):
     (bad,) = run_commands(runner, rt.SetLive("voxel_size_m", 0.02))
     assert not bad.ok and "cannot change at run time" in bad.message and sim.scene.voxel_size_m == 0.01
     # a live change the solver cannot take (too many substeps) is refused before anything changes
-    (bad,) = run_commands(runner, rt.SetLive("thermal_time_scale", 1e6))
+    (bad,) = run_commands(runner, rt.SetLive("thermal_time_scale", 1e5))
     assert not bad.ok and "max_substeps" in bad.message and sim.model.params.thermal_scale == 500.0
     # gravity and friction reach the kernels' parameters through the one path
     run_commands(runner, rt.SetLive("gravity_m_s2", [0.0, 0.0, -5.0]), rt.SetLive("contact.friction", 0.25))

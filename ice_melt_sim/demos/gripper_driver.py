@@ -120,8 +120,9 @@ def main(argv=None) -> int:
                 self.next_cmd += 1.0 / self.rate_hz
             if t >= self.next_print:
                 fl, fr = cols[self.left].wrench.force, cols[self.right].wrench.force
+                heat_w = cols[self.left].heat_flow_w + cols[self.right].heat_flow_w
                 self.get_logger().info(f"t={t:5.2f} s  squeeze {0.5 * (fr.x - fl.x):6.2f} N  "
-                                       f"carrying {-(fl.z + fr.z):6.3f} N  heat {cols[self.left].heat_flow_w + cols[self.right].heat_flow_w:6.1f} W")
+                                       f"carrying {-(fl.z + fr.z):6.3f} N  heat {heat_w:6.1f} W")
                 self.next_print = t + 0.5
             if self.duration_s > 0 and t - t0 >= self.duration_s:
                 self.done = True

@@ -14,44 +14,35 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import os
 import re
 import sys
 import threading
 import time
 
-# Fast DDS's defaults drop most large clouds (a 512 KiB shared-memory segment); set a transport
-# with big buffers unless the user chose one (shared/notes: lossless 240k-point clouds with it).
-DEFAULT_FASTDDS_TRANSPORTS = "DEFAULT?sockets_size=64MB"
+from .transport import configure_transport
 
-
-def configure_transport() -> None:
-    if not any(k in os.environ for k in ("FASTDDS_BUILTIN_TRANSPORTS", "FASTRTPS_DEFAULT_PROFILES_FILE",
-                                          "FASTDDS_DEFAULT_PROFILES_FILE")):
-        os.environ["FASTDDS_BUILTIN_TRANSPORTS"] = DEFAULT_FASTDDS_TRANSPORTS
-
-
-configure_transport()
+configure_transport()  # before rclpy is imported
 
 import rclpy  # noqa: E402
-from geometry_msgs.msg import PoseArray, PoseStamped, WrenchStamped  # noqa: E402
+from geometry_msgs.msg import PoseArray, WrenchStamped  # noqa: E402
 from rcl_interfaces.msg import SetParametersResult  # noqa: E402
-from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup  # noqa: E402
+from rclpy.callback_groups import ReentrantCallbackGroup  # noqa: E402
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from sensor_msgs.msg import PointCloud2  # noqa: E402
-from std_msgs.msg import Float64, String  # noqa: E402
+from std_msgs.msg import String  # noqa: E402
 from std_srvs.srv import SetBool, Trigger  # noqa: E402
 
-from ice_melt_msgs.msg import HeatSource as HeatSourceMsg  # noqa: E402
 from ice_melt_msgs.msg import ColliderStateArray, HeatSourceArray, IceBodyArray, MeltStats  # noqa: E402
 from ice_melt_msgs.srv import LoadScene, Step, TeleportCollider  # noqa: E402
 
 from .. import runtime as rt  # noqa: E402
-from ..scene.loader import SceneError, first_error  # noqa: E402
+from ..scene.loader import SceneError  # noqa: E402
 from . import conversions as cv  # noqa: E402
+from .inputs import CommandInputs  # noqa: E402
+from .publisher import RosPublisher  # noqa: E402
 from .params import NON_NEGATIVE, SCENE_PREFIX, declare_node_parameters, scene_descriptor, scene_value  # noqa: E402
 from .sim_interfaces import make_simulation_interfaces  # noqa: E402
 from .tf import TfBridge  # noqa: E402
@@ -73,7 +64,7 @@ class IceMeltNode(Node):
 
         self.frame_id = prm("frame_id")
         self._warned: dict[str, float] = {}
-        self.tf = TfBridge(self, self.frame_id, self._warn)
+        self.tf = TfBridge(self, self.frame_id, self.warn)
         try:
             sim = Simulation(prm("scene"), device=prm("device") or None, graph=bool(prm("graph")))
             self.tf.check_scene(sim.scene)
@@ -87,9 +78,8 @@ class IceMeltNode(Node):
             sinks.append(self._make_rerun(sim))
         self.runner = rt.Runner(sim, sinks, publish_rate_hz=prm("publish_rate_hz"),
                                 real_time_factor=prm("real_time_factor"), paused=bool(prm("paused")),
-                                before_step=[lambda: self.tf.follow(self.runner.sim)], warn=self._warn,
+                                before_step=[lambda: self.tf.follow(self.runner.sim)], warn=self.warn,
                                 check_scene=self.tf.check_scene, graph=bool(prm("graph")))
-        self.runner.scene_listeners.append(self._subscribe_scene)
         g = ReentrantCallbackGroup()
         self.create_service(Trigger, "reset", lambda q, r: self._reply(r, rt.Reset()), callback_group=g)
         self.create_service(SetBool, "pause", lambda q, r: self._reply(r, rt.Pause(bool(q.data))), callback_group=g)
@@ -98,11 +88,9 @@ class IceMeltNode(Node):
                             lambda q, r: self._reply(r, rt.LoadScene(q.scene_path, q.scene_yaml)), callback_group=g)
         self.create_service(TeleportCollider, "colliders/teleport", self._srv_teleport, callback_group=g)
         make_simulation_interfaces(self, g)
-        self._source_subs: dict[str, list] = {}
-        self._collider_subs: dict[str, object] = {}
-        self.create_subscription(Float64, "ambient_temperature", self._on_ambient, self._qos_cmd)
-        self.create_timer(0.5, self._discover, callback_group=MutuallyExclusiveCallbackGroup())
-        self._subscribe_scene(sim)
+        self.inputs = CommandInputs(self, self._qos_cmd)
+        self.inputs.subscribe_scene(sim)
+        self.runner.scene_listeners.append(self.inputs.subscribe_scene)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="ice_melt_solver", daemon=True)
@@ -139,15 +127,10 @@ class IceMeltNode(Node):
     def _make_rerun(self, sim):
         from ..viz.rerun_log import RerunLogger
 
-        sinks = [x.strip() for x in self.get_parameter("rerun").value.split(",") if x.strip()]
-        save = next((x[5:] for x in sinks if x.startswith("save:")), None)
-        bad = [x for x in sinks if not (x.startswith("save:") or x in ("spawn", "serve"))]
-        if bad:
-            raise SystemExit(f"ice_melt_sim: rerun sinks must be save:PATH, spawn or serve, got {bad}")
+        prm = lambda name: self.get_parameter(name).value  # noqa: E731
         try:
-            logger = RerunLogger(save=save, spawn="spawn" in sinks, serve="serve" in sinks,
-                                 rate_hz=self.get_parameter("rerun_rate_hz").value,
-                                 color_by=self.get_parameter("rerun_color_by").value, voxel_size_m=sim.scene.voxel_size_m)
+            logger = RerunLogger.from_spec(prm("rerun"), rate_hz=prm("rerun_rate_hz"), color_by=prm("rerun_color_by"),
+                                           voxel_size_m=sim.scene.voxel_size_m)
         except (ValueError, OSError, RuntimeError) as e:
             raise SystemExit(f"ice_melt_sim: rerun: {e}") from None
         if logger.url:
@@ -209,7 +192,7 @@ class IceMeltNode(Node):
         return SetParametersResult(successful=True)
 
     # --- inputs ----------------------------------------------------------------------------------
-    def _warn(self, text: str) -> None:
+    def warn(self, text: str) -> None:
         """A warning, at most once per WARN_PERIOD_S for each kind of message (the text with its
         numbers blanked): a flood of one bad command is one line, different problems each get one."""
         key = re.sub(r"[-+0-9.eE]+", "#", text)[:120]
@@ -220,106 +203,7 @@ class IceMeltNode(Node):
         self._warned[key] = now
         self.get_logger().warning(text)
 
-    def _subscribe_scene(self, sim):
-        for src in sim.heat_sources:
-            self._subscribe_source(src.name)
-        for name in sim.collider_names:
-            self._subscribe_collider(name)
-
-    def _subscribe_source(self, name: str):
-        if name in self._source_subs or not NAME_RE.match(name):
-            return
-        self._source_subs[name] = [
-            self.create_subscription(PoseStamped, f"heat_sources/{name}/pose",
-                                     lambda m, n=name: self._on_source_pose(n, m), self._qos_cmd),
-            self.create_subscription(HeatSourceMsg, f"heat_sources/{name}/command",
-                                     lambda m, n=name: self._on_source_command(n, m), self._qos_cmd)]
-
-    def _subscribe_collider(self, name: str):
-        if name in self._collider_subs or not NAME_RE.match(name):
-            return
-        self._collider_subs[name] = self.create_subscription(
-            PoseStamped, f"colliders/{name}/pose", lambda m, n=name: self._on_collider_pose(n, m), self._qos_cmd)
-
-    def _discover(self):
-        """A command on heat_sources/<new name>/command adds a source: find such topics. Pose
-        commands for a collider the scene does not have are listened to as well, so that they are
-        refused with a warning rather than silently lost."""
-        watch = ((self.resolve_topic_name("heat_sources") + "/", "/command", "ice_melt_msgs/msg/HeatSource",
-                  self._subscribe_source),
-                 (self.resolve_topic_name("colliders") + "/", "/pose", "geometry_msgs/msg/PoseStamped",
-                  self._subscribe_collider))
-        for topic, types in self.get_topic_names_and_types():
-            for prefix, suffix, typ, subscribe in watch:
-                name = topic[len(prefix):-len(suffix)] if topic.startswith(prefix) and topic.endswith(suffix) else ""
-                if name and "/" not in name and typ in types:
-                    subscribe(name)
-
-    def _pose_in(self, topic: str, msg: PoseStamped, frame_ok) -> dict | None:
-        """The message's pose fields if finite and in an accepted frame; else warn, None."""
-        self._record_in(topic, msg)
-        fields = cv.pose_fields(msg.pose)
-        if not cv.pose_finite(fields):
-            self._warn(f"rejected {topic}: non-finite values")
-            return None
-        why = frame_ok(msg.header.frame_id)
-        if why:
-            self._warn(f"rejected {topic}: {why}")
-            return None
-        return fields
-
-    def _on_collider_pose(self, name: str, msg: PoseStamped):
-        topic = f"colliders/{name}/pose"
-        spec = next((c for c in self.sim.scene.colliders if c.name == name), None)
-        if spec is None:
-            self._record_in(topic, msg)
-            return self._warn(f"rejected {topic}: unknown collider {name!r} (colliders: "
-                              f"{', '.join(self.sim.collider_names) or 'none'})")
-        if spec.follow_tf_frame:
-            self._record_in(topic, msg)
-            return self._warn(f"rejected {topic}: collider {name} follows TF frame {spec.follow_tf_frame!r}")
-        fields = self._pose_in(topic, msg, lambda f: "" if f in ("", spec.parent_frame) else
-                               f"frame {f!r} is not the collider's parent_frame {spec.parent_frame!r}")
-        if fields is None:
-            return
-        frame = msg.header.frame_id or spec.parent_frame
-        st = msg.header.stamp
-        stamp = cv.time_s(st) if (st.sec, st.nanosec) != (0, 0) else None  # unstamped: now
-        if frame != self.frame_id:
-            try:
-                fields = self.tf.to_sim_frame(frame, fields, st)
-            except Exception as e:  # noqa: BLE001 - tf2 raises several lookup errors
-                return self._warn(f"rejected {topic}: no transform {self.frame_id} <- {frame}: {e}")
-        self.runner.commands.put(rt.ColliderPose(name, fields["position_m"], fields["orientation_xyzw"], stamp))
-
-    def _on_source_pose(self, name: str, msg: PoseStamped):
-        fields = self._pose_in(f"heat_sources/{name}/pose", msg, lambda f: "" if f in ("", self.frame_id) else
-                               f"frame {f!r} is not {self.frame_id!r}")
-        if fields is not None:
-            self.runner.commands.put(rt.SetSourcePose(name, fields["position_m"], fields["orientation_xyzw"]))
-
-    def _on_source_command(self, name: str, msg: HeatSourceMsg):
-        self._record_in(f"heat_sources/{name}/command", msg)
-        if msg.name not in ("", name):
-            return self._warn(f"rejected heat_sources/{name}/command: it names source {msg.name!r}")
-        spec = dict(cv.source_from_msg(msg), name=name)
-        from ..scene.schema import HeatSource
-
-        try:
-            HeatSource.model_validate(spec)
-        except ValueError as e:
-            return self._warn(f"rejected heat_sources/{name}/command: {first_error(e)}")
-        self.runner.commands.put(rt.UpsertSource(spec))
-
-    def _on_ambient(self, msg: Float64):
-        self._record_in("ambient_temperature", msg)
-        try:
-            self.sim.check_live("ambient.temperature_k", msg.data)
-        except SceneError as e:
-            return self._warn(f"rejected ambient_temperature {msg.data!r}: {e.reason}")
-        self.runner.commands.put(rt.SetLive("ambient.temperature_k", float(msg.data)))
-
-    def _record_in(self, topic: str, msg) -> None:
+    def record_in(self, topic: str, msg) -> None:
         rec = self.runner.sinks[0].recorder if hasattr(self, "runner") else None
         if rec is not None:
             rec.write(self.resolve_topic_name(topic), msg, cv.stamp_ns(self.sim.time_s))
@@ -363,32 +247,6 @@ class IceMeltNode(Node):
         self._stop.set()
         self._thread.join(timeout=10.0)
         self.runner.close()  # after the solver thread: every published message is in the bag
-
-
-class RosPublisher:
-    """Frame sink: publishes a frame's messages (conversions.frame_messages) on the node's topics
-    and writes the same messages to the bag, if one is recorded."""
-
-    needs_particles = True
-
-    def __init__(self, node: IceMeltNode, recorder=None):
-        self.node = node
-        self.recorder = recorder
-        self._packer = cv.CloudPacker()
-
-    def write(self, frame) -> None:
-        node = self.node
-        outs = cv.frame_messages(frame, node.frame_id, node.get_parameter("publish_rigid_particles").value,
-                                 self._packer, clock="/clock" in node.pubs, tf="/tf" in node.pubs)
-        t_ns = cv.stamp_ns(frame.time_s)
-        for topic, msg in outs:
-            node.publisher_for(topic).publish(msg)
-            if self.recorder is not None:
-                self.recorder.write(node.resolve_topic_name(topic), msg, t_ns)
-
-    def close(self) -> None:
-        if self.recorder is not None:
-            self.recorder.close()
 
 
 def main(argv=None) -> int:

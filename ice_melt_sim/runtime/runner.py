@@ -82,16 +82,16 @@ class Runner:
         for w in sim.warnings:
             self.warn(w)
         sim.warnings.clear()
-        rate = self.publish_rate_hz
-        if rate <= 0 or sim.time_s + 1e-9 >= self._next_publish:
+        if self.publish_rate_hz <= 0 or sim.time_s + 1e-9 >= self._next_publish:
             self.publish()
-            if rate > 0:
-                self._next_publish = sim.time_s + 1.0 / rate
 
     def publish(self) -> None:
         """Build this step's frame (with particles only if a due sink wants them) and write it to
-        every due sink: exactly one device-to-host copy of the particles per frame."""
+        every due sink: exactly one device-to-host copy of the particles per frame. The next
+        frame is due 1 / publish_rate_hz of simulation time later."""
         t = self.sim.time_s
+        if self.publish_rate_hz > 0:
+            self._next_publish = t + 1.0 / self.publish_rate_hz
         due = [s for s in self.sinks if sink_due(s, t)]
         if not due:
             return

@@ -67,7 +67,7 @@ def apply_overrides(data: dict, overrides: list[str] | dict[str, Any]) -> dict:
             value = _parse_value(value)
         keys = path.split(".")
         node: Any = data
-        for k_i, key in enumerate(keys[:-1]):
+        for _k_i, key in enumerate(keys[:-1]):
             node = _child(node, key, path, create=True)
         last = keys[-1]
         if isinstance(node, list):

@@ -4,8 +4,8 @@ step rate. Sinks: save to .rrd, spawn a viewer, serve for a viewer to connect la
 
 Colours: by temperature, a linear ramp over ``temperature_range_k`` (default 253.15-293.15 K,
 so white is 0 degC): blue at the low end -> white at the midpoint -> red at the high end, clamped
-outside; or by phase: ice light blue, water deep blue, rigid grey. Constant attributes (the particle radius, the phase palette's legend) are logged once,
-static; a blueprint lays out the 3D view beside the plots.
+outside; or by phase: ice light blue, water deep blue, rigid grey. Constant attributes (the
+particle radius, the phase palette's legend) are logged once, static; a blueprint lays out the 3D view beside the plots.
 """
 
 from __future__ import annotations
@@ -72,6 +72,16 @@ class RerunLogger:
                    recording=self.rec)
 
     needs_particles = True
+
+    @classmethod
+    def from_spec(cls, spec: str, **kw) -> "RerunLogger":
+        """A logger from a comma-separated sink list: save:PATH.rrd, spawn, serve (any mix)."""
+        sinks = [x.strip() for x in spec.split(",") if x.strip()]
+        bad = [x for x in sinks if not (x.startswith("save:") or x in ("spawn", "serve"))]
+        if bad or not sinks:
+            raise ValueError(f"rerun sinks must be save:PATH, spawn or serve, got {bad or spec!r}")
+        save = next((x[5:] for x in sinks if x.startswith("save:")), None)
+        return cls(save=save, spawn="spawn" in sinks, serve="serve" in sinks, **kw)
 
     def due(self, t: float) -> bool:
         return self.rate_hz <= 0 or t + 1e-9 >= self._next

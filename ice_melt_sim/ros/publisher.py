@@ -1,0 +1,31 @@
+"""The node's frame sink: a frame's messages on the node's topics, and in the bag."""
+
+from __future__ import annotations
+
+from . import conversions as cv
+
+
+class RosPublisher:
+    """Frame sink: publishes a frame's messages (conversions.frame_messages) on the node's topics
+    and writes the same messages to the bag, if one is recorded."""
+
+    needs_particles = True
+
+    def __init__(self, node, recorder=None):
+        self.node = node
+        self.recorder = recorder
+        self._packer = cv.CloudPacker()
+
+    def write(self, frame) -> None:
+        node = self.node
+        outs = cv.frame_messages(frame, node.frame_id, node.get_parameter("publish_rigid_particles").value,
+                                 self._packer, clock="/clock" in node.pubs, tf="/tf" in node.pubs)
+        t_ns = cv.stamp_ns(frame.time_s)
+        for topic, msg in outs:
+            node.publisher_for(topic).publish(msg)
+            if self.recorder is not None:
+                self.recorder.write(node.resolve_topic_name(topic), msg, t_ns)
+
+    def close(self) -> None:
+        if self.recorder is not None:
+            self.recorder.close()
