@@ -1,9 +1,18 @@
-"""Shared test set-up: Warp on the CPU, quiet, kernel cache reused between runs."""
+"""Shared test set-up: Warp on the CPU, quiet, kernel cache reused between runs; and what the
+ROS tests share (DDS settings, rclpy, a client node, starting and stopping the node process)."""
 
 import os
+import random
+import subprocess
+import sys
+import time
 
 import pytest
 
+os.environ.setdefault("FASTDDS_BUILTIN_TRANSPORTS", "DEFAULT?sockets_size=64MB")
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+# a domain of our own, so a concurrent run on the machine cannot cross-talk
+os.environ.setdefault("ROS_DOMAIN_ID", str(random.Random(os.getpid()).randint(20, 99)))
 
 # The suite runs on Warp's CPU backend (CI has no GPU); ICE_MELT_TEST_DEVICE=cuda:0 runs the same
 # tests on a GPU (done through the device tool, see bench/RESULTS.md).
@@ -20,3 +29,108 @@ def pytest_configure(config):
 @pytest.fixture(scope="session")
 def device():
     return DEVICE
+
+
+# --- ROS tests (test_node*, test_recording): the node in its own process, a client in this one ---
+try:
+    import rclpy
+    from rclpy.node import Node
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import PointCloud2
+    from std_srvs.srv import Trigger
+
+    from ice_melt_msgs.msg import HeatSourceArray, IceBodyArray, MeltStats
+except ImportError:  # a solver-only environment (the GPU machine): the ROS tests skip themselves
+    rclpy = None
+
+
+@pytest.fixture(scope="module")
+def ros():
+    rclpy.init()
+    yield
+    rclpy.shutdown()
+
+
+DOWN = [1.0, 0.0, 0.0, 0.0]  # a heat source facing -z
+
+
+def node_scene():
+    # two small ice blocks far apart, a heater over the left one, warm air; fluid on (tiny)
+    def block(name, x):
+        return {"name": name, "material": "ice", "temperature_k": 272.0, "pinned": True,
+                "shape": {"type": "box", "size_m": [0.03, 0.03, 0.02]}, "pose": {"position_m": [x, 0, 0.01]}}
+    return {"name": "node_test", "voxel_size_m": 0.01, "time_step_s": 0.02, "thermal_time_scale": 500.0,
+            "ambient": {"temperature_k": 280.0, "heat_transfer_coefficient_w_m2k": 50.0},
+            "objects": [{"name": "floor", "material": "rigid", "temperature_k": 273.15,
+                         "shape": {"type": "box", "size_m": [0.3, 0.06, 0.01]}, "pose": {"position_m": [0, 0, -0.005]}},
+                        block("left", -0.08), block("right", 0.08)],
+            "heat_sources": [{"name": "heater", "pose": {"position_m": [-0.08, 0, 0.05], "orientation_xyzw": DOWN},
+                              "radius_m": 0.015, "temperature_k": 1500.0, "photons_per_step": 5000}]}
+
+
+class Client:
+    def __init__(self, name="test_client", **kw):
+        self.node = Node(name, **kw)
+        self.msgs = {k: [] for k in ("particles", "ice_bodies", "melt_stats", "heat_sources/state", "clock")}
+        for topic, typ in (("particles", PointCloud2), ("ice_bodies", IceBodyArray), ("melt_stats", MeltStats),
+                           ("heat_sources/state", HeatSourceArray), ("/clock", Clock)):
+            key = topic.strip("/")
+            self.node.create_subscription(typ, topic, lambda m, k=key: self.msgs[k].append(m), 50)
+
+    def spin(self, seconds):
+        end = time.time() + seconds
+        while time.time() < end:
+            rclpy.spin_once(self.node, timeout_sec=0.02)
+
+    def wait_for(self, pred, timeout=30.0):
+        end = time.time() + timeout
+        while time.time() < end:
+            rclpy.spin_once(self.node, timeout_sec=0.05)
+            if pred():
+                return True
+        return False
+
+    def call(self, typ, name, req, timeout=60.0):
+        cli = self.node.create_client(typ, name)
+        assert cli.wait_for_service(timeout_sec=30.0), f"service {name} not available"
+        fut = cli.call_async(req)
+        end = time.time() + timeout
+        while not fut.done() and time.time() < end:
+            rclpy.spin_once(self.node, timeout_sec=0.05)
+        assert fut.done(), f"{name} timed out"
+        return fut.result()
+
+    def publisher(self, typ, topic):
+        pub = self.node.create_publisher(typ, topic, 10)
+        assert self.wait_for(lambda: pub.get_subscription_count() > 0, 20.0), f"nobody subscribes to {topic}"
+        return pub
+
+    def ready(self, ns="", timeout=60.0):
+        """Wait until the node's outputs are matched, then make it publish a frame (reset): the
+        first frame it publishes at start can go out before discovery has matched us."""
+        topic = f"{ns}/melt_stats" if ns else "melt_stats"
+        assert self.wait_for(lambda: self.node.count_publishers(topic) > 0, timeout), f"no publisher of {topic}"
+        assert self.call(Trigger, f"{ns}/reset" if ns else "reset", Trigger.Request()).success
+
+    def latest(self, key):
+        return self.msgs[key][-1] if self.msgs[key] else None
+
+
+def start_node(scene_file, *extra):
+    env = dict(os.environ)
+    cmd = [sys.executable, "-m", "ice_melt_sim.ros.node", "--ros-args", "-p", f"scene:={scene_file}",
+           "-p", "device:=cpu", *extra]
+    return subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+def stop_node(proc, client=None):
+    """Terminate the node (SIGTERM, then SIGKILL after 20 s), destroy the client, print its log tail."""
+    proc.terminate()
+    try:
+        out, _ = proc.communicate(timeout=20)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        out, _ = proc.communicate()
+    if client is not None:
+        client.node.destroy_node()
+    print((out or "")[-4000:])

@@ -16,7 +16,7 @@ from rcl_interfaces.msg import Log  # noqa: E402
 from ice_melt_msgs.msg import ColliderStateArray  # noqa: E402
 from ice_melt_msgs.srv import Step  # noqa: E402
 from std_srvs.srv import SetBool  # noqa: E402
-from test_node import Client, start_node, stop_node  # noqa: E402
+from conftest import Client, start_node, stop_node  # noqa: E402
 
 
 def collider_scene():
@@ -28,13 +28,6 @@ def collider_scene():
             "colliders": [{"name": "spatula", "shape": {"type": "box", "size_m": [0.04, 0.04, 0.01]},
                            "pose": {"position_m": [0.005, 0.005, 0.035]}, "max_jump_m": 0.02,
                            "thermal": {"mode": "fixed", "temperature_k": 320.0}}]}
-
-
-@pytest.fixture(scope="module")
-def ros():
-    rclpy.init()
-    yield
-    rclpy.shutdown()
 
 
 @pytest.fixture(scope="module")

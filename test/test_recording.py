@@ -17,7 +17,7 @@ from std_msgs.msg import String  # noqa: E402
 from ice_melt_msgs.msg import MeltStats  # noqa: E402
 from ice_melt_msgs.srv import Step  # noqa: E402
 from ice_melt_sim.ros.recorder import BagRecorder  # noqa: E402
-from test_node import Client, node_scene, start_node  # noqa: E402
+from conftest import Client, node_scene, start_node  # noqa: E402
 
 OUTPUTS = {"/particles": "sensor_msgs/msg/PointCloud2", "/ice_bodies": "ice_melt_msgs/msg/IceBodyArray",
            "/ice_body_poses": "geometry_msgs/msg/PoseArray", "/melt_stats": "ice_melt_msgs/msg/MeltStats",
@@ -43,13 +43,6 @@ def read_mcap(path):
         for _, ch, _, dec in make_reader(fh, decoder_factories=[DecoderFactory()]).iter_decoded_messages():
             out.setdefault(ch.topic, []).append(dec)
     return out
-
-
-@pytest.fixture(scope="module")
-def ros():
-    rclpy.init()
-    yield
-    rclpy.shutdown()
 
 
 @pytest.fixture()
