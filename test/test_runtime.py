@@ -53,7 +53,7 @@ def sim():
 
 def run_commands(runner, *cmds):
     futs = [runner.commands.submit(c) for c in cmds]
-    runner.commands.apply(runner)
+    runner.process_commands()
     return [f.result(timeout=0) for f in futs]
 
 

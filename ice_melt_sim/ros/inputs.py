@@ -14,7 +14,8 @@ from std_msgs.msg import Float64
 from ice_melt_msgs.msg import HeatSource as HeatSourceMsg
 
 from .. import runtime as rt
-from ..scene.loader import SceneError, first_error
+from ..scene.loader import first_error
+from ..scene.schema import field_adapter
 from . import conversions as cv
 
 NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
@@ -26,27 +27,43 @@ class CommandInputs:
         self.qos = qos
         self._source_subs: dict[str, list] = {}
         self._collider_subs: dict[str, object] = {}
+        self.discovered = 0  # names subscribed to by discovery (not the scene's)
+        # the ambient topic's value checked by its field alone (cheap: a flood costs little here);
+        # the solver validates it in full when it applies it, once per step
+        self._ambient_check = field_adapter("ambient.temperature_k")
         node.create_subscription(Float64, "ambient_temperature", self._on_ambient, qos)
         # a command on heat_sources/<new name>/command adds a source: look for such topics
         node.create_timer(0.5, self._discover, callback_group=MutuallyExclusiveCallbackGroup())
 
     def subscribe_scene(self, sim):
         for src in sim.heat_sources:
-            self._subscribe_source(src.name)
+            self._subscribe_source(src.name, scene=True)
         for name in sim.collider_names:
-            self._subscribe_collider(name)
+            self._subscribe_collider(name, scene=True)
 
-    def _subscribe_source(self, name: str):
-        if name in self._source_subs or not NAME_RE.match(name):
+    def _budget(self, what: str, name: str, scene: bool) -> bool:
+        """Whether one more name found by discovery may cost a subscription (max_discovered_topics)."""
+        if scene:
+            return True
+        cap = self.node.runner.limits.max_discovered_topics
+        if self.discovered < cap:
+            self.discovered += 1
+            return True
+        self.node.warn(f"ignored {what}/{name}: the node listens to at most {cap} discovered names "
+                       "(max_discovered_topics)")
+        return False
+
+    def _subscribe_source(self, name: str, scene: bool = False):
+        if name in self._source_subs or not NAME_RE.match(name) or not self._budget("heat_sources", name, scene):
             return
         self._source_subs[name] = [
             self.node.create_subscription(PoseStamped, f"heat_sources/{name}/pose",
-                                     lambda m, n=name: self._on_source_pose(n, m), self.qos),
+                                          lambda m, n=name: self._on_source_pose(n, m), self.qos),
             self.node.create_subscription(HeatSourceMsg, f"heat_sources/{name}/command",
-                                     lambda m, n=name: self._on_source_command(n, m), self.qos)]
+                                          lambda m, n=name: self._on_source_command(n, m), self.qos)]
 
-    def _subscribe_collider(self, name: str):
-        if name in self._collider_subs or not NAME_RE.match(name):
+    def _subscribe_collider(self, name: str, scene: bool = False):
+        if name in self._collider_subs or not NAME_RE.match(name) or not self._budget("colliders", name, scene):
             return
         self._collider_subs[name] = self.node.create_subscription(
             PoseStamped, f"colliders/{name}/pose", lambda m, n=name: self._on_collider_pose(n, m), self.qos)
@@ -124,7 +141,8 @@ class CommandInputs:
     def _on_ambient(self, msg: Float64):
         self.node.record_in("ambient_temperature", msg)
         try:
-            self.node.sim.check_live("ambient.temperature_k", msg.data)
-        except SceneError as e:
-            return self.node.warn(f"rejected ambient_temperature {msg.data!r}: {e.reason}")
+            self._ambient_check.validate_python(msg.data)
+        except ValueError as e:
+            return self.node.warn(f"rejected ambient_temperature {msg.data!r}: ambient.temperature_k: "
+                                  f"{e.errors()[0]['msg'] if hasattr(e, 'errors') else e}")
         self.node.runner.commands.put(rt.SetLive("ambient.temperature_k", float(msg.data)))

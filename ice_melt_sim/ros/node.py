@@ -14,6 +14,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import os
 import re
 import sys
 import threading
@@ -43,7 +44,8 @@ from ..scene.loader import SceneError  # noqa: E402
 from . import conversions as cv  # noqa: E402
 from .inputs import CommandInputs  # noqa: E402
 from .publisher import RosPublisher  # noqa: E402
-from .params import NON_NEGATIVE, SCENE_PREFIX, declare_node_parameters, scene_descriptor, scene_value  # noqa: E402
+from .params import (NON_NEGATIVE, SCENE_PREFIX, declare_node_parameters, node_limits, scene_descriptor,  # noqa: E402
+                     scene_value)
 from .sim_interfaces import make_simulation_interfaces  # noqa: E402
 from .tf import TfBridge  # noqa: E402
 
@@ -66,7 +68,12 @@ class IceMeltNode(Node):
         self._warned: dict[str, float] = {}
         self.tf = TfBridge(self, self.frame_id, self.warn)
         try:
-            sim = Simulation(prm("scene"), device=prm("device") or None, graph=bool(prm("graph")))
+            limits = node_limits(self)
+        except ValueError as e:
+            raise SystemExit(f"ice_melt_sim: {e}") from None
+        try:
+            sim = Simulation(prm("scene"), device=prm("device") or None, graph=bool(prm("graph")),
+                             max_particles=limits.max_particles)
             self.tf.check_scene(sim.scene)
         except (SceneError, ValueError) as e:
             raise SystemExit(f"ice_melt_sim: cannot load scene {prm('scene')!r}: {e}") from None
@@ -79,7 +86,9 @@ class IceMeltNode(Node):
         self.runner = rt.Runner(sim, sinks, publish_rate_hz=prm("publish_rate_hz"),
                                 real_time_factor=prm("real_time_factor"), paused=bool(prm("paused")),
                                 before_step=[lambda: self.tf.follow(self.runner.sim)], warn=self.warn,
-                                check_scene=self.tf.check_scene, graph=bool(prm("graph")))
+                                check_scene=self.tf.check_scene, graph=bool(prm("graph")), limits=limits,
+                                scene_paths=[p or os.getcwd() for p in prm("scene_paths")])
+        self.runner.live_listeners.append(self._sync_parameter)
         g = ReentrantCallbackGroup()
         self.create_service(Trigger, "reset", lambda q, r: self._reply(r, rt.Reset()), callback_group=g)
         self.create_service(SetBool, "pause", lambda q, r: self._reply(r, rt.Pause(bool(q.data))), callback_group=g)
@@ -171,7 +180,21 @@ class IceMeltNode(Node):
         return p
 
     # --- parameters ----------------------------------------------------------------------------
+    def _sync_parameter(self, path: str, value) -> None:
+        """A live value now in use (a topic, a loaded scene): the parameter says so too."""
+        from rclpy.parameter import Parameter
+
+        name = SCENE_PREFIX + path
+        if self.has_parameter(name) and self.get_parameter(name).value != value:
+            self._syncing = True
+            try:
+                self.set_parameters([Parameter(name, value=value)])
+            finally:
+                self._syncing = False
+
     def _on_set_parameters(self, params) -> SetParametersResult:
+        if getattr(self, "_syncing", False):  # the node reporting a value in use: nothing to apply
+            return SetParametersResult(successful=True)
         changes = []
         for p in params:
             if p.name.startswith(SCENE_PREFIX):
@@ -217,11 +240,26 @@ class IceMeltNode(Node):
                       cv.stamp_ns(self.sim.time_s))
 
     # --- services ----------------------------------------------------------------------------------
-    def call(self, cmd: rt.Command, timeout: float = 600.0) -> rt.Result:
-        """Run a command in the step loop and wait for its result (service callbacks)."""
+    def call(self, cmd: rt.Command) -> rt.Result:
+        """Run a command in the step loop and wait for its result, at most service_timeout_s
+        (service callbacks). A step request still running then is cancelled and says how far it
+        got; another command is answered as timed out (it may still take effect)."""
         args = [v for v in dataclasses.astuple(cmd) if v not in (None, "")]
         self._record_event(service=cmd.kind, args=args)
-        return self.runner.commands.submit(cmd).result(timeout=timeout)
+        fut = self.runner.commands.submit(cmd)
+        timeout = self.runner.limits.service_timeout_s
+        try:
+            return fut.result(timeout=timeout)
+        except TimeoutError:
+            pass
+        if isinstance(cmd, rt.Step):
+            self.runner.commands.submit(rt.CancelSteps(f"timed out after {timeout:g} s (service_timeout_s)"))
+            try:
+                return fut.result(timeout=10.0)  # the cancel takes effect within one step
+            except TimeoutError:
+                pass
+        return rt.Result(False, f"{cmd.kind}: no answer within {timeout:g} s (service_timeout_s); it may still "
+                                "take effect")
 
     def _reply(self, res, cmd: rt.Command):
         res.success, res.message = self.call(cmd)

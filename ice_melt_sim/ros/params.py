@@ -7,6 +7,7 @@ import typing
 import annotated_types as at
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 
+from ..runtime.limits import Limits
 from ..scene.schema import Scene
 
 SCENE_PREFIX = "scene."
@@ -85,6 +86,21 @@ NODE_PARAMETERS = {
     "record_bag": ("", "record every published topic and received command to this new rosbag2 (MCAP) folder; "
                        "empty: off", True),
 }
+# The budget of what clients may make the node spend (runtime/limits.py), read-only parameters.
+_LIMIT_DOCS = {
+    "max_particles": "a scene (at start or by load_scene) estimated above this many particles is refused",
+    "max_heat_sources": "heat sources at once; a command adding one more is refused",
+    "max_colliders": "colliders of a scene loaded by load_scene",
+    "max_photons_per_step": "photons per step summed over the enabled heat sources",
+    "max_steps_per_request": "steps one step service call may ask for",
+    "max_discovered_topics": "command topics of names the scene does not have that the node subscribes to",
+    "service_timeout_s": "the longest a service call waits for the simulation [s]; a step request still "
+                         "running then is cancelled",
+}
+NODE_PARAMETERS.update({name: (getattr(Limits(), name), doc, True) for name, doc in _LIMIT_DOCS.items()})
+NODE_PARAMETERS["scene_paths"] = (
+    [""], "folders load_scene may read scene files from (besides the built-in scenes); an empty entry: "
+          "the folder the node was started in", True)
 # node parameters that must be finite and >= 0 (checked when set at run time)
 NON_NEGATIVE = ("publish_rate_hz", "real_time_factor")
 
@@ -92,3 +108,12 @@ NON_NEGATIVE = ("publish_rate_hz", "real_time_factor")
 def declare_node_parameters(node) -> None:
     for name, (default, description, read_only) in NODE_PARAMETERS.items():
         node.declare_parameter(name, default, ParameterDescriptor(description=description, read_only=read_only))
+
+
+def node_limits(node) -> Limits:
+    """The Limits the node's parameters set (each must be > 0)."""
+    values = {name: node.get_parameter(name).value for name in Limits.names()}
+    bad = [f"{k}={v}" for k, v in values.items() if not (isinstance(v, (int, float)) and v > 0)]
+    if bad:
+        raise ValueError(f"limits must be > 0: {', '.join(bad)}")
+    return Limits(**values)

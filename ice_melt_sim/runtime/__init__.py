@@ -1,10 +1,13 @@
 """The ROS-free runtime between the solver and its front ends (the ROS node, the CLI): typed
-commands, the one step loop, and frame sinks. Imports neither rclpy nor rerun."""
+commands, the one step loop, frame sinks and the budget of what clients may spend. Imports
+neither rclpy nor rerun."""
 
-from .commands import (ColliderPose, Command, CommandQueue, LoadScene, Pause, Reset, Result, SetLive, SetSourcePose,
-                       Step, Teleport, UpsertSource)
+from .commands import (CancelSteps, ColliderPose, Command, CommandQueue, LoadScene, Pause, Reset, Result, SetLive,
+                       SetSourcePose, Step, Teleport, UpsertSource)
+from .limits import Limits
 from .runner import Runner
 from .sinks import CallbackSink, CsvSink, FrameSink, NpzSink
 
 __all__ = ["Command", "CommandQueue", "Result", "SetLive", "SetSourcePose", "UpsertSource", "ColliderPose", "Teleport",
-           "Pause", "Step", "Reset", "LoadScene", "Runner", "FrameSink", "CsvSink", "NpzSink", "CallbackSink"]
+           "Pause", "Step", "CancelSteps", "Reset", "LoadScene", "Runner", "Limits", "FrameSink", "CsvSink", "NpzSink",
+           "CallbackSink"]

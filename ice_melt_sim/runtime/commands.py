@@ -11,7 +11,8 @@ A refused command (a bad value, an unknown name, a scene that does not load) res
 
 from __future__ import annotations
 
-import queue
+import threading
+from collections import deque
 from concurrent.futures import Future
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, NamedTuple
@@ -21,7 +22,6 @@ from ..scene.loader import SceneError
 if TYPE_CHECKING:
     from .runner import Runner
 
-MAX_STEPS_PER_REQUEST = 1_000_000
 
 
 class Result(NamedTuple):
@@ -34,6 +34,12 @@ class Command:
 
     kind = "command"  # the name a refusal is logged under
 
+    @property
+    def coalesce_key(self):
+        """Commands with the same key, queued with ``put`` before the loop applies them, are one:
+        the last wins (a flood of poses costs one command a step). None: never coalesced."""
+        return None
+
     def apply(self, runner: "Runner") -> Result:
         raise NotImplementedError
 
@@ -45,8 +51,13 @@ class SetLive(Command):
     value: object
     kind = "live"
 
+    @property
+    def coalesce_key(self):
+        return (self.kind, self.path)
+
     def apply(self, runner):
         runner.sim.set_live(self.path, self.value)
+        runner.notify_live([self.path])
         return Result(True, f"{self.path} = {self.value}")
 
 
@@ -57,6 +68,10 @@ class SetSourcePose(Command):
     position_m: tuple
     orientation_xyzw: tuple
     kind = "source_pose"
+
+    @property
+    def coalesce_key(self):
+        return (self.kind, self.name)
 
     def apply(self, runner):
         sim = runner.sim
@@ -72,10 +87,22 @@ class UpsertSource(Command):
     spec: dict
     kind = "source"
 
+    @property
+    def coalesce_key(self):
+        return (self.kind, self.spec.get("name"))
+
     def apply(self, runner):
         sim, spec = runner.sim, self.spec
         name = spec["name"]
-        if name in {s.name for s in sim.heat_sources}:
+        others = [s for s in sim.heat_sources if s.name != name]
+        limits = runner.limits
+        if len(others) >= limits.max_heat_sources:
+            return Result(False, f"heat source {name}: the node allows {limits.max_heat_sources} (max_heat_sources)")
+        photons = sum(s.photons_per_step for s in others if s.enabled)
+        if spec.get("enabled", True) and photons + int(spec.get("photons_per_step", 0)) > limits.max_photons_per_step:
+            return Result(False, f"heat source {name}: {photons + int(spec['photons_per_step'])} photons per step in "
+                                 f"all would exceed max_photons_per_step={limits.max_photons_per_step}")
+        if len(others) < len(sim.heat_sources):
             sim.set_heat_source(name, **{k: v for k, v in spec.items() if k not in ("name", "pose")}, **spec["pose"])
             return Result(True, f"heat source {name} changed")
         sim.add_heat_source(spec)
@@ -90,6 +117,10 @@ class ColliderPose(Command):
     orientation_xyzw: tuple | None
     stamp_s: float | None = None
     kind = "collider_pose"
+
+    @property
+    def coalesce_key(self):
+        return (self.kind, self.name)
 
     def apply(self, runner):
         runner.sim.set_collider_pose(self.name, list(self.position_m),
@@ -118,24 +149,41 @@ class Pause(Command):
     kind = "pause"
 
     def apply(self, runner):
+        if not self.paused:
+            runner.cancel_steps("cancelled by pause(false): running on")
         runner.paused = bool(self.paused)
         return Result(True, "paused" if self.paused else "running")
 
 
 @dataclass(frozen=True)
 class Step(Command):
-    """Run `steps` steps now (only while paused), publishing as running would."""
+    """Run `steps` steps (only while paused), publishing as running would. The loop runs them one
+    at a time between its command checks, so pause, reset and a shutdown get through within one
+    step; the future resolves when the last has run (or when they are cancelled)."""
     steps: int
     kind = "step"
 
-    def apply(self, runner):
+    def apply(self, runner, future=None):
         if not runner.paused:
             return Result(False, "step works only while paused (call pause with data: true)")
-        if not 0 < self.steps <= MAX_STEPS_PER_REQUEST:
-            return Result(False, f"steps must be in 1..{MAX_STEPS_PER_REQUEST}, got {self.steps}")
-        for _ in range(self.steps):
-            runner.step_once()
-        return Result(True, f"stepped {self.steps}; t = {runner.sim.time_s:.6f} s")
+        cap = runner.limits.max_steps_per_request
+        if not 0 < self.steps <= cap:
+            return Result(False, f"steps must be in 1..{cap} (max_steps_per_request), got {self.steps}")
+        if runner.step_request is not None:
+            return Result(False, "a step request is running; wait for it, or cancel it with pause or reset")
+        runner.request_steps(self.steps, future)
+        return None  # resolved by the runner when done
+
+
+@dataclass(frozen=True)
+class CancelSteps(Command):
+    """End a running step request now (its future says how many steps ran)."""
+    why: str = "cancelled"
+    kind = "cancel_steps"
+
+    def apply(self, runner):
+        runner.cancel_steps(self.why)
+        return Result(True, self.why)
 
 
 @dataclass(frozen=True)
@@ -143,6 +191,7 @@ class Reset(Command):
     kind = "reset"
 
     def apply(self, runner):
+        runner.cancel_steps("cancelled by reset")
         runner.reset()
         return Result(True, "reset to the scene's initial state")
 
@@ -161,43 +210,69 @@ class LoadScene(Command):
             sim = runner.load_scene(self.path, self.text)
         except (SceneError, ValueError) as e:
             return Result(False, f"scene refused, the running one goes on: {e}")
+        except MemoryError:
+            return Result(False, "scene refused, the running one goes on: out of memory while building it")
         return Result(True, f"loaded {sim.scene.name}: {sim.state.n} particles")
 
 
 class CommandQueue:
-    """Commands from any thread to the step loop's; applied in submission order."""
+    """Commands from any thread to the step loop's; applied in submission order. Fire-and-forget
+    commands with a coalesce_key replace a queued one of the same key (keeping its place)."""
 
     def __init__(self):
-        self._q: queue.Queue = queue.Queue()
+        self._lock = threading.Lock()
+        self._items: deque = deque()  # [cmd, future] slots
+        self._slots: dict = {}  # coalesce key -> its queued slot
+        self.coalesced = 0  # commands replaced by a later one before they ran
 
     def submit(self, cmd: Command) -> Future:
         """Queue `cmd`; the Future resolves to its Result once the step loop applied it."""
         fut: Future = Future()
-        self._q.put((cmd, fut))
+        with self._lock:
+            self._items.append([cmd, fut])
         return fut
 
     def put(self, cmd: Command) -> None:
         """Queue `cmd` with no one waiting for its result (a refusal is still logged)."""
-        self._q.put((cmd, None))
+        key = cmd.coalesce_key
+        with self._lock:
+            slot = self._slots.get(key) if key is not None else None
+            if slot is not None:
+                slot[0] = cmd
+                self.coalesced += 1
+                return
+            slot = [cmd, None]
+            self._items.append(slot)
+            if key is not None:
+                self._slots[key] = slot
 
     def __len__(self) -> int:
-        return self._q.qsize()
+        with self._lock:
+            return len(self._items)
 
-    def apply(self, runner: "Runner") -> bool:
-        """Apply every queued command (step loop thread). Returns whether any ran steps."""
-        stepped = False
-        while True:
+    def apply(self, runner: "Runner") -> None:
+        """Apply every queued command (step loop thread). Nothing a command raises escapes: it is
+        answered (and logged) as a refusal with its reason, and the loop goes on."""
+        with self._lock:
+            items = list(self._items)
+            self._items.clear()
+            self._slots.clear()
+        for cmd, fut in items:
             try:
-                cmd, fut = self._q.get_nowait()
-            except queue.Empty:
-                return stepped
-            try:
-                result = cmd.apply(runner)
+                result = cmd.apply(runner, fut) if isinstance(cmd, Step) else cmd.apply(runner)
             except (ValueError, KeyError) as e:  # SceneError and the solver's command errors included
                 reason = getattr(e, "reason", None) if isinstance(cmd, SetLive) else None
-                result = Result(False, reason or str(e).strip("'\""))
+                result = Result(False, short_text(reason or str(e).strip("'\"")))
+            except Exception as e:  # noqa: BLE001 - whatever it is, answer it; the loop must not die
+                result = Result(False, f"{cmd.kind} failed: {type(e).__name__}: {short_text(str(e))}")
+            if result is None:  # a step request: the runner resolves its future
+                continue
             if not result.ok:
                 runner.warn(f"rejected {cmd.kind}: {result.message}")
-            stepped |= isinstance(cmd, Step) and result.ok
             if fut is not None:
                 fut.set_result(result)
+
+
+def short_text(text: str, limit: int = 2000) -> str:
+    """A message kept to `limit` characters (a refusal quotes at most that much of anything)."""
+    return text if len(text) <= limit else text[:limit] + f"... ({len(text) - limit} more characters)"

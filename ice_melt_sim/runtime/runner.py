@@ -14,20 +14,35 @@ import time
 from collections.abc import Callable, Iterable
 from pathlib import Path
 
-from ..scene.loader import load_scene, load_scene_text
-from .commands import CommandQueue
+from ..scene.loader import SceneError, builtin_scenes, load_scene, load_scene_text
+from .commands import CommandQueue, Result
+from .limits import Limits, scene_budget_error
 from .sinks import FrameSink, sink_due, sink_needs_particles
+
+
+class StepRequest:
+    """A step service request the loop is working through."""
+
+    def __init__(self, total: int, future):
+        self.total, self.done, self.future = total, 0, future
+
+    def finish(self, result: Result) -> None:
+        if self.future is not None and not self.future.done():
+            self.future.set_result(result)
 
 
 class Runner:
     def __init__(self, sim, sinks: Iterable[FrameSink] = (), commands: CommandQueue | None = None,
                  publish_rate_hz: float = 0.0, real_time_factor: float = 0.0, paused: bool = False,
                  before_step: Iterable[Callable[[], None]] = (), warn: Callable[[str], None] | None = None,
-                 check_scene: Callable | None = None, graph: bool = True):
+                 check_scene: Callable | None = None, graph: bool = True, limits: Limits | None = None,
+                 scene_paths: Iterable[str | Path] | None = None):
         """sim: a solver Simulation. before_step: called before every step (TF following, a
         scripted driver). warn: where refusals and solver warnings go (default: kept in
         ``warnings``). check_scene(scene): raises ValueError for a scene this front end cannot run
-        (load_scene refuses it). graph: graph replay for scenes loaded later."""
+        (load_scene refuses it). graph: graph replay for scenes loaded later. limits: what
+        commands and loaded scenes may cost. scene_paths: the folders load_scene may read scene
+        files from (with the built-in scenes); None: any path (a local, trusted caller)."""
         self.sim = sim
         self.sinks: list[FrameSink] = list(sinks)
         self.commands = commands or CommandQueue()
@@ -39,7 +54,11 @@ class Runner:
         self._warn = warn or self.warnings.append
         self.check_scene = check_scene
         self.graph = graph
+        self.limits = limits or Limits()
+        self.scene_paths = None if scene_paths is None else [Path(p).resolve() for p in scene_paths]
+        self.step_request: StepRequest | None = None
         self.scene_listeners: list[Callable] = []  # called with the new Simulation after load_scene
+        self.live_listeners: list[Callable] = []  # called (path, value) when a live value in use changed
         self.frames_published = 0
         self.steps_run = 0
         self._next_publish = 0.0
@@ -53,16 +72,37 @@ class Runner:
         self.publish()
         self._pace_origin = (time.perf_counter(), self.sim.time_s)
         done = 0
-        while not stop.is_set() and (steps is None or done < steps):
-            stepped = self.commands.apply(self)
-            if self.paused:
-                if not stepped:
+        try:
+            while not stop.is_set() and (steps is None or done < steps):
+                self.commands.apply(self)
+                if self.step_request is not None:  # a step request runs while paused, one step per pass
+                    self._requested_step()
+                    continue
+                if self.paused:
                     stop.wait(0.005)
-                self._pace_origin = (time.perf_counter(), self.sim.time_s)
-                continue
-            self.step_once()
-            done += 1
-            self._pace(stop)
+                    self._pace_origin = (time.perf_counter(), self.sim.time_s)
+                    continue
+                self.step_once()
+                done += 1
+                self._pace(stop)
+        finally:
+            self.cancel_steps("stopped: the simulation is shutting down")
+
+    def process_commands(self) -> None:
+        """Apply the queued commands now, and run any step request they start to its end (for a
+        caller that drives the runner itself instead of run())."""
+        self.commands.apply(self)
+        while self.step_request is not None:
+            self._requested_step()
+            self.commands.apply(self)
+
+    def _requested_step(self) -> None:
+        req = self.step_request
+        self.step_once()
+        req.done += 1
+        if req.done >= req.total:
+            self.step_request = None
+            req.finish(Result(True, f"stepped {req.total}; t = {self.sim.time_s:.6f} s"))
 
     def _pace(self, stop: threading.Event) -> None:
         rtf = self.real_time_factor
@@ -104,6 +144,24 @@ class Runner:
         self._warn(text)
 
     # --- what commands do --------------------------------------------------------------------
+    def notify_live(self, paths=None) -> None:
+        """Tell live_listeners the values in use of `paths` (default: every live field)."""
+        from ..solver.model import LIVE_FIELDS, live_value
+
+        for path in paths or LIVE_FIELDS:
+            value = live_value(self.sim.scene, path)
+            for listener in self.live_listeners:
+                listener(path, value)
+
+    def request_steps(self, n: int, future) -> None:
+        self.step_request = StepRequest(n, future)
+
+    def cancel_steps(self, why: str) -> None:
+        """End a running step request; its future says how many of its steps ran."""
+        req, self.step_request = self.step_request, None
+        if req is not None:
+            req.finish(Result(False, f"{why} after {req.done} of {req.total} steps; t = {self.sim.time_s:.6f} s"))
+
     def reset(self) -> None:
         self.sim.reset()
         self._next_publish = 0.0
@@ -114,20 +172,43 @@ class Runner:
         switch to it; any error (SceneError, ValueError) leaves the running one as it was."""
         from ..solver import Simulation
 
-        scene, base = load_scene(path) if path else load_scene_text(text)
+        scene, base = load_scene(self._allowed_scene(path)) if path else load_scene_text(text)
+        why = scene_budget_error(scene, self.limits)
+        if why:
+            raise SceneError(why)
         if self.check_scene is not None:
             self.check_scene(scene)
-        sim = Simulation(scene, device=str(self.sim.device), base_dir=Path(base), graph=self.graph)
+        sim = Simulation(scene, device=str(self.sim.device), base_dir=Path(base), graph=self.graph,
+                         max_particles=self.limits.max_particles)
         self.sim = sim
         self._next_publish = 0.0
         for listener in self.scene_listeners:
             listener(sim)
+        self.notify_live()
         self.publish()
         return sim
+
+    def _allowed_scene(self, path: str) -> str:
+        """A built-in scene's name, or a file under scene_paths; anything else is refused with one
+        message whether it exists or not, and nothing of it is read."""
+        if self.scene_paths is None:
+            return path
+        if path in builtin_scenes():
+            return path
+        p = Path(path).expanduser()
+        try:
+            real = p.resolve(strict=False)
+        except (OSError, RuntimeError):
+            real = None
+        if real is not None and any(real.is_relative_to(d) for d in self.scene_paths) and real.is_file():
+            return str(real)
+        raise SceneError("scene_path refused: not a built-in scene, nor a readable scene file under the "
+                         "node's scene_paths")
 
     def close(self) -> None:
         """Give every sink the final frame (sinks with finish(frame), e.g. the NPZ of the final
         state), then close them all; a sink that fails to close does not stop the others."""
+        self.cancel_steps("stopped: the simulation is shutting down")
         finishing = [s for s in self.sinks if hasattr(s, "finish")]
         if finishing:
             frame = self.sim.frame(particles=True)

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import copy
+import re
+import reprlib
 import sys
 from pathlib import Path
 from typing import Any
@@ -117,8 +119,21 @@ def first_error(e: Exception) -> str:
     errs = getattr(e, "errors", None)
     if callable(errs):
         first = errs()[0]
-        return f"{'.'.join(str(x) for x in first['loc'])}: {first['msg']}"
+        loc = ".".join(str(x) for x in first["loc"])
+        msg = first["msg"].removeprefix("Value error, ")
+        return f"{loc}: {msg}" if loc else msg  # a scene-level check names its field in msg
     return str(e)
+
+
+_DOTTED = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z0-9_]+)*$")
+_SHORT = reprlib.Repr()
+_SHORT.maxlevel, _SHORT.maxtuple, _SHORT.maxlist, _SHORT.maxdict = 2, 4, 4, 4
+_SHORT.maxstring = _SHORT.maxother = 40
+
+
+def short(value) -> str:
+    """A value quoted in an error: at most ~40 characters, and cheap for huge inputs."""
+    return _SHORT.repr(value)
 
 
 def format_validation_error(err: ValidationError, source: str) -> str:
@@ -130,9 +145,72 @@ def format_validation_error(err: ValidationError, source: str) -> str:
             msg = "unknown field"
         elif e["type"] == "missing":
             msg = "missing required field"
-        lines.append(f"  {loc}: {msg}" + (f" (got {e['input']!r})" if e["type"] not in ("missing",) and
+        lines.append(f"  {loc}: {msg}" + (f" (got {short(e['input'])})" if e["type"] not in ("missing",) and
                                           not isinstance(e.get("input"), dict) else ""))
     return "\n".join(lines)
+
+
+# Bounds on scene YAML, checked before anything is built from it (scene text and files can come
+# from a remote client through load_scene): a scene is a few kB and a few hundred nodes.
+MAX_YAML_BYTES = 1 << 20
+MAX_YAML_DEPTH = 32
+MAX_YAML_NODES = 100_000  # after expanding aliases (a "billion laughs" expands to 10^9)
+
+
+def parse_yaml(text: str, label: str):
+    """yaml.safe_load of scene text, refused (SceneError) when it is over MAX_YAML_BYTES, nests
+    deeper than MAX_YAML_DEPTH or expands (aliases included) to more than MAX_YAML_NODES nodes:
+    checked on the event stream, which PyYAML produces without recursion or expansion."""
+    if len(text) > MAX_YAML_BYTES:
+        raise SceneError(f"{label}: {len(text)} characters, more than a scene may have ({MAX_YAML_BYTES})")
+    stack: list[list] = []  # open collections: [expanded node count, anchor]
+    sizes: dict[str, int] = {}  # anchor -> expanded node count
+    total = 0
+    try:
+        for ev in yaml.parse(text, Loader=yaml.SafeLoader):
+            n = 0
+            if isinstance(ev, (yaml.MappingStartEvent, yaml.SequenceStartEvent)):
+                stack.append([1, ev.anchor])
+                if len(stack) > MAX_YAML_DEPTH:
+                    raise SceneError(f"{label}: nested deeper than {MAX_YAML_DEPTH} levels")
+            elif isinstance(ev, (yaml.MappingEndEvent, yaml.SequenceEndEvent)):
+                n, anchor = stack.pop()
+                if anchor:
+                    sizes[anchor] = n
+            elif isinstance(ev, yaml.ScalarEvent):
+                n = 1
+                if ev.anchor:
+                    sizes[ev.anchor] = 1
+            elif isinstance(ev, yaml.AliasEvent):
+                n = sizes.get(ev.anchor, 1)
+            if n:
+                if stack:
+                    stack[-1][0] += n
+                    n = stack[-1][0]
+                else:
+                    total += n
+                    n = total
+                if n > MAX_YAML_NODES:
+                    raise SceneError(f"{label}: expands to more than {MAX_YAML_NODES} YAML nodes (aliases included)")
+        return yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark is not None else ""
+        raise SceneError(f"{label}: not valid YAML: {getattr(e, 'problem', None) or type(e).__name__}{where}") from None
+
+
+def read_scene_file(path: Path) -> str:
+    """A scene file's text: a regular file, at most MAX_YAML_BYTES, UTF-8 (SceneError naming it)."""
+    try:
+        if not path.is_file():
+            raise SceneError(f"{path}: not a regular file")
+        if path.stat().st_size > MAX_YAML_BYTES:
+            raise SceneError(f"{path}: larger than a scene may be ({MAX_YAML_BYTES} bytes)")
+        return path.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise SceneError(f"{path}: not a text (UTF-8) file: byte {e.start} is {e.object[e.start]:#04x}") from None
+    except OSError as e:
+        raise SceneError(f"{path}: cannot read: {e.strerror or e}") from None
 
 
 def load_scene(source: str | Path | dict, overrides: list[str] | dict | None = None) -> tuple[Scene, Path]:
@@ -142,12 +220,7 @@ def load_scene(source: str | Path | dict, overrides: list[str] | dict | None = N
     else:
         path = resolve_scene_path(source)
         label, base = str(path), path.parent
-        try:
-            data = yaml.safe_load(path.read_text())
-        except yaml.YAMLError as e:
-            raise SceneError(f"{path}: not valid YAML: {e}") from None
-        except OSError as e:
-            raise SceneError(f"{path}: cannot read: {e}") from None
+        data = parse_yaml(read_scene_file(path), label)
         if not isinstance(data, dict):
             raise SceneError(f"{path}: a scene must be a YAML mapping at the top level")
     if overrides:
@@ -155,18 +228,16 @@ def load_scene(source: str | Path | dict, overrides: list[str] | dict | None = N
     try:
         scene = Scene.model_validate(data)
     except ValidationError as e:
-        first = e.errors()[0]
-        raise SceneError(format_validation_error(e, label), reason=first_error(e),
-                         field=".".join(str(x) for x in first["loc"])) from None
+        reason = first_error(e)
+        head = reason.split(":", 1)[0]
+        raise SceneError(format_validation_error(e, label), reason=reason,
+                         field=head if _DOTTED.match(head) else None) from None
     return scene, base
 
 
 def load_scene_text(text: str, base: Path | None = None) -> tuple[Scene, Path]:
     """A scene given as YAML text (the ROS node's load_scene service)."""
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as e:
-        raise SceneError(f"<text>: not valid YAML: {e}") from None
+    data = parse_yaml(text, "<text>")
     if not isinstance(data, dict):
         raise SceneError("<text>: a scene must be a YAML mapping at the top level")
     scene, _ = load_scene(data)

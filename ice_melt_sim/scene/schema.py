@@ -23,8 +23,30 @@ INTERFACIAL_REFERENCE_VOXEL_M = 0.005
 INTERFACIAL_K_ICE_REF = 1.0e-6
 INTERFACIAL_K_WATER_REF = 0.6e-6
 
-Vec3 = tuple[float, float, float]
-Quat = tuple[float, float, float, float]
+# Every vector component that reaches the device is float32 there. |v| <= 1e4 (m, m/s, m/s^2)
+# keeps it far from float32's overflow (a pose at 1e308, finite as a double, would turn into inf
+# and then NaN everywhere) and, for positions, at a resolution of ~1 mm or better.
+MAX_ABS_COMPONENT = 1.0e4
+# A lattice position (i + 1/2) d stored in float32 keeps 1/1000 of a voxel only within 2^13 voxels
+# of the origin (float32 has 24 bits; 2^-10 of d is left at |x| = 2^13 d): further out voxel
+# centres round onto each other (an object at 1e6 m got twice its particles).
+MAX_POSITION_VOXELS = 8192
+
+Component = Annotated[float, Field(ge=-MAX_ABS_COMPONENT, le=MAX_ABS_COMPONENT)]
+Vec3 = tuple[Component, Component, Component]
+Quat = tuple[Annotated[float, Field(ge=-2.0, le=2.0)], Annotated[float, Field(ge=-2.0, le=2.0)],
+             Annotated[float, Field(ge=-2.0, le=2.0)], Annotated[float, Field(ge=-2.0, le=2.0)]]
+
+
+def position_error(position_m, voxel_size_m: float) -> str | None:
+    """Why a position cannot be simulated at this voxel size (float32 precision), or None."""
+    r = max(abs(float(v)) for v in position_m)
+    limit = MAX_POSITION_VOXELS * voxel_size_m
+    if not r <= limit:  # (NaN fails too)
+        return (f"{r:.6g} m from the origin is more than {MAX_POSITION_VOXELS} voxels ({limit:.4g} m at "
+                f"voxel_size_m={voxel_size_m:g}): float32 positions would lose the lattice; place the scene "
+                "nearer the origin")
+    return None
 
 
 class _Strict(BaseModel):
@@ -395,4 +417,28 @@ class Scene(_Strict):
         for i, e in enumerate(self.emitters):
             if e.temperature_k < tm:
                 raise ValueError(f"emitters.{i}.temperature_k: water below the melting point ({tm} K)")
+        d = self.voxel_size_m
+        places = [(f"objects.{i}.pose.position_m", o.pose.position_m) for i, o in enumerate(self.objects)]
+        places += [(f"colliders.{i}.pose.position_m", c.pose.position_m) for i, c in enumerate(self.colliders)]
+        places += [(f"heat_sources.{i}.pose.position_m", h.pose.position_m) for i, h in enumerate(self.heat_sources)]
+        places += [(f"emitters.{i}.position_m", e.position_m) for i, e in enumerate(self.emitters)]
+        if self.domain.min_m is not None:
+            places += [("domain.min_m", self.domain.min_m), ("domain.max_m", self.domain.max_m)]
+        for where, pos in places:
+            why = position_error(pos, d)
+            if why:
+                raise ValueError(f"{where}: {why}")
         return self
+
+
+def field_adapter(path: str):
+    """A pydantic TypeAdapter validating one scene field (dotted path) by its type and bounds
+    alone (no cross-field checks): a cheap first check of a value from a topic."""
+    from pydantic import TypeAdapter
+
+    model = Scene
+    parts = path.split(".")
+    for name in parts[:-1]:
+        model = model.model_fields[name].annotation
+    info = model.model_fields[parts[-1]]
+    return TypeAdapter(Annotated[info.annotation, info], config=ConfigDict(allow_inf_nan=False))

@@ -29,7 +29,7 @@ import numpy as np
 import warp as wp
 
 from ..scene.loader import first_error
-from ..scene.schema import Collider, Pose
+from ..scene.schema import Collider, Pose, position_error
 from .frame import ColliderReadout
 from .transforms import axis_angle_quat, qinv, qmul, rotation_between
 
@@ -178,16 +178,17 @@ class ColliderControl:
     radius_m: list[float]  # largest distance of a collider particle from its frame origin
     version: int = 0
     names: dict[str, int] = field(default_factory=dict)
+    voxel_size_m: float = 0.0  # for the float32 precision bound on commanded positions (0: none)
 
     @classmethod
-    def from_scene(cls, colliders: list[Collider], radius_m: list[float]) -> "ColliderControl":
+    def from_scene(cls, colliders: list[Collider], radius_m: list[float], voxel_size_m: float = 0.0) -> "ColliderControl":
         tracks = []
         for c in colliders:
             p = np.asarray(c.pose.position_m, float)
             q = np.asarray(c.pose.orientation_xyzw, float)
             tracks.append(Track(p0=p.copy(), q0=q.copy(), p1=p.copy(), q1=q.copy()))
         return cls(specs=list(colliders), tracks=tracks, radius_m=list(radius_m),
-                   names={c.name: k for k, c in enumerate(colliders)})
+                   names={c.name: k for k, c in enumerate(colliders)}, voxel_size_m=voxel_size_m)
 
     def index(self, name: str) -> int:
         k = self.names.get(name)
@@ -214,10 +215,15 @@ class ColliderControl:
 
     def _pose(self, name, tr, position_m, orientation_xyzw) -> Pose:
         try:
-            return Pose.model_validate({"position_m": list(position_m), "orientation_xyzw": list(orientation_xyzw)})
+            pose = Pose.model_validate({"position_m": list(position_m), "orientation_xyzw": list(orientation_xyzw)})
         except ValueError as e:
             tr.refused += 1
             raise ColliderCommandError(f"collider {name}: bad pose ({first_error(e)})") from None
+        why = position_error(pose.position_m, self.voxel_size_m) if self.voxel_size_m > 0 else None
+        if why:
+            tr.refused += 1
+            raise ColliderCommandError(f"collider {name}: bad pose (position_m: {why})")
+        return pose
 
     def command(self, name: str, position_m, orientation_xyzw, now_s: float, time_step_s: float,
                 stamp_s: float | None = None) -> Track:

@@ -75,8 +75,7 @@ def exposed_area(n_touching: int, p: Params) -> float:
 def heat_transfer(
     grid: wp.uint64,
     p: Params,
-    t_air: float,
-    air_htc_w_m2k: float,
+    ambient: wp.array[float],  # (2,): air temperature [K], Newton coefficient air_htc [W/(m^2 K)]
     dt: float,
     x: wp.array[wp.vec3],
     phase: wp.array[wp.int32],
@@ -94,6 +93,9 @@ def heat_transfer(
 ):
     tid = wp.tid()
     i = wp.hash_grid_point_id(grid, tid)
+    # read from the device, so a captured graph follows live changes without being recaptured
+    t_air = ambient[0]
+    air_htc_w_m2k = ambient[1]
     mode_i = thermal_mode[i]
     xi = x[i]
     ti = temp[i]
@@ -132,11 +134,12 @@ def heat_transfer(
         e_fixed_out[i] = e_fixed_in[i]
 
 
-def eval_heat_transfer(model, state, control, grid: wp.HashGrid, dt: float, n_touch: wp.array) -> None:
+def eval_heat_transfer(model, state, ambient: wp.array, grid: wp.HashGrid, dt: float, n_touch: wp.array) -> None:
     """Eq. 1 between particles and Newton cooling from the air, one substep of dt [s] (in place).
+    ambient: (2,) device array, the Control's air temperature [K] and coefficient [W/(m^2 K)].
     n_touch: per particle, the touching neighbours counted on the way (the exposed-area rule)."""
     p = model.params
     wp.launch(heat_transfer, dim=state.n, device=model.device, inputs=[
-        grid.id, p, float(control.ambient_temperature_k), float(control.heat_transfer_coefficient_w_m2k), dt,
+        grid.id, p, ambient, dt,
         state.x, state.phase, model.thermal_mode, model.rigid_k, state.temperature, state.enthalpy_j,
         state.e_air, state.e_fixed], outputs=[state.enthalpy_j, state.e_air, state.e_fixed, n_touch])

@@ -104,6 +104,12 @@ def _field(scene: Scene, path: str):
     return v
 
 
+def live_value(scene: Scene, path: str):
+    """A scene field by dotted path, as a parameter holds it (tuples as lists)."""
+    v = _field(scene, path)
+    return list(v) if isinstance(v, tuple) else v
+
+
 @dataclass
 class State:
     """What changes every substep. Arrays have Model.capacity entries; the first n are live."""
@@ -318,7 +324,7 @@ def build_model(scene: Scene, base_dir: Path, device=None) -> tuple[Model, State
     control = Control(ambient_temperature_k=scene.ambient.temperature_k,
                       heat_transfer_coefficient_w_m2k=scene.ambient.heat_transfer_coefficient_w_m2k,
                       heat_sources=[hs.model_copy() for hs in scene.heat_sources],
-                      colliders=ColliderControl.from_scene(scene.colliders, col_radius))
+                      colliders=ColliderControl.from_scene(scene.colliders, col_radius, d))
     return model, state, control
 
 

@@ -20,7 +20,7 @@ import numpy as np
 import warp as wp
 
 from ..scene.loader import SceneError, load_scene
-from ..scene.schema import HeatSource, Scene
+from ..scene.schema import HeatSource, Scene, position_error
 from . import stats as S
 from .connected_components import ConnectedComponents
 from .emitters import EmitterRuntime
@@ -32,7 +32,10 @@ from .solver import Solver
 
 class Simulation:
     def __init__(self, scene: str | Path | dict | Scene, overrides=None, device=None, profile: bool = False,
-                 base_dir: Path | None = None, graph: bool | None = None):
+                 base_dir: Path | None = None, graph: bool | None = None, max_particles: int | None = None):
+        """scene: a file, built-in name, dict or Scene; overrides: --set style. max_particles:
+        refuse (SceneError) a scene estimated above it; in any case one that would not fit in
+        the device's free memory is refused before anything is allocated (check_memory)."""
         if isinstance(scene, Scene):
             if overrides:
                 scene, base = load_scene(scene.model_dump(mode="json"), overrides)
@@ -43,6 +46,7 @@ class Simulation:
         self.scene = scene
         self.base_dir = base
         self.device = wp.get_device(device)
+        check_memory(scene, self.device, max_particles)
         self.profile = profile
         # the substep loop replayed as one captured graph (a CUDA graph on a GPU; Warp records and
         # replays on the CPU too): the same launches without Python's per-launch cost, bitwise the
@@ -92,6 +96,7 @@ class Simulation:
             self.radiation.step(st, self.control.heat_sources, st.step)
             self.solver.n_changed.zero_()
             self.solver.colliders.begin_step(self.control.colliders, st.time_s, self.substeps)
+            self.solver.set_ambient(self.control)
             self._substeps()
             st.step += 1
             st.time_s = st.step * self.scene.time_step_s
@@ -108,7 +113,7 @@ class Simulation:
         the parameter structs (live settings), the substep. So it is captured only when those have
         not changed since the previous step (a pouring emitter, which adds particles every step,
         never captures) and replayed while they stay the same. Times that change within a step are
-        read on the device (colliders.t_now)."""
+        read on the device (colliders.t_now), and so are the ambient inputs (solver.ambient)."""
         key = self._graph_signature() if self.graph else None
         if key is not None and key == self._last_key:
             if self._graph is None or self._graph_key != key:
@@ -133,8 +138,7 @@ class Simulation:
             return tuple(tuple(v) if hasattr(v, "__len__") else v
                          for v in (getattr(struct, k) for k in struct._cls.vars))
         return (self.state.n, self.substeps, self.dt_sub, r.count, id(r.m), id(r.slot), sv.bodies_move(),
-                values(p), values(c), self.control.ambient_temperature_k,
-                self.control.heat_transfer_coefficient_w_m2k)
+                values(p), values(c))  # (ambient inputs are device values the graph reads: not here)
 
     def run(self, duration_s: float, callback=None) -> S.Stats:
         steps = int(round(duration_s / self.scene.time_step_s))
@@ -252,7 +256,7 @@ class Simulation:
 
     def add_heat_source(self, spec: dict | HeatSource) -> HeatSource:
         """Add a source (validated by the scene schema); it shines from the next step."""
-        src = spec if isinstance(spec, HeatSource) else HeatSource.model_validate(spec)
+        src = self._valid_source(spec)
         if any(s.name == src.name for s in self.control.heat_sources):
             raise ValueError(f"a heat source named {src.name!r} exists; use set_heat_source")
         self.control.heat_sources.append(src)
@@ -269,8 +273,16 @@ class Simulation:
             else:
                 merged[key] = value
         merged["name"] = name
-        src = HeatSource.model_validate(merged)
+        src = self._valid_source(merged)
         self.control.heat_sources[k] = src
+        return src
+
+    def _valid_source(self, spec) -> HeatSource:
+        """A source by the schema, placed where float32 keeps the lattice (ValueError if not)."""
+        src = spec if isinstance(spec, HeatSource) else HeatSource.model_validate(spec)
+        why = position_error(src.pose.position_m, self.scene.voxel_size_m)
+        if why:
+            raise ValueError(f"heat source {src.name}: pose.position_m: {why}")
         return src
 
     def remove_heat_source(self, name: str) -> None:
@@ -333,6 +345,42 @@ class Simulation:
             self.control.heat_transfer_coefficient_w_m2k = scene.ambient.heat_transfer_coefficient_w_m2k
         self.substeps = substeps_for(scene.time_step_s, self.model.substep_limits_s)
         self.dt_sub = scene.time_step_s / self.substeps
+
+
+# Device memory of one particle across the model, state and solver arrays (model.py: ~68 B,
+# State: ~80 B, solver, hash grid, bodies, components and radiation: ~120 B), rounded up.
+BYTES_PER_PARTICLE = 400
+
+
+def device_free_bytes(device) -> int | None:
+    """Free memory of a Warp device [bytes]: the GPU's, or the host's available memory."""
+    if device.is_cuda:
+        return int(device.free_memory)
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return None
+
+
+def check_memory(scene: Scene, device, max_particles: int | None = None) -> None:
+    """Refuse, before voxelising or allocating, a scene whose estimated particle count is above
+    max_particles or whose arrays would not fit in 80 % of the device's free memory."""
+    from .voxelize import estimate_particles
+
+    n = estimate_particles(scene)
+    d = scene.voxel_size_m
+    if max_particles is not None and n > max_particles:
+        raise SceneError(f"the scene makes about {n:,} particles at voxel_size_m={d:g} > max_particles="
+                         f"{max_particles:,}; use larger voxels or a smaller scene")
+    free = device_free_bytes(device)
+    need = n * BYTES_PER_PARTICLE
+    if free is not None and need > 0.8 * free:
+        raise SceneError(f"the scene makes about {n:,} particles at voxel_size_m={d:g}: ~{need / 2**30:.1f} GiB, "
+                         f"more than {device} has free ({free / 2**30:.1f} GiB)")
 
 
 def substeps_for(time_step_s: float, limits_s: dict[str, float]) -> int:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import warp as wp
 
 from . import contact, heat, interfacial_tension, phase_change, sph
@@ -42,6 +43,10 @@ class Solver:
         self.pressure = wp.zeros(cap, dtype=float, device=dev)  # [Pa]
         self.n_touch = wp.zeros(cap, dtype=wp.int32, device=dev)  # touching neighbours (exposed area)
         self.n_changed = wp.zeros(1, dtype=wp.int32, device=dev)  # phase changes since the step began
+        # the Control's ambient inputs on the device (air temperature [K], coefficient [W/(m^2 K)]):
+        # kernels read them there, so a captured graph follows their changes (set_ambient)
+        self.ambient = wp.zeros(2, dtype=float, device=dev)
+        self._ambient_host = None
         self.rigid = RigidBodies(model)
         self.contact = contact_params(model)
         self.spring = wp.zeros(cap, dtype=wp.vec3, device=dev)  # tangential contact springs (contact.py)
@@ -56,6 +61,13 @@ class Solver:
         """The model's live settings changed (Model.update_live): refresh what derives from them."""
         if "contact.friction" in changed:
             self.contact = contact_params(self.model)
+
+    def set_ambient(self, control: Control) -> None:
+        """Upload the Control's ambient inputs where they changed (outside any captured graph)."""
+        v = (float(control.ambient_temperature_k), float(control.heat_transfer_coefficient_w_m2k))
+        if v != self._ambient_host:
+            self.ambient.assign(np.array(v, dtype=np.float32))
+            self._ambient_host = v
 
     def _timer(self, phase: str) -> wp.ScopedTimer:
         return wp.ScopedTimer(phase, active=self.profile, print=False, synchronize=True, dict=self.timings_ms)
@@ -79,7 +91,8 @@ class Solver:
                 self.grid.build(s.x[:s.n], m.params.support_radius_m)
                 self._grid_n = s.n
         with self._timer("heat"):
-            heat.eval_heat_transfer(m, s, control, self.grid, dt, self.n_touch)
+            self.set_ambient(control)  # (a host check; Simulation.step uploads before the loop)
+            heat.eval_heat_transfer(m, s, self.ambient, self.grid, dt, self.n_touch)
         with self._timer("phase_change"):
             phase_change.eval_phase_change(m, s, self.n_changed)
         if m.scene.fluid_enabled:

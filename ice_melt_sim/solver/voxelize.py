@@ -9,6 +9,7 @@ still refuse meshes that are not closed, since "inside" is then not defined).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -245,3 +246,40 @@ def voxelize_colliders(colliders, object_voxels: list[np.ndarray], objects, d: f
 def _keys(ijk: np.ndarray) -> np.ndarray:
     o = ijk.astype(np.int64) + (1 << 20)
     return (o[:, 0] << 42) | (o[:, 1] << 21) | o[:, 2]
+
+
+def shape_volume_m3(shape) -> float:
+    """The volume of a shape [m^3] (a mesh: its bounding box, an upper bound), for estimating a
+    scene's particle count before anything is voxelised or allocated."""
+    t, pi = shape.type, math.pi
+    if t == "box":
+        return float(np.prod(shape.size_m))
+    if t == "sphere":
+        return 4.0 / 3.0 * pi * shape.radius_m**3
+    if t == "cylinder":
+        return pi * shape.radius_m**2 * shape.height_m
+    if t == "capsule":
+        return pi * shape.radius_m**2 * shape.height_m + 4.0 / 3.0 * pi * shape.radius_m**3
+    if t == "cone":
+        return pi * shape.radius_m**2 * shape.height_m / 3.0
+    if t == "open_box":
+        x, y, z = shape.size_m
+        w = shape.wall_thickness_m
+        return x * y * z - (x - 2 * w) * (y - 2 * w) * (z - w)
+    if t == "glass":
+        r, h, w = shape.radius_m, shape.height_m, shape.wall_thickness_m
+        return pi * r * r * h - pi * (r - w) ** 2 * (h - w)
+    return float("inf")  # a mesh: counted from its bounding box by the caller
+
+
+def estimate_particles(scene) -> int:
+    """About how many particles the scene's objects and colliders make (one per voxel of volume;
+    the surface voxels make the count a few % off either way)."""
+    d3 = scene.voxel_size_m**3
+    n = 0.0
+    for o in list(scene.objects) + list(scene.colliders):
+        v = shape_volume_m3(o.shape)
+        if not math.isfinite(v):  # a mesh: as many as its bounding box, at most (read no file here)
+            v = 0.0
+        n += v / d3
+    return int(round(n))
