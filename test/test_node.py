@@ -36,7 +36,8 @@ def node(ros, scene_file, tmp_path_factory):
     # started from a params file in the standard layout, as a user would
     params = tmp_path_factory.mktemp("params") / "params.yaml"
     params.write_text(yaml.safe_dump({"ice_melt_sim": {"ros__parameters": {
-        "paused": True, "frame_id": "world", "scene.ambient.temperature_k": 281.0}}}))
+        "paused": True, "frame_id": "world", "scene.ambient.temperature_k": 281.0,
+        "scene_paths": [str(scene_file.parent)]}}}))  # load_scene reads files only from there
     proc = start_node(scene_file, "--params-file", str(params))
     c = Client()
     try:

@@ -114,11 +114,15 @@ def test_bad_collider_commands_are_refused_and_change_nothing(cnode, spatula_pub
     t = c.msgs["colliders/state"][-1].header.stamp
     now = t.sec + 1e-9 * t.nanosec
     c.msgs["rosout"].clear()
-    pub.publish(pose_msg(math.nan, 0.005, 0.03, stamp_s=now))               # NaN
-    pub.publish(pose_msg(0.005, 0.005, 0.03, frame="base_link", stamp_s=now))  # wrong frame
-    pub.publish(pose_msg(0.005, 0.005, 0.03, stamp_s=now, q=(0, 0, 0, 3.0)))  # not a unit quaternion
-    pub.publish(pose_msg(0.5, 0.005, 0.03, stamp_s=now))                    # 0.5 m in one step
-    pub.publish(pose_msg(0.005, 0.005, 0.03, stamp_s=now - 1.0))            # stale
+    # (pose commands to one collider queued within one pass of the loop are coalesced, the last
+    # wins: so each of these waits until the one before was refused)
+    for msg, why in ((pose_msg(math.nan, 0.005, 0.03, stamp_s=now), "non-finite"),                 # NaN
+                     (pose_msg(0.005, 0.005, 0.03, frame="base_link", stamp_s=now), "parent_frame"),  # wrong frame
+                     (pose_msg(0.005, 0.005, 0.03, stamp_s=now, q=(0, 0, 0, 3.0)), "unit length"),  # not unit
+                     (pose_msg(0.5, 0.005, 0.03, stamp_s=now), "max_jump_m"),                      # 0.5 m in one step
+                     (pose_msg(0.005, 0.005, 0.03, stamp_s=now - 1.0), "older than")):            # stale
+        pub.publish(msg)
+        assert c.wait_for(lambda w=why: any(w in m.msg for m in c.msgs["rosout"]), 10.0), why
     # the node finds the unknown collider's topic by discovery (every 0.5 s) and refuses it
     assert c.wait_for(lambda: ghost.get_subscription_count() > 0, 10.0)
     ghost.publish(pose_msg(0.0, 0.0, 0.1, stamp_s=now))

@@ -246,6 +246,17 @@ class CommandQueue:
             if key is not None:
                 self._slots[key] = slot
 
+    def refuse_all(self, why: str) -> None:
+        """Answer every queued command with a refusal (the loop is ending): no caller waits for
+        a command that will never run."""
+        with self._lock:
+            items = list(self._items)
+            self._items.clear()
+            self._slots.clear()
+        for _, fut in items:
+            if fut is not None and not fut.done():
+                fut.set_result(Result(False, why))
+
     def __len__(self) -> int:
         with self._lock:
             return len(self._items)

@@ -87,6 +87,8 @@ class Runner:
                 self._pace(stop)
         finally:
             self.cancel_steps("stopped: the simulation is shutting down")
+            if stop.is_set():
+                self.commands.refuse_all("not run: the simulation is shutting down")
 
     def process_commands(self) -> None:
         """Apply the queued commands now, and run any step request they start to its end (for a

@@ -34,8 +34,7 @@ MAX_POSITION_VOXELS = 8192
 
 Component = Annotated[float, Field(ge=-MAX_ABS_COMPONENT, le=MAX_ABS_COMPONENT)]
 Vec3 = tuple[Component, Component, Component]
-Quat = tuple[Annotated[float, Field(ge=-2.0, le=2.0)], Annotated[float, Field(ge=-2.0, le=2.0)],
-             Annotated[float, Field(ge=-2.0, le=2.0)], Annotated[float, Field(ge=-2.0, le=2.0)]]
+Quat = tuple[float, float, float, float]  # bounded by the unit-length check where it is used
 
 
 def position_error(position_m, voxel_size_m: float) -> str | None:

@@ -134,15 +134,24 @@ def _shape_params(shape, base: Path):
     raise VoxelizeError(f"unknown shape {t}")
 
 
+MAX_MESH_BYTES = 512 << 20
+
+
 def load_closed_mesh(path: Path, scale, center: bool) -> tuple[np.ndarray, np.ndarray]:
     import trimesh  # heavy import, only when a scene has a mesh
 
-    if not path.is_file():
+    if not path.exists():
         raise VoxelizeError(f"mesh file {path} does not exist")
+    if not path.is_file():
+        raise VoxelizeError(f"mesh file {path} is not a regular file")
+    if path.stat().st_size > MAX_MESH_BYTES:
+        raise VoxelizeError(f"mesh file {path} is larger than {MAX_MESH_BYTES} bytes")
     try:
         mesh = trimesh.load(str(path), force="mesh", process=True)
+    except ImportError:  # trimesh reaching for an optional decoder on bytes it does not recognise
+        raise VoxelizeError(f"mesh file {path} could not be read: not a mesh format trimesh knows") from None
     except Exception as e:  # trimesh raises many types for bad files
-        raise VoxelizeError(f"mesh file {path} could not be read: {e}") from None
+        raise VoxelizeError(f"mesh file {path} could not be read: {type(e).__name__}: {str(e)[:120]}") from None
     if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
         raise VoxelizeError(f"mesh file {path} has no triangles")
     if not mesh.is_watertight:
@@ -192,7 +201,10 @@ def voxelize_scene(objects, d: float, base: Path, device) -> list[np.ndarray]:
     taken: set[int] = set()
     out = []
     for k, obj in enumerate(objects):
-        ijk = voxelize_object(obj, d, base, device)
+        try:
+            ijk = voxelize_object(obj, d, base, device)
+        except VoxelizeError as e:
+            raise VoxelizeError(f"objects.{k}.shape{'.path' if obj.shape.type == 'mesh' else ''} ({obj.name}): {e}") from None
         if len(ijk) == 0:
             raise VoxelizeError(f"objects.{k} ({obj.name}): yields no voxel at voxel_size_m={d}; "
                                 "the object is smaller than a voxel")
@@ -222,7 +234,10 @@ def voxelize_colliders(colliders, object_voxels: list[np.ndarray], objects, d: f
     out = []
     displaced: dict[int, set] = {}
     for k, col in enumerate(colliders):
-        ijk = voxelize_object(col, d, base, device)
+        try:
+            ijk = voxelize_object(col, d, base, device)
+        except VoxelizeError as e:
+            raise VoxelizeError(f"colliders.{k}.shape{'.path' if col.shape.type == 'mesh' else ''} ({col.name}): {e}") from None
         if len(ijk) == 0:
             raise VoxelizeError(f"colliders.{k} ({col.name}): yields no voxel at voxel_size_m={d}; "
                                 "the collider is smaller than a voxel")
