@@ -147,12 +147,50 @@ def _cmd_replay(args) -> int:
     if not args.rerun and not args.stats:
         print("error: give --rerun OUT.rrd and/or --stats", file=sys.stderr)
         return 2
-    rc = 0
     if args.rerun:
-        rc |= to_rerun(args.bag, args.rerun, color_by=args.color_by)
-    if args.stats:
-        rc |= melt_curve(args.bag)
+        out = Path(args.rerun)
+        if out.is_dir():
+            print(f"error: --rerun {out} is a folder; give a file name (OUT.rrd)", file=sys.stderr)
+            return 2
+        if out.exists() and not args.force:
+            print(f"error: --rerun {out} exists; give another name or --force to overwrite it", file=sys.stderr)
+            return 2
+    rc = 0
+    try:
+        if args.rerun:
+            rc |= to_rerun(args.bag, args.rerun, color_by=args.color_by)
+        if args.stats:
+            rc |= melt_curve(args.bag)
+    except BrokenPipeError:  # `replay --stats | head`: the reader has what it wanted
+        _quiet_broken_pipe()
+        return 0
+    except Exception as e:  # noqa: BLE001 - rosbags and the deserialiser raise many types on a bad bag
+        print(f"error: {args.bag}: cannot read it as a bag ({type(e).__name__}: {str(e)[:200]}); if a hard stop "
+              f"cut it short, `ice-melt-sim bag-repair {args.bag}` rebuilds it", file=sys.stderr)
+        return 2
     return rc
+
+
+def _quiet_broken_pipe() -> None:
+    """After a BrokenPipeError on stdout: point stdout at /dev/null so the interpreter's final
+    flush does not raise again."""
+    import os
+
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())
+
+
+def _cmd_bag_repair(args) -> int:
+    from .ros.recorder import RecorderError, repair_bag
+
+    try:
+        r = repair_bag(args.bag)
+    except RecorderError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    print(f"{args.bag}: {r['messages']} messages on {r['topics']} topics, up to t = {r['end_time_s']:.3f} s"
+          + (f" (the file was cut: {r['cut']})" if r["cut"] else " (the file was complete)"), file=sys.stderr)
+    return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -183,7 +221,11 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--rerun", default=None, metavar="OUT.rrd", help="write a rerun recording")
     rp.add_argument("--stats", action="store_true", help="print the melt curve (CSV) from melt_stats")
     rp.add_argument("--color-by", default="temperature", choices=["temperature", "phase"])
+    rp.add_argument("--force", action="store_true", help="overwrite an existing --rerun file")
     rp.set_defaults(func=_cmd_replay)
+    br = sub.add_parser("bag-repair", help="rebuild a bag cut short by a hard stop or a full disk")
+    br.add_argument("bag", help="the bag folder (its MCAP file is kept as .mcap.damaged)")
+    br.set_defaults(func=_cmd_bag_repair)
     nd = sub.add_parser("node", help="run the ROS 2 node on a scene (then --ros-args ... as for ice_melt_node)")
     nd.add_argument("scene", help="scene YAML file or built-in scene name")
     nd.add_argument("--device", default=None, help="cpu or cuda:0")

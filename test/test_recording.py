@@ -162,3 +162,96 @@ def test_a_failing_write_stops_recording_not_the_simulation(tmp_path):
     rec.write("/a", String(data="z"), 2)  # no second report, no exception
     assert rec.failed and len(logged) == 1 and "No space left" in logged[0]
     rec.close()
+
+
+def fast_scene():
+    s = node_scene()
+    s.update(name="kill", fluid_enabled=False, time_step_s=0.05)
+    return s
+
+
+def test_sigkill_mid_run_loses_at_most_the_last_second(ros, tmp_path):
+    # SIGKILL: no handler runs, the MCAP has no summary or footer. The recorder closed a chunk and
+    # flushed every second of simulated time; bag-repair rebuilds a complete bag from those.
+    scene = tmp_path / "kill.yaml"
+    scene.write_text(yaml.safe_dump(fast_scene()))
+    bag = tmp_path / "bag"
+    proc = start_node(scene, "-p", f"record_bag:={bag}", "-r", "__ns:=/killed")
+    c = Client("sigkill_client", namespace="/killed")
+    try:
+        assert c.wait_for(lambda: c.msgs["melt_stats"] and c.msgs["melt_stats"][-1].sim_time_s >= 3.0, 120.0)
+        seen = c.msgs["melt_stats"][-1].sim_time_s
+        proc.send_signal(signal.SIGKILL)
+        proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        c.node.destroy_node()
+    from rosbags.rosbag2 import ReaderError
+
+    with pytest.raises((ReaderError, FileNotFoundError)):  # as left: no reader opens it (no metadata, no footer)
+        read_rosbags(bag)
+    r = subprocess.run([sys.executable, "-m", "ice_melt_sim.cli", "bag-repair", str(bag)], capture_output=True,
+                       text=True, timeout=300)
+    assert r.returncode == 0 and "was cut" in r.stderr, r.stderr
+    types, msgs = read_rosbags(bag)
+    stamps = [t * 1e-9 for t, _ in msgs["/killed/melt_stats"]]
+    assert stamps == sorted(stamps) and stamps[0] == 0.0
+    assert stamps[-1] >= seen - 1.0 - 1e-9  # at most the last second lost
+    steps = [s.step for s in read_mcap(bag)["/killed/melt_stats"]]  # and mcap's own reader agrees
+    assert steps == list(range(len(steps))) and len(steps) == len(stamps)
+    # frames complete but the last (its cloud may be in, its stats not)
+    assert len(steps) <= len(msgs["/killed/particles"]) <= len(steps) + 1
+
+
+def test_a_bag_cut_anywhere_is_repaired_up_to_its_last_checkpoint(tmp_path):
+    from shutil import copytree
+
+    from ice_melt_sim.ros.recorder import repair_bag
+
+    rec = BagRecorder(tmp_path / "bag")
+    for k in range(500):  # 5 s at 100 Hz, never closed (a full disk or a kill)
+        rec.write("/a", String(data=f"m{k}" * 50), round(k * 0.01 * 1e9))
+    assert rec.checkpoints == 4
+    size = (tmp_path / "bag" / "bag.mcap").stat().st_size
+    for frac in (1.0, 0.7, 0.3):
+        cut = tmp_path / f"cut{frac}"
+        copytree(tmp_path / "bag", cut)
+        f = next(cut.glob("*.mcap"))
+        f.rename(cut / "cut.mcap")  # (any name)
+        with open(cut / "cut.mcap", "r+b") as fh:
+            fh.truncate(int(size * frac))
+        r = repair_bag(cut)
+        types, msgs = read_rosbags(cut)
+        got = [deserialize(raw) for _, raw in msgs["/a"]]
+        assert got == [f"m{k}" * 50 for k in range(len(got))]  # a prefix, nothing garbled
+        assert r["messages"] == len(got) and (cut / "cut.mcap.damaged").exists()
+        if frac == 1.0:
+            assert r["end_time_s"] >= 4.0 - 1e-9  # everything up to the last checkpoint (t = 4 s)
+    rec.close()
+
+
+def deserialize(raw):
+    from rclpy.serialization import deserialize_message
+
+    return deserialize_message(raw, String).data
+
+
+def test_replay_refuses_bad_bags_and_overwrites_cleanly(tmp_path):
+    def replay(*args):
+        return subprocess.run([sys.executable, "-m", "ice_melt_sim.cli", "replay", *map(str, args)],
+                              capture_output=True, text=True, timeout=120)
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    (bad / "metadata.yaml").write_text("rosbag2_bagfile_information: [1, 2\n")
+    (bad / "bad.mcap").write_bytes(b"\x89MCAP0\r\n" + bytes(100))
+    r = replay(bad, "--stats")
+    assert r.returncode == 2 and "cannot read it as a bag" in r.stderr and "Traceback" not in r.stderr
+    out = tmp_path / "exists.rrd"
+    out.write_text("keep me")
+    r = replay(bad, "--rerun", out)
+    assert r.returncode == 2 and "--force" in r.stderr and out.read_text() == "keep me"
+    r = replay(bad, "--rerun", tmp_path)
+    assert r.returncode == 2 and "is a folder" in r.stderr
+    r = replay(tmp_path / "exists.rrd", "--stats")
+    assert r.returncode == 2 and "not a bag folder" in r.stderr

@@ -8,6 +8,12 @@ ice_melt_msgs types are registered from their .msg files so the MCAP carries the
 Failures never touch the simulation: a bag that cannot be opened is an error at start (before
 anything runs); a write that fails later (disk full) is reported once, recording stops, the
 simulation goes on.
+
+A hard stop (SIGKILL, power, a full disk) leaves the MCAP file without its summary and footer,
+which readers need. So every ``checkpoint_s`` of simulation time the recorder closes the MCAP
+chunk it is filling and flushes the file: what was written up to the last checkpoint is on disk
+as complete chunks, and ``repair_bag`` (``ice-melt-sim bag-repair BAG``) rebuilds a complete bag
+from them. At most the last checkpoint interval (1 s of simulated time) is lost.
 """
 
 from __future__ import annotations
@@ -64,7 +70,7 @@ def ros_type_name(msg) -> str:
 
 
 class BagRecorder:
-    def __init__(self, path: str | Path, log=None):
+    def __init__(self, path: str | Path, log=None, checkpoint_s: float = 1.0):
         self.path = Path(path)
         self.log = log or (lambda text: None)
         if self.path.exists():
@@ -82,6 +88,9 @@ class BagRecorder:
         self._lock = threading.Lock()  # the solver thread writes outputs, ROS threads write commands
         self.failed = False
         self.count = 0
+        self.checkpoint_ns = int(checkpoint_s * 1e9)
+        self._last_checkpoint_ns = None
+        self.checkpoints = 0
 
     def write(self, topic: str, msg, stamp_ns: int) -> None:
         if self.failed:
@@ -95,9 +104,23 @@ class BagRecorder:
                     self._conns[topic] = conn
                 self._writer.write(conn, int(stamp_ns), data)
                 self.count += 1
+                if self._last_checkpoint_ns is None:
+                    self._last_checkpoint_ns = int(stamp_ns)
+                elif abs(int(stamp_ns) - self._last_checkpoint_ns) >= self.checkpoint_ns:
+                    self._checkpoint(int(stamp_ns))
         except Exception as e:  # disk full, ...: stop recording, keep simulating
             self.failed = True
             self.log(f"recording to {self.path} stopped: {e}")
+
+    def _checkpoint(self, stamp_ns: int) -> None:
+        """Close the MCAP chunk being filled and flush the file (rosbags 0.11's McapWriter,
+        pinned in requirements.txt): complete chunks on disk survive a hard stop."""
+        storage = self._writer.storage
+        if storage is not None and hasattr(storage, "close_chunk") and storage.chunk.bio.tell():
+            storage.close_chunk()
+            storage.bio.flush()
+            self.checkpoints += 1
+        self._last_checkpoint_ns = stamp_ns
 
     def close(self) -> None:
         with self._lock:
@@ -132,3 +155,72 @@ class BagSink:
 
     def close(self) -> None:
         self.recorder.close()
+
+
+def repair_bag(path: str | Path) -> dict:
+    """Rebuild a bag whose MCAP file was cut short (a hard stop, a full disk): every complete
+    record is read back in order (the mcap package's stream reader, stopping at the first
+    incomplete one) and written to a new, complete MCAP file with its metadata.yaml. The cut file
+    is kept beside it as <name>.mcap.damaged. Returns counts. Raises RecorderError if the folder
+    holds no MCAP file or its start is not MCAP."""
+    import shutil
+
+    from mcap.records import Channel, Message, Schema
+    from mcap.stream_reader import StreamReader
+
+    bag = Path(path)
+    files = sorted(bag.glob("*.mcap")) if bag.is_dir() else []
+    if not files:
+        raise RecorderError(f"{bag}: no .mcap file in it: not a bag folder this can repair")
+    schemas: dict[int, Schema] = {}
+    channels: dict[int, Channel] = {}
+    messages: list[tuple[int, int, bytes]] = []
+    cut = None
+    for f in files:
+        with open(f, "rb") as fh:
+            try:
+                for rec in StreamReader(fh, skip_magic=False, validate_crcs=True).records:
+                    if isinstance(rec, Schema):
+                        schemas[rec.id] = rec
+                    elif isinstance(rec, Channel):
+                        channels[rec.id] = rec
+                    elif isinstance(rec, Message):
+                        messages.append((rec.channel_id, rec.log_time, bytes(rec.data)))
+            except Exception as e:  # noqa: BLE001 - the cut: a torn record fails in many ways
+                cut = f"{f.name}: {type(e).__name__}"
+    if not channels:
+        raise RecorderError(f"{bag}: nothing readable in its MCAP file")
+    tmp = bag.with_name(bag.name + ".repairing")
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    ts = typestore()
+    writer = Writer(tmp, version=9, storage_plugin=StoragePlugin.MCAP)
+    writer.open()
+    conns = {}
+    for cid, ch in channels.items():
+        sc = schemas.get(ch.schema_id)
+        if sc is None:
+            continue
+        conns[cid] = writer.add_connection(ch.topic, sc.name, typestore=ts)
+    kept = 0
+    for cid, t, data in sorted(messages, key=lambda m: m[1]):
+        if cid in conns:
+            writer.write(conns[cid], t, data)
+            kept += 1
+    writer.close()
+    for f in files:
+        f.rename(f.with_name(f.name + ".damaged"))
+    for f in tmp.iterdir():
+        f.replace(bag / (bag.name + ".mcap" if f.suffix == ".mcap" else f.name))
+    tmp.rmdir()
+    _rename_in_metadata(bag)
+    end = max((t for _, t, _ in messages), default=0)
+    return {"messages": kept, "topics": len(conns), "end_time_s": end * 1e-9, "cut": cut}
+
+
+def _rename_in_metadata(bag: Path) -> None:
+    """metadata.yaml names its MCAP file after the folder it was written in (the temporary one):
+    point it at the file's name in the repaired bag."""
+    meta = bag / "metadata.yaml"
+    text = meta.read_text()
+    meta.write_text(text.replace(bag.name + ".repairing.mcap", bag.name + ".mcap"))
