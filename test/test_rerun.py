@@ -98,3 +98,35 @@ def test_bag_replays_into_the_same_view_and_prints_the_melt_curve(tmp_path):
     # (the bag's cloud leaves out rigid particles, the live log has them: 27 ice, 9 collider)
     assert replay["/world/particles"][3] == [27] * 6 and live["/world/particles"][3] == [36] * 6
     assert "/world/collider_forces/finger" in replay
+
+
+def listening(port):
+    """Local addresses listening on `port` (from /proc/net/tcp and tcp6)."""
+    out = []
+    for name in ("/proc/net/tcp", "/proc/net/tcp6"):
+        try:
+            lines = open(name).read().splitlines()[1:]
+        except OSError:
+            continue
+        for line in lines:
+            local, state = line.split()[1], line.split()[3]
+            addr, p = local.split(":")
+            if int(p, 16) == port and state == "0A":  # LISTEN
+                out.append(addr)
+    return out
+
+
+def test_serve_listens_on_loopback_only(tmp_path):
+    sim = Simulation(scene(), device=DEVICE)
+    log = RerunLogger(save=str(tmp_path / "both.rrd"), serve=True, rate_hz=0.0, voxel_size_m=0.01)
+    try:
+        port = int(log.url.rsplit(":", 1)[1].split("/")[0])
+        assert log.url.startswith("rerun+http://127.0.0.1:")
+        assert listening(port) == ["0100007F"]  # 127.0.0.1, and nothing else
+        for _ in range(3):
+            sim.step()
+            log.log_simulation(sim)
+    finally:
+        log.close()
+    assert read_rrd(tmp_path / "both.rrd")["/world/particles"][3] == [36] * 3  # the file sink still gets it all
+    assert listening(port) == []  # the proxy stopped with the logger

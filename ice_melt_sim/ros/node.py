@@ -139,7 +139,7 @@ class IceMeltNode(Node):
         prm = lambda name: self.get_parameter(name).value  # noqa: E731
         try:
             logger = RerunLogger.from_spec(prm("rerun"), rate_hz=prm("rerun_rate_hz"), color_by=prm("rerun_color_by"),
-                                           voxel_size_m=sim.scene.voxel_size_m)
+                                           voxel_size_m=sim.scene.voxel_size_m, bind=prm("rerun_bind"))
         except (ValueError, OSError, RuntimeError) as e:
             raise SystemExit(f"ice_melt_sim: rerun: {e}") from None
         if logger.url:

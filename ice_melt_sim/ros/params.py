@@ -83,6 +83,7 @@ NODE_PARAMETERS = {
     "rerun": ("", "rerun sinks, comma-separated: save:PATH.rrd, spawn, serve; empty: off", True),
     "rerun_rate_hz": (20.0, "rerun frames per second of simulation time", True),
     "rerun_color_by": ("temperature", "temperature or phase", True),
+    "rerun_bind": ("127.0.0.1", "address the rerun serve sink listens on (0.0.0.0: every interface)", True),
     "record_bag": ("", "record every published topic and received command to this new rosbag2 (MCAP) folder; "
                        "empty: off", True),
 }

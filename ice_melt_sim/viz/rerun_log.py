@@ -33,7 +33,10 @@ def temperature_colors(t_k: np.ndarray, lo: float, hi: float) -> np.ndarray:
 class RerunLogger:
     def __init__(self, application_id: str = "ice_melt_sim", save: str | None = None, spawn: bool = False,
                  serve: bool = False, rate_hz: float = 20.0, color_by: str = "temperature",
-                 temperature_range_k: tuple[float, float] = (253.15, 293.15), voxel_size_m: float = 0.005):
+                 temperature_range_k: tuple[float, float] = (253.15, 293.15), voxel_size_m: float = 0.005,
+                 bind: str = "127.0.0.1"):
+        """serve: host a gRPC proxy that viewers connect to later (``rerun URL``), listening on
+        `bind` only (default loopback; the SDK's own server listens on every interface)."""
         import rerun as rr
         import rerun.blueprint as rrb
 
@@ -45,8 +48,10 @@ class RerunLogger:
         if save:
             sinks.append(rr.FileSink(str(save)))
         self.url = None
+        self._server = None
         if serve:
-            self.url = self.rec.serve_grpc()
+            self._server, self.url = start_grpc_proxy(bind)
+            sinks.append(rr.GrpcSink(self.url))
         blueprint = rrb.Blueprint(rrb.Horizontal(
             rrb.Spatial3DView(origin="/world", name="scene"),
             rrb.Vertical(rrb.TimeSeriesView(origin="/plots/mass", name="ice and water mass [kg]"),
@@ -58,8 +63,6 @@ class RerunLogger:
             self.rec.set_sinks(*sinks, default_blueprint=blueprint)
         if spawn:
             self.rec.spawn(default_blueprint=blueprint)
-        if serve:
-            self.rec.send_blueprint(blueprint)
         self.rate_hz = rate_hz
         self.color_by = color_by
         self.t_range = temperature_range_k
@@ -142,3 +145,50 @@ class RerunLogger:
     def close(self) -> None:
         self.rec.flush()
         self.rec.disconnect()
+        if self._server is not None:
+            import os
+            import signal
+
+            try:
+                os.killpg(self._server.pid, signal.SIGTERM)
+                self._server.wait(timeout=10)
+            except Exception:  # noqa: BLE001 - a proxy that will not stop is killed
+                self._server.kill()
+            self._server = None
+
+
+def start_grpc_proxy(bind: str, timeout_s: float = 20.0):
+    """Start the rerun CLI's gRPC proxy (``rerun --serve-grpc``, shipped in the rerun-sdk wheel)
+    listening on `bind` at a free port; return (process, URL for loggers and viewers)."""
+    import shutil
+    import socket
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    import importlib.util
+
+    spec = importlib.util.find_spec("rerun_cli")  # the binary itself (the `rerun` script wraps it)
+    exe = Path(spec.origin).parent / "rerun" if spec and spec.origin else Path(sys.executable).parent / "rerun"
+    exe = str(exe) if exe.exists() else shutil.which("rerun")
+    if exe is None:
+        raise RuntimeError("the rerun CLI is not installed (it comes with rerun-sdk)")
+    with socket.socket(socket.AF_INET6 if ":" in bind else socket.AF_INET) as s:
+        s.bind((bind, 0))
+        port = s.getsockname()[1]
+    # its own process group, so that stopping it stops whatever it started
+    proc = subprocess.Popen([exe, "--serve-grpc", "--bind", bind, "--port", str(port)], stdin=subprocess.DEVNULL,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    host = "127.0.0.1" if bind in ("0.0.0.0", "::") else bind
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        if proc.poll() is not None:
+            raise RuntimeError(f"rerun --serve-grpc exited ({proc.returncode}) on {bind}:{port}")
+        try:
+            with socket.create_connection((host, port), timeout=0.5):
+                return proc, f"rerun+http://{host if ':' not in host else f'[{host}]'}:{port}/proxy"
+        except OSError:
+            time.sleep(0.1)
+    proc.kill()
+    raise RuntimeError(f"rerun --serve-grpc did not listen on {bind}:{port} within {timeout_s:g} s")
