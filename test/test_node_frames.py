@@ -33,7 +33,7 @@ def test_each_published_frame_copies_the_particles_once(ros, tmp_path, monkeypat
         calls = []
         view = node.sim.particles_view
         monkeypatch.setattr(node.sim, "particles_view", lambda *a, **k: calls.append(1) or view(*a, **k))
-        assert node.call(rt.Step(5)).ok
+        assert node.runner.commands.submit(rt.Step(5)).result(timeout=60).ok
         assert node.runner.frames_published == 6 and len(calls) == 5
     finally:
         node.shutdown()

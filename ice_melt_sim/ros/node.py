@@ -28,7 +28,8 @@ import rclpy  # noqa: E402
 from geometry_msgs.msg import PoseArray, WrenchStamped  # noqa: E402
 from rcl_interfaces.msg import SetParametersResult  # noqa: E402
 from rclpy.callback_groups import ReentrantCallbackGroup  # noqa: E402
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor  # noqa: E402
+import rclpy.task  # noqa: E402
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
@@ -90,11 +91,10 @@ class IceMeltNode(Node):
                                 scene_paths=[p or os.getcwd() for p in prm("scene_paths")])
         self.runner.live_listeners.append(self._sync_parameter)
         g = ReentrantCallbackGroup()
-        self.create_service(Trigger, "reset", lambda q, r: self._reply(r, rt.Reset()), callback_group=g)
-        self.create_service(SetBool, "pause", lambda q, r: self._reply(r, rt.Pause(bool(q.data))), callback_group=g)
-        self.create_service(Step, "step", lambda q, r: self._reply(r, rt.Step(int(q.steps))), callback_group=g)
-        self.create_service(LoadScene, "load_scene",
-                            lambda q, r: self._reply(r, rt.LoadScene(q.scene_path, q.scene_yaml)), callback_group=g)
+        self._service(Trigger, "reset", lambda q: rt.Reset(), g)
+        self._service(SetBool, "pause", lambda q: rt.Pause(bool(q.data)), g)
+        self._service(Step, "step", lambda q: self.step_command(q.steps), g)
+        self._service(LoadScene, "load_scene", lambda q: rt.LoadScene(q.scene_path, q.scene_yaml), g)
         self.create_service(TeleportCollider, "colliders/teleport", self._srv_teleport, callback_group=g)
         make_simulation_interfaces(self, g)
         self.inputs = CommandInputs(self, self._qos_cmd)
@@ -240,37 +240,57 @@ class IceMeltNode(Node):
                       cv.stamp_ns(self.sim.time_s))
 
     # --- services ----------------------------------------------------------------------------------
-    def call(self, cmd: rt.Command) -> rt.Result:
-        """Run a command in the step loop and wait for its result, at most service_timeout_s
-        (service callbacks). A step request still running then is cancelled and says how far it
-        got; another command is answered as timed out (it may still take effect)."""
-        args = [v for v in dataclasses.astuple(cmd) if v not in (None, "")]
-        self._record_event(service=cmd.kind, args=args)
-        fut = self.runner.commands.submit(cmd)
-        timeout = self.runner.limits.service_timeout_s
-        try:
-            return fut.result(timeout=timeout)
-        except TimeoutError:
-            pass
-        if isinstance(cmd, rt.Step):
-            self.runner.commands.submit(rt.CancelSteps(f"timed out after {timeout:g} s (service_timeout_s)"))
-            try:
-                return fut.result(timeout=10.0)  # the cancel takes effect within one step
-            except TimeoutError:
-                pass
-        return rt.Result(False, f"{cmd.kind}: no answer within {timeout:g} s (service_timeout_s); it may still "
-                                "take effect")
+    def step_command(self, steps) -> rt.Step:
+        """A step request that the loop cancels after service_timeout_s (saying how far it got)."""
+        return rt.Step(int(steps), timeout_s=self.runner.limits.service_timeout_s)
 
-    def _reply(self, res, cmd: rt.Command):
-        res.success, res.message = self.call(cmd)
+    def call(self, cmd: rt.Command) -> rclpy.task.Future:
+        """Queue a command for the step loop; an rclpy Future (awaitable in a service callback, so
+        the executor thread never blocks) resolves to its Result, or to a refusal after
+        service_timeout_s (+10 s for a step request, which the loop itself ends by then)."""
+        # the request as the client made it (the node's own time bound is not part of it)
+        args = [getattr(cmd, f.name) for f in dataclasses.fields(cmd) if f.name != "timeout_s"]
+        args = [v for v in args if v not in (None, "")]
+        self._record_event(service=cmd.kind, args=args)
+        out = rclpy.task.Future()
+        lock = threading.Lock()
+        timeout = self.runner.limits.service_timeout_s + (10.0 if isinstance(cmd, rt.Step) else 0.0)
+
+        def finish(result):
+            with lock:
+                if out.done():
+                    return
+                out.set_result(result)
+            if self.executor is not None:
+                self.executor.wake()  # the result comes from the solver thread
+
+        timer = None
+
+        def on_timeout():
+            self.destroy_timer(timer)
+            finish(rt.Result(False, f"{cmd.kind}: no answer within {timeout:g} s (service_timeout_s); it may "
+                                    "still take effect"))
+
+        timer = self.create_timer(timeout, on_timeout)
+        self.runner.commands.submit(cmd).add_done_callback(lambda f: finish(f.result()))
+        return out
+
+    async def _reply(self, res, cmd: rt.Command):
+        res.success, res.message = await self.call(cmd)
         return res
 
-    def _srv_teleport(self, req, res):
+    def _service(self, srv_type, name: str, command, group):
+        """A service answering with the Result of command(request) (success, message)."""
+        async def callback(req, res):  # a coroutine function: the executor awaits it, never blocks
+            return await self._reply(res, command(req))
+        self.create_service(srv_type, name, callback, callback_group=group)
+
+    async def _srv_teleport(self, req, res):
         fields = cv.pose_fields(req.pose)
         if not cv.pose_finite(fields):
             res.success, res.message = False, "non-finite pose"
             return res
-        return self._reply(res, rt.Teleport(req.name, fields["position_m"], fields["orientation_xyzw"]))
+        return await self._reply(res, rt.Teleport(req.name, fields["position_m"], fields["orientation_xyzw"]))
 
     # --- the solver thread ---------------------------------------------------------------------------
     def _run(self):
@@ -288,11 +308,18 @@ class IceMeltNode(Node):
 
 
 def main(argv=None) -> int:
+    # The solver thread and the executor share the GIL. Python hands it over every 5 ms by default,
+    # so under a flood of messages each of the solver thread's many GIL re-acquisitions in a step
+    # can wait that long (measured: 27 -> 5 steps/s under 500 messages/s); at 0.5 ms it keeps 96 %
+    # (bench/bench_flood.py).
+    sys.setswitchinterval(0.0005)
     rclpy.init(args=argv if argv is not None else sys.argv)
     node = None
     try:
         node = IceMeltNode()
-        executor = MultiThreadedExecutor(num_threads=4)
+        # one thread: every callback is quick or awaits (services), and a multi-threaded executor's
+        # hand-offs between its threads cost the solver thread the GIL (bench_flood: 0.18 -> 0.96)
+        executor = SingleThreadedExecutor()
         executor.add_node(node)
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -4,7 +4,7 @@ so this path is not exercised by the tests here."""
 
 from __future__ import annotations
 
-from ..runtime import Reset, Step
+from ..runtime import Reset
 
 
 def make_simulation_interfaces(node, group) -> bool:
@@ -14,10 +14,14 @@ def make_simulation_interfaces(node, group) -> bool:
         from simulation_interfaces.srv import GetSimulationState, ResetSimulation, StepSimulation
     except ImportError:
         return False
-    node.create_service(ResetSimulation, "reset_simulation",
-                        lambda q, r: _sim_result(r, *node.call(Reset())), callback_group=group)
-    node.create_service(StepSimulation, "step_simulation",
-                        lambda q, r: _sim_result(r, *node.call(Step(int(q.steps)))), callback_group=group)
+    async def reset(q, r):
+        return _sim_result(r, *(await node.call(Reset())))
+
+    async def step(q, r):
+        return _sim_result(r, *(await node.call(node.step_command(q.steps))))
+
+    node.create_service(ResetSimulation, "reset_simulation", reset, callback_group=group)
+    node.create_service(StepSimulation, "step_simulation", step, callback_group=group)
 
     def get_state(q, r):
         from simulation_interfaces.msg import SimulationState

@@ -161,6 +161,7 @@ class Step(Command):
     at a time between its command checks, so pause, reset and a shutdown get through within one
     step; the future resolves when the last has run (or when they are cancelled)."""
     steps: int
+    timeout_s: float | None = None  # the loop cancels what is left after this long (wall time)
     kind = "step"
 
     def apply(self, runner, future=None):
@@ -171,7 +172,7 @@ class Step(Command):
             return Result(False, f"steps must be in 1..{cap} (max_steps_per_request), got {self.steps}")
         if runner.step_request is not None:
             return Result(False, "a step request is running; wait for it, or cancel it with pause or reset")
-        runner.request_steps(self.steps, future)
+        runner.request_steps(self.steps, future, self.timeout_s)
         return None  # resolved by the runner when done
 
 

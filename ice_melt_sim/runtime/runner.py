@@ -23,8 +23,10 @@ from .sinks import FrameSink, sink_due, sink_needs_particles
 class StepRequest:
     """A step service request the loop is working through."""
 
-    def __init__(self, total: int, future):
+    def __init__(self, total: int, future, timeout_s: float | None = None):
         self.total, self.done, self.future = total, 0, future
+        self.timeout_s = timeout_s
+        self.deadline = None if timeout_s is None else time.monotonic() + timeout_s
 
     def finish(self, result: Result) -> None:
         if self.future is not None and not self.future.done():
@@ -100,6 +102,9 @@ class Runner:
 
     def _requested_step(self) -> None:
         req = self.step_request
+        if req.deadline is not None and time.monotonic() > req.deadline:
+            self.cancel_steps(f"timed out after {req.timeout_s:g} s (service_timeout_s)")
+            return
         self.step_once()
         req.done += 1
         if req.done >= req.total:
@@ -155,8 +160,8 @@ class Runner:
             for listener in self.live_listeners:
                 listener(path, value)
 
-    def request_steps(self, n: int, future) -> None:
-        self.step_request = StepRequest(n, future)
+    def request_steps(self, n: int, future, timeout_s: float | None = None) -> None:
+        self.step_request = StepRequest(n, future, timeout_s)
 
     def cancel_steps(self, why: str) -> None:
         """End a running step request; its future says how many of its steps ran."""
