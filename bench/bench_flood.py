@@ -96,7 +96,8 @@ def main(argv=None) -> int:
                             m.pose.orientation.x, m.pose.orientation.w = 1.0, 0.0
                             src.publish(m)
                         else:
-                            m.pose.position.x, m.pose.position.z = scene['colliders'][0]['pose']['position_m'][0], 0.05 + (sent % 2) * 1e-4
+                            m.pose.position.x = scene["colliders"][0]["pose"]["position_m"][0]
+                            m.pose.position.z = 0.05 + (sent % 2) * 1e-4
                             col.publish(m)
                     sent += 1
                 rclpy.spin_once(n, timeout_sec=0.001)
