@@ -43,7 +43,9 @@ def main(argv=None) -> int:
     ap.add_argument("--messages", type=int, default=5000)
     ap.add_argument("--seconds", type=float, default=10.0)
     ap.add_argument("--device", default="cpu")
-    ap.add_argument("--fluid", action="store_true", help="a tank of water under the cube: ~20 ms a step on this CPU")
+    ap.add_argument("--fluid", action="store_true", help="a tank of water beside the cube: ~37 ms a step on this CPU")
+    ap.add_argument("--scene", default=None, help="a scene file instead (it needs a heat source 'lamp' and a "
+                                                    "collider 'probe' for the pose commands to land)")
     args = ap.parse_args(argv)
     import rclpy
     from geometry_msgs.msg import PoseStamped
@@ -60,6 +62,8 @@ def main(argv=None) -> int:
             {"name": "water", "material": "water", "temperature_k": 290.0, "pose": {"position_m": [0.1, 0, 0.03]},
              "shape": {"type": "box", "size_m": [0.06, 0.06, 0.04]}}]
         scene["colliders"] = [dict(SCENE["colliders"][0], pose={"position_m": [-0.1, 0.0, 0.05]})]
+    if args.scene:
+        scene = yaml.safe_load(Path(args.scene).read_text())
     (tmp / "flood.yaml").write_text(yaml.safe_dump(scene))
     node = subprocess.Popen([sys.executable, "-m", "ice_melt_sim.ros.node", "--ros-args", "-p",
                              f"scene:={tmp / 'flood.yaml'}", "-p", f"device:={args.device}"],
@@ -71,18 +75,30 @@ def main(argv=None) -> int:
     amb = n.create_publisher(Float64, "ambient_temperature", 100)
     src = n.create_publisher(PoseStamped, "heat_sources/lamp/pose", 100)
     col = n.create_publisher(PoseStamped, "colliders/probe/pose", 100)
+    done = None
     try:
         end = time.time() + 120
         while time.time() < end and not (stats and amb.get_subscription_count() and src.get_subscription_count()
                                           and col.get_subscription_count()):
             rclpy.spin_once(n, timeout_sec=0.1)
 
+        import threading
+
+        done = threading.Event()  # noqa: F841 (read in finally)
+
+        def spin():  # stats arrive on their own thread; the main thread only publishes, and sleeps between
+            while not done.is_set():
+                rclpy.spin_once(n, timeout_sec=0.05)
+
+        spinner = threading.Thread(target=spin, daemon=True)
+        spinner.start()
+
         def rate(seconds, flood=0):
-            t_end = time.perf_counter() + seconds
-            first = None
+            t0 = time.perf_counter()
+            first = stats[-1]
             sent = 0
-            while time.perf_counter() < t_end:
-                due = int(flood * (1 - (t_end - time.perf_counter()) / seconds))
+            while time.perf_counter() - t0 < seconds:
+                due = int(flood * (time.perf_counter() - t0) / seconds)
                 while sent < due:
                     k = sent % 3
                     if k == 0:
@@ -100,9 +116,7 @@ def main(argv=None) -> int:
                             m.pose.position.z = 0.05 + (sent % 2) * 1e-4
                             col.publish(m)
                     sent += 1
-                rclpy.spin_once(n, timeout_sec=0.001)
-                if first is None and stats:
-                    first = stats[-1]
+                time.sleep(seconds / max(flood, 1) if flood else 0.01)
             last = stats[-1]
             return (last[1] - first[1]) / (last[0] - first[0]), sent
 
@@ -112,6 +126,9 @@ def main(argv=None) -> int:
         print("|---|---|---|---|---|")
         print(f"| {sent} | {args.seconds:g} | {calm:.1f} | {flooded:.1f} | {flooded / calm:.2f} |")
     finally:
+        if done is not None:
+            done.set()
+            spinner.join(timeout=5)
         n.destroy_node()
         rclpy.shutdown()
         node.terminate()
