@@ -264,19 +264,24 @@ class IceMeltNode(Node):
             if self.executor is not None:
                 self.executor.wake()  # the result comes from the solver thread
 
-        timer = None
-
         def on_timeout():
-            self.destroy_timer(timer)
             finish(rt.Result(False, f"{cmd.kind}: no answer within {timeout:g} s (service_timeout_s); it may "
                                     "still take effect"))
 
-        timer = self.create_timer(timeout, on_timeout)
+        out.timer = self.create_timer(timeout, on_timeout)
         self.runner.commands.submit(cmd).add_done_callback(lambda f: finish(f.result()))
         return out
 
+    async def request(self, cmd: rt.Command) -> rt.Result:
+        """Await a command's Result in a service callback (see call)."""
+        fut = self.call(cmd)
+        try:
+            return await fut
+        finally:
+            self.destroy_timer(fut.timer)  # (here, in the executor's thread)
+
     async def _reply(self, res, cmd: rt.Command):
-        res.success, res.message = await self.call(cmd)
+        res.success, res.message = await self.request(cmd)
         return res
 
     def _service(self, srv_type, name: str, command, group):

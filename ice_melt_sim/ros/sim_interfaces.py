@@ -15,10 +15,10 @@ def make_simulation_interfaces(node, group) -> bool:
     except ImportError:
         return False
     async def reset(q, r):
-        return _sim_result(r, *(await node.call(Reset())))
+        return _sim_result(r, *(await node.request(Reset())))
 
     async def step(q, r):
-        return _sim_result(r, *(await node.call(node.step_command(q.steps))))
+        return _sim_result(r, *(await node.request(node.step_command(q.steps))))
 
     node.create_service(ResetSimulation, "reset_simulation", reset, callback_group=group)
     node.create_service(StepSimulation, "step_simulation", step, callback_group=group)
