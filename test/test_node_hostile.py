@@ -131,3 +131,15 @@ def test_sigint_stops_the_node_within_a_step_whatever_is_queued(ros, tmp_path):
     with Reader(tmp_path / "bag") as r:  # closed cleanly
         assert any(conn.topic == "/sigint/melt_stats" for conn in r.connections)
 
+
+
+def test_discovered_names_cost_at_most_max_discovered_topics(hnode):
+    from geometry_msgs.msg import PoseStamped
+
+    _, c = hnode
+    pubs = [c.node.create_publisher(PoseStamped, f"/hostile/colliders/ghost{k}/pose", 10) for k in range(80)]
+    c.spin(4.0)  # discovery runs every 0.5 s
+    subscribed = sum(1 for p in pubs if p.get_subscription_count() > 0)
+    assert subscribed == 64  # the cap (max_discovered_topics), not one subscription per name
+    for p in pubs:
+        c.node.destroy_publisher(p)

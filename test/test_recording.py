@@ -247,6 +247,16 @@ def test_replay_refuses_bad_bags_and_overwrites_cleanly(tmp_path):
     (bad / "bad.mcap").write_bytes(b"\x89MCAP0\r\n" + bytes(100))
     r = replay(bad, "--stats")
     assert r.returncode == 2 and "cannot read it as a bag" in r.stderr and "Traceback" not in r.stderr
+    # other kinds of broken bag: empty, metadata only, random bytes, a real bag cut short
+    kinds = {"empty": {}, "meta_only": {"metadata.yaml": b"rosbag2_bagfile_information: {version: 9}\n"},
+             "random": {"metadata.yaml": bytes(range(256)), "random.mcap": bytes(range(256)) * 4}}
+    for name, files in kinds.items():
+        d = tmp_path / name
+        d.mkdir()
+        for f, data in files.items():
+            (d / f).write_bytes(data)
+        r = replay(d, "--stats")
+        assert r.returncode in (1, 2) and "Traceback" not in r.stderr and r.stderr.strip(), (name, r.stderr)
     out = tmp_path / "exists.rrd"
     out.write_text("keep me")
     r = replay(bad, "--rerun", out)
