@@ -1,46 +1,368 @@
-"""The standard simulation_interfaces services (what tools written for Gazebo or Isaac Sim call),
-where that package is installed: every normal Jazzy install can have it; the PyPI wheels do not,
-so this path is not exercised by the tests here."""
+"""The ROS 2 simulation interfaces standard (simulation_interfaces 1.5, the Jazzy release): what
+tools written for Gazebo, Isaac Sim or O3DE call to drive a simulator.
+
+Provided (and announced by GetSimulatorFeatures): ResetSimulation (whole scene), StepSimulation
+and the SimulateSteps action (while paused; feedback and cancel), GetSimulationState and
+SetSimulationState (playing, paused, stopped = reset and paused), GetEntities / GetEntityState /
+GetEntitiesStates for ice bodies, colliders and heat sources, SetEntityState for colliders (a
+teleport) and heat sources (their pose), SpawnEntity / DeleteEntity / GetSpawnables for heat
+sources.
+
+Entities are named as their TF frames: ``ice_body_<id>``, ``collider_<name>``,
+``heat_source_<name>``; states are in the node's frame_id, stamped with simulation time.
+Spawning and deleting objects and colliders would rebuild the scene and lose its state, so it is
+not offered (load_scene replaces a scene).
+"""
 
 from __future__ import annotations
 
-from ..runtime import Reset
+import re
+
+import numpy as np
+
+from .. import runtime as rt
+from ..solver.frame import Frame
+from . import conversions as cv
+
+SPAWN_FORMAT = "ice_melt_sim/heat_source_yaml"
+DEFAULT_SOURCE_URI = "ice_melt_sim://heat_sources/default"
 
 
 def make_simulation_interfaces(node, group) -> bool:
-    """Create reset_simulation, step_simulation and get_simulation_state on `node` (an
-    IceMeltNode); False where simulation_interfaces is not installed."""
+    """Create the services and the action on `node` (an IceMeltNode); False where the
+    simulation_interfaces package is not installed (scripts/build_msgs.sh builds it here)."""
     try:
-        from simulation_interfaces.srv import GetSimulationState, ResetSimulation, StepSimulation
+        import simulation_interfaces.srv as srv  # noqa: F401
     except ImportError:
         return False
-    async def reset(q, r):
-        return _sim_result(r, *(await node.request(Reset())))
-
-    async def step(q, r):
-        return _sim_result(r, *(await node.request(node.step_command(q.steps))))
-
-    node.create_service(ResetSimulation, "reset_simulation", reset, callback_group=group)
-    node.create_service(StepSimulation, "step_simulation", step, callback_group=group)
-
-    def get_state(q, r):
-        from simulation_interfaces.msg import SimulationState
-
-        r.state.state = SimulationState.PAUSED if node.runner.paused else SimulationState.PLAYING
-        return _sim_result(r, True, "")
-
-    node.create_service(GetSimulationState, "get_simulation_state", get_state, callback_group=group)
+    SimInterfaces(node, group)
     return True
 
 
-def _sim_result(res, ok: bool, message: str):
-    """Fill a simulation_interfaces response: a Result field (result, error_message) in current
-    releases, success/status_message in early ones."""
-    if hasattr(res, "result"):
+def _result(ok: bool, message: str = "", code: int | None = None):
+    from simulation_interfaces.msg import Result
+
+    r = Result()
+    r.result = code if code is not None else (Result.RESULT_OK if ok else Result.RESULT_OPERATION_FAILED)
+    r.error_message = "" if ok and code is None else message
+    return r
+
+
+class SimInterfaces:
+    def __init__(self, node, group):
+        import simulation_interfaces.srv as S
+        from rclpy.action import ActionServer, CancelResponse
+        from simulation_interfaces.action import SimulateSteps
+
+        self.node = node
+        self.stopped = False  # STATE_STOPPED: reset and paused, until played or stepped
+        svc = lambda typ, name, cb: node.create_service(typ, name, cb, callback_group=group)  # noqa: E731
+        svc(S.GetSimulatorFeatures, "get_simulator_features", self.get_features)
+        svc(S.ResetSimulation, "reset_simulation", self.reset)
+        svc(S.StepSimulation, "step_simulation", self.step)
+        svc(S.GetSimulationState, "get_simulation_state", self.get_state)
+        svc(S.SetSimulationState, "set_simulation_state", self.set_state)
+        svc(S.GetEntities, "get_entities", self.get_entities)
+        svc(S.GetEntityState, "get_entity_state", self.get_entity_state)
+        svc(S.GetEntitiesStates, "get_entities_states", self.get_entities_states)
+        svc(S.SetEntityState, "set_entity_state", self.set_entity_state)
+        svc(S.SpawnEntity, "spawn_entity", self.spawn)
+        svc(S.DeleteEntity, "delete_entity", self.delete)
+        svc(S.GetSpawnables, "get_spawnables", self.get_spawnables)
+        self.action = ActionServer(node, SimulateSteps, "simulate_steps", execute_callback=self.simulate_steps,
+                                   cancel_callback=lambda goal: CancelResponse.ACCEPT, callback_group=group)
+
+    # --- simulation ---------------------------------------------------------------------------
+    async def get_features(self, req, res):
+        from simulation_interfaces.msg import SimulatorFeatures as F
+
+        res.features.features = [F.SIMULATION_RESET, F.SIMULATION_STATE_GETTING, F.SIMULATION_STATE_SETTING,
+                                 F.SIMULATION_STATE_PAUSE, F.STEP_SIMULATION_SINGLE, F.STEP_SIMULATION_MULTIPLE,
+                                 F.STEP_SIMULATION_ACTION, F.ENTITY_STATE_GETTING, F.ENTITY_STATE_SETTING,
+                                 F.SPAWNING, F.SPAWNING_RESOURCE_STRING, F.DELETING, F.SPAWNABLES]
+        res.features.spawn_formats = [SPAWN_FORMAT]
+        res.features.custom_info = ("ice_melt_sim: entities are ice_body_<id>, collider_<name>, heat_source_<name>; "
+                                    "spawning and deleting: heat sources (resource_string: YAML of the scene schema's "
+                                    "HeatSource); ResetSimulation resets everything (SCOPE_DEFAULT / SCOPE_ALL)")
+        return res
+
+    async def reset(self, req, res):
+        from simulation_interfaces.msg import Result
+        from simulation_interfaces.srv import ResetSimulation as R
+
+        if req.scope not in (R.Request.SCOPE_DEFAULT, R.Request.SCOPE_ALL):
+            res.result = _result(False, f"scope {req.scope}: only a full reset (SCOPE_DEFAULT or SCOPE_ALL)",
+                                 Result.RESULT_FEATURE_UNSUPPORTED)
+            return res
+        r = await self.node.request(rt.Reset())
+        res.result = _result(r.ok, r.message)
+        return res
+
+    async def step(self, req, res):
         from simulation_interfaces.msg import Result
 
-        res.result.result = Result.OK if ok else Result.OPERATION_FAILED
-        res.result.error_message = "" if ok else message
-    else:
-        res.success, res.status_message = ok, message
-    return res
+        if not self.node.runner.paused:
+            res.result = _result(False, "step_simulation works only while paused", Result.RESULT_OPERATION_FAILED)
+            return res
+        r = await self.node.request(self.node.step_command(req.steps))
+        self.stopped = self.stopped and not r.ok
+        res.result = _result(r.ok, r.message)
+        return res
+
+    def _state(self) -> int:
+        from simulation_interfaces.msg import SimulationState as St
+
+        if self.stopped:
+            return St.STATE_STOPPED
+        return St.STATE_PAUSED if self.node.runner.paused else St.STATE_PLAYING
+
+    async def get_state(self, req, res):
+        res.state.state = self._state()
+        res.result = _result(True)
+        return res
+
+    async def set_state(self, req, res):
+        from simulation_interfaces.msg import Result
+        from simulation_interfaces.msg import SimulationState as St
+        from simulation_interfaces.srv import SetSimulationState as SS
+
+        target, now = req.state.state, self._state()
+        if target == now:
+            res.result = _result(True, "already in the target state", SS.Response.ALREADY_IN_TARGET_STATE)
+            return res
+        if target == St.STATE_PLAYING:
+            r = await self.node.request(rt.Pause(False))
+            self.stopped = False
+        elif target == St.STATE_PAUSED:
+            if now == St.STATE_STOPPED:
+                res.result = _result(False, "pausing a stopped simulation: play it or step it",
+                                     SS.Response.INCORRECT_TRANSITION)
+                return res
+            r = await self.node.request(rt.Pause(True))
+        elif target == St.STATE_STOPPED:
+            r = await self.node.request(rt.Pause(True))
+            if r.ok:
+                r = await self.node.request(rt.Reset())
+            self.stopped = r.ok
+        else:
+            res.result = _result(False, f"state {target} is not one this simulator takes (playing, paused, stopped)",
+                                 Result.RESULT_FEATURE_UNSUPPORTED)
+            return res
+        res.result = _result(r.ok, r.message, None if r.ok else SS.Response.STATE_TRANSITION_ERROR)
+        return res
+
+    async def simulate_steps(self, goal):
+        from simulation_interfaces.action import SimulateSteps
+
+        steps = int(goal.request.steps)
+        result = SimulateSteps.Result()
+        if not self.node.runner.paused:
+            goal.abort()
+            result.result = _result(False, "simulate_steps works only while paused")
+            return result
+        runner = self.node.runner
+        fut = self.node.call(self.node.step_command(steps))
+        feedback = SimulateSteps.Feedback()
+
+        def report():
+            req = runner.step_request
+            done = req.done if req is not None else (steps if fut.done() else 0)
+            if goal.is_cancel_requested and req is not None:
+                runner.commands.put(rt.CancelSteps("cancelled by the action's client"))
+            feedback.completed_steps, feedback.remaining_steps = done, max(0, steps - done)
+            goal.publish_feedback(feedback)
+
+        timer = self.node.create_timer(0.1, report)
+        try:
+            r = await fut
+        finally:
+            self.node.destroy_timer(timer)
+            self.node.destroy_timer(fut.timer)
+        self.stopped = self.stopped and not r.ok
+        result.result = _result(r.ok, r.message)
+        if r.ok:
+            goal.succeed()
+        elif goal.is_cancel_requested:
+            goal.canceled()
+        else:
+            goal.abort()
+        return result
+
+    # --- entities -----------------------------------------------------------------------------
+    def _entities(self, frame: Frame) -> dict:
+        """name -> (pose position, orientation, linear velocity, angular velocity)"""
+        out = {}
+        for b in frame.bodies:
+            out[f"ice_body_{b.id}"] = (b.center_of_mass_m, b.orientation_xyzw, b.linear_velocity_m_s,
+                                       b.angular_velocity_rad_s)
+        for c in frame.colliders:
+            out[cv.collider_frame(c.name)] = (c.position_m, c.orientation_xyzw, c.linear_velocity_m_s,
+                                              c.angular_velocity_rad_s)
+        zero = np.zeros(3)
+        for s in frame.heat_sources:
+            out[f"heat_source_{s.name}"] = (s.pose.position_m, s.pose.orientation_xyzw, zero, zero)
+        return out
+
+    def _frame(self) -> Frame:
+        # the last frame the node published: never a step half done (the solver thread owns the sim)
+        frame = self.node.runner.last_frame
+        return frame if frame is not None else self.node.sim.frame(particles=False)
+
+    def _filtered(self, filters, names):
+        from simulation_interfaces.msg import Result
+
+        if filters.categories or filters.tags.tags or filters.bounds.type or filters.bounds.points:
+            return None, _result(False, "only the name filter is supported", Result.RESULT_FEATURE_UNSUPPORTED)
+        try:
+            rx = re.compile(filters.filter) if filters.filter else None
+        except re.error as e:
+            return None, _result(False, f"filter: {e}", Result.RESULT_OPERATION_FAILED)
+        return [n for n in names if rx is None or rx.search(n)], _result(True)
+
+    def _state_msg(self, frame: Frame, entry):
+        from simulation_interfaces.msg import EntityState
+
+        p, q, v, w = entry
+        st = EntityState(header=cv.header(frame.time_s, self.node.frame_id), pose=cv._pose(p, q))
+        st.twist.linear, st.twist.angular = cv._vec(v), cv._vec(w)
+        return st
+
+    async def get_entities(self, req, res):
+        names, res.result = self._filtered(req.filters, sorted(self._entities(self._frame())))
+        res.entities = names or []
+        return res
+
+    async def get_entities_states(self, req, res):
+        frame = self._frame()
+        ents = self._entities(frame)
+        names, res.result = self._filtered(req.filters, sorted(ents))
+        res.entities = names or []
+        res.states = [self._state_msg(frame, ents[n]) for n in res.entities]
+        return res
+
+    async def get_entity_state(self, req, res):
+        from simulation_interfaces.msg import Result
+
+        frame = self._frame()
+        entry = self._entities(frame).get(req.entity)
+        if entry is None:
+            res.result = _result(False, f"no entity {req.entity!r}", Result.RESULT_NOT_FOUND)
+            return res
+        res.state = self._state_msg(frame, entry)
+        res.result = _result(True)
+        return res
+
+    async def set_entity_state(self, req, res):
+        from simulation_interfaces.msg import Result
+        from simulation_interfaces.srv import SetEntityState as SE
+
+        fields = cv.pose_fields(req.state.pose)
+        frame_id = req.state.header.frame_id
+        if not cv.pose_finite(fields) or frame_id not in ("", self.node.frame_id):
+            why = "non-finite pose" if not cv.pose_finite(fields) else f"frame {frame_id!r} is not {self.node.frame_id!r}"
+            res.result = _result(False, why, SE.Response.INVALID_POSE)
+            return res
+        name = req.entity
+        sim = self.node.sim
+        if name.startswith("collider_") and name[len("collider_"):] in sim.collider_names:
+            cmd = rt.Teleport(name[len("collider_"):], fields["position_m"], fields["orientation_xyzw"])
+        elif name.startswith("heat_source_") and name[len("heat_source_"):] in {s.name for s in sim.heat_sources}:
+            cmd = rt.SetSourcePose(name[len("heat_source_"):], fields["position_m"], fields["orientation_xyzw"])
+        elif name.startswith("ice_body_"):
+            res.result = _result(False, "ice bodies move by the physics; their state cannot be set",
+                                 Result.RESULT_OPERATION_FAILED)
+            return res
+        else:
+            res.result = _result(False, f"no entity {name!r}", Result.RESULT_NOT_FOUND)
+            return res
+        r = await self.node.request(cmd)
+        res.result = _result(r.ok, r.message, None if r.ok else SE.Response.INVALID_POSE)
+        return res
+
+    # --- spawning -----------------------------------------------------------------------------
+    async def get_spawnables(self, req, res):
+        from simulation_interfaces.msg import Spawnable
+
+        res.spawnables = [Spawnable(uri=DEFAULT_SOURCE_URI, description="a heat source with the scene schema's "
+                                    "defaults (a 5 cm disc at 800 K facing its +z), at initial_pose")]
+        res.result = _result(True)
+        return res
+
+    async def spawn(self, req, res):
+        import yaml
+        from simulation_interfaces.srv import SpawnEntity as SP
+
+        from ..scene.loader import SceneError, parse_yaml
+
+        if req.uri and req.uri != DEFAULT_SOURCE_URI:
+            res.result = _result(False, f"uri {req.uri!r}: spawnable here: {DEFAULT_SOURCE_URI} (GetSpawnables), or "
+                                 f"resource_string in {SPAWN_FORMAT}", SP.Response.UNSUPPORTED_FORMAT)
+            return res
+        if not req.uri and not req.resource_string:
+            res.result = _result(False, "give uri or resource_string", SP.Response.NO_RESOURCE)
+            return res
+        spec = {}
+        if not req.uri:
+            try:
+                spec = parse_yaml(req.resource_string, "resource_string")
+            except SceneError as e:
+                res.result = _result(False, str(e), SP.Response.RESOURCE_PARSE_ERROR)
+                return res
+            if not isinstance(spec, dict):
+                res.result = _result(False, "resource_string: a YAML mapping of HeatSource fields",
+                                     SP.Response.RESOURCE_PARSE_ERROR)
+                return res
+        taken = {s.name for s in self.node.sim.heat_sources}
+        name = req.name or str(spec.get("name", ""))
+        if (not name or name in taken) and req.allow_renaming:
+            base = name or "source"
+            name = next(f"{base}_{k}" for k in range(1, 10_000) if f"{base}_{k}" not in taken)
+        if not name:
+            res.result = _result(False, "no name given (and allow_renaming is false)", SP.Response.NAME_INVALID)
+            return res
+        if name in taken:
+            res.result = _result(False, f"an entity heat_source_{name} exists", SP.Response.NAME_NOT_UNIQUE)
+            return res
+        fields = cv.pose_fields(req.initial_pose.pose)
+        frame_id = req.initial_pose.header.frame_id
+        from ..scene.schema import Pose
+
+        try:
+            if not cv.pose_finite(fields) or frame_id not in ("", self.node.frame_id):
+                raise ValueError(f"non-finite, or in a frame other than {self.node.frame_id!r}")
+            Pose.model_validate(fields)
+        except ValueError as e:
+            from ..scene.loader import first_error
+
+            res.result = _result(False, f"initial_pose: {first_error(e)}", SP.Response.INVALID_POSE)
+            return res
+        if "pose" not in spec or any(fields["position_m"]) or fields["orientation_xyzw"] != [0.0, 0.0, 0.0, 1.0]:
+            spec["pose"] = fields
+        spec["name"] = name
+        try:
+            from ..scene.schema import HeatSource
+
+            HeatSource.model_validate(spec)
+        except ValueError as e:
+            from ..scene.loader import first_error
+
+            res.result = _result(False, first_error(e), SP.Response.RESOURCE_PARSE_ERROR)
+            return res
+        r = await self.node.request(rt.UpsertSource(yaml.safe_load(yaml.safe_dump(spec))))
+        res.result = _result(r.ok, r.message)
+        res.entity_name = f"heat_source_{name}" if r.ok else ""
+        return res
+
+    async def delete(self, req, res):
+        from simulation_interfaces.msg import Result
+
+        name = req.entity
+        if name.startswith("heat_source_") and name[len("heat_source_"):] in {s.name for s in self.node.sim.heat_sources}:
+            r = await self.node.request(rt.RemoveSource(name[len("heat_source_"):]))
+            res.result = _result(r.ok, r.message)
+        elif name in self._entities(self._frame()):
+            res.result = _result(False, "only heat sources can be deleted while running (load_scene replaces a scene)",
+                                 Result.RESULT_OPERATION_FAILED)
+        else:
+            res.result = _result(False, f"no entity {name!r}", Result.RESULT_NOT_FOUND)
+        return res

@@ -78,6 +78,7 @@ class SetSourcePose(Command):
         if self.name not in {s.name for s in sim.heat_sources}:
             return Result(False, f"heat_sources/{self.name}/pose: no such source")
         sim.set_heat_source(self.name, position_m=list(self.position_m), orientation_xyzw=list(self.orientation_xyzw))
+        runner.state_changed()
         return Result(True)
 
 
@@ -104,9 +105,23 @@ class UpsertSource(Command):
                                  f"all would exceed max_photons_per_step={limits.max_photons_per_step}")
         if len(others) < len(sim.heat_sources):
             sim.set_heat_source(name, **{k: v for k, v in spec.items() if k not in ("name", "pose")}, **spec["pose"])
+            runner.state_changed()
             return Result(True, f"heat source {name} changed")
         sim.add_heat_source(spec)
+        runner.state_changed()
         return Result(True, f"heat source {name} added")
+
+
+@dataclass(frozen=True)
+class RemoveSource(Command):
+    """Remove a heat source (it stops shining from the next step)."""
+    name: str
+    kind = "remove_source"
+
+    def apply(self, runner):
+        runner.sim.remove_heat_source(self.name)
+        runner.state_changed()
+        return Result(True, f"heat source {self.name} removed")
 
 
 @dataclass(frozen=True)
@@ -140,6 +155,7 @@ class Teleport(Command):
     def apply(self, runner):
         runner.sim.teleport_collider(self.name, list(self.position_m),
                                      None if self.orientation_xyzw is None else list(self.orientation_xyzw))
+        runner.state_changed()
         return Result(True, f"collider {self.name} at {list(self.position_m)}")
 
 

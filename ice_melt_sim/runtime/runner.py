@@ -59,6 +59,7 @@ class Runner:
         self.limits = limits or Limits()
         self.scene_paths = None if scene_paths is None else [Path(p).resolve() for p in scene_paths]
         self.step_request: StepRequest | None = None
+        self.last_frame = None  # the last frame published
         self.scene_listeners: list[Callable] = []  # called with the new Simulation after load_scene
         self.live_listeners: list[Callable] = []  # called (path, value) when a live value in use changed
         self.frames_published = 0
@@ -146,11 +147,17 @@ class Runner:
         for s in due:
             s.write(frame)
         self.frames_published += 1
+        self.last_frame = frame  # what other threads read (the ROS entity services), never a step half done
 
     def warn(self, text: str) -> None:
         self._warn(text)
 
     # --- what commands do --------------------------------------------------------------------
+    def state_changed(self) -> None:
+        """A command changed what the frame shows (a source, a teleport) between steps: refresh
+        last_frame (without particles, and without publishing: no second frame at one time)."""
+        self.last_frame = self.sim.frame(particles=False)
+
     def notify_live(self, paths=None) -> None:
         """Tell live_listeners the values in use of `paths` (default: every live field)."""
         from ..solver.model import LIVE_FIELDS, live_value
