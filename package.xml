@@ -16,6 +16,11 @@
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>action_msgs</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+  <!-- the simulation interfaces standard (its services and action); optional at run time -->
+  <exec_depend>simulation_interfaces</exec_depend>
   <!-- optional at run time: /tf output, TF-following colliders and colliders commanded in other frames -->
   <exec_depend>tf2_msgs</exec_depend>
   <exec_depend>tf2_ros</exec_depend>

@@ -1,7 +1,9 @@
 # Parameters of the ice_melt_sim node (standard ros__parameters layout):
 #   ice_melt_node --ros-args --params-file config/params.yaml
 # Every "scene.*" parameter is a live scene setting (units in its name); the rest configure the node.
-ice_melt_sim:
+# "/**" matches the node under any namespace or name (-r __ns:=/sim1, -r __node:=...): a file keyed
+# by the node's name is silently skipped once the node is namespaced.
+/**:
   ros__parameters:
     scene: ice_cube_in_tray          # a scene file, or a built-in scene name (ice-melt-sim scenes)
     device: ""                        # cpu, cuda:0; empty: Warp's default

@@ -9,12 +9,9 @@ from pathlib import Path
 
 
 def _configure_warp(quiet: bool = True):
-    import warp as wp
+    from .solver.warp_init import init_warp
 
-    if quiet:
-        wp.config.log_level = 40  # errors only: the CPU-only "no CUDA driver" notice is expected
-    wp.init()
-    return wp
+    return init_warp()
 
 
 def _cmd_scenes(args) -> int:

@@ -12,10 +12,9 @@ import time
 
 
 def main(argv=None) -> int:
-    import warp as wp
+    from .solver.warp_init import init_warp
 
-    wp.config.log_level = 40
-    wp.init()
+    init_warp()
     from .solver import Simulation, connected_components
 
     devices = (argv or sys.argv[1:]) or ["cpu"]

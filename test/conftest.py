@@ -20,10 +20,9 @@ DEVICE = os.environ.get("ICE_MELT_TEST_DEVICE", "cpu")
 
 
 def pytest_configure(config):
-    import warp as wp
+    from ice_melt_sim.solver.warp_init import init_warp
 
-    wp.config.log_level = 40
-    wp.init()
+    init_warp()
 
 
 @pytest.fixture(scope="session")

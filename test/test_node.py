@@ -308,3 +308,24 @@ def test_cli_node_runs_under_a_namespace(ros, scene_file):
         proc.terminate()
         proc.communicate(timeout=20)
         c.node.destroy_node()
+
+
+def test_shipped_params_file_applies_under_a_namespace(ros):
+    # config/params.yaml is keyed "/**": a namespaced node reads it (a file keyed by the node's
+    # name would be skipped silently)
+    from pathlib import Path
+
+    params = Path(__file__).resolve().parents[1] / "config" / "params.yaml"
+    want = yaml.safe_load(params.read_text())["/**"]["ros__parameters"]["scene.thermal_time_scale"]
+    proc = subprocess.Popen([sys.executable, "-m", "ice_melt_sim.ros.node", "--ros-args", "--params-file", str(params),
+                             "-p", "paused:=true", "-p", "device:=cpu", "-r", "__ns:=/sim1"],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    c = Client("params_client")
+    try:
+        c.ready("/sim1")
+        got = c.call(GetParameters, "/sim1/ice_melt_sim/get_parameters",
+                     GetParameters.Request(names=["scene.thermal_time_scale", "scene"]))
+        assert got.values[0].double_value == pytest.approx(want) and want != 1.0
+        assert got.values[1].string_value == "ice_cube_in_tray"
+    finally:
+        stop_node(proc, c)

@@ -59,10 +59,9 @@ class IceMeltNode(Node):
         super().__init__("ice_melt_sim", **kw)
         declare_node_parameters(self)
         prm = lambda name: self.get_parameter(name).value  # noqa: E731
-        import warp as wp
+        from ..solver.warp_init import init_warp
 
-        wp.config.log_level = 40
-        wp.init()
+        init_warp()
         from ..solver import Simulation
 
         self.frame_id = prm("frame_id")
@@ -73,8 +72,8 @@ class IceMeltNode(Node):
         except ValueError as e:
             raise SystemExit(f"ice_melt_sim: {e}") from None
         try:
-            sim = Simulation(prm("scene"), device=prm("device") or None, graph=bool(prm("graph")),
-                             max_particles=limits.max_particles)
+            sim = Simulation(prm("scene"), overrides=[o for o in prm("scene_overrides") if o.strip()],
+                             device=prm("device") or None, graph=bool(prm("graph")), max_particles=limits.max_particles)
             self.tf.check_scene(sim.scene)
         except (SceneError, ValueError) as e:
             raise SystemExit(f"ice_melt_sim: cannot load scene {prm('scene')!r}: {e}") from None
@@ -318,7 +317,15 @@ def main(argv=None) -> int:
     # can wait that long (measured: 27 -> 5 steps/s under 500 messages/s); at 0.5 ms it keeps 96 %
     # (bench/bench_flood.py).
     sys.setswitchinterval(0.0005)
-    rclpy.init(args=argv if argv is not None else sys.argv)
+    argv = list(argv if argv is not None else sys.argv)
+    if wants_help(argv):
+        print(usage())
+        return 0
+    try:
+        rclpy.init(args=argv)
+    except Exception as e:  # noqa: BLE001 - rcl's argument errors: say what is wrong, not a traceback
+        print(f"ice_melt_node: {e}\n\n{usage()}", file=sys.stderr)
+        return 2
     node = None
     try:
         node = IceMeltNode()
@@ -335,10 +342,33 @@ def main(argv=None) -> int:
     finally:
         if node is not None:
             node.shutdown()
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+            try:
+                node.destroy_node()
+            except Exception:  # noqa: BLE001 - the context may already be gone after a signal
+                pass
+        try:
+            if rclpy.ok():
+                rclpy.shutdown()
+        except Exception:  # noqa: BLE001 - (an RCLError when a signal shut it down meanwhile)
+            pass
     return 0
+
+
+def wants_help(argv) -> bool:
+    """-h/--help before --ros-args, or --help among the ROS arguments."""
+    return any(a in ("-h", "--help") for a in argv[1:])
+
+
+def usage() -> str:
+    from .params import NODE_PARAMETERS
+
+    lines = ["usage: ice_melt_node [--ros-args -p NAME:=VALUE ... --params-file FILE -r __ns:=/NS]", "",
+             "The ice_melt_sim ROS 2 node. Parameters (read-only ones are set at start):"]
+    for name, (default, doc, read_only) in NODE_PARAMETERS.items():
+        lines.append(f"  {name} (default {default!r}{', read-only' if read_only else ''}): {doc}")
+    lines += ["  scene.<dotted path>: the scene's live settings (ambient.temperature_k, thermal_time_scale, ...)",
+              "", "Topics, services and QoS: see the README's 'The ROS 2 node'."]
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":

@@ -69,6 +69,8 @@ def scene_value(scene: Scene, path: str):
 # are declared beside them as scene.<dotted path>, with descriptors from the scene schema.
 NODE_PARAMETERS = {
     "scene": ("ice_cube_in_tray", "scene file or built-in scene name", True),
+    "scene_overrides": ([""], "scene fields to override at start, as the CLI's --set: dotted.path=value "
+                              "(e.g. voxel_size_m=0.008, objects.1.temperature_k=260)", True),
     "device": ("", "Warp device: cpu, cuda:0; empty: Warp's default", True),
     "graph": (True, "replay each step's substeps as one captured graph (CUDA graph on a GPU); false: launch "
                     "kernel by kernel", True),

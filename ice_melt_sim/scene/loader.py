@@ -26,11 +26,25 @@ class SceneError(ValueError):
         self.field = field
 
 
+def share_dir() -> Path | None:
+    """The package's installed share folder, found through the ament index (a colcon install
+    tree, a normal ROS install), else under sys.prefix (a pip install); None in neither."""
+    try:
+        from ament_index_python.packages import get_package_share_directory
+
+        return Path(get_package_share_directory("ice_melt_sim"))
+    except Exception:  # noqa: BLE001 - not installed on the ament index (or no ament_index_python)
+        p = Path(sys.prefix) / "share" / "ice_melt_sim"
+        return p if p.is_dir() else None
+
+
 def builtin_scene_dirs() -> list[Path]:
-    """Where built-in scenes live: the source tree's config/scenes, or the installed share dir."""
+    """Where built-in scenes live: the source tree's config/scenes (a checkout or an editable
+    install), and the installed share folder's."""
     here = Path(__file__).resolve().parents[2] / "config" / "scenes"
-    shared = Path(sys.prefix) / "share" / "ice_melt_sim" / "config" / "scenes"
-    return [p for p in (here, shared) if p.is_dir()]
+    share = share_dir()
+    shared = share / "config" / "scenes" if share is not None else None
+    return [p for p in (here, shared) if p is not None and p.is_dir()]
 
 
 def builtin_scenes() -> dict[str, Path]:
