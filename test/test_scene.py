@@ -160,3 +160,26 @@ def test_cli_run_writes_stats_and_state(tmp_path):
     bad = subprocess.run([sys.executable, "-m", "ice_melt_sim.cli", "run", "ice_cube_in_tray", "--set",
                           "voxel_size_m=-1", "--out", str(out)], capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and "voxel_size_m" in bad.stderr
+
+
+def test_thin_walls_survive_coarse_voxels():
+    # the default tray has 5 mm walls and floor: at 1 cm voxels, centre sampling kept two walls and
+    # no floor, and the cube fell through to the domain floor; voxelised conservatively, every wall
+    # and the floor are one layer, and the cube stays in the tray
+    sim = Simulation("ice_cube_in_tray", overrides=["voxel_size_m=0.01", "thermal_time_scale=1.0"], device=DEVICE)
+    assert any("objects.0 (tray): wall_thickness_m 0.005 m thinner than voxel_size_m=0.01" in w for w in sim.warnings)
+    p = sim.particles()
+    tray = p["position"][p["phase"] == 2]
+    cube = p["position"][p["phase"] == 0]
+    # a floor under every column of the cube, and four walls
+    floor = tray[tray[:, 2] < cube[:, 2].min() - 0.005]
+    cols = {(round(x, 3), round(y, 3)) for x, y in floor[:, :2]}
+    assert all((round(x, 3), round(y, 3)) in cols for x, y in cube[:, :2])
+    for axis in (0, 1):
+        for side in (-1, 1):
+            assert np.sum(np.isclose(tray[:, axis], side * tray[:, axis].__abs__().max(), atol=1e-6)) >= 9
+    z0 = cube[:, 2].mean()
+    for _ in range(30):  # half a second: a fall through a missing floor would be > 10 cm
+        sim.step()
+    z = sim.bodies()[0].center_of_mass_m[2]
+    assert abs(z - z0) < 0.006  # it rests on the floor (within a voxel of where it started)

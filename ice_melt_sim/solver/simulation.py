@@ -76,11 +76,27 @@ class Simulation:
         self._last_key = None
         self.graph_captures = 0
         self._stats_buf = wp.zeros(S.N_SLOTS, dtype=wp.float64, device=self.device)
-        self.warnings: list[str] = []
+        self.warnings: list[str] = self._thin_features()
         self.n_bodies = self._label_bodies(first=True)
         self._last_ice_mass = None
         self.last_stats = self._stats(wall_ms=0.0)
         self._last_ice_mass = self.last_stats.ice_mass_kg
+
+    def _thin_features(self) -> list[str]:
+        """Rigid objects' and colliders' features thinner than a voxel, which voxelisation grew to
+        one voxel (voxelize.conservative_shape): said once, at load."""
+        from .voxelize import conservative_shape
+
+        d = self.scene.voxel_size_m
+        items = [(f"objects.{k}", o) for k, o in enumerate(self.scene.objects) if o.material == "rigid"]
+        items += [(f"colliders.{k}", c) for k, c in enumerate(self.scene.colliders)]
+        out = []
+        for where, o in items:
+            grown = conservative_shape(o.shape, d)[1]
+            if grown:
+                out.append(f"{where} ({o.name}): {grown} thinner than voxel_size_m={d:g}: voxelised as one "
+                           "voxel layer about its middle")
+        return out
 
     def reset(self) -> None:
         """Back to the scene's initial state (recompiles nothing)."""

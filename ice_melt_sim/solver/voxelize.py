@@ -162,9 +162,50 @@ def load_closed_mesh(path: Path, scale, center: bool) -> tuple[np.ndarray, np.nd
     return verts, np.asarray(mesh.faces, dtype=np.int32)
 
 
-def voxelize_object(obj, d: float, base: Path, device) -> np.ndarray:
-    """Lattice indices (n, 3) of the voxels whose centres lie inside the object."""
-    kind, params, half, mesh_data = _shape_params(obj.shape, base)
+def conservative_shape(shape, d: float):
+    """`shape` with every feature thinner than a voxel grown to one voxel, about its middle (a
+    3 mm tray wall at 1 cm voxels: one layer of boundary particles where its middle is, instead of
+    none or a layer only where the lattice happens to fall inside it). Returns (shape, what was
+    grown, or None)."""
+    t = shape.type
+    grown = []
+
+    def at_least(name, v, lo):
+        if v < lo:
+            grown.append(f"{name} {v:g} m")
+            return lo
+        return v
+    if t == "box":
+        size = [at_least(f"size_m[{k}]", v, d) for k, v in enumerate(shape.size_m)]
+        new = shape.model_copy(update={"size_m": tuple(size)})
+    elif t in ("sphere", "cylinder", "capsule", "cone", "glass"):
+        upd = {"radius_m": at_least("radius_m", shape.radius_m, d / 2)}
+        if t != "sphere":
+            upd["height_m"] = at_least("height_m", shape.height_m, d if t != "capsule" else 0.0)
+        if t == "glass":
+            w = shape.wall_thickness_m
+            if w < d:  # grow the wall and the bottom about their middles
+                grown.append(f"wall_thickness_m {w:g} m")
+                upd["radius_m"] += (d - w) / 2
+                upd["height_m"] += d - w
+                upd["wall_thickness_m"] = d
+        new = shape.model_copy(update=upd)
+    elif t == "open_box":
+        w = shape.wall_thickness_m
+        new = shape
+        if w < d:
+            grown.append(f"wall_thickness_m {w:g} m")
+            new = shape.model_copy(update={"size_m": tuple(v + (d - w) for v in shape.size_m), "wall_thickness_m": d})
+    else:
+        new = shape  # a mesh: voxelised as it is
+    return new, (", ".join(grown) or None)
+
+
+def voxelize_object(obj, d: float, base: Path, device, conservative: bool = False) -> np.ndarray:
+    """Lattice indices (n, 3) of the voxels whose centres lie inside the object; conservative:
+    features thinner than a voxel grown to one first (rigid objects: walls must not vanish)."""
+    shape = conservative_shape(obj.shape, d)[0] if conservative else obj.shape
+    kind, params, half, mesh_data = _shape_params(shape, base)
     R = rotation_matrix(obj.pose.orientation_xyzw)
     t = np.array(obj.pose.position_m)
     corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * half
@@ -202,7 +243,7 @@ def voxelize_scene(objects, d: float, base: Path, device) -> list[np.ndarray]:
     out = []
     for k, obj in enumerate(objects):
         try:
-            ijk = voxelize_object(obj, d, base, device)
+            ijk = voxelize_object(obj, d, base, device, conservative=obj.material == "rigid")
         except VoxelizeError as e:
             raise VoxelizeError(f"objects.{k}.shape{'.path' if obj.shape.type == 'mesh' else ''} ({obj.name}): {e}") from None
         if len(ijk) == 0:
@@ -235,7 +276,7 @@ def voxelize_colliders(colliders, object_voxels: list[np.ndarray], objects, d: f
     displaced: dict[int, set] = {}
     for k, col in enumerate(colliders):
         try:
-            ijk = voxelize_object(col, d, base, device)
+            ijk = voxelize_object(col, d, base, device, conservative=True)
         except VoxelizeError as e:
             raise VoxelizeError(f"colliders.{k}.shape{'.path' if col.shape.type == 'mesh' else ''} ({col.name}): {e}") from None
         if len(ijk) == 0:
