@@ -265,3 +265,63 @@ def test_replay_refuses_bad_bags_and_overwrites_cleanly(tmp_path):
     assert r.returncode == 2 and "is a folder" in r.stderr
     r = replay(tmp_path / "exists.rrd", "--stats")
     assert r.returncode == 2 and "not a bag folder" in r.stderr
+
+
+def test_reset_starts_a_new_episode_in_bag_and_rerun(ros, tmp_path, monkeypatch):
+    monkeypatch.setenv("HOME", str(tmp_path))
+    monkeypatch.setenv("RERUN_ANALYTICS", "false")
+    scene = tmp_path / "ep.yaml"
+    scene.write_text(yaml.safe_dump(fast_scene()))
+    bag, rrd = tmp_path / "bag", tmp_path / "live.rrd"
+    proc = start_node(scene, "-p", "paused:=true", "-p", f"record_bag:={bag}", "-p", f"rerun:=save:{rrd}",
+                      "-p", "rerun_rate_hz:=0.0", "-r", "__ns:=/episodes")
+    c = Client("episode_client", namespace="/episodes")
+    try:
+        c.ready("/episodes")  # (a reset: episode 1 starts here)
+        for n in (3, 2):
+            assert c.call(Step, "/episodes/step", Step.Request(steps=n)).success
+            from std_srvs.srv import Trigger
+
+            assert c.call(Trigger, "/episodes/reset", Trigger.Request()).success
+    finally:
+        stop(proc)
+        c.node.destroy_node()
+    dt = 0.05
+    episodes = sorted(p for p in tmp_path.iterdir() if p.name.startswith("bag"))
+    assert [p.name for p in episodes] == ["bag", "bag.1", "bag.2", "bag.3"]
+    steps = []
+    for ep in episodes:
+        types, msgs = read_rosbags(ep)  # every episode is a complete bag
+        stamps = [t for t, _ in msgs["/episodes/melt_stats"]]
+        assert stamps == sorted(set(stamps)) and stamps[0] == 0  # no duplicate stamps, from t = 0
+        steps.append(len(stamps) - 1)
+    assert steps == [0, 3, 2, 0]  # start; reset, 3 steps; reset, 2 steps; reset: each run in its own bag
+    files = sorted(p.name for p in tmp_path.glob("live*.rrd"))
+    assert files == ["live.1.rrd", "live.2.rrd", "live.3.rrd", "live.rrd"]
+    from test_rerun import rrd_positions
+
+    times = [sorted(rrd_positions(tmp_path / f)) for f in ("live.1.rrd", "live.2.rrd")]
+    assert times[0] == pytest.approx([0.0, dt, 2 * dt, 3 * dt]) and times[1] == pytest.approx([0.0, dt, 2 * dt])
+
+
+def test_record_topics_and_compression(ros, tmp_path):
+    scene = tmp_path / "sel.yaml"
+    scene.write_text(yaml.safe_dump(fast_scene()))
+    bag = tmp_path / "bag"
+    proc = start_node(scene, "-p", "paused:=true", "-p", f"record_bag:={bag}", "-p", "record_compression:=zstd",
+                      "-p", "record_topics:=['*/melt_stats', '/clock']", "-r", "__ns:=/selected")
+    c = Client("select_client", namespace="/selected")
+    try:
+        c.ready("/selected")
+        assert c.call(Step, "/selected/step", Step.Request(steps=4)).success
+    finally:
+        stop(proc)
+        c.node.destroy_node()
+    episodes = sorted(p for p in tmp_path.iterdir() if p.name.startswith("bag"))
+    types, msgs = read_rosbags(episodes[-1])
+    assert set(types) == {"/selected/melt_stats", "/clock"}
+    assert len(msgs["/selected/melt_stats"]) == 5
+    assert [d.step for d in read_mcap(episodes[-1])["/selected/melt_stats"]] == [0, 1, 2, 3, 4]
+    meta = (episodes[-1] / "metadata.yaml").read_text()
+    raw = next(episodes[-1].glob("*.mcap")).read_bytes()
+    assert b"zstd" in raw and "mcap" in meta  # chunks compressed (and still read by both readers)

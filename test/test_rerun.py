@@ -130,3 +130,42 @@ def test_serve_listens_on_loopback_only(tmp_path):
         log.close()
     assert read_rrd(tmp_path / "both.rrd")["/world/particles"][3] == [36] * 3  # the file sink still gets it all
     assert listening(port) == []  # the proxy stopped with the logger
+
+
+def rrd_positions(path):
+    """{sim_time [s]: positions (N, 3) float32} of /world/particles, as rerun stored them."""
+    import rerun.chunk as rc
+
+    out = {}
+    for ch in rc.RrdReader(str(path)).store().stream():
+        if ch.entity_path != "/world/particles":
+            continue
+        b = ch.to_record_batch()
+        if "Points3D:positions" not in b.schema.names:
+            continue
+        for t, pos in zip(b.column("sim_time").to_pylist(), b.column("Points3D:positions").to_pylist()):
+            if pos is not None:
+                out[round(t.total_seconds(), 9)] = np.asarray(pos, np.float32)
+    return out
+
+
+def test_every_logged_frame_holds_that_steps_values(tmp_path):
+    # rerun keeps references to what it is given: each frame owns its arrays, so no later step
+    # can change an earlier frame (the t = 0 frame once showed a later position)
+    from ice_melt_sim import runtime as rt
+
+    sc = scene()
+    sc["gravity_m_s2"] = [0.0, 0.0, -9.81]
+    sc["objects"][0]["pinned"] = False  # it falls: positions change every step
+    sc["colliders"] = []
+    sim = Simulation(sc, device=DEVICE)
+    log = RerunLogger(save=str(tmp_path / "bitwise.rrd"), rate_hz=0.0, voxel_size_m=0.01)
+    kept = []
+    runner = rt.Runner(sim, [log, rt.CallbackSink(kept.append, needs_particles=True)])
+    runner.run(steps=12)
+    log.close()
+    logged = rrd_positions(tmp_path / "bitwise.rrd")
+    assert len(logged) == len(kept) == 13
+    for f in kept:
+        np.testing.assert_array_equal(logged[round(f.time_s, 9)], f.particles["position"])
+    assert not np.array_equal(kept[0].particles["position"], kept[-1].particles["position"])  # it did move

@@ -128,7 +128,9 @@ class IceMeltNode(Node):
         from .recorder import BagRecorder, RecorderError
 
         try:
-            return BagRecorder(bag, log=lambda t: self.get_logger().error(t))
+            return BagRecorder(bag, log=lambda t: self.get_logger().error(t),
+                               topics=[t for t in self.get_parameter("record_topics").value if t.strip()] or ["*"],
+                               compression=self.get_parameter("record_compression").value)
         except RecorderError as e:
             raise SystemExit(f"ice_melt_sim: {e}") from None
 

@@ -86,8 +86,11 @@ NODE_PARAMETERS = {
     "rerun_rate_hz": (20.0, "rerun frames per second of simulation time", True),
     "rerun_color_by": ("temperature", "temperature or phase", True),
     "rerun_bind": ("127.0.0.1", "address the rerun serve sink listens on (0.0.0.0: every interface)", True),
-    "record_bag": ("", "record every published topic and received command to this new rosbag2 (MCAP) folder; "
-                       "empty: off", True),
+    "record_bag": ("", "record every published topic and received command to this new rosbag2 (MCAP) folder "
+                       "(after the k-th reset or scene load: PATH.k); empty: off", True),
+    "record_topics": (["*"], "the topics to record: fnmatch patterns of absolute names (*/melt_stats, /tf, ...)",
+                      True),
+    "record_compression": ("none", "none, or zstd (MCAP chunk compression)", True),
 }
 # The budget of what clients may make the node spend (runtime/limits.py), read-only parameters.
 _LIMIT_DOCS = {

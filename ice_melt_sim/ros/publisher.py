@@ -26,6 +26,15 @@ class RosPublisher:
             if self.recorder is not None:
                 self.recorder.write(node.resolve_topic_name(topic), msg, t_ns)
 
+    def new_episode(self, episode: int) -> None:
+        """After a reset or a scene load: close this bag and record the next episode to its own
+        (PATH.<k>), each a complete bag whose stamps start at 0 and never repeat."""
+        old = self.recorder
+        if old is None:
+            return
+        self.recorder = old.reopen(f"{old.base_path}.{episode}")
+        old.close()
+
     def close(self) -> None:
         if self.recorder is not None:
             self.recorder.close()

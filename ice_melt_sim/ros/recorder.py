@@ -69,9 +69,24 @@ def ros_type_name(msg) -> str:
     return f"{mod[0]}/msg/{type(msg).__name__}"
 
 
+COMPRESSIONS = ("none", "zstd")
+
+
 class BagRecorder:
-    def __init__(self, path: str | Path, log=None, checkpoint_s: float = 1.0):
+    def __init__(self, path: str | Path, log=None, checkpoint_s: float = 1.0, topics=("*",),
+                 compression: str = "none"):
+        """topics: fnmatch patterns of the (absolute) topic names to record ("*": all; e.g.
+        "*/melt_stats", "/particles"). compression: none, or zstd (MCAP chunk compression, which
+        every MCAP reader decodes)."""
+        import fnmatch
+
         self.path = Path(path)
+        self.base_path = self.path
+        self.options = {"log": log, "checkpoint_s": checkpoint_s, "topics": topics, "compression": compression}
+        self.topics = tuple(topics) or ("*",)
+        self._match = lambda topic: any(fnmatch.fnmatchcase(topic, p) for p in self.topics)  # noqa: E731
+        if compression not in COMPRESSIONS:
+            raise RecorderError(f"record compression must be one of {', '.join(COMPRESSIONS)}, got {compression!r}")
         self.log = log or (lambda text: None)
         if self.path.exists():
             raise RecorderError(f"bag {self.path} exists already; give a new folder")
@@ -80,6 +95,10 @@ class BagRecorder:
             raise RecorderError(f"cannot record to {self.path}: {parent} does not exist")
         self._ts = typestore()
         self._writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
+        if compression == "zstd":
+            from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
+
+            self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
         try:
             self._writer.open()
         except Exception as e:  # permissions, read-only file system, ...
@@ -93,11 +112,13 @@ class BagRecorder:
         self.checkpoints = 0
 
     def write(self, topic: str, msg, stamp_ns: int) -> None:
-        if self.failed:
+        if self.failed or self._writer is None or not self._match(topic):
             return
         try:
             data = serialize_message(msg)
             with self._lock:
+                if self._writer is None:  # closed meanwhile (a new episode): the message is the next bag's
+                    return
                 conn = self._conns.get(topic)
                 if conn is None:
                     conn = self._writer.add_connection(topic, ros_type_name(msg), typestore=self._ts)
@@ -111,6 +132,12 @@ class BagRecorder:
         except Exception as e:  # disk full, ...: stop recording, keep simulating
             self.failed = True
             self.log(f"recording to {self.path} stopped: {e}")
+
+    def reopen(self, path) -> "BagRecorder":
+        """A new recorder like this one, at `path` (the next episode's bag)."""
+        rec = BagRecorder(path, **self.options)
+        rec.base_path = self.base_path
+        return rec
 
     def _checkpoint(self, stamp_ns: int) -> None:
         """Close the MCAP chunk being filled and flush the file (rosbags 0.11's McapWriter,

@@ -60,6 +60,7 @@ class Runner:
         self.scene_paths = None if scene_paths is None else [Path(p).resolve() for p in scene_paths]
         self.step_request: StepRequest | None = None
         self.last_frame = None  # the last frame published
+        self.episode = 0  # counts resets and scene loads: each starts a new episode in the sinks
         self.scene_listeners: list[Callable] = []  # called with the new Simulation after load_scene
         self.live_listeners: list[Callable] = []  # called (path, value) when a live value in use changed
         self.frames_published = 0
@@ -176,9 +177,21 @@ class Runner:
         if req is not None:
             req.finish(Result(False, f"{why} after {req.done} of {req.total} steps; t = {self.sim.time_s:.6f} s"))
 
+    def new_episode(self) -> None:
+        """Simulation time restarts: sinks that record (bag, rerun) start a new recording
+        (new_episode(k)), so that none holds two runs on one time line."""
+        self.episode += 1
+        for s in self.sinks:
+            if hasattr(s, "new_episode"):
+                try:
+                    s.new_episode(self.episode)
+                except Exception as e:  # noqa: BLE001 - a sink that cannot go on is said, the rest go on
+                    self.warn(f"{type(s).__name__}: cannot start episode {self.episode}: {e}")
+
     def reset(self) -> None:
         self.sim.reset()
         self._next_publish = 0.0
+        self.new_episode()
         self.publish()
 
     def load_scene(self, path: str = "", text: str = ""):
@@ -196,6 +209,7 @@ class Runner:
                          max_particles=self.limits.max_particles)
         self.sim = sim
         self._next_publish = 0.0
+        self.new_episode()
         for listener in self.scene_listeners:
             listener(sim)
         self.notify_live()

@@ -10,6 +10,9 @@ particle radius, the phase palette's legend) are logged once, static; a blueprin
 
 from __future__ import annotations
 
+import uuid
+from pathlib import Path
+
 import numpy as np
 
 from ..solver.transforms import axis_z
@@ -43,36 +46,62 @@ class RerunLogger:
         if color_by not in ("temperature", "phase"):
             raise ValueError(f"color_by must be temperature or phase, got {color_by!r}")
         self.rr = rr
-        self.rec = rr.RecordingStream(application_id)
-        sinks = []
-        if save:
-            sinks.append(rr.FileSink(str(save)))
+        self.application_id = application_id
+        self.save = save
+        self.spawn = spawn
         self.url = None
         self._server = None
         if serve:
             self._server, self.url = start_grpc_proxy(bind)
-            sinks.append(rr.GrpcSink(self.url))
-        blueprint = rrb.Blueprint(rrb.Horizontal(
+        self.blueprint = rrb.Blueprint(rrb.Horizontal(
             rrb.Spatial3DView(origin="/world", name="scene"),
             rrb.Vertical(rrb.TimeSeriesView(origin="/plots/mass", name="ice and water mass [kg]"),
                          rrb.TimeSeriesView(origin="/plots/melt_rate", name="melt rate [kg/s]"),
                          rrb.TimeSeriesView(origin="/plots/energy_in", name="energy in [J]"),
                          rrb.TimeSeriesView(origin="/plots/colliders", name="collider force [N], heat flow [W]")),
             column_shares=[3, 2]))
-        if sinks:
-            self.rec.set_sinks(*sinks, default_blueprint=blueprint)
-        if spawn:
-            self.rec.spawn(default_blueprint=blueprint)
         self.rate_hz = rate_hz
         self.color_by = color_by
         self.t_range = temperature_range_k
-        self._next = -1.0
+        self.voxel_size_m = voxel_size_m
         self.frames = 0
+        self.episode = 0
+        self.files: list[str] = []
+        self._open(0)
+
+    def _open(self, episode: int) -> None:
+        """A recording for one episode (a run from a reset): its own recording id, and with save,
+        its own file (PATH for the first, PATH with .<k> before the suffix after the k-th reset)."""
+        rr = self.rr
+        self.rec = rr.RecordingStream(self.application_id, recording_id=f"{uuid.uuid4()}-episode-{episode}")
+        sinks = []
+        if self.save:
+            p = Path(self.save)
+            path = p if episode == 0 else p.with_name(f"{p.stem}.{episode}{p.suffix}")
+            sinks.append(rr.FileSink(str(path)))
+            self.files.append(str(path))
+        if self.url:
+            sinks.append(rr.GrpcSink(self.url))
+        if sinks:
+            self.rec.set_sinks(*sinks, default_blueprint=self.blueprint)
+        if self.spawn:
+            self.rec.spawn(default_blueprint=self.blueprint)
+        self._next = -1.0
         rr.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True, recording=self.rec)
-        rr.log("world/particles", rr.Points3D.from_fields(radii=0.5 * voxel_size_m), static=True, recording=self.rec)
+        rr.log("world/particles", rr.Points3D.from_fields(radii=0.5 * self.voxel_size_m), static=True,
+               recording=self.rec)
+        rr.log("episode", rr.TextDocument(f"episode {episode}"), static=True, recording=self.rec)
         for k, name in enumerate(("ice", "water")):
             rr.log(f"plots/mass/{name}", rr.SeriesLines(colors=PHASE_COLORS[k], names=name), static=True,
                    recording=self.rec)
+
+    def new_episode(self, episode: int) -> None:
+        """The simulation was reset (or a scene loaded): close this episode's recording, open the
+        next, so that no recording holds two runs on one timeline."""
+        self.rec.flush()
+        self.rec.disconnect()
+        self.episode = episode
+        self._open(episode)
 
     needs_particles = True
 
