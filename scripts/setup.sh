@@ -11,7 +11,7 @@ if [ ! -x .venv/bin/python ]; then
 fi
 stamp=.venv/.requirements.sha
 want="$(cat requirements.txt setup.py scripts/build_msgs.sh scripts/cmake/* msg_defs/ice_melt_msgs/CMakeLists.txt \
-  msg_defs/ice_melt_msgs/msg/* msg_defs/ice_melt_msgs/srv/* vendor/simulation_interfaces/*/* | sha256sum | cut -d' ' -f1)"
+  msg_defs/ice_melt_msgs/msg/* msg_defs/ice_melt_msgs/srv/* vendor/simulation_interfaces/*/* vendor/tf2_msgs/*/* | sha256sum | cut -d' ' -f1)"
 if [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
   .venv/bin/python -m pip install -q --upgrade pip
   .venv/bin/python -m pip install -q -r requirements.txt

@@ -189,3 +189,26 @@ def test_spawn_and_delete_heat_sources(sim):
     r = call(c, si.DeleteEntity, "delete_entity", entity="ice_body_0")
     assert r.result.result == Result.RESULT_OPERATION_FAILED
     assert call(c, si.DeleteEntity, "delete_entity", entity="nope").result.result == Result.RESULT_NOT_FOUND
+
+
+def test_tf_and_tf_static(sim):
+    # tf2_msgs is built into the venv here (vendor/tf2_msgs), as every ROS install has it
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from tf2_msgs.msg import TFMessage
+
+    c = sim
+    dynamic, static = [], []
+    c.node.create_subscription(TFMessage, "/tf", dynamic.append, 100)
+    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    c.node.create_subscription(TFMessage, "/tf_static", static.append, latched)
+    assert c.wait_for(lambda: static, 20.0)  # latched: a late subscriber still gets it
+    frames = {t.child_frame_id: t for t in static[-1].transforms}
+    assert set(frames) == {"object_floor"} and frames["object_floor"].header.frame_id == "world"
+    assert frames["object_floor"].transform.translation.z == pytest.approx(-0.005)
+    c.spin(1.0)
+    call(c, si.StepSimulation, "step_simulation", steps=2)
+    assert c.wait_for(lambda: dynamic and len(dynamic[-1].transforms) >= 4, 20.0)
+    names = {t.child_frame_id for t in dynamic[-1].transforms}
+    assert {"ice_body_0", "ice_body_1", "collider_probe", "heat_source_heater"} <= names
+    body = next(t for t in dynamic[-1].transforms if t.child_frame_id == "collider_probe")
+    assert body.header.frame_id == "world"

@@ -202,10 +202,26 @@ def clock_msg(sim_time_s: float) -> Clock:
     return Clock(clock=stamp(sim_time_s))
 
 
-def tf_msg(bodies: list[BodyState], sim_time_s: float, frame_id: str, colliders: list[ColliderReadout] = ()):
-    """tf2_msgs/TFMessage with one transform per body (ice_body_<id>) and per collider (collider_<name>),
-    or None where tf2_msgs is not installed (the PyPI wheels lack it; every normal Jazzy install
-    has it)."""
+def tf_msg(bodies: list[BodyState], sim_time_s: float, frame_id: str, colliders: list[ColliderReadout] = (),
+           sources=()):
+    """tf2_msgs/TFMessage with one transform per body (ice_body_<id>), per collider
+    (collider_<name>) and per heat source (heat_source_<name>), or None where tf2_msgs is not
+    installed (every ROS install has it; scripts/build_msgs.sh builds it into the venv here)."""
+    frames = [(f"ice_body_{b.id}", b.center_of_mass_m, b.orientation_xyzw) for b in bodies]
+    frames += [(collider_frame(c.name), c.position_m, c.orientation_xyzw) for c in colliders]
+    frames += [(f"heat_source_{s.name}", s.pose.position_m, s.pose.orientation_xyzw) for s in sources]
+    return _tf(frames, sim_time_s, frame_id)
+
+
+def static_tf_msg(scene, frame_id: str):
+    """/tf_static: a frame object_<name> at the pose of every rigid object of the scene (they never
+    move), or None without tf2_msgs."""
+    frames = [(f"object_{o.name}", o.pose.position_m, o.pose.orientation_xyzw) for o in scene.objects
+              if o.material == "rigid"]
+    return _tf(frames, 0.0, frame_id)
+
+
+def _tf(frames, sim_time_s: float, frame_id: str):
     try:
         from geometry_msgs.msg import TransformStamped
         from tf2_msgs.msg import TFMessage
@@ -213,8 +229,6 @@ def tf_msg(bodies: list[BodyState], sim_time_s: float, frame_id: str, colliders:
         return None
     out = TFMessage()
     h = header(sim_time_s, frame_id)
-    frames = [(f"ice_body_{b.id}", b.center_of_mass_m, b.orientation_xyzw) for b in bodies]
-    frames += [(collider_frame(c.name), c.position_m, c.orientation_xyzw) for c in colliders]
     for child, pos, q in frames:
         t = TransformStamped(header=h, child_frame_id=child)
         t.transform.translation.x, t.transform.translation.y, t.transform.translation.z = (float(v) for v in pos)
@@ -240,8 +254,8 @@ def frame_messages(frame: Frame, frame_id: str, include_rigid: bool, packer: Clo
         out += collider_msgs(frame.colliders, t, frame_id)
     if clock:
         out.append(("/clock", clock_msg(t)))
-    if tf and (frame.bodies or frame.colliders):
-        m = tf_msg(frame.bodies, t, frame_id, frame.colliders)
+    if tf and (frame.bodies or frame.colliders or frame.heat_sources):
+        m = tf_msg(frame.bodies, t, frame_id, frame.colliders, frame.heat_sources)
         if m is not None:
             out.append(("/tf", m))
     return out

@@ -31,7 +31,7 @@ from rclpy.callback_groups import ReentrantCallbackGroup  # noqa: E402
 import rclpy.task  # noqa: E402
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
-from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from sensor_msgs.msg import PointCloud2  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
@@ -99,6 +99,8 @@ class IceMeltNode(Node):
         self.inputs = CommandInputs(self, self._qos_cmd)
         self.inputs.subscribe_scene(sim)
         self.runner.scene_listeners.append(self.inputs.subscribe_scene)
+        self.runner.scene_listeners.append(self._publish_static)
+        self._publish_static(sim)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="ice_melt_solver", daemon=True)
@@ -170,8 +172,21 @@ class IceMeltNode(Node):
             from tf2_msgs.msg import TFMessage
 
             self.pubs["/tf"] = pub(TFMessage, "/tf", QoSProfile(depth=100))
+            # what never moves, latched (transient local, as tf2's static broadcaster does)
+            self._pub_tf_static = pub(TFMessage, "/tf_static", QoSProfile(
+                depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL))
         except ImportError:
             pass  # the PyPI wheels have no tf2_msgs; a normal Jazzy install does
+
+    def _publish_static(self, sim) -> None:
+        pub = getattr(self, "_pub_tf_static", None)
+        msg = cv.static_tf_msg(sim.scene, self.frame_id) if pub is not None else None
+        self.static_tf = msg
+        if msg is not None:
+            pub.publish(msg)
+            rec = self.runner.sinks[0].recorder
+            if rec is not None:
+                rec.write("/tf_static", msg, 0)
 
     def publisher_for(self, topic: str):
         """The publisher of an output topic; colliders/<name>/wrench made on first use."""

@@ -34,6 +34,9 @@ class RosPublisher:
             return
         self.recorder = old.reopen(f"{old.base_path}.{episode}")
         old.close()
+        static = getattr(self.node, "static_tf", None)
+        if static is not None:  # every episode's bag is complete on its own: its static frames too
+            self.recorder.write("/tf_static", static, 0)
 
     def close(self) -> None:
         if self.recorder is not None:
