@@ -21,6 +21,10 @@
   <exec_depend>ament_index_python</exec_depend>
   <!-- the simulation interfaces standard (its services and action); optional at run time -->
   <exec_depend>simulation_interfaces</exec_depend>
+  <!-- launch/ and rviz/ (optional: the node runs without them) -->
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
+  <exec_depend>rviz2</exec_depend>
   <!-- optional at run time: /tf output, TF-following colliders and colliders commanded in other frames -->
   <exec_depend>tf2_msgs</exec_depend>
   <exec_depend>tf2_ros</exec_depend>

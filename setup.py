@@ -21,6 +21,8 @@ setup(
         ("share/" + package_name + "/config", tree("config/*.yaml")),
         ("share/" + package_name + "/config/scenes", tree("config/scenes/*.yaml")),
         ("share/" + package_name + "/config/meshes", tree("config/meshes/*")),
+        ("share/" + package_name + "/launch", tree("launch/*.launch.py")),
+        ("share/" + package_name + "/rviz", tree("rviz/*.rviz")),
     ],
     install_requires=["setuptools", "numpy", "warp-lang", "pydantic>=2", "pyyaml", "trimesh", "tqdm"],
     zip_safe=False,

@@ -27,6 +27,10 @@ def test_colcon_builds_both_packages(tmp_path):
     assert (inst / "ice_melt_sim" / "lib" / "ice_melt_sim" / "ice_melt_node").is_file()
     assert (inst / "ice_melt_sim" / "share" / "ice_melt_sim" / "config" / "scenes" / "ice_cube_in_tray.yaml").is_file()
     assert (inst / "ice_melt_sim" / "share" / "ament_index" / "resource_index" / "packages" / "ice_melt_sim").is_file()
+    share = inst / "ice_melt_sim" / "share" / "ice_melt_sim"
+    for f in ("launch/ice_melt.launch.py", "launch/gripper_demo.launch.py", "rviz/ice_melt.rviz", "config/params.yaml",
+              "config/gripper_demo.yaml"):
+        assert (share / f).is_file(), f
     run_from_install_tree(inst, tmp_path, env)
 
 

@@ -212,3 +212,25 @@ def test_tf_and_tf_static(sim):
     assert {"ice_body_0", "ice_body_1", "collider_probe", "heat_source_heater"} <= names
     body = next(t for t in dynamic[-1].transforms if t.child_frame_id == "collider_probe")
     assert body.header.frame_id == "world"
+
+
+def test_markers_for_rviz(sim):
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from visualization_msgs.msg import Marker, MarkerArray
+
+    c = sim
+    got = []
+    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    c.node.create_subscription(MarkerArray, f"{NS}/markers", got.append, latched)
+    assert c.wait_for(lambda: got, 20.0)  # latched: the last frame's markers come at once
+    ms = got[-1].markers
+    assert ms[0].action == Marker.DELETEALL
+    by_ns = {}
+    for m in ms[1:]:
+        by_ns.setdefault(m.ns, []).append(m)
+    floor, = by_ns["objects"]
+    assert floor.type == Marker.CUBE and (floor.scale.x, floor.scale.y) == pytest.approx((0.3, 0.06))
+    heater = next(m for m in by_ns["heat_sources"] if m.text.startswith("heater "))  # (others spawned earlier)
+    assert heater.type == Marker.CYLINDER and heater.scale.x == pytest.approx(0.03) and "1500 K" in heater.text
+    probe, = by_ns["colliders"]
+    assert probe.type == Marker.CUBE and probe.text == "probe"

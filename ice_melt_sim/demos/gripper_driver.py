@@ -92,10 +92,30 @@ def main(argv=None) -> int:
             qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
             self.pubs = {n: self.create_publisher(PoseStamped, f"colliders/{n}/pose", qos) for n in (self.left, self.right)}
             self.create_subscription(ColliderStateArray, "colliders/state", self.on_state, qos)
+            # unpause_node: call the node's pause service (data false) once both pose topics are
+            # matched, so that a node started paused runs from t = 0 with the driver listening
+            self.unpause = bool(self.declare_parameter("unpause_node", False).value)
+            self._unpause_client = None
+            if self.unpause:
+                from std_srvs.srv import SetBool
+
+                self._unpause_client = self.create_client(SetBool, "pause")
+                self.create_timer(0.2, self._try_unpause)
             self.start = None  # (plan time 0 in simulation time, left0, right0)
             self.next_cmd = 0.0
             self.next_print = 0.0
             self.done = False
+
+        def _try_unpause(self):
+            if not self.unpause or not all(p.get_subscription_count() for p in self.pubs.values()):
+                return
+            if not self._unpause_client.service_is_ready():
+                return
+            from std_srvs.srv import SetBool
+
+            self._unpause_client.call_async(SetBool.Request(data=False))
+            self.unpause = False
+            self.get_logger().info("node unpaused: driving the gripper")
 
         def on_state(self, msg):
             t = time_s(msg.header.stamp)

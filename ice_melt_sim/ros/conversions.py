@@ -275,3 +275,66 @@ def stats_from_msg(m: MeltStats) -> Stats:
 
 def stamp_ns(sim_time_s: float) -> int:
     return int(round(sim_time_s * 1e9))
+
+
+# Marker colours (RGBA): fixed objects neutral grey, heat sources orange, colliders steel blue
+# (red when held at a temperature: a heated finger)
+MARKER_RGBA = {"object": (0.6, 0.6, 0.6, 0.5), "source_on": (1.0, 0.5, 0.0, 0.9), "source_off": (0.4, 0.4, 0.4, 0.6),
+               "collider": (0.45, 0.55, 0.7, 0.7), "collider_fixed": (0.85, 0.3, 0.2, 0.7)}
+
+
+def _shape_marker(shape, m) -> bool:
+    """Marker type and scale for a scene shape (outer extents); False for a mesh (not drawn)."""
+    from visualization_msgs.msg import Marker
+
+    t = shape.type
+    if t in ("box", "open_box"):
+        m.type = Marker.CUBE
+        m.scale.x, m.scale.y, m.scale.z = (float(v) for v in shape.size_m)
+    elif t == "sphere":
+        m.type = Marker.SPHERE
+        m.scale.x = m.scale.y = m.scale.z = 2 * shape.radius_m
+    elif t in ("cylinder", "cone", "glass", "capsule"):
+        m.type = Marker.CYLINDER
+        m.scale.x = m.scale.y = 2 * shape.radius_m
+        m.scale.z = shape.height_m + (2 * shape.radius_m if t == "capsule" else 0.0)
+    else:
+        return False
+    return True
+
+
+def markers_msg(frame: Frame, scene, frame_id: str):
+    """visualization_msgs/MarkerArray of what the cloud does not show well: the scene's fixed
+    objects, its heat sources (a disc or rectangle, on or off) and its colliders where they are now."""
+    from visualization_msgs.msg import Marker, MarkerArray
+
+    h = header(frame.time_s, frame_id)
+    out = MarkerArray()
+
+    def add(ns, k, pos, q, colour, shape=None, text=""):
+        m = Marker(header=h, ns=ns, id=k, action=Marker.ADD, pose=_pose(pos, q), text=text)
+        m.frame_locked = False
+        if shape is not None and not _shape_marker(shape, m):
+            return
+        m.color.r, m.color.g, m.color.b, m.color.a = MARKER_RGBA[colour]
+        out.markers.append(m)
+        return m
+    out.markers.append(Marker(header=h, action=Marker.DELETEALL))  # (what a previous scene had goes)
+    for k, o in enumerate(scene.objects):
+        if o.material == "rigid":
+            add("objects", k, o.pose.position_m, o.pose.orientation_xyzw, "object", o.shape, o.name)
+    for k, s in enumerate(frame.heat_sources):
+        m = add("heat_sources", k, s.pose.position_m, s.pose.orientation_xyzw, "source_on" if s.enabled else "source_off")
+        if s.shape == "disc":
+            m.type, m.scale.x, m.scale.y = Marker.CYLINDER, 2 * s.radius_m, 2 * s.radius_m
+        else:
+            m.type, (m.scale.x, m.scale.y) = Marker.CUBE, (float(v) for v in s.size_m)
+        m.scale.z = 0.002
+        m.text = f"{s.name} {s.temperature_k:.0f} K"
+    specs = {c.name: c for c in scene.colliders}
+    for k, c in enumerate(frame.colliders):
+        spec = specs.get(c.name)
+        if spec is not None:
+            add("colliders", k, c.position_m, c.orientation_xyzw,
+                "collider_fixed" if spec.thermal.mode == "fixed" else "collider", spec.shape, c.name)
+    return out

@@ -166,6 +166,11 @@ class IceMeltNode(Node):
                      "melt_stats": pub(MeltStats, "melt_stats", q), "heat_sources/state": pub(HeatSourceArray,
                                                                                             "heat_sources/state", q),
                      "colliders/state": pub(ColliderStateArray, "colliders/state", q)}
+        from visualization_msgs.msg import MarkerArray
+
+        # the scene for RViz (rviz/ice_melt.rviz); latched, so a viewer started later gets it
+        self.pubs["markers"] = pub(MarkerArray, "markers", QoSProfile(
+            depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL))
         if self.get_parameter("publish_clock").value:
             self.pubs["/clock"] = pub(Clock, "/clock", QoSProfile(depth=10))
         try:

@@ -21,6 +21,7 @@ class RosPublisher:
         outs = cv.frame_messages(frame, node.frame_id, node.get_parameter("publish_rigid_particles").value,
                                  self._packer, clock="/clock" in node.pubs, tf="/tf" in node.pubs)
         t_ns = cv.stamp_ns(frame.time_s)
+        outs.append(("markers", cv.markers_msg(frame, node.sim.scene, node.frame_id)))
         for topic, msg in outs:
             node.publisher_for(topic).publish(msg)
             if self.recorder is not None:
