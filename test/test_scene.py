@@ -183,3 +183,28 @@ def test_thin_walls_survive_coarse_voxels():
         sim.step()
     z = sim.bodies()[0].center_of_mass_m[2]
     assert abs(z - z0) < 0.006  # it rests on the floor (within a voxel of where it started)
+
+
+def test_heat_source_shape_fields_follow_their_rules():
+    from ice_melt_sim.scene.schema import HeatSource
+
+    # a disc is its radius: size_m may be zeros (what a HeatSource message has by default)
+    disc = HeatSource(name="d", radius_m=0.02, size_m=(0.0, 0.0))
+    assert disc.area_m2 == pytest.approx(np.pi * 0.02**2)
+    with pytest.raises(ValueError, match="a rectangle's extents must be > 0"):
+        HeatSource(name="r", shape="rectangle", size_m=(0.0, 0.1))
+    assert HeatSource(name="r", shape="rectangle", size_m=(0.1, 0.2)).area_m2 == pytest.approx(0.02)
+
+
+def test_the_readme_headless_example_melts_ice(tmp_path):
+    import re
+    import shlex
+    from pathlib import Path
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    line = next(x for x in readme.splitlines() if x.startswith(".venv/bin/ice-melt-sim run "))
+    args = shlex.split(line)[1:] + ["--out", str(tmp_path), "--no-progress"]
+    r = subprocess.run([sys.executable, "-m", "ice_melt_sim.cli", *args], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    water = float(re.search(r"water ([0-9.]+) g", r.stderr).group(1))
+    assert water > 5.0, r.stderr  # it shows melting in the time it runs

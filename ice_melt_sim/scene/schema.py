@@ -273,12 +273,15 @@ class Emitter(_Strict):
 
 class HeatSource(_Strict):
     """An external heat source (an electric heater, a lamp): a disc or rectangle at `pose`, emitting
-    from its local +z face thermal photons that carry eps sigma T^4 H dt / N each (paper Sec. 4)."""
+    from its local +z face thermal photons that carry eps sigma T^4 H dt / N each (paper Sec. 4).
+    A disc is `radius_m` (its size_m is not used: any values in [0, 100] m, zeros included); a
+    rectangle is `size_m` (both extents > 0; its radius_m is not used, but must be in (0, 100])."""
     name: str = Field(min_length=1, max_length=64, pattern=r"^[A-Za-z_][A-Za-z0-9_]*$")
     pose: Pose = Pose()
     shape: Literal["disc", "rectangle"] = "disc"
-    radius_m: float = Field(0.05, gt=0.0, le=100.0, description="disc radius [m]")
-    size_m: tuple[float, float] = Field((0.1, 0.1), description="rectangle extents along local x, y [m]")
+    radius_m: float = Field(0.05, gt=0.0, le=100.0, description="disc radius [m] (shape disc)")
+    size_m: tuple[float, float] = Field((0.1, 0.1), description="rectangle extents along local x, y [m] (shape "
+                                        "rectangle; not used by a disc)")
     temperature_k: float = Field(800.0, gt=0.0, le=1.0e4, description="emitter temperature T_s [K]")
     emissivity: float = Field(0.9, gt=0.0, le=1.0, description="epsilon")
     photons_per_step: int = Field(100_000, ge=1, le=100_000_000, description="N photons per time step")
@@ -287,9 +290,15 @@ class HeatSource(_Strict):
     @field_validator("size_m")
     @classmethod
     def _size(cls, v):
-        if min(v) <= 0 or max(v) > 100.0:
-            raise ValueError("extents must be in (0, 100] m")
+        if min(v) < 0 or max(v) > 100.0:
+            raise ValueError("extents must be in [0, 100] m")
         return v
+
+    @model_validator(mode="after")
+    def _rectangle_has_extents(self):
+        if self.shape == "rectangle" and min(self.size_m) <= 0:
+            raise ValueError("size_m: a rectangle's extents must be > 0")
+        return self
 
     @property
     def area_m2(self) -> float:
