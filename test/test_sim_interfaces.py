@@ -158,8 +158,10 @@ def test_spawn_and_delete_heat_sources(sim):
     c = sim
     from geometry_msgs.msg import PoseStamped
 
-    spawnables = call(c, si.GetSpawnables, "get_spawnables").spawnables
-    assert [s.uri for s in spawnables] == ["ice_melt_sim://heat_sources/default"]
+    uris = [s.uri for s in call(c, si.GetSpawnables, "get_spawnables").spawnables]
+    for uri in ("ice_melt_sim://heat_sources/default", "ice_melt_sim://objects/ice_cube_in_tray/cube",
+                "ice_melt_sim://colliders/gripper_lift/left_finger", "ice_melt_sim://scenes/icicle"):
+        assert uri in uris
     pose = PoseStamped()
     pose.header.frame_id = "world"
     pose.pose.position.z, pose.pose.orientation.x, pose.pose.orientation.w = 0.2, 1.0, 0.0  # facing down
@@ -234,3 +236,42 @@ def test_markers_for_rviz(sim):
     assert heater.type == Marker.CYLINDER and heater.scale.x == pytest.approx(0.03) and "1500 K" in heater.text
     probe, = by_ns["colliders"]
     assert probe.type == Marker.CUBE and probe.text == "probe"
+
+
+def test_spawn_and_delete_objects_and_colliders_while_stopped(sim):
+    from geometry_msgs.msg import PoseStamped
+
+    c = sim
+    pose = PoseStamped()
+    pose.header.frame_id = "world"
+    pose.pose.position.x, pose.pose.position.z, pose.pose.orientation.w = 0.0, 0.05, 1.0
+    playing = SimulationState(state=SimulationState.STATE_PLAYING)
+    call(c, si.SetSimulationState, "set_simulation_state", state=playing)
+    cube = "ice_melt_sim://objects/ice_cube_in_tray/cube"
+    r = call(c, si.SpawnEntity, "spawn_entity", name="cube2", uri=cube, initial_pose=pose)
+    assert r.result.result == Result.RESULT_INCORRECT_STATE  # it would rebuild the running scene: refused
+    stopped = SimulationState(state=SimulationState.STATE_STOPPED)
+    assert call(c, si.SetSimulationState, "set_simulation_state", state=stopped).result.result == Result.RESULT_OK
+    before = set(call(c, si.GetEntities, "get_entities").entities)
+    r = call(c, si.SpawnEntity, "spawn_entity", name="cube2", uri=cube, initial_pose=pose)
+    assert r.result.result == Result.RESULT_OK and r.entity_name == "object_cube2", r.result.error_message
+    finger = yaml.safe_dump({"collider": {"shape": {"type": "capsule", "radius_m": 0.005, "height_m": 0.02},
+                                          "thermal": {"mode": "fixed", "temperature_k": 320.0}}})
+    pose.pose.position.x = 0.12
+    r = call(c, si.SpawnEntity, "spawn_entity", name="finger", resource_string=finger, initial_pose=pose)
+    assert r.result.result == Result.RESULT_OK and r.entity_name == "collider_finger", r.result.error_message
+    after = set(call(c, si.GetEntities, "get_entities").entities)
+    assert {"object_cube2", "collider_finger"} <= after - before
+    assert len([n for n in after if n.startswith("ice_body_")]) == 3  # the new cube is a body of its own
+    assert entity(c, "collider_finger")[1].pose.position.x == pytest.approx(0.12)
+    assert state(c) == SimulationState.STATE_STOPPED  # (rebuilt from t = 0)
+    r = call(c, si.SpawnEntity, "spawn_entity", name="cube2", uri=cube, initial_pose=pose)
+    assert r.result.result == si.SpawnEntity.Response.NAME_NOT_UNIQUE
+    bad = yaml.safe_dump({"object": {"material": "ice", "temperature_k": 300.0, "shape": {"type": "box",
+                                                                                          "size_m": [0.02, 0.02, 0.02]}}})
+    r = call(c, si.SpawnEntity, "spawn_entity", name="hot_ice", resource_string=bad, initial_pose=pose)
+    assert r.result.result == si.SpawnEntity.Response.RESOURCE_PARSE_ERROR and "melting point" in r.result.error_message
+    for name in ("object_cube2", "collider_finger"):
+        assert call(c, si.DeleteEntity, "delete_entity", entity=name).result.result == Result.RESULT_OK
+    final = set(call(c, si.GetEntities, "get_entities").entities)
+    assert not {"object_cube2", "collider_finger"} & final and len([n for n in final if n.startswith("ice_body_")]) == 2

@@ -6,12 +6,15 @@ and the SimulateSteps action (while paused; feedback and cancel), GetSimulationS
 SetSimulationState (playing, paused, stopped = reset and paused), GetEntities / GetEntityState /
 GetEntitiesStates for ice bodies, colliders and heat sources, SetEntityState for colliders (a
 teleport) and heat sources (their pose), SpawnEntity / DeleteEntity / GetSpawnables for heat
-sources.
+sources (at any time), and for scene objects (ice, water, rigid: any primitive or mesh of the
+scene schema) and colliders while the simulation is stopped (SetSimulationState STOPPED): those
+rebuild the scene, which starts again at t = 0, so they are refused while it runs rather than
+silently losing its state. A built-in scene can be spawned (while stopped) to replace the world.
 
 Entities are named as their TF frames: ``ice_body_<id>``, ``collider_<name>``,
-``heat_source_<name>``; states are in the node's frame_id, stamped with simulation time.
-Spawning and deleting objects and colliders would rebuild the scene and lose its state, so it is
-not offered (load_scene replaces a scene).
+``heat_source_<name>``, ``object_<name>`` (a scene object's definition, at its scene pose; the ice
+it becomes moves as ice_body_<id>); states are in the node's frame_id, stamped with simulation
+time.
 """
 
 from __future__ import annotations
@@ -24,8 +27,28 @@ from .. import runtime as rt
 from ..solver.frame import Frame
 from . import conversions as cv
 
-SPAWN_FORMAT = "ice_melt_sim/heat_source_yaml"
+SPAWN_FORMATS = ["ice_melt_sim/heat_source_yaml", "ice_melt_sim/object_yaml", "ice_melt_sim/collider_yaml"]
 DEFAULT_SOURCE_URI = "ice_melt_sim://heat_sources/default"
+URI = "ice_melt_sim://"
+
+
+def builtin_spawnables() -> dict[str, tuple[str, dict | None]]:
+    """uri -> (kind, scene-schema fields): the default heat source, every object and collider of
+    every built-in scene, and the built-in scenes themselves (kind "scene", fields None)."""
+    from ..scene.loader import builtin_scenes, load_scene
+
+    out = {DEFAULT_SOURCE_URI: ("heat_source", {})}
+    for name in builtin_scenes():
+        try:
+            scene, _ = load_scene(name)
+        except Exception:  # noqa: BLE001 - a broken built-in is not offered
+            continue
+        out[f"{URI}scenes/{name}"] = ("scene", None)
+        for o in scene.objects:
+            out[f"{URI}objects/{name}/{o.name}"] = ("object", o.model_dump(mode="json"))
+        for c in scene.colliders:
+            out[f"{URI}colliders/{name}/{c.name}"] = ("collider", c.model_dump(mode="json"))
+    return out
 
 
 def make_simulation_interfaces(node, group) -> bool:
@@ -80,10 +103,12 @@ class SimInterfaces:
                                  F.SIMULATION_STATE_PAUSE, F.STEP_SIMULATION_SINGLE, F.STEP_SIMULATION_MULTIPLE,
                                  F.STEP_SIMULATION_ACTION, F.ENTITY_STATE_GETTING, F.ENTITY_STATE_SETTING,
                                  F.SPAWNING, F.SPAWNING_RESOURCE_STRING, F.DELETING, F.SPAWNABLES]
-        res.features.spawn_formats = [SPAWN_FORMAT]
-        res.features.custom_info = ("ice_melt_sim: entities are ice_body_<id>, collider_<name>, heat_source_<name>; "
-                                    "spawning and deleting: heat sources (resource_string: YAML of the scene schema's "
-                                    "HeatSource); ResetSimulation resets everything (SCOPE_DEFAULT / SCOPE_ALL)")
+        res.features.spawn_formats = SPAWN_FORMATS
+        res.features.custom_info = ("ice_melt_sim: entities are ice_body_<id>, collider_<name>, heat_source_<name>, "
+                                    "object_<name>; resource_string: YAML of the scene schema's HeatSource fields, or "
+                                    "{object: {...}} / {collider: {...}}; objects, colliders and scenes are spawned and "
+                                    "deleted while stopped (the scene restarts at t = 0), heat sources at any time; "
+                                    "ResetSimulation resets everything (SCOPE_DEFAULT / SCOPE_ALL)")
         return res
 
     async def reset(self, req, res):
@@ -201,6 +226,8 @@ class SimInterfaces:
         zero = np.zeros(3)
         for s in frame.heat_sources:
             out[f"heat_source_{s.name}"] = (s.pose.position_m, s.pose.orientation_xyzw, zero, zero)
+        for o in self.node.sim.scene.objects:
+            out[f"object_{o.name}"] = (o.pose.position_m, o.pose.orientation_xyzw, zero, zero)
         return out
 
     def _frame(self) -> Frame:
@@ -283,86 +310,144 @@ class SimInterfaces:
     async def get_spawnables(self, req, res):
         from simulation_interfaces.msg import Spawnable
 
-        res.spawnables = [Spawnable(uri=DEFAULT_SOURCE_URI, description="a heat source with the scene schema's "
-                                    "defaults (a 5 cm disc at 800 K facing its +z), at initial_pose")]
+        out = []
+        for uri, (kind, fields) in builtin_spawnables().items():
+            if kind == "heat_source":
+                desc = "a heat source with the scene schema's defaults (a 5 cm disc at 800 K facing its +z), at initial_pose"
+            elif kind == "scene":
+                desc = "a built-in scene: replaces the world (while stopped)"
+            else:
+                desc = f"a {kind}: {fields.get('material', '')} {fields['shape']['type']} (while stopped)".replace("  ", " ")
+            out.append(Spawnable(uri=uri, description=desc))
+        res.spawnables = out
         res.result = _result(True)
         return res
 
-    async def spawn(self, req, res):
-        import yaml
+    def _resource(self, req):
+        """(kind, fields) of the request: a built-in uri, or resource_string YAML; or raises
+        (code, message)."""
         from simulation_interfaces.srv import SpawnEntity as SP
 
         from ..scene.loader import SceneError, parse_yaml
 
-        if req.uri and req.uri != DEFAULT_SOURCE_URI:
-            res.result = _result(False, f"uri {req.uri!r}: spawnable here: {DEFAULT_SOURCE_URI} (GetSpawnables), or "
-                                 f"resource_string in {SPAWN_FORMAT}", SP.Response.UNSUPPORTED_FORMAT)
+        if req.uri:
+            found = builtin_spawnables().get(req.uri)
+            if found is None:
+                raise _Refusal(SP.Response.UNSUPPORTED_FORMAT, f"uri {req.uri!r}: not a spawnable here (GetSpawnables), "
+                               f"or give resource_string in one of {', '.join(SPAWN_FORMATS)}")
+            kind, fields = found
+            return kind, dict(fields or {})
+        if not req.resource_string:
+            raise _Refusal(SP.Response.NO_RESOURCE, "give uri or resource_string")
+        try:
+            spec = parse_yaml(req.resource_string, "resource_string")
+        except SceneError as e:
+            raise _Refusal(SP.Response.RESOURCE_PARSE_ERROR, str(e)) from None
+        if not isinstance(spec, dict):
+            raise _Refusal(SP.Response.RESOURCE_PARSE_ERROR, "resource_string: a YAML mapping")
+        for kind in ("object", "collider", "heat_source"):
+            if set(spec) == {kind}:
+                if not isinstance(spec[kind], dict):
+                    raise _Refusal(SP.Response.RESOURCE_PARSE_ERROR, f"resource_string: {kind}: a mapping of its fields")
+                return kind, dict(spec[kind])
+        return "heat_source", spec
+
+    async def spawn(self, req, res):
+        import yaml
+        from simulation_interfaces.msg import Result
+        from simulation_interfaces.srv import SpawnEntity as SP
+
+        from ..scene.loader import first_error
+        from ..scene.schema import Pose
+
+        try:
+            kind, spec = self._resource(req)
+        except _Refusal as r:
+            res.result = _result(False, r.message, r.code)
             return res
-        if not req.uri and not req.resource_string:
-            res.result = _result(False, "give uri or resource_string", SP.Response.NO_RESOURCE)
+        if kind != "heat_source" and not self.stopped:
+            res.result = _result(False, f"a {kind} is spawned while stopped (SetSimulationState STOPPED): it rebuilds "
+                                 "the scene from t = 0", Result.RESULT_INCORRECT_STATE)
             return res
-        spec = {}
-        if not req.uri:
-            try:
-                spec = parse_yaml(req.resource_string, "resource_string")
-            except SceneError as e:
-                res.result = _result(False, str(e), SP.Response.RESOURCE_PARSE_ERROR)
-                return res
-            if not isinstance(spec, dict):
-                res.result = _result(False, "resource_string: a YAML mapping of HeatSource fields",
-                                     SP.Response.RESOURCE_PARSE_ERROR)
-                return res
-        taken = {s.name for s in self.node.sim.heat_sources}
+        if kind == "scene":
+            r = await self.node.request(rt.LoadScene(path=req.uri[len(URI) + len("scenes/"):]))
+            res.result = _result(r.ok, r.message)
+            res.entity_name = ""
+            return res
+        sc = self.node.sim.scene
+        taken = ({o.name for o in sc.objects} | {c.name for c in sc.colliders} | {e.name for e in sc.emitters}
+                 | {s.name for s in self.node.sim.heat_sources})
         name = req.name or str(spec.get("name", ""))
         if (not name or name in taken) and req.allow_renaming:
-            base = name or "source"
+            base = name or kind
             name = next(f"{base}_{k}" for k in range(1, 10_000) if f"{base}_{k}" not in taken)
         if not name:
             res.result = _result(False, "no name given (and allow_renaming is false)", SP.Response.NAME_INVALID)
             return res
         if name in taken:
-            res.result = _result(False, f"an entity heat_source_{name} exists", SP.Response.NAME_NOT_UNIQUE)
+            res.result = _result(False, f"the scene has a {name!r} already", SP.Response.NAME_NOT_UNIQUE)
             return res
         fields = cv.pose_fields(req.initial_pose.pose)
         frame_id = req.initial_pose.header.frame_id
-        from ..scene.schema import Pose
-
         try:
             if not cv.pose_finite(fields) or frame_id not in ("", self.node.frame_id):
                 raise ValueError(f"non-finite, or in a frame other than {self.node.frame_id!r}")
             Pose.model_validate(fields)
         except ValueError as e:
-            from ..scene.loader import first_error
-
             res.result = _result(False, f"initial_pose: {first_error(e)}", SP.Response.INVALID_POSE)
             return res
         if "pose" not in spec or any(fields["position_m"]) or fields["orientation_xyzw"] != [0.0, 0.0, 0.0, 1.0]:
             spec["pose"] = fields
         spec["name"] = name
-        try:
+        spec = yaml.safe_load(yaml.safe_dump(spec))  # plain data
+        if kind == "heat_source":
             from ..scene.schema import HeatSource
 
-            HeatSource.model_validate(spec)
-        except ValueError as e:
-            from ..scene.loader import first_error
-
-            res.result = _result(False, first_error(e), SP.Response.RESOURCE_PARSE_ERROR)
-            return res
-        r = await self.node.request(rt.UpsertSource(yaml.safe_load(yaml.safe_dump(spec))))
+            try:
+                HeatSource.model_validate(spec)
+            except ValueError as e:
+                res.result = _result(False, first_error(e), SP.Response.RESOURCE_PARSE_ERROR)
+                return res
+            r = await self.node.request(rt.UpsertSource(spec))
+        else:
+            r = await self.node.request(rt.EditScene(add={"objects" if kind == "object" else "colliders": spec}))
+            if not r.ok:
+                res.result = _result(False, r.message, SP.Response.RESOURCE_PARSE_ERROR)
+                return res
         res.result = _result(r.ok, r.message)
-        res.entity_name = f"heat_source_{name}" if r.ok else ""
+        res.entity_name = f"{'object' if kind == 'object' else kind}_{name}" if r.ok else ""
         return res
 
     async def delete(self, req, res):
         from simulation_interfaces.msg import Result
 
         name = req.entity
-        if name.startswith("heat_source_") and name[len("heat_source_"):] in {s.name for s in self.node.sim.heat_sources}:
+        sim = self.node.sim
+        if name.startswith("heat_source_") and name[len("heat_source_"):] in {s.name for s in sim.heat_sources}:
             r = await self.node.request(rt.RemoveSource(name[len("heat_source_"):]))
             res.result = _result(r.ok, r.message)
+            return res
+        target = None
+        if name.startswith("object_") and name[len("object_"):] in {o.name for o in sim.scene.objects}:
+            target = name[len("object_"):]
+        elif name.startswith("collider_") and name[len("collider_"):] in sim.collider_names:
+            target = name[len("collider_"):]
+        if target is not None:
+            if not self.stopped:
+                res.result = _result(False, "objects and colliders are deleted while stopped (SetSimulationState "
+                                     "STOPPED): it rebuilds the scene from t = 0", Result.RESULT_INCORRECT_STATE)
+                return res
+            r = await self.node.request(rt.EditScene(remove=target))
+            res.result = _result(r.ok, r.message)
         elif name in self._entities(self._frame()):
-            res.result = _result(False, "only heat sources can be deleted while running (load_scene replaces a scene)",
+            res.result = _result(False, "ice bodies are not deleted: they melt (delete the object while stopped)",
                                  Result.RESULT_OPERATION_FAILED)
         else:
             res.result = _result(False, f"no entity {name!r}", Result.RESULT_NOT_FOUND)
         return res
+
+
+class _Refusal(Exception):
+    def __init__(self, code: int, message: str):
+        super().__init__(message)
+        self.code, self.message = code, message

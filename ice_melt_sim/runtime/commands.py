@@ -232,6 +232,23 @@ class LoadScene(Command):
         return Result(True, f"loaded {sim.scene.name}: {sim.state.n} particles")
 
 
+@dataclass(frozen=True)
+class EditScene(Command):
+    """Add an object or a collider to the scene ({"objects": fields} / {"colliders": fields}) or
+    remove one by name; the scene is rebuilt and starts again at t = 0."""
+    add: dict | None = None
+    remove: str | None = None
+    kind = "edit_scene"
+
+    def apply(self, runner):
+        runner.cancel_steps("cancelled by a scene edit")
+        try:
+            sim = runner.edit_scene(self.add, self.remove)
+        except (SceneError, ValueError) as e:
+            return Result(False, f"scene not changed: {getattr(e, 'reason', None) or e}")
+        return Result(True, f"{sim.scene.name}: {sim.state.n} particles")
+
+
 class CommandQueue:
     """Commands from any thread to the step loop's; applied in submission order. Fire-and-forget
     commands with a coalesce_key replace a queued one of the same key (keeping its place)."""

@@ -197,9 +197,31 @@ class Runner:
     def load_scene(self, path: str = "", text: str = ""):
         """Build a Simulation from a scene file/name or YAML text on the running device and
         switch to it; any error (SceneError, ValueError) leaves the running one as it was."""
+        scene, base = load_scene(self._allowed_scene(path)) if path else load_scene_text(text)
+        return self.replace_scene(scene, base)
+
+    def edit_scene(self, add: dict | None = None, remove: str | None = None):
+        """The running scene with an object or collider added (add: {"objects": {...}} or
+        {"colliders": {...}}, scene-schema fields) or one removed by name, rebuilt from t = 0 (the
+        heat sources and live settings in force are kept). Raises SceneError / ValueError and
+        changes nothing when the result is not a valid scene."""
+        data = self.sim.scene.model_dump(mode="json")
+        data["heat_sources"] = [s.model_dump(mode="json") for s in self.sim.heat_sources]
+        if add:
+            (key, item), = add.items()
+            data[key] = list(data.get(key, [])) + [item]
+        if remove:
+            kept = {k: [x for x in data[k] if x["name"] != remove] for k in ("objects", "colliders")}
+            if sum(map(len, kept.values())) == len(data["objects"]) + len(data["colliders"]):
+                raise SceneError(f"no object or collider named {remove!r}")
+            data.update(kept)
+        scene, _ = load_scene(data)
+        return self.replace_scene(scene, self.sim.base_dir)
+
+    def replace_scene(self, scene, base):
+        """Switch to a new Simulation of `scene` (budget and front-end checks first)."""
         from ..solver import Simulation
 
-        scene, base = load_scene(self._allowed_scene(path)) if path else load_scene_text(text)
         why = scene_budget_error(scene, self.limits)
         if why:
             raise SceneError(why)

@@ -179,7 +179,8 @@ def conservative_shape(shape, d: float):
         size = [at_least(f"size_m[{k}]", v, d) for k, v in enumerate(shape.size_m)]
         new = shape.model_copy(update={"size_m": tuple(size)})
     elif t in ("sphere", "cylinder", "capsule", "cone", "glass"):
-        upd = {"radius_m": at_least("radius_m", shape.radius_m, d / 2)}
+        # the farthest a lattice point can be from a centre is sqrt(3)/2 d, from an axis sqrt(2)/2 d
+        upd = {"radius_m": at_least("radius_m", shape.radius_m, (0.866 if t == "sphere" else 0.708) * d)}
         if t != "sphere":
             upd["height_m"] = at_least("height_m", shape.height_m, d if t != "capsule" else 0.0)
         if t == "glass":
