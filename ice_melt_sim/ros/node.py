@@ -25,19 +25,15 @@ from .transport import configure_transport
 configure_transport()  # before rclpy is imported
 
 import rclpy  # noqa: E402
-from geometry_msgs.msg import PoseArray, WrenchStamped  # noqa: E402
 from rcl_interfaces.msg import SetParametersResult  # noqa: E402
 from rclpy.callback_groups import ReentrantCallbackGroup  # noqa: E402
 import rclpy.task  # noqa: E402
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
-from rosgraph_msgs.msg import Clock  # noqa: E402
-from sensor_msgs.msg import PointCloud2  # noqa: E402
+from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 from std_srvs.srv import SetBool, Trigger  # noqa: E402
 
-from ice_melt_msgs.msg import ColliderStateArray, HeatSourceArray, IceBodyArray, MeltStats  # noqa: E402
 from ice_melt_msgs.srv import LoadScene, Step, TeleportCollider  # noqa: E402
 
 from .. import runtime as rt  # noqa: E402
@@ -46,11 +42,10 @@ from . import conversions as cv  # noqa: E402
 from .inputs import CommandInputs  # noqa: E402
 from .publisher import RosPublisher  # noqa: E402
 from .params import (NON_NEGATIVE, SCENE_PREFIX, declare_node_parameters, node_limits, scene_descriptor,  # noqa: E402
-                     scene_value)
+                     scene_value, usage, wants_help)
 from .sim_interfaces import make_simulation_interfaces  # noqa: E402
 from .tf import TfBridge  # noqa: E402
 
-NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 WARN_PERIOD_S = 2.0
 
 
@@ -79,8 +74,8 @@ class IceMeltNode(Node):
             raise SystemExit(f"ice_melt_sim: cannot load scene {prm('scene')!r}: {e}") from None
         self._declare_scene_parameters(sim)
         self._make_qos()
-        self._make_publishers()
-        sinks = [RosPublisher(self, self._make_recorder())]
+        self.publisher = RosPublisher(self, self._qos_cloud, self._qos_state, self._make_recorder())
+        sinks = [self.publisher]
         if prm("rerun"):
             sinks.append(self._make_rerun(sim))
         self.runner = rt.Runner(sim, sinks, publish_rate_hz=prm("publish_rate_hz"),
@@ -99,8 +94,8 @@ class IceMeltNode(Node):
         self.inputs = CommandInputs(self, self._qos_cmd)
         self.inputs.subscribe_scene(sim)
         self.runner.scene_listeners.append(self.inputs.subscribe_scene)
-        self.runner.scene_listeners.append(self._publish_static)
-        self._publish_static(sim)
+        self.runner.scene_listeners.append(self.publisher.publish_static)
+        self.publisher.publish_static(sim)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="ice_melt_solver", daemon=True)
@@ -159,47 +154,6 @@ class IceMeltNode(Node):
         self._qos_state = QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE)
         self._qos_cmd = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 
-    def _make_publishers(self):
-        pub, q = self.create_publisher, self._qos_state
-        self.pubs = {"particles": pub(PointCloud2, "particles", self._qos_cloud),
-                     "ice_bodies": pub(IceBodyArray, "ice_bodies", q), "ice_body_poses": pub(PoseArray, "ice_body_poses", q),
-                     "melt_stats": pub(MeltStats, "melt_stats", q), "heat_sources/state": pub(HeatSourceArray,
-                                                                                            "heat_sources/state", q),
-                     "colliders/state": pub(ColliderStateArray, "colliders/state", q)}
-        from visualization_msgs.msg import MarkerArray
-
-        # the scene for RViz (rviz/ice_melt.rviz); latched, so a viewer started later gets it
-        self.pubs["markers"] = pub(MarkerArray, "markers", QoSProfile(
-            depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL))
-        if self.get_parameter("publish_clock").value:
-            self.pubs["/clock"] = pub(Clock, "/clock", QoSProfile(depth=10))
-        try:
-            from tf2_msgs.msg import TFMessage
-
-            self.pubs["/tf"] = pub(TFMessage, "/tf", QoSProfile(depth=100))
-            # what never moves, latched (transient local, as tf2's static broadcaster does)
-            self._pub_tf_static = pub(TFMessage, "/tf_static", QoSProfile(
-                depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL))
-        except ImportError:
-            pass  # the PyPI wheels have no tf2_msgs; a normal Jazzy install does
-
-    def _publish_static(self, sim) -> None:
-        pub = getattr(self, "_pub_tf_static", None)
-        msg = cv.static_tf_msg(sim.scene, self.frame_id) if pub is not None else None
-        self.static_tf = msg
-        if msg is not None:
-            pub.publish(msg)
-            rec = self.runner.sinks[0].recorder
-            if rec is not None:
-                rec.write("/tf_static", msg, 0)
-
-    def publisher_for(self, topic: str):
-        """The publisher of an output topic; colliders/<name>/wrench made on first use."""
-        p = self.pubs.get(topic)
-        if p is None:
-            p = self.pubs[topic] = self.create_publisher(WrenchStamped, topic, self._qos_state)
-        return p
-
     # --- parameters ----------------------------------------------------------------------------
     def _sync_parameter(self, path: str, value) -> None:
         """A live value now in use (a topic, a loaded scene): the parameter says so too."""
@@ -248,13 +202,13 @@ class IceMeltNode(Node):
         self.get_logger().warning(text)
 
     def record_in(self, topic: str, msg) -> None:
-        rec = self.runner.sinks[0].recorder if hasattr(self, "runner") else None
+        rec = self.publisher.recorder if hasattr(self, "publisher") else None
         if rec is not None:
             rec.write(self.resolve_topic_name(topic), msg, cv.stamp_ns(self.sim.time_s))
 
     def _record_event(self, **event) -> None:
         """Service calls and parameter changes, as JSON on <node>/commands (std_msgs/String)."""
-        rec = self.runner.sinks[0].recorder
+        rec = self.publisher.recorder
         if rec is not None:
             event["sim_time_s"] = self.sim.time_s
             rec.write(self.get_fully_qualified_name() + "/commands", String(data=json.dumps(event, default=list)),
@@ -375,22 +329,6 @@ def main(argv=None) -> int:
             pass
     return 0
 
-
-def wants_help(argv) -> bool:
-    """-h/--help before --ros-args, or --help among the ROS arguments."""
-    return any(a in ("-h", "--help") for a in argv[1:])
-
-
-def usage() -> str:
-    from .params import NODE_PARAMETERS
-
-    lines = ["usage: ice_melt_node [--ros-args -p NAME:=VALUE ... --params-file FILE -r __ns:=/NS]", "",
-             "The ice_melt_sim ROS 2 node. Parameters (read-only ones are set at start):"]
-    for name, (default, doc, read_only) in NODE_PARAMETERS.items():
-        lines.append(f"  {name} (default {default!r}{', read-only' if read_only else ''}): {doc}")
-    lines += ["  scene.<dotted path>: the scene's live settings (ambient.temperature_k, thermal_time_scale, ...)",
-              "", "Topics, services and QoS: see the README's 'The ROS 2 node'."]
-    return "\n".join(lines)
 
 
 if __name__ == "__main__":

@@ -123,3 +123,18 @@ def node_limits(node) -> Limits:
     if bad:
         raise ValueError(f"limits must be > 0: {', '.join(bad)}")
     return Limits(**values)
+
+
+def wants_help(argv) -> bool:
+    """-h/--help before --ros-args, or --help among the ROS arguments."""
+    return any(a in ("-h", "--help") for a in argv[1:])
+
+
+def usage() -> str:
+    lines = ["usage: ice_melt_node [--ros-args -p NAME:=VALUE ... --params-file FILE -r __ns:=/NS]", "",
+             "The ice_melt_sim ROS 2 node. Parameters (read-only ones are set at start):"]
+    for name, (default, doc, read_only) in NODE_PARAMETERS.items():
+        lines.append(f"  {name} (default {default!r}{', read-only' if read_only else ''}): {doc}")
+    lines += ["  scene.<dotted path>: the scene's live settings (ambient.temperature_k, thermal_time_scale, ...)",
+              "", "Topics, services and QoS: see the README's 'The ROS 2 node'."]
+    return "\n".join(lines)

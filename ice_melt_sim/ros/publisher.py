@@ -2,7 +2,18 @@
 
 from __future__ import annotations
 
+from geometry_msgs.msg import PoseArray, WrenchStamped
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import PointCloud2
+from visualization_msgs.msg import MarkerArray
+
+from ice_melt_msgs.msg import ColliderStateArray, HeatSourceArray, IceBodyArray, MeltStats
+
 from . import conversions as cv
+
+# latched (transient local), as tf2's static broadcaster does: a subscriber started later gets it
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 class RosPublisher:
@@ -11,19 +22,52 @@ class RosPublisher:
 
     needs_particles = True
 
-    def __init__(self, node, recorder=None):
+    def __init__(self, node, qos_cloud, qos_state, recorder=None):
         self.node = node
         self.recorder = recorder
+        self.qos_state = qos_state
         self._packer = cv.CloudPacker()
+        self.static_tf = None
+        pub, q = node.create_publisher, qos_state
+        self.pubs = {"particles": pub(PointCloud2, "particles", qos_cloud), "ice_bodies": pub(IceBodyArray, "ice_bodies", q),
+                     "ice_body_poses": pub(PoseArray, "ice_body_poses", q), "melt_stats": pub(MeltStats, "melt_stats", q),
+                     "heat_sources/state": pub(HeatSourceArray, "heat_sources/state", q),
+                     "colliders/state": pub(ColliderStateArray, "colliders/state", q),
+                     "markers": pub(MarkerArray, "markers", LATCHED)}  # the scene for RViz (rviz/ice_melt.rviz)
+        if node.get_parameter("publish_clock").value:
+            self.pubs["/clock"] = pub(Clock, "/clock", QoSProfile(depth=10))
+        self._tf_static = None
+        try:
+            from tf2_msgs.msg import TFMessage
+        except ImportError:  # every ROS install has it (scripts/build_msgs.sh builds it here)
+            return
+        self.pubs["/tf"] = pub(TFMessage, "/tf", QoSProfile(depth=100))
+        self._tf_static = pub(TFMessage, "/tf_static", LATCHED)  # what never moves
+
+    def publisher_for(self, topic: str):
+        """The publisher of an output topic; colliders/<name>/wrench made on first use."""
+        p = self.pubs.get(topic)
+        if p is None:
+            p = self.pubs[topic] = self.node.create_publisher(WrenchStamped, topic, self.qos_state)
+        return p
+
+    def publish_static(self, sim) -> None:
+        """/tf_static for a scene (at start and after load_scene), also into the bag."""
+        msg = cv.static_tf_msg(sim.scene, self.node.frame_id) if self._tf_static is not None else None
+        self.static_tf = msg
+        if msg is not None:
+            self._tf_static.publish(msg)
+            if self.recorder is not None:
+                self.recorder.write("/tf_static", msg, 0)
 
     def write(self, frame) -> None:
         node = self.node
         outs = cv.frame_messages(frame, node.frame_id, node.get_parameter("publish_rigid_particles").value,
-                                 self._packer, clock="/clock" in node.pubs, tf="/tf" in node.pubs)
+                                 self._packer, clock="/clock" in self.pubs, tf="/tf" in self.pubs)
         t_ns = cv.stamp_ns(frame.time_s)
         outs.append(("markers", cv.markers_msg(frame, node.sim.scene, node.frame_id)))
         for topic, msg in outs:
-            node.publisher_for(topic).publish(msg)
+            self.publisher_for(topic).publish(msg)
             if self.recorder is not None:
                 self.recorder.write(node.resolve_topic_name(topic), msg, t_ns)
 
@@ -35,9 +79,8 @@ class RosPublisher:
             return
         self.recorder = old.reopen(f"{old.base_path}.{episode}")
         old.close()
-        static = getattr(self.node, "static_tf", None)
-        if static is not None:  # every episode's bag is complete on its own: its static frames too
-            self.recorder.write("/tf_static", static, 0)
+        if self.static_tf is not None:  # every episode's bag is complete on its own: its static frames too
+            self.recorder.write("/tf_static", self.static_tf, 0)
 
     def close(self) -> None:
         if self.recorder is not None:
