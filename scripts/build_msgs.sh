@@ -21,7 +21,9 @@ build_one() {  # SOURCE_DIR NAME [extra cmake args]
   cmake --build "$build" -j2 > "$build/build.log" 2>&1 || { tail -40 "$build/build.log"; exit 1; }
   cmake --install "$build" > "$build/install.log" 2>&1 || { tail -20 "$build/install.log"; exit 1; }
 }
+# (the PyPI wheels' broken include paths: see scripts/cmake/drop_missing_includes.cmake; a normal
+# Jazzy install needs none of this, and the packages' own CMakeLists know nothing of it)
 fix="-DCMAKE_PROJECT_INCLUDE=$(pwd)/scripts/cmake/drop_missing_includes.cmake"
 build_one vendor/simulation_interfaces simulation_interfaces "$fix"
 build_one vendor/tf2_msgs tf2_msgs "$fix"
-build_one msg_defs/ice_melt_msgs ice_melt_msgs
+build_one msg_defs/ice_melt_msgs ice_melt_msgs "$fix"

@@ -19,7 +19,9 @@ def test_colcon_builds_both_packages(tmp_path):
     # colcon does not look for packages inside a package, so msg_defs is named as a base path too
     cmd = [str(venv / "bin" / "colcon"), "--log-base", str(tmp_path / "log"), "build", "--base-paths", ".", "msg_defs",
            "--build-base", str(tmp_path / "build"), "--install-base", str(tmp_path / "install"),
-           "--cmake-args", "-DBUILD_TESTING=OFF", f"-DPython3_EXECUTABLE={sys.executable}"]
+           "--cmake-args", "-DBUILD_TESTING=OFF", f"-DPython3_EXECUTABLE={sys.executable}",
+           # the PyPI wheels' broken include paths (a normal Jazzy install needs no such thing)
+           f"-DCMAKE_PROJECT_INCLUDE={ROOT / 'scripts' / 'cmake' / 'drop_missing_includes.cmake'}"]
     r = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     inst = tmp_path / "install"

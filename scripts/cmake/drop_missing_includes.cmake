@@ -1,5 +1,6 @@
-# Injected with -DCMAKE_PROJECT_INCLUDE by scripts/build_msgs.sh when building an interface package
-# whose CMakeLists is upstream's (vendor/): the ROS 2 Jazzy wheels on PyPI ship
+# Injected with -DCMAKE_PROJECT_INCLUDE by scripts/build_msgs.sh (and test_colcon.py) when building
+# an interface package against the ROS 2 Jazzy wheels on PyPI, so that the packages' CMakeLists
+# (ours and the vendored upstream ones) stay as on any ROS install: the wheels ship
 # *__rosidl_generator_pyExport.cmake files naming include directories of the machine they were
 # built on (/opt/python/...), and CMake's generate step rejects an imported target whose include
 # directory does not exist. At the end of the top-level directory (after every find_package),
