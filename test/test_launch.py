@@ -72,7 +72,7 @@ def test_rviz_config_shows_the_nodes_topics():
 
     cfg = yaml.safe_load((ROOT / "rviz" / "ice_melt.rviz").read_text())
     displays = {d["Class"]: d for d in cfg["Visualization Manager"]["Displays"]}
-    node_src = (ROOT / "ice_melt_sim" / "ros" / "node.py").read_text()
+    node_src = "".join((ROOT / "ice_melt_sim" / "ros" / f).read_text() for f in ("node.py", "publisher.py"))
     for cls, topic in (("rviz_default_plugins/PointCloud2", "particles"), ("rviz_default_plugins/PoseArray",
                                                                               "ice_body_poses"),
                        ("rviz_default_plugins/MarkerArray", "markers")):
