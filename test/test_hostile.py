@@ -180,11 +180,13 @@ def test_client_spending_is_bounded_and_floods_coalesce(runner):
 
 
 def test_ambient_changes_do_not_recapture_the_graph():
-    sim = Simulation(scene(), device=DEVICE, graph=True)
+    # (no heat source: photon deposits are atomic adds, whose order a GPU does not keep, and the
+    # comparison below is bitwise)
+    sim = Simulation(scene(heat_sources=[]), device=DEVICE, graph=True)
     for _ in range(3):
         sim.step()
     captures = sim.graph_captures
-    ref = Simulation(scene(), device=DEVICE, graph=False)
+    ref = Simulation(scene(heat_sources=[]), device=DEVICE, graph=False)
     for _ in range(3):
         ref.step()
     for k in range(6):  # a stream of new ambient values, as a ROS topic gives
@@ -204,11 +206,12 @@ def test_bad_files_name_the_field_and_say_what_is_wrong(tmp_path):
     junk.write_bytes(np.random.default_rng(0).bytes(4096))
     folder = tmp_path / "folder.stl"
     folder.mkdir()
-    for path, why in ((junk, "could not be read"), (folder, "not a regular file"), ("/dev/zero", "not a regular file"),
-                      (tmp_path / "none.stl", "does not exist")):
+    # (random bytes: "could not be read", or, where trimesh takes them for an empty binary STL, "no triangles")
+    for path, why in ((junk, ("could not be read", "has no triangles")), (folder, ("not a regular file",)),
+                      ("/dev/zero", ("not a regular file",)), (tmp_path / "none.stl", ("does not exist",))):
         with pytest.raises(ValueError) as e:
             Simulation(mesh_scene(path), device=DEVICE)
-        assert "objects.0.shape.path" in str(e.value) and why in str(e.value), str(e.value)
+        assert "objects.0.shape.path" in str(e.value) and any(w in str(e.value) for w in why), str(e.value)
         assert "charset_normalizer" not in str(e.value)
     binary = tmp_path / "scene.yaml"
     binary.write_bytes(b"\x89PNG\r\n\x1a\n" + bytes(range(256)))

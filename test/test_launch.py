@@ -6,7 +6,10 @@ import ast
 import re
 from pathlib import Path
 
+import pytest
 import yaml
+
+pytest.importorskip("rcl_interfaces")  # (the node's parameter table: ROS messages)
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -196,6 +196,7 @@ def test_heat_source_shape_fields_follow_their_rules():
     assert HeatSource(name="r", shape="rectangle", size_m=(0.1, 0.2)).area_m2 == pytest.approx(0.02)
 
 
+@pytest.mark.skipif(DEVICE != "cpu", reason="the README's example runs on the CPU")
 def test_the_readme_headless_example_melts_ice(tmp_path):
     import re
     import shlex
