@@ -180,22 +180,29 @@ def test_client_spending_is_bounded_and_floods_coalesce(runner):
 
 
 def test_ambient_changes_do_not_recapture_the_graph():
-    # (no heat source: photon deposits are atomic adds, whose order a GPU does not keep, and the
-    # comparison below is bitwise)
+    # (no heat source: photon deposits are atomic adds, whose order a GPU does not keep)
     sim = Simulation(scene(heat_sources=[]), device=DEVICE, graph=True)
-    for _ in range(3):
-        sim.step()
-    captures = sim.graph_captures
     ref = Simulation(scene(heat_sources=[]), device=DEVICE, graph=False)
-    for _ in range(3):
-        ref.step()
-    for k in range(6):  # a stream of new ambient values, as a ROS topic gives
+    still = Simulation(scene(heat_sources=[]), device=DEVICE, graph=True)  # the ambient never changes
+    for s in (sim, ref, still):
+        for _ in range(3):
+            s.step()
+    captures = sim.graph_captures
+    for k in range(4):  # a stream of new ambient values, as a ROS topic gives
         for s in (sim, ref):
-            s.set_live("ambient.temperature_k", 280.0 + k)
-            s.set_live("ambient.heat_transfer_coefficient_w_m2k", 20.0 + k)
+            s.set_live("ambient.temperature_k", 300.0 + 20 * k)
+            s.set_live("ambient.heat_transfer_coefficient_w_m2k", 20.0 * (k + 2))
+        for s in (sim, ref, still):
             s.step()
     assert sim.graph_captures == captures  # the graph reads them on the device
-    np.testing.assert_array_equal(sim.enthalpy(), ref.enthalpy())  # and uses them: bitwise as launched
+    if DEVICE == "cpu":
+        np.testing.assert_array_equal(sim.enthalpy(), ref.enthalpy())  # and uses them: bitwise as launched
+    else:
+        # on a GPU, graph replay and kernel-by-kernel launching round differently where water moves
+        # (seen before this change too; a discrete event such as a contact can amplify it later),
+        # so: equal to rounding over these steps, while the ambient's effect is many joules
+        effect = np.abs(still.enthalpy() - ref.enthalpy()).max()
+        assert effect > 1.0 and np.abs(sim.enthalpy() - ref.enthalpy()).max() < 1e-6
 
 
 def test_bad_files_name_the_field_and_say_what_is_wrong(tmp_path):
