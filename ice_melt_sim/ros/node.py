@@ -38,11 +38,12 @@ from ice_melt_msgs.srv import LoadScene, Step, TeleportCollider  # noqa: E402
 
 from .. import runtime as rt  # noqa: E402
 from ..scene.loader import SceneError  # noqa: E402
+from ..solver.model import live_value  # noqa: E402
 from . import conversions as cv  # noqa: E402
 from .inputs import CommandInputs  # noqa: E402
 from .publisher import RosPublisher  # noqa: E402
 from .params import (NON_NEGATIVE, SCENE_PREFIX, declare_node_parameters, node_limits, scene_descriptor,  # noqa: E402
-                     scene_value, usage, wants_help)
+                     usage, wants_help)
 from .sim_interfaces import make_simulation_interfaces  # noqa: E402
 from .tf import TfBridge  # noqa: E402
 
@@ -110,9 +111,9 @@ class IceMeltNode(Node):
     # --- set-up --------------------------------------------------------------------------------
     def _declare_scene_parameters(self, sim):
         for path in sim.LIVE_FIELDS:
-            value = self.declare_parameter(SCENE_PREFIX + path, scene_value(sim.scene, path),
+            value = self.declare_parameter(SCENE_PREFIX + path, live_value(sim.scene, path),
                                            scene_descriptor(path)).value
-            if value != scene_value(sim.scene, path):  # set by a params file or -p
+            if value != live_value(sim.scene, path):  # set by a params file or -p
                 try:
                     sim.set_live(path, value)
                 except SceneError as e:

@@ -8,20 +8,9 @@ import annotated_types as at
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 
 from ..runtime.limits import Limits
-from ..scene.schema import Scene
+from ..scene.schema import field_info
 
 SCENE_PREFIX = "scene."
-
-
-def field_info(path: str):
-    """The pydantic FieldInfo of a dotted scene path."""
-    model = Scene
-    parts = path.split(".")
-    for k, name in enumerate(parts):
-        info = model.model_fields[name]
-        if k == len(parts) - 1:
-            return info
-        model = info.annotation
 
 
 def _bounds(info):
@@ -56,13 +45,6 @@ def scene_descriptor(path: str, read_only: bool = False) -> ParameterDescriptor:
     else:
         desc.type = ParameterType.PARAMETER_STRING
     return desc
-
-
-def scene_value(scene: Scene, path: str):
-    v = scene
-    for name in path.split("."):
-        v = getattr(v, name)
-    return list(v) if isinstance(v, tuple) else v
 
 
 # The node's own parameters: name -> (default, description, read_only). The scene's live settings

@@ -439,14 +439,19 @@ class Scene(_Strict):
         return self
 
 
+def field_info(path: str):
+    """The pydantic FieldInfo of a dotted scene path (ambient.temperature_k)."""
+    model = Scene
+    *parents, last = path.split(".")
+    for name in parents:
+        model = model.model_fields[name].annotation
+    return model.model_fields[last]
+
+
 def field_adapter(path: str):
     """A pydantic TypeAdapter validating one scene field (dotted path) by its type and bounds
     alone (no cross-field checks): a cheap first check of a value from a topic."""
     from pydantic import TypeAdapter
 
-    model = Scene
-    parts = path.split(".")
-    for name in parts[:-1]:
-        model = model.model_fields[name].annotation
-    info = model.model_fields[parts[-1]]
+    info = field_info(path)
     return TypeAdapter(Annotated[info.annotation, info], config=ConfigDict(allow_inf_nan=False))
