@@ -18,10 +18,11 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, NamedTuple
 
 from ..scene.loader import SceneError
+from ..scene.schema import HeatSource
+from .limits import sources_budget_error
 
 if TYPE_CHECKING:
     from .runner import Runner
-
 
 
 class Result(NamedTuple):
@@ -96,13 +97,10 @@ class UpsertSource(Command):
         sim, spec = runner.sim, self.spec
         name = spec["name"]
         others = [s for s in sim.heat_sources if s.name != name]
-        limits = runner.limits
-        if len(others) >= limits.max_heat_sources:
-            return Result(False, f"heat source {name}: the node allows {limits.max_heat_sources} (max_heat_sources)")
-        photons = sum(s.photons_per_step for s in others if s.enabled)
-        if spec.get("enabled", True) and photons + int(spec.get("photons_per_step", 0)) > limits.max_photons_per_step:
-            return Result(False, f"heat source {name}: {photons + int(spec['photons_per_step'])} photons per step in "
-                                 f"all would exceed max_photons_per_step={limits.max_photons_per_step}")
+        # the sources as they would be (the schema's defaults for what the spec leaves out)
+        why = sources_budget_error(others + [HeatSource.model_validate(spec)], runner.limits)
+        if why:
+            return Result(False, f"heat source {name}: {why}")
         if len(others) < len(sim.heat_sources):
             sim.set_heat_source(name, **{k: v for k, v in spec.items() if k not in ("name", "pose")}, **spec["pose"])
             runner.state_changed()
@@ -280,14 +278,17 @@ class CommandQueue:
             if key is not None:
                 self._slots[key] = slot
 
-    def refuse_all(self, why: str) -> None:
-        """Answer every queued command with a refusal (the loop is ending): no caller waits for
-        a command that will never run."""
+    def _take_all(self) -> list:
         with self._lock:
             items = list(self._items)
             self._items.clear()
             self._slots.clear()
-        for _, fut in items:
+        return items
+
+    def refuse_all(self, why: str) -> None:
+        """Answer every queued command with a refusal (the loop is ending): no caller waits for
+        a command that will never run."""
+        for _, fut in self._take_all():
             if fut is not None and not fut.done():
                 fut.set_result(Result(False, why))
 
@@ -298,11 +299,7 @@ class CommandQueue:
     def apply(self, runner: "Runner") -> None:
         """Apply every queued command (step loop thread). Nothing a command raises escapes: it is
         answered (and logged) as a refusal with its reason, and the loop goes on."""
-        with self._lock:
-            items = list(self._items)
-            self._items.clear()
-            self._slots.clear()
-        for cmd, fut in items:
+        for cmd, fut in self._take_all():
             try:
                 result = cmd.apply(runner, fut) if isinstance(cmd, Step) else cmd.apply(runner)
             except (ValueError, KeyError) as e:  # SceneError and the solver's command errors included

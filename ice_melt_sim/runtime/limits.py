@@ -21,14 +21,23 @@ class Limits:
         return [f.name for f in fields(cls)]
 
 
+def sources_budget_error(sources, limits: Limits) -> str | None:
+    """Why a set of heat sources (schema HeatSource) exceeds the budget (count, photons per step
+    of the enabled ones), or None: a scene's, or the running one's after a command."""
+    if len(sources) > limits.max_heat_sources:
+        return f"{len(sources)} heat sources > max_heat_sources={limits.max_heat_sources}"
+    photons = sum(h.photons_per_step for h in sources if h.enabled)
+    if photons > limits.max_photons_per_step:
+        return f"{photons} photons per step in all > max_photons_per_step={limits.max_photons_per_step}"
+    return None
+
+
 def scene_budget_error(scene, limits: Limits) -> str | None:
     """Why `scene` exceeds the budget (sources, photons, colliders), or None. The particle
     estimate is the Simulation's own check (solver.simulation.check_memory)."""
-    if len(scene.heat_sources) > limits.max_heat_sources:
-        return f"heat_sources: {len(scene.heat_sources)} sources > max_heat_sources={limits.max_heat_sources}"
-    photons = sum(h.photons_per_step for h in scene.heat_sources if h.enabled)
-    if photons > limits.max_photons_per_step:
-        return f"heat_sources: {photons} photons per step > max_photons_per_step={limits.max_photons_per_step}"
+    why = sources_budget_error(scene.heat_sources, limits)
+    if why:
+        return f"heat_sources: {why}"
     if len(scene.colliders) > limits.max_colliders:
         return f"colliders: {len(scene.colliders)} colliders > max_colliders={limits.max_colliders}"
     return None

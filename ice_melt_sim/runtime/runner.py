@@ -64,7 +64,6 @@ class Runner:
         self.scene_listeners: list[Callable] = []  # called with the new Simulation after load_scene
         self.live_listeners: list[Callable] = []  # called (path, value) when a live value in use changed
         self.frames_published = 0
-        self.steps_run = 0
         self._next_publish = 0.0
         self._pace_origin = (time.perf_counter(), sim.time_s)
 
@@ -127,7 +126,6 @@ class Runner:
             hook()
         sim = self.sim
         sim.step()
-        self.steps_run += 1
         for w in sim.warnings:
             self.warn(w)
         sim.warnings.clear()

@@ -66,7 +66,6 @@ class RerunLogger:
         self.voxel_size_m = voxel_size_m
         self.frames = 0
         self.episode = 0
-        self.files: list[str] = []
         self._open(0)
 
     def _open(self, episode: int) -> None:
@@ -79,7 +78,6 @@ class RerunLogger:
             p = Path(self.save)
             path = p if episode == 0 else p.with_name(f"{p.stem}.{episode}{p.suffix}")
             sinks.append(rr.FileSink(str(path)))
-            self.files.append(str(path))
         if self.url:
             sinks.append(rr.GrpcSink(self.url))
         if sinks:
