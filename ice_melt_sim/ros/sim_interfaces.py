@@ -19,6 +19,8 @@ time.
 
 from __future__ import annotations
 
+import copy
+import functools
 import re
 
 import numpy as np
@@ -32,9 +34,11 @@ DEFAULT_SOURCE_URI = "ice_melt_sim://heat_sources/default"
 URI = "ice_melt_sim://"
 
 
+@functools.lru_cache(maxsize=1)
 def builtin_spawnables() -> dict[str, tuple[str, dict | None]]:
     """uri -> (kind, scene-schema fields): the default heat source, every object and collider of
-    every built-in scene, and the built-in scenes themselves (kind "scene", fields None)."""
+    every built-in scene, and the built-in scenes themselves (kind "scene", fields None). Read
+    once (the built-in scene files do not change while the node runs); callers copy the fields."""
     from ..scene.loader import builtin_scenes, load_scene
 
     out = {DEFAULT_SOURCE_URI: ("heat_source", {})}
@@ -283,10 +287,8 @@ class SimInterfaces:
         from simulation_interfaces.msg import Result
         from simulation_interfaces.srv import SetEntityState as SE
 
-        fields = cv.pose_fields(req.state.pose)
-        frame_id = req.state.header.frame_id
-        if not cv.pose_finite(fields) or frame_id not in ("", self.node.frame_id):
-            why = "non-finite pose" if not cv.pose_finite(fields) else f"frame {frame_id!r} is not {self.node.frame_id!r}"
+        fields, why = self._pose(req.state.header.frame_id, req.state.pose)
+        if why:
             res.result = _result(False, why, SE.Response.INVALID_POSE)
             return res
         name = req.entity
@@ -305,6 +307,22 @@ class SimInterfaces:
         r = await self.node.request(cmd)
         res.result = _result(r.ok, r.message, None if r.ok else SE.Response.INVALID_POSE)
         return res
+
+    def _pose(self, frame_id: str, pose) -> tuple[dict, str]:
+        """(pose fields, why it is refused or ""): finite, a unit quaternion, in the node's frame."""
+        from ..scene.loader import first_error
+        from ..scene.schema import Pose
+
+        fields = cv.pose_fields(pose)
+        if not cv.pose_finite(fields):
+            return fields, "non-finite pose"
+        if frame_id not in ("", self.node.frame_id):
+            return fields, f"frame {frame_id!r} is not {self.node.frame_id!r}"
+        try:
+            Pose.model_validate(fields)
+        except ValueError as e:
+            return fields, first_error(e)
+        return fields, ""
 
     # --- spawning -----------------------------------------------------------------------------
     async def get_spawnables(self, req, res):
@@ -336,7 +354,7 @@ class SimInterfaces:
                 raise _Refusal(SP.Response.UNSUPPORTED_FORMAT, f"uri {req.uri!r}: not a spawnable here (GetSpawnables), "
                                f"or give resource_string in one of {', '.join(SPAWN_FORMATS)}")
             kind, fields = found
-            return kind, dict(fields or {})
+            return kind, copy.deepcopy(fields or {})
         if not req.resource_string:
             raise _Refusal(SP.Response.NO_RESOURCE, "give uri or resource_string")
         try:
@@ -358,7 +376,6 @@ class SimInterfaces:
         from simulation_interfaces.srv import SpawnEntity as SP
 
         from ..scene.loader import first_error
-        from ..scene.schema import Pose
 
         try:
             kind, spec = self._resource(req)
@@ -387,14 +404,9 @@ class SimInterfaces:
         if name in taken:
             res.result = _result(False, f"the scene has a {name!r} already", SP.Response.NAME_NOT_UNIQUE)
             return res
-        fields = cv.pose_fields(req.initial_pose.pose)
-        frame_id = req.initial_pose.header.frame_id
-        try:
-            if not cv.pose_finite(fields) or frame_id not in ("", self.node.frame_id):
-                raise ValueError(f"non-finite, or in a frame other than {self.node.frame_id!r}")
-            Pose.model_validate(fields)
-        except ValueError as e:
-            res.result = _result(False, f"initial_pose: {first_error(e)}", SP.Response.INVALID_POSE)
+        fields, why = self._pose(req.initial_pose.header.frame_id, req.initial_pose.pose)
+        if why:
+            res.result = _result(False, f"initial_pose: {why}", SP.Response.INVALID_POSE)
             return res
         if "pose" not in spec or any(fields["position_m"]) or fields["orientation_xyzw"] != [0.0, 0.0, 0.0, 1.0]:
             spec["pose"] = fields
