@@ -8,12 +8,6 @@ import sys
 from pathlib import Path
 
 
-def _configure_warp(quiet: bool = True):
-    from .solver.warp_init import init_warp
-
-    return init_warp()
-
-
 def _cmd_scenes(args) -> int:
     import yaml
 
@@ -36,8 +30,9 @@ def _cmd_scenes(args) -> int:
 
 def _cmd_run(args) -> int:
     from .scene.loader import SceneError
+    from .solver.warp_init import init_warp
 
-    _configure_warp()
+    init_warp()
     from .runtime import CallbackSink, CsvSink, NpzSink, Runner
     from .solver import Simulation
 

@@ -101,7 +101,7 @@ class CommandInputs:
         if spec is None:
             self.node.record_in(topic, msg)
             return self.node.warn(f"rejected {topic}: unknown collider {name!r} (colliders: "
-                              f"{', '.join(self.node.sim.collider_names) or 'none'})")
+                                  f"{', '.join(self.node.sim.collider_names) or 'none'})")
         if spec.follow_tf_frame:
             self.node.record_in(topic, msg)
             return self.node.warn(f"rejected {topic}: collider {name} follows TF frame {spec.follow_tf_frame!r}")
