@@ -33,8 +33,9 @@ def main(argv=None) -> int:
 
     from ice_melt_sim.ros.conversions import CloudPacker
 
-    wp.config.log_level = 40
-    wp.init()
+    from ice_melt_sim.solver.warp_init import init_warp
+
+    init_warp()  # (errors only, no CUDA notice on a CPU-only machine)
     n = args.particles
     rng = np.random.default_rng(0)
     dev = wp.get_device("cpu")

@@ -258,8 +258,9 @@ def main(argv=None) -> int:
     ap.add_argument("--bodies", default="", help="ice particle counts for the bodies benchmark, e.g. 60000,1000000")
     ap.add_argument("--gripper", default="", help="voxel sizes [m] to run the gripper demo at, e.g. 0.005,0.0025")
     args = ap.parse_args(argv)
-    wp.config.log_level = 40
-    wp.init()
+    from ice_melt_sim.solver.warp_init import init_warp
+
+    init_warp()  # (errors only, no CUDA notice on a CPU-only machine)
     dev = wp.get_device(args.device)
     rows = []
     for n in (int(s) for s in args.sizes.split(",") if s):

@@ -10,7 +10,6 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-import warp as wp
 
 HERE = Path(__file__).resolve().parent
 # coarse settings so every scene runs in well under a minute on a CPU; the curves show the shape
@@ -32,8 +31,9 @@ def main() -> int:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    wp.config.log_level = 40
-    wp.init()
+    from ice_melt_sim.solver.warp_init import init_warp
+
+    init_warp()  # (errors only, no CUDA notice on a CPU-only machine)
     from ice_melt_sim.solver import Simulation
 
     only = set(sys.argv[1:])
