@@ -10,7 +10,6 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-
 HERE = Path(__file__).resolve().parent
 # coarse settings so every scene runs in well under a minute on a CPU; the curves show the shape
 RUNS = {
