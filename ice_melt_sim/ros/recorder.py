@@ -199,41 +199,35 @@ def repair_bag(path: str | Path) -> dict:
     files = sorted(bag.glob("*.mcap")) if bag.is_dir() else []
     if not files:
         raise RecorderError(f"{bag}: no .mcap file in it: not a bag folder this can repair")
-    schemas: dict[int, Schema] = {}
-    channels: dict[int, Channel] = {}
-    messages: list[tuple[int, int, bytes]] = []
-    cut = None
-    for f in files:
-        with open(f, "rb") as fh:
-            try:
-                for rec in StreamReader(fh, skip_magic=False, validate_crcs=True).records:
-                    if isinstance(rec, Schema):
-                        schemas[rec.id] = rec
-                    elif isinstance(rec, Channel):
-                        channels[rec.id] = rec
-                    elif isinstance(rec, Message):
-                        messages.append((rec.channel_id, rec.log_time, bytes(rec.data)))
-            except Exception as e:  # noqa: BLE001 - the cut: a torn record fails in many ways
-                cut = f"{f.name}: {type(e).__name__}"
-    if not channels:
-        raise RecorderError(f"{bag}: nothing readable in its MCAP file")
     tmp = bag.with_name(bag.name + ".repairing")
     if tmp.exists():
         shutil.rmtree(tmp)
     ts = typestore()
     writer = Writer(tmp, version=9, storage_plugin=StoragePlugin.MCAP)
     writer.open()
-    conns = {}
-    for cid, ch in channels.items():
-        sc = schemas.get(ch.schema_id)
-        if sc is None:
-            continue
-        conns[cid] = writer.add_connection(ch.topic, sc.name, typestore=ts)
-    kept = 0
-    for cid, t, data in sorted(messages, key=lambda m: m[1]):
-        if cid in conns:
-            writer.write(conns[cid], t, data)
-            kept += 1
+    # streamed: each record is written as it is read (a bag of any size in constant memory);
+    # schemas and channels come before the messages that use them
+    schemas: dict[int, Schema] = {}
+    conns: dict[int, object] = {}
+    kept, end, cut = 0, 0, None
+    for f in files:
+        with open(f, "rb") as fh:
+            try:
+                for rec in StreamReader(fh, skip_magic=False, validate_crcs=True).records:
+                    if isinstance(rec, Schema):
+                        schemas[rec.id] = rec
+                    elif isinstance(rec, Channel) and rec.schema_id in schemas and rec.id not in conns:
+                        conns[rec.id] = writer.add_connection(rec.topic, schemas[rec.schema_id].name, typestore=ts)
+                    elif isinstance(rec, Message) and rec.channel_id in conns:
+                        writer.write(conns[rec.channel_id], rec.log_time, bytes(rec.data))
+                        kept += 1
+                        end = max(end, rec.log_time)
+            except Exception as e:  # noqa: BLE001 - the cut: a torn record fails in many ways
+                cut = f"{f.name}: {type(e).__name__}"
+    if not conns:
+        writer.close()
+        shutil.rmtree(tmp)
+        raise RecorderError(f"{bag}: nothing readable in its MCAP file")
     writer.close()
     for f in files:
         f.rename(f.with_name(f.name + ".damaged"))
@@ -241,7 +235,6 @@ def repair_bag(path: str | Path) -> dict:
         f.replace(bag / (bag.name + ".mcap" if f.suffix == ".mcap" else f.name))
     tmp.rmdir()
     _rename_in_metadata(bag)
-    end = max((t for _, t, _ in messages), default=0)
     return {"messages": kept, "topics": len(conns), "end_time_s": end * 1e-9, "cut": cut}
 
 
