@@ -109,7 +109,23 @@ class Client:
         first frame it publishes at start can go out before discovery has matched us."""
         topic = f"{ns}/melt_stats" if ns else "melt_stats"
         assert self.wait_for(lambda: self.node.count_publishers(topic) > 0, timeout), f"no publisher of {topic}"
-        assert self.call(Trigger, f"{ns}/reset" if ns else "reset", Trigger.Request()).success
+        # The first call on a new client, just after the node started, can lose its response: the
+        # client sees the service before the server has matched the client's response reader (a
+        # DDS discovery race, seen twice in ~10 full runs under load). A reset is idempotent:
+        # ask again rather than wait the whole timeout for an answer that was dropped.
+        name = f"{ns}/reset" if ns else "reset"
+        for _ in range(3):
+            cli = self.node.create_client(Trigger, name)
+            assert cli.wait_for_service(timeout_sec=30.0), f"service {name} not available"
+            fut = cli.call_async(Trigger.Request())
+            end = time.time() + 20.0
+            while not fut.done() and time.time() < end:
+                rclpy.spin_once(self.node, timeout_sec=0.05)
+            if fut.done():
+                assert fut.result().success
+                return
+            self.node.destroy_client(cli)
+        raise AssertionError(f"{name}: no answer to three requests")
 
     def latest(self, key):
         return self.msgs[key][-1] if self.msgs[key] else None
