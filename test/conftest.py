@@ -105,27 +105,35 @@ class Client:
         return pub
 
     def ready(self, ns="", timeout=60.0):
-        """Wait until the node's outputs are matched, then make it publish a frame (reset): the
-        first frame it publishes at start can go out before discovery has matched us."""
+        """Wait until the node's outputs are matched, then make it publish a frame (reset) and wait
+        until that frame arrives: the first frame it publishes at start can go out before discovery
+        has matched us. Returns how many resets it made (each starts an episode)."""
         topic = f"{ns}/melt_stats" if ns else "melt_stats"
         assert self.wait_for(lambda: self.node.count_publishers(topic) > 0, timeout), f"no publisher of {topic}"
-        # The first call on a new client, just after the node started, can lose its response: the
-        # client sees the service before the server has matched the client's response reader (a
-        # DDS discovery race, seen twice in ~10 full runs under load). A reset is idempotent:
-        # ask again rather than wait the whole timeout for an answer that was dropped.
+        # Two discovery races, each seen under load in CI: (1) the first call on a new client can
+        # lose its response (the client sees the service before the server has matched the
+        # client's response reader); (2) we see the node's publisher before its writer has matched
+        # our reader, so the frame the reset publishes never reaches us. A reset is idempotent:
+        # ask again until a frame arrives rather than wait a whole timeout for one that was dropped.
+        seen = []
+        sub = self.node.create_subscription(MeltStats, topic, seen.append, 10)
         name = f"{ns}/reset" if ns else "reset"
-        for _ in range(3):
-            cli = self.node.create_client(Trigger, name)
-            assert cli.wait_for_service(timeout_sec=30.0), f"service {name} not available"
-            fut = cli.call_async(Trigger.Request())
-            end = time.time() + 20.0
-            while not fut.done() and time.time() < end:
-                rclpy.spin_once(self.node, timeout_sec=0.05)
-            if fut.done():
-                assert fut.result().success
-                return
-            self.node.destroy_client(cli)
-        raise AssertionError(f"{name}: no answer to three requests")
+        try:
+            for k in range(1, 5):
+                cli = self.node.create_client(Trigger, name)
+                assert cli.wait_for_service(timeout_sec=30.0), f"service {name} not available"
+                fut = cli.call_async(Trigger.Request())
+                end = time.time() + 20.0
+                while not fut.done() and time.time() < end:
+                    rclpy.spin_once(self.node, timeout_sec=0.05)
+                self.node.destroy_client(cli)
+                if fut.done():
+                    assert fut.result().success
+                    if self.wait_for(lambda: seen, 10.0):
+                        return k
+            raise AssertionError(f"{name}: no frame on {topic} after four resets")
+        finally:
+            self.node.destroy_subscription(sub)
 
     def latest(self, key):
         return self.msgs[key][-1] if self.msgs[key] else None

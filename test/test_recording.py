@@ -277,7 +277,7 @@ def test_reset_starts_a_new_episode_in_bag_and_rerun(ros, tmp_path, monkeypatch)
                       "-p", "rerun_rate_hz:=0.0", "-r", "__ns:=/episodes")
     c = Client("episode_client", namespace="/episodes")
     try:
-        c.ready("/episodes")  # (a reset: episode 1 starts here)
+        resets = c.ready("/episodes")  # (a reset, or more if discovery lost a frame: episode 1 starts here)
         for n in (3, 2):
             assert c.call(Step, "/episodes/step", Step.Request(steps=n)).success
             from std_srvs.srv import Trigger
@@ -288,19 +288,21 @@ def test_reset_starts_a_new_episode_in_bag_and_rerun(ros, tmp_path, monkeypatch)
         c.node.destroy_node()
     dt = 0.05
     episodes = sorted(p for p in tmp_path.iterdir() if p.name.startswith("bag"))
-    assert [p.name for p in episodes] == ["bag", "bag.1", "bag.2", "bag.3"]
+    n = resets + 3
+    assert [p.name for p in episodes] == ["bag"] + [f"bag.{k}" for k in range(1, n)]
     steps = []
     for ep in episodes:
         types, msgs = read_rosbags(ep)  # every episode is a complete bag
         stamps = [t for t, _ in msgs["/episodes/melt_stats"]]
         assert stamps == sorted(set(stamps)) and stamps[0] == 0  # no duplicate stamps, from t = 0
         steps.append(len(stamps) - 1)
-    assert steps == [0, 3, 2, 0]  # start; reset, 3 steps; reset, 2 steps; reset: each run in its own bag
+    # start; reset(s), 3 steps; reset, 2 steps; reset: each run in its own bag
+    assert steps == [0] * resets + [3, 2, 0]
     files = sorted(p.name for p in tmp_path.glob("live*.rrd"))
-    assert files == ["live.1.rrd", "live.2.rrd", "live.3.rrd", "live.rrd"]
+    assert files == sorted(["live.rrd"] + [f"live.{k}.rrd" for k in range(1, n)])
     from test_rerun import rrd_positions
 
-    times = [sorted(rrd_positions(tmp_path / f)) for f in ("live.1.rrd", "live.2.rrd")]
+    times = [sorted(rrd_positions(tmp_path / f"live.{k}.rrd")) for k in (resets, resets + 1)]
     assert times[0] == pytest.approx([0.0, dt, 2 * dt, 3 * dt]) and times[1] == pytest.approx([0.0, dt, 2 * dt])
 
 
