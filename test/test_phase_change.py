@@ -130,3 +130,46 @@ def test_water_freezes_on_cold_ice(device):
     assert st.n_bodies == 1  # frozen onto the block: one body
     scale = float(np.sum(np.abs(sim.enthalpy())))
     assert abs(st.total_energy_j - e0) < 1e-10 * scale
+
+
+@pytest.mark.parametrize("case", ["melting", "freezing"])
+def test_calorimetry_final_state(device, case):
+    # Ice and water in an insulated box (no air, no walls) reach the textbook final state. The
+    # heat the warm side can give, set against what the cold side can take, fixes how much
+    # changes phase: m_changed L = m_w c_w (T_w - T_m) - m_i c_i (T_m - T_i) (melting; the
+    # opposite sign freezes), and the mixture ends at T_m. A column along x: water | ice | water.
+    # The fluid is off: calorimetry needs no flow, and the water then stays where it conducts.
+    tw, ti, n_water = (303.15, 263.15, 4) if case == "melting" else (275.15, 233.15, 2)
+    n_ice = 8
+    objs = [box("left", "water", (n_water * D, 2 * D, 2 * D), (0.5 * n_water * D, D, D), tw),
+            box("ice", "ice", (n_ice * D, 2 * D, 2 * D), ((n_water + 0.5 * n_ice) * D, D, D), ti),
+            box("right", "water", (n_water * D, 2 * D, 2 * D), ((1.5 * n_water + n_ice) * D, D, D), tw)]
+    s = scene(objs, voxel_size_m=D, time_step_s=0.1, thermal_time_scale=1.0e4, fluid_enabled=False,
+              gravity_m_s2=[0, 0, 0], ambient={"heat_transfer_coefficient_w_m2k": 0.0})
+    sim = Simulation(s, device=device)
+    mi, mw = sim.scene.materials.ice, sim.scene.materials.water
+    tm, lat = mi.melting_point_k, mi.latent_heat_j_kg
+    s0 = sim.last_stats
+    m_ice0, m_water0 = s0.ice_mass_kg, s0.water_mass_kg
+    assert m_ice0 == pytest.approx(4 * n_ice * mi.density_kg_m3 * D**3, rel=1e-6)
+    melted = (m_water0 * mw.specific_heat_j_kgk * (tw - tm) - m_ice0 * mi.specific_heat_j_kgk * (tm - ti)) / lat
+    # the mixture ends part ice, part water: a third to a half of one side changes phase
+    assert (0.3 * m_ice0 < melted < 0.5 * m_ice0) if case == "melting" else (0.3 * m_water0 < -melted < 0.5 * m_water0)
+    for _ in range(60):
+        st = sim.step(10)
+        t = sim.particles()["temperature_k"]
+        if np.abs(t - tm).max() < 0.02:
+            break
+    # Equilibrium reached: every particle within 0.02 K of T_m. What is left of sensible heat is then
+    # below 192 particles x m c x 0.02 K, ~0.3 % of the latent heat that changed phase.
+    assert np.abs(t - tm).max() < 0.02, (st.time_s, np.abs(t - tm).max())
+    # Ice mass by liquid fraction within 2 % of the mass that changed phase (the bar; what
+    # remains is that residual sensible heat and float32 temperatures).
+    assert abs((m_ice0 - st.ice_mass_kg) - melted) < 0.02 * abs(melted), (m_ice0 - st.ice_mass_kg, melted)
+    assert st.ice_mass_kg + st.water_mass_kg == pytest.approx(m_ice0 + m_water0, rel=1e-9)  # mass is kept
+    # The labels lag: a particle changes label only once it has taken or given all of its latent
+    # heat, so the labelled ice mass is off the calorimetric value (this is what the books were)
+    assert st.ice_label_mass_kg + st.water_label_mass_kg == pytest.approx(m_ice0 + m_water0, rel=1e-9)
+    assert abs((m_ice0 - st.ice_label_mass_kg) - melted) > 0.05 * abs(melted)
+    scale = float(np.sum(np.abs(sim.enthalpy())))
+    assert abs(st.total_energy_j - s0.total_energy_j) < 1e-10 * scale

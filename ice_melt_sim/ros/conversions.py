@@ -109,6 +109,7 @@ def bodies_from_msg(msg: IceBodyArray) -> list[BodyState]:
 def stats_msg(s: Stats, sim_time_s: float, frame_id: str, ambient_k: float) -> MeltStats:
     return MeltStats(header=header(sim_time_s, frame_id), sim_time_s=s.time_s, step=s.step, n_ice=s.n_ice,
                      n_water=s.n_water, ice_mass_kg=s.ice_mass_kg, water_mass_kg=s.water_mass_kg,
+                     ice_label_mass_kg=s.ice_label_mass_kg, water_label_mass_kg=s.water_label_mass_kg,
                      melt_rate_kg_s=s.melt_rate_kg_s, total_energy_j=s.total_energy_j,
                      energy_in_air_j=s.energy_in_air_j, energy_in_sources_j=s.energy_in_sources_j,
                      energy_in_fixed_j=s.energy_in_fixed_j, energy_in_emitters_j=s.energy_in_emitters_j,
@@ -270,7 +271,8 @@ def stats_from_msg(m: MeltStats) -> Stats:
                  energy_in_air_j=m.energy_in_air_j, energy_in_sources_j=m.energy_in_sources_j,
                  energy_in_fixed_j=m.energy_in_fixed_j, energy_in_emitters_j=m.energy_in_emitters_j,
                  radiation_emitted_j=nan, radiation_lost_j=nan, radiation_blocked_j=nan, kinetic_energy_water_j=nan,
-                 n_bodies=m.n_bodies, melt_rate_kg_s=m.melt_rate_kg_s, wall_ms_per_step=m.wall_ms_per_step)
+                 n_bodies=m.n_bodies, melt_rate_kg_s=m.melt_rate_kg_s, wall_ms_per_step=m.wall_ms_per_step,
+                 ice_label_mass_kg=m.ice_label_mass_kg, water_label_mass_kg=m.water_label_mass_kg)
 
 
 def stamp_ns(sim_time_s: float) -> int:

@@ -5,6 +5,16 @@ at T = T_m); once it has absorbed all of m L it becomes water. A water particle 
 releases latent heat (H from m L down to 0 at T = T_m) and becomes ice once all is released. The two
 thresholds differ, so a particle does not flicker between phases, and since the phase is a function
 of the enthalpy history alone no energy is created or lost by a transition.
+
+Labels and mass books. Between the two thresholds a particle is partly melted: its liquid fraction
+is f = clamp(H / (m L), 0, 1) (stats.liquid_fraction). The label flips only at the ends (ice to
+water at f = 1, water to ice at f = 0), and mechanically a particle is what its label says: a
+partly melted ice particle is still ice to its rigid body (mass, contacts, a boundary to the
+water), a partly frozen water particle still flows. Splitting a particle's mass between a rigid
+body and the fluid would need particles of variable mass in both solvers; at one voxel per
+particle the label is the resolution limit of the shape, not of the books. The books count by
+fraction: ``ice_mass_kg`` = sum (1 - f) m and ``water_mass_kg`` = sum f m, so that they agree with
+the energy (calorimetry, test_phase_change.py); the label masses are reported beside them.
 """
 
 from __future__ import annotations

@@ -199,7 +199,8 @@ class Simulation:
         buf.zero_()
         if st.n:
             wp.launch(S.reduce_stats, dim=st.n, device=self.device, inputs=[
-                st.phase, m.mass, m.thermal_mode, st.enthalpy_j, st.e_air, st.e_fixed, st.e_sources, st.v, buf])
+                st.phase, m.mass, m.thermal_mode, st.enthalpy_j, st.e_air, st.e_fixed, st.e_sources, st.v,
+                float(m.params.latent), buf])
         wp.copy(buf, st.e_emitted, dest_offset=S.S_E_EMITTED, count=1)
         b = buf.numpy()
         r_emitted, r_lost, r_blocked = self.radiation.books()
@@ -214,7 +215,8 @@ class Simulation:
             energy_in_sources_j=float(b[S.S_E_SOURCES]), energy_in_fixed_j=float(b[S.S_E_FIXED]),
             energy_in_emitters_j=float(b[S.S_E_EMITTED]), radiation_emitted_j=r_emitted,
             radiation_lost_j=r_lost, radiation_blocked_j=r_blocked, kinetic_energy_water_j=float(b[S.S_KE_WATER]),
-            n_bodies=self.n_bodies, melt_rate_kg_s=rate, wall_ms_per_step=wall_ms)
+            n_bodies=self.n_bodies, melt_rate_kg_s=rate, wall_ms_per_step=wall_ms,
+            ice_label_mass_kg=float(b[S.S_M_ICE_LABEL]), water_label_mass_kg=float(b[S.S_M_WATER_LABEL]))
 
     # ------------------------------------------------------------------------------------------
     def _particle_arrays(self) -> dict[str, wp.array]:
