@@ -361,10 +361,22 @@ class SolverSettings(_Strict):
     heat_operator: Literal["brookshaw", "paper"] = Field(
         "brookshaw", description="brookshaw: consistent, conservative Laplacian (default); "
         "paper: Eq. 1 with the viscosity-kernel Laplacian (misestimates diffusion; see README)")
-    pressure_model: Literal["tait", "muller"] = Field(
-        "tait", description="tait: weakly compressible Tait EOS (Becker & Teschner 2007); "
+    pressure_model: Literal["dfsph", "tait", "muller"] = Field(
+        "tait", description="dfsph: incompressible, divergence-free SPH (Bender & Koschier 2015); "
+        "tait: weakly compressible Tait EOS (Becker & Teschner 2007); "
         "muller: p = k (rho - rho0) as in Mueller et al. 2003")
-    sound_speed_m_s: float = Field(8.0, gt=0.0, le=1.0e3, description="numerical speed of sound [m/s]")
+    pressure_max_iterations: int = Field(
+        100, ge=1, le=1000, description="dfsph: most Jacobi iterations per solve (each substep: one "
+        "divergence solve, one density solve)")
+    density_tolerance: float = Field(
+        0.001, gt=0.0, le=0.1, description="dfsph: mean density error (over rho0) the density solve stops at")
+    divergence_tolerance: float = Field(
+        0.001, gt=0.0, le=0.1, description="dfsph: mean density change per substep (over rho0) the "
+        "divergence solve stops at")
+    divergence_solve: bool = Field(True, description="dfsph: make the velocity field divergence-free each substep")
+    sound_speed_m_s: float = Field(
+        8.0, gt=0.0, le=1.0e3, description="numerical speed of sound [m/s] (tait, muller; with dfsph it "
+        "only scales the artificial viscosity)")
     tait_exponent: float = Field(7.0, ge=1.0, le=10.0)
     artificial_viscosity: float = Field(
         0.1, ge=0.0, le=1.0, description="Monaghan alpha (dimensionless); damps particle noise")

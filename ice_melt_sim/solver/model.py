@@ -355,6 +355,20 @@ def interfacial_coefficients(scene: Scene) -> tuple[float, float]:
     return kw, ki
 
 
+def fastest_water_m_s(scene: Scene, p: P.Params) -> float:
+    """The speed [m/s] water may reach in the scene, for the CFL limit of an incompressible solver:
+    a free fall across the domain box, an emitter's jet, an object's initial speed (at least 0.5)."""
+    g = np.asarray(scene.gravity_m_s2, dtype=np.float64)
+    gn = float(np.linalg.norm(g))
+    ext = np.array(list(p.domain_hi), dtype=np.float64) - np.array(list(p.domain_lo), dtype=np.float64)
+    fall = math.sqrt(2.0 * gn * float(np.abs(ext @ (g / gn)))) if gn > 0 else 0.0
+    speeds = [fall, 0.5]
+    speeds += [e.speed_m_s + math.sqrt(2.0 * gn * float(np.abs(ext @ (g / gn)))) if gn > 0 else e.speed_m_s
+               for e in scene.emitters]
+    speeds += [float(np.linalg.norm(o.velocity_m_s)) + fall for o in scene.objects if o.material != "rigid"]
+    return max(speeds)
+
+
 def substep_limits(scene: Scene, p: P.Params, mode, rk, rc, mass, phase, pin=None) -> dict[str, float]:
     """Largest stable substep [s] for each process; the solver takes the smallest."""
     d = scene.voxel_size_m
@@ -384,7 +398,12 @@ def substep_limits(scene: Scene, p: P.Params, mode, rk, rc, mass, phase, pin=Non
     heat = min((mc / (2 * k * per_k + air) for mc, k in cands if 2 * k * per_k + air > 0), default=math.inf)
     out["heat"] = 0.5 * heat / p.thermal_scale
     if scene.fluid_enabled and (has(P.WATER) or has(P.ICE) or scene.emitters):
-        out["sound"] = scene.solver.cfl_number * p.support_radius_m / p.sound_speed
+        if scene.solver.pressure_model == "dfsph":
+            # incompressible: no sound to resolve, only the fastest water (CFL): what falls the
+            # height of the domain, an emitter's jet or an initial velocity
+            out["cfl"] = scene.solver.cfl_number * p.support_radius_m / fastest_water_m_s(scene, p)
+        else:
+            out["sound"] = scene.solver.cfl_number * p.support_radius_m / p.sound_speed
         g = float(np.linalg.norm(scene.gravity_m_s2))
         if g > 0:
             out["gravity"] = 0.25 * math.sqrt(p.support_radius_m / g)

@@ -5,12 +5,12 @@ from __future__ import annotations
 import numpy as np
 import warp as wp
 
-from . import contact, heat, interfacial_tension, phase_change, sph
+from . import contact, dfsph, heat, interfacial_tension, phase_change, sph
 from .colliders import ColliderRuntime
 from .model import Control, Model, State
 from .rigid_bodies import RigidBodies
 
-PHASES = ("neighbours", "heat", "phase_change", "sph", "interfacial_tension", "contacts", "rigid_bodies",
+PHASES = ("neighbours", "heat", "phase_change", "sph", "interfacial_tension", "pressure", "contacts", "rigid_bodies",
           "colliders", "integrate")
 
 
@@ -40,7 +40,8 @@ class Solver:
         self.grid = wp.HashGrid(dim, dim, dim, device=dev)
         self.acc = wp.zeros(cap, dtype=wp.vec3, device=dev)  # water acceleration [m/s^2]
         self.rho = wp.zeros(cap, dtype=float, device=dev)  # SPH density [kg/m^3]
-        self.pressure = wp.zeros(cap, dtype=float, device=dev)  # [Pa]
+        self.pressure = wp.zeros(cap, dtype=float, device=dev)  # [Pa] (weakly compressible models; 0 with dfsph)
+        self.dfsph = dfsph.PressureSolver(model) if model.scene.solver.pressure_model == "dfsph" else None
         self.n_touch = wp.zeros(cap, dtype=wp.int32, device=dev)  # touching neighbours (exposed area)
         self.n_changed = wp.zeros(1, dtype=wp.int32, device=dev)  # phase changes since the step began
         # the Control's ambient inputs on the device (air temperature [K], coefficient [W/(m^2 K)]):
@@ -95,7 +96,23 @@ class Solver:
             heat.eval_heat_transfer(m, s, self.ambient, self.grid, dt, self.n_touch)
         with self._timer("phase_change"):
             phase_change.eval_phase_change(m, s, self.n_changed)
-        if m.scene.fluid_enabled:
+        if m.scene.fluid_enabled and self.dfsph is not None:
+            # incompressible (dfsph.py): divergence-free velocities, then the other forces, then
+            # the pressure that brings the predicted density to rest density, then positions
+            pr = self.dfsph
+            with self._timer("sph"):
+                pr.eval_density_alpha(s, self.grid, self.rho)
+                pr.eval_divergence_solve(s, self.grid, self.rho, dt)
+                sph.eval_fluid_forces(m, s, self.grid, self.rho, self.pressure, self.acc)  # viscosity
+            with self._timer("interfacial_tension"):
+                interfacial_tension.eval_interfacial_tension(m, s, self.grid, self.acc)
+            with self._timer("pressure"):
+                pr.eval_advance_velocity(s, self.acc, dt)
+                pr.eval_density_solve(s, self.grid, self.rho, dt)
+                pr.eval_boundary_forces(s, self.grid)
+            with self._timer("integrate"):
+                pr.eval_advance_position(s, dt)
+        elif m.scene.fluid_enabled:
             with self._timer("sph"):
                 sph.eval_density_pressure(m, s, self.grid, self.rho, self.pressure)
                 sph.eval_fluid_forces(m, s, self.grid, self.rho, self.pressure, self.acc)

@@ -1,0 +1,296 @@
+"""Incompressible pressure for the meltwater: divergence-free SPH (Bender & Koschier 2015, 2017).
+
+Why: weakly compressible SPH (sph.py, ``pressure_model: tait``) keeps density only to ~(v/c)^2
+with a numerical sound speed c of a few m/s. A tank of still water then never comes to rest
+(acoustic noise of ~5 % of sqrt(g H)), and the substep is bound by the sound speed. DFSPH solves
+for the pressure that makes the velocity field divergence-free (once per substep, on v) and the
+predicted density equal to the rest density (on the velocity after the other forces), by Jacobi
+iterations with the per-particle factor
+
+    alpha_i = 1 / ( |sum_j m_j grad W_ij|^2 + sum_{j water} m_i m_j |grad W_ij|^2 )
+
+(Bender & Koschier 2017, Eq. 8, in terms of K_i = p_i / rho_i^2). One iteration:
+
+    density:     rho*_i = rho_i + dt sum_j m_j (v_i - v_j) . grad W_ij,   K_i = max(rho*_i - rho0, 0) alpha_i / dt^2
+    divergence:  drho_i = sum_j m_j (v_i - v_j) . grad W_ij,              K_i = max(drho_i, 0) alpha_i / dt
+    velocity:    v_i -= dt [ sum_{j water} m_j (K_i + K_j) grad W_ij + sum_{b boundary} m_b K_i grad W_ib ]
+
+Only compression is resisted (the max): a free surface has a density deficit and no pressure.
+Boundaries (ice, rigid) are voxels of volume d^3, mass m_b = rho0 d^3, moving with their own
+velocity (as in sph.py). The force on a boundary particle is minus the momentum the water took
+from it, f_b = sum_i m_i m_b K_i grad W_ib summed over every iteration of both solves (kept in
+``k_sum``): the same action and reaction as the weakly compressible solver, so ice floats by the
+pressure of the water on it.
+
+The iterations stop when the mean density error (or divergence error times dt) over the water is
+below the tolerance, checked on the device: every iteration is launched (a captured graph has
+a fixed shape), and those after convergence return at once. Gradients use the lattice-calibrated
+spiky kernel of sph.py, densities the calibrated poly6.
+"""
+
+from __future__ import annotations
+
+import warp as wp
+
+from .params import WATER, Params, grad_spiky, w_poly6
+from .sph import is_boundary
+
+wp.set_module_options({"enable_backward": False})
+
+# error accumulators: [0] sum of errors, [1] number of water particles, [2] 1 once converged,
+# [3] iterations applied, [4] the mean error when the solve stopped
+ERR_SUM, ERR_COUNT, DONE, ITERATIONS, LAST_ERROR = 0, 1, 2, 3, 4
+
+
+@wp.func
+def grad_w(xij: wp.vec3, p: Params) -> wp.vec3:
+    # the calibrated spiky gradient of sph.py (the poly6 gradient, consistent with the density
+    # kernel, was tried: the tank of test_dfsph.py was noisier with it and its floor carried less)
+    return p.grad_norm * grad_spiky(xij, wp.length(xij), p.support_radius_m)
+
+
+@wp.kernel
+def density_alpha(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
+                  mass: wp.array[float], rho: wp.array[float], alpha: wp.array[float], k_sum: wp.array[float]):
+    """SPH density of the water (boundaries counted with their voxel volume) and the DFSPH factor."""
+    tid = wp.tid()
+    i = wp.hash_grid_point_id(grid, tid)
+    k_sum[i] = 0.0
+    if phase[i] != WATER:
+        rho[i] = p.rho0
+        alpha[i] = 0.0
+        return
+    xi = x[i]
+    mi = mass[i]
+    mb = p.rho0 * p.d * p.d * p.d
+    s = float(0.0)
+    g_sum = wp.vec3(0.0)
+    g2 = float(0.0)
+    for j in wp.hash_grid_query(grid, xi, p.support_radius_m):
+        ph = phase[j]
+        dx = xi - x[j]
+        w = w_poly6(wp.dot(dx, dx), p.support_radius_m)
+        if ph == WATER:
+            s += mass[j] * w
+            if j != i:
+                g = mass[j] * grad_w(dx, p)
+                g_sum += g
+                g2 += mi / mass[j] * wp.dot(g, g)
+        elif is_boundary(ph):
+            s += mb * w
+            g_sum += mb * grad_w(dx, p)
+    rho[i] = p.w_norm * s
+    den = wp.dot(g_sum, g_sum) + g2
+    a = float(0.0)
+    if den > 1.0e-12 * mi * mi / (p.d * p.d * p.d * p.d * p.d * p.d * p.d * p.d):
+        a = 1.0 / den
+    alpha[i] = a
+
+
+@wp.func
+def density_rate(i: int, grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[wp.vec3],
+                 phase: wp.array[wp.int32], mass: wp.array[float]) -> float:
+    """D rho_i / Dt = sum_j m_j (v_i - v_j) . grad W_ij [kg/(m^3 s)], boundaries at their velocity."""
+    xi = x[i]
+    vi = v[i]
+    mb = p.rho0 * p.d * p.d * p.d
+    r = float(0.0)
+    for j in wp.hash_grid_query(grid, xi, p.support_radius_m):
+        if j != i:
+            ph = phase[j]
+            if ph == WATER:
+                r += mass[j] * wp.dot(vi - v[j], grad_w(xi - x[j], p))
+            elif is_boundary(ph):
+                r += mb * wp.dot(vi - v[j], grad_w(xi - x[j], p))
+    return r
+
+
+@wp.kernel
+def begin_solve(err: wp.array[float]):
+    for k in range(5):
+        err[k] = 0.0
+
+
+@wp.kernel
+def stiffness(grid: wp.uint64, p: Params, dt: float, divergence: int, x: wp.array[wp.vec3], v: wp.array[wp.vec3],
+              phase: wp.array[wp.int32], mass: wp.array[float], rho: wp.array[float], alpha: wp.array[float],
+              err: wp.array[float], k: wp.array[float], k_sum: wp.array[float]):
+    """K_i of one Jacobi iteration from the current velocities; the error summed in err."""
+    tid = wp.tid()
+    i = wp.hash_grid_point_id(grid, tid)
+    if err[DONE] > 0.0:
+        return
+    if phase[i] != WATER:
+        k[i] = 0.0
+        return
+    rate = density_rate(i, grid, p, x, v, phase, mass)
+    kk = float(0.0)
+    e = float(0.0)
+    if divergence != 0:
+        # a particle short of neighbours (free surface, a drop) is left alone: its density deficit
+        # is no compression, and pushing it would blow a surface apart
+        if rho[i] >= p.rho0:
+            e = wp.max(rate, 0.0)
+            kk = e * alpha[i] / dt
+        e = e * dt
+    else:
+        e = wp.max(rho[i] + dt * rate - p.rho0, 0.0)
+        kk = e * alpha[i] / (dt * dt)
+    k[i] = kk
+    wp.atomic_add(err, ERR_SUM, e / p.rho0)
+    wp.atomic_add(err, ERR_COUNT, 1.0)
+
+
+@wp.kernel
+def check_converged(err: wp.array[float], tolerance: float, iteration: int, min_iterations: int):
+    if err[DONE] > 0.0:
+        return
+    n = err[ERR_COUNT]
+    e = float(0.0)
+    if n > 0.0:
+        e = err[ERR_SUM] / n
+    err[LAST_ERROR] = e
+    # the error is that of the velocities before this iteration's correction: below the tolerance
+    # (after the minimum number of corrections), the correction is not applied and the solve ends
+    if iteration >= min_iterations and e <= tolerance:
+        err[DONE] = 1.0
+    else:
+        err[ITERATIONS] = err[ITERATIONS] + 1.0
+    err[ERR_SUM] = 0.0
+    err[ERR_COUNT] = 0.0
+
+
+@wp.kernel
+def apply_stiffness(grid: wp.uint64, p: Params, dt: float, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
+                    mass: wp.array[float], k: wp.array[float], err: wp.array[float], v: wp.array[wp.vec3],
+                    k_sum: wp.array[float]):
+    """v_i -= dt sum_j m_j (K_i + K_j) grad W_ij (boundaries: m_b K_i). Only water velocities change;
+    K_i is added to k_sum (the boundary forces)."""
+    tid = wp.tid()
+    i = wp.hash_grid_point_id(grid, tid)
+    if err[DONE] > 0.0 or phase[i] != WATER:
+        return
+    xi = x[i]
+    ki = k[i]
+    k_sum[i] = k_sum[i] + ki
+    mb = p.rho0 * p.d * p.d * p.d
+    dv = wp.vec3(0.0)
+    for j in wp.hash_grid_query(grid, xi, p.support_radius_m):
+        if j != i:
+            ph = phase[j]
+            if ph == WATER:
+                dv -= dt * mass[j] * (ki + k[j]) * grad_w(xi - x[j], p)
+            elif is_boundary(ph):
+                dv -= dt * mb * ki * grad_w(xi - x[j], p)
+    v[i] = v[i] + dv
+
+
+@wp.kernel
+def pressure_on_boundaries(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
+                           mass: wp.array[float], k_sum: wp.array[float], f_fluid: wp.array[wp.vec3]):
+    """f_b += sum_i m_i m_b K_i grad W_ib: what the pressure of the water does to a boundary particle
+    [N] (minus the momentum per second the boundary gave the water)."""
+    tid = wp.tid()
+    i = wp.hash_grid_point_id(grid, tid)
+    if not is_boundary(phase[i]):
+        return
+    xi = x[i]
+    mb = p.rho0 * p.d * p.d * p.d
+    f = wp.vec3(0.0)
+    for j in wp.hash_grid_query(grid, xi, p.support_radius_m):
+        if phase[j] == WATER:
+            kj = k_sum[j]
+            if kj != 0.0:
+                # grad W_jb with respect to the water particle j
+                f += mass[j] * mb * kj * grad_w(x[j] - xi, p)
+    f_fluid[i] = f_fluid[i] + f
+
+
+@wp.kernel
+def advance_velocity(p: Params, dt: float, phase: wp.array[wp.int32], acc: wp.array[wp.vec3], v: wp.array[wp.vec3]):
+    """v* = v + dt (a_non-pressure + g) for the water."""
+    i = wp.tid()
+    if phase[i] == WATER:
+        v[i] = v[i] + dt * (acc[i] + p.gravity)
+
+
+@wp.kernel
+def advance_position(p: Params, dt: float, phase: wp.array[wp.int32], x: wp.array[wp.vec3], v: wp.array[wp.vec3]):
+    """x += dt v for the water; the domain box stops particles (normal velocity removed)."""
+    i = wp.tid()
+    if phase[i] != WATER:
+        return
+    vi = v[i]
+    xi = x[i] + dt * vi
+    for c in range(3):
+        if xi[c] < p.domain_lo[c]:
+            xi[c] = p.domain_lo[c]
+            vi[c] = wp.max(vi[c], 0.0)
+        if xi[c] > p.domain_hi[c]:
+            xi[c] = p.domain_hi[c]
+            vi[c] = wp.min(vi[c], 0.0)
+    x[i] = xi
+    v[i] = vi
+
+
+class PressureSolver:
+    """DFSPH's work arrays and the two solves (the Solver calls them in this order each substep:
+    density_alpha, divergence, [other forces], advance_velocity, density, boundary forces,
+    advance_position)."""
+
+    def __init__(self, model):
+        dev, cap = model.device, model.capacity
+        sv = model.scene.solver
+        self.model = model
+        self.alpha = wp.zeros(cap, dtype=float, device=dev)  # DFSPH factor [m^8/kg^2], see the module
+        self.k = wp.zeros(cap, dtype=float, device=dev)  # K_i = p_i / rho_i^2 of this iteration [m^5/(kg s^2)]
+        self.k_sum = wp.zeros(cap, dtype=float, device=dev)  # sum of K_i over this substep's iterations
+        self.err = wp.zeros(5, dtype=float, device=dev)
+        self.max_iterations = sv.pressure_max_iterations
+        self.tolerance = sv.density_tolerance
+        self.divergence_tolerance = sv.divergence_tolerance
+        self.divergence = sv.divergence_solve
+
+    def last_solve(self) -> tuple[int, float]:
+        """(iterations applied, mean error at the end) of the last solve: a host copy, for
+        diagnostics and tests."""
+        e = self.err.numpy()
+        return int(e[ITERATIONS]), float(e[LAST_ERROR])
+
+    def eval_density_alpha(self, state, grid: wp.HashGrid, rho: wp.array) -> None:
+        m = self.model
+        wp.launch(density_alpha, dim=state.n, device=m.device, inputs=[
+            grid.id, m.params, state.x, state.phase, m.mass, rho, self.alpha, self.k_sum])
+
+    def _solve(self, state, grid, rho, dt, divergence: bool, tolerance: float, min_iterations: int) -> None:
+        m = self.model
+        wp.launch(begin_solve, dim=1, device=m.device, inputs=[self.err])
+        for it in range(self.max_iterations):
+            wp.launch(stiffness, dim=state.n, device=m.device, inputs=[
+                grid.id, m.params, dt, int(divergence), state.x, state.v, state.phase, m.mass, rho, self.alpha,
+                self.err, self.k, self.k_sum])
+            wp.launch(check_converged, dim=1, device=m.device, inputs=[self.err, tolerance, it, min_iterations])
+            wp.launch(apply_stiffness, dim=state.n, device=m.device, inputs=[
+                grid.id, m.params, dt, state.x, state.phase, m.mass, self.k, self.err, state.v, self.k_sum])
+
+    def eval_divergence_solve(self, state, grid, rho, dt: float) -> None:
+        """Make the water's velocity field divergence-free (where it is compressing)."""
+        if self.divergence:
+            self._solve(state, grid, rho, dt, True, self.divergence_tolerance, 0)
+
+    def eval_density_solve(self, state, grid, rho, dt: float) -> None:
+        """Correct the predicted velocities so the water ends the substep at rest density."""
+        self._solve(state, grid, rho, dt, False, self.tolerance, 1)
+
+    def eval_boundary_forces(self, state, grid) -> None:
+        m = self.model
+        wp.launch(pressure_on_boundaries, dim=state.n, device=m.device, inputs=[
+            grid.id, m.params, state.x, state.phase, m.mass, self.k_sum, state.f_fluid])
+
+    def eval_advance_velocity(self, state, acc, dt: float) -> None:
+        m = self.model
+        wp.launch(advance_velocity, dim=state.n, device=m.device, inputs=[m.params, dt, state.phase, acc, state.v])
+
+    def eval_advance_position(self, state, dt: float) -> None:
+        m = self.model
+        wp.launch(advance_position, dim=state.n, device=m.device, inputs=[m.params, dt, state.phase, state.x, state.v])

@@ -1,0 +1,76 @@
+"""The incompressible pressure solver (solver/dfsph.py, ``solver.pressure_model: dfsph``).
+
+What it holds today, against the weakly compressible default: density within 1 % of rest density
+in a settling tank (Tait lets the bottom compress ~2 %), water with no force on it stays exactly at
+rest, the solves reach their tolerance, and the floor carries the water's weight on average. What
+it does not yet do (issue 11): bring a tank of water to rest. A cubic lattice of particles under
+gravity rearranges, and the noise (RMS ~2-3 % of sqrt(g H)) does not decay within seconds with
+either solver; the option stays off by default until it does.
+"""
+
+import numpy as np
+
+from ice_melt_sim.solver import Simulation
+from scenes import box, scene
+
+D = 0.01
+W, L, H = 10, 4, 10  # water block in voxels
+
+
+def tank(model, gravity=9.81, tension=None):
+    wall = {"name": "tank", "material": "rigid", "temperature_k": 293.15, "thermal": {"mode": "insulated"},
+            "shape": {"type": "open_box", "size_m": [(W + 2) * D, (L + 2) * D, (H + 3) * D], "wall_thickness_m": D},
+            "pose": {"position_m": [0, 0, (H + 3) * D / 2 - D]}}
+    water = box("water", "water", (W * D, L * D, H * D), (0, 0, H * D / 2), 293.15)
+    kw = {}
+    if tension is not None:
+        kw["materials"] = {"water": {"interfacial_k_water_n_m": tension, "interfacial_k_ice_n_m": tension}}
+    return scene([wall, water], voxel_size_m=D, time_step_s=0.01, gravity_m_s2=[0, 0, -gravity],
+                 ambient={"heat_transfer_coefficient_w_m2k": 0.0}, solver={"pressure_model": model}, **kw)
+
+
+def run_tank(sim, steps):
+    """Per step: densest water particle [kg/m^3] and the water's force on the rigid particles, z [N]."""
+    water = sim.particles()["phase"] == 1
+    rigid = ~water
+    rho_max, fz = [], []
+    for _ in range(steps):
+        sim.step()
+        n = sim.state.n
+        rho_max.append(float(sim.solver.rho.numpy()[:n][water].max()))
+        fz.append(float(sim.state.f_fluid.numpy()[:n][rigid][:, 2].sum()))
+    return np.array(rho_max), np.array(fz), float(sim.particles()["mass_kg"][water].sum())
+
+
+def test_still_water_without_forces_stays_at_rest(device):
+    # no gravity, no Eq. 4: nothing may move it (a solver that invents pressure would)
+    sim = Simulation(tank("dfsph", gravity=0.0, tension=0.0), device=device)
+    x0 = sim.particles()["position"]
+    sim.step(10)
+    p = sim.particles()
+    # float32 densities on the lattice are rho0 to ~1e-7 relative; what that rounding drives stays
+    # below 1e-4 m/s (1e-4 of sqrt(g H) at 1 g) and 1e-3 d of drift in 0.1 s
+    assert np.abs(p["velocity"]).max() < 1e-4
+    assert np.abs(p["position"] - x0).max() < 1e-3 * D
+
+
+def test_settling_tank_stays_incompressible(device):
+    sim = Simulation(tank("dfsph"), device=device)
+    assert "cfl" in sim.model.substep_limits_s and "sound" not in sim.model.substep_limits_s
+    rho_max, fz, m_water = run_tank(sim, 100)
+    # density within 1 % of rest everywhere (the issue's bar; the surface's kernel deficit is no
+    # compression, so only the densest particle is checked); the solve stops at 0.1 % mean error
+    assert rho_max.max() < 1.01 * 1000.0, rho_max.max()
+    it, err = sim.solver.dfsph.last_solve()
+    assert it >= 1 and err <= sim.scene.solver.density_tolerance
+    # the water presses on the tank, on average downwards with a good part of its weight (the
+    # rest is held by the no-penetration projection of sph.py, which books no reaction: measured
+    # 0.87 of the weight over the second half second; issue 11 keeps this open)
+    assert 0.5 * m_water * 9.81 < -fz[50:].mean() < 1.05 * m_water * 9.81, (-fz[50:].mean(), m_water * 9.81)
+
+
+def test_weakly_compressible_tank_compresses_more(device):
+    # the reference the incompressible solver improves on: Tait at c = 8 m/s lets the bottom of a
+    # 10 cm column compress beyond 1 % (rho g H / (rho0 c^2) ~ 1.5 %)
+    rho_max, _, _ = run_tank(Simulation(tank("tait"), device=device), 50)
+    assert rho_max.max() > 1.01 * 1000.0, rho_max.max()
