@@ -1,14 +1,16 @@
 """The incompressible pressure solver (solver/dfsph.py, ``solver.pressure_model: dfsph``).
 
 What it holds today, against the weakly compressible default: density within 1 % of rest density
-in a settling tank (Tait lets the bottom compress ~2 %), water with no force on it stays exactly at
-rest, the solves reach their tolerance, and the floor carries the water's weight on average. What
-it does not yet do (issue 11): bring a tank of water to rest. A cubic lattice of particles under
+in a settling tank (Tait lets the bottom compress ~3 %), water with no force on it stays at rest,
+the solves reach their tolerance, and the floor carries the water's weight on average (to 1 %). What
+it does not yet do (issue 11): bring a tank of water to rest, or put hydrostatic force on the side
+walls (measured 7 % above rho g H^2 / 2 per unit width, Tait 4 %). A cubic lattice of particles under
 gravity rearranges, and the noise (RMS ~2-3 % of sqrt(g H)) does not decay within seconds with
 either solver; the option stays off by default until it does.
 """
 
 import numpy as np
+import pytest
 
 from ice_melt_sim.solver import Simulation
 from scenes import box, scene
@@ -63,14 +65,15 @@ def test_settling_tank_stays_incompressible(device):
     assert rho_max.max() < 1.01 * 1000.0, rho_max.max()
     it, err = sim.solver.dfsph.last_solve()
     assert it >= 1 and err <= sim.scene.solver.density_tolerance
-    # the water presses on the tank, on average downwards with a good part of its weight (the
-    # rest is held by the no-penetration projection of sph.py, which books no reaction: measured
-    # 0.87 of the weight over the second half second; issue 11 keeps this open)
-    assert 0.5 * m_water * 9.81 < -fz[50:].mean() < 1.05 * m_water * 9.81, (-fz[50:].mean(), m_water * 9.81)
+    # the floor carries the water's weight, averaged over the second half second (the tank sloshes
+    # at ~2 % of sqrt(gH), so one step's force swings by tens of %): within 2 %, the issue's bar for
+    # hydrostatics. (Before the no-penetration projection booked its reaction, 0.86.)
+    assert -fz[50:].mean() == pytest.approx(m_water * 9.81, rel=0.02), (-fz[50:].mean(), m_water * 9.81)
 
 
 def test_weakly_compressible_tank_compresses_more(device):
     # the reference the incompressible solver improves on: Tait at c = 8 m/s lets the bottom of a
     # 10 cm column compress beyond 1 % (rho g H / (rho0 c^2) ~ 1.5 %)
-    rho_max, _, _ = run_tank(Simulation(tank("tait"), device=device), 50)
+    rho_max, fz, m_water = run_tank(Simulation(tank("tait"), device=device), 100)
     assert rho_max.max() > 1.01 * 1000.0, rho_max.max()
+    assert -fz[50:].mean() == pytest.approx(m_water * 9.81, rel=0.02)  # its floor carries the weight too

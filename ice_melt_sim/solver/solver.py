@@ -39,6 +39,7 @@ class Solver:
         dim = int(min(128, max(16, round(2 * cap ** (1 / 3)))))
         self.grid = wp.HashGrid(dim, dim, dim, device=dev)
         self.acc = wp.zeros(cap, dtype=wp.vec3, device=dev)  # water acceleration [m/s^2]
+        self.f_keep = wp.zeros(cap, dtype=wp.vec3, device=dev)  # no-penetration reactions [N] (sph.py)
         self.rho = wp.zeros(cap, dtype=float, device=dev)  # SPH density [kg/m^3]
         self.pressure = wp.zeros(cap, dtype=float, device=dev)  # [Pa] (weakly compressible models; 0 with dfsph)
         self.dfsph = dfsph.PressureSolver(model) if model.scene.solver.pressure_model == "dfsph" else None
@@ -110,6 +111,7 @@ class Solver:
                 pr.eval_advance_velocity(s, self.acc, dt)
                 pr.eval_density_solve(s, self.grid, self.rho, dt)
                 pr.eval_boundary_forces(s, self.grid)
+                sph.apply_keep_out_forces(m, s, self.f_keep)
             with self._timer("integrate"):
                 pr.eval_advance_position(s, dt)
         elif m.scene.fluid_enabled:
@@ -118,6 +120,7 @@ class Solver:
                 sph.eval_fluid_forces(m, s, self.grid, self.rho, self.pressure, self.acc)
             with self._timer("interfacial_tension"):
                 interfacial_tension.eval_interfacial_tension(m, s, self.grid, self.acc)
+                sph.apply_keep_out_forces(m, s, self.f_keep)
             with self._timer("integrate"):
                 sph.eval_integrate_water(m, s, self.acc, dt)
         # with colliders, contacts also run for pinned bodies: a finger pressing an icicle feels it
@@ -135,7 +138,7 @@ class Solver:
         s.time_s += dt
         if m.scene.fluid_enabled:
             with self._timer("integrate"):
-                sph.eval_keep_out_of_boundaries(m, s, self.grid)
+                sph.eval_keep_out_of_boundaries(m, s, self.grid, dt, self.f_keep)
 
     def bodies_move(self) -> bool:
         return self.model.bodies_can_move and self.rigid.count > 0 and not bool(self.rigid.pinned_host.all())

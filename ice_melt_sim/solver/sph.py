@@ -154,8 +154,9 @@ def integrate_water(p: Params, dt: float, phase: wp.array[wp.int32], acc: wp.arr
 
 
 @wp.kernel
-def keep_out_of_boundaries(grid: wp.uint64, p: Params, phase: wp.array[wp.int32], x: wp.array[wp.vec3],
-                           v: wp.array[wp.vec3], x_out: wp.array[wp.vec3], v_out: wp.array[wp.vec3]):
+def keep_out_of_boundaries(grid: wp.uint64, p: Params, dt: float, phase: wp.array[wp.int32], mass: wp.array[float],
+                           x: wp.array[wp.vec3], v: wp.array[wp.vec3], x_out: wp.array[wp.vec3],
+                           v_out: wp.array[wp.vec3], f_keep: wp.array[wp.vec3]):
     """No-penetration: a water particle closer than r_c = 0.75 d to a boundary particle is moved
     back to r_c and loses its velocity towards it (relative to the boundary particle's).
 
@@ -164,7 +165,11 @@ def keep_out_of_boundaries(grid: wp.uint64, p: Params, phase: wp.array[wp.int32]
     four particles of a one-voxel wall (0.71 d from each). A projection, unlike a penalty force,
     adds no energy: water next to a neighbour that has just frozen is nudged aside, not shot off.
     The grid holds the positions from the start of the substep; boundary particles have not moved
-    since (water has, by < 0.4 h, which the query radius h covers)."""
+    since (water has, by < 0.4 h, which the query radius h covers).
+
+    The momentum the projection takes from the water goes to the boundary particle (f_keep [N],
+    added to f_fluid in the next substep): without it the water leaning on a wall would push it
+    with less than its weight (a tank's floor carried 0.86 of the water with dfsph)."""
     tid = wp.tid()
     i = wp.hash_grid_point_id(grid, tid)
     xi = x[i]
@@ -182,6 +187,7 @@ def keep_out_of_boundaries(grid: wp.uint64, p: Params, phase: wp.array[wp.int32]
                     vn = wp.dot(vi - v[j], n)
                     if vn < 0.0:
                         vi = vi - vn * n
+                        wp.atomic_add(f_keep, j, (mass[i] * vn / dt) * n)
         xi = xi + dx
     x_out[i] = xi
     v_out[i] = vi
@@ -206,7 +212,21 @@ def eval_integrate_water(model, state, acc: wp.array, dt: float) -> None:
         model.params, dt, state.phase, acc, state.x, state.v], outputs=[state.x, state.v])
 
 
-def eval_keep_out_of_boundaries(model, state, grid: wp.HashGrid) -> None:
-    """Project water that came closer than the no-penetration distance to a boundary particle."""
+def eval_keep_out_of_boundaries(model, state, grid: wp.HashGrid, dt: float, f_keep: wp.array) -> None:
+    """Project water that came closer than the no-penetration distance to a boundary particle; the
+    momentum it took is added to f_keep [N] of the boundary particles (see apply_keep_out_forces)."""
     wp.launch(keep_out_of_boundaries, dim=state.n, device=model.device, inputs=[
-        grid.id, model.params, state.phase, state.x, state.v], outputs=[state.x, state.v])
+        grid.id, model.params, dt, state.phase, model.mass, state.x, state.v],
+        outputs=[state.x, state.v, f_keep])
+
+
+@wp.kernel
+def add_and_clear(f_keep: wp.array[wp.vec3], f_fluid: wp.array[wp.vec3]):
+    i = wp.tid()
+    f_fluid[i] = f_fluid[i] + f_keep[i]
+    f_keep[i] = wp.vec3(0.0)
+
+
+def apply_keep_out_forces(model, state, f_keep: wp.array) -> None:
+    """Add the previous substep's projection reactions to the fluid force on boundaries, and clear."""
+    wp.launch(add_and_clear, dim=state.n, device=model.device, inputs=[f_keep, state.f_fluid])
