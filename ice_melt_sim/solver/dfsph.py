@@ -33,7 +33,7 @@ from __future__ import annotations
 import warp as wp
 
 from .params import WATER, Params, grad_spiky, w_poly6
-from .sph import is_boundary
+from .sph import is_boundary, stop_at_domain
 
 wp.set_module_options({"enable_backward": False})
 
@@ -114,7 +114,7 @@ def begin_solve(err: wp.array[float]):
 @wp.kernel
 def stiffness(grid: wp.uint64, p: Params, dt: float, divergence: int, x: wp.array[wp.vec3], v: wp.array[wp.vec3],
               phase: wp.array[wp.int32], mass: wp.array[float], rho: wp.array[float], alpha: wp.array[float],
-              err: wp.array[float], k: wp.array[float], k_sum: wp.array[float]):
+              err: wp.array[float], k: wp.array[float]):
     """K_i of one Jacobi iteration from the current velocities; the error summed in err."""
     tid = wp.tid()
     i = wp.hash_grid_point_id(grid, tid)
@@ -221,14 +221,7 @@ def advance_position(p: Params, dt: float, phase: wp.array[wp.int32], x: wp.arra
     if phase[i] != WATER:
         return
     vi = v[i]
-    xi = x[i] + dt * vi
-    for c in range(3):
-        if xi[c] < p.domain_lo[c]:
-            xi[c] = p.domain_lo[c]
-            vi[c] = wp.max(vi[c], 0.0)
-        if xi[c] > p.domain_hi[c]:
-            xi[c] = p.domain_hi[c]
-            vi[c] = wp.min(vi[c], 0.0)
+    xi, vi = stop_at_domain(x[i] + dt * vi, vi, p)
     x[i] = xi
     v[i] = vi
 
@@ -268,7 +261,7 @@ class PressureSolver:
         for it in range(self.max_iterations):
             wp.launch(stiffness, dim=state.n, device=m.device, inputs=[
                 grid.id, m.params, dt, int(divergence), state.x, state.v, state.phase, m.mass, rho, self.alpha,
-                self.err, self.k, self.k_sum])
+                self.err, self.k])
             wp.launch(check_converged, dim=1, device=m.device, inputs=[self.err, tolerance, it, min_iterations])
             wp.launch(apply_stiffness, dim=state.n, device=m.device, inputs=[
                 grid.id, m.params, dt, state.x, state.phase, m.mass, self.k, self.err, state.v, self.k_sum])

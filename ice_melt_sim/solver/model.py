@@ -363,8 +363,7 @@ def fastest_water_m_s(scene: Scene, p: P.Params) -> float:
     ext = np.array(list(p.domain_hi), dtype=np.float64) - np.array(list(p.domain_lo), dtype=np.float64)
     fall = math.sqrt(2.0 * gn * float(np.abs(ext @ (g / gn)))) if gn > 0 else 0.0
     speeds = [fall, 0.5]
-    speeds += [e.speed_m_s + math.sqrt(2.0 * gn * float(np.abs(ext @ (g / gn)))) if gn > 0 else e.speed_m_s
-               for e in scene.emitters]
+    speeds += [e.speed_m_s + fall for e in scene.emitters]
     speeds += [float(np.linalg.norm(o.velocity_m_s)) + fall for o in scene.objects if o.material != "rigid"]
     return max(speeds)
 

@@ -97,32 +97,14 @@ class Solver:
             heat.eval_heat_transfer(m, s, self.ambient, self.grid, dt, self.n_touch)
         with self._timer("phase_change"):
             phase_change.eval_phase_change(m, s, self.n_changed)
-        if m.scene.fluid_enabled and self.dfsph is not None:
-            # incompressible (dfsph.py): divergence-free velocities, then the other forces, then
-            # the pressure that brings the predicted density to rest density, then positions
-            pr = self.dfsph
+        if m.scene.fluid_enabled:
+            if self.dfsph is not None:
+                self._incompressible_water(s, dt)
+            else:
+                self._weakly_compressible_water(s, dt)
             with self._timer("sph"):
-                pr.eval_density_alpha(s, self.grid, self.rho)
-                pr.eval_divergence_solve(s, self.grid, self.rho, dt)
-                sph.eval_fluid_forces(m, s, self.grid, self.rho, self.pressure, self.acc)  # viscosity
-            with self._timer("interfacial_tension"):
-                interfacial_tension.eval_interfacial_tension(m, s, self.grid, self.acc)
-            with self._timer("pressure"):
-                pr.eval_advance_velocity(s, self.acc, dt)
-                pr.eval_density_solve(s, self.grid, self.rho, dt)
-                pr.eval_boundary_forces(s, self.grid)
+                # the last substep's no-penetration reactions, before the bodies read f_fluid
                 sph.apply_keep_out_forces(m, s, self.f_keep)
-            with self._timer("integrate"):
-                pr.eval_advance_position(s, dt)
-        elif m.scene.fluid_enabled:
-            with self._timer("sph"):
-                sph.eval_density_pressure(m, s, self.grid, self.rho, self.pressure)
-                sph.eval_fluid_forces(m, s, self.grid, self.rho, self.pressure, self.acc)
-            with self._timer("interfacial_tension"):
-                interfacial_tension.eval_interfacial_tension(m, s, self.grid, self.acc)
-                sph.apply_keep_out_forces(m, s, self.f_keep)
-            with self._timer("integrate"):
-                sph.eval_integrate_water(m, s, self.acc, dt)
         # with colliders, contacts also run for pinned bodies: a finger pressing an icicle feels it
         if self.bodies_move() or (cols.count and self.rigid.count):
             with self._timer("contacts"):
@@ -139,6 +121,34 @@ class Solver:
         if m.scene.fluid_enabled:
             with self._timer("integrate"):
                 sph.eval_keep_out_of_boundaries(m, s, self.grid, dt, self.f_keep)
+
+    def _incompressible_water(self, s: State, dt: float) -> None:
+        """dfsph.py: divergence-free velocities, then the other forces, then the pressure that
+        brings the predicted density to rest density, then positions."""
+        m, pr = self.model, self.dfsph
+        with self._timer("sph"):
+            pr.eval_density_alpha(s, self.grid, self.rho)
+            pr.eval_divergence_solve(s, self.grid, self.rho, dt)
+            sph.eval_fluid_forces(m, s, self.grid, self.rho, self.pressure, self.acc)  # viscosity (pressure 0)
+        with self._timer("interfacial_tension"):
+            interfacial_tension.eval_interfacial_tension(m, s, self.grid, self.acc)
+        with self._timer("pressure"):
+            pr.eval_advance_velocity(s, self.acc, dt)
+            pr.eval_density_solve(s, self.grid, self.rho, dt)
+            pr.eval_boundary_forces(s, self.grid)
+        with self._timer("integrate"):
+            pr.eval_advance_position(s, dt)
+
+    def _weakly_compressible_water(self, s: State, dt: float) -> None:
+        """sph.py: pressure from the equation of state, forces, symplectic Euler."""
+        m = self.model
+        with self._timer("sph"):
+            sph.eval_density_pressure(m, s, self.grid, self.rho, self.pressure)
+            sph.eval_fluid_forces(m, s, self.grid, self.rho, self.pressure, self.acc)
+        with self._timer("interfacial_tension"):
+            interfacial_tension.eval_interfacial_tension(m, s, self.grid, self.acc)
+        with self._timer("integrate"):
+            sph.eval_integrate_water(m, s, self.acc, dt)
 
     def bodies_move(self) -> bool:
         return self.model.bodies_can_move and self.rigid.count > 0 and not bool(self.rigid.pinned_host.all())

@@ -131,6 +131,20 @@ def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[w
     f_fluid[i] = f
 
 
+@wp.func
+def stop_at_domain(x: wp.vec3, v: wp.vec3, p: Params):
+    """(x, v) of a water particle held inside the domain box: on a face it stays there and loses
+    its velocity out of the box."""
+    for k in range(3):
+        if x[k] < p.domain_lo[k]:
+            x[k] = p.domain_lo[k]
+            v[k] = wp.max(v[k], 0.0)
+        if x[k] > p.domain_hi[k]:
+            x[k] = p.domain_hi[k]
+            v[k] = wp.min(v[k], 0.0)
+    return x, v
+
+
 @wp.kernel
 def integrate_water(p: Params, dt: float, phase: wp.array[wp.int32], acc: wp.array[wp.vec3],
                     x_in: wp.array[wp.vec3], v_in: wp.array[wp.vec3],
@@ -141,14 +155,7 @@ def integrate_water(p: Params, dt: float, phase: wp.array[wp.int32], acc: wp.arr
     v = v_in[i]
     if phase[i] == WATER:
         v = v + dt * (acc[i] + p.gravity)
-        x = x + dt * v
-        for k in range(3):
-            if x[k] < p.domain_lo[k]:
-                x[k] = p.domain_lo[k]
-                v[k] = wp.max(v[k], 0.0)
-            if x[k] > p.domain_hi[k]:
-                x[k] = p.domain_hi[k]
-                v[k] = wp.min(v[k], 0.0)
+        x, v = stop_at_domain(x + dt * v, v, p)
     x_out[i] = x
     v_out[i] = v
 

@@ -73,8 +73,8 @@ class Stats:
     n_bodies: int
     melt_rate_kg_s: float  # ice mass (by liquid fraction) lost per second over the last step (< 0: freezing)
     wall_ms_per_step: float
-    ice_label_mass_kg: float = 0.0  # mass of the particles labelled ice
-    water_label_mass_kg: float = 0.0  # mass of the particles labelled water
+    ice_label_mass_kg: float  # mass of the particles labelled ice
+    water_label_mass_kg: float  # mass of the particles labelled water
 
     def as_dict(self) -> dict:
         return asdict(self)
