@@ -50,7 +50,7 @@ def ros():
     rclpy.shutdown()
 
 
-DOWN = [1.0, 0.0, 0.0, 0.0]  # a heat source facing -z
+from scenes import DOWN  # noqa: E402  (a heat source facing -z; re-exported for the ROS tests)
 
 
 def node_scene():

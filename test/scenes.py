@@ -12,3 +12,52 @@ def scene(objects, **kw):
     s = {"name": "test", "objects": objects}
     s.update(kw)
     return s
+
+
+DOWN = [1.0, 0.0, 0.0, 0.0]  # a heat source's orientation (xyzw) facing -z
+
+
+def lamp_cube_finger(name, thermal_time_scale, extra_objects=(), /, **kw):
+    """A pinned 3 cm ice cube at 270 K under a lamp, a box collider ("finger") beside it, air at
+    290 K: the small scene of the runtime and hostile-input tests (1 cm voxels, 10 ms steps)."""
+    cube = {"name": "cube", "material": "ice", "temperature_k": 270.0, "pinned": True,
+            "shape": {"type": "box", "size_m": [0.03, 0.03, 0.03]}}
+    s = {"name": name, "voxel_size_m": 0.01, "time_step_s": 0.01, "thermal_time_scale": thermal_time_scale,
+         "ambient": {"temperature_k": 290.0, "heat_transfer_coefficient_w_m2k": 20.0},
+         "objects": [cube, *extra_objects],
+         "heat_sources": [{"name": "lamp", "pose": {"position_m": [0, 0, 0.1], "orientation_xyzw": DOWN},
+                           "radius_m": 0.02, "photons_per_step": 500}],
+         "colliders": [{"name": "finger", "shape": {"type": "box", "size_m": [0.01, 0.03, 0.03]},
+                        "pose": {"position_m": [0.05, 0, 0]}}]}
+    s.update(kw)
+    return s
+
+
+FLOAT_D = 0.01  # voxel of the floating-block scene [m]
+
+
+def floating_block(**kw):
+    """A 4-voxel ice cube dropped into a tank of water 6 voxels deep, Eq. 4 off (buoyancy alone)."""
+    tank = {"name": "tank", "material": "rigid", "temperature_k": 273.15,
+            "shape": {"type": "open_box", "size_m": [0.12, 0.12, 0.14], "wall_thickness_m": 0.01},
+            "pose": {"position_m": [0, 0, 0.06]}}
+    water = box("water", "water", (0.10, 0.10, 0.06), (0, 0, 0.03), 273.15)
+    ice = box("ice", "ice", (0.04, 0.04, 0.04), (0, 0, 0.085), 273.15)
+    return scene([tank, water, ice], voxel_size_m=FLOAT_D, time_step_s=0.02,
+                 ambient={"heat_transfer_coefficient_w_m2k": 0.0},
+                 materials={"water": {"interfacial_k_water_n_m": 0.0, "interfacial_k_ice_n_m": 0.0}}, **kw)
+
+
+def submerged_fraction(sim):
+    """(fraction of the floating block's height below the water level beside it, its bottom [m],
+    its top [m]); the level is the top of the top layer of water voxels away from the block."""
+    import numpy as np
+
+    d = FLOAT_D
+    p = sim.particles()
+    ice_z = p["position"][p["phase"] == 0][:, 2]
+    xw = p["position"][p["phase"] == 1]
+    far = (np.abs(xw[:, 0]) > 0.025) | (np.abs(xw[:, 1]) > 0.025)  # water beside the block
+    level = np.percentile(xw[far][:, 2], 99) + d / 2
+    bottom, top = ice_z.min() - d / 2, ice_z.max() + d / 2
+    return (level - bottom) / (top - bottom), bottom, top

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from ice_melt_sim.solver import Simulation
-from scenes import box, scene
+from scenes import box, floating_block, scene, submerged_fraction
 
 D = 0.01
 W, L, H = 10, 4, 10  # water block in voxels
@@ -85,26 +85,12 @@ def test_ice_block_floats_upright_and_deeper_than_with_tait(device):
     # 0.865 +- 0.004 and upright (tilt ~1 deg); Tait 0.64 and tipped ~50 deg by 2 s. The bar of
     # issue 11 (2 % at 6 voxels) is not met yet; this holds what was reached: within 8 % at 4
     # voxels (about one third of a voxel of the block's height), upright within 5 deg.
-    tank = {"name": "tank", "material": "rigid", "temperature_k": 273.15,
-            "shape": {"type": "open_box", "size_m": [0.12, 0.12, 0.14], "wall_thickness_m": 0.01},
-            "pose": {"position_m": [0, 0, 0.06]}}
-    water = box("water", "water", (0.10, 0.10, 0.06), (0, 0, 0.03), 273.15)
-    ice = box("ice", "ice", (0.04, 0.04, 0.04), (0, 0, 0.085), 273.15)
-    s = scene([tank, water, ice], voxel_size_m=D, time_step_s=0.02, ambient={"heat_transfer_coefficient_w_m2k": 0.0},
-              materials={"water": {"interfacial_k_water_n_m": 0.0, "interfacial_k_ice_n_m": 0.0}},
-              solver={"pressure_model": "dfsph"})
-    sim = Simulation(s, device=device)
+    sim = Simulation(floating_block(solver={"pressure_model": "dfsph"}), device=device)
     sim.step(55)  # settled by 1.1 s (the bob has died down: the std below is over the next 0.9 s)
     frac, tilt = [], []
     for _ in range(15):
         sim.step(3)
-        p = sim.particles()
-        ice_z = p["position"][p["phase"] == 0][:, 2]
-        xw = p["position"][p["phase"] == 1]
-        far = (np.abs(xw[:, 0]) > 0.025) | (np.abs(xw[:, 1]) > 0.025)  # water beside the block
-        level = np.percentile(xw[far][:, 2], 99) + D / 2  # top of the top layer of water voxels
-        bottom, top = ice_z.min() - D / 2, ice_z.max() + D / 2
-        frac.append((level - bottom) / (top - bottom))
+        frac.append(submerged_fraction(sim)[0])
         qx, qy, _, _ = sim.bodies()[0].orientation_xyzw
         tilt.append(np.degrees(2 * np.arcsin(min(1.0, np.hypot(qx, qy)))))  # angle of the body's z axis off vertical
     assert 0.917 * 0.92 < np.mean(frac) < 1.0, frac

@@ -13,23 +13,14 @@ from conftest import DEVICE
 from ice_melt_sim import runtime as rt
 from ice_melt_sim.scene.loader import SceneError, load_scene, load_scene_text
 from ice_melt_sim.solver import Simulation
+from scenes import DOWN, lamp_cube_finger
 
-DOWN = [1.0, 0.0, 0.0, 0.0]
 
 
 def scene(**kw):
-    s = {"name": "hostile", "voxel_size_m": 0.01, "time_step_s": 0.01, "thermal_time_scale": 100.0,
-         "ambient": {"temperature_k": 290.0, "heat_transfer_coefficient_w_m2k": 20.0},
-         "objects": [{"name": "cube", "material": "ice", "temperature_k": 270.0, "pinned": True,
-                      "shape": {"type": "box", "size_m": [0.03, 0.03, 0.03]}},
-                     {"name": "pool", "material": "water", "temperature_k": 280.0,
-                      "shape": {"type": "box", "size_m": [0.03, 0.03, 0.02]}, "pose": {"position_m": [0.1, 0, 0]}}],
-         "heat_sources": [{"name": "lamp", "pose": {"position_m": [0, 0, 0.1], "orientation_xyzw": DOWN},
-                           "radius_m": 0.02, "photons_per_step": 500}],
-         "colliders": [{"name": "finger", "shape": {"type": "box", "size_m": [0.01, 0.03, 0.03]},
-                        "pose": {"position_m": [0.05, 0, 0]}}]}
-    s.update(kw)
-    return s
+    pool = {"name": "pool", "material": "water", "temperature_k": 280.0,
+            "shape": {"type": "box", "size_m": [0.03, 0.03, 0.02]}, "pose": {"position_m": [0.1, 0, 0]}}
+    return lamp_cube_finger("hostile", 100.0, [pool], **kw)
 
 
 def run(runner, *cmds):

@@ -7,7 +7,7 @@ import pytest
 
 from conftest import DEVICE
 from ice_melt_sim.solver import Simulation, connected_components
-from scenes import box, scene
+from scenes import box, floating_block, scene, submerged_fraction
 
 D = 0.01
 G = 9.81
@@ -190,26 +190,14 @@ def test_spinning_block_keeps_its_angular_momentum():
 
 
 def test_ice_block_floats_with_submerged_fraction_near_density_ratio():
-    # a 4-voxel ice cube dropped into a tank of water 7 voxels deep (Eq. 4 off: buoyancy alone)
-    tank = {"name": "tank", "material": "rigid", "temperature_k": 273.15,
-            "shape": {"type": "open_box", "size_m": [0.12, 0.12, 0.14], "wall_thickness_m": 0.01},
-            "pose": {"position_m": [0, 0, 0.06]}}
-    water = box("water", "water", (0.10, 0.10, 0.06), (0, 0, 0.03), 273.15)
-    ice = box("ice", "ice", (0.04, 0.04, 0.04), (0, 0, 0.085), 273.15)
-    s = scene([tank, water, ice], voxel_size_m=D, time_step_s=0.02, ambient={"heat_transfer_coefficient_w_m2k": 0.0},
-              materials={"water": {"interfacial_k_water_n_m": 0.0, "interfacial_k_ice_n_m": 0.0}})
-    sim = Simulation(s, device=DEVICE)
+    # a 4-voxel ice cube dropped into a tank of water (Eq. 4 off: buoyancy alone)
+    sim = Simulation(floating_block(), device=DEVICE)
     sim.step(40)  # settle: 0.8 s
     frac, vz = [], []
     for _ in range(10):
         sim.step(3)
-        p = sim.particles()
-        ice_z = p["position"][p["phase"] == 0][:, 2]
-        xw = p["position"][p["phase"] == 1]
-        far = (np.abs(xw[:, 0]) > 0.025) | (np.abs(xw[:, 1]) > 0.025)  # water beside the block
-        level = np.percentile(xw[far][:, 2], 99) + D / 2  # top of the top layer of water voxels
-        bottom, top = ice_z.min() - D / 2, ice_z.max() + D / 2
-        frac.append((level - bottom) / (top - bottom))
+        f, bottom, top = submerged_fraction(sim)
+        frac.append(f)
         vz.append(sim.bodies()[0].linear_velocity_m_s[2])
     # it floats: neither on the tank floor (z = 0) nor thrown out, and bobs only gently
     assert bottom > 0.01 and top < 0.12

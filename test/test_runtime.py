@@ -13,22 +13,12 @@ from conftest import DEVICE
 from ice_melt_sim import runtime as rt
 from ice_melt_sim.solver import Simulation
 from ice_melt_sim.solver.frame import Frame
+from scenes import DOWN, lamp_cube_finger
 
-DOWN = [1.0, 0.0, 0.0, 0.0]
 
 
 def scene(**kw):
-    s = {"name": "rt", "voxel_size_m": 0.01, "time_step_s": 0.01, "thermal_time_scale": 500.0, "fluid_enabled": False,
-         "solver": {"max_substeps": 100},
-         "ambient": {"temperature_k": 290.0, "heat_transfer_coefficient_w_m2k": 20.0},
-         "objects": [{"name": "cube", "material": "ice", "temperature_k": 270.0, "pinned": True,
-                      "shape": {"type": "box", "size_m": [0.03, 0.03, 0.03]}}],
-         "heat_sources": [{"name": "lamp", "pose": {"position_m": [0, 0, 0.1], "orientation_xyzw": DOWN},
-                           "radius_m": 0.02, "photons_per_step": 500}],
-         "colliders": [{"name": "finger", "shape": {"type": "box", "size_m": [0.01, 0.03, 0.03]},
-                        "pose": {"position_m": [0.05, 0, 0]}}]}
-    s.update(kw)
-    return s
+    return lamp_cube_finger("rt", 500.0, **{"fluid_enabled": False, "solver": {"max_substeps": 100}, **kw})
 
 
 class Recorder:
