@@ -15,7 +15,7 @@ from ice_melt_msgs.msg import HeatSource as HeatSourceMsg
 
 from .. import runtime as rt
 from ..scene.loader import first_error
-from ..scene.schema import field_adapter
+from ..scene.schema import HeatSource, field_adapter
 from . import conversions as cv
 
 NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
@@ -130,8 +130,6 @@ class CommandInputs:
         if msg.name not in ("", name):
             return self.node.warn(f"rejected heat_sources/{name}/command: it names source {msg.name!r}")
         spec = dict(cv.source_from_msg(msg), name=name)
-        from ..scene.schema import HeatSource
-
         try:
             HeatSource.model_validate(spec)
         except ValueError as e:

@@ -54,7 +54,8 @@ class IceMeltNode(Node):
     def __init__(self, **kw):
         super().__init__("ice_melt_sim", **kw)
         declare_node_parameters(self)
-        prm = lambda name: self.get_parameter(name).value  # noqa: E731
+        prm = self._param
+        self._syncing = False  # set while the node itself reports a live value in use (_sync_parameter)
         from ..solver.warp_init import init_warp
 
         init_warp()
@@ -109,6 +110,9 @@ class IceMeltNode(Node):
         return self.runner.sim
 
     # --- set-up --------------------------------------------------------------------------------
+    def _param(self, name: str):
+        return self.get_parameter(name).value
+
     def _declare_scene_parameters(self, sim):
         for path in sim.LIVE_FIELDS:
             value = self.declare_parameter(SCENE_PREFIX + path, live_value(sim.scene, path),
@@ -120,22 +124,23 @@ class IceMeltNode(Node):
                     raise SystemExit(f"ice_melt_sim: parameter {SCENE_PREFIX + path}: {e.reason}") from None
 
     def _make_recorder(self):
-        bag = self.get_parameter("record_bag").value
+        prm = self._param
+        bag = prm("record_bag")
         if not bag:
             return None
         from .recorder import BagRecorder, RecorderError
 
         try:
             return BagRecorder(bag, log=lambda t: self.get_logger().error(t),
-                               topics=[t for t in self.get_parameter("record_topics").value if t.strip()] or ["*"],
-                               compression=self.get_parameter("record_compression").value)
+                               topics=[t for t in prm("record_topics") if t.strip()] or ["*"],
+                               compression=prm("record_compression"))
         except RecorderError as e:
             raise SystemExit(f"ice_melt_sim: {e}") from None
 
     def _make_rerun(self, sim):
         from ..viz.rerun_log import RerunLogger
 
-        prm = lambda name: self.get_parameter(name).value  # noqa: E731
+        prm = self._param
         try:
             logger = RerunLogger.from_spec(prm("rerun"), rate_hz=prm("rerun_rate_hz"), color_by=prm("rerun_color_by"),
                                            voxel_size_m=sim.scene.voxel_size_m, bind=prm("rerun_bind"))
@@ -146,8 +151,8 @@ class IceMeltNode(Node):
         return logger
 
     def _make_qos(self):
-        depth = max(1, int(self.get_parameter("qos_depth").value))
-        rel = self.get_parameter("qos_reliability").value
+        depth = max(1, int(self._param("qos_depth")))
+        rel = self._param("qos_reliability")
         if rel not in ("reliable", "best_effort"):
             raise SystemExit(f"ice_melt_sim: qos_reliability must be reliable or best_effort, got {rel!r}")
         self._qos_cloud = QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE if rel == "reliable"
@@ -169,7 +174,7 @@ class IceMeltNode(Node):
                 self._syncing = False
 
     def _on_set_parameters(self, params) -> SetParametersResult:
-        if getattr(self, "_syncing", False):  # the node reporting a value in use: nothing to apply
+        if self._syncing:  # the node reporting a value in use: nothing to apply
             return SetParametersResult(successful=True)
         changes = []
         for p in params:
@@ -203,7 +208,7 @@ class IceMeltNode(Node):
         self.get_logger().warning(text)
 
     def record_in(self, topic: str, msg) -> None:
-        rec = self.publisher.recorder if hasattr(self, "publisher") else None
+        rec = self.publisher.recorder
         if rec is not None:
             rec.write(self.resolve_topic_name(topic), msg, cv.stamp_ns(self.sim.time_s))
 
@@ -329,7 +334,6 @@ def main(argv=None) -> int:
         except Exception:  # noqa: BLE001 - (an RCLError when a signal shut it down meanwhile)
             pass
     return 0
-
 
 
 if __name__ == "__main__":
