@@ -8,6 +8,9 @@ import sys
 from pathlib import Path
 
 
+COLOR_MODES = ("phase_temperature", "temperature", "phase")  # viz/colors.py (not imported here: no Warp to parse)
+
+
 def _cmd_scenes(args) -> int:
     import yaml
 
@@ -50,6 +53,9 @@ def _cmd_run(args) -> int:
         except ValueError as e:
             print(f"error: --drive {args.drive}: {e}", file=sys.stderr)
             return 2
+    if args.surfaces and not (math.isfinite(args.surfaces_rate) and args.surfaces_rate > 0):
+        print("error: --surfaces-rate must be a positive rate [Hz]", file=sys.stderr)
+        return 2
     duration = args.duration if args.duration is not None else sim.scene.duration_s
     if not (math.isfinite(duration) and duration > 0):
         print("error: --duration must be a positive number of seconds", file=sys.stderr)
@@ -68,14 +74,20 @@ def _cmd_run(args) -> int:
             print(f"error: --bag needs the ROS 2 Python packages (rclpy, rosbags): {e}", file=sys.stderr)
             return 2
         try:
-            sinks.append(BagSink(BagRecorder(args.bag, log=lambda t: print(f"error: {t}", file=sys.stderr))))
+            sinks.append(BagSink(BagRecorder(args.bag, log=lambda t: print(f"error: {t}", file=sys.stderr)),
+                                 scene=sim.scene, surfaces_rate_hz=args.surfaces_rate if args.surfaces else 0.0))
         except RecorderError as e:
             print(f"error: {e}", file=sys.stderr)
             return 2
     if args.rerun:
         from .viz.rerun_log import RerunLogger
 
-        sinks.append(RerunLogger(save=args.rerun, rate_hz=args.rerun_rate, voxel_size_m=sim.scene.voxel_size_m))
+        sinks.append(RerunLogger(save=args.rerun, rate_hz=args.rerun_rate, voxel_size_m=sim.scene.voxel_size_m,
+                                 surfaces=args.surfaces, color_by=args.color_by))
+    elif args.surfaces and not args.bag:
+        print("error: --surfaces adds the iso-surfaces to the --rerun recording (or the --bag): give one",
+              file=sys.stderr)
+        return 2
 
     # SIGTERM ends a run like Ctrl-C: what was computed is written and the bag is closed
     import signal
@@ -147,10 +159,14 @@ def _cmd_replay(args) -> int:
         if out.exists() and not args.force:
             print(f"error: --rerun {out} exists; give another name or --force to overwrite it", file=sys.stderr)
             return 2
+    if args.surfaces:
+        from .solver.warp_init import init_warp
+
+        init_warp()
     rc = 0
     try:
         if args.rerun:
-            rc |= to_rerun(args.bag, args.rerun, color_by=args.color_by)
+            rc |= to_rerun(args.bag, args.rerun, color_by=args.color_by, surfaces=args.surfaces)
         if args.stats:
             rc |= melt_curve(args.bag)
     except BrokenPipeError:  # `replay --stats | head`: the reader has what it wanted
@@ -200,6 +216,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="launch the substeps kernel by kernel instead of replaying them as a captured graph")
     r.add_argument("--rerun", default=None, metavar="OUT.rrd", help="also log to a rerun recording")
     r.add_argument("--rerun-rate", type=float, default=20.0, help="rerun frames per second of simulated time")
+    r.add_argument("--surfaces", action="store_true",
+                   help="add the ice and water iso-surfaces to the --rerun recording (every frame) and the --bag "
+                        "(/surfaces, at --surfaces-rate)")
+    r.add_argument("--surfaces-rate", type=float, default=2.0, help="--bag surfaces per second of simulated time")
+    r.add_argument("--color-by", default="phase_temperature", choices=COLOR_MODES,
+                   help="particle colours in rerun (README: colours)")
     r.add_argument("--bag", default=None, metavar="DIR",
                    help="also record the node's topics to this new rosbag2 (MCAP) folder")
     r.add_argument("--drive", default=None, choices=["gripper"],
@@ -212,7 +234,9 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("bag", help="a bag folder recorded by the node or by run --bag")
     rp.add_argument("--rerun", default=None, metavar="OUT.rrd", help="write a rerun recording")
     rp.add_argument("--stats", action="store_true", help="print the melt curve (CSV) from melt_stats")
-    rp.add_argument("--color-by", default="temperature", choices=["temperature", "phase"])
+    rp.add_argument("--color-by", default="phase_temperature", choices=COLOR_MODES)
+    rp.add_argument("--surfaces", action="store_true",
+                    help="rebuild the ice and water iso-surfaces from each recorded cloud into the recording")
     rp.add_argument("--force", action="store_true", help="overwrite an existing --rerun file")
     rp.set_defaults(func=_cmd_replay)
     br = sub.add_parser("bag-repair", help="rebuild a bag cut short by a hard stop or a full disk")

@@ -305,6 +305,64 @@ def _shape_marker(shape, m) -> bool:
     return True
 
 
+def scene_msg(scene):
+    """std_msgs/String: the validated scene in force, as JSON (latched on ``scene``, and the first
+    message of a bag), so that a recording says what it recorded and replay can rebuild the
+    surfaces with the same voxel size and settings."""
+    from std_msgs.msg import String
+
+    return String(data=scene.model_dump_json())
+
+
+def scene_from_msg(msg):
+    from ..scene.schema import Scene
+
+    return Scene.model_validate_json(msg.data)
+
+
+SURFACE_IDS = {"ice": 0, "water": 1, "rigid": 2}
+
+
+def surfaces_msg(surfaces: dict, sim_time_s: float, frame_id: str):
+    """visualization_msgs/MarkerArray of the iso-surfaces (solver.surfaces.Mesh per phase): one
+    TRIANGLE_LIST marker a phase in namespace ``surfaces`` (id 0 ice, 1 water), three points a
+    triangle, counter-clockwise seen from outside, coloured as viz/colors.py's SURFACE_RGBA; a
+    phase with no surface (the ice has melted) is a DELETE of its marker."""
+    from geometry_msgs.msg import Point
+    from visualization_msgs.msg import Marker, MarkerArray
+
+    from ..viz.colors import SURFACE_RGBA
+
+    h = header(sim_time_s, frame_id)
+    out = MarkerArray()
+    for name, mesh in surfaces.items():
+        m = Marker(header=h, ns="surfaces", id=SURFACE_IDS.get(name, 9), type=Marker.TRIANGLE_LIST)
+        if mesh.n_triangles == 0:
+            m.action = Marker.DELETE
+            out.markers.append(m)
+            continue
+        m.action = Marker.ADD
+        m.pose.orientation.w = 1.0
+        m.scale.x = m.scale.y = m.scale.z = 1.0
+        r, g, b, a = SURFACE_RGBA.get(name, (200, 200, 200, 255))
+        m.color.r, m.color.g, m.color.b, m.color.a = r / 255.0, g / 255.0, b / 255.0, a / 255.0
+        corners = mesh.vertices[mesh.triangles.reshape(-1)].astype(np.float64).tolist()
+        m.points = [Point(x=x, y=y, z=z) for x, y, z in corners]
+        out.markers.append(m)
+    return out
+
+
+def surfaces_from_msg(msg) -> dict:
+    """MarkerArray of surfaces_msg -> {phase: (corners (3T, 3) float64)} (what a subscriber draws)."""
+    names = {v: k for k, v in SURFACE_IDS.items()}
+    out = {}
+    for m in msg.markers:
+        if m.ns != "surfaces":
+            continue
+        out[names.get(m.id, str(m.id))] = np.array([[p.x, p.y, p.z] for p in m.points], np.float64).reshape(-1, 3)
+    return out
+
+
 def markers_msg(frame: Frame, scene, frame_id: str):
     """visualization_msgs/MarkerArray of what the cloud does not show well: the scene's fixed
     objects, its heat sources (a disc or rectangle, on or off) and its colliders where they are now."""

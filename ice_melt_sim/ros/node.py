@@ -143,7 +143,8 @@ class IceMeltNode(Node):
         prm = self._param
         try:
             logger = RerunLogger.from_spec(prm("rerun"), rate_hz=prm("rerun_rate_hz"), color_by=prm("rerun_color_by"),
-                                           voxel_size_m=sim.scene.voxel_size_m, bind=prm("rerun_bind"))
+                                           voxel_size_m=sim.scene.voxel_size_m, bind=prm("rerun_bind"),
+                                           surfaces=prm("rerun_surfaces"))
         except (ValueError, OSError, RuntimeError) as e:
             raise SystemExit(f"ice_melt_sim: rerun: {e}") from None
         if logger.url:

@@ -66,7 +66,11 @@ NODE_PARAMETERS = {
     "qos_reliability": ("reliable", "reliable or best_effort (particles topic)", True),
     "rerun": ("", "rerun sinks, comma-separated: save:PATH.rrd, spawn, serve; empty: off", True),
     "rerun_rate_hz": (20.0, "rerun frames per second of simulation time", True),
-    "rerun_color_by": ("temperature", "temperature or phase", True),
+    "rerun_color_by": ("phase_temperature", "phase_temperature (phase first, then temperature: see README), "
+                                            "temperature or phase", True),
+    "rerun_surfaces": (False, "also log the ice and water iso-surfaces (Mesh3D) with every rerun frame", True),
+    "surfaces_rate_hz": (2.0, "rate of the ice and water iso-surfaces on `surfaces` (MarkerArray, TRIANGLE_LIST "
+                              "per phase) in simulation time [Hz]; 0: off", False),
     "rerun_bind": ("127.0.0.1", "address the rerun serve sink listens on (0.0.0.0: every interface)", True),
     "record_bag": ("", "record every published topic and received command to this new rosbag2 (MCAP) folder "
                        "(after the k-th reset or scene load: PATH.k); empty: off", True),
@@ -90,7 +94,7 @@ NODE_PARAMETERS["scene_paths"] = (
     [""], "folders load_scene may read scene files from (besides the built-in scenes); an empty entry: "
           "the folder the node was started in", True)
 # node parameters that must be finite and >= 0 (checked when set at run time)
-NON_NEGATIVE = ("publish_rate_hz", "real_time_factor")
+NON_NEGATIVE = ("publish_rate_hz", "real_time_factor", "surfaces_rate_hz")
 
 
 def declare_node_parameters(node) -> None:

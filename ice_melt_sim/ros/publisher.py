@@ -6,6 +6,7 @@ from geometry_msgs.msg import PoseArray, WrenchStamped
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import PointCloud2
+from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
 from ice_melt_msgs.msg import ColliderStateArray, HeatSourceArray, IceBodyArray, MeltStats
@@ -33,7 +34,10 @@ class RosPublisher:
                      "ice_body_poses": pub(PoseArray, "ice_body_poses", q), "melt_stats": pub(MeltStats, "melt_stats", q),
                      "heat_sources/state": pub(HeatSourceArray, "heat_sources/state", q),
                      "colliders/state": pub(ColliderStateArray, "colliders/state", q),
-                     "markers": pub(MarkerArray, "markers", LATCHED)}  # the scene for RViz (rviz/ice_melt.rviz)
+                     "markers": pub(MarkerArray, "markers", LATCHED),  # the scene for RViz (rviz/ice_melt.rviz)
+                     "surfaces": pub(MarkerArray, "surfaces", q),  # ice and water iso-surfaces, at surfaces_rate_hz
+                     "scene": pub(String, "scene", LATCHED)}  # the scene in force, JSON
+        self._next_surfaces = -1.0
         if node.get_parameter("publish_clock").value:
             self.pubs["/clock"] = pub(Clock, "/clock", QoSProfile(depth=10))
         self._tf_static = None
@@ -52,7 +56,12 @@ class RosPublisher:
         return p
 
     def publish_static(self, sim) -> None:
-        """/tf_static for a scene (at start and after load_scene), also into the bag."""
+        """The scene (JSON, latched) and /tf_static for a scene (at start and after load_scene),
+        also into the bag."""
+        self.scene_msg = cv.scene_msg(sim.scene)
+        self.pubs["scene"].publish(self.scene_msg)
+        if self.recorder is not None:
+            self.recorder.write(self.node.resolve_topic_name("scene"), self.scene_msg, 0)
         msg = cv.static_tf_msg(sim.scene, self.node.frame_id) if self._tf_static is not None else None
         self.static_tf = msg
         if msg is not None:
@@ -60,12 +69,21 @@ class RosPublisher:
             if self.recorder is not None:
                 self.recorder.write("/tf_static", msg, 0)
 
+    def wants_surfaces(self, time_s: float) -> bool:
+        """Whether this frame should carry the iso-surfaces: surfaces_rate_hz, in simulation time."""
+        rate = self.node.get_parameter("surfaces_rate_hz").value
+        return rate > 0 and time_s + 1e-9 >= self._next_surfaces
+
     def write(self, frame) -> None:
         node = self.node
         outs = cv.frame_messages(frame, node.frame_id, node.get_parameter("publish_rigid_particles").value,
                                  self._packer, clock="/clock" in self.pubs, tf="/tf" in self.pubs)
         t_ns = cv.stamp_ns(frame.time_s)
         outs.append(("markers", cv.markers_msg(frame, node.sim.scene, node.frame_id)))
+        if frame.surfaces is not None and self.wants_surfaces(frame.time_s):  # (another sink may have asked)
+            rate = node.get_parameter("surfaces_rate_hz").value
+            self._next_surfaces = frame.time_s + (1.0 / rate if rate > 0 else 0.0)
+            outs.append(("surfaces", cv.surfaces_msg(frame.surfaces, frame.time_s, node.frame_id)))
         for topic, msg in outs:
             self.publisher_for(topic).publish(msg)
             if self.recorder is not None:
@@ -74,12 +92,15 @@ class RosPublisher:
     def new_episode(self, episode: int) -> None:
         """After a reset or a scene load: close this bag and record the next episode to its own
         (PATH.<k>), each a complete bag whose stamps start at 0 and never repeat."""
+        self._next_surfaces = -1.0
         old = self.recorder
         if old is None:
             return
         self.recorder = old.reopen(f"{old.base_path}.{episode}")
         old.close()
-        if self.static_tf is not None:  # every episode's bag is complete on its own: its static frames too
+        # every episode's bag is complete on its own: its scene and static frames too
+        self.recorder.write(self.node.resolve_topic_name("scene"), self.scene_msg, 0)
+        if self.static_tf is not None:
             self.recorder.write("/tf_static", self.static_tf, 0)
 
     def close(self) -> None:

@@ -164,10 +164,16 @@ class BagSink:
     them, to a BagRecorder: the headless run's --bag. Topics are absolute (a leading /)."""
 
     def __init__(self, recorder: BagRecorder, frame_id: str = "world", include_rigid: bool = False,
-                 clock: bool = True):
+                 clock: bool = True, scene=None, surfaces_rate_hz: float = 0.0):
+        """scene: recorded first, on /scene (what the node latches); surfaces_rate_hz > 0: the
+        iso-surfaces on /surfaces at that rate in simulation time, as the node publishes them."""
         from . import conversions as cv
 
         self.recorder = recorder
+        if scene is not None:
+            recorder.write("/scene", cv.scene_msg(scene), 0)
+        self.surfaces_rate_hz = surfaces_rate_hz
+        self._next_surfaces = -1.0
         self.frame_id = frame_id
         self.include_rigid = include_rigid
         self.clock = clock
@@ -177,8 +183,15 @@ class BagSink:
     def write(self, frame) -> None:
         cv = self._cv
         t_ns = cv.stamp_ns(frame.time_s)
-        for topic, msg in cv.frame_messages(frame, self.frame_id, self.include_rigid, self._packer, clock=self.clock):
+        outs = cv.frame_messages(frame, self.frame_id, self.include_rigid, self._packer, clock=self.clock)
+        if frame.surfaces is not None and self.wants_surfaces(frame.time_s):  # (another sink may have asked)
+            self._next_surfaces = frame.time_s + 1.0 / self.surfaces_rate_hz
+            outs.append(("surfaces", cv.surfaces_msg(frame.surfaces, frame.time_s, self.frame_id)))
+        for topic, msg in outs:
             self.recorder.write(topic if topic.startswith("/") else "/" + topic, msg, t_ns)
+
+    def wants_surfaces(self, time_s: float) -> bool:
+        return self.surfaces_rate_hz > 0 and time_s + 1e-9 >= self._next_surfaces
 
     def close(self) -> None:
         self.recorder.close()

@@ -11,42 +11,73 @@ import numpy as np
 from ..solver.frame import Frame
 
 # the recorded topics a frame is rebuilt from (matched by their last name parts: any namespace)
-FRAME_TOPICS = ("particles", "ice_bodies", "melt_stats", "heat_sources/state", "colliders/state")
+FRAME_TOPICS = ("particles", "ice_bodies", "melt_stats", "heat_sources/state", "colliders/state", "scene")
 
 
 def _key(topic: str) -> str | None:
     return next((k for k in FRAME_TOPICS if topic == "/" + k or topic.endswith("/" + k)), None)
 
 
-def read_frames(bag: str | Path):
+def read_frames(bag: str | Path, surfaces: bool = False):
     """Yield one Frame per recorded particles message, with the bodies, sources, stats and
-    collider states recorded with it (the latest at or before its stamp)."""
+    collider states recorded with it (the latest at or before its stamp). surfaces: each frame
+    also carries the ice and water iso-surfaces, rebuilt from its cloud with the recorded scene's
+    voxel size and surface settings (solver/surfaces.py; the same surfaces as live, since the
+    cloud holds every ice and water particle at the precision the solver had)."""
     from rclpy.serialization import deserialize_message
     from rosbags.rosbag2 import Reader
     from sensor_msgs.msg import PointCloud2
 
+    from std_msgs.msg import String
+
     from ice_melt_msgs.msg import ColliderStateArray, HeatSourceArray, IceBodyArray, MeltStats
 
     types = {"particles": PointCloud2, "ice_bodies": IceBodyArray, "heat_sources/state": HeatSourceArray,
-             "melt_stats": MeltStats, "colliders/state": ColliderStateArray}
+             "melt_stats": MeltStats, "colliders/state": ColliderStateArray, "scene": String}
     latest: dict = {}
     pending = None
+    builders = _SurfaceBuilders() if surfaces else None
     with Reader(bag) as r:
         conns = [c for c in r.connections if _key(c.topic) is not None]
         for conn, t_ns, raw in r.messages(connections=conns):
             key = _key(conn.topic)
             msg = deserialize_message(bytes(raw), types[key])
             if pending is not None and t_ns != pending[0]:
-                yield _frame(pending, latest)
+                yield _frame(pending, latest, builders)
                 pending = None
             latest[key] = msg
             if key == "particles":
                 pending = (t_ns, msg)
         if pending is not None:
-            yield _frame(pending, latest)
+            yield _frame(pending, latest, builders)
 
 
-def _frame(pending, latest) -> Frame:
+class _SurfaceBuilders:
+    """A surface builder for the scene recorded on `scene` (made again when it changes); without
+    one (an older bag), the voxel size is guessed from the particle spacing and the default
+    surface settings are used."""
+
+    def __init__(self):
+        self._key = None
+        self._builder = None
+
+    def build(self, scene_msg, particles) -> dict:
+        from ..scene.schema import SurfaceSettings
+        from ..solver.surfaces import SurfaceBuilder
+        from . import conversions as cv
+
+        if scene_msg is not None:
+            key = scene_msg.data
+            if key != self._key:
+                scene = cv.scene_from_msg(scene_msg)
+                self._builder = SurfaceBuilder(scene.surfaces, scene.voxel_size_m, "cpu")
+                self._key = key
+        elif self._builder is None:
+            self._builder = SurfaceBuilder(SurfaceSettings(), _voxel(particles["position"][:, 0]), "cpu")
+        return self._builder.build_from_host(particles["position"], particles["phase"])
+
+
+def _frame(pending, latest, builders=None) -> Frame:
     from ..scene.schema import HeatSource
     from . import conversions as cv
 
@@ -67,16 +98,21 @@ def _frame(pending, latest) -> Frame:
     stats = cv.stats_from_msg(stats_msg) if stats_msg is not None else None
     bodies = cv.bodies_from_msg(latest["ice_bodies"]) if "ice_bodies" in latest else []
     colliders = cv.colliders_from_msg(latest["colliders/state"]) if "colliders/state" in latest else []
+    scene = latest.get("scene")
+    tm = cv.scene_from_msg(scene).materials.ice.melting_point_k if scene is not None else 273.15
+    surfaces = builders.build(scene, particles) if builders is not None else None
     return Frame(time_s=t_ns * 1e-9, step=stats.step if stats is not None else -1, stats=stats, bodies=bodies,
                  colliders=colliders, heat_sources=sources, particles=particles,
-                 ambient_temperature_k=stats_msg.ambient_temperature_k if stats_msg is not None else np.nan)
+                 ambient_temperature_k=stats_msg.ambient_temperature_k if stats_msg is not None else np.nan,
+                 surfaces=surfaces, melting_point_k=tm)
 
 
-def to_rerun(bag, out, color_by="temperature", rate_hz=0.0) -> int:
+def to_rerun(bag, out, color_by="phase_temperature", rate_hz=0.0, surfaces=False) -> int:
+    """The bag as a rerun recording; surfaces: with the iso-surfaces rebuilt from each cloud."""
     from ..viz.rerun_log import RerunLogger
 
     logger = None
-    for frame in read_frames(bag):
+    for frame in read_frames(bag, surfaces=surfaces):
         if logger is None:
             logger = RerunLogger(save=str(out), rate_hz=rate_hz, color_by=color_by,
                                  voxel_size_m=_voxel(frame.particles["position"][:, 0]))

@@ -17,7 +17,7 @@ from pathlib import Path
 from ..scene.loader import SceneError, builtin_scenes, load_scene, load_scene_text
 from .commands import CommandQueue, Result
 from .limits import Limits, scene_budget_error
-from .sinks import FrameSink, sink_due, sink_needs_particles
+from .sinks import FrameSink, sink_due, sink_needs_particles, sink_wants_surfaces
 
 
 class StepRequest:
@@ -134,7 +134,8 @@ class Runner:
 
     def publish(self) -> None:
         """Build this step's frame (with particles only if a due sink wants them) and write it to
-        every due sink: exactly one device-to-host copy of the particles per frame. The next
+        every due sink: exactly one device-to-host copy of the particles per frame (and the
+        surfaces, built once, when a due sink wants them). The next
         frame is due 1 / publish_rate_hz of simulation time later."""
         t = self.sim.time_s
         if self.publish_rate_hz > 0:
@@ -142,7 +143,8 @@ class Runner:
         due = [s for s in self.sinks if sink_due(s, t)]
         if not due:
             return
-        frame = self.sim.frame(particles=any(sink_needs_particles(s) for s in due))
+        frame = self.sim.frame(particles=any(sink_needs_particles(s) for s in due),
+                               surfaces=any(sink_wants_surfaces(s, t) for s in due))
         for s in due:
             s.write(frame)
         self.frames_published += 1

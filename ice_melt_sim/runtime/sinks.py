@@ -5,6 +5,8 @@ A sink has ``write(frame)`` and ``close()``. Optionally:
   the runner builds no frame when no sink is due;
 - ``needs_particles: bool`` (default True): False for sinks that read only stats, bodies and
   colliders, so a frame for them alone copies no particles;
+- ``wants_surfaces(time_s) -> bool`` (default False): whether this frame should carry the ice and
+  water iso-surfaces (solver/surfaces.py; built on the device only when a due sink wants them);
 - ``finish(frame)``: called once with the final frame before ``close()``.
 
 The ROS publisher and the bag (ros/), and rerun (viz/), are sinks of the same shape.
@@ -36,6 +38,11 @@ def sink_due(sink, time_s: float) -> bool:
 
 def sink_needs_particles(sink) -> bool:
     return bool(getattr(sink, "needs_particles", True))
+
+
+def sink_wants_surfaces(sink, time_s: float) -> bool:
+    wants = getattr(sink, "wants_surfaces", None)
+    return False if wants is None else bool(wants(time_s))
 
 
 class CsvSink:

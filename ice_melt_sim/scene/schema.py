@@ -387,6 +387,22 @@ class SolverSettings(_Strict):
         "pour over duration_s)")
 
 
+class SurfaceSettings(_Strict):
+    """Iso-surfaces of ice and water (paper Sec. 7), built on request for viewing: a smoothed
+    indicator of each phase on a grid, cut at `iso_level` by marching cubes (solver/surfaces.py)."""
+    iso_level: float = Field(
+        0.5, gt=0.0, lt=1.0, description="level of the cut, as a fraction of the field inside a full "
+        "block (0.5: the surface halfway between the outer particle centres and empty space)")
+    cell_size_voxels: float = Field(
+        0.5, ge=0.1, le=4.0, description="grid spacing of the field over the voxel size d")
+    smoothing_radius_voxels: float = Field(
+        2.0, ge=1.0, le=4.0, description="support radius of the smoothing kernel over d; larger rounds "
+        "edges more and hides single particles")
+    max_cells: int = Field(
+        16_000_000, ge=1000, le=512_000_000, description="most grid nodes; above it the grid is coarsened "
+        "to fit (4 bytes a node a phase)")
+
+
 class Scene(_Strict):
     name: str = Field(min_length=1, max_length=64)
     description: str = ""
@@ -411,6 +427,7 @@ class Scene(_Strict):
     heat_sources: list[HeatSource] = []
     colliders: list[Collider] = []
     radiation: Radiation = Radiation()
+    surfaces: SurfaceSettings = SurfaceSettings()
 
     @field_validator("gravity_m_s2")
     @classmethod

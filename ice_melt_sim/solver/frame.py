@@ -26,6 +26,10 @@ PARTICLE_FIELDS = {
     "mass_kg": (np.float32, 1, "kg"),
 }
 
+# Frame.roles: what a viewer colours a particle as besides its phase (viz/colors.py)
+ROLE_PLAIN = 0
+ROLE_HEATER = 1  # held at a temperature above the air's: a hot plate, a heated collider
+
 
 @dataclass(frozen=True)
 class BodyState:
@@ -72,6 +76,9 @@ class Frame:
     heat_sources: list = field(default_factory=list)  # scene.schema.HeatSource (validated, immutable copies)
     particles: dict[str, np.ndarray] | None = None  # PARTICLE_FIELDS; owned by this frame
     ambient_temperature_k: float = math.nan
+    surfaces: dict | None = None  # phase name -> solver.surfaces.Mesh, when asked for
+    roles: np.ndarray | None = None  # (n,) uint8 ROLE_*, read-only and shared between frames; None: unknown
+    melting_point_k: float = 273.15
 
     @property
     def n_particles(self) -> int:

@@ -24,7 +24,8 @@ from ..scene.schema import HeatSource, Scene, position_error
 from . import stats as S
 from .connected_components import ConnectedComponents
 from .emitters import EmitterRuntime
-from .frame import BodyState, ColliderReadout, Frame, empty_particles
+from . import params as P
+from .frame import ROLE_HEATER, ROLE_PLAIN, BodyState, ColliderReadout, Frame, empty_particles
 from .model import LIVE_FIELDS, build_model
 from .radiation import Radiation
 from .solver import Solver
@@ -76,6 +77,8 @@ class Simulation:
         self._last_key = None
         self.graph_captures = 0
         self._stats_buf = wp.zeros(S.N_SLOTS, dtype=wp.float64, device=self.device)
+        self._surface_builder = None
+        self.roles = self._particle_roles()
         self.warnings: list[str] = self._thin_features()
         self.n_bodies = self._label_bodies(first=True)
         self._last_ice_mass = None
@@ -97,6 +100,28 @@ class Simulation:
                 out.append(f"{where} ({o.name}): {grown} thinner than voxel_size_m={d:g}: voxelised as one "
                            "voxel layer about its middle")
         return out
+
+    def _particle_roles(self) -> np.ndarray:
+        """(capacity,) uint8, read-only, what a viewer colours a particle as besides its phase:
+        ROLE_HEATER where it is held at a temperature above the air's (a hot plate, a heated
+        finger: a heat source), ROLE_PLAIN elsewhere (the same for the scene's whole run)."""
+        m = self.model
+        mode = m.thermal_mode.numpy()
+        temp = self.state.temperature.numpy()
+        roles = np.where((mode == P.THERMAL_FIXED) & (temp > self.scene.ambient.temperature_k + 0.5),
+                         ROLE_HEATER, ROLE_PLAIN).astype(np.uint8)
+        roles.setflags(write=False)
+        return roles
+
+    def surfaces(self, phases=("ice", "water"), iso_levels=None) -> dict:
+        """Iso-surfaces of the live particles of `phases` (solver/surfaces.py), as host meshes,
+        built on the device with the scene's ``surfaces`` settings."""
+        from .surfaces import SurfaceBuilder
+
+        b = self._surface_builder
+        if b is None or b.options != self.scene.surfaces:
+            b = self._surface_builder = SurfaceBuilder(self.scene.surfaces, self.scene.voxel_size_m, self.device)
+        return b.build(self.state.x, self.state.phase, self.state.n, phases, iso_levels)
 
     def reset(self) -> None:
         """Back to the scene's initial state (recompiles nothing)."""
@@ -181,17 +206,19 @@ class Simulation:
         """The ice bodies now (small copies)."""
         return self.solver.rigid.bodies()
 
-    def frame(self, particles: bool = True) -> Frame:
+    def frame(self, particles: bool = True, surfaces: bool = False) -> Frame:
         """This step's outputs on the host (solver/frame.py): one device-to-host copy of the
         particles into arrays the frame owns (particles=False: none), the bodies, colliders, heat
-        sources and statistics."""
+        sources and statistics; with surfaces, the ice and water iso-surfaces (built on the device)."""
         parts = None
         if particles:
             parts = empty_particles(self.state.n)
             self.particles_view(out=parts)
         return Frame(time_s=self.time_s, step=self.state.step, stats=self.last_stats, bodies=self.bodies(),
                      colliders=self.colliders(), heat_sources=list(self.control.heat_sources), particles=parts,
-                     ambient_temperature_k=float(self.control.ambient_temperature_k))
+                     ambient_temperature_k=float(self.control.ambient_temperature_k),
+                     surfaces=self.surfaces() if surfaces else None, roles=self.roles[:self.state.n],
+                     melting_point_k=self.scene.materials.ice.melting_point_k)
 
     def _stats(self, wall_ms: float) -> S.Stats:
         st, m = self.state, self.model

@@ -2,10 +2,13 @@
 `sim_time` timeline, at a rate of its own (``rate_hz``, in simulation time) independent of the
 step rate. Sinks: save to .rrd, spawn a viewer, serve for a viewer to connect later (any mix).
 
-Colours: by temperature, a linear ramp over ``temperature_range_k`` (default 253.15-293.15 K,
-so white is 0 degC): blue at the low end -> white at the midpoint -> red at the high end, clamped
-outside; or by phase: ice light blue, water deep blue, rigid grey. Constant attributes (the
-particle radius, the phase palette's legend) are logged once, static; a blueprint lays out the 3D view beside the plots.
+Colours (viz/colors.py): by default phase first, then temperature within the phase (ice deep blue
+-> white-blue at the melting point, water cyan -> blue, rigid grey, heaters orange), with the
+legend logged as a text document beside the view; or the older temperature ramp over
+``temperature_range_k``; or phase alone. With ``surfaces`` (or a frame that carries them), the
+ice and water iso-surfaces are logged as ``Mesh3D`` with vertex normals: ice translucent light
+blue, water deeper blue. Constant attributes (the particle radius, the legend) are logged once,
+static; a blueprint lays out the 3D view beside the plots.
 """
 
 from __future__ import annotations
@@ -16,35 +19,26 @@ from pathlib import Path
 import numpy as np
 
 from ..solver.transforms import axis_z
+from .colors import COLOR_MODES, HEATER_ORANGE, LEGEND_MD, PHASE_COLORS, SURFACE_RGBA, particle_colors
+from .colors import temperature_colors  # noqa: F401 - (re-exported: the older map's home was here)
 
 FORCE_ARROW_M_PER_N = 0.02  # length of a collider's force arrow per newton [m/N]
-PHASE_COLORS = np.array([[170, 220, 255], [30, 90, 220], [150, 150, 150]], dtype=np.uint8)  # ice, water, rigid
-
-
-def temperature_colors(t_k: np.ndarray, lo: float, hi: float) -> np.ndarray:
-    """Blue -> white -> red over [lo, hi] (clamped); uint8 RGB."""
-    u = np.clip((np.asarray(t_k, np.float64) - lo) / max(hi - lo, 1e-9), 0.0, 1.0)
-    rgb = np.empty((len(u), 3))
-    cold = u < 0.5
-    w = u[cold] * 2.0  # 0 blue .. 1 white
-    rgb[cold] = np.stack([w, w, np.ones_like(w)], axis=1)
-    h = (u[~cold] - 0.5) * 2.0  # 0 white .. 1 red
-    rgb[~cold] = np.stack([np.ones_like(h), 1 - h, 1 - h], axis=1)
-    return np.round(rgb * 255).astype(np.uint8)
 
 
 class RerunLogger:
     def __init__(self, application_id: str = "ice_melt_sim", save: str | None = None, spawn: bool = False,
-                 serve: bool = False, rate_hz: float = 20.0, color_by: str = "temperature",
+                 serve: bool = False, rate_hz: float = 20.0, color_by: str = "phase_temperature",
                  temperature_range_k: tuple[float, float] = (253.15, 293.15), voxel_size_m: float = 0.005,
-                 bind: str = "127.0.0.1"):
+                 bind: str = "127.0.0.1", surfaces: bool = False):
         """serve: host a gRPC proxy that viewers connect to later (``rerun URL``), listening on
-        `bind` only (default loopback; the SDK's own server listens on every interface)."""
+        `bind` only (default loopback; the SDK's own server listens on every interface).
+        surfaces: ask for the ice and water iso-surfaces with every frame it logs."""
         import rerun as rr
         import rerun.blueprint as rrb
 
-        if color_by not in ("temperature", "phase"):
-            raise ValueError(f"color_by must be temperature or phase, got {color_by!r}")
+        if color_by not in COLOR_MODES:
+            raise ValueError(f"color_by must be one of {', '.join(COLOR_MODES)}, got {color_by!r}")
+        self.surfaces = bool(surfaces)
         self.rr = rr
         self.application_id = application_id
         self.save = save
@@ -54,7 +48,8 @@ class RerunLogger:
         if serve:
             self._server, self.url = start_grpc_proxy(bind)
         self.blueprint = rrb.Blueprint(rrb.Horizontal(
-            rrb.Spatial3DView(origin="/world", name="scene"),
+            rrb.Vertical(rrb.Spatial3DView(origin="/world", name="scene"),
+                         rrb.TextDocumentView(origin="/legend", name="colours"), row_shares=[6, 1]),
             rrb.Vertical(rrb.TimeSeriesView(origin="/plots/mass", name="ice and water mass [kg]"),
                          rrb.TimeSeriesView(origin="/plots/melt_rate", name="melt rate [kg/s]"),
                          rrb.TimeSeriesView(origin="/plots/energy_in", name="energy in [J]"),
@@ -89,6 +84,8 @@ class RerunLogger:
         rr.log("world/particles", rr.Points3D.from_fields(radii=0.5 * self.voxel_size_m), static=True,
                recording=self.rec)
         rr.log("episode", rr.TextDocument(f"episode {episode}"), static=True, recording=self.rec)
+        rr.log("legend", rr.TextDocument(LEGEND_MD, media_type=rr.MediaType.MARKDOWN), static=True,
+               recording=self.rec)
         for k, name in enumerate(("ice", "water")):
             rr.log(f"plots/mass/{name}", rr.SeriesLines(colors=PHASE_COLORS[k], names=name), static=True,
                    recording=self.rec)
@@ -116,6 +113,9 @@ class RerunLogger:
     def due(self, t: float) -> bool:
         return self.rate_hz <= 0 or t + 1e-9 >= self._next
 
+    def wants_surfaces(self, t: float) -> bool:
+        return self.surfaces and self.due(t)
+
     def write(self, frame) -> bool:
         """Log one frame (solver Frame: particles, bodies, heat sources, stats, colliders) if it
         is due (rate_hz in simulation time). The frame owns its arrays, so what rerun keeps a
@@ -129,10 +129,11 @@ class RerunLogger:
         rr.set_time("sim_time", duration=float(t), recording=rec)
         if frame.particles is not None:
             p = frame.particles
-            phase = np.asarray(p["phase"])
-            colors = (PHASE_COLORS[np.clip(phase, 0, 2)] if self.color_by == "phase"
-                      else temperature_colors(p["temperature_k"], *self.t_range))
+            colors = particle_colors(self.color_by, p["phase"], p["temperature_k"], frame.roles,
+                                     frame.melting_point_k, self.t_range)
             rr.log("world/particles", rr.Points3D(np.asarray(p["position"], np.float32), colors=colors), recording=rec)
+        if frame.surfaces is not None:
+            self.log_surfaces(frame.surfaces)
         for b in frame.bodies:
             rr.log(f"world/bodies/{b.id}", rr.Transform3D(translation=b.center_of_mass_m,
                                                           quaternion=rr.Quaternion(xyzw=b.orientation_xyzw)),
@@ -140,7 +141,7 @@ class RerunLogger:
         for s in frame.heat_sources:
             rr.log(f"world/heat_sources/{s.name}", rr.Arrows3D(
                 origins=[s.pose.position_m], vectors=[0.05 * axis_z(s.pose.orientation_xyzw)],
-                colors=[[255, 120, 0] if s.enabled else [120, 120, 120]],
+                colors=[HEATER_ORANGE if s.enabled else [120, 120, 120]],
                 labels=[f"{s.name} {s.temperature_k:.0f} K {'on' if s.enabled else 'off'}"]), recording=rec)
         for c in frame.colliders:
             f = np.asarray(c.force_n, np.float64)
@@ -163,11 +164,24 @@ class RerunLogger:
         self.frames += 1
         return True
 
+    def log_surfaces(self, surfaces: dict) -> None:
+        """One Mesh3D per phase (solver.surfaces.Mesh), at the current time; an empty phase clears
+        its entity (the last ice melted)."""
+        rr = self.rr
+        for name, mesh in surfaces.items():
+            path = f"world/surfaces/{name}"
+            if mesh.n_triangles == 0:
+                rr.log(path, rr.Clear(recursive=False), recording=self.rec)
+                continue
+            rgba = np.asarray(SURFACE_RGBA.get(name, (200, 200, 200, 255)), np.uint8)
+            rr.log(path, rr.Mesh3D(vertex_positions=mesh.vertices, triangle_indices=mesh.triangles,
+                                   vertex_normals=mesh.normals, albedo_factor=rgba), recording=self.rec)
+
     def log_simulation(self, sim) -> bool:
         """Log the simulation's current frame if one is due (a convenience for scripts)."""
         if not self.due(sim.time_s):
             return False
-        return self.write(sim.frame())
+        return self.write(sim.frame(surfaces=self.surfaces))
 
     def close(self) -> None:
         self.rec.flush()
