@@ -169,3 +169,35 @@ def test_every_logged_frame_holds_that_steps_values(tmp_path):
     for f in kept:
         np.testing.assert_array_equal(logged[round(f.time_s, 9)], f.particles["position"])
     assert not np.array_equal(kept[0].particles["position"], kept[-1].particles["position"])  # it did move
+
+
+def test_surfaces_and_legend_in_the_recording(tmp_path):
+    import rerun.chunk as rc
+
+    sim = Simulation(scene(), device=DEVICE)
+    path = tmp_path / "s.rrd"
+    log = RerunLogger(save=str(path), rate_hz=0.0, voxel_size_m=0.01, surfaces=True)
+    sim.step()
+    log.log_simulation(sim)
+    log.close()
+    meshes, legend = {}, None
+    for ch in rc.RrdReader(str(path)).store().stream():
+        b = ch.to_record_batch()
+        if ch.entity_path.startswith("/world/surfaces/") and "Mesh3D:vertex_positions" in b.schema.names:
+            meshes[ch.entity_path] = {k: b.column(k).to_pylist()[0] for k in b.schema.names if k.startswith("Mesh3D:")}
+        if ch.entity_path == "/legend":
+            legend = b.column("TextDocument:text").to_pylist()[0][0]
+    ice = meshes["/world/surfaces/ice"]
+    sim_mesh = sim.surfaces()["ice"]
+    assert len(ice["Mesh3D:vertex_positions"]) == len(sim_mesh.vertices) > 0
+    assert len(ice["Mesh3D:vertex_normals"]) == len(sim_mesh.vertices)
+    assert len(ice["Mesh3D:triangle_indices"]) == sim_mesh.n_triangles
+    assert "/world/surfaces/water" not in meshes  # no water yet: nothing drawn
+    assert legend is not None and "phase first" in legend
+
+
+def test_run_surfaces_needs_an_output(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "ice_melt_sim.cli", "run", "ice_cube_in_tray", "--device", "cpu",
+                        "--duration", "0.02", "--surfaces", "--out", str(tmp_path / "o")],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 2 and "--surfaces" in r.stderr

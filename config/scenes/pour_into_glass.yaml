@@ -5,7 +5,7 @@ description: >
 voxel_size_m: 0.005
 time_step_s: 0.0166667
 duration_s: 4.0
-thermal_time_scale: 50.0
+thermal_time_scale: 150.0
 ambient: {temperature_k: 293.15, heat_transfer_coefficient_w_m2k: 10.0}
 objects:
   - name: glass
@@ -23,5 +23,5 @@ emitters:
     direction: [0.0, 0.0, -1.0]
     speed_m_s: 0.8
     flow_rate_kg_s: 0.06
-    temperature_k: 298.15
+    temperature_k: 313.15
     stop_s: 2.5

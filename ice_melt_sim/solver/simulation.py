@@ -113,15 +113,19 @@ class Simulation:
         roles.setflags(write=False)
         return roles
 
-    def surfaces(self, phases=("ice", "water"), iso_levels=None) -> dict:
-        """Iso-surfaces of the live particles of `phases` (solver/surfaces.py), as host meshes,
-        built on the device with the scene's ``surfaces`` settings."""
+    def surface_builder(self):
+        """The SurfaceBuilder of this scene's ``surfaces`` settings on this device (made on first use)."""
         from .surfaces import SurfaceBuilder
 
         b = self._surface_builder
         if b is None or b.options != self.scene.surfaces:
             b = self._surface_builder = SurfaceBuilder(self.scene.surfaces, self.scene.voxel_size_m, self.device)
-        return b.build(self.state.x, self.state.phase, self.state.n, phases, iso_levels)
+        return b
+
+    def surfaces(self, phases=("ice", "water"), iso_levels=None) -> dict:
+        """Iso-surfaces of the live particles of `phases` (solver/surfaces.py), as host meshes,
+        built on the device with the scene's ``surfaces`` settings."""
+        return self.surface_builder().build(self.state.x, self.state.phase, self.state.n, phases, iso_levels)
 
     def reset(self) -> None:
         """Back to the scene's initial state (recompiles nothing)."""

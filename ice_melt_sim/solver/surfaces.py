@@ -14,6 +14,11 @@ grid is the bounding box of the particles asked for, grown by h and one cell, at
 field at ``iso_level``; vertex normals are -grad(phi)/|grad(phi)|, evaluated from the particles at
 each vertex (exact for the field, not a finite difference of the grid).
 
+A particle too far from others of its phase for the field to reach the level at its own centre
+(a drop in flight, a bead of a one-particle film: one particle alone peaks at 1/c ~ 0.19) would
+vanish from the surface; each such particle is drawn as a small sphere of its own volume d^3
+(a polyhedron of 32 faces), part of its phase's mesh (``Mesh.n_drops`` of them), so drops show.
+
 Every phase is built from one neighbour pass over the grid; everything stays on the device until
 ``Surfaces.numpy()`` (one copy per array). Nothing here feeds back into the simulation.
 """
@@ -101,6 +106,52 @@ def vertex_normals(grid: wp.uint64, x: wp.array[wp.vec3], phase: wp.array[wp.int
         normals[v] = wp.vec3(0.0, 0.0, 1.0)
 
 
+@wp.kernel
+def field_at_particles(grid: wp.uint64, x: wp.array[wp.vec3], phase: wp.array[wp.int32], which: int, h: float,
+                       inv_c: float, out: wp.array[float]):
+    """phi of phase `which` at each of its own particles (-1 for particles of other phases)."""
+    i = wp.tid()
+    if phase[i] != which:
+        out[i] = -1.0
+        return
+    p = x[i]
+    h2 = h * h
+    s = float(0.0)
+    for q in wp.hash_grid_query(grid, p, h):
+        if phase[q] == which:
+            d = x[q] - p
+            s = s + smooth_w(wp.dot(d, d), h2)
+    out[i] = s * inv_c
+
+
+def unit_sphere(subdivisions: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """An octahedron subdivided and pushed onto the unit sphere: vertices, triangles (CCW outside)."""
+    v = [np.array(p, float) for p in ((1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1))]
+    tris = [(0, 2, 4), (2, 1, 4), (1, 3, 4), (3, 0, 4), (2, 0, 5), (1, 2, 5), (3, 1, 5), (0, 3, 5)]
+    for _ in range(subdivisions):
+        mid, out = {}, []
+
+        def m(a, b):
+            key = (min(a, b), max(a, b))
+            if key not in mid:
+                c = v[a] + v[b]
+                v.append(c / np.linalg.norm(c))
+                mid[key] = len(v) - 1
+            return mid[key]
+        for a, b, c in tris:
+            ab, bc, ca = m(a, b), m(b, c), m(c, a)
+            out += [(a, ab, ca), (ab, b, bc), (ca, bc, c), (ab, bc, ca)]
+        tris = out
+    return np.array(v, np.float32), np.array(tris, np.int32)
+
+
+_SPHERE = unit_sphere(1)
+_SV, _ST = _SPHERE[0].astype(np.float64), _SPHERE[1]
+# the polyhedron's radius that gives it volume d^3 (a sphere's would be 0.62 d; the polyhedron
+# inscribed in it holds 0.70 of that)
+DROP_RADIUS_VOXELS = (1.0 / (np.einsum("ij,ij->i", _SV[_ST[:, 0]], np.cross(_SV[_ST[:, 1]], _SV[_ST[:, 2]])).sum()
+                             / 6.0)) ** (1.0 / 3.0)
+
 def lattice_sum(radius_voxels: float) -> float:
     """c / d^3-free: sum of w over an infinite cubic lattice of unit spacing, support radius_voxels."""
     m = int(math.ceil(radius_voxels))
@@ -118,6 +169,7 @@ class Mesh:
     vertices: np.ndarray  # (V, 3) float32 [m], world
     triangles: np.ndarray  # (T, 3) int32, counter-clockwise seen from outside
     normals: np.ndarray  # (V, 3) float32
+    n_drops: int = 0  # lone particles drawn as spheres of their own volume (part of the arrays above)
 
     @property
     def n_triangles(self) -> int:
@@ -194,8 +246,12 @@ class SurfaceBuilder:
         shape = np.maximum(np.ceil((hi - lo) / cell).astype(np.int64) + 1, 2)
         coarsened = False
         if int(np.prod(shape)) > self.options.max_cells:
-            cell = float(np.cbrt(np.prod(hi - lo) / self.options.max_cells)) * 1.01
-            shape = np.maximum(np.ceil((hi - lo) / cell).astype(np.int64) + 1, 2)
+            cell = float(np.cbrt(np.prod(hi - lo) / self.options.max_cells))
+            while True:  # (nodes are cells + 1 an axis: grow the cell until they fit)
+                shape = np.maximum(np.ceil((hi - lo) / cell).astype(np.int64) + 1, 2)
+                if int(np.prod(shape)) <= self.options.max_cells:
+                    break
+                cell *= 1.02
             coarsened = True
         nx, ny, nz = (int(s) for s in shape)
         self.last_grid = GridInfo(tuple(lo), cell, (nx, ny, nz), coarsened)
@@ -213,17 +269,34 @@ class SurfaceBuilder:
             level = (iso_levels or {}).get(name, self.options.iso_level)
             verts, tris = wp.geometry.IsoSurfaceMarchingCubes.extract(self._field[k], float(level),
                                                                       lower=tuple(lo), upper=upper)
-            if verts.shape[0] == 0 or tris.shape[0] == 0:
-                out[name] = empty[name]
-                continue
-            normals = wp.empty(verts.shape[0], dtype=wp.vec3, device=dev)
-            wp.launch(vertex_normals, dim=verts.shape[0], device=dev,
-                      inputs=[self._grid.id, x, phase, k, self.h, verts, normals])
-            # Warp winds its triangles clockwise seen from the high side of the field: flip them so
-            # that (b - a) x (c - a) points out of the phase, with the vertex normals
-            tri = tris.numpy().reshape(-1, 3)[:, [0, 2, 1]].astype(np.int32)
-            out[name] = Mesh(name, verts.numpy(), np.ascontiguousarray(tri), normals.numpy())
+            mesh = empty[name]
+            if verts.shape[0] and tris.shape[0]:
+                normals = wp.empty(verts.shape[0], dtype=wp.vec3, device=dev)
+                wp.launch(vertex_normals, dim=verts.shape[0], device=dev,
+                          inputs=[self._grid.id, x, phase, k, self.h, verts, normals])
+                # Warp winds its triangles clockwise seen from the high side of the field: flip them so
+                # that (b - a) x (c - a) points out of the phase, with the vertex normals
+                tri = tris.numpy().reshape(-1, 3)[:, [0, 2, 1]].astype(np.int32)
+                mesh = Mesh(name, verts.numpy(), np.ascontiguousarray(tri), normals.numpy())
+            out[name] = self._with_drops(mesh, x, phase, n, k, level)
         return out
+
+    def _with_drops(self, mesh: Mesh, x: wp.array, phase: wp.array, n: int, which: int, level: float) -> Mesh:
+        """mesh plus a sphere of volume d^3 at each particle of `which` below `level` at its centre."""
+        at = wp.empty(n, dtype=float, device=self.device)
+        wp.launch(field_at_particles, dim=n, device=self.device,
+                  inputs=[self._grid.id, x, phase, which, self.h, self.inv_c, at])
+        lone = np.flatnonzero((at.numpy() >= 0.0) & (at.numpy() < level))
+        if not len(lone):
+            return mesh
+        centres = x.numpy()[lone] if x.device.is_cpu else x[:n].numpy()[lone]
+        sv, st = _SPHERE
+        r = DROP_RADIUS_VOXELS * self.d
+        v = (centres[:, None, :] + r * sv[None]).reshape(-1, 3).astype(np.float32)
+        t = (st[None] + (len(mesh.vertices) + len(sv) * np.arange(len(lone)))[:, None, None]).reshape(-1, 3)
+        nrm = np.tile(sv, (len(lone), 1))
+        return Mesh(mesh.phase, np.vstack([mesh.vertices, v]), np.vstack([mesh.triangles, t]).astype(np.int32),
+                    np.vstack([mesh.normals, nrm]).astype(np.float32), n_drops=len(lone))
 
     def build_from_host(self, positions: np.ndarray, phases_of: np.ndarray, phases=("ice", "water"),
                         iso_levels: dict[str, float] | None = None) -> dict[str, Mesh]:
