@@ -197,7 +197,7 @@ def write_pages(names) -> None:
             overrides, duration, _ = RUNS[name]
             sets = " ".join(f"--set {o}" for o in overrides)
             small = f"ice-melt-sim run {name} --device cpu {sets} --duration {duration:g}   # small, as drawn below"
-            pics = [f"| snapshots | melt curve |", "|---|---|",
+            pics = ["| snapshots | melt curve |", "|---|---|",
                     f"| ![snapshots of {name}]({name}_snapshots.png) | ![melt curve of {name}]({name}.png) |"]
         page = [f"# {name}", "", desc, "", "```bash",
                 f"ice-melt-sim run {name} --device cuda:0          # as shipped (GPU size)", small,

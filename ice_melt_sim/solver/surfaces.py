@@ -124,22 +124,25 @@ def field_at_particles(grid: wp.uint64, x: wp.array[wp.vec3], phase: wp.array[wp
     out[i] = s * inv_c
 
 
+def _midpoint(v: list, mid: dict, a: int, b: int) -> int:
+    """Index of the unit-sphere point between vertices a and b (made once per edge)."""
+    key = (min(a, b), max(a, b))
+    if key not in mid:
+        c = v[a] + v[b]
+        v.append(c / np.linalg.norm(c))
+        mid[key] = len(v) - 1
+    return mid[key]
+
+
 def unit_sphere(subdivisions: int = 1) -> tuple[np.ndarray, np.ndarray]:
     """An octahedron subdivided and pushed onto the unit sphere: vertices, triangles (CCW outside)."""
     v = [np.array(p, float) for p in ((1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1))]
     tris = [(0, 2, 4), (2, 1, 4), (1, 3, 4), (3, 0, 4), (2, 0, 5), (1, 2, 5), (3, 1, 5), (0, 3, 5)]
     for _ in range(subdivisions):
-        mid, out = {}, []
-
-        def m(a, b):
-            key = (min(a, b), max(a, b))
-            if key not in mid:
-                c = v[a] + v[b]
-                v.append(c / np.linalg.norm(c))
-                mid[key] = len(v) - 1
-            return mid[key]
+        mid: dict = {}
+        out = []
         for a, b, c in tris:
-            ab, bc, ca = m(a, b), m(b, c), m(c, a)
+            ab, bc, ca = (_midpoint(v, mid, i, j) for i, j in ((a, b), (b, c), (c, a)))
             out += [(a, ab, ca), (ab, b, bc), (ca, bc, c), (ab, bc, ca)]
         tris = out
     return np.array(v, np.float32), np.array(tris, np.int32)
