@@ -5,6 +5,7 @@
 #   bash bench/gpu_session.sh tests   the solver tests on cuda:0
 #   bash bench/gpu_session.sh bench   the benchmarks (solver, radiation, bodies, gripper)
 #   bash bench/gpu_session.sh all     both
+#   bash bench/gpu_session.sh surfaces  the surface tests on cuda:0, bench_surfaces.py (cost, README picture)
 set -uo pipefail
 mode="${1:-tests}"
 mkdir -p /tmp/site
@@ -25,4 +26,9 @@ if [ "$mode" = bench ] || [ "$mode" = all ]; then
   timeout 560 python3 bench/bench_solver.py --device cuda:0 --sizes "${SIZES:-10000,240000}" --substeps 50 \
     --radiation "${PHOTONS:-100000,1000000}" --bodies "${BODIES:-60000,1000000}" --gripper "${GRIPPER:-0.005,0.0025}" \
     --json "$OUT/bench_cuda.json" 2>"$OUT/bench_err.log" | tee "$OUT/bench_cuda.md"
+fi
+if [ "$mode" = surfaces ]; then
+  ICE_MELT_TEST_DEVICE=cuda:0 timeout 200 python3 -m pytest -q -p no:cacheprovider test/test_surfaces.py 2>&1 \
+    | tail -5 | tee "$OUT/gpu_surface_tests.log"
+  timeout 380 python3 bench/bench_surfaces.py --device cuda:0 --out "$OUT" 2>"$OUT/bench_surfaces_err.log" | tail -40
 fi
