@@ -16,6 +16,7 @@
     graph: true                       # replay each step's substeps as a captured graph (CUDA graph on a GPU)
     qos_depth: 10
     qos_reliability: reliable         # or best_effort (the particles topic)
+    surfaces_rate_hz: 2.0             # ice and water iso-surfaces on `surfaces` (MarkerArray), simulation time; 0: off
     scene.ambient.temperature_k: 293.15
     scene.ambient.heat_transfer_coefficient_w_m2k: 10.0
     scene.thermal_time_scale: 1000.0

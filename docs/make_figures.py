@@ -31,7 +31,7 @@ RUNS = {
     "pour_into_glass": (["voxel_size_m=0.01"], 6.0, (1.0, -1.3, 0.9)),
     "heater_behind_object": (["voxel_size_m=0.008", "heat_sources.0.photons_per_step=20000"], 4.0,
                              (-1.0, -1.2, 0.6)),
-    "statue_in_hot_water": (["voxel_size_m=0.01"], 4.0, (1.0, -1.3, 0.8)),
+    "statue_in_hot_water": (["voxel_size_m=0.007"], 3.0, (1.0, -1.3, 0.8)),
     "ice_spike": (["voxel_size_m=0.01"], 6.0, (1.0, -1.3, 0.6)),
     "large_melt": (["voxel_size_m=0.01"], 4.0, (1.0, -1.3, 0.9)),
 }

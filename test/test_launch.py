@@ -75,11 +75,13 @@ def test_rviz_config_shows_the_nodes_topics():
 
     cfg = yaml.safe_load((ROOT / "rviz" / "ice_melt.rviz").read_text())
     displays = {d["Class"]: d for d in cfg["Visualization Manager"]["Displays"]}
+    topics = {(d["Class"], d.get("Topic", {}).get("Value")) for d in cfg["Visualization Manager"]["Displays"]}
     node_src = "".join((ROOT / "ice_melt_sim" / "ros" / f).read_text() for f in ("node.py", "publisher.py"))
     for cls, topic in (("rviz_default_plugins/PointCloud2", "particles"), ("rviz_default_plugins/PoseArray",
                                                                               "ice_body_poses"),
-                       ("rviz_default_plugins/MarkerArray", "markers")):
-        assert displays[cls]["Topic"]["Value"] == "/" + topic
+                       ("rviz_default_plugins/MarkerArray", "markers"),
+                       ("rviz_default_plugins/MarkerArray", "surfaces")):
+        assert (cls, "/" + topic) in topics
         assert f'"{topic}"' in node_src  # the node publishes it
     cloud = displays["rviz_default_plugins/PointCloud2"]
     assert cloud["Channel Name"] in {f.name for f in POINT_FIELDS}  # coloured by temperature

@@ -25,7 +25,9 @@ RIGID_GREY = np.array([150, 150, 150])
 HEATER_ORANGE = np.array([255, 140, 0])
 # iso-surfaces (RGBA): ice translucent light blue, water a deeper, less translucent blue
 SURFACE_RGBA = {"ice": (170, 215, 255, 150), "water": (40, 100, 225, 190), "rigid": (150, 150, 150, 255)}
-RIGID_ALPHA_IN_PICTURES = 90  # the docs' pictures draw rigid objects see-through: a glass hides nothing
+# the docs' pictures (viz/render.py) composite every layer a ray crosses: a pool is two water
+# surfaces deep, so they draw water and rigid objects more see-through than a live viewer does
+PICTURE_RGBA = {"ice": (175, 215, 255, 170), "water": (40, 100, 225, 105), "rigid": (150, 150, 150, 90)}
 
 LEGEND_MD = """\
 **Colours: phase first, then temperature**

@@ -244,14 +244,14 @@ def scene_drawables(sim, rigid_iso_level: float = 0.3) -> tuple[list[Drawable], 
     lower (rigid_iso_level). Returns (drawables, lo, hi): the box of everything drawn [m]."""
     from ..solver.frame import ROLE_HEATER
     from ..solver.transforms import quat_rotate
-    from .colors import HEATER_ORANGE, RIGID_ALPHA_IN_PICTURES, RIGID_GREY, SURFACE_RGBA
+    from .colors import HEATER_ORANGE, PICTURE_RGBA, RIGID_GREY
 
-    out = [Drawable.of_mesh(m, SURFACE_RGBA[k]) for k, m in sim.surfaces(("ice", "water")).items()]
+    out = [Drawable.of_mesh(m, PICTURE_RGBA[k]) for k, m in sim.surfaces(("ice", "water")).items()]
     p = sim.particles_view()
     rigid = p["phase"] == 2
     heater = rigid & (sim.roles[:len(rigid)] == ROLE_HEATER)
     builder = sim.surface_builder()
-    for sel, rgb, alpha in ((rigid & ~heater, RIGID_GREY, RIGID_ALPHA_IN_PICTURES), (heater, HEATER_ORANGE, 255)):
+    for sel, rgb, alpha in ((rigid & ~heater, RIGID_GREY, PICTURE_RGBA["rigid"][3]), (heater, HEATER_ORANGE, 255)):
         if sel.any():
             m = builder.build_from_host(p["position"][sel], np.full(int(sel.sum()), 2, np.int32), phases=("rigid",),
                                         iso_levels={"rigid": rigid_iso_level})["rigid"]
