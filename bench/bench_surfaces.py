@@ -79,7 +79,7 @@ def time_messages(npz, repeat=3):
     return {"triangles": mesh.n_triangles, "marker_ms": float(np.median(t)), "rerun_mesh3d_ms": float(np.median(t2))}
 
 
-def picture(scene, overrides, device, seconds, out, size=(960, 720), direction=(-1.0, -1.2, 0.6)):
+def picture(scene, overrides, device, seconds, out, size=(960, 720), direction=(0.15, -1.0, 0.4)):
     from ice_melt_sim.solver import Simulation
     from ice_melt_sim.viz.render import Camera, render, scene_drawables
 

@@ -139,10 +139,11 @@ def gripper(plt, duration_s: float = 4.0, every: int = 4):
     sim = Simulation("gripper_lift", device="cpu")
     drive = drive_headless(sim)
     weight_n = sim.bodies()[0].mass_kg * 9.81
-    _, lo, hi = scene_drawables(sim)
-    centre = 0.5 * (lo + hi)
-    span = 0.6 * (hi - lo)
-    cam = Camera.framing(centre - span, centre + span + np.array([0, 0, 0.05]), (0.35, -1.0, 0.35))
+    _, lo, _ = scene_drawables(sim)
+    cube = sim.particles()
+    ice = cube["position"][cube["phase"] == 0]
+    # framed on the cube and the room the lift needs above it, not on the whole table
+    cam = Camera.framing(ice.min(axis=0) - 0.03, ice.max(axis=0) + np.array([0.03, 0.03, 0.07]), (0.45, -1.0, 0.35))
     rows, frames = [], []
     for k in range(int(round(duration_s / sim.scene.time_step_s))):
         drive()

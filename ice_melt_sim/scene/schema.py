@@ -361,6 +361,11 @@ class SolverSettings(_Strict):
     heat_operator: Literal["brookshaw", "paper"] = Field(
         "brookshaw", description="brookshaw: consistent, conservative Laplacian (default); "
         "paper: Eq. 1 with the viscosity-kernel Laplacian (misestimates diffusion; see README)")
+    exposed_area: Literal["surface_fit", "face_count"] = Field(
+        "surface_fit", description="area of an ice particle in the air (Newton cooling): surface_fit: its "
+        "exposed voxel faces, each weighted by the slope of the surface fitted through the exposed faces "
+        "of the same direction around it (a sphere's true area to 2 %); face_count: the paper's "
+        "dA = (6 - n)/6 * 6 d^2 (a sphere's area x1.5: staircase faces)")
     pressure_model: Literal["dfsph", "tait", "muller"] = Field(
         "tait", description="dfsph: incompressible, divergence-free SPH (Bender & Koschier 2015); "
         "tait: weakly compressible Tait EOS (Becker & Teschner 2007); "

@@ -18,8 +18,11 @@ Operators (``solver.heat_operator``):
   c_d = k/(rho c) and kbar in place of k so that it still conserves energy. On the voxel lattice
   with r_e = 2 d its discrete sum overestimates the diffusivity (see test_heat.py and README).
 
-Air (Sec. 4): Q_i = h (T_air - T_i) dA, dA = max(6 - n_i, 0)/6 * A with A = 6 d^2 and n_i the
-number of touching particles of any kind within r_c (a face on a floor is not in the air either).
+Air (Sec. 4): Q_i = h (T_air - T_i) dA. The paper's rule (``solver.exposed_area: face_count``):
+dA = max(6 - n_i, 0)/6 * A with A = 6 d^2 and n_i the number of touching particles of any kind
+within r_c (a face on a floor is not in the air either). By default (``surface_fit``) an ice
+particle's dA is its exposed faces weighted by the slope of the surface (exposed_area.py), which
+removes the staircase's excess on curved ice; water and rigid particles keep the paper's rule.
 Fixed-temperature rigid particles are unlimited sources: their H never changes and the heat they
 give is booked in ``e_fixed``. Every rate is multiplied by ``thermal_scale``.
 """
@@ -28,7 +31,7 @@ from __future__ import annotations
 
 import warp as wp
 
-from .params import HEAT_PAPER, ICE, THERMAL_FIXED, THERMAL_INSULATED, WATER, Params, lap_viscosity
+from .params import AREA_SURFACE_FIT, HEAT_PAPER, ICE, THERMAL_FIXED, THERMAL_INSULATED, WATER, Params, lap_viscosity
 
 wp.set_module_options({"enable_backward": False})
 
@@ -85,6 +88,7 @@ def heat_transfer(
     h_in: wp.array[wp.float64],
     e_air_in: wp.array[wp.float64],
     e_fixed_in: wp.array[wp.float64],
+    area_fit: wp.array[float],  # ice particles' dA by the surface-fit rule [m^2] (read with that rule only)
     # outputs (may alias the inputs: each thread writes only its own particle)
     h_out: wp.array[wp.float64],
     e_air_out: wp.array[wp.float64],
@@ -128,18 +132,23 @@ def heat_transfer(
         e_air_out[i] = e_air_in[i]
         e_fixed_out[i] = e_fixed_in[i] - q * scale
     else:
-        q_air = wp.float64(air_htc_w_m2k * exposed_area(n_touch, p)) * (wp.float64(t_air) - wp.float64(ti))
+        d_a = exposed_area(n_touch, p)
+        if p.area_rule == AREA_SURFACE_FIT and ph_i == ICE:
+            d_a = area_fit[i]
+        q_air = wp.float64(air_htc_w_m2k * d_a) * (wp.float64(t_air) - wp.float64(ti))
         h_out[i] = h_in[i] + (q + q_air) * scale
         e_air_out[i] = e_air_in[i] + q_air * scale
         e_fixed_out[i] = e_fixed_in[i]
 
 
-def eval_heat_transfer(model, state, ambient: wp.array, grid: wp.HashGrid, dt: float, n_touch: wp.array) -> None:
+def eval_heat_transfer(model, state, ambient: wp.array, grid: wp.HashGrid, dt: float, n_touch: wp.array,
+                       area_fit: wp.array) -> None:
     """Eq. 1 between particles and Newton cooling from the air, one substep of dt [s] (in place).
     ambient: (2,) device array, the Control's air temperature [K] and coefficient [W/(m^2 K)].
-    n_touch: per particle, the touching neighbours counted on the way (the exposed-area rule)."""
+    n_touch: per particle, the touching neighbours counted on the way (the paper's exposed-area rule).
+    area_fit: ice particles' dA by the surface-fit rule (exposed_area.py), used with that rule."""
     p = model.params
     wp.launch(heat_transfer, dim=state.n, device=model.device, inputs=[
         grid.id, p, ambient, dt,
         state.x, state.phase, model.thermal_mode, model.rigid_k, state.temperature, state.enthalpy_j,
-        state.e_air, state.e_fixed], outputs=[state.enthalpy_j, state.e_air, state.e_fixed, n_touch])
+        state.e_air, state.e_fixed, area_fit], outputs=[state.enthalpy_j, state.e_air, state.e_fixed, n_touch])

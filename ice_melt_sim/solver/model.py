@@ -269,6 +269,7 @@ def build_model(scene: Scene, base_dir: Path, device=None) -> tuple[Model, State
     p = P.Params()
     p.d, p.support_radius_m, p.r_contact = d, hsup, sv.contact_radius_factor * d
     p.heat_op = P.HEAT_PAPER if sv.heat_operator == "paper" else P.HEAT_BROOKSHAW
+    p.area_rule = P.AREA_SURFACE_FIT if sv.exposed_area == "surface_fit" else P.AREA_FACE_COUNT
     p.t_melt, p.latent = tm, L
     p.c_ice, p.c_water = mat.ice.specific_heat_j_kgk, mat.water.specific_heat_j_kgk
     p.k_ice, p.k_water = mat.ice.conductivity_w_mk, mat.water.conductivity_w_mk

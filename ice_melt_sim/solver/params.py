@@ -25,6 +25,9 @@ THERMAL_FIXED = wp.constant(2)
 HEAT_BROOKSHAW = wp.constant(0)
 HEAT_PAPER = wp.constant(1)
 
+AREA_FACE_COUNT = wp.constant(0)  # the paper's dA = (6 - n)/6 A
+AREA_SURFACE_FIT = wp.constant(1)  # exposed faces weighted by the fitted surface's slope (exposed_area.py)
+
 
 
 @wp.struct
@@ -34,6 +37,7 @@ class Params:
     r_contact: float  # touching-neighbour radius [m]
     # heat
     heat_op: int
+    area_rule: int  # AREA_FACE_COUNT or AREA_SURFACE_FIT
     t_melt: float  # [K]
     latent: float  # [J/kg]
     c_ice: float  # [J/(kg K)]

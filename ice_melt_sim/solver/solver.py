@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import warp as wp
 
-from . import contact, dfsph, heat, interfacial_tension, phase_change, sph
+from . import contact, dfsph, exposed_area, heat, interfacial_tension, phase_change, sph
+from . import params as P
 from .colliders import ColliderRuntime
 from .model import Control, Model, State
 from .rigid_bodies import RigidBodies
@@ -44,6 +45,8 @@ class Solver:
         self.pressure = wp.zeros(cap, dtype=float, device=dev)  # [Pa] (weakly compressible models; 0 with dfsph)
         self.dfsph = dfsph.PressureSolver(model) if model.scene.solver.pressure_model == "dfsph" else None
         self.n_touch = wp.zeros(cap, dtype=wp.int32, device=dev)  # touching neighbours (exposed area)
+        self.face_mask = wp.zeros(cap, dtype=wp.int32, device=dev)  # ice faces in the air (exposed_area.py)
+        self.area_air = wp.zeros(cap, dtype=float, device=dev)  # ice particles' dA [m^2], surface_fit rule
         self.n_changed = wp.zeros(1, dtype=wp.int32, device=dev)  # phase changes since the step began
         # the Control's ambient inputs on the device (air temperature [K], coefficient [W/(m^2 K)]):
         # kernels read them there, so a captured graph follows their changes (set_ambient)
@@ -94,7 +97,9 @@ class Solver:
                 self._grid_n = s.n
         with self._timer("heat"):
             self.set_ambient(control)  # (a host check; Simulation.step uploads before the loop)
-            heat.eval_heat_transfer(m, s, self.ambient, self.grid, dt, self.n_touch)
+            if m.params.area_rule == P.AREA_SURFACE_FIT:
+                exposed_area.eval_exposed_area(m, s, self.grid, self.rigid, self.face_mask, self.area_air)
+            heat.eval_heat_transfer(m, s, self.ambient, self.grid, dt, self.n_touch, self.area_air)
         with self._timer("phase_change"):
             phase_change.eval_phase_change(m, s, self.n_changed)
         if m.scene.fluid_enabled:

@@ -182,9 +182,12 @@ def rectangle(center, x_axis, y_axis, size) -> tuple[np.ndarray, np.ndarray]:
 
 
 def render(drawables: list[Drawable], camera: Camera, width: int = 480, height: int = 360, floor_z: float | None = None,
-           light=(0.45, -0.35, 0.82), checker_m: float = 0.02, device=None) -> np.ndarray:
-    """(height, width, 3) uint8 image of the drawables seen by `camera`."""
+           light=(0.45, -0.35, 0.82), checker_m: float = 0.02, device=None, supersample: int = 2) -> np.ndarray:
+    """(height, width, 3) uint8 image of the drawables seen by `camera`; supersample^2 rays a
+    pixel, averaged (smooth edges, no moire on the far floor)."""
     device = wp.get_device(device)
+    ss = max(1, int(supersample))
+    width, height = width * ss, height * ss
     drawables = [d for d in drawables if len(d.triangles)]
     verts, tris, norms, mats = [], [], [], []
     base = 0
@@ -220,6 +223,8 @@ def render(drawables: list[Drawable], camera: Camera, width: int = 480, height: 
         float(floor_z if floor_z is not None else 0.0), int(floor_z is not None), checker_m, 1e-5 * max(scale, 1e-3),
         image])
     img = image.numpy()
+    if ss > 1:
+        img = img.reshape(height // ss, ss, width // ss, ss, 3).mean(axis=(1, 3))
     return np.round(np.clip(img, 0, 1) ** (1 / 1.1) * 255).astype(np.uint8)
 
 
