@@ -142,6 +142,7 @@ class Simulation:
             self.solver.n_changed.zero_()
             self.solver.colliders.begin_step(self.control.colliders, st.time_s, self.substeps)
             self.solver.set_ambient(self.control)
+            self.solver.update_exposed_area(st)
             self._substeps()
             st.step += 1
             st.time_s = st.step * self.scene.time_step_s

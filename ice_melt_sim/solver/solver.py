@@ -47,6 +47,7 @@ class Solver:
         self.n_touch = wp.zeros(cap, dtype=wp.int32, device=dev)  # touching neighbours (exposed area)
         self.face_mask = wp.zeros(cap, dtype=wp.int32, device=dev)  # ice faces in the air (exposed_area.py)
         self.area_air = wp.zeros(cap, dtype=float, device=dev)  # ice particles' dA [m^2], surface_fit rule
+        self._area_step = -1  # the State.step area_air was computed for
         self.n_changed = wp.zeros(1, dtype=wp.int32, device=dev)  # phase changes since the step began
         # the Control's ambient inputs on the device (air temperature [K], coefficient [W/(m^2 K)]):
         # kernels read them there, so a captured graph follows their changes (set_ambient)
@@ -61,6 +62,21 @@ class Solver:
         # timings_ms[phase] lists the phase's times [ms], one entry per substep it ran in
         self.profile = profile
         self.timings_ms: dict[str, list[float]] = {}
+
+    def update_exposed_area(self, state: State) -> None:
+        """The ice's area in the air by the surface-fit rule (exposed_area.py), once per time step
+        (Simulation.step calls it before the substeps): what is exposed changes as particles melt
+        or water covers them, slowly against a step, and two neighbour passes per substep would
+        cost a quarter of an all-ice step. The same dA serves the flux and its booking, so the
+        energy books stay exact."""
+        m = self.model
+        self._area_step = state.step
+        if m.params.area_rule != P.AREA_SURFACE_FIT or state.n == 0:
+            return
+        with self._timer("heat"):
+            self.grid.build(state.x[:state.n], m.params.support_radius_m)
+            self._grid_n = state.n
+            exposed_area.eval_exposed_area(m, state, self.grid, self.rigid, self.face_mask, self.area_air)
 
     def notify_model_changed(self, changed: set[str]) -> None:
         """The model's live settings changed (Model.update_live): refresh what derives from them."""
@@ -95,10 +111,10 @@ class Solver:
             if m.scene.fluid_enabled or self.bodies_move() or cols.count or self._grid_n != s.n:
                 self.grid.build(s.x[:s.n], m.params.support_radius_m)
                 self._grid_n = s.n
+        if self._area_step != s.step:  # (a caller stepping the solver alone; Simulation.step updates it first)
+            self.update_exposed_area(s)
         with self._timer("heat"):
             self.set_ambient(control)  # (a host check; Simulation.step uploads before the loop)
-            if m.params.area_rule == P.AREA_SURFACE_FIT:
-                exposed_area.eval_exposed_area(m, s, self.grid, self.rigid, self.face_mask, self.area_air)
             heat.eval_heat_transfer(m, s, self.ambient, self.grid, dt, self.n_touch, self.area_air)
         with self._timer("phase_change"):
             phase_change.eval_phase_change(m, s, self.n_changed)
