@@ -28,7 +28,7 @@ if [ "$mode" = bench ] || [ "$mode" = all ]; then
     --json "$OUT/bench_cuda.json" 2>"$OUT/bench_err.log" | tee "$OUT/bench_cuda.md"
 fi
 if [ "$mode" = surfaces ]; then
-  ICE_MELT_TEST_DEVICE=cuda:0 timeout 200 python3 -m pytest -q -p no:cacheprovider test/test_surfaces.py 2>&1 \
+  ICE_MELT_TEST_DEVICE=cuda:0 timeout 200 python3 -m pytest -q -p no:cacheprovider test/test_surfaces.py test/test_exposed_area.py 2>&1 \
     | tail -5 | tee "$OUT/gpu_surface_tests.log"
   timeout 380 python3 bench/bench_surfaces.py --device cuda:0 --out "$OUT" 2>"$OUT/bench_surfaces_err.log" | tail -40
 fi

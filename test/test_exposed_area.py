@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from conftest import DEVICE
 from ice_melt_sim.solver import Simulation
 from scenes import scene
 
@@ -36,8 +37,8 @@ def air_area(sim) -> float:
 @pytest.mark.parametrize("r_vox", [4, 8])
 def test_sphere_area_is_the_true_area(r_vox):
     r = r_vox * D
-    fit = air_area(Simulation(ice_scene({"type": "sphere", "radius_m": r}), device="cpu"))
-    count = air_area(Simulation(ice_scene({"type": "sphere", "radius_m": r}, rule="face_count"), device="cpu"))
+    fit = air_area(Simulation(ice_scene({"type": "sphere", "radius_m": r}), device=DEVICE))
+    count = air_area(Simulation(ice_scene({"type": "sphere", "radius_m": r}, rule="face_count"), device=DEVICE))
     true = 4 * math.pi * r * r
     # issue 11's bar is 5 %; measured 1.010 at 4 d and 1.017 at 8 d (the fit's residual on terraces)
     assert fit == pytest.approx(true, rel=0.05)
@@ -48,7 +49,7 @@ def test_box_area_is_exact_with_either_rule():
     size = (0.10, 0.06, 0.04)
     true = 2 * (size[0] * size[1] + size[1] * size[2] + size[0] * size[2])
     for rule in ("surface_fit", "face_count"):
-        a = air_area(Simulation(ice_scene({"type": "box", "size_m": list(size)}, rule=rule), device="cpu"))
+        a = air_area(Simulation(ice_scene({"type": "box", "size_m": list(size)}, rule=rule), device=DEVICE))
         # a flat side's faces of one direction are coplanar: slope 0, edges and corners included
         assert a == pytest.approx(true, rel=1e-5), rule
 
@@ -59,8 +60,8 @@ def test_a_slanted_cube_on_the_lattice_keeps_its_true_area(angle_deg):
     a = math.radians(angle_deg)
     q = [0.0, 0.0, math.sin(a / 2), math.cos(a / 2)]
     shape = {"type": "box", "size_m": [0.16, 0.16, 0.16]}
-    fit = air_area(Simulation(ice_scene(shape, pose={"orientation_xyzw": q}), device="cpu"))
-    count = air_area(Simulation(ice_scene(shape, rule="face_count", pose={"orientation_xyzw": q}), device="cpu"))
+    fit = air_area(Simulation(ice_scene(shape, pose={"orientation_xyzw": q}), device=DEVICE))
+    count = air_area(Simulation(ice_scene(shape, rule="face_count", pose={"orientation_xyzw": q}), device=DEVICE))
     true = 6 * 0.16**2
     # the paper's rule counts a side of normal n as |n|_1 = cos a + sin a times its area (measured
     # 1.250 and 1.260 against 1.244 and 1.276 for four of six sides so slanted)
@@ -71,12 +72,12 @@ def test_a_slanted_cube_on_the_lattice_keeps_its_true_area(angle_deg):
 def test_area_is_measured_in_the_body_frame_as_it_turns():
     # a free sphere-ish body spinning in zero gravity: its lattice turns with it, its area does not
     shape = {"type": "sphere", "radius_m": 0.05}
-    sim = Simulation(ice_scene(shape, pinned=False), device="cpu")
+    sim = Simulation(ice_scene(shape, pinned=False), device=DEVICE)
     a0 = air_area(sim)
     # give it a spin: 3 rad/s about a tilted axis, 0.5 s: about 86 degrees
     sc = sim.scene.model_dump(mode="json")
     sc["objects"][0]["angular_velocity_rad_s"] = [1.5, 0.0, 2.6]
-    spun = Simulation(sc, device="cpu")
+    spun = Simulation(sc, device=DEVICE)
     spun.run(0.5)
     q = spun.bodies()[0].orientation_xyzw
     assert abs(q[3]) < math.cos(math.radians(30))  # it turned more than 60 degrees
@@ -87,7 +88,7 @@ def test_newton_cooling_of_a_sphere_matches_the_lumped_solution():
     T0, Ta, hc, k = 233.15, 263.15, 50.0, 100.0
     r = 0.04
     sim = Simulation(ice_scene({"type": "sphere", "radius_m": r}, T0=T0, Ta=Ta, hc=hc, k=k, thermal_time_scale=100.0,
-                               time_step_s=0.1), device="cpu")
+                               time_step_s=0.1), device=DEVICE)
     mi = sim.scene.materials.ice
     mass = float(sim.model.mass.numpy()[:sim.state.n].sum())
     # k raised so the sphere is a lumped capacitance: Bi = h r / (3 k) = 0.007
