@@ -2,7 +2,8 @@
 
 What it holds today, against the weakly compressible default: density within 1 % of rest density
 in a settling tank (Tait lets the bottom compress ~3 %), water with no force on it stays at rest,
-the solves reach their tolerance, and the floor carries the water's weight on average (to 1 %). What
+the solves reach their tolerance, the floor carries the water's weight on average (to 1 %), and a
+submerged rigid probe feels rho g V (to 2 %; the default Tait model gives 1.4-1.6 rho g V). What
 it does not yet do (issue 11): bring a tank of water to rest, or put hydrostatic force on the side
 walls (measured 7 % above rho g H^2 / 2 per unit width, Tait 4 %). A cubic lattice of particles under
 gravity rearranges, and the noise (RMS ~2-3 % of sqrt(g H)) does not decay within seconds with
@@ -96,3 +97,27 @@ def test_ice_block_floats_upright_and_deeper_than_with_tait(device):
     assert 0.917 * 0.92 < np.mean(frac) < 1.0, frac
     assert np.std(frac) < 0.02, frac  # settled
     assert max(tilt) < 5.0, tilt
+
+
+@pytest.mark.parametrize("side", [2, 4])
+def test_submerged_probe_feels_rho_g_v(device, side):
+    # a kinematic box held in the middle of a tank of water (issue 11: rho g V within 3 %). The
+    # force on it is what the water's pressure does to its particles; after 1 s of settling, its
+    # mean over the next second (the water's noise makes single steps scatter ~7 %)
+    wall = {"name": "tank", "material": "rigid", "temperature_k": 293.15, "thermal": {"mode": "insulated"},
+            "shape": {"type": "open_box", "size_m": [12 * D, 10 * D, 13 * D], "wall_thickness_m": D},
+            "pose": {"position_m": [0, 0, 13 * D / 2 - D]}}
+    water = box("water", "water", (10 * D, 8 * D, 10 * D), (0, 0, 5 * D), 293.15)
+    probe = {"name": "probe", "shape": {"type": "box", "size_m": [side * D] * 3}, "pose": {"position_m": [0, 0, 5 * D]}}
+    sim = Simulation(scene([wall, water], voxel_size_m=D, time_step_s=0.01, colliders=[probe],
+                           ambient={"heat_transfer_coefficient_w_m2k": 0.0}, solver={"pressure_model": "dfsph"}),
+                     device=device)
+    assert sim.model.collider_counts[0] == side**3
+    fz = []
+    for _ in range(200):
+        sim.step()
+        fz.append(sim.colliders()[0].force_n[2])
+    buoyancy = sim.scene.materials.water.density_kg_m3 * 9.81 * side**3 * D**3
+    # measured 1.014 (2 voxels) and 0.982 (4 voxels); the weakly compressible default gives 1.6
+    # and 1.4 in the same tank (its mirrored boundary pressure over-counts a small body's)
+    assert np.mean(fz[100:]) == pytest.approx(buoyancy, rel=0.03)
