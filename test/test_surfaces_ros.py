@@ -74,3 +74,28 @@ def test_node_publishes_records_and_replay_rebuilds_the_surfaces(ros, tmp_path):
                 continue
             assert corners.shape == live[name].shape
             assert np.abs(corners - live[name]).max() < 1e-6  # the same surfaces, from the cloud
+
+
+def test_serialised_surfaces_are_the_marker_array_point_for_point():
+    from ice_melt_sim.ros import conversions as cv
+    from ice_melt_sim.solver.surfaces import Mesh
+
+    rng = np.random.default_rng(1)
+
+    def mesh(name, n_tri):
+        v = rng.normal(size=(n_tri + 2, 3)).astype(np.float32)
+        t = rng.integers(0, len(v), size=(n_tri, 3)).astype(np.int32)
+        return Mesh(name, v, t, np.zeros_like(v))
+    from rclpy.serialization import deserialize_message, serialize_message
+    from visualization_msgs.msg import MarkerArray
+
+    for ice_n, water_n in ((50, 7), (1, 0), (0, 3), (0, 0)):
+        surfaces = {"ice": mesh("ice", ice_n), "water": mesh("water", water_n)}
+        fast = cv.surfaces_msg(surfaces, 1.25, "world")
+        slow = cv.surfaces_marker_array(surfaces, 1.25, "world")
+        # every field, every point (through the serialiser both: colours are float32 on the wire,
+        # and its padding bytes are not initialised, so the bytes themselves may differ)
+        assert fast.deserialize() == deserialize_message(serialize_message(slow), MarkerArray)
+        back = cv.surfaces_from_msg(fast)
+        if ice_n:
+            assert np.array_equal(back["ice"], surfaces["ice"].vertices[surfaces["ice"].triangles.reshape(-1)])

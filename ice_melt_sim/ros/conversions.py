@@ -323,11 +323,26 @@ def scene_from_msg(msg):
 SURFACE_IDS = {"ice": 0, "water": 1, "rigid": 2}
 
 
-def surfaces_msg(surfaces: dict, sim_time_s: float, frame_id: str):
+class Serialized:
+    """A message already serialised (CDR bytes) with its type: what the publisher publishes raw
+    and the recorder writes as is. For messages too large to build point by point in Python."""
+
+    def __init__(self, data: bytes, msg_type):
+        self.data = data
+        self.msg_type = msg_type
+
+    def deserialize(self):
+        from rclpy.serialization import deserialize_message
+
+        return deserialize_message(self.data, self.msg_type)
+
+
+def surfaces_marker_array(surfaces: dict, sim_time_s: float, frame_id: str, corners=None):
     """visualization_msgs/MarkerArray of the iso-surfaces (solver.surfaces.Mesh per phase): one
     TRIANGLE_LIST marker a phase in namespace ``surfaces`` (id 0 ice, 1 water), three points a
     triangle, counter-clockwise seen from outside, coloured as viz/colors.py's SURFACE_RGBA; a
-    phase with no surface (the ice has melted) is a DELETE of its marker."""
+    phase with no surface (the ice has melted) is a DELETE of its marker. corners: phase -> the
+    points to put in instead of the mesh's (surfaces_msg's one-point templates)."""
     from geometry_msgs.msg import Point
     from visualization_msgs.msg import Marker, MarkerArray
 
@@ -346,14 +361,44 @@ def surfaces_msg(surfaces: dict, sim_time_s: float, frame_id: str):
         m.scale.x = m.scale.y = m.scale.z = 1.0
         r, g, b, a = SURFACE_RGBA.get(name, (200, 200, 200, 255))
         m.color.r, m.color.g, m.color.b, m.color.a = r / 255.0, g / 255.0, b / 255.0, a / 255.0
-        corners = mesh.vertices[mesh.triangles.reshape(-1)].astype(np.float64).tolist()
-        m.points = [Point(x=x, y=y, z=z) for x, y, z in corners]
+        pts = corners[name] if corners is not None else mesh.vertices[mesh.triangles.reshape(-1)].astype(np.float64)
+        m.points = [Point(x=float(x), y=float(y), z=float(z)) for x, y, z in np.asarray(pts).tolist()]
         out.markers.append(m)
     return out
 
 
+def surfaces_msg(surfaces: dict, sim_time_s: float, frame_id: str) -> Serialized:
+    """surfaces_marker_array, serialised without a Python object per point (254k triangles: 5 ms
+    instead of 1.6 s): the array is serialised with one sentinel point a marker, and each
+    sentinel is replaced by the marker's corners as little-endian float64 (a Point is three
+    float64, so the sequence's bytes are the corners' array; what follows it needs 4-byte
+    alignment at most, which an insertion of 24 bytes a point keeps)."""
+    import struct
+
+    from rclpy.serialization import serialize_message
+    from visualization_msgs.msg import MarkerArray
+
+    live = [k for k, m in surfaces.items() if m.n_triangles]
+    sentinels = {k: np.array([[1.0e-300 * (i + 1), -2.0e-300 * (i + 1), 3.0e-300 * (i + 1)]]) for i, k in enumerate(live)}
+    raw = serialize_message(surfaces_marker_array(surfaces, sim_time_s, frame_id, corners=sentinels))
+    parts, pos = [], 0
+    for k in live:
+        pattern = sentinels[k].astype("<f8").tobytes()
+        at = raw.index(pattern, pos)
+        count_at = at - 4 if raw[at - 4:at] == struct.pack("<I", 1) else at - 8  # (4 bytes of padding to 8)
+        assert raw[count_at:count_at + 4] == struct.pack("<I", 1)
+        mesh = surfaces[k]
+        corners = np.ascontiguousarray(mesh.vertices[mesh.triangles.reshape(-1)], dtype="<f8")
+        parts += [raw[pos:count_at], struct.pack("<I", len(corners)), raw[count_at + 4:at], corners.tobytes()]
+        pos = at + len(pattern)
+    parts.append(raw[pos:])
+    return Serialized(b"".join(parts), MarkerArray)
+
+
 def surfaces_from_msg(msg) -> dict:
-    """MarkerArray of surfaces_msg -> {phase: (corners (3T, 3) float64)} (what a subscriber draws)."""
+    """MarkerArray of surfaces_msg (or its Serialized) -> {phase: corners (3T, 3) float64}."""
+    if isinstance(msg, Serialized):
+        msg = msg.deserialize()
     names = {v: k for k, v in SURFACE_IDS.items()}
     out = {}
     for m in msg.markers:

@@ -85,7 +85,7 @@ class RosPublisher:
             self._next_surfaces = frame.time_s + (1.0 / rate if rate > 0 else 0.0)
             outs.append(("surfaces", cv.surfaces_msg(frame.surfaces, frame.time_s, node.frame_id)))
         for topic, msg in outs:
-            self.publisher_for(topic).publish(msg)
+            self.publisher_for(topic).publish(msg.data if isinstance(msg, cv.Serialized) else msg)
             if self.recorder is not None:
                 self.recorder.write(node.resolve_topic_name(topic), msg, t_ns)
 

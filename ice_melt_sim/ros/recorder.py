@@ -115,13 +115,17 @@ class BagRecorder:
         if self.failed or self._writer is None or not self._match(topic):
             return
         try:
-            data = serialize_message(msg)
+            from .conversions import Serialized
+
+            raw = isinstance(msg, Serialized)
+            data = msg.data if raw else serialize_message(msg)  # (Serialized: already CDR bytes)
             with self._lock:
                 if self._writer is None:  # closed meanwhile (a new episode): the message is the next bag's
                     return
                 conn = self._conns.get(topic)
                 if conn is None:
-                    conn = self._writer.add_connection(topic, ros_type_name(msg), typestore=self._ts)
+                    conn = self._writer.add_connection(topic, ros_type_name(msg.msg_type() if raw else msg),
+                                                       typestore=self._ts)
                     self._conns[topic] = conn
                 self._writer.write(conn, int(stamp_ns), data)
                 self.count += 1
