@@ -19,7 +19,9 @@ n ~ (-alpha, -beta, 1) and the face stands for
 A flat side is exact, edges and corners included (its faces of one direction are coplanar: slope
 0), so a box keeps the paper's area; a voxelised sphere of radius 4 d or 8 d comes within 2 % of
 4 pi r^2 (test_exposed_area.py). A face counts as covered, as in the paper's rule, by any particle
-(ice, water, rigid) touching it: within the contact radius, within 45 degrees of the face's normal.
+(ice, water, rigid) touching it: within the contact radius, on the face it faces most. With lattice
+neighbours this is the paper's count exactly; with water around (not on the lattice) the paper's
+n counts particles, so two water particles on one face cover two faces there, one here.
 Water and rigid particles keep the paper's rule (they are not on a lattice of their own, or are
 containers whose sides are flat).
 """
@@ -70,10 +72,16 @@ def exposed_faces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.ar
             dx = x[j] - xi
             r = wp.length(dx)
             if r < p.r_contact and r > 0.0:
+                # it covers the face it faces most (a lattice neighbour: the face between them)
                 u = wp.quat_rotate_inv(rot, dx) / r
+                best = int(0)
+                best_dot = float(-2.0)
                 for k in range(6):
-                    if wp.dot(u, lattice_axis(k)) > 0.7071:
-                        m = m & ~(1 << k)
+                    c = wp.dot(u, lattice_axis(k))
+                    if c > best_dot:
+                        best_dot = c
+                        best = k
+                m = m & ~(1 << best)
     mask[i] = m
 
 
