@@ -6,6 +6,7 @@
 #   bash bench/gpu_session.sh bench   the benchmarks (solver, radiation, bodies, gripper)
 #   bash bench/gpu_session.sh all     both
 #   bash bench/gpu_session.sh surfaces  the surface tests on cuda:0, bench_surfaces.py (cost, README picture)
+#   bash bench/gpu_session.sh paper     the surface and exposed-area tests, then bench_paper.py (the paper's scenes)
 set -uo pipefail
 mode="${1:-tests}"
 mkdir -p /tmp/site
@@ -31,4 +32,10 @@ if [ "$mode" = surfaces ]; then
   ICE_MELT_TEST_DEVICE=cuda:0 timeout 200 python3 -m pytest -q -p no:cacheprovider test/test_surfaces.py test/test_exposed_area.py 2>&1 \
     | tail -5 | tee "$OUT/gpu_surface_tests.log"
   timeout 380 python3 bench/bench_surfaces.py --device cuda:0 --out "$OUT" 2>"$OUT/bench_surfaces_err.log" | tail -40
+fi
+if [ "$mode" = paper ]; then
+  ICE_MELT_TEST_DEVICE=cuda:0 timeout 200 python3 -m pytest -q -p no:cacheprovider test/test_surfaces.py \
+    test/test_exposed_area.py test/test_paper_scale.py 2>&1 | tail -5 | tee "$OUT/gpu_tests.log"
+  timeout 500 python3 bench/bench_paper.py --device cuda:0 --json "$OUT/bench_paper.json" 2>"$OUT/bench_paper_err.log" \
+    | tee "$OUT/bench_paper.md"
 fi

@@ -39,8 +39,17 @@ def _cmd_run(args) -> int:
     from .runtime import CallbackSink, CsvSink, NpzSink, Runner
     from .solver import Simulation
 
+    overrides = list(args.set)
+    if args.paper_scale:
+        from .scene.paper_scale import paper_overrides
+
+        try:
+            overrides = paper_overrides(Path(args.scene).stem) + overrides
+        except ValueError as e:
+            print(f"error: {e}", file=sys.stderr)
+            return 2
     try:
-        sim = Simulation(args.scene, overrides=args.set, device=args.device, graph=not args.no_graph)
+        sim = Simulation(args.scene, overrides=overrides, device=args.device, graph=not args.no_graph)
     except (SceneError, ValueError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
@@ -210,6 +219,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--device", default=None, help="cpu or cuda:0 (default: Warp's preferred device)")
     r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a scene field by dotted path, e.g. objects.0.temperature_k=260")
+    r.add_argument("--paper-scale", action="store_true",
+                   help="the paper's particle counts for its six scenes (Figs. 5-10; scene/paper_scale.py), "
+                        "before any --set")
     r.add_argument("--out", default=None, help="output folder (default: out/<scene name>)")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
     r.add_argument("--no-graph", action="store_true",

@@ -19,6 +19,7 @@ import re
 import sys
 import threading
 import time
+from pathlib import Path
 
 from .transport import configure_transport
 
@@ -69,7 +70,12 @@ class IceMeltNode(Node):
         except ValueError as e:
             raise SystemExit(f"ice_melt_sim: {e}") from None
         try:
-            sim = Simulation(prm("scene"), overrides=[o for o in prm("scene_overrides") if o.strip()],
+            overrides = [o for o in prm("scene_overrides") if o.strip()]
+            if prm("paper_scale"):
+                from ..scene.paper_scale import paper_overrides
+
+                overrides = paper_overrides(Path(prm("scene")).stem) + overrides
+            sim = Simulation(prm("scene"), overrides=overrides,
                              device=prm("device") or None, graph=bool(prm("graph")), max_particles=limits.max_particles)
             self.tf.check_scene(sim.scene)
         except (SceneError, ValueError) as e:

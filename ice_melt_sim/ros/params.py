@@ -53,6 +53,8 @@ NODE_PARAMETERS = {
     "scene": ("ice_cube_in_tray", "scene file or built-in scene name", True),
     "scene_overrides": ([""], "scene fields to override at start, as the CLI's --set: dotted.path=value "
                               "(e.g. voxel_size_m=0.008, objects.1.temperature_k=260)", True),
+    "paper_scale": (False, "the paper's particle counts for its six scenes (Figs. 5-10; scene/paper_scale.py), "
+                           "before scene_overrides", True),
     "device": ("", "Warp device: cpu, cuda:0; empty: Warp's default", True),
     "graph": (True, "replay each step's substeps as one captured graph (CUDA graph on a GPU); false: launch "
                     "kernel by kernel", True),

@@ -1,0 +1,118 @@
+"""The paper's six scenes at the paper's scale (scene/paper_scale.py; issue 12's benchmark, not a test).
+
+    python bench/bench_paper.py --device cuda:0 [--steps 5] [--scenes icicle,...] [--json OUT.json]
+
+For each scene: particles by phase, substeps per step, ms per whole step (Simulation.step as the
+node steps it: emitters, radiation, the substeps as one captured graph, relabelling, statistics),
+x real time at its 1/60 s steps, the split of a step (radiation / substeps: heat, fluid, contacts,
+... / relabel / stats) from one more step with a device synchronisation after each phase, the
+paper's time per step (GeForce GTX 470) and Warp's example_sph per substep at the same particle
+count, in the same process. Steps are timed after a short run-in (graph capture, the first
+melting), the median of --steps.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import warp as wp
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+
+def timed(obj, name: str, into: dict, key: str, device):
+    """Wrap obj.name so that each call adds its synchronised wall time [ms] to into[key]."""
+    fn = getattr(obj, name)
+
+    def wrapper(*a, **k):
+        wp.synchronize_device(device)
+        t0 = time.perf_counter()
+        out = fn(*a, **k)
+        wp.synchronize_device(device)
+        into[key] = into.get(key, 0.0) + (time.perf_counter() - t0) * 1e3
+        return out
+    setattr(obj, name, wrapper)
+
+
+def bench_scene(name: str, device: str, steps: int, run_in: int) -> dict:
+    from ice_melt_sim.scene.paper_scale import PAPER_SCALE, paper_overrides
+    from ice_melt_sim.solver import Simulation
+
+    paper = PAPER_SCALE[name]
+    sim = Simulation(name, overrides=paper_overrides(name), device=device)
+    for _ in range(run_in):
+        sim.step()
+    wp.synchronize_device(sim.device)
+    t = []
+    for _ in range(steps):
+        t0 = time.perf_counter()
+        sim.step()
+        wp.synchronize_device(sim.device)
+        t.append((time.perf_counter() - t0) * 1e3)
+    ms = statistics.median(t)
+    s = sim.last_stats
+    row = {"scene": name, "figure": paper.figure, "overrides": list(paper.overrides), "ice": s.n_ice,
+           "water": s.n_water, "rigid": s.n_rigid, "substeps": sim.substeps,
+           "limits_s": {k: float(v) for k, v in sim.model.substep_limits_s.items()},
+           "ms_per_step": ms, "x_real_time": sim.scene.time_step_s * 1e3 / ms, "paper_ms_per_step": paper.paper_ms_per_step,
+           "paper_particles": paper.particles}
+    # the split: one more step, graph off, every phase synchronised
+    split: dict = {}
+    sim.graph = False
+    sim.solver.profile = True
+    sim.solver.timings_ms = {}
+    timed(sim.radiation, "step", split, "radiation", sim.device)
+    timed(sim, "_label_bodies", split, "relabel", sim.device)
+    timed(sim, "_stats", split, "stats", sim.device)
+    timed(sim.emitters, "emit", split, "emitters", sim.device)
+    sim.step()
+    for phase, times in sim.solver.timings_ms.items():
+        split[phase] = split.get(phase, 0.0) + sum(times)
+    row["split_ms"] = split
+    return row
+
+
+def main(argv=None) -> int:
+    from ice_melt_sim.scene.paper_scale import PAPER_SCALE
+    from ice_melt_sim.solver.warp_init import init_warp
+
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--device", default="cuda:0")
+    ap.add_argument("--steps", type=int, default=5)
+    ap.add_argument("--run-in", type=int, default=3)
+    ap.add_argument("--scenes", default=",".join(PAPER_SCALE))
+    ap.add_argument("--no-example-sph", action="store_true")
+    ap.add_argument("--json", default=None)
+    a = ap.parse_args(argv)
+    init_warp()
+    from bench_solver import time_warp_example_sph
+
+    rows = []
+    for name in [x for x in a.scenes.split(",") if x]:
+        r = bench_scene(name, a.device, a.steps, a.run_in)
+        if not a.no_example_sph:
+            r["example_sph"] = time_warp_example_sph(a.device, r["ice"] + r["water"] + r["rigid"], 40)
+        rows.append(r)
+        print(json.dumps(r), file=sys.stderr, flush=True)
+    print("| scene (paper figure) | ice / water / rigid | substeps | ms/step | x real time | split of a step [ms] | "
+          "paper, GTX 470 [ms] | ours per substep [ms] | example_sph per substep [ms] (N) |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for r in rows:
+        split = ", ".join(f"{k} {v:.1f}" for k, v in sorted(r["split_ms"].items(), key=lambda kv: -kv[1]) if v >= 0.05)
+        e = r.get("example_sph", {})
+        print(f"| {r['scene']} (Fig. {r['figure']}) | {r['ice']:,} / {r['water']:,} / {r['rigid']:,} | {r['substeps']} | "
+              f"{r['ms_per_step']:.1f} | {r['x_real_time']:.3f} | {split} | {r['paper_ms_per_step']} | "
+              f"{r['ms_per_step'] / r['substeps']:.2f} | {e.get('substep_ms', float('nan')):.2f} ({e.get('particles', 0):,}) |")
+    if a.json:
+        Path(a.json).write_text(json.dumps(rows, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
