@@ -181,6 +181,7 @@ def gripper(plt, duration_s: float = 4.0, every: int = 4):
 def write_pages(names) -> None:
     """docs/scenes/<scene>.md for every built-in scene, and docs/README.md (the index)."""
     from ice_melt_sim.scene.loader import builtin_scenes, load_scene
+    from ice_melt_sim.scene.paper_scale import PAPER_SCALE
 
     index = ["# Built-in scenes", "",
              "One page per scene: what it shows, how to run it, snapshots of the scene (ray-cast iso-surfaces: "
@@ -200,9 +201,19 @@ def write_pages(names) -> None:
             small = f"ice-melt-sim run {name} --device cpu {sets} --duration {duration:g}   # small, as drawn below"
             pics = ["| snapshots | melt curve |", "|---|---|",
                     f"| ![snapshots of {name}]({name}_snapshots.png) | ![melt curve of {name}]({name}.png) |"]
-        page = [f"# {name}", "", desc, "", "```bash",
-                f"ice-melt-sim run {name} --device cuda:0          # as shipped (GPU size)", small,
-                f"ice-melt-sim node {name} --device cuda:0          # as a ROS 2 node", "```", "", *pics, "",
+        paper = PAPER_SCALE.get(name)
+        runs = [f"ice-melt-sim run {name} --device cuda:0          # as shipped (GPU size)"]
+        if paper is not None:
+            runs.append(f"ice-melt-sim run {name} --device cuda:0 --paper-scale   # the paper's Fig. {paper.figure} counts")
+        page = [f"# {name}", "", desc, "", "```bash", *runs, small,
+                f"ice-melt-sim node {name} --device cuda:0          # as a ROS 2 node", "```", ""]
+        if paper is not None:
+            counts = ", ".join(f"{v:,} {k}" for k, v in paper.particles.items())
+            sets = " ".join(f"--set {o}" for o in paper.overrides) or "(the scene as shipped)"
+            page += [f"At the paper's scale (Fig. {paper.figure}: {paper.shows}; {counts} particles, "
+                     f"{paper.paper_ms_per_step} ms a step on the paper's GeForce GTX 470): `--paper-scale` is "
+                     f"{sets}. Measured: `bench/bench_paper.py`, `bench/RESULTS.md`.", ""]
+        page += [*pics, "",
                 f"Scene file: `config/scenes/{name}.yaml` (voxel size {scene.voxel_size_m:g} m, thermal time "
                 f"scale x{scene.thermal_time_scale:g})."]
         (SCENES / f"{name}.md").write_text("\n".join(page) + "\n")
