@@ -34,3 +34,16 @@ def test_paper_scale_refuses_a_scene_the_paper_does_not_have(tmp_path):
                         "--device", "cpu", "--out", str(tmp_path)], capture_output=True, text=True, timeout=300)
     assert r.returncode == 2 and "paper's scenes" in r.stderr
     assert all((Path(__file__).parents[1] / "config" / "scenes" / f"{n}.yaml").exists() for n in PAPER_SCALE)
+
+
+@pytest.mark.skipif(DEVICE != "cpu", reason="a CLI run on the CPU")
+def test_run_paper_scale_steps_the_paper_sized_scene(tmp_path):
+    # Fig. 10 at the paper's count: one step on the CPU (3 s), the preset applied, a --set after it wins
+    r = subprocess.run([sys.executable, "-m", "ice_melt_sim.cli", "run", "ice_spike", "--paper-scale", "--device", "cpu",
+                        "--duration", "0.0167", "--set", "thermal_time_scale=100", "--out", str(tmp_path), "--no-progress"],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    first = r.stderr.splitlines()[0]
+    n = int(first.split(":")[1].split("particles")[0].replace(",", ""))
+    assert 20_800 <= n <= 20_800 + 7148  # the ice, and room for what the nozzle pours
+    assert "done: t=0.017 s" in r.stderr
