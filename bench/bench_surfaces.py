@@ -93,7 +93,8 @@ def picture(scene, overrides, device, seconds, out, size=(960, 720), direction=(
         while sim.state.step < k:
             sim.step()
         t1 = time.perf_counter()
-        img = render(scene_drawables(sim)[0], cam, *size, floor_z=float(lo[2]), device=device)
+        # the floor where the domain's is: what runs off the plate falls there
+        img = render(scene_drawables(sim)[0], cam, *size, floor_z=float(sim.model.domain_lo[2]), device=device)
         render_s = time.perf_counter() - t1
         np.save(Path(out) / f"picture_{len(shots)}.npy", img)
         shots.append({"time_s": sim.time_s, "render_s": render_s, "ice": int(sim.last_stats.n_ice),

@@ -58,13 +58,14 @@ def snapshot(sim, camera, floor_z, render):
 
 def scene_camera(sim, direction):
     """One camera for the whole run, framing the scene at the start and its emitters' nozzles
-    (a splash later does not zoom the view out); the floor under the lowest thing drawn."""
+    (a splash later does not zoom the view out); the floor where the domain's floor is (what runs
+    off a tray falls there, and is seen there)."""
     from ice_melt_sim.viz.render import Camera, scene_drawables
 
     _, lo, hi = scene_drawables(sim)
     for e in sim.scene.emitters:
         lo, hi = np.minimum(lo, e.position_m), np.maximum(hi, e.position_m)
-    return Camera.framing(lo, hi, direction, margin=0.95), float(lo[2])
+    return Camera.framing(lo, hi, direction, margin=0.95), float(sim.model.domain_lo[2])
 
 
 def melt_plot(plt, name, overrides, t, ice, water, bodies, path):
@@ -139,7 +140,6 @@ def gripper(plt, duration_s: float = 4.0, every: int = 4):
     sim = Simulation("gripper_lift", device="cpu")
     drive = drive_headless(sim)
     weight_n = sim.bodies()[0].mass_kg * 9.81
-    _, lo, _ = scene_drawables(sim)
     cube = sim.particles()
     ice = cube["position"][cube["phase"] == 0]
     # framed on the cube and the room the lift needs above it, not on the whole table
@@ -154,7 +154,7 @@ def gripper(plt, duration_s: float = 4.0, every: int = 4):
                      -(left.force_n[2] + right.force_n[2]), left.heat_flow_w + right.heat_flow_w,
                      left.position_m[2] * 100))
         if k % every == 0:
-            frames.append(render(scene_drawables(sim)[0], cam, 320, 240, floor_z=float(lo[2])))
+            frames.append(render(scene_drawables(sim)[0], cam, 320, 240, floor_z=float(sim.model.domain_lo[2])))
     save_gif(frames, SCENES / "gripper_lift.gif", fps=60.0 / every / 2)  # half speed
     t, z, squeeze, carry, heat, zf = (list(c) for c in zip(*rows))
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(6, 4.4), dpi=100, sharex=True)
