@@ -136,17 +136,27 @@ def finish_frame(inertia_b: wp.array[wp.mat33d], ang_b: wp.array[wp.vec3d], m_b:
 
 
 # --- motion ----------------------------------------------------------------------------------------
+# Each body's force and torque are summed into FORCE_LANES partial sums (particle i into lane
+# i mod FORCE_LANES), which integrate_bodies adds up: a body of 236k particles otherwise has every
+# thread of the step atomically adding into the same six doubles, and that contention was the
+# largest phase of the paper's Fig. 5 scene on an H100 (issue 12).
+FORCE_LANES = wp.constant(64)
+
+
 @wp.kernel
-def accumulate_forces(slot: wp.array[wp.int32], phase: wp.array[wp.int32], x: wp.array[wp.vec3],
-                      f_fluid: wp.array[wp.vec3], f_contact: wp.array[wp.vec3], com: wp.array[wp.vec3],
-                      force: wp.array[wp.vec3d], torque: wp.array[wp.vec3d]):
+def accumulate_forces(slot: wp.array[wp.int32], phase: wp.array[wp.int32], pinned: wp.array[wp.int32],
+                      x: wp.array[wp.vec3], f_fluid: wp.array[wp.vec3], f_contact: wp.array[wp.vec3],
+                      com: wp.array[wp.vec3], force: wp.array[wp.vec3d], torque: wp.array[wp.vec3d]):
     i = wp.tid()
     s = slot[i]
     if s < 0 or phase[i] != ICE:
         return  # a particle that melted during this step has left its body already
+    if pinned[s] != 0:
+        return  # (a pinned body does not move: integrate_bodies ignores its force)
     f = f_fluid[i] + f_contact[i]
-    wp.atomic_add(force, s, wp.vec3d(f))
-    wp.atomic_add(torque, s, wp.vec3d(wp.cross(x[i] - com[s], f)))
+    lane = s * FORCE_LANES + i % FORCE_LANES
+    wp.atomic_add(force, lane, wp.vec3d(f))
+    wp.atomic_add(torque, lane, wp.vec3d(wp.cross(x[i] - com[s], f)))
 
 
 @wp.kernel
@@ -155,10 +165,15 @@ def integrate_bodies(dt: float, gravity: wp.vec3, m_b: wp.array[wp.float64], ine
                      com: wp.array[wp.vec3], vel: wp.array[wp.vec3], ang: wp.array[wp.vec3],
                      q: wp.array[wp.quat], omega: wp.array[wp.vec3]):
     b = wp.tid()
-    f = wp.vec3(force[b])
-    t = wp.vec3(torque[b])
-    force[b] = wp.vec3d(0.0)
-    torque[b] = wp.vec3d(0.0)
+    fd = wp.vec3d(0.0)
+    td = wp.vec3d(0.0)
+    for k in range(FORCE_LANES):
+        fd += force[b * FORCE_LANES + k]
+        td += torque[b * FORCE_LANES + k]
+        force[b * FORCE_LANES + k] = wp.vec3d(0.0)
+        torque[b * FORCE_LANES + k] = wp.vec3d(0.0)
+    f = wp.vec3(fd)
+    t = wp.vec3(td)
     if pinned[b] != 0:
         vel[b] = wp.vec3(0.0)
         ang[b] = wp.vec3(0.0)
@@ -233,8 +248,8 @@ class RigidBodies:
         self.inertia_inv = wp.zeros(cap_b, dtype=wp.mat33, device=dev)
         self.pinned = wp.zeros(cap_b, dtype=wp.int32, device=dev)
         self.n_particles = wp.zeros(cap_b, dtype=wp.int32, device=dev)
-        self.force = wp.zeros(cap_b, dtype=wp.vec3d, device=dev)
-        self.torque = wp.zeros(cap_b, dtype=wp.vec3d, device=dev)
+        self.force = wp.zeros(cap_b * FORCE_LANES, dtype=wp.vec3d, device=dev)  # partial sums (FORCE_LANES)
+        self.torque = wp.zeros(cap_b * FORCE_LANES, dtype=wp.vec3d, device=dev)
         self._mx = wp.zeros(cap_b, dtype=wp.vec3d, device=dev)
         self._mv = wp.zeros(cap_b, dtype=wp.vec3d, device=dev)
         self._inertia = wp.zeros(cap_b, dtype=wp.mat33d, device=dev)
@@ -348,7 +363,8 @@ class RigidBodies:
         n = state.n
         k = self.count
         wp.launch(accumulate_forces, dim=n, device=dev, inputs=[
-            self.slot, state.phase, state.x, state.f_fluid, self.f_contact, self.com, self.force, self.torque])
+            self.slot, state.phase, self.pinned, state.x, state.f_fluid, self.f_contact, self.com, self.force,
+            self.torque])
         wp.launch(integrate_bodies, dim=k, device=dev, inputs=[
             dt, gravity, self.m, self.inertia_inv, self.pinned, self.force, self.torque, self.com, self.vel,
             self.ang, self.q, self.omega])
