@@ -51,7 +51,7 @@ def time_solver(device: str, n_target: int, substeps: int) -> dict:
     solver = sim.solver
     st = sim.state
     for _ in range(3):  # warm-up (kernel load, first grid build)
-        solver.step(st, st, sim.control, sim.dt_sub)
+        solver.step(st, st, sim.control, sim.dt_sub, sim.heat_cycles)
     wp.synchronize_device(device)
     per_phase = {k: [] for k in PHASES}
     totals = []
@@ -59,7 +59,7 @@ def time_solver(device: str, n_target: int, substeps: int) -> dict:
         solver.timings_ms.clear()
         wp.synchronize_device(device)
         t0 = time.perf_counter()
-        solver.step(st, st, sim.control, sim.dt_sub)
+        solver.step(st, st, sim.control, sim.dt_sub, sim.heat_cycles)
         wp.synchronize_device(device)
         totals.append((time.perf_counter() - t0) * 1e3)
         for k in PHASES:
@@ -70,7 +70,7 @@ def time_solver(device: str, n_target: int, substeps: int) -> dict:
     wp.synchronize_device(device)
     t0 = time.perf_counter()
     for _ in range(substeps):
-        plain.solver.step(plain.state, plain.state, plain.control, plain.dt_sub)
+        plain.solver.step(plain.state, plain.state, plain.control, plain.dt_sub, plain.heat_cycles)
     wp.synchronize_device(device)
     unprofiled = (time.perf_counter() - t0) * 1e3 / substeps
     # whole steps (substeps + labels + stats), launched kernel by kernel and replayed as a graph
@@ -199,7 +199,7 @@ def time_bodies(device: str, n_particles: int, steps: int) -> dict:
     sim = Simulation(sc, device=device, profile=True)
     st = sim.state
     for _ in range(3):
-        sim.solver.step(st, st, sim.control, sim.dt_sub)
+        sim.solver.step(st, st, sim.control, sim.dt_sub, sim.heat_cycles)
     wp.synchronize_device(device)
     label_ms, sweeps = [], []
     for _ in range(max(3, steps // 10)):
@@ -210,7 +210,7 @@ def time_bodies(device: str, n_particles: int, steps: int) -> dict:
         sweeps.append(sim.cc.last_sweeps)
     sim.solver.timings_ms.clear()
     for _ in range(steps):
-        sim.solver.step(st, st, sim.control, sim.dt_sub)
+        sim.solver.step(st, st, sim.control, sim.dt_sub, sim.heat_cycles)
     ph = {k: sum(v) / steps for k, v in sim.solver.timings_ms.items()}
     ice = int(np.sum(sim.particles()["phase"] == 0))
     return {"particles": st.n, "ice": ice, "bodies": sim.solver.rigid.count,

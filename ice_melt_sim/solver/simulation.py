@@ -63,11 +63,11 @@ class Simulation:
         self.radiation = Radiation(self.model)
         self.cc = ConnectedComponents(self.model.capacity, self.device)
         dt = self.scene.time_step_s
-        self.substeps = substeps_for(dt, self.model.substep_limits_s)
-        if self.substeps > self.scene.solver.max_substeps:
+        self.substeps, self.heat_cycles = substep_plan(dt, self.model.substep_limits_s)
+        if self.substeps * self.heat_cycles > self.scene.solver.max_substeps:
             worst = min(self.model.substep_limits_s, key=self.model.substep_limits_s.get)
             raise SceneError(
-                f"time_step_s={dt} needs {self.substeps} substeps (limited by {worst}: "
+                f"time_step_s={dt} needs {self.substeps * self.heat_cycles} substeps (limited by {worst}: "
                 f"{self.model.substep_limits_s[worst]:.3g} s) > solver.max_substeps="
                 f"{self.scene.solver.max_substeps}; lower time_step_s or thermal_time_scale, "
                 "or raise max_substeps")
@@ -174,7 +174,7 @@ class Simulation:
 
     def _loop(self) -> None:
         for _ in range(self.substeps):
-            self.solver.step(self.state, self.state, self.control, self.dt_sub)
+            self.solver.step(self.state, self.state, self.control, self.dt_sub, self.heat_cycles)
 
     def _graph_signature(self) -> tuple:
         sv, r = self.solver, self.solver.rigid
@@ -183,7 +183,7 @@ class Simulation:
         def values(struct):
             return tuple(tuple(v) if hasattr(v, "__len__") else v
                          for v in (getattr(struct, k) for k in struct._cls.vars))
-        return (self.state.n, self.substeps, self.dt_sub, r.count, id(r.m), id(r.slot), sv.bodies_move(),
+        return (self.state.n, self.substeps, self.heat_cycles, self.dt_sub, r.count, id(r.m), id(r.slot), sv.bodies_move(),
                 values(p), values(c))  # (ambient inputs are device values the graph reads: not here)
 
     def run(self, duration_s: float, callback=None) -> S.Stats:
@@ -376,7 +376,8 @@ class Simulation:
         if path not in LIVE_FIELDS:
             raise SceneError(f"{path} cannot change at run time (live: {', '.join(LIVE_FIELDS)})", field=path)
         scene, _ = load_scene(self.scene.model_dump(mode="json"), {path: value})
-        n = substeps_for(scene.time_step_s, self.model.live_limits(scene))
+        n, cycles = substep_plan(scene.time_step_s, self.model.live_limits(scene))
+        n *= cycles
         if n > scene.solver.max_substeps:
             raise SceneError(f"{path}: {value} needs {n} substeps per step > solver.max_substeps="
                              f"{scene.solver.max_substeps}", field=path)
@@ -393,7 +394,7 @@ class Simulation:
             self.control.ambient_temperature_k = scene.ambient.temperature_k
         elif path == "ambient.heat_transfer_coefficient_w_m2k":
             self.control.heat_transfer_coefficient_w_m2k = scene.ambient.heat_transfer_coefficient_w_m2k
-        self.substeps = substeps_for(scene.time_step_s, self.model.substep_limits_s)
+        self.substeps, self.heat_cycles = substep_plan(scene.time_step_s, self.model.substep_limits_s)
         self.dt_sub = scene.time_step_s / self.substeps
 
 
@@ -431,6 +432,19 @@ def check_memory(scene: Scene, device, max_particles: int | None = None) -> None
     if free is not None and need > 0.8 * free:
         raise SceneError(f"the scene makes about {n:,} particles at voxel_size_m={d:g}: ~{need / 2**30:.1f} GiB, "
                          f"more than {device} has free ({free / 2**30:.1f} GiB)")
+
+
+def substep_plan(time_step_s: float, limits_s: dict[str, float]) -> tuple[int, int]:
+    """(substeps, heat cycles a substep) for a step of time_step_s: the substep is set by every
+    process but heat, and heat is sub-cycled within it to its own limit (a scene with nothing but
+    heat takes the heat limit for its substeps, one cycle each). Explicit heat scaled by
+    thermal_time_scale is the tightest limit in most scenes (issue 12); sub-cycling it runs
+    heat's two cheap kernels more often instead of every process."""
+    others = {k: v for k, v in limits_s.items() if k != "heat"}
+    if not others or "heat" not in limits_s:
+        return substeps_for(time_step_s, limits_s), 1
+    n = substeps_for(time_step_s, others)
+    return n, substeps_for(time_step_s / n, {"heat": limits_s["heat"]})
 
 
 def substeps_for(time_step_s: float, limits_s: dict[str, float]) -> int:

@@ -93,8 +93,11 @@ class Solver:
     def _timer(self, phase: str) -> wp.ScopedTimer:
         return wp.ScopedTimer(phase, active=self.profile, print=False, synchronize=True, dict=self.timings_ms)
 
-    def step(self, state_in: State, state_out: State, control: Control, dt: float) -> None:
-        """Advance one substep of dt seconds (paper Fig. 1b). state_out may be state_in (in place)."""
+    def step(self, state_in: State, state_out: State, control: Control, dt: float, heat_cycles: int = 1) -> None:
+        """Advance one substep of dt seconds (paper Fig. 1b). state_out may be state_in (in place).
+        heat_cycles: heat transfer and phase change run that many times at dt / heat_cycles within
+        the substep (explicit heat, tightened by thermal_time_scale, may need a shorter step than
+        the water; positions hardly move within a substep)."""
         m = self.model
         if state_out is not state_in:
             state_out.assign(state_in)
@@ -113,11 +116,12 @@ class Solver:
                 self._grid_n = s.n
         if self._area_step != s.step:  # (a caller stepping the solver alone; Simulation.step updates it first)
             self.update_exposed_area(s)
-        with self._timer("heat"):
-            self.set_ambient(control)  # (a host check; Simulation.step uploads before the loop)
-            heat.eval_heat_transfer(m, s, self.ambient, self.grid, dt, self.n_touch, self.area_air)
-        with self._timer("phase_change"):
-            phase_change.eval_phase_change(m, s, self.n_changed)
+        self.set_ambient(control)  # (a host check; Simulation.step uploads before the loop)
+        for _ in range(max(1, int(heat_cycles))):
+            with self._timer("heat"):
+                heat.eval_heat_transfer(m, s, self.ambient, self.grid, dt / heat_cycles, self.n_touch, self.area_air)
+            with self._timer("phase_change"):
+                phase_change.eval_phase_change(m, s, self.n_changed)
         if m.scene.fluid_enabled:
             if self.dfsph is not None:
                 self._incompressible_water(s, dt)
