@@ -155,8 +155,10 @@ _SV, _ST = _SPHERE[0].astype(np.float64), _SPHERE[1]
 DROP_RADIUS_VOXELS = (1.0 / (np.einsum("ij,ij->i", _SV[_ST[:, 0]], np.cross(_SV[_ST[:, 1]], _SV[_ST[:, 2]])).sum()
                              / 6.0)) ** (1.0 / 3.0)
 
+
 def lattice_sum(radius_voxels: float) -> float:
-    """c / d^3-free: sum of w over an infinite cubic lattice of unit spacing, support radius_voxels."""
+    """c: the sum of w over an infinite cubic lattice of unit spacing (support radius_voxels), so
+    that phi = 1 at a lattice point inside a full block."""
     m = int(math.ceil(radius_voxels))
     r = np.arange(-m, m + 1, dtype=np.float64)
     r2 = r[:, None, None] ** 2 + r[None, :, None] ** 2 + r[None, None, :] ** 2
