@@ -143,7 +143,8 @@ def gripper(plt, duration_s: float = 4.0, every: int = 4):
     cube = sim.particles()
     ice = cube["position"][cube["phase"] == 0]
     # framed on the cube and the room the lift needs above it, not on the whole table
-    cam = Camera.framing(ice.min(axis=0) - 0.03, ice.max(axis=0) + np.array([0.03, 0.03, 0.07]), (0.45, -1.0, 0.35))
+    cam = Camera.framing(ice.min(axis=0) - 0.02, ice.max(axis=0) + np.array([0.02, 0.02, 0.06]), (0.45, -1.0, 0.35),
+                         margin=0.8)
     rows, frames = [], []
     for k in range(int(round(duration_s / sim.scene.time_step_s))):
         drive()
