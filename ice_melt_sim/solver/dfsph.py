@@ -33,7 +33,7 @@ from __future__ import annotations
 import warp as wp
 
 from .params import WATER, Params, grad_spiky, w_poly6
-from .sph import is_boundary, stop_at_domain
+from .sph import boundary_mass, density_mass, is_boundary, stop_at_domain
 
 wp.set_module_options({"enable_backward": False})
 
@@ -62,23 +62,19 @@ def density_alpha(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.ar
         return
     xi = x[i]
     mi = mass[i]
-    mb = p.rho0 * p.d * p.d * p.d
     s = float(0.0)
     g_sum = wp.vec3(0.0)
     g2 = float(0.0)
     for j in wp.hash_grid_query(grid, xi, p.support_radius_m):
         ph = phase[j]
+        mj = density_mass(ph, mass[j], p)
         dx = xi - x[j]
-        w = w_poly6(wp.dot(dx, dx), p.support_radius_m)
-        if ph == WATER:
-            s += mass[j] * w
-            if j != i:
-                g = mass[j] * grad_w(dx, p)
-                g_sum += g
-                g2 += mi / mass[j] * wp.dot(g, g)
-        elif is_boundary(ph):
-            s += mb * w
-            g_sum += mb * grad_w(dx, p)
+        s += mj * w_poly6(wp.dot(dx, dx), p.support_radius_m)
+        if j != i and mj > 0.0:
+            g = mj * grad_w(dx, p)
+            g_sum += g
+            if ph == WATER:
+                g2 += mi / mj * wp.dot(g, g)
     rho[i] = p.w_norm * s
     den = wp.dot(g_sum, g_sum) + g2
     a = float(0.0)
@@ -93,15 +89,10 @@ def density_rate(i: int, grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp
     """D rho_i / Dt = sum_j m_j (v_i - v_j) . grad W_ij [kg/(m^3 s)], boundaries at their velocity."""
     xi = x[i]
     vi = v[i]
-    mb = p.rho0 * p.d * p.d * p.d
     r = float(0.0)
     for j in wp.hash_grid_query(grid, xi, p.support_radius_m):
         if j != i:
-            ph = phase[j]
-            if ph == WATER:
-                r += mass[j] * wp.dot(vi - v[j], grad_w(xi - x[j], p))
-            elif is_boundary(ph):
-                r += mb * wp.dot(vi - v[j], grad_w(xi - x[j], p))
+            r += density_mass(phase[j], mass[j], p) * wp.dot(vi - v[j], grad_w(xi - x[j], p))
     return r
 
 
@@ -173,7 +164,7 @@ def apply_stiffness(grid: wp.uint64, p: Params, dt: float, x: wp.array[wp.vec3],
     xi = x[i]
     ki = k[i]
     k_sum[i] = k_sum[i] + ki
-    mb = p.rho0 * p.d * p.d * p.d
+    mb = boundary_mass(p)
     dv = wp.vec3(0.0)
     for j in wp.hash_grid_query(grid, xi, p.support_radius_m):
         if j != i:
@@ -195,7 +186,7 @@ def pressure_on_boundaries(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], pha
     if not is_boundary(phase[i]):
         return
     xi = x[i]
-    mb = p.rho0 * p.d * p.d * p.d
+    mb = boundary_mass(p)
     f = wp.vec3(0.0)
     for j in wp.hash_grid_query(grid, xi, p.support_radius_m):
         if phase[j] == WATER:

@@ -117,9 +117,10 @@ class Solver:
         if self._area_step != s.step:  # (a caller stepping the solver alone; Simulation.step updates it first)
             self.update_exposed_area(s)
         self.set_ambient(control)  # (a host check; Simulation.step uploads before the loop)
-        for _ in range(max(1, int(heat_cycles))):
+        cycles = max(1, int(heat_cycles))
+        for _ in range(cycles):
             with self._timer("heat"):
-                heat.eval_heat_transfer(m, s, self.ambient, self.grid, dt / heat_cycles, self.n_touch, self.area_air)
+                heat.eval_heat_transfer(m, s, self.ambient, self.grid, dt / cycles, self.n_touch, self.area_air)
             with self._timer("phase_change"):
                 phase_change.eval_phase_change(m, s, self.n_changed)
         if m.scene.fluid_enabled:

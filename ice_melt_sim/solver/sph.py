@@ -54,6 +54,23 @@ def artificial_viscosity(xij: wp.vec3, vij: wp.vec3, r: float, rho_i: float, rho
     return -nu * vx / (r * r + 0.01 * p.support_radius_m * p.support_radius_m)
 
 
+@wp.func
+def boundary_mass(p: Params) -> float:
+    """The mass a boundary (ice, rigid) voxel stands for in the water's sums: rho0 d^3 [kg]."""
+    return p.rho0 * p.d * p.d * p.d
+
+
+@wp.func
+def density_mass(ph: int, m_j: float, p: Params) -> float:
+    """What neighbour j weighs in a water particle's density and continuity sums [kg]: its own
+    mass m_j if water, boundary_mass if ice or rigid."""
+    if ph == WATER:
+        return m_j
+    if is_boundary(ph):
+        return boundary_mass(p)
+    return 0.0
+
+
 @wp.kernel
 def density_pressure(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
                      mass: wp.array[float], rho: wp.array[float], pressure: wp.array[float]):
@@ -66,13 +83,8 @@ def density_pressure(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp
     xi = x[i]
     s = float(0.0)
     for j in wp.hash_grid_query(grid, xi, p.support_radius_m):
-        ph = phase[j]
         dx = xi - x[j]
-        w = w_poly6(wp.dot(dx, dx), p.support_radius_m)
-        if ph == WATER:
-            s += mass[j] * w
-        elif is_boundary(ph):
-            s += p.rho0 * p.d * p.d * p.d * w
+        s += density_mass(phase[j], mass[j], p) * w_poly6(wp.dot(dx, dx), p.support_radius_m)
     r = p.w_norm * s
     rho[i] = r
     pressure[i] = pressure_of(r, p)
@@ -109,7 +121,7 @@ def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[w
     vi = v[i]
     a = wp.vec3(0.0)
     f = wp.vec3(0.0)
-    mb = p.rho0 * p.d * p.d * p.d  # mass a boundary voxel stands for
+    mb = boundary_mass(p)
     if ph_i == WATER:
         rho_i = rho[i]
         pr_i = pressure[i]
