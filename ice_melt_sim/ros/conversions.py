@@ -240,9 +240,10 @@ def _tf(frames, sim_time_s: float, frame_id: str):
 
 
 def frame_messages(frame: Frame, frame_id: str, include_rigid: bool, packer: CloudPacker, clock: bool = True,
-                   tf: bool = True) -> list[tuple[str, object]]:
+                   tf: bool = True, surfaces: bool = False) -> list[tuple[str, object]]:
     """Everything published for one frame, as (topic, message): the node publishes these and the
-    recorder (node or headless run) writes the same. No device access: the frame has it all."""
+    recorder (node or headless run) writes the same. No device access: the frame has it all.
+    surfaces: add the frame's iso-surfaces (if it carries them) on ``surfaces``."""
     t = frame.time_s
     out = []
     if frame.particles is not None:
@@ -259,6 +260,8 @@ def frame_messages(frame: Frame, frame_id: str, include_rigid: bool, packer: Clo
         m = tf_msg(frame.bodies, t, frame_id, frame.colliders, frame.heat_sources)
         if m is not None:
             out.append(("/tf", m))
+    if surfaces and frame.surfaces is not None:
+        out.append(("surfaces", surfaces_msg(frame.surfaces, t, frame_id)))
     return out
 
 

@@ -11,6 +11,7 @@ from visualization_msgs.msg import MarkerArray
 
 from ice_melt_msgs.msg import ColliderStateArray, HeatSourceArray, IceBodyArray, MeltStats
 
+from ..runtime.sinks import RateGate
 from . import conversions as cv
 
 # latched (transient local), as tf2's static broadcaster does: a subscriber started later gets it
@@ -37,7 +38,7 @@ class RosPublisher:
                      "markers": pub(MarkerArray, "markers", LATCHED),  # the scene for RViz (rviz/ice_melt.rviz)
                      "surfaces": pub(MarkerArray, "surfaces", q),  # ice and water iso-surfaces, at surfaces_rate_hz
                      "scene": pub(String, "scene", LATCHED)}  # the scene in force, JSON
-        self._next_surfaces = -1.0
+        self._surfaces = RateGate()
         if node.get_parameter("publish_clock").value:
             self.pubs["/clock"] = pub(Clock, "/clock", QoSProfile(depth=10))
         self._tf_static = None
@@ -71,19 +72,17 @@ class RosPublisher:
 
     def wants_surfaces(self, time_s: float) -> bool:
         """Whether this frame should carry the iso-surfaces: surfaces_rate_hz, in simulation time."""
-        rate = self.node.get_parameter("surfaces_rate_hz").value
-        return rate > 0 and time_s + 1e-9 >= self._next_surfaces
+        return self._surfaces.due(time_s, self.node.get_parameter("surfaces_rate_hz").value)
 
     def write(self, frame) -> None:
         node = self.node
+        # (a frame may carry surfaces another sink asked for: they go out at this topic's own rate)
+        surfaces = frame.surfaces is not None and self._surfaces.take(
+            frame.time_s, node.get_parameter("surfaces_rate_hz").value)
         outs = cv.frame_messages(frame, node.frame_id, node.get_parameter("publish_rigid_particles").value,
-                                 self._packer, clock="/clock" in self.pubs, tf="/tf" in self.pubs)
+                                 self._packer, clock="/clock" in self.pubs, tf="/tf" in self.pubs, surfaces=surfaces)
         t_ns = cv.stamp_ns(frame.time_s)
         outs.append(("markers", cv.markers_msg(frame, node.sim.scene, node.frame_id)))
-        if frame.surfaces is not None and self.wants_surfaces(frame.time_s):  # (another sink may have asked)
-            rate = node.get_parameter("surfaces_rate_hz").value
-            self._next_surfaces = frame.time_s + (1.0 / rate if rate > 0 else 0.0)
-            outs.append(("surfaces", cv.surfaces_msg(frame.surfaces, frame.time_s, node.frame_id)))
         for topic, msg in outs:
             self.publisher_for(topic).publish(msg.data if isinstance(msg, cv.Serialized) else msg)
             if self.recorder is not None:
@@ -92,7 +91,7 @@ class RosPublisher:
     def new_episode(self, episode: int) -> None:
         """After a reset or a scene load: close this bag and record the next episode to its own
         (PATH.<k>), each a complete bag whose stamps start at 0 and never repeat."""
-        self._next_surfaces = -1.0
+        self._surfaces.reset()
         old = self.recorder
         if old is None:
             return

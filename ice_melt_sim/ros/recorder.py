@@ -176,8 +176,10 @@ class BagSink:
         self.recorder = recorder
         if scene is not None:
             recorder.write("/scene", cv.scene_msg(scene), 0)
+        from ..runtime.sinks import RateGate
+
         self.surfaces_rate_hz = surfaces_rate_hz
-        self._next_surfaces = -1.0
+        self._surfaces = RateGate()
         self.frame_id = frame_id
         self.include_rigid = include_rigid
         self.clock = clock
@@ -187,15 +189,15 @@ class BagSink:
     def write(self, frame) -> None:
         cv = self._cv
         t_ns = cv.stamp_ns(frame.time_s)
-        outs = cv.frame_messages(frame, self.frame_id, self.include_rigid, self._packer, clock=self.clock)
-        if frame.surfaces is not None and self.wants_surfaces(frame.time_s):  # (another sink may have asked)
-            self._next_surfaces = frame.time_s + 1.0 / self.surfaces_rate_hz
-            outs.append(("surfaces", cv.surfaces_msg(frame.surfaces, frame.time_s, self.frame_id)))
+        # (a frame may carry surfaces another sink asked for: they go in at this bag's own rate)
+        surfaces = frame.surfaces is not None and self._surfaces.take(frame.time_s, self.surfaces_rate_hz)
+        outs = cv.frame_messages(frame, self.frame_id, self.include_rigid, self._packer, clock=self.clock,
+                                 surfaces=surfaces)
         for topic, msg in outs:
             self.recorder.write(topic if topic.startswith("/") else "/" + topic, msg, t_ns)
 
     def wants_surfaces(self, time_s: float) -> bool:
-        return self.surfaces_rate_hz > 0 and time_s + 1e-9 >= self._next_surfaces
+        return self._surfaces.due(time_s, self.surfaces_rate_hz)
 
     def close(self) -> None:
         self.recorder.close()

@@ -45,6 +45,28 @@ def sink_wants_surfaces(sink, time_s: float) -> bool:
     return False if wants is None else bool(wants(time_s))
 
 
+class RateGate:
+    """Due once per 1 / rate_hz of simulation time (rate_hz <= 0: never): the surfaces' own rate
+    in the node's publisher and the headless bag. The rate is given at each call, so a live
+    parameter takes effect at once."""
+
+    def __init__(self):
+        self._next = -1.0
+
+    def due(self, time_s: float, rate_hz: float) -> bool:
+        return rate_hz > 0 and time_s + 1e-9 >= self._next
+
+    def take(self, time_s: float, rate_hz: float) -> bool:
+        """due(), and if so the next is 1 / rate_hz later."""
+        if not self.due(time_s, rate_hz):
+            return False
+        self._next = time_s + 1.0 / rate_hz
+        return True
+
+    def reset(self) -> None:
+        self._next = -1.0
+
+
 class CsvSink:
     """One row of statistics per frame (stats.csv: solver.stats.CSV_COLUMNS)."""
 
