@@ -81,7 +81,7 @@ def time_messages(npz, repeat=3):
 
 def picture(scene, overrides, device, seconds, out, size=(960, 720), direction=(0.15, -1.0, 0.4)):
     from ice_melt_sim.solver import Simulation
-    from ice_melt_sim.viz.render import Camera, render, scene_drawables
+    from ice_melt_sim.viz.render import Camera, render_scene, scene_drawables
 
     sim = Simulation(scene, overrides=overrides, device=device)
     _, lo, hi = scene_drawables(sim)
@@ -93,8 +93,7 @@ def picture(scene, overrides, device, seconds, out, size=(960, 720), direction=(
         while sim.state.step < k:
             sim.step()
         t1 = time.perf_counter()
-        # the floor where the domain's is: what runs off the plate falls there
-        img = render(scene_drawables(sim)[0], cam, *size, floor_z=float(sim.model.domain_lo[2]), device=device)
+        img = render_scene(sim, cam, *size, device=device)
         render_s = time.perf_counter() - t1
         np.save(Path(out) / f"picture_{len(shots)}.npy", img)
         shots.append({"time_s": sim.time_s, "render_s": render_s, "ice": int(sim.last_stats.n_ice),

@@ -50,22 +50,15 @@ def first_sentence(text: str) -> str:
     return text
 
 
-def snapshot(sim, camera, floor_z, render):
-    from ice_melt_sim.viz.render import scene_drawables
-
-    return render(scene_drawables(sim)[0], camera, *SIZE, floor_z=floor_z)
-
-
 def scene_camera(sim, direction):
     """One camera for the whole run, framing the scene at the start and its emitters' nozzles
-    (a splash later does not zoom the view out); the floor where the domain's floor is (what runs
-    off a tray falls there, and is seen there)."""
+    (a splash later does not zoom the view out)."""
     from ice_melt_sim.viz.render import Camera, scene_drawables
 
     _, lo, hi = scene_drawables(sim)
     for e in sim.scene.emitters:
         lo, hi = np.minimum(lo, e.position_m), np.maximum(hi, e.position_m)
-    return Camera.framing(lo, hi, direction, margin=0.95), float(sim.model.domain_lo[2])
+    return Camera.framing(lo, hi, direction, margin=0.95)
 
 
 def melt_plot(plt, name, overrides, t, ice, water, bodies, path):
@@ -106,12 +99,12 @@ def strip(plt, images, times, path, title):
 
 def run_scene(plt, name, overrides, duration, direction):
     from ice_melt_sim.solver import Simulation
-    from ice_melt_sim.viz.render import render
+    from ice_melt_sim.viz.render import render_scene
 
     sim = Simulation(name, overrides=overrides, device="cpu")
     steps = int(round(duration / sim.scene.time_step_s))
     shots_at = {int(round(k * steps / (SNAPSHOTS - 1))) for k in range(SNAPSHOTS)}
-    camera, floor_z = scene_camera(sim, direction)
+    camera = scene_camera(sim, direction)
     t, ice, water, bodies, images, times = [], [], [], [], [], []
     for k in range(steps + 1):
         if k:
@@ -122,7 +115,7 @@ def run_scene(plt, name, overrides, duration, direction):
         water.append(s.water_mass_kg * 1e3)
         bodies.append(s.n_bodies)
         if k in shots_at:
-            images.append(snapshot(sim, camera, floor_z, render))
+            images.append(render_scene(sim, camera, *SIZE))
             times.append(s.time_s)
     melt_plot(plt, name, overrides, t, ice, water, bodies, SCENES / f"{name}.png")
     strip(plt, images, times, SCENES / f"{name}_snapshots.png", f"{name} ({', '.join(overrides)})")
@@ -135,7 +128,7 @@ def gripper(plt, duration_s: float = 4.0, every: int = 4):
     the grip, lift and slip, and what the fingers feel."""
     from ice_melt_sim.demos.gripper_driver import drive_headless
     from ice_melt_sim.solver import Simulation
-    from ice_melt_sim.viz.render import Camera, render, save_gif, scene_drawables
+    from ice_melt_sim.viz.render import Camera, render_scene, save_gif
 
     sim = Simulation("gripper_lift", device="cpu")
     drive = drive_headless(sim)
@@ -155,7 +148,7 @@ def gripper(plt, duration_s: float = 4.0, every: int = 4):
                      -(left.force_n[2] + right.force_n[2]), left.heat_flow_w + right.heat_flow_w,
                      left.position_m[2] * 100))
         if k % every == 0:
-            frames.append(render(scene_drawables(sim)[0], cam, 320, 240, floor_z=float(sim.model.domain_lo[2])))
+            frames.append(render_scene(sim, cam, 320, 240))
     save_gif(frames, SCENES / "gripper_lift.gif", fps=60.0 / every / 2)  # half speed
     t, z, squeeze, carry, heat, zf = (list(c) for c in zip(*rows))
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(6, 4.4), dpi=100, sharex=True)

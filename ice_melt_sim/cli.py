@@ -7,8 +7,7 @@ import math
 import sys
 from pathlib import Path
 
-
-COLOR_MODES = ("phase_temperature", "temperature", "phase")  # viz/colors.py (not imported here: no Warp to parse)
+from .viz import COLOR_MODES  # (viz/__init__ imports nothing: no Warp to parse arguments)
 
 
 def _cmd_scenes(args) -> int:

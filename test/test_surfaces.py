@@ -152,7 +152,7 @@ def test_colour_map_reads_phase_before_temperature():
         C.particle_colors("rainbow", phase, t)
     from ice_melt_sim import cli
 
-    assert cli.COLOR_MODES == C.COLOR_MODES  # (the CLI spells them out so as not to import Warp)
+    assert cli.COLOR_MODES == C.COLOR_MODES  # (the CLI's choices are the map's modes)
 
 
 def test_renderer_draws_translucent_water_over_what_is_behind():

@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..solver.frame import ROLE_HEATER
+from . import COLOR_MODES
 
 ICE_COLD = np.array([25, 60, 170])  # deep blue
 ICE_AT_MELT = np.array([220, 238, 255])  # white-blue
@@ -75,7 +76,6 @@ def temperature_colors(t_k: np.ndarray, lo: float, hi: float) -> np.ndarray:
 
 
 PHASE_COLORS = np.array([ICE_AT_MELT, WATER_WARM, RIGID_GREY], dtype=np.uint8)  # ice, water, rigid
-COLOR_MODES = ("phase_temperature", "temperature", "phase")
 
 
 def particle_colors(mode: str, phase, temperature_k, roles=None, melting_point_k: float = 273.15,

@@ -242,6 +242,13 @@ def save_gif(images: list[np.ndarray], path, fps: float = 12.0) -> None:
                    optimize=True)
 
 
+def render_scene(sim, camera: Camera, width: int, height: int, device=None) -> np.ndarray:
+    """A picture of a simulation now (scene_drawables), the floor drawn where the domain's floor
+    is: what runs off a tray or a plate falls there and is seen there."""
+    return render(scene_drawables(sim)[0], camera, width, height, floor_z=float(sim.model.domain_lo[2]),
+                  device=device)
+
+
 def scene_drawables(sim, rigid_iso_level: float = 0.3) -> tuple[list[Drawable], np.ndarray, np.ndarray]:
     """What a picture of a simulation shows now: the ice and water surfaces, the rigid objects and
     colliders as surfaces of their particles (see-through grey; heaters orange), the heat sources as discs or
