@@ -291,10 +291,11 @@ class SurfaceBuilder:
         at = wp.empty(n, dtype=float, device=self.device)
         wp.launch(field_at_particles, dim=n, device=self.device,
                   inputs=[self._grid.id, x, phase, which, self.h, self.inv_c, at])
-        lone = np.flatnonzero((at.numpy() >= 0.0) & (at.numpy() < level))
+        phi = at.numpy()
+        lone = np.flatnonzero((phi >= 0.0) & (phi < level))
         if not len(lone):
             return mesh
-        centres = x.numpy()[lone] if x.device.is_cpu else x[:n].numpy()[lone]
+        centres = x[:n].numpy()[lone]
         sv, st = _SPHERE
         r = DROP_RADIUS_VOXELS * self.d
         v = (centres[:, None, :] + r * sv[None]).reshape(-1, 3).astype(np.float32)
