@@ -42,6 +42,10 @@ def read_frames(bag: str | Path, surfaces: bool = False):
         for conn, t_ns, raw in r.messages(connections=conns):
             key = _key(conn.topic)
             msg = deserialize_message(bytes(raw), types[key])
+            if key == "scene":  # (parsed once here, not per frame)
+                from . import conversions as cv
+
+                msg = cv.scene_from_msg(msg)
             if pending is not None and t_ns != pending[0]:
                 yield _frame(pending, latest, builders)
                 pending = None
@@ -53,25 +57,22 @@ def read_frames(bag: str | Path, surfaces: bool = False):
 
 
 class _SurfaceBuilders:
-    """A surface builder for the scene recorded on `scene` (made again when it changes); without
-    one (an older bag), the voxel size is guessed from the particle spacing and the default
-    surface settings are used."""
+    """A surface builder for the scene recorded on `scene` (made again when another is recorded);
+    without one (an older bag), the voxel size is guessed from the particle spacing and the
+    default surface settings are used."""
 
     def __init__(self):
-        self._key = None
+        self._scene = None
         self._builder = None
 
-    def build(self, scene_msg, particles) -> dict:
+    def build(self, scene, particles) -> dict:
         from ..scene.schema import SurfaceSettings
         from ..solver.surfaces import SurfaceBuilder
-        from . import conversions as cv
 
-        if scene_msg is not None:
-            key = scene_msg.data
-            if key != self._key:
-                scene = cv.scene_from_msg(scene_msg)
+        if scene is not None:
+            if scene is not self._scene:
                 self._builder = SurfaceBuilder(scene.surfaces, scene.voxel_size_m, "cpu")
-                self._key = key
+                self._scene = scene
         elif self._builder is None:
             self._builder = SurfaceBuilder(SurfaceSettings(), _voxel(particles["position"][:, 0]), "cpu")
         return self._builder.build_from_host(particles["position"], particles["phase"])
@@ -98,8 +99,8 @@ def _frame(pending, latest, builders=None) -> Frame:
     stats = cv.stats_from_msg(stats_msg) if stats_msg is not None else None
     bodies = cv.bodies_from_msg(latest["ice_bodies"]) if "ice_bodies" in latest else []
     colliders = cv.colliders_from_msg(latest["colliders/state"]) if "colliders/state" in latest else []
-    scene = latest.get("scene")
-    tm = cv.scene_from_msg(scene).materials.ice.melting_point_k if scene is not None else 273.15
+    scene = latest.get("scene")  # (a Scene: read_frames parses it)
+    tm = scene.materials.ice.melting_point_k if scene is not None else 273.15
     surfaces = builders.build(scene, particles) if builders is not None else None
     return Frame(time_s=t_ns * 1e-9, step=stats.step if stats is not None else -1, stats=stats, bodies=bodies,
                  colliders=colliders, heat_sources=sources, particles=particles,
