@@ -364,15 +364,15 @@ def surfaces_marker_array(surfaces: dict, sim_time_s: float, frame_id: str, corn
         m.scale.x = m.scale.y = m.scale.z = 1.0
         r, g, b, a = SURFACE_RGBA.get(name, (200, 200, 200, 255))
         m.color.r, m.color.g, m.color.b, m.color.a = r / 255.0, g / 255.0, b / 255.0, a / 255.0
-        pts = corners[name] if corners is not None else mesh.vertices[mesh.triangles.reshape(-1)].astype(np.float64)
+        pts = corners[name] if corners is not None else mesh.corners()
         m.points = [Point(x=float(x), y=float(y), z=float(z)) for x, y, z in np.asarray(pts).tolist()]
         out.markers.append(m)
     return out
 
 
 def surfaces_msg(surfaces: dict, sim_time_s: float, frame_id: str) -> Serialized:
-    """surfaces_marker_array, serialised without a Python object per point (254k triangles: 5 ms
-    instead of 1.6 s): the array is serialised with one sentinel point a marker, and each
+    """surfaces_marker_array, serialised without a Python object per point (254k triangles: 42 ms
+    instead of 1.6 s on a 2-core CPU): the array is serialised with one sentinel point a marker, and each
     sentinel is replaced by the marker's corners as little-endian float64 (a Point is three
     float64, so the sequence's bytes are the corners' array; what follows it needs 4-byte
     alignment at most, which an insertion of 24 bytes a point keeps)."""
@@ -390,8 +390,7 @@ def surfaces_msg(surfaces: dict, sim_time_s: float, frame_id: str) -> Serialized
         at = raw.index(pattern, pos)
         count_at = at - 4 if raw[at - 4:at] == struct.pack("<I", 1) else at - 8  # (4 bytes of padding to 8)
         assert raw[count_at:count_at + 4] == struct.pack("<I", 1)
-        mesh = surfaces[k]
-        corners = np.ascontiguousarray(mesh.vertices[mesh.triangles.reshape(-1)], dtype="<f8")
+        corners = np.ascontiguousarray(surfaces[k].corners(), dtype="<f8")
         parts += [raw[pos:count_at], struct.pack("<I", len(corners)), raw[count_at + 4:at], corners.tobytes()]
         pos = at + len(pattern)
     parts.append(raw[pos:])

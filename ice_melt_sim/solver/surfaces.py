@@ -180,6 +180,10 @@ class Mesh:
     def n_triangles(self) -> int:
         return len(self.triangles)
 
+    def corners(self) -> np.ndarray:
+        """(3 T, 3) float64: each triangle's three corners in turn (a triangle list) [m]."""
+        return self.vertices[self.triangles.reshape(-1)].astype(np.float64)
+
     def enclosed_volume_m3(self) -> float:
         """|sum of signed tetrahedra (0, a, b, c)| [m^3]: the enclosed volume of a closed surface."""
         if not len(self.triangles):
