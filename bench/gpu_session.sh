@@ -7,6 +7,7 @@
 #   bash bench/gpu_session.sh all     both
 #   bash bench/gpu_session.sh surfaces  the surface tests on cuda:0, bench_surfaces.py (cost, README picture)
 #   bash bench/gpu_session.sh paper     the surface and exposed-area tests, then bench_paper.py (the paper's scenes)
+#   bash bench/gpu_session.sh pytest ARGS...  pytest on cuda:0 with these arguments, failures in full
 set -uo pipefail
 mode="${1:-tests}"
 mkdir -p /tmp/site
@@ -32,6 +33,11 @@ if [ "$mode" = surfaces ]; then
   ICE_MELT_TEST_DEVICE=cuda:0 timeout 200 python3 -m pytest -q -p no:cacheprovider test/test_surfaces.py test/test_exposed_area.py 2>&1 \
     | tail -5 | tee "$OUT/gpu_surface_tests.log"
   timeout 380 python3 bench/bench_surfaces.py --device cuda:0 --out "$OUT" 2>"$OUT/bench_surfaces_err.log" | tail -40
+fi
+if [ "$mode" = pytest ]; then
+  shift
+  ICE_MELT_TEST_DEVICE=cuda:0 timeout "${PYTEST_TIMEOUT:-540}" python3 -m pytest -q -p no:cacheprovider "$@" 2>&1 \
+    | tail -120 | tee "$OUT/gpu_pytest.log"
 fi
 if [ "$mode" = paper ]; then
   ICE_MELT_TEST_DEVICE=cuda:0 timeout 200 python3 -m pytest -q -p no:cacheprovider test/test_surfaces.py \

@@ -61,3 +61,42 @@ def submerged_fraction(sim):
     level = np.percentile(xw[far][:, 2], 99) + d / 2
     bottom, top = ice_z.min() - d / 2, ice_z.max() + d / 2
     return (level - bottom) / (top - bottom), bottom, top
+
+
+# Martin & Moyce (1952), Phil. Trans. R. Soc. A 244, 312-324, Fig. 3: the surge front of a collapsing
+# column of water of width a and height 2 a (n^2 = 2, a = 2.25 in), Z/a against T = t sqrt(2 g / a),
+# the points up to T = 3.4 as tabulated in PySPH's examples (db_exp_data.py)
+MARTIN_MOYCE_T = (0.832, 1.219, 1.997, 2.547, 3.345)
+MARTIN_MOYCE_Z = (1.217, 1.474, 2.292, 2.995, 4.134)
+DAM_A_M = 0.05715  # the experiment's a: 2.25 in [m]
+
+
+def dam_break(a_over_d, width_voxels=4, **kw):
+    """A column a wide and 2 a high at the closed end of a channel 5 a long and width_voxels wide
+    (walls on both sides: a slice of the experiment's channel), 20 degC, Eq. 4 as default."""
+    a = DAM_A_M
+    d = a / a_over_d
+    lx = 5 * a
+    tank = {"name": "channel", "material": "rigid", "temperature_k": 293.15, "thermal": {"mode": "insulated"},
+            "shape": {"type": "open_box", "size_m": [lx + 2 * d, (width_voxels + 2) * d, 2.2 * a + d],
+                      "wall_thickness_m": d},
+            "pose": {"position_m": [lx / 2, 0, (2.2 * a + d) / 2 - d]}}
+    water = box("water", "water", (a, width_voxels * d, 2 * a), (a / 2, 0, a), 293.15)
+    return scene([tank, water], voxel_size_m=d, ambient={"heat_transfer_coefficient_w_m2k": 0.0}, **kw)
+
+
+def dam_break_fronts(sim):
+    """Z/a of the surge front at Martin & Moyce's times (interpolated between steps). The front is
+    the third-farthest water particle's leading face: a row, not one drop flung ahead."""
+    import numpy as np
+
+    a = DAM_A_M
+    k = np.sqrt(2 * 9.81 / a)
+    ts, zs = [0.0], [1.0]
+    while sim.time_s * k < MARTIN_MOYCE_T[-1] + 0.05:
+        sim.step()
+        p = sim.particles()
+        xw = p["position"][p["phase"] == 1][:, 0]
+        ts.append(sim.time_s * k)
+        zs.append((np.sort(xw)[-3] + sim.scene.voxel_size_m / 2) / a)
+    return np.interp(MARTIN_MOYCE_T, ts, zs)

@@ -374,7 +374,7 @@ class SolverSettings(_Strict):
         100, ge=1, le=1000, description="dfsph: most Jacobi iterations per solve (each substep: one "
         "divergence solve, one density solve)")
     density_tolerance: float = Field(
-        0.001, gt=0.0, le=0.1, description="dfsph: mean density error (over rho0) the density solve stops at")
+        1.0e-4, gt=0.0, le=0.1, description="dfsph: mean density error (over rho0) the density solve stops at")
     divergence_tolerance: float = Field(
         0.001, gt=0.0, le=0.1, description="dfsph: mean density change per substep (over rho0) the "
         "divergence solve stops at")
@@ -385,6 +385,9 @@ class SolverSettings(_Strict):
     tait_exponent: float = Field(7.0, ge=1.0, le=10.0)
     artificial_viscosity: float = Field(
         0.1, ge=0.0, le=1.0, description="Monaghan alpha (dimensionless); damps particle noise")
+    wall_artificial_viscosity: float | None = Field(
+        None, ge=0.0, le=1.0, description="Monaghan alpha between water and ice or rigid particles: the "
+        "walls' friction (default: artificial_viscosity; 0: free-slip walls)")
     cfl_number: float = Field(0.4, gt=0.0, le=1.0)
     max_substeps: int = Field(4000, ge=1, le=1_000_000, description="cap on substeps per time step")
     max_particles: int | None = Field(

@@ -25,14 +25,14 @@ pressure of the water on it.
 The iterations stop when the mean density error (or divergence error times dt) over the water is
 below the tolerance, checked on the device: every iteration is launched (a captured graph has
 a fixed shape), and those after convergence return at once. Gradients use the lattice-calibrated
-spiky kernel of sph.py, densities the calibrated poly6.
+cubic spline (w_density, grad_w), one kernel for both.
 """
 
 from __future__ import annotations
 
 import warp as wp
 
-from .params import WATER, Params, grad_spiky, w_poly6
+from .params import WATER, Params, grad_cubic, w_cubic
 from .sph import boundary_mass, density_mass, is_boundary, stop_at_domain
 
 wp.set_module_options({"enable_backward": False})
@@ -44,9 +44,19 @@ ERR_SUM, ERR_COUNT, DONE, ITERATIONS, LAST_ERROR = 0, 1, 2, 3, 4
 
 @wp.func
 def grad_w(xij: wp.vec3, p: Params) -> wp.vec3:
-    # the calibrated spiky gradient of sph.py (the poly6 gradient, consistent with the density
-    # kernel, was tried: the tank of test_dfsph.py was noisier with it and its floor carried less)
-    return p.grad_norm * grad_spiky(xij, wp.length(xij), p.support_radius_m)
+    """Gradient of w_density: its exact derivative (same kernel, same calibration), so that the
+    density a solve predicts, rho + dt sum m (v_i - v_j) . grad W, is the density the next substep
+    computes at the moved positions. With poly6 densities and spiky gradients (sph.py's pair) the
+    two disagreed and every solve corrected a mismatch: a tank of still water with no artificial
+    viscosity kept an RMS speed of 15 % of sqrt(g H); with this pair, 3.7 % and falling."""
+    return p.cubic_norm * grad_cubic(xij, wp.length(xij), p.support_radius_m)
+
+
+@wp.func
+def w_density(xij: wp.vec3, p: Params) -> float:
+    """Cubic spline of support r_e (as in Bender & Koschier's own code), divided by its sum over
+    the voxel lattice (0.99997 at r_e = 2 d) so that a full block is at rest density exactly."""
+    return p.cubic_norm * w_cubic(wp.length(xij), p.support_radius_m)
 
 
 @wp.kernel
@@ -69,13 +79,13 @@ def density_alpha(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.ar
         ph = phase[j]
         mj = density_mass(ph, mass[j], p)
         dx = xi - x[j]
-        s += mj * w_poly6(wp.dot(dx, dx), p.support_radius_m)
+        s += mj * w_density(dx, p)
         if j != i and mj > 0.0:
             g = mj * grad_w(dx, p)
             g_sum += g
             if ph == WATER:
                 g2 += mi / mj * wp.dot(g, g)
-    rho[i] = p.w_norm * s
+    rho[i] = s
     den = wp.dot(g_sum, g_sum) + g2
     a = float(0.0)
     if den > 1.0e-12 * mi * mi / (p.d * p.d * p.d * p.d * p.d * p.d * p.d * p.d):

@@ -282,9 +282,11 @@ def build_model(scene: Scene, base_dir: Path, device=None) -> tuple[Model, State
     else:
         p.eos_gamma, p.eos_b = 1.0, p.rho0 * sv.sound_speed_m_s**2
     p.alpha_visc = sv.artificial_viscosity
+    p.alpha_wall = sv.artificial_viscosity if sv.wall_artificial_viscosity is None else sv.wall_artificial_viscosity
     p.mu = mat.water.viscosity_pa_s
     p.w_norm = 1.0 / P.poly6_lattice_sum(d, hsup)
     p.grad_norm = 1.0 / P.spiky_gradient_lattice_moment(d, hsup)
+    p.cubic_norm = 1.0 / P.cubic_lattice_sum(d, hsup)
     p.k_w, p.k_ice_w = interfacial_coefficients(scene)
     p.r_min = 0.5 * d
     p.gravity = wp.vec3(*scene.gravity_m_s2)

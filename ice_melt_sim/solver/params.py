@@ -50,10 +50,12 @@ class Params:
     eos_b: float  # [Pa]
     eos_gamma: float
     sound_speed: float  # [m/s]
-    alpha_visc: float
+    alpha_visc: float  # Monaghan alpha between water particles
+    alpha_wall: float  # Monaghan alpha between water and boundary particles
     mu: float  # [Pa s]
     w_norm: float  # lattice calibration of poly6 (dimensionless)
     grad_norm: float  # lattice calibration of the spiky gradient (dimensionless)
+    cubic_norm: float  # lattice calibration of the cubic spline (dimensionless; dfsph)
     k_w: float  # Eq. 4 [N m]
     k_ice_w: float  # Eq. 4 [N m]
     r_min: float  # Eq. 4 distance floor [m]
@@ -83,6 +85,35 @@ def grad_spiky(rij: wp.vec3, r: float, h: float) -> wp.vec3:
 
 
 @wp.func
+def w_cubic(r: float, h: float) -> float:
+    """Cubic spline of support radius h (Monaghan 1992, as written in SPlisHSPlasH)."""
+    q = r / h
+    k = 8.0 / (wp.pi * h * h * h)
+    if q >= 1.0:
+        return 0.0
+    if q <= 0.5:
+        return k * (6.0 * q * q * q - 6.0 * q * q + 1.0)
+    return k * 2.0 * (1.0 - q) * (1.0 - q) * (1.0 - q)
+
+
+@wp.func
+def grad_cubic(rij: wp.vec3, r: float, h: float) -> wp.vec3:
+    """Gradient w.r.t. x_i of w_cubic, rij = x_i - x_j: the exact derivative of the density
+    kernel, so that predicted and recomputed densities agree."""
+    q = r / h
+    if q >= 1.0 or r < 1.0e-9:
+        return wp.vec3(0.0)
+    k = 48.0 / (wp.pi * h * h * h)
+    dwdq = float(0.0)
+    if q <= 0.5:
+        dwdq = k * q * (3.0 * q - 2.0)
+    else:
+        f = 1.0 - q
+        dwdq = -k * f * f
+    return (dwdq / (r * h)) * rij
+
+
+@wp.func
 def lap_viscosity(r: float, h: float) -> float:
     if r >= h:
         return 0.0
@@ -107,6 +138,18 @@ def poly6_lattice_sum(d: float, h: float) -> float:
     full block of particles exactly at rest density (MCG03's kernel alone is off by several %)."""
     o = lattice_offsets(d, h)
     return float(np.sum(poly6_np(np.einsum("ij,ij->i", o, o), h)) * d**3)
+
+
+def cubic_np(r, h):
+    q = np.asarray(r) / h
+    k = 8.0 / (math.pi * h**3)
+    return np.where(q <= 0.5, k * (6 * q**3 - 6 * q**2 + 1), np.where(q < 1.0, 2 * k * np.clip(1 - q, 0, None) ** 3, 0.0))
+
+
+def cubic_lattice_sum(d: float, h: float) -> float:
+    """sum_j d^3 W(r_j) of the cubic spline over a full lattice (see poly6_lattice_sum)."""
+    o = lattice_offsets(d, h)
+    return float(np.sum(cubic_np(np.linalg.norm(o, axis=1), h)) * d**3)
 
 
 def spiky_gradient_lattice_moment(d: float, h: float) -> float:

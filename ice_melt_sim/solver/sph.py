@@ -45,12 +45,13 @@ def pressure_of(rho: float, p: Params) -> float:
 
 
 @wp.func
-def artificial_viscosity(xij: wp.vec3, vij: wp.vec3, r: float, rho_i: float, rho_j: float, p: Params) -> float:
+def artificial_viscosity(xij: wp.vec3, vij: wp.vec3, r: float, rho_i: float, rho_j: float, alpha: float,
+                         p: Params) -> float:
     """Monaghan's Pi_ij [m^5/(kg s^2)]; nonzero only for approaching pairs."""
     vx = wp.dot(vij, xij)
     if vx >= 0.0:
         return 0.0
-    nu = 2.0 * p.alpha_visc * p.support_radius_m * p.sound_speed / (rho_i + rho_j)
+    nu = 2.0 * alpha * p.support_radius_m * p.sound_speed / (rho_i + rho_j)
     return -nu * vx / (r * r + 0.01 * p.support_radius_m * p.support_radius_m)
 
 
@@ -92,7 +93,8 @@ def density_pressure(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp
 
 @wp.func
 def pair_acceleration(xi: wp.vec3, vi: wp.vec3, rho_i: float, pr_i: float,
-                      xj: wp.vec3, vj: wp.vec3, mj: float, rho_j: float, pr_j: float, p: Params) -> wp.vec3:
+                      xj: wp.vec3, vj: wp.vec3, mj: float, rho_j: float, pr_j: float, alpha: float,
+                      p: Params) -> wp.vec3:
     """Acceleration of water particle i due to particle j (water, or a boundary particle given as
     mass rho0 V_b, density rho0 and mirrored pressure)."""
     xij = xi - xj
@@ -102,7 +104,7 @@ def pair_acceleration(xi: wp.vec3, vi: wp.vec3, rho_i: float, pr_i: float,
     g = p.grad_norm * grad_spiky(xij, r, p.support_radius_m)
     vij = vi - vj
     a = -mj * (pr_i / (rho_i * rho_i) + pr_j / (rho_j * rho_j) +
-               artificial_viscosity(xij, vij, r, rho_i, rho_j, p)) * g
+               artificial_viscosity(xij, vij, r, rho_i, rho_j, alpha, p)) * g
     # Mueller 2003 viscosity: (mu / rho_i) sum m_j (v_j - v_i)/rho_j lap W
     a += (p.mu / rho_i) * mj / rho_j * lap_viscosity(r, p.support_radius_m) * (vj - vi)
     return a
@@ -129,16 +131,17 @@ def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[w
             if j != i:
                 ph_j = phase[j]
                 if ph_j == WATER:
-                    a += pair_acceleration(xi, vi, rho_i, pr_i, x[j], v[j], mass[j], rho[j], pressure[j], p)
+                    a += pair_acceleration(xi, vi, rho_i, pr_i, x[j], v[j], mass[j], rho[j], pressure[j],
+                                           p.alpha_visc, p)
                 elif is_boundary(ph_j):
-                    a += pair_acceleration(xi, vi, rho_i, pr_i, x[j], v[j], mb, p.rho0, pr_i, p)
+                    a += pair_acceleration(xi, vi, rho_i, pr_i, x[j], v[j], mb, p.rho0, pr_i, p.alpha_wall, p)
     elif is_boundary(ph_i):
         for j in wp.hash_grid_query(grid, xi, p.support_radius_m):
             if phase[j] == WATER:
                 rho_j = rho[j]
                 pr_j = pressure[j]
                 # minus the force this boundary particle exerts on water particle j
-                f -= mass[j] * pair_acceleration(x[j], v[j], rho_j, pr_j, xi, vi, mb, p.rho0, pr_j, p)
+                f -= mass[j] * pair_acceleration(x[j], v[j], rho_j, pr_j, xi, vi, mb, p.rho0, pr_j, p.alpha_wall, p)
     acc[i] = a
     f_fluid[i] = f
 
