@@ -40,12 +40,12 @@ def timed(obj, name: str, into: dict, key: str, device):
     setattr(obj, name, wrapper)
 
 
-def bench_scene(name: str, device: str, steps: int, run_in: int) -> dict:
+def bench_scene(name: str, device: str, steps: int, run_in: int, extra=()) -> dict:
     from ice_melt_sim.scene.paper_scale import PAPER_SCALE, paper_overrides
     from ice_melt_sim.solver import Simulation
 
     paper = PAPER_SCALE[name]
-    sim = Simulation(name, overrides=paper_overrides(name), device=device)
+    sim = Simulation(name, overrides=[*paper_overrides(name), *extra], device=device)
     for _ in range(run_in):
         sim.step()
     wp.synchronize_device(sim.device)
@@ -57,7 +57,7 @@ def bench_scene(name: str, device: str, steps: int, run_in: int) -> dict:
         t.append((time.perf_counter() - t0) * 1e3)
     ms = statistics.median(t)
     s = sim.last_stats
-    row = {"scene": name, "figure": paper.figure, "overrides": list(paper.overrides), "ice": s.n_ice,
+    row = {"scene": name, "figure": paper.figure, "overrides": [*paper.overrides, *extra], "ice": s.n_ice,
            "water": s.n_water, "rigid": s.n_rigid, "substeps": sim.substeps, "heat_cycles": getattr(sim, "heat_cycles", 1),
            "limits_s": {k: float(v) for k, v in sim.model.substep_limits_s.items()},
            "ms_per_step": ms, "x_real_time": sim.scene.time_step_s * 1e3 / ms, "paper_ms_per_step": paper.paper_ms_per_step,
@@ -89,13 +89,15 @@ def main(argv=None) -> int:
     ap.add_argument("--scenes", default=",".join(PAPER_SCALE))
     ap.add_argument("--no-example-sph", action="store_true")
     ap.add_argument("--json", default=None)
+    ap.add_argument("--set", action="append", default=[], help="a scene override for every scene (KEY=VALUE), "
+                    "after the paper-scale ones: e.g. solver.pressure_model=dfsph")
     a = ap.parse_args(argv)
     init_warp()
     from bench_solver import time_warp_example_sph
 
     rows = []
     for name in [x for x in a.scenes.split(",") if x]:
-        r = bench_scene(name, a.device, a.steps, a.run_in)
+        r = bench_scene(name, a.device, a.steps, a.run_in, a.set)
         if not a.no_example_sph:
             r["example_sph"] = time_warp_example_sph(a.device, r["ice"] + r["water"] + r["rigid"], 40)
         rows.append(r)
@@ -106,7 +108,8 @@ def main(argv=None) -> int:
     for r in rows:
         split = ", ".join(f"{k} {v:.1f}" for k, v in sorted(r["split_ms"].items(), key=lambda kv: -kv[1]) if v >= 0.05)
         e = r.get("example_sph", {})
-        print(f"| {r['scene']} (Fig. {r['figure']}) | {r['ice']:,} / {r['water']:,} / {r['rigid']:,} | "
+        tag = " ".join(a.set)
+        print(f"| {r['scene']} (Fig. {r['figure']}){' ' + tag if tag else ''} | {r['ice']:,} / {r['water']:,} / {r['rigid']:,} | "
               f"{r['substeps']} (x{r.get('heat_cycles', 1)}) | "
               f"{r['ms_per_step']:.1f} | {r['x_real_time']:.3f} | {split} | {r['paper_ms_per_step']} | "
               f"{r['ms_per_step'] / r['substeps']:.2f} | {e.get('substep_ms', float('nan')):.2f} ({e.get('particles', 0):,}) |")

@@ -7,6 +7,7 @@
 #   bash bench/gpu_session.sh all     both
 #   bash bench/gpu_session.sh surfaces  the surface tests on cuda:0, bench_surfaces.py (cost, README picture)
 #   bash bench/gpu_session.sh paper     the surface and exposed-area tests, then bench_paper.py (the paper's scenes)
+#   bash bench/gpu_session.sh dfsph     the dfsph tests, then bench_paper.py with tait and with dfsph
 #   bash bench/gpu_session.sh pytest ARGS...  pytest on cuda:0 with these arguments, failures in full
 set -uo pipefail
 mode="${1:-tests}"
@@ -38,6 +39,15 @@ if [ "$mode" = pytest ]; then
   shift
   ICE_MELT_TEST_DEVICE=cuda:0 timeout "${PYTEST_TIMEOUT:-540}" python3 -m pytest -q -p no:cacheprovider "$@" 2>&1 \
     | tail -120 | tee "$OUT/gpu_pytest.log"
+fi
+if [ "$mode" = dfsph ]; then
+  # issue 11/12: the dfsph tests on cuda:0, then the paper scenes with each pressure model (same card, same call)
+  ICE_MELT_TEST_DEVICE=cuda:0 timeout 150 python3 -m pytest -q -p no:cacheprovider test/test_dfsph.py 2>&1 \
+    | tail -40 | tee "$OUT/gpu_dfsph_tests.log"
+  for m in tait dfsph; do
+    timeout 200 python3 bench/bench_paper.py --device cuda:0 --steps 3 --run-in 2 --no-example-sph \
+      --set solver.pressure_model=$m --json "$OUT/bench_paper_$m.json" 2>"$OUT/bench_paper_${m}_err.log" | tee "$OUT/bench_paper_$m.md"
+  done
 fi
 if [ "$mode" = paper ]; then
   ICE_MELT_TEST_DEVICE=cuda:0 timeout 200 python3 -m pytest -q -p no:cacheprovider test/test_surfaces.py \
