@@ -117,10 +117,11 @@ def test_weakly_compressible_tank_compresses_more(device):
 
 def test_ice_block_floats_upright_and_deeper_than_with_tait(device):
     # The floating block of test_rigid_bodies.py (4 voxels, Eq. 4 off), with the incompressible
-    # solver. Archimedes says 0.917 of it under water. Measured (this scene, 2026-12-13): dfsph
-    # 0.865 +- 0.004 and upright (tilt ~1 deg); Tait 0.64 and tipped ~50 deg by 2 s. The bar of
-    # issue 11 (2 % at 6 voxels) is not met yet; this holds what was reached: within 8 % at 4
-    # voxels (about one third of a voxel of the block's height), upright within 5 deg.
+    # solver. Archimedes says 0.917 of it under water. Measured (this scene, 2026-12-14): dfsph with
+    # the cubic kernel 0.945 +- 0.001 and upright (tilt 1.1 deg); with the earlier poly6/spiky pair
+    # 0.865; Tait 0.64 and tipped ~50 deg by 2 s. Within 4 % of Archimedes at 4 voxels (it rides
+    # deep by about 0.1 voxel: the water packs closer to its faces, see the probe below); the
+    # issue's 2 % at 6 voxels is not yet shown. Upright within 5 deg.
     sim = Simulation(floating_block(solver={"pressure_model": "dfsph"}), device=device)
     sim.step(55)  # settled by 1.1 s (the bob has died down: the std below is over the next 0.9 s)
     frac, tilt = [], []
@@ -129,7 +130,7 @@ def test_ice_block_floats_upright_and_deeper_than_with_tait(device):
         frac.append(submerged_fraction(sim)[0])
         qx, qy, _, _ = sim.bodies()[0].orientation_xyzw
         tilt.append(np.degrees(2 * np.arcsin(min(1.0, np.hypot(qx, qy)))))  # angle of the body's z axis off vertical
-    assert 0.917 * 0.92 < np.mean(frac) < 1.0, frac
+    assert np.mean(frac) == pytest.approx(0.917, rel=0.04), frac
     assert np.std(frac) < 0.02, frac  # settled
     assert max(tilt) < 5.0, tilt
 

@@ -23,9 +23,8 @@ from it, f_b = sum_i m_i m_b K_i grad W_ib summed over every iteration of both s
 pressure of the water on it.
 
 The iterations stop when the mean density error (or divergence error times dt) over the water is
-below the tolerance, checked on the device: every iteration is launched (a captured graph has
-a fixed shape), and those after convergence return at once. Gradients use the lattice-calibrated
-cubic spline (w_density, grad_w), one kernel for both.
+below the tolerance, checked on the device, which ends the loop (wp.capture_while). Gradients
+and densities come from one kernel, the lattice-calibrated cubic spline (w_density, grad_w).
 """
 
 from __future__ import annotations
@@ -107,9 +106,10 @@ def density_rate(i: int, grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp
 
 
 @wp.kernel
-def begin_solve(err: wp.array[float]):
+def begin_solve(err: wp.array[float], running: wp.array[wp.int32]):
     for k in range(5):
         err[k] = 0.0
+    running[0] = 1
 
 
 @wp.kernel
@@ -143,7 +143,8 @@ def stiffness(grid: wp.uint64, p: Params, dt: float, divergence: int, x: wp.arra
 
 
 @wp.kernel
-def check_converged(err: wp.array[float], tolerance: float, iteration: int, min_iterations: int):
+def check_converged(err: wp.array[float], tolerance: float, min_iterations: int, max_iterations: int,
+                    running: wp.array[wp.int32]):
     if err[DONE] > 0.0:
         return
     n = err[ERR_COUNT]
@@ -152,11 +153,15 @@ def check_converged(err: wp.array[float], tolerance: float, iteration: int, min_
         e = err[ERR_SUM] / n
     err[LAST_ERROR] = e
     # the error is that of the velocities before this iteration's correction: below the tolerance
-    # (after the minimum number of corrections), the correction is not applied and the solve ends
-    if iteration >= min_iterations and e <= tolerance:
+    # (after the minimum number of corrections), the correction is not applied and the solve ends;
+    # otherwise this iteration's correction is applied, and it is the last one at max_iterations
+    if int(err[ITERATIONS]) >= min_iterations and e <= tolerance:
         err[DONE] = 1.0
+        running[0] = 0
     else:
         err[ITERATIONS] = err[ITERATIONS] + 1.0
+        if int(err[ITERATIONS]) >= max_iterations:
+            running[0] = 0
     err[ERR_SUM] = 0.0
     err[ERR_COUNT] = 0.0
 
@@ -240,6 +245,7 @@ class PressureSolver:
         self.k = wp.zeros(cap, dtype=float, device=dev)  # K_i = p_i / rho_i^2 of this iteration [m^5/(kg s^2)]
         self.k_sum = wp.zeros(cap, dtype=float, device=dev)  # sum of K_i over this substep's iterations
         self.err = wp.zeros(5, dtype=float, device=dev)
+        self.running = wp.zeros(1, dtype=wp.int32, device=dev)  # 1 while a solve iterates (capture_while)
         self.max_iterations = sv.pressure_max_iterations
         self.tolerance = sv.density_tolerance
         self.divergence_tolerance = sv.divergence_tolerance
@@ -257,15 +263,24 @@ class PressureSolver:
             grid.id, m.params, state.x, state.phase, m.mass, rho, self.alpha, self.k_sum])
 
     def _solve(self, state, grid, rho, dt, divergence: bool, tolerance: float, min_iterations: int) -> None:
+        """Jacobi iterations until the tolerance or max_iterations, as a device-side loop
+        (wp.capture_while: a conditional node in a CUDA graph, a host loop reading the flag when not
+        captured). Launching max_iterations fixed iterations that return at once after convergence
+        cost more than the solve itself: every such launch still spans all particles."""
         m = self.model
-        wp.launch(begin_solve, dim=1, device=m.device, inputs=[self.err])
-        for it in range(self.max_iterations):
-            wp.launch(stiffness, dim=state.n, device=m.device, inputs=[
-                grid.id, m.params, dt, int(divergence), state.x, state.v, state.phase, m.mass, rho, self.alpha,
-                self.err, self.k])
-            wp.launch(check_converged, dim=1, device=m.device, inputs=[self.err, tolerance, it, min_iterations])
-            wp.launch(apply_stiffness, dim=state.n, device=m.device, inputs=[
-                grid.id, m.params, dt, state.x, state.phase, m.mass, self.k, self.err, state.v, self.k_sum])
+        wp.launch(begin_solve, dim=1, device=m.device, inputs=[self.err, self.running])
+        wp.capture_while(self.running, self._iteration, state=state, grid=grid, rho=rho, dt=dt,
+                         divergence=int(divergence), tolerance=tolerance, min_iterations=min_iterations)
+
+    def _iteration(self, state, grid, rho, dt, divergence, tolerance, min_iterations) -> None:
+        m = self.model
+        wp.launch(stiffness, dim=state.n, device=m.device, inputs=[
+            grid.id, m.params, dt, divergence, state.x, state.v, state.phase, m.mass, rho, self.alpha,
+            self.err, self.k])
+        wp.launch(check_converged, dim=1, device=m.device, inputs=[
+            self.err, tolerance, min_iterations, self.max_iterations, self.running])
+        wp.launch(apply_stiffness, dim=state.n, device=m.device, inputs=[
+            grid.id, m.params, dt, state.x, state.phase, m.mass, self.k, self.err, state.v, self.k_sum])
 
     def eval_divergence_solve(self, state, grid, rho, dt: float) -> None:
         """Make the water's velocity field divergence-free (where it is compressing)."""
