@@ -42,11 +42,13 @@ if [ "$mode" = pytest ]; then
 fi
 if [ "$mode" = dfsph ]; then
   # issue 11/12: the dfsph tests on cuda:0, then the paper scenes with each pressure model (same card, same call)
-  ICE_MELT_TEST_DEVICE=cuda:0 timeout 150 python3 -m pytest -q -p no:cacheprovider test/test_dfsph.py 2>&1 \
+  ICE_MELT_TEST_DEVICE=cuda:0 timeout 100 python3 -m pytest -q -p no:cacheprovider test/test_dfsph.py 2>&1 \
     | tail -40 | tee "$OUT/gpu_dfsph_tests.log"
-  for m in tait dfsph; do
-    timeout 200 python3 bench/bench_paper.py --device cuda:0 --steps 3 --run-in 2 --no-example-sph \
-      --set solver.pressure_model=$m --json "$OUT/bench_paper_$m.json" 2>"$OUT/bench_paper_${m}_err.log" | tee "$OUT/bench_paper_$m.md"
+  for m in tait dfsph dfsph_warm; do
+    extra=(--set solver.pressure_model=${m%_warm})
+    [ "$m" = dfsph_warm ] && extra+=(--set solver.pressure_warm_start=true)
+    timeout 170 python3 bench/bench_paper.py --device cuda:0 --steps 3 --run-in 2 --no-example-sph \
+      "${extra[@]}" --json "$OUT/bench_paper_$m.json" 2>"$OUT/bench_paper_${m}_err.log" | tee "$OUT/bench_paper_$m.md"
   done
 fi
 if [ "$mode" = paper ]; then

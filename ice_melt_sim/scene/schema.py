@@ -379,6 +379,10 @@ class SolverSettings(_Strict):
         0.001, gt=0.0, le=0.1, description="dfsph: mean density change per substep (over rho0) the "
         "divergence solve stops at")
     divergence_solve: bool = Field(True, description="dfsph: make the velocity field divergence-free each substep")
+    pressure_warm_start: bool = Field(
+        False, description="dfsph: start each density solve from half the previous substep's pressure (far "
+        "fewer iterations in deep water; the 10 cm test tank's side walls then read 0.96 of rho g H^2 / 2, "
+        "not 0.98)")
     sound_speed_m_s: float = Field(
         8.0, gt=0.0, le=1.0e3, description="numerical speed of sound [m/s] (tait, muller; with dfsph it "
         "only scales the artificial viscosity)")

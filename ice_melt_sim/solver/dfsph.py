@@ -192,6 +192,30 @@ def apply_stiffness(grid: wp.uint64, p: Params, dt: float, x: wp.array[wp.vec3],
 
 
 @wp.kernel
+def warm_start(phase: wp.array[wp.int32], k_warm: wp.array[float], k_sum: wp.array[float], k_before: wp.array[float],
+               k: wp.array[float]):
+    """The density solve starts from half the pressure the previous substep's solve applied (warm
+    start, Bender & Koschier 2017): water at rest needs the same hydrostatic impulse every substep,
+    which Jacobi iterations would otherwise rebuild from nothing, a column's depth at a time. Half:
+    the iterations only add pressure (compression is resisted, expansion is not), so a full warm
+    start could never come down again (a tank blew up); with half, a pressure that is no longer
+    needed fades by half each substep, and one that is needed is topped up."""
+    i = wp.tid()
+    k_before[i] = k_sum[i]
+    kk = float(0.0)
+    if phase[i] == WATER:
+        kk = 0.5 * k_warm[i]
+    k[i] = kk
+
+
+@wp.kernel
+def keep_warm(k_sum: wp.array[float], k_before: wp.array[float], k_warm: wp.array[float]):
+    """What this substep's density solve applied in all (warm start and iterations), for the next."""
+    i = wp.tid()
+    k_warm[i] = k_sum[i] - k_before[i]
+
+
+@wp.kernel
 def pressure_on_boundaries(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
                            mass: wp.array[float], k_sum: wp.array[float], f_fluid: wp.array[wp.vec3]):
     """f_b += sum_i m_i m_b K_i grad W_ib: what the pressure of the water does to a boundary particle
@@ -246,10 +270,13 @@ class PressureSolver:
         self.k_sum = wp.zeros(cap, dtype=float, device=dev)  # sum of K_i over this substep's iterations
         self.err = wp.zeros(5, dtype=float, device=dev)
         self.running = wp.zeros(1, dtype=wp.int32, device=dev)  # 1 while a solve iterates (capture_while)
+        self.k_warm = wp.zeros(cap, dtype=float, device=dev)  # the last density solve's sum of K (warm start)
+        self.k_before = wp.zeros(cap, dtype=float, device=dev)
         self.max_iterations = sv.pressure_max_iterations
         self.tolerance = sv.density_tolerance
         self.divergence_tolerance = sv.divergence_tolerance
         self.divergence = sv.divergence_solve
+        self.warm_start = sv.pressure_warm_start
 
     def last_solve(self) -> tuple[int, float]:
         """(iterations applied, mean error at the end) of the last solve: a host copy, for
@@ -269,8 +296,16 @@ class PressureSolver:
         cost more than the solve itself: every such launch still spans all particles."""
         m = self.model
         wp.launch(begin_solve, dim=1, device=m.device, inputs=[self.err, self.running])
+        warm = self.warm_start and not divergence
+        if warm:
+            wp.launch(warm_start, dim=state.n, device=m.device, inputs=[
+                state.phase, self.k_warm, self.k_sum, self.k_before, self.k])
+            wp.launch(apply_stiffness, dim=state.n, device=m.device, inputs=[
+                grid.id, m.params, dt, state.x, state.phase, m.mass, self.k, self.err, state.v, self.k_sum])
         wp.capture_while(self.running, self._iteration, state=state, grid=grid, rho=rho, dt=dt,
                          divergence=int(divergence), tolerance=tolerance, min_iterations=min_iterations)
+        if warm:
+            wp.launch(keep_warm, dim=state.n, device=m.device, inputs=[self.k_sum, self.k_before, self.k_warm])
 
     def _iteration(self, state, grid, rho, dt, divergence, tolerance, min_iterations) -> None:
         m = self.model
