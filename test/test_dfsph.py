@@ -94,7 +94,7 @@ def test_still_water_comes_to_rest_incompressible_and_hydrostatic(device):
     # The tank carries the water's weight. f_fluid is the last substep's force, so this is a mean of
     # 100 snapshots of a sloshing tank: measured 1.008 on the CPU, 0.970 on an H100 (2026-12-14;
     # its hash grid orders neighbours differently, so the noise differs), 0.978 in a tank twice as
-    # wide. 4 %: the 2 % is held by the time-averaged floor and walls below.
+    # wide. 4 %: the 2 % is asked of the floor and walls facing the water, below.
     assert -f[0] == pytest.approx(m_water * 9.81, rel=0.04), (-f[0], m_water * 9.81)
     # Pressure on the floor and walls: the force on the boundary particles facing the water (the
     # floor under it, each wall beside it) against rho g H A and rho g H^2 / 2 per unit width
