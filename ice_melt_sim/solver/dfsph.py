@@ -119,8 +119,6 @@ def stiffness(grid: wp.uint64, p: Params, dt: float, divergence: int, x: wp.arra
     """K_i of one Jacobi iteration from the current velocities; the error summed in err."""
     tid = wp.tid()
     i = wp.hash_grid_point_id(grid, tid)
-    if err[DONE] > 0.0:
-        return
     if phase[i] != WATER:
         k[i] = 0.0
         return
@@ -145,8 +143,6 @@ def stiffness(grid: wp.uint64, p: Params, dt: float, divergence: int, x: wp.arra
 @wp.kernel
 def check_converged(err: wp.array[float], tolerance: float, min_iterations: int, max_iterations: int,
                     running: wp.array[wp.int32]):
-    if err[DONE] > 0.0:
-        return
     n = err[ERR_COUNT]
     e = float(0.0)
     if n > 0.0:
