@@ -32,16 +32,23 @@ def tank(model, gravity=9.81, tension=None):
 
 
 def run_tank(sim, steps):
-    """Per step: densest water particle [kg/m^3] and the water's force on the rigid particles, z [N]."""
+    """Step a tank and record, per step: "rho_max" the densest water particle [kg/m^3], "f" the
+    fluid force on every particle [N] (n x 3), "rms" the water's RMS speed over sqrt(g H) and, with
+    dfsph, "iterations" of the last solve. Also "water" (mask) and "m_water" [kg]."""
     water = sim.particles()["phase"] == 1
-    rigid = ~water
-    rho_max, fz = [], []
+    rec = {"rho_max": [], "f": [], "rms": [], "iterations": []}
     for _ in range(steps):
         sim.step()
         n = sim.state.n
-        rho_max.append(float(sim.solver.rho.numpy()[:n][water].max()))
-        fz.append(float(sim.state.f_fluid.numpy()[:n][rigid][:, 2].sum()))
-    return np.array(rho_max), np.array(fz), float(sim.particles()["mass_kg"][water].sum())
+        v = sim.particles()["velocity"][water]
+        rec["rms"].append(np.sqrt((v**2).sum(1).mean()) / np.sqrt(9.81 * H * D))
+        rec["rho_max"].append(float(sim.solver.rho.numpy()[:n][water].max()))
+        rec["f"].append(sim.state.f_fluid.numpy()[:n].copy())  # (on the CPU numpy() is a view of the live array)
+        if sim.solver.dfsph is not None:
+            rec["iterations"].append(sim.solver.dfsph.last_solve()[0])
+    out = {k: np.array(v) for k, v in rec.items()}
+    out["water"], out["m_water"] = water, float(sim.particles()["mass_kg"][water].sum())
+    return out
 
 
 def test_still_water_without_forces_stays_at_rest(device):
@@ -60,24 +67,16 @@ def test_still_water_comes_to_rest_incompressible_and_hydrostatic(device):
     # Issue 11, item 1: a 10 x 4 x 10 voxel tank of water at rest, default Eq. 4, 2 s.
     sim = Simulation(tank("dfsph"), device=device)
     assert "cfl" in sim.model.substep_limits_s and "sound" not in sim.model.substep_limits_s
-    p0 = sim.particles()
-    water, x = p0["phase"] == 1, p0["position"]
-    rigid = ~water
-    m_water = float(p0["mass_kg"][water].sum())
+    x = sim.particles()["position"]
+    run = run_tank(sim, 200)
+    rigid, m_water = ~run["water"], run["m_water"]
     floor = rigid & (x[:, 2] < 0) & (np.abs(x[:, 0]) < W / 2 * D) & (np.abs(x[:, 1]) < L / 2 * D)
     wall_x = rigid & (x[:, 0] > W / 2 * D) & (np.abs(x[:, 1]) < L / 2 * D) & (x[:, 2] > 0)
     wall_y = rigid & (x[:, 1] > L / 2 * D) & (np.abs(x[:, 0]) < W / 2 * D) & (x[:, 2] > 0)
-    sqrt_gh = np.sqrt(9.81 * H * D)
-    rms, rho_max, f = [], [], []
-    for _ in range(200):
-        sim.step()
-        n = sim.state.n
-        v = sim.particles()["velocity"][water]
-        rms.append(np.sqrt((v**2).sum(1).mean()) / sqrt_gh)
-        rho_max.append(float(sim.solver.rho.numpy()[:n][water].max()))
-        ff = sim.state.f_fluid.numpy()[:n]
-        f.append((ff[rigid][:, 2].sum(), ff[floor][:, 2].sum(), ff[wall_x][:, 0].sum(), ff[wall_y][:, 1].sum()))
-    rms, f = np.array(rms), np.array(f)[100:].mean(0)  # forces: mean over the second second
+    ff = run["f"][100:]  # forces: mean over the second second
+    f = (ff[:, rigid, 2].sum(1).mean(), ff[:, floor, 2].sum(1).mean(), ff[:, wall_x, 0].sum(1).mean(),
+         ff[:, wall_y, 1].sum(1).mean())
+    rms, rho_max = run["rms"], run["rho_max"]
     # The voxel lattice rearranges as it takes its own weight; with the consistent kernel pair of
     # dfsph.py the noise decays (poly6 densities with spiky gradients kept 2-3 % forever). Measured
     # 2026-12-14: 0.93 % at 0.5 s, 0.54 % at 1 s, 0.28 % at 1.5 s, 0.15 % at 2 s, at most 0.55 %
@@ -113,9 +112,10 @@ def test_still_water_comes_to_rest_incompressible_and_hydrostatic(device):
 def test_weakly_compressible_tank_compresses_more(device):
     # the reference the incompressible solver improves on: Tait at c = 8 m/s lets the bottom of a
     # 10 cm column compress beyond 1 % (rho g H / (rho0 c^2) ~ 1.5 %)
-    rho_max, fz, m_water = run_tank(Simulation(tank("tait"), device=device), 100)
-    assert rho_max.max() > 1.01 * 1000.0, rho_max.max()
-    assert -fz[50:].mean() == pytest.approx(m_water * 9.81, rel=0.02)  # its floor carries the weight too
+    run = run_tank(Simulation(tank("tait"), device=device), 100)
+    fz = run["f"][:, ~run["water"], 2].sum(1)
+    assert run["rho_max"].max() > 1.01 * 1000.0, run["rho_max"].max()
+    assert -fz[50:].mean() == pytest.approx(run["m_water"] * 9.81, rel=0.02)  # its floor carries the weight too
 
 
 def test_ice_block_floats_upright_and_deeper_than_with_tait(device):
@@ -192,17 +192,8 @@ def test_warm_start_needs_fewer_iterations_and_keeps_the_tank_incompressible(dev
     for warm in (False, True):
         sc = tank("dfsph")
         sc["solver"]["pressure_warm_start"] = warm
-        sim = Simulation(sc, device=device)
-        water = sim.particles()["phase"] == 1
-        counts, dens = [], []
-        for k in range(50):
-            sim.step()
-            if k >= 25:
-                counts.append(sim.solver.dfsph.last_solve()[0])
-                dens.append(float(sim.solver.rho.numpy()[:sim.state.n][water].max()))
-        its[warm], rho_max[warm] = np.mean(counts), max(dens)
-        v = sim.particles()["velocity"][water]
-        rms[warm] = np.sqrt((v**2).sum(1).mean()) / np.sqrt(9.81 * H * D)
+        run = run_tank(Simulation(sc, device=device), 50)
+        its[warm], rho_max[warm], rms[warm] = run["iterations"][25:].mean(), run["rho_max"][25:].max(), run["rms"][-1]
     assert its[True] < 0.5 * its[False], its
     assert rho_max[True] < 1.01 * 1000.0, rho_max
     assert rms[True] < 0.015, rms  # 0.5 s in: settling (the cold start: ~1 %)
