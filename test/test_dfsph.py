@@ -124,7 +124,11 @@ def test_ice_block_floats_upright_and_deeper_than_with_tait(device):
     # the cubic kernel 0.945 +- 0.001 and upright (tilt 1.1 deg); with the earlier poly6/spiky pair
     # 0.865; Tait 0.64 and tipped ~50 deg by 2 s. Within 4 % of Archimedes at 4 voxels (it rides
     # deep by about 0.1 voxel: the water packs closer to its faces, see the probe below); the
-    # issue's 2 % at 6 voxels is not yet shown. Upright within 5 deg.
+    # issue's 2 % at 6 voxels is not yet shown. Upright within 5 deg. What floats it is partly not
+    # pressure: with free-slip walls (wall_artificial_viscosity 0) the same block sinks (fraction
+    # 1.225; 0.934 with 0.05). Monaghan's term acts on approaching pairs only, so in water that is
+    # never quite still it is a mean repulsion between the water and the ice, which makes up the
+    # buoyancy the packing loses (bench/RESULTS.md, dam-break section).
     sim = Simulation(floating_block(solver={"pressure_model": "dfsph"}), device=device)
     sim.step(55)  # settled by 1.1 s (the bob has died down: the std below is over the next 0.9 s)
     frac, tilt = [], []

@@ -391,7 +391,8 @@ class SolverSettings(_Strict):
         0.1, ge=0.0, le=1.0, description="Monaghan alpha (dimensionless); damps particle noise")
     wall_artificial_viscosity: float | None = Field(
         None, ge=0.0, le=1.0, description="Monaghan alpha between water and ice or rigid particles: the "
-        "walls' friction (default: artificial_viscosity; 0: free-slip walls)")
+        "walls' friction (default: artificial_viscosity; 0: free-slip walls, which with dfsph sink a "
+        "4-voxel ice block: the term is one-sided and holds ice up, see bench/RESULTS.md)")
     cfl_number: float = Field(0.4, gt=0.0, le=1.0)
     max_substeps: int = Field(4000, ge=1, le=1_000_000, description="cap on substeps per time step")
     max_particles: int | None = Field(
