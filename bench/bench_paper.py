@@ -105,10 +105,10 @@ def main(argv=None) -> int:
     print("| scene (paper figure) | ice / water / rigid | substeps (x heat cycles) | ms/step | x real time | "
           "split of a step [ms] | paper, GTX 470 [ms] | ours per substep [ms] | example_sph per substep [ms] (N) |")
     print("|---|---|---|---|---|---|---|---|---|")
+    tag = " ".join(a.set)
     for r in rows:
         split = ", ".join(f"{k} {v:.1f}" for k, v in sorted(r["split_ms"].items(), key=lambda kv: -kv[1]) if v >= 0.05)
         e = r.get("example_sph", {})
-        tag = " ".join(a.set)
         print(f"| {r['scene']} (Fig. {r['figure']}){' ' + tag if tag else ''} | {r['ice']:,} / {r['water']:,} / {r['rigid']:,} | "
               f"{r['substeps']} (x{r.get('heat_cycles', 1)}) | "
               f"{r['ms_per_step']:.1f} | {r['x_real_time']:.3f} | {split} | {r['paper_ms_per_step']} | "

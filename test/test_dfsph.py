@@ -2,11 +2,12 @@
 
 What it holds today, against the weakly compressible default: density within 1 % of rest density
 in a tank (Tait lets the bottom compress ~3 %), still water comes to rest (RMS 0.55 % of sqrt(g H)
-at most after 1 s, falling; Tait stays at ~5 %), hydrostatic force on the floor and the walls to
-2 %, water with no force on it stays at rest, the solves reach their tolerance, an ice block floats
-upright. What it does not yet do (issue 11): the rest bar of 0.5 % within 1 s (missed by 10 %),
-and rho g V on a small submerged probe (0.8-0.9 of it with the consistent cubic kernel; the
-previous poly6/spiky pair gave 1.0 but never let a tank come to rest).
+at most after 1 s, falling; Tait stays at ~5 %), hydrostatic force on the floor to 3 % and the
+walls to 2 % (+x) and 6 % (+y, a narrow tank), water with no force on it stays at rest, the
+solves reach their tolerance, an ice block floats upright. What it does not yet do (issue 11):
+the rest bar of 0.5 % within 1 s (missed by 10 %), and rho g V on a small submerged probe
+(0.8-0.9 of it with the consistent cubic kernel; the previous poly6/spiky pair gave 1.0 but never
+let a tank come to rest).
 """
 
 import numpy as np
@@ -97,12 +98,11 @@ def test_still_water_comes_to_rest_incompressible_and_hydrostatic(device):
     assert -f[0] == pytest.approx(m_water * 9.81, rel=0.04), (-f[0], m_water * 9.81)
     # Pressure on the floor and walls: the force on the boundary particles facing the water (the
     # floor under it, each wall beside it) against rho g H A and rho g H^2 / 2 per unit width
-    # (measured 1.014, 0.989, 0.944 of them on the CPU). The columns and strips at the tank's corners and
-    # edges, outside the water's footprint, carry the rest of the kernel's reach (the floor's
-    # edge strips 0.2 of the weight, pulled back up by the walls' shear): a band one support
-    # radius wide, which shrinks as d / L.
-    # The floor: 1.014 on the CPU, 0.975 on an H100 (2026-12-14; the neighbour order, and so the
-    # noise, differs): 3 %, not the issue's 2 %.
+    # (measured 1.014, 0.989, 0.944 of them on the CPU; the floor 0.975 on an H100, 2026-12-14: the
+    # neighbour order, and so the noise, differs, hence 3 % for the floor, not the issue's 2 %).
+    # The columns and strips at the tank's corners and edges, outside the water's footprint, carry
+    # the rest of the kernel's reach (the floor's edge strips 0.2 of the weight, pulled back up by
+    # the walls' shear): a band one support radius wide, which shrinks as d / L.
     rho_g = 1000.0 * 9.81
     assert -f[1] == pytest.approx(rho_g * H * D * W * D * L * D, rel=0.03), -f[1]
     assert f[2] == pytest.approx(rho_g * (H * D) ** 2 / 2 * L * D, rel=0.02), f[2]
