@@ -8,6 +8,7 @@
 #   bash bench/gpu_session.sh surfaces  the surface tests on cuda:0, bench_surfaces.py (cost, README picture)
 #   bash bench/gpu_session.sh paper     the surface and exposed-area tests, then bench_paper.py (the paper's scenes)
 #   bash bench/gpu_session.sh dfsph     the dfsph tests, then bench_paper.py with tait and with dfsph
+#   bash bench/gpu_session.sh heat      the heat tests, then bench_paper.py with heat's direct kernel and its pair list
 #   bash bench/gpu_session.sh pytest ARGS...  pytest on cuda:0 with these arguments, failures in full
 set -uo pipefail
 mode="${1:-tests}"
@@ -49,6 +50,17 @@ if [ "$mode" = dfsph ]; then
     [ "$m" = dfsph_warm ] && extra+=(--set solver.pressure_warm_start=true)
     timeout 170 python3 bench/bench_paper.py --device cuda:0 --steps 3 --run-in 2 --no-example-sph \
       "${extra[@]}" --json "$OUT/bench_paper_$m.json" 2>"$OUT/bench_paper_${m}_err.log" | tee "$OUT/bench_paper_$m.md"
+  done
+fi
+if [ "$mode" = heat ]; then
+  # issue 12: heat's sub-cycles over the pair list against the direct kernel (same card, same call)
+  ICE_MELT_TEST_DEVICE=cuda:0 timeout 120 python3 -m pytest -q -p no:cacheprovider test/test_heat.py \
+    test/test_phase_change.py 2>&1 | tail -20 | tee "$OUT/gpu_heat_tests.log"
+  for v in direct pairs; do
+    extra=(--set "solver.pressure_model=${PRESSURE:-tait}")
+    [ "$v" = direct ] && extra+=(--heat-direct)
+    timeout 200 python3 bench/bench_paper.py --device cuda:0 --steps 3 --run-in 2 --no-example-sph \
+      "${extra[@]}" --json "$OUT/bench_paper_heat_$v.json" 2>"$OUT/bench_paper_heat_${v}_err.log" | tee "$OUT/bench_paper_heat_$v.md"
   done
 fi
 if [ "$mode" = paper ]; then

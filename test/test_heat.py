@@ -93,3 +93,51 @@ def test_newton_cooling(device, n_side, k, tol):
     # the books: what came from the air is what the block gained (float64 sums of float64 terms)
     st = sim.last_stats
     assert st.total_energy_j - e0 == pytest.approx(st.energy_in_air_j, rel=1e-9)
+
+
+def warm_tank_with_ice(**kw):
+    """Ice at 258 K in 300 K water in a conducting tank (a fixed 320 K plate under it), air at 290 K:
+    every kind of heat pair, melting, and water that moves; thermal_time_scale sub-cycles the heat."""
+    tank = {"name": "tank", "material": "rigid", "temperature_k": 290.0, "thermal": {"mode": "conducting"},
+            "shape": {"type": "open_box", "size_m": [0.08, 0.08, 0.08], "wall_thickness_m": 0.01},
+            "pose": {"position_m": [0, 0, 0.04]}}
+    plate = box("plate", "rigid", (0.06, 0.06, 0.01), (0, 0, -0.005), 320.0, thermal={"mode": "fixed"})
+    water = box("water", "water", (0.06, 0.06, 0.03), (0, 0, 0.025), 300.0)
+    ice = box("ice", "ice", (0.03, 0.03, 0.03), (0, 0, 0.06), 258.0)
+    return scene([tank, plate, water, ice], voxel_size_m=D, time_step_s=0.01, thermal_time_scale=3000.0,
+                 ambient={"temperature_k": 290.0, "heat_transfer_coefficient_w_m2k": 30.0}, **kw)
+
+
+@pytest.mark.parametrize("row", [None, 2])
+def test_heat_pair_list_matches_direct_kernel(device, row):
+    # Heat's sub-cycles read a pair list built once a substep (heat.HeatPairs) instead of querying
+    # the grid each cycle. That is a change of speed only: the pairs, their weights and the order
+    # of the sums are the query's, so enthalpies, books and phases must agree bit for bit with the
+    # direct kernel. row=2 overflows every row, so the list's fallback (a particle with more pairs
+    # than its row queries the grid) is what runs, and must agree too.
+    from ice_melt_sim.solver import heat
+
+    def run(use_pairs):
+        sim = Simulation(warm_tank_with_ice(), device=device)
+        assert sim.heat_cycles >= 3  # the path under test runs only when heat is sub-cycled
+        sim.solver.use_heat_pairs = use_pairs
+        if use_pairs and row is not None:
+            sim.solver._heat_pairs = heat.HeatPairs(sim.model.capacity, sim.model.device, row=row)
+        sim.step(8)
+        st = sim.state
+        n = st.n
+        return (sim, st.enthalpy_j.numpy()[:n].copy(), st.phase.numpy()[:n].copy(), st.x.numpy()[:n].copy(),
+                st.e_air.numpy()[:n].copy(), st.e_fixed.numpy()[:n].copy())
+
+    sim, *direct = run(False)
+    sim_pairs, *paired = run(True)
+    for a, b in zip(direct, paired, strict=True):
+        np.testing.assert_array_equal(a, b)
+    # the scene did what it is for: ice warmed to the melting point and began to melt, the water
+    # moved, the plate and the air gave heat
+    h, phase = direct[0], direct[1]
+    st = sim.last_stats
+    assert st.energy_in_air_j != 0.0 and st.energy_in_fixed_j > 0.0
+    assert np.any((phase == 0) & (h > 0.0)), "no ice particle is absorbing latent heat"
+    if row is not None:
+        assert int(sim_pairs.solver._heat_pairs.n_pairs.numpy()[: sim.state.n].max()) > row

@@ -54,24 +54,75 @@ def harmonic_mean(a: float, b: float) -> float:
 
 
 @wp.func
+def compact_weight(r: float, p: Params) -> float:
+    """s(r) of the compact kernel: |grad W|/r proportional to s^2 = (1 - (r/rc)^2)^2, scaled to
+    s = 1 at r = d; 0 from r_c on."""
+    rc = p.r_contact
+    if r >= rc:
+        return 0.0
+    qd = p.d / rc
+    return (1.0 - (r / rc) * (r / rc)) / (1.0 - qd * qd)
+
+
+@wp.func
+def compact_conductance(s: float, kbar: float, p: Params) -> float:
+    """C_ij [W/K] of the default operator from the pair's compact weight s."""
+    return kbar * p.d * s * s
+
+
+@wp.func
 def pair_conductance(r: float, kbar: float, p: Params) -> float:
     """C_ij [W/K] of a pair at distance r."""
     if p.heat_op == HEAT_PAPER:
         d3 = p.d * p.d * p.d
         return kbar * d3 * d3 * lap_viscosity(r, p.support_radius_m)
-    rc = p.r_contact
-    if r >= rc:
-        return 0.0
-    # compact kernel with |grad W|/r proportional to (1 - (r/rc)^2)^2, scaled to 1 at r = d
-    qd = p.d / rc
-    s = (1.0 - (r / rc) * (r / rc)) / (1.0 - qd * qd)
-    return kbar * p.d * s * s
+    return compact_conductance(compact_weight(r, p), kbar, p)
 
 
 @wp.func
 def exposed_area(n_touching: int, p: Params) -> float:
     """dA = (6 - n_i)/6 * 6 d^2, clamped at 0 (paper Sec. 4)."""
     return float(wp.max(6 - n_touching, 0)) * p.d * p.d
+
+
+@wp.func
+def book_heat(
+    i: int,
+    mode_i: int,
+    ph_i: int,
+    ti: float,
+    n_touch: int,
+    q: wp.float64,  # heat rate from the other particles [W]
+    scale: wp.float64,  # dt * thermal_scale [s]
+    t_air: float,
+    air_htc_w_m2k: float,
+    p: Params,
+    area_fit: wp.array[float],
+    h_in: wp.array[wp.float64],
+    e_air_in: wp.array[wp.float64],
+    e_fixed_in: wp.array[wp.float64],
+    h_out: wp.array[wp.float64],
+    e_air_out: wp.array[wp.float64],
+    e_fixed_out: wp.array[wp.float64],
+):
+    """Apply a substep's heat to particle i and book what came from the air and the fixed sources."""
+    if mode_i == THERMAL_INSULATED:
+        h_out[i] = h_in[i]
+        e_air_out[i] = e_air_in[i]
+        e_fixed_out[i] = e_fixed_in[i]
+    elif mode_i == THERMAL_FIXED:
+        # an unlimited reservoir: what flows into the scene from it is booked, its H stays
+        h_out[i] = h_in[i]
+        e_air_out[i] = e_air_in[i]
+        e_fixed_out[i] = e_fixed_in[i] - q * scale
+    else:
+        d_a = exposed_area(n_touch, p)
+        if p.area_rule == AREA_SURFACE_FIT and ph_i == ICE:
+            d_a = area_fit[i]
+        q_air = wp.float64(air_htc_w_m2k * d_a) * (wp.float64(t_air) - wp.float64(ti))
+        h_out[i] = h_in[i] + (q + q_air) * scale
+        e_air_out[i] = e_air_in[i] + q_air * scale
+        e_fixed_out[i] = e_fixed_in[i]
 
 
 @wp.kernel
@@ -121,24 +172,8 @@ def heat_transfer(
                 if c > 0.0:
                     q += wp.float64(c) * (wp.float64(temp[j]) - wp.float64(ti))
     n_touch_out[i] = n_touch
-    scale = wp.float64(dt * p.thermal_scale)
-    if mode_i == THERMAL_INSULATED:
-        h_out[i] = h_in[i]
-        e_air_out[i] = e_air_in[i]
-        e_fixed_out[i] = e_fixed_in[i]
-    elif mode_i == THERMAL_FIXED:
-        # an unlimited reservoir: what flows into the scene from it is booked, its H stays
-        h_out[i] = h_in[i]
-        e_air_out[i] = e_air_in[i]
-        e_fixed_out[i] = e_fixed_in[i] - q * scale
-    else:
-        d_a = exposed_area(n_touch, p)
-        if p.area_rule == AREA_SURFACE_FIT and ph_i == ICE:
-            d_a = area_fit[i]
-        q_air = wp.float64(air_htc_w_m2k * d_a) * (wp.float64(t_air) - wp.float64(ti))
-        h_out[i] = h_in[i] + (q + q_air) * scale
-        e_air_out[i] = e_air_in[i] + q_air * scale
-        e_fixed_out[i] = e_fixed_in[i]
+    book_heat(i, mode_i, ph_i, ti, n_touch, q, wp.float64(dt * p.thermal_scale), t_air, air_htc_w_m2k, p, area_fit,
+              h_in, e_air_in, e_fixed_in, h_out, e_air_out, e_fixed_out)
 
 
 def eval_heat_transfer(model, state, ambient: wp.array, grid: wp.HashGrid, dt: float, n_touch: wp.array,
@@ -152,3 +187,123 @@ def eval_heat_transfer(model, state, ambient: wp.array, grid: wp.HashGrid, dt: f
         grid.id, p, ambient, dt,
         state.x, state.phase, model.thermal_mode, model.rigid_k, state.temperature, state.enthalpy_j,
         state.e_air, state.e_fixed, area_fit], outputs=[state.enthalpy_j, state.e_air, state.e_fixed, n_touch])
+
+
+# --- the pair list: heat's sub-cycles without neighbour queries ---------------------------------
+#
+# Heat is sub-cycled within a substep (simulation.substep_plan: explicit heat scaled by
+# thermal_time_scale may need ten times the water's substeps). Positions are those of the
+# substep's neighbour grid in every cycle, so the pairs within r_c and their compact weights are
+# the same each cycle: ``build_heat_pairs`` finds them once a substep, and each cycle then reads
+# its few pairs (six on the lattice) from a list instead of searching the grid's cells. The
+# conductances are still formed each cycle from the phases of that cycle, in the order the grid
+# query gives, so a cycle's result is bit for bit the direct kernel's (test_heat.py).
+
+PAIRS_PER_PARTICLE = 16  # a row of the list; a particle with more pairs (dense water) queries the grid
+
+
+@wp.kernel
+def build_heat_pairs(
+    grid: wp.uint64,
+    p: Params,
+    x: wp.array[wp.vec3],
+    thermal_mode: wp.array[wp.int32],
+    n_pairs_out: wp.array[wp.int32],  # pairs found (may exceed the row: then the cycle queries the grid)
+    pair_j: wp.array2d[wp.int32],  # (capacity, row): a particle's first `row` pairs
+    pair_s: wp.array2d[float],  # their compact weights s
+    n_touch_out: wp.array[wp.int32],
+):
+    tid = wp.tid()
+    i = wp.hash_grid_point_id(grid, tid)
+    xi = x[i]
+    conducts = thermal_mode[i] != THERMAL_INSULATED
+    n_touch = int(0)
+    k = int(0)
+    for j in wp.hash_grid_query(grid, xi, p.r_contact):
+        if j != i:
+            r = wp.length(x[j] - xi)
+            if r < p.r_contact:
+                n_touch += 1
+                if conducts and thermal_mode[j] != THERMAL_INSULATED:
+                    if k < pair_j.shape[1]:
+                        pair_j[i, k] = j
+                        pair_s[i, k] = compact_weight(r, p)
+                    k += 1
+    n_touch_out[i] = n_touch
+    n_pairs_out[i] = k
+
+
+@wp.kernel
+def heat_transfer_pairs(
+    grid: wp.uint64,
+    p: Params,
+    ambient: wp.array[float],  # (2,): air temperature [K], Newton coefficient air_htc [W/(m^2 K)]
+    dt: float,
+    x: wp.array[wp.vec3],
+    phase: wp.array[wp.int32],
+    thermal_mode: wp.array[wp.int32],
+    rigid_k: wp.array[float],
+    temp: wp.array[float],
+    n_pairs: wp.array[wp.int32],
+    pair_j: wp.array2d[wp.int32],
+    pair_s: wp.array2d[float],
+    n_touch: wp.array[wp.int32],
+    area_fit: wp.array[float],
+    # updated in place (each thread writes only its own particle)
+    h: wp.array[wp.float64],
+    e_air: wp.array[wp.float64],
+    e_fixed: wp.array[wp.float64],
+):
+    tid = wp.tid()
+    i = wp.hash_grid_point_id(grid, tid)
+    mode_i = thermal_mode[i]
+    if mode_i == THERMAL_INSULATED:
+        return
+    ti = temp[i]
+    ki = conductivity(phase[i], rigid_k[i], p)
+    q = wp.float64(0.0)
+    n = n_pairs[i]
+    if n <= pair_j.shape[1]:
+        for k in range(n):
+            j = pair_j[i, k]
+            kbar = harmonic_mean(ki, conductivity(phase[j], rigid_k[j], p))
+            c = compact_conductance(pair_s[i, k], kbar, p)
+            if c > 0.0:
+                q += wp.float64(c) * (wp.float64(temp[j]) - wp.float64(ti))
+    else:
+        # more pairs than a row holds: the same sum, found as the direct kernel finds it
+        xi = x[i]
+        for j in wp.hash_grid_query(grid, xi, p.r_contact):
+            if j != i:
+                r = wp.length(x[j] - xi)
+                if r < p.r_contact and thermal_mode[j] != THERMAL_INSULATED:
+                    kbar = harmonic_mean(ki, conductivity(phase[j], rigid_k[j], p))
+                    c = compact_conductance(compact_weight(r, p), kbar, p)
+                    if c > 0.0:
+                        q += wp.float64(c) * (wp.float64(temp[j]) - wp.float64(ti))
+    book_heat(i, mode_i, phase[i], ti, n_touch[i], q, wp.float64(dt * p.thermal_scale), ambient[0], ambient[1], p,
+              area_fit, h, e_air, e_fixed, h, e_air, e_fixed)
+
+
+class HeatPairs:
+    """The substep's conducting pairs within r_c (default operator only), for the heat sub-cycles."""
+
+    def __init__(self, capacity: int, device, row: int = PAIRS_PER_PARTICLE):
+        self.n_pairs = wp.zeros(capacity, dtype=wp.int32, device=device)
+        self.pair_j = wp.zeros((capacity, row), dtype=wp.int32, device=device)
+        self.pair_s = wp.zeros((capacity, row), dtype=float, device=device)
+
+    def build(self, model, state, grid: wp.HashGrid, n_touch: wp.array) -> None:
+        """Find the pairs at the substep's positions (the grid must be built on them); counts the
+        touching neighbours into n_touch on the way, as the direct kernel does."""
+        wp.launch(build_heat_pairs, dim=state.n, device=model.device, inputs=[
+            grid.id, model.params, state.x, model.thermal_mode],
+            outputs=[self.n_pairs, self.pair_j, self.pair_s, n_touch])
+
+    def eval_heat_transfer(self, model, state, ambient: wp.array, grid: wp.HashGrid, dt: float, n_touch: wp.array,
+                           area_fit: wp.array) -> None:
+        """One heat cycle of dt [s] over the pairs (in place); the same as eval_heat_transfer."""
+        wp.launch(heat_transfer_pairs, dim=state.n, device=model.device, inputs=[
+            grid.id, model.params, ambient, dt, state.x, state.phase, model.thermal_mode, model.rigid_k,
+            state.temperature, self.n_pairs, self.pair_j, self.pair_s, n_touch, area_fit],
+            outputs=[state.enthalpy_j, state.e_air, state.e_fixed])

@@ -66,39 +66,36 @@ def change_phase(
     rigid_c: wp.array[float],
     thermal_mode: wp.array[wp.int32],
     h: wp.array[wp.float64],
-    phase_in: wp.array[wp.int32],
-    v_in: wp.array[wp.vec3],
-    temp_in: wp.array[float],
-    phase_out: wp.array[wp.int32],
-    v_out: wp.array[wp.vec3],
-    temp_out: wp.array[float],
+    # updated in place
+    phase: wp.array[wp.int32],
+    v: wp.array[wp.vec3],
+    temp: wp.array[float],
     n_changed: wp.array[wp.int32],
 ):
     i = wp.tid()
-    ph = phase_in[i]
+    ph = phase[i]
+    if ph == RIGID and thermal_mode[i] != THERMAL_CONDUCTING:
+        # insulated or fixed: the temperature stays what it was set to (most of the particles
+        # of a scene with a large rigid body, once per heat cycle: nothing to read or write)
+        return
     m = mass[i]
     hi = h[i]
-    v = v_in[i]
     if ph == ICE and hi >= wp.float64(m * p.latent):
+        phase[i] = WATER
         ph = WATER
         wp.atomic_add(n_changed, 0, 1)
     elif ph == WATER and hi <= wp.float64(0.0):
         # frozen water sticks where it is (it becomes part of the ice it touches)
+        phase[i] = ICE
         ph = ICE
-        v = wp.vec3(0.0)
+        v[i] = wp.vec3(0.0)
         wp.atomic_add(n_changed, 0, 1)
-    phase_out[i] = ph
-    v_out[i] = v
-    if ph == RIGID and thermal_mode[i] != THERMAL_CONDUCTING:
-        # insulated or fixed: the temperature stays what it was set to
-        temp_out[i] = temp_in[i]
-    else:
-        temp_out[i] = temperature_of(ph, hi, m, rigid_c[i], p)
+    temp[i] = temperature_of(ph, hi, m, rigid_c[i], p)
 
 
 def eval_phase_change(model, state, n_changed: wp.array) -> None:
-    """Melt or freeze where the enthalpy crossed a phase's bounds; temperatures from enthalpies.
-    n_changed: (1,) int32, incremented per particle that changed phase (relabelling is due)."""
+    """Melt or freeze where the enthalpy crossed a phase's bounds; temperatures from enthalpies
+    (in place). n_changed: (1,) int32, incremented per particle that changed phase (relabelling is due)."""
     wp.launch(change_phase, dim=state.n, device=model.device, inputs=[
-        model.params, model.mass, model.rigid_c, model.thermal_mode, state.enthalpy_j, state.phase, state.v,
-        state.temperature], outputs=[state.phase, state.v, state.temperature, n_changed])
+        model.params, model.mass, model.rigid_c, model.thermal_mode, state.enthalpy_j],
+        outputs=[state.phase, state.v, state.temperature, n_changed])

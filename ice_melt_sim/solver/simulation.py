@@ -399,8 +399,9 @@ class Simulation:
 
 
 # Device memory of one particle across the model, state and solver arrays (model.py: ~68 B,
-# State: ~80 B, solver, hash grid, bodies, components and radiation: ~120 B), rounded up.
-BYTES_PER_PARTICLE = 400
+# State: ~80 B, solver, hash grid, bodies, components and radiation: ~120 B, heat's pair list:
+# 132 B), rounded up.
+BYTES_PER_PARTICLE = 520
 
 
 def device_free_bytes(device) -> int | None:

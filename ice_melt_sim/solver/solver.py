@@ -45,6 +45,11 @@ class Solver:
         self.pressure = wp.zeros(cap, dtype=float, device=dev)  # [Pa] (weakly compressible models; 0 with dfsph)
         self.dfsph = dfsph.PressureSolver(model) if model.scene.solver.pressure_model == "dfsph" else None
         self.n_touch = wp.zeros(cap, dtype=wp.int32, device=dev)  # touching neighbours (exposed area)
+        # heat's sub-cycles over a pair list (heat.py), allocated up front (not inside a captured
+        # graph: live thermal_time_scale can start sub-cycling later); use_heat_pairs=False keeps
+        # the direct kernel (tests compare the two)
+        self.use_heat_pairs = True
+        self._heat_pairs = heat.HeatPairs(cap, dev) if model.params.heat_op != P.HEAT_PAPER else None
         self.face_mask = wp.zeros(cap, dtype=wp.int32, device=dev)  # ice faces in the air (exposed_area.py)
         self.area_air = wp.zeros(cap, dtype=float, device=dev)  # ice particles' dA [m^2], surface_fit rule
         self._area_step = -1  # the State.step area_air was computed for
@@ -62,6 +67,10 @@ class Solver:
         # timings_ms[phase] lists the phase's times [ms], one entry per substep it ran in
         self.profile = profile
         self.timings_ms: dict[str, list[float]] = {}
+
+    @property
+    def heat_pairs(self) -> heat.HeatPairs | None:
+        return self._heat_pairs if self.use_heat_pairs else None
 
     def update_exposed_area(self, state: State) -> None:
         """The ice's area in the air by the surface-fit rule (exposed_area.py), once per time step
@@ -118,9 +127,18 @@ class Solver:
             self.update_exposed_area(s)
         self.set_ambient(control)  # (a host check; Simulation.step uploads before the loop)
         cycles = max(1, int(heat_cycles))
+        # sub-cycles read their pairs from a list built once (heat.HeatPairs); one cycle, or the
+        # paper's wide operator, queries the grid directly
+        pairs = self.heat_pairs if cycles > 1 and m.params.heat_op != P.HEAT_PAPER else None
+        if pairs is not None:
+            with self._timer("heat"):
+                pairs.build(m, s, self.grid, self.n_touch)
         for _ in range(cycles):
             with self._timer("heat"):
-                heat.eval_heat_transfer(m, s, self.ambient, self.grid, dt / cycles, self.n_touch, self.area_air)
+                if pairs is not None:
+                    pairs.eval_heat_transfer(m, s, self.ambient, self.grid, dt / cycles, self.n_touch, self.area_air)
+                else:
+                    heat.eval_heat_transfer(m, s, self.ambient, self.grid, dt / cycles, self.n_touch, self.area_air)
             with self._timer("phase_change"):
                 phase_change.eval_phase_change(m, s, self.n_changed)
         if m.scene.fluid_enabled:
