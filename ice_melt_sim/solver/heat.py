@@ -31,7 +31,9 @@ from __future__ import annotations
 
 import warp as wp
 
-from .params import AREA_SURFACE_FIT, HEAT_PAPER, ICE, THERMAL_FIXED, THERMAL_INSULATED, WATER, Params, lap_viscosity
+from .params import (AREA_SURFACE_FIT, HEAT_PAPER, ICE, RIGID, THERMAL_CONDUCTING, THERMAL_FIXED, THERMAL_INSULATED, WATER,
+                     Params, lap_viscosity)
+from .phase_change import settled_phase, temperature_of
 
 wp.set_module_options({"enable_backward": False})
 
@@ -234,16 +236,18 @@ def build_heat_pairs(
 
 
 @wp.kernel
-def heat_transfer_pairs(
+def heat_cycle_pairs(
     grid: wp.uint64,
     p: Params,
     ambient: wp.array[float],  # (2,): air temperature [K], Newton coefficient air_htc [W/(m^2 K)]
     dt: float,
     x: wp.array[wp.vec3],
-    phase: wp.array[wp.int32],
+    mass: wp.array[float],
+    rigid_c: wp.array[float],
     thermal_mode: wp.array[wp.int32],
     rigid_k: wp.array[float],
-    temp: wp.array[float],
+    phase_in: wp.array[wp.int32],  # the last cycle's phases and temperatures
+    temp_in: wp.array[float],
     n_pairs: wp.array[wp.int32],
     pair_j: wp.array2d[wp.int32],
     pair_s: wp.array2d[float],
@@ -253,45 +257,69 @@ def heat_transfer_pairs(
     h: wp.array[wp.float64],
     e_air: wp.array[wp.float64],
     e_fixed: wp.array[wp.float64],
+    v: wp.array[wp.vec3],
+    # this cycle's phases and temperatures (the other buffer: neighbours still read the last cycle's)
+    phase_out: wp.array[wp.int32],
+    temp_out: wp.array[float],
+    n_changed: wp.array[wp.int32],
 ):
+    """One heat cycle (Eq. 1, Newton cooling) and the phase change it causes (phase_change.py),
+    in one pass over the pair list."""
     tid = wp.tid()
     i = wp.hash_grid_point_id(grid, tid)
     mode_i = thermal_mode[i]
-    if mode_i == THERMAL_INSULATED:
+    ph = phase_in[i]
+    ti = temp_in[i]
+    if mode_i != THERMAL_INSULATED:
+        ki = conductivity(ph, rigid_k[i], p)
+        q = wp.float64(0.0)
+        n = n_pairs[i]
+        if n <= pair_j.shape[1]:
+            for k in range(n):
+                j = pair_j[i, k]
+                kbar = harmonic_mean(ki, conductivity(phase_in[j], rigid_k[j], p))
+                c = compact_conductance(pair_s[i, k], kbar, p)
+                if c > 0.0:
+                    q += wp.float64(c) * (wp.float64(temp_in[j]) - wp.float64(ti))
+        else:
+            # more pairs than a row holds: the same sum, found as the direct kernel finds it
+            xi = x[i]
+            for j in wp.hash_grid_query(grid, xi, p.r_contact):
+                if j != i:
+                    r = wp.length(x[j] - xi)
+                    if r < p.r_contact and thermal_mode[j] != THERMAL_INSULATED:
+                        kbar = harmonic_mean(ki, conductivity(phase_in[j], rigid_k[j], p))
+                        c = compact_conductance(compact_weight(r, p), kbar, p)
+                        if c > 0.0:
+                            q += wp.float64(c) * (wp.float64(temp_in[j]) - wp.float64(ti))
+        book_heat(i, mode_i, ph, ti, n_touch[i], q, wp.float64(dt * p.thermal_scale), ambient[0], ambient[1], p,
+                  area_fit, h, e_air, e_fixed, h, e_air, e_fixed)
+    # the phase change of phase_change.change_phase, for this particle
+    if ph == RIGID and mode_i != THERMAL_CONDUCTING:
+        phase_out[i] = ph
+        temp_out[i] = ti  # insulated or fixed: the temperature stays what it was set to
         return
-    ti = temp[i]
-    ki = conductivity(phase[i], rigid_k[i], p)
-    q = wp.float64(0.0)
-    n = n_pairs[i]
-    if n <= pair_j.shape[1]:
-        for k in range(n):
-            j = pair_j[i, k]
-            kbar = harmonic_mean(ki, conductivity(phase[j], rigid_k[j], p))
-            c = compact_conductance(pair_s[i, k], kbar, p)
-            if c > 0.0:
-                q += wp.float64(c) * (wp.float64(temp[j]) - wp.float64(ti))
-    else:
-        # more pairs than a row holds: the same sum, found as the direct kernel finds it
-        xi = x[i]
-        for j in wp.hash_grid_query(grid, xi, p.r_contact):
-            if j != i:
-                r = wp.length(x[j] - xi)
-                if r < p.r_contact and thermal_mode[j] != THERMAL_INSULATED:
-                    kbar = harmonic_mean(ki, conductivity(phase[j], rigid_k[j], p))
-                    c = compact_conductance(compact_weight(r, p), kbar, p)
-                    if c > 0.0:
-                        q += wp.float64(c) * (wp.float64(temp[j]) - wp.float64(ti))
-    book_heat(i, mode_i, phase[i], ti, n_touch[i], q, wp.float64(dt * p.thermal_scale), ambient[0], ambient[1], p,
-              area_fit, h, e_air, e_fixed, h, e_air, e_fixed)
+    m = mass[i]
+    hi = h[i]
+    new_ph = settled_phase(ph, hi, m, p)
+    if new_ph != ph:
+        if new_ph == ICE:
+            v[i] = wp.vec3(0.0)
+        wp.atomic_add(n_changed, 0, 1)
+    phase_out[i] = new_ph
+    temp_out[i] = temperature_of(new_ph, hi, m, rigid_c[i], p)
 
 
 class HeatPairs:
-    """The substep's conducting pairs within r_c (default operator only), for the heat sub-cycles."""
+    """The substep's conducting pairs within r_c (default operator only), for the heat sub-cycles,
+    and a second buffer of phases and temperatures (a cycle reads one and writes the other)."""
 
     def __init__(self, capacity: int, device, row: int = PAIRS_PER_PARTICLE):
         self.n_pairs = wp.zeros(capacity, dtype=wp.int32, device=device)
         self.pair_j = wp.zeros((capacity, row), dtype=wp.int32, device=device)
         self.pair_s = wp.zeros((capacity, row), dtype=float, device=device)
+        self.phase_b = wp.zeros(capacity, dtype=wp.int32, device=device)
+        self.temp_b = wp.zeros(capacity, dtype=float, device=device)
 
     def build(self, model, state, grid: wp.HashGrid, n_touch: wp.array) -> None:
         """Find the pairs at the substep's positions (the grid must be built on them); counts the
@@ -300,10 +328,17 @@ class HeatPairs:
             grid.id, model.params, state.x, model.thermal_mode],
             outputs=[self.n_pairs, self.pair_j, self.pair_s, n_touch])
 
-    def eval_heat_transfer(self, model, state, ambient: wp.array, grid: wp.HashGrid, dt: float, n_touch: wp.array,
-                           area_fit: wp.array) -> None:
-        """One heat cycle of dt [s] over the pairs (in place); the same as eval_heat_transfer."""
-        wp.launch(heat_transfer_pairs, dim=state.n, device=model.device, inputs=[
-            grid.id, model.params, ambient, dt, state.x, state.phase, model.thermal_mode, model.rigid_k,
-            state.temperature, self.n_pairs, self.pair_j, self.pair_s, n_touch, area_fit],
-            outputs=[state.enthalpy_j, state.e_air, state.e_fixed])
+    def eval_heat_cycles(self, model, state, ambient: wp.array, grid: wp.HashGrid, dt: float, cycles: int,
+                         n_touch: wp.array, area_fit: wp.array, n_changed: wp.array) -> None:
+        """`cycles` heat cycles of dt [s] each, with their phase changes: the same as as many
+        eval_heat_transfer + phase_change.eval_phase_change pairs. Results end in the state."""
+        bufs = ((state.phase, state.temperature), (self.phase_b, self.temp_b))
+        for c in range(cycles):
+            (ph_in, t_in), (ph_out, t_out) = bufs[c % 2], bufs[(c + 1) % 2]
+            wp.launch(heat_cycle_pairs, dim=state.n, device=model.device, inputs=[
+                grid.id, model.params, ambient, dt, state.x, model.mass, model.rigid_c, model.thermal_mode,
+                model.rigid_k, ph_in, t_in, self.n_pairs, self.pair_j, self.pair_s, n_touch, area_fit],
+                outputs=[state.enthalpy_j, state.e_air, state.e_fixed, state.v, ph_out, t_out, n_changed])
+        if cycles % 2:
+            wp.copy(state.phase, self.phase_b, count=state.n)
+            wp.copy(state.temperature, self.temp_b, count=state.n)

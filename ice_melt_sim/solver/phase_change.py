@@ -52,6 +52,17 @@ def enthalpy_of(phase: int, t: float, m: float, c_rigid: float, p: Params) -> wp
     return wp.float64(m * c_rigid) * wp.float64(t - p.t_melt)
 
 
+@wp.func
+def settled_phase(ph: int, h: wp.float64, m: float, p: Params) -> int:
+    """The phase of a particle of enthalpy H [J] that was `ph`: ice melts once it has absorbed all of
+    m L, water freezes once it has released all of it; in between it keeps its phase."""
+    if ph == ICE and h >= wp.float64(m * p.latent):
+        return WATER
+    if ph == WATER and h <= wp.float64(0.0):
+        return ICE
+    return ph
+
+
 @wp.kernel
 def init_enthalpy(p: Params, phase: wp.array[wp.int32], temp: wp.array[float], mass: wp.array[float],
                   rigid_c: wp.array[float], h: wp.array[wp.float64]):
@@ -80,17 +91,13 @@ def change_phase(
         return
     m = mass[i]
     hi = h[i]
-    if ph == ICE and hi >= wp.float64(m * p.latent):
-        phase[i] = WATER
-        ph = WATER
+    new_ph = settled_phase(ph, hi, m, p)
+    if new_ph != ph:
+        phase[i] = new_ph
+        if new_ph == ICE:
+            v[i] = wp.vec3(0.0)  # frozen water sticks where it is (it becomes part of the ice it touches)
         wp.atomic_add(n_changed, 0, 1)
-    elif ph == WATER and hi <= wp.float64(0.0):
-        # frozen water sticks where it is (it becomes part of the ice it touches)
-        phase[i] = ICE
-        ph = ICE
-        v[i] = wp.vec3(0.0)
-        wp.atomic_add(n_changed, 0, 1)
-    temp[i] = temperature_of(ph, hi, m, rigid_c[i], p)
+    temp[i] = temperature_of(new_ph, hi, m, rigid_c[i], p)
 
 
 def eval_phase_change(model, state, n_changed: wp.array) -> None:

@@ -127,20 +127,20 @@ class Solver:
             self.update_exposed_area(s)
         self.set_ambient(control)  # (a host check; Simulation.step uploads before the loop)
         cycles = max(1, int(heat_cycles))
-        # sub-cycles read their pairs from a list built once (heat.HeatPairs); one cycle, or the
-        # paper's wide operator, queries the grid directly
+        # sub-cycles read their pairs from a list built once, each cycle with its phase change in
+        # the same pass (heat.HeatPairs); one cycle, or the paper's wide operator, queries the grid
         pairs = self.heat_pairs if cycles > 1 and m.params.heat_op != P.HEAT_PAPER else None
         if pairs is not None:
             with self._timer("heat"):
                 pairs.build(m, s, self.grid, self.n_touch)
-        for _ in range(cycles):
-            with self._timer("heat"):
-                if pairs is not None:
-                    pairs.eval_heat_transfer(m, s, self.ambient, self.grid, dt / cycles, self.n_touch, self.area_air)
-                else:
+                pairs.eval_heat_cycles(m, s, self.ambient, self.grid, dt / cycles, cycles, self.n_touch, self.area_air,
+                                       self.n_changed)
+        else:
+            for _ in range(cycles):
+                with self._timer("heat"):
                     heat.eval_heat_transfer(m, s, self.ambient, self.grid, dt / cycles, self.n_touch, self.area_air)
-            with self._timer("phase_change"):
-                phase_change.eval_phase_change(m, s, self.n_changed)
+                with self._timer("phase_change"):
+                    phase_change.eval_phase_change(m, s, self.n_changed)
         if m.scene.fluid_enabled:
             if self.dfsph is not None:
                 self._incompressible_water(s, dt)
