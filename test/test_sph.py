@@ -148,3 +148,37 @@ def test_without_interfacial_tension_water_does_not_cling():
     free = run_drop(["materials.water.interfacial_k_ice_n_m=0", "materials.water.interfacial_k_water_n_m=0"])
     held = run_drop()
     assert free[-1]["attached"] < 0.5 * held[-1]["attached"], (free[-1], held[-1])
+
+
+@pytest.mark.parametrize("pressure_model", ["tait", "dfsph"])
+def test_boundaries_far_from_water_skip_their_queries_exactly(pressure_model):
+    # The water's density pass marks the boundary particles within r_e of it, and only those run
+    # their own neighbour queries (water's force on them, the dfsph pressure on them, Eq. 4 on
+    # ice). The others' sums over water are exactly zero, so skipping them must change nothing,
+    # bit for bit: a floating block (a free body pushed by the water) in a tank whose walls
+    # reach well above the water, Eq. 4 on, against every boundary particle querying.
+    from scenes import floating_block
+
+    def run(skip):
+        s = floating_block(solver={"pressure_model": pressure_model})
+        s["materials"] = {}  # Eq. 4 at its defaults: ice feels the water's tension
+        sim = Simulation(s, device=DEVICE)
+        sim.solver.skip_far_boundaries = skip
+        sim.step(6)
+        st = sim.state
+        n = st.n
+        near = sim.solver.near_water.numpy()[:n].copy()
+        return (near, st.x.numpy()[:n].copy(), st.v.numpy()[:n].copy(), st.f_fluid.numpy()[:n].copy(),
+                sim.solver.rigid.com.numpy().copy(), sim.particles()["phase"])
+
+    near, *skipped = run(True)
+    _, *every = run(False)
+    for a, b in zip(skipped, every, strict=True):
+        np.testing.assert_array_equal(a, b)
+    # the marking did its job: some boundary particles were skipped, and those near water weren't
+    phase = skipped[-1]
+    boundary = phase != 1
+    assert 0 < int(near[boundary].sum()) < int(boundary.sum())
+    f = skipped[2]
+    assert np.all(np.linalg.norm(f[boundary & (near == 0)], axis=1) == 0.0)
+    assert np.any(np.linalg.norm(f[boundary & (near == 1)], axis=1) > 0.0)

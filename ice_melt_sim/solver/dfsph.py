@@ -32,7 +32,7 @@ from __future__ import annotations
 import warp as wp
 
 from .params import WATER, Params, grad_cubic, w_cubic
-from .sph import boundary_mass, density_mass, is_boundary, stop_at_domain
+from .sph import boundary_mass, density_mass, is_boundary, mark_near_water, stop_at_domain
 
 wp.set_module_options({"enable_backward": False})
 
@@ -60,7 +60,8 @@ def w_density(xij: wp.vec3, p: Params) -> float:
 
 @wp.kernel
 def density_alpha(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
-                  mass: wp.array[float], rho: wp.array[float], alpha: wp.array[float], k_sum: wp.array[float]):
+                  mass: wp.array[float], rho: wp.array[float], alpha: wp.array[float], k_sum: wp.array[float],
+                  near_water: wp.array[wp.int32]):
     """SPH density of the water (boundaries counted with their voxel volume) and the DFSPH factor."""
     tid = wp.tid()
     i = wp.hash_grid_point_id(grid, tid)
@@ -78,6 +79,7 @@ def density_alpha(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.ar
         ph = phase[j]
         mj = density_mass(ph, mass[j], p)
         dx = xi - x[j]
+        mark_near_water(j, ph, dx, p, near_water)
         s += mj * w_density(dx, p)
         if j != i and mj > 0.0:
             g = mj * grad_w(dx, p)
@@ -213,12 +215,13 @@ def keep_warm(k_sum: wp.array[float], k_before: wp.array[float], k_warm: wp.arra
 
 @wp.kernel
 def pressure_on_boundaries(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
-                           mass: wp.array[float], k_sum: wp.array[float], f_fluid: wp.array[wp.vec3]):
+                           mass: wp.array[float], k_sum: wp.array[float], near_water: wp.array[wp.int32],
+                           f_fluid: wp.array[wp.vec3]):
     """f_b += sum_i m_i m_b K_i grad W_ib: what the pressure of the water does to a boundary particle
     [N] (minus the momentum per second the boundary gave the water)."""
     tid = wp.tid()
     i = wp.hash_grid_point_id(grid, tid)
-    if not is_boundary(phase[i]):
+    if not is_boundary(phase[i]) or near_water[i] == 0:
         return
     xi = x[i]
     mb = boundary_mass(p)
@@ -280,10 +283,11 @@ class PressureSolver:
         e = self.err.numpy()
         return int(e[ITERATIONS]), float(e[LAST_ERROR])
 
-    def eval_density_alpha(self, state, grid: wp.HashGrid, rho: wp.array) -> None:
+    def eval_density_alpha(self, state, grid: wp.HashGrid, rho: wp.array, near_water: wp.array) -> None:
+        """Densities and DFSPH factors; marks boundary particles near water (sph.mark_near_water)."""
         m = self.model
         wp.launch(density_alpha, dim=state.n, device=m.device, inputs=[
-            grid.id, m.params, state.x, state.phase, m.mass, rho, self.alpha, self.k_sum])
+            grid.id, m.params, state.x, state.phase, m.mass, rho, self.alpha, self.k_sum, near_water])
 
     def _solve(self, state, grid, rho, dt, divergence: bool, tolerance: float, min_iterations: int) -> None:
         """Jacobi iterations until the tolerance or max_iterations, as a device-side loop
@@ -322,10 +326,10 @@ class PressureSolver:
         """Correct the predicted velocities so the water ends the substep at rest density."""
         self._solve(state, grid, rho, dt, False, self.tolerance, 1)
 
-    def eval_boundary_forces(self, state, grid) -> None:
+    def eval_boundary_forces(self, state, grid, near_water: wp.array) -> None:
         m = self.model
         wp.launch(pressure_on_boundaries, dim=state.n, device=m.device, inputs=[
-            grid.id, m.params, state.x, state.phase, m.mass, self.k_sum, state.f_fluid])
+            grid.id, m.params, state.x, state.phase, m.mass, self.k_sum, near_water, state.f_fluid])
 
     def eval_advance_velocity(self, state, acc, dt: float) -> None:
         m = self.model

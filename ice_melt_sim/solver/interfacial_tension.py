@@ -38,13 +38,14 @@ def tension_pair(xij_to_j: wp.vec3, k: float, p: Params) -> wp.vec3:
 
 @wp.kernel
 def interfacial_tension(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
-                        mass: wp.array[float], acc: wp.array[wp.vec3], f_fluid: wp.array[wp.vec3]):
+                        mass: wp.array[float], near_water: wp.array[wp.int32], acc: wp.array[wp.vec3],
+                        f_fluid: wp.array[wp.vec3]):
     """Adds Eq. 4 to the water's acceleration and, as reaction, to the fluid force on ice."""
     tid = wp.tid()
     i = wp.hash_grid_point_id(grid, tid)
     ph_i = phase[i]
-    if ph_i != WATER and ph_i != ICE:
-        return
+    if ph_i != WATER and (ph_i != ICE or near_water[i] == 0):
+        return  # ice feels Eq. 4 only from water within r_e (sph.mark_near_water)
     xi = x[i]
     f = wp.vec3(0.0)
     for j in wp.hash_grid_query(grid, xi, p.support_radius_m):
@@ -60,7 +61,7 @@ def interfacial_tension(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase:
         f_fluid[i] = f_fluid[i] + f
 
 
-def eval_interfacial_tension(model, state, grid: wp.HashGrid, acc: wp.array) -> None:
+def eval_interfacial_tension(model, state, grid: wp.HashGrid, near_water: wp.array, acc: wp.array) -> None:
     """Eq. 4 between water-water and water-ice pairs: added to acc, reactions to state.f_fluid."""
     wp.launch(interfacial_tension, dim=state.n, device=model.device, inputs=[
-        grid.id, model.params, state.x, state.phase, model.mass, acc, state.f_fluid])
+        grid.id, model.params, state.x, state.phase, model.mass, near_water, acc, state.f_fluid])

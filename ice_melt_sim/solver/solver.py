@@ -42,6 +42,9 @@ class Solver:
         self.acc = wp.zeros(cap, dtype=wp.vec3, device=dev)  # water acceleration [m/s^2]
         self.f_keep = wp.zeros(cap, dtype=wp.vec3, device=dev)  # no-penetration reactions [N] (sph.py)
         self.rho = wp.zeros(cap, dtype=float, device=dev)  # SPH density [kg/m^3]
+        # 1 where a boundary (ice, rigid) particle is within r_e of water this substep (sph.mark_near_water)
+        self.near_water = wp.zeros(cap, dtype=wp.int32, device=dev)
+        self.skip_far_boundaries = True
         self.pressure = wp.zeros(cap, dtype=float, device=dev)  # [Pa] (weakly compressible models; 0 with dfsph)
         self.dfsph = dfsph.PressureSolver(model) if model.scene.solver.pressure_model == "dfsph" else None
         self.n_touch = wp.zeros(cap, dtype=wp.int32, device=dev)  # touching neighbours (exposed area)
@@ -171,15 +174,16 @@ class Solver:
         brings the predicted density to rest density, then positions."""
         m, pr = self.model, self.dfsph
         with self._timer("sph"):
-            pr.eval_density_alpha(s, self.grid, self.rho)
+            self._clear_near_water()
+            pr.eval_density_alpha(s, self.grid, self.rho, self.near_water)
             pr.eval_divergence_solve(s, self.grid, self.rho, dt)
-            sph.eval_fluid_forces(m, s, self.grid, self.rho, self.pressure, self.acc)  # viscosity (pressure 0)
+            sph.eval_fluid_forces(m, s, self.grid, self.rho, self.pressure, self.near_water, self.acc)  # viscosity
         with self._timer("interfacial_tension"):
-            interfacial_tension.eval_interfacial_tension(m, s, self.grid, self.acc)
+            interfacial_tension.eval_interfacial_tension(m, s, self.grid, self.near_water, self.acc)
         with self._timer("pressure"):
             pr.eval_advance_velocity(s, self.acc, dt)
             pr.eval_density_solve(s, self.grid, self.rho, dt)
-            pr.eval_boundary_forces(s, self.grid)
+            pr.eval_boundary_forces(s, self.grid, self.near_water)
         with self._timer("integrate"):
             pr.eval_advance_position(s, dt)
 
@@ -187,12 +191,23 @@ class Solver:
         """sph.py: pressure from the equation of state, forces, symplectic Euler."""
         m = self.model
         with self._timer("sph"):
-            sph.eval_density_pressure(m, s, self.grid, self.rho, self.pressure)
-            sph.eval_fluid_forces(m, s, self.grid, self.rho, self.pressure, self.acc)
+            self._clear_near_water()
+            sph.eval_density_pressure(m, s, self.grid, self.rho, self.pressure, self.near_water)
+            sph.eval_fluid_forces(m, s, self.grid, self.rho, self.pressure, self.near_water, self.acc)
         with self._timer("interfacial_tension"):
-            interfacial_tension.eval_interfacial_tension(m, s, self.grid, self.acc)
+            interfacial_tension.eval_interfacial_tension(m, s, self.grid, self.near_water, self.acc)
         with self._timer("integrate"):
             sph.eval_integrate_water(m, s, self.acc, dt)
+
+    def _clear_near_water(self) -> None:
+        """Before the water's density pass marks the boundary particles within its reach: those it
+        does not mark skip their own neighbour queries (sph.mark_near_water). With
+        skip_far_boundaries=False all are marked, and every boundary particle queries (the tests
+        compare the two)."""
+        if self.skip_far_boundaries:
+            self.near_water.zero_()
+        else:
+            self.near_water.fill_(1)
 
     def bodies_move(self) -> bool:
         return self.model.bodies_can_move and self.rigid.count > 0 and not bool(self.rigid.pinned_host.all())

@@ -72,9 +72,20 @@ def density_mass(ph: int, m_j: float, p: Params) -> float:
     return 0.0
 
 
+@wp.func
+def mark_near_water(j: int, ph_j: int, dx: wp.vec3, p: Params, near_water: wp.array[wp.int32]):
+    """A water particle's query marks its boundary neighbours within r_e (1 % over, against the
+    rounding of |x|^2 against |x|): the boundary-side passes (forces on ice and rigid particles)
+    skip the unmarked ones, whose sums over water are exactly zero. Every writer writes 1."""
+    if is_boundary(ph_j):
+        if wp.dot(dx, dx) < 1.0201 * p.support_radius_m * p.support_radius_m:
+            near_water[j] = 1
+
+
 @wp.kernel
 def density_pressure(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
-                     mass: wp.array[float], rho: wp.array[float], pressure: wp.array[float]):
+                     mass: wp.array[float], rho: wp.array[float], pressure: wp.array[float],
+                     near_water: wp.array[wp.int32]):
     tid = wp.tid()
     i = wp.hash_grid_point_id(grid, tid)
     if phase[i] != WATER:
@@ -85,7 +96,9 @@ def density_pressure(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp
     s = float(0.0)
     for j in wp.hash_grid_query(grid, xi, p.support_radius_m):
         dx = xi - x[j]
-        s += density_mass(phase[j], mass[j], p) * w_poly6(wp.dot(dx, dx), p.support_radius_m)
+        ph_j = phase[j]
+        mark_near_water(j, ph_j, dx, p, near_water)
+        s += density_mass(ph_j, mass[j], p) * w_poly6(wp.dot(dx, dx), p.support_radius_m)
     r = p.w_norm * s
     rho[i] = r
     pressure[i] = pressure_of(r, p)
@@ -113,7 +126,7 @@ def pair_acceleration(xi: wp.vec3, vi: wp.vec3, rho_i: float, pr_i: float,
 @wp.kernel
 def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[wp.vec3],
                  phase: wp.array[wp.int32], mass: wp.array[float],
-                 rho: wp.array[float], pressure: wp.array[float],
+                 rho: wp.array[float], pressure: wp.array[float], near_water: wp.array[wp.int32],
                  acc: wp.array[wp.vec3], f_fluid: wp.array[wp.vec3]):
     """acc [m/s^2] of water particles; f_fluid [N] the water exerts on each boundary particle."""
     tid = wp.tid()
@@ -135,7 +148,7 @@ def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[w
                                            p.alpha_visc, p)
                 elif is_boundary(ph_j):
                     a += pair_acceleration(xi, vi, rho_i, pr_i, x[j], v[j], mb, p.rho0, pr_i, p.alpha_wall, p)
-    elif is_boundary(ph_i):
+    elif is_boundary(ph_i) and near_water[i] != 0:
         for j in wp.hash_grid_query(grid, xi, p.support_radius_m):
             if phase[j] == WATER:
                 rho_j = rho[j]
@@ -215,17 +228,21 @@ def keep_out_of_boundaries(grid: wp.uint64, p: Params, dt: float, phase: wp.arra
     v_out[i] = vi
 
 
-def eval_density_pressure(model, state, grid: wp.HashGrid, rho: wp.array, pressure: wp.array) -> None:
-    """SPH density of every particle and the pressure of the water (the equation of state)."""
+def eval_density_pressure(model, state, grid: wp.HashGrid, rho: wp.array, pressure: wp.array,
+                          near_water: wp.array) -> None:
+    """SPH density of every particle and the pressure of the water (the equation of state);
+    marks the boundary particles within r_e of water in near_water (zeroed by the caller)."""
     wp.launch(density_pressure, dim=state.n, device=model.device, inputs=[
-        grid.id, model.params, state.x, state.phase, model.mass, rho, pressure])
+        grid.id, model.params, state.x, state.phase, model.mass, rho, pressure, near_water])
 
 
-def eval_fluid_forces(model, state, grid: wp.HashGrid, rho: wp.array, pressure: wp.array, acc: wp.array) -> None:
+def eval_fluid_forces(model, state, grid: wp.HashGrid, rho: wp.array, pressure: wp.array, near_water: wp.array,
+                      acc: wp.array) -> None:
     """Pressure and viscosity: the water's accelerations (acc) and its force on boundary
-    particles (state.f_fluid)."""
+    particles (state.f_fluid), for those near_water marks."""
     wp.launch(fluid_forces, dim=state.n, device=model.device, inputs=[
-        grid.id, model.params, state.x, state.v, state.phase, model.mass, rho, pressure, acc, state.f_fluid])
+        grid.id, model.params, state.x, state.v, state.phase, model.mass, rho, pressure, near_water, acc,
+        state.f_fluid])
 
 
 def eval_integrate_water(model, state, acc: wp.array, dt: float) -> None:
