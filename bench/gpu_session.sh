@@ -9,6 +9,8 @@
 #   bash bench/gpu_session.sh paper     the surface and exposed-area tests, then bench_paper.py (the paper's scenes)
 #   bash bench/gpu_session.sh dfsph     the dfsph tests, then bench_paper.py with tait and with dfsph
 #   bash bench/gpu_session.sh heat      the heat tests, then bench_paper.py with heat's direct kernel and its pair list
+#   bash bench/gpu_session.sh before    bench_paper.py from the tree in .before (a git worktree of an earlier commit, carried)
+#                                       and from this one, one after the other: a before/after on one card
 #   bash bench/gpu_session.sh pytest ARGS...  pytest on cuda:0 with these arguments, failures in full
 set -uo pipefail
 mode="${1:-tests}"
@@ -61,6 +63,15 @@ if [ "$mode" = heat ]; then
     [ "$v" = direct ] && extra+=(--heat-direct)
     timeout 200 python3 bench/bench_paper.py --device cuda:0 --steps 3 --run-in 2 --no-example-sph \
       "${extra[@]}" --json "$OUT/bench_paper_heat_$v.json" 2>"$OUT/bench_paper_heat_${v}_err.log" | tee "$OUT/bench_paper_heat_$v.md"
+  done
+fi
+if [ "$mode" = before ]; then
+  for v in before after; do
+    root=$PWD
+    [ "$v" = before ] && root=$PWD/.before
+    (cd "$root" && PYTHONPATH=/tmp/site:/tmp/site2:$root timeout "${BENCH_TIMEOUT:-240}" python3 bench/bench_paper.py --device cuda:0 \
+       --steps 3 --run-in 2 --no-example-sph ${SET:+--set $SET} --json "$OUT/bench_paper_$v.json" \
+       2>"$OUT/bench_paper_${v}_err.log" | tee "$OUT/bench_paper_$v.md")
   done
 fi
 if [ "$mode" = paper ]; then

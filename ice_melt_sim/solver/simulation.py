@@ -230,9 +230,7 @@ class Simulation:
         buf = self._stats_buf
         buf.zero_()
         if st.n:
-            wp.launch(S.reduce_stats, dim=st.n, device=self.device, inputs=[
-                st.phase, m.mass, m.thermal_mode, st.enthalpy_j, st.e_air, st.e_fixed, st.e_sources, st.v,
-                float(m.params.latent), buf])
+            S.eval_reduce_stats(st, m, buf)
         wp.copy(buf, st.e_emitted, dest_offset=S.S_E_EMITTED, count=1)
         b = buf.numpy()
         r_emitted, r_lost, r_blocked = self.radiation.books()

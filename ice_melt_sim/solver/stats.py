@@ -23,33 +23,71 @@ def liquid_fraction(h: wp.float64, m: float, latent: float) -> wp.float64:
     return wp.clamp(h / wp.float64(m * latent), wp.float64(0.0), wp.float64(1.0))
 
 
-@wp.kernel
-def reduce_stats(phase: wp.array[wp.int32], mass: wp.array[float], thermal_mode: wp.array[wp.int32],
-                 h: wp.array[wp.float64], e_air: wp.array[wp.float64], e_fixed: wp.array[wp.float64],
-                 e_sources: wp.array[wp.float64], v: wp.array[wp.vec3], latent: float, out: wp.array[wp.float64]):
-    i = wp.tid()
+vec_stats = wp.types.vector(length=N_SLOTS, dtype=wp.float64)
+
+# Particles a thread sums in registers before its one atomic add per slot. One atomic add per
+# particle and slot put ~10 adds per particle on the same 13 addresses, serialised in the GPU's
+# cache: 3.2 ms a step at 340k particles on an H100 (issue 12). Threads read particle
+# tid + k * threads, so that neighbouring threads read neighbouring particles.
+PARTICLES_PER_THREAD = 64
+
+
+@wp.func
+def particle_stats(i: int, phase: wp.array[wp.int32], mass: wp.array[float], thermal_mode: wp.array[wp.int32],
+                   h: wp.array[wp.float64], e_air: wp.array[wp.float64], e_fixed: wp.array[wp.float64],
+                   e_sources: wp.array[wp.float64], v: wp.array[wp.vec3], latent: float) -> vec_stats:
+    """Particle i's share of every slot."""
+    out = vec_stats()
     ph = phase[i]
     m = wp.float64(mass[i])
     if ph == ICE or ph == WATER:
         f = liquid_fraction(h[i], mass[i], latent)
-        wp.atomic_add(out, S_M_ICE, (wp.float64(1.0) - f) * m)
-        wp.atomic_add(out, S_M_WATER, f * m)
+        out[S_M_ICE] = (wp.float64(1.0) - f) * m
+        out[S_M_WATER] = f * m
     if ph == ICE:
-        wp.atomic_add(out, S_N_ICE, wp.float64(1.0))
-        wp.atomic_add(out, S_M_ICE_LABEL, m)
+        out[S_N_ICE] = wp.float64(1.0)
+        out[S_M_ICE_LABEL] = m
     elif ph == WATER:
-        wp.atomic_add(out, S_N_WATER, wp.float64(1.0))
-        wp.atomic_add(out, S_M_WATER_LABEL, m)
+        out[S_N_WATER] = wp.float64(1.0)
+        out[S_M_WATER_LABEL] = m
         vv = v[i]
-        wp.atomic_add(out, S_KE_WATER, wp.float64(0.5) * m * wp.float64(wp.dot(vv, vv)))
+        out[S_KE_WATER] = wp.float64(0.5) * m * wp.float64(wp.dot(vv, vv))
     else:
-        wp.atomic_add(out, S_N_RIGID, wp.float64(1.0))
+        out[S_N_RIGID] = wp.float64(1.0)
     mode = thermal_mode[i]
     if mode != THERMAL_INSULATED and mode != THERMAL_FIXED:
-        wp.atomic_add(out, S_E_TOTAL, h[i])
-    wp.atomic_add(out, S_E_AIR, e_air[i])
-    wp.atomic_add(out, S_E_FIXED, e_fixed[i])
-    wp.atomic_add(out, S_E_SOURCES, e_sources[i])
+        out[S_E_TOTAL] = h[i]
+    out[S_E_AIR] = e_air[i]
+    out[S_E_FIXED] = e_fixed[i]
+    out[S_E_SOURCES] = e_sources[i]
+    return out
+
+
+@wp.kernel
+def reduce_stats(n: int, threads: int, phase: wp.array[wp.int32], mass: wp.array[float],
+                 thermal_mode: wp.array[wp.int32], h: wp.array[wp.float64], e_air: wp.array[wp.float64],
+                 e_fixed: wp.array[wp.float64], e_sources: wp.array[wp.float64], v: wp.array[wp.vec3], latent: float,
+                 out: wp.array[wp.float64]):
+    """Adds the statistics of particles tid, tid + threads, tid + 2 threads, ... below n to out."""
+    tid = wp.tid()
+    acc = vec_stats()
+    i = tid
+    while i < n:
+        acc += particle_stats(i, phase, mass, thermal_mode, h, e_air, e_fixed, e_sources, v, latent)
+        i += threads
+    for k in range(N_SLOTS):
+        if acc[k] != wp.float64(0.0):
+            wp.atomic_add(out, k, acc[k])
+
+
+def eval_reduce_stats(state, model, out: wp.array) -> None:
+    """The step's statistics into out (N_SLOTS float64, zeroed by the caller): a few thousand
+    threads, each summing PARTICLES_PER_THREAD particles before adding to out."""
+    n = state.n
+    threads = max(1, -(-n // PARTICLES_PER_THREAD))
+    wp.launch(reduce_stats, dim=threads, device=model.device, inputs=[
+        n, threads, state.phase, model.mass, model.thermal_mode, state.enthalpy_j, state.e_air, state.e_fixed,
+        state.e_sources, state.v, float(model.params.latent), out])
 
 
 @dataclass
