@@ -33,7 +33,7 @@ import warp as wp
 
 from .params import (AREA_SURFACE_FIT, HEAT_PAPER, ICE, RIGID, THERMAL_CONDUCTING, THERMAL_FIXED, THERMAL_INSULATED, WATER,
                      Params, lap_viscosity)
-from .phase_change import settled_phase, temperature_of
+from .phase_change import settle_phase
 
 wp.set_module_options({"enable_backward": False})
 
@@ -85,6 +85,27 @@ def pair_conductance(r: float, kbar: float, p: Params) -> float:
 def exposed_area(n_touching: int, p: Params) -> float:
     """dA = (6 - n_i)/6 * 6 d^2, clamped at 0 (paper Sec. 4)."""
     return float(wp.max(6 - n_touching, 0)) * p.d * p.d
+
+
+@wp.func
+def query_heat_rate(grid: wp.uint64, i: int, xi: wp.vec3, ki: float, ti: float, conducts: bool, radius: float, p: Params,
+                    x: wp.array[wp.vec3], phase: wp.array[wp.int32], thermal_mode: wp.array[wp.int32],
+                    rigid_k: wp.array[float], temp: wp.array[float]):
+    """(heat rate into particle i from the particles within radius [W], its touching neighbours),
+    found by querying the grid."""
+    n_touch = int(0)
+    q = wp.float64(0.0)
+    for j in wp.hash_grid_query(grid, xi, radius):
+        if j != i:
+            r = wp.length(x[j] - xi)
+            if r < p.r_contact:
+                n_touch += 1
+            if conducts and thermal_mode[j] != THERMAL_INSULATED:
+                kbar = harmonic_mean(ki, conductivity(phase[j], rigid_k[j], p))
+                c = pair_conductance(r, kbar, p)
+                if c > 0.0:
+                    q += wp.float64(c) * (wp.float64(temp[j]) - wp.float64(ti))
+    return q, n_touch
 
 
 @wp.func
@@ -161,18 +182,8 @@ def heat_transfer(
     radius = p.r_contact
     if p.heat_op == HEAT_PAPER:
         radius = wp.max(p.support_radius_m, p.r_contact)
-    n_touch = int(0)
-    q = wp.float64(0.0)
-    for j in wp.hash_grid_query(grid, xi, radius):
-        if j != i:
-            r = wp.length(x[j] - xi)
-            if r < p.r_contact:
-                n_touch += 1
-            if mode_i != THERMAL_INSULATED and thermal_mode[j] != THERMAL_INSULATED:
-                kbar = harmonic_mean(ki, conductivity(phase[j], rigid_k[j], p))
-                c = pair_conductance(r, kbar, p)
-                if c > 0.0:
-                    q += wp.float64(c) * (wp.float64(temp[j]) - wp.float64(ti))
+    q, n_touch = query_heat_rate(grid, i, xi, ki, ti, mode_i != THERMAL_INSULATED, radius, p, x, phase, thermal_mode,
+                                 rigid_k, temp)
     n_touch_out[i] = n_touch
     book_heat(i, mode_i, ph_i, ti, n_touch, q, wp.float64(dt * p.thermal_scale), t_air, air_htc_w_m2k, p, area_fit,
               h_in, e_air_in, e_fixed_in, h_out, e_air_out, e_fixed_out)
@@ -283,15 +294,8 @@ def heat_cycle_pairs(
                     q += wp.float64(c) * (wp.float64(temp_in[j]) - wp.float64(ti))
         else:
             # more pairs than a row holds: the same sum, found as the direct kernel finds it
-            xi = x[i]
-            for j in wp.hash_grid_query(grid, xi, p.r_contact):
-                if j != i:
-                    r = wp.length(x[j] - xi)
-                    if r < p.r_contact and thermal_mode[j] != THERMAL_INSULATED:
-                        kbar = harmonic_mean(ki, conductivity(phase_in[j], rigid_k[j], p))
-                        c = compact_conductance(compact_weight(r, p), kbar, p)
-                        if c > 0.0:
-                            q += wp.float64(c) * (wp.float64(temp_in[j]) - wp.float64(ti))
+            q, _n = query_heat_rate(grid, i, x[i], ki, ti, True, p.r_contact, p, x, phase_in, thermal_mode, rigid_k,
+                                    temp_in)
         book_heat(i, mode_i, ph, ti, n_touch[i], q, wp.float64(dt * p.thermal_scale), ambient[0], ambient[1], p,
                   area_fit, h, e_air, e_fixed, h, e_air, e_fixed)
     # the phase change of phase_change.change_phase, for this particle
@@ -299,15 +303,9 @@ def heat_cycle_pairs(
         phase_out[i] = ph
         temp_out[i] = ti  # insulated or fixed: the temperature stays what it was set to
         return
-    m = mass[i]
-    hi = h[i]
-    new_ph = settled_phase(ph, hi, m, p)
-    if new_ph != ph:
-        if new_ph == ICE:
-            v[i] = wp.vec3(0.0)
-        wp.atomic_add(n_changed, 0, 1)
+    new_ph, t = settle_phase(i, ph, h[i], mass[i], rigid_c[i], p, v, n_changed)
     phase_out[i] = new_ph
-    temp_out[i] = temperature_of(new_ph, hi, m, rigid_c[i], p)
+    temp_out[i] = t
 
 
 class HeatPairs:

@@ -63,6 +63,19 @@ def settled_phase(ph: int, h: wp.float64, m: float, p: Params) -> int:
     return ph
 
 
+@wp.func
+def settle_phase(i: int, ph: int, h: wp.float64, m: float, c_rigid: float, p: Params, v: wp.array[wp.vec3],
+                 n_changed: wp.array[wp.int32]):
+    """(phase, temperature [K]) of particle i after its enthalpy became H: a change of phase is
+    counted in n_changed, and water that freezes stops (it becomes part of the ice it touches)."""
+    new_ph = settled_phase(ph, h, m, p)
+    if new_ph != ph:
+        if new_ph == ICE:
+            v[i] = wp.vec3(0.0)
+        wp.atomic_add(n_changed, 0, 1)
+    return new_ph, temperature_of(new_ph, h, m, c_rigid, p)
+
+
 @wp.kernel
 def init_enthalpy(p: Params, phase: wp.array[wp.int32], temp: wp.array[float], mass: wp.array[float],
                   rigid_c: wp.array[float], h: wp.array[wp.float64]):
@@ -89,15 +102,10 @@ def change_phase(
         # insulated or fixed: the temperature stays what it was set to (most of the particles
         # of a scene with a large rigid body, once per heat cycle: nothing to read or write)
         return
-    m = mass[i]
-    hi = h[i]
-    new_ph = settled_phase(ph, hi, m, p)
+    new_ph, t = settle_phase(i, ph, h[i], mass[i], rigid_c[i], p, v, n_changed)
     if new_ph != ph:
         phase[i] = new_ph
-        if new_ph == ICE:
-            v[i] = wp.vec3(0.0)  # frozen water sticks where it is (it becomes part of the ice it touches)
-        wp.atomic_add(n_changed, 0, 1)
-    temp[i] = temperature_of(new_ph, hi, m, rigid_c[i], p)
+    temp[i] = t
 
 
 def eval_phase_change(model, state, n_changed: wp.array) -> None:
