@@ -88,11 +88,11 @@ def exposed_area(n_touching: int, p: Params) -> float:
 
 
 @wp.func
-def query_heat_rate(grid: wp.uint64, i: int, xi: wp.vec3, ki: float, ti: float, conducts: bool, radius: float, p: Params,
+def query_heat_rate(grid: wp.uint64, i: int, xi: wp.vec3, ki: float, ti: float, radius: float, p: Params,
                     x: wp.array[wp.vec3], phase: wp.array[wp.int32], thermal_mode: wp.array[wp.int32],
                     rigid_k: wp.array[float], temp: wp.array[float]):
-    """(heat rate into particle i from the particles within radius [W], its touching neighbours),
-    found by querying the grid."""
+    """(heat rate into conducting particle i from the particles within radius [W], its touching
+    neighbours), found by querying the grid."""
     n_touch = int(0)
     q = wp.float64(0.0)
     for j in wp.hash_grid_query(grid, xi, radius):
@@ -100,7 +100,7 @@ def query_heat_rate(grid: wp.uint64, i: int, xi: wp.vec3, ki: float, ti: float, 
             r = wp.length(x[j] - xi)
             if r < p.r_contact:
                 n_touch += 1
-            if conducts and thermal_mode[j] != THERMAL_INSULATED:
+            if thermal_mode[j] != THERMAL_INSULATED:
                 kbar = harmonic_mean(ki, conductivity(phase[j], rigid_k[j], p))
                 c = pair_conductance(r, kbar, p)
                 if c > 0.0:
@@ -182,8 +182,12 @@ def heat_transfer(
     radius = p.r_contact
     if p.heat_op == HEAT_PAPER:
         radius = wp.max(p.support_radius_m, p.r_contact)
-    q, n_touch = query_heat_rate(grid, i, xi, ki, ti, mode_i != THERMAL_INSULATED, radius, p, x, phase, thermal_mode,
-                                 rigid_k, temp)
+    q = wp.float64(0.0)
+    n_touch = int(0)
+    # an insulated particle neither conducts nor meets the air: no query (n_touch only serves dA),
+    # which is most of a scene with a large insulated rigid part (the icicle's roof)
+    if mode_i != THERMAL_INSULATED:
+        q, n_touch = query_heat_rate(grid, i, xi, ki, ti, radius, p, x, phase, thermal_mode, rigid_k, temp)
     n_touch_out[i] = n_touch
     book_heat(i, mode_i, ph_i, ti, n_touch, q, wp.float64(dt * p.thermal_scale), t_air, air_htc_w_m2k, p, area_fit,
               h_in, e_air_in, e_fixed_in, h_out, e_air_out, e_fixed_out)
@@ -229,15 +233,18 @@ def build_heat_pairs(
     tid = wp.tid()
     i = wp.hash_grid_point_id(grid, tid)
     xi = x[i]
-    conducts = thermal_mode[i] != THERMAL_INSULATED
     n_touch = int(0)
     k = int(0)
+    if thermal_mode[i] == THERMAL_INSULATED:  # (as in heat_transfer: no pairs, no query)
+        n_touch_out[i] = 0
+        n_pairs_out[i] = 0
+        return
     for j in wp.hash_grid_query(grid, xi, p.r_contact):
         if j != i:
             r = wp.length(x[j] - xi)
             if r < p.r_contact:
                 n_touch += 1
-                if conducts and thermal_mode[j] != THERMAL_INSULATED:
+                if thermal_mode[j] != THERMAL_INSULATED:
                     if k < pair_j.shape[1]:
                         pair_j[i, k] = j
                         pair_s[i, k] = compact_weight(r, p)
@@ -294,7 +301,7 @@ def heat_cycle_pairs(
                     q += wp.float64(c) * (wp.float64(temp_in[j]) - wp.float64(ti))
         else:
             # more pairs than a row holds: the same sum, found as the direct kernel finds it
-            q, _n = query_heat_rate(grid, i, x[i], ki, ti, True, p.r_contact, p, x, phase_in, thermal_mode, rigid_k,
+            q, _n = query_heat_rate(grid, i, x[i], ki, ti, p.r_contact, p, x, phase_in, thermal_mode, rigid_k,
                                     temp_in)
         book_heat(i, mode_i, ph, ti, n_touch[i], q, wp.float64(dt * p.thermal_scale), ambient[0], ambient[1], p,
                   area_fit, h, e_air, e_fixed, h, e_air, e_fixed)
