@@ -66,6 +66,8 @@ if [ "$mode" = heat ]; then
   done
 fi
 if [ "$mode" = before ]; then
+  ICE_MELT_TEST_DEVICE=cuda:0 timeout 90 python3 -m pytest -q -p no:cacheprovider test/test_heat.py test/test_sph.py \
+    -k "pair_list or skip_their" 2>&1 | tail -20 | tee "$OUT/gpu_same_runs_tests.log"
   for v in before after; do
     root=$PWD
     [ "$v" = before ] && root=$PWD/.before

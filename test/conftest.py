@@ -30,6 +30,20 @@ def device():
     return DEVICE
 
 
+def assert_same_runs(a, b, device):
+    """Two runs that must agree: bit for bit on the CPU (Warp's CPU backend runs threads in order,
+    so float sums have one order); on a GPU the bodies' float atomic sums take any order, so two
+    identical runs differ in the last bits and their trajectories by a little more: there, to
+    1e-4 relative (any real difference, a pair missed or a cycle skipped, is far larger)."""
+    import numpy as np
+
+    for x, y in zip(a, b, strict=True):
+        if str(device).startswith("cpu"):
+            np.testing.assert_array_equal(x, y)
+        else:
+            np.testing.assert_allclose(x, y, rtol=1e-4, atol=1e-4 * float(np.max(np.abs(y))) if np.size(y) else 0.0)
+
+
 # --- ROS tests (test_node*, test_recording): the node in its own process, a client in this one ---
 try:
     import rclpy

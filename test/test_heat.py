@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from ice_melt_sim.solver import Simulation
+from conftest import assert_same_runs
 from scenes import box, scene
 
 D = 0.01  # voxel size [m]
@@ -113,8 +114,9 @@ def test_heat_pair_list_matches_direct_kernel(device, row):
     # Heat's sub-cycles read a pair list built once a substep (heat.HeatPairs) instead of querying
     # the grid each cycle. That is a change of speed only: the pairs, their weights and the order
     # of the sums are the query's, so enthalpies, books and phases must agree bit for bit with the
-    # direct kernel. row=2 overflows every row, so the list's fallback (a particle with more pairs
-    # than its row queries the grid) is what runs, and must agree too.
+    # direct kernel (on the CPU; on a GPU to the bodies' atomic-sum noise: conftest.assert_same_runs).
+    # row=2 overflows every row, so the list's fallback (a particle with more pairs than its row
+    # queries the grid) is what runs, and must agree too.
     from ice_melt_sim.solver import heat
 
     def run(use_pairs):
@@ -131,8 +133,7 @@ def test_heat_pair_list_matches_direct_kernel(device, row):
 
     sim, *direct = run(False)
     sim_pairs, *paired = run(True)
-    for a, b in zip(direct, paired, strict=True):
-        np.testing.assert_array_equal(a, b)
+    assert_same_runs(direct, paired, device)
     # the scene did what it is for: ice warmed to the melting point and began to melt, the water
     # moved, the plate and the air gave heat
     h, phase = direct[0], direct[1]

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from ice_melt_sim.solver import Simulation
-from conftest import DEVICE
+from conftest import DEVICE, assert_same_runs
 from scenes import box, scene
 
 D = 0.01
@@ -155,8 +155,9 @@ def test_boundaries_far_from_water_skip_their_queries_exactly(pressure_model):
     # The water's density pass marks the boundary particles within r_e of it, and only those run
     # their own neighbour queries (water's force on them, the dfsph pressure on them, Eq. 4 on
     # ice). The others' sums over water are exactly zero, so skipping them must change nothing,
-    # bit for bit: a floating block (a free body pushed by the water) in a tank whose walls
-    # reach well above the water, Eq. 4 on, against every boundary particle querying.
+    # bit for bit on the CPU (conftest.assert_same_runs): a floating block (a free body pushed by
+    # the water) in a tank whose walls reach well above the water, Eq. 4 on, against every
+    # boundary particle querying.
     from scenes import floating_block
 
     def run(skip):
@@ -173,8 +174,7 @@ def test_boundaries_far_from_water_skip_their_queries_exactly(pressure_model):
 
     near, *skipped = run(True)
     _, *every = run(False)
-    for a, b in zip(skipped, every, strict=True):
-        np.testing.assert_array_equal(a, b)
+    assert_same_runs(skipped, every, DEVICE)
     # the marking did its job: some boundary particles were skipped, and those near water weren't
     phase = skipped[-1]
     boundary = phase != 1
