@@ -66,12 +66,12 @@ if [ "$mode" = heat ]; then
   done
 fi
 if [ "$mode" = before ]; then
-  ICE_MELT_TEST_DEVICE=cuda:0 timeout 90 python3 -m pytest -q -p no:cacheprovider test/test_heat.py test/test_sph.py \
+  ICE_MELT_TEST_DEVICE=cuda:0 timeout 80 python3 -m pytest -q -p no:cacheprovider test/test_heat.py test/test_sph.py \
     -k "pair_list or skip_their" 2>&1 | tail -20 | tee "$OUT/gpu_same_runs_tests.log"
   for v in before after; do
     root=$PWD
     [ "$v" = before ] && root=$PWD/.before
-    (cd "$root" && PYTHONPATH=/tmp/site:/tmp/site2:$root timeout "${BENCH_TIMEOUT:-240}" python3 bench/bench_paper.py --device cuda:0 \
+    (cd "$root" && PYTHONPATH=/tmp/site:/tmp/site2:$root timeout "${BENCH_TIMEOUT:-220}" python3 bench/bench_paper.py --device cuda:0 \
        --steps 3 --run-in 2 --no-example-sph ${SET:+--set $SET} --json "$OUT/bench_paper_$v.json" \
        2>"$OUT/bench_paper_${v}_err.log" | tee "$OUT/bench_paper_$v.md")
   done
