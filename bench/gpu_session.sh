@@ -22,7 +22,7 @@ fi
 export PYTHONPATH=/tmp/site:/tmp/site2:$PWD PYTHONUNBUFFERED=1
 OUT=${OUT:-/tmp/out}
 nvidia-smi --query-gpu=name,driver_version --format=csv,noheader | tee "$OUT/gpu.txt"
-python3 -m ice_melt_sim.warmup cuda:0 2>&1 | tail -1
+[ -z "${NO_WARMUP:-}" ] && python3 -m ice_melt_sim.warmup cuda:0 2>&1 | tail -1
 if [ "$mode" = tests ] || [ "$mode" = all ]; then
   # the ROS tests skip themselves there (no rclpy on the GPU machine); the solver tests run on cuda:0
   ICE_MELT_TEST_DEVICE=cuda:0 timeout 540 python3 -m pytest -q -p no:cacheprovider test \
@@ -66,13 +66,13 @@ if [ "$mode" = heat ]; then
   done
 fi
 if [ "$mode" = before ]; then
-  ICE_MELT_TEST_DEVICE=cuda:0 timeout 80 python3 -m pytest -q -p no:cacheprovider test/test_heat.py test/test_sph.py \
+  [ -z "${NO_TESTS:-}" ] && ICE_MELT_TEST_DEVICE=cuda:0 timeout 80 python3 -m pytest -q -p no:cacheprovider test/test_heat.py test/test_sph.py \
     -k "pair_list or skip_their" 2>&1 | tail -20 | tee "$OUT/gpu_same_runs_tests.log"
   for v in before after; do
     root=$PWD
     [ "$v" = before ] && root=$PWD/.before
     (cd "$root" && PYTHONPATH=/tmp/site:/tmp/site2:$root timeout "${BENCH_TIMEOUT:-220}" python3 bench/bench_paper.py --device cuda:0 \
-       --steps 3 --run-in 2 --no-example-sph ${SET:+--set $SET} --json "$OUT/bench_paper_$v.json" \
+       --steps "${STEPS:-3}" --run-in "${RUN_IN:-2}" --no-example-sph ${SCENES:+--scenes $SCENES} ${SET:+--set $SET} --json "$OUT/bench_paper_$v.json" \
        2>"$OUT/bench_paper_${v}_err.log" | tee "$OUT/bench_paper_$v.md")
   done
 fi
