@@ -9,8 +9,10 @@
 #   bash bench/gpu_session.sh paper     the surface and exposed-area tests, then bench_paper.py (the paper's scenes)
 #   bash bench/gpu_session.sh dfsph     the dfsph tests, then bench_paper.py with tait and with dfsph
 #   bash bench/gpu_session.sh heat      the heat tests, then bench_paper.py with heat's direct kernel and its pair list
-#   bash bench/gpu_session.sh before    bench_paper.py from the tree in .before (a git worktree of an earlier commit, carried)
-#                                       and from this one, one after the other: a before/after on one card
+#   bash bench/gpu_session.sh before    bench_paper.py from the tree in .before (a git worktree of an earlier commit, carried:
+#                                       `git worktree add .before REV; echo /.before/ >> .git/info/exclude`) and from this
+#                                       one, one after the other: a before/after on one card (SCENES, STEPS, RUN_IN,
+#                                       BENCH_TIMEOUT, NO_TESTS, NO_WARMUP shorten it)
 #   bash bench/gpu_session.sh pytest ARGS...  pytest on cuda:0 with these arguments, failures in full
 set -uo pipefail
 mode="${1:-tests}"
