@@ -232,13 +232,13 @@ def build_heat_pairs(
 ):
     tid = wp.tid()
     i = wp.hash_grid_point_id(grid, tid)
-    xi = x[i]
-    n_touch = int(0)
-    k = int(0)
     if thermal_mode[i] == THERMAL_INSULATED:  # (as in heat_transfer: no pairs, no query)
         n_touch_out[i] = 0
         n_pairs_out[i] = 0
         return
+    xi = x[i]
+    n_touch = int(0)
+    k = int(0)
     for j in wp.hash_grid_query(grid, xi, p.r_contact):
         if j != i:
             r = wp.length(x[j] - xi)

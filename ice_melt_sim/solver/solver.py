@@ -131,8 +131,8 @@ class Solver:
         self.set_ambient(control)  # (a host check; Simulation.step uploads before the loop)
         cycles = max(1, int(heat_cycles))
         # sub-cycles read their pairs from a list built once, each cycle with its phase change in
-        # the same pass (heat.HeatPairs); one cycle, or the paper's wide operator, queries the grid
-        pairs = self.heat_pairs if cycles > 1 and m.params.heat_op != P.HEAT_PAPER else None
+        # the same pass (heat.HeatPairs); one cycle, or the paper's wide operator (no list), queries the grid
+        pairs = self.heat_pairs if cycles > 1 else None
         if pairs is not None:
             with self._timer("heat"):
                 pairs.build(m, s, self.grid, self.n_touch)
@@ -174,7 +174,7 @@ class Solver:
         brings the predicted density to rest density, then positions."""
         m, pr = self.model, self.dfsph
         with self._timer("sph"):
-            self._clear_near_water()
+            self._clear_near_water(s.n)
             pr.eval_density_alpha(s, self.grid, self.rho, self.near_water)
             pr.eval_divergence_solve(s, self.grid, self.rho, dt)
             sph.eval_fluid_forces(m, s, self.grid, self.rho, self.pressure, self.near_water, self.acc)  # viscosity
@@ -191,7 +191,7 @@ class Solver:
         """sph.py: pressure from the equation of state, forces, symplectic Euler."""
         m = self.model
         with self._timer("sph"):
-            self._clear_near_water()
+            self._clear_near_water(s.n)
             sph.eval_density_pressure(m, s, self.grid, self.rho, self.pressure, self.near_water)
             sph.eval_fluid_forces(m, s, self.grid, self.rho, self.pressure, self.near_water, self.acc)
         with self._timer("interfacial_tension"):
@@ -199,15 +199,16 @@ class Solver:
         with self._timer("integrate"):
             sph.eval_integrate_water(m, s, self.acc, dt)
 
-    def _clear_near_water(self) -> None:
+    def _clear_near_water(self, n: int) -> None:
         """Before the water's density pass marks the boundary particles within its reach: those it
         does not mark skip their own neighbour queries (sph.mark_near_water). With
         skip_far_boundaries=False all are marked, and every boundary particle queries (the tests
         compare the two)."""
+        live = self.near_water[:n]
         if self.skip_far_boundaries:
-            self.near_water.zero_()
+            live.zero_()
         else:
-            self.near_water.fill_(1)
+            live.fill_(1)
 
     def bodies_move(self) -> bool:
         return self.model.bodies_can_move and self.rigid.count > 0 and not bool(self.rigid.pinned_host.all())
