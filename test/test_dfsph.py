@@ -7,7 +7,9 @@ walls to 2 % (+x) and 6 % (+y, a narrow tank), water with no force on it stays a
 solves reach their tolerance, an ice block floats upright. What it does not yet do (issue 11):
 the rest bar of 0.5 % within 1 s (missed by 10 %), and rho g V on a small submerged probe
 (0.8-0.9 of it with the consistent cubic kernel; the previous poly6/spiky pair gave 1.0 but never
-let a tank come to rest).
+let a tank come to rest). With ``boundary_pressure: extrapolated`` (not the default: a small
+tank's floor then reads 0.93 of rho g H) the probe feels rho g V to 2 %, a floating block sits at
+Archimedes' draft by the water's volume to 2 % and stays upright, and a drop under ice falls.
 """
 
 import numpy as np
@@ -120,6 +122,29 @@ def test_weakly_compressible_tank_compresses_more(device):
     assert -fz[50:].mean() == pytest.approx(run["m_water"] * 9.81, rel=0.02)  # its floor carries the weight too
 
 
+def float_block(device, **solver):
+    """The 4-voxel floating block (scenes.floating_block) with dfsph, settled for 1.1 s, then read
+    every 3 steps over 0.9 s: (submerged fractions by the visible surface, by the water's volume,
+    tilts [deg])."""
+    sim = Simulation(floating_block(solver={"pressure_model": "dfsph", **solver}), device=device)
+    n_water = int((sim.particles()["phase"] == 1).sum())
+    sim.step(55)  # settled by 1.1 s (the bob has died down: the std below is over the next 0.9 s)
+    frac, by_volume, tilt = [], [], []
+    for _ in range(15):
+        sim.step(3)
+        f, bottom, top = submerged_fraction(sim)
+        frac.append(f)
+        # the level by volume: the water (n d^3) and the block below that level fill the tank's
+        # 10 x 10 voxel inside from its floor (z = 0), so level (A - a) = n d^3 - a bottom: where
+        # the water's hydrostatic pressure extrapolates to zero, whatever its top layer does
+        d, a_tank, a_block = 0.01, 0.10**2, (top - bottom) ** 2
+        level = (n_water * d**3 - a_block * bottom) / (a_tank - a_block)
+        by_volume.append((level - bottom) / (top - bottom))
+        qx, qy, _, _ = sim.bodies()[0].orientation_xyzw
+        tilt.append(np.degrees(2 * np.arcsin(min(1.0, np.hypot(qx, qy)))))  # angle of the body's z axis off vertical
+    return frac, by_volume, tilt
+
+
 def test_ice_block_floats_upright_and_deeper_than_with_tait(device):
     # The floating block of test_rigid_bodies.py (4 voxels, Eq. 4 off), with the incompressible
     # solver. Archimedes says 0.917 of it under water. Measured (this scene, 2026-12-14): dfsph with
@@ -131,39 +156,37 @@ def test_ice_block_floats_upright_and_deeper_than_with_tait(device):
     # 1.225; 0.934 with 0.05). Monaghan's term acts on approaching pairs only, so in water that is
     # never quite still it is a mean repulsion between the water and the ice, which makes up the
     # buoyancy the packing loses (bench/RESULTS.md, dam-break section).
-    sim = Simulation(floating_block(solver={"pressure_model": "dfsph"}), device=device)
-    sim.step(55)  # settled by 1.1 s (the bob has died down: the std below is over the next 0.9 s)
-    frac, tilt = [], []
-    for _ in range(15):
-        sim.step(3)
-        frac.append(submerged_fraction(sim)[0])
-        qx, qy, _, _ = sim.bodies()[0].orientation_xyzw
-        tilt.append(np.degrees(2 * np.arcsin(min(1.0, np.hypot(qx, qy)))))  # angle of the body's z axis off vertical
+    frac, _, tilt = float_block(device)
     assert np.mean(frac) == pytest.approx(0.917, rel=0.04), frac
     assert np.std(frac) < 0.02, frac  # settled
     assert max(tilt) < 5.0, tilt
 
 
-@pytest.mark.parametrize("side", [2, 4])
-def test_submerged_probe_feels_rho_g_v(device, side):
-    # a kinematic box held in the middle of a tank of water (issue 11: rho g V within 3 %). The
-    # force on it is what the water's pressure does to its particles; after 1 s of settling, its
-    # mean over the next second
+def probe_in_tank(device, side, **solver):
+    """(the fluid force's mean z over the second second of a kinematic box of side voxels held in
+    the middle of a tank of water, over rho g V)."""
     wall = {"name": "tank", "material": "rigid", "temperature_k": 293.15, "thermal": {"mode": "insulated"},
             "shape": {"type": "open_box", "size_m": [12 * D, 10 * D, 13 * D], "wall_thickness_m": D},
             "pose": {"position_m": [0, 0, 13 * D / 2 - D]}}
     water = box("water", "water", (10 * D, 8 * D, 10 * D), (0, 0, 5 * D), 293.15)
     probe = {"name": "probe", "shape": {"type": "box", "size_m": [side * D] * 3}, "pose": {"position_m": [0, 0, 5 * D]}}
     sim = Simulation(scene([wall, water], voxel_size_m=D, time_step_s=0.01, colliders=[probe],
-                           ambient={"heat_transfer_coefficient_w_m2k": 0.0}, solver={"pressure_model": "dfsph"}),
-                     device=device)
+                           ambient={"heat_transfer_coefficient_w_m2k": 0.0},
+                           solver={"pressure_model": "dfsph", **solver}), device=device)
     assert sim.model.collider_counts[0] == side**3
     fz = []
     for _ in range(200):
         sim.step()
         fz.append(sim.colliders()[0].force_n[2])
-    buoyancy = sim.scene.materials.water.density_kg_m3 * 9.81 * side**3 * D**3
-    ratio = np.mean(fz[100:]) / buoyancy
+    return np.mean(fz[100:]) / (sim.scene.materials.water.density_kg_m3 * 9.81 * side**3 * D**3)
+
+
+@pytest.mark.parametrize("side", [2, 4])
+def test_submerged_probe_feels_rho_g_v(device, side):
+    # a kinematic box held in the middle of a tank of water (issue 11: rho g V within 3 %). The
+    # force on it is what the water's pressure does to its particles; after 1 s of settling, its
+    # mean over the next second. The default walls (boundary_pressure: akinci)
+    ratio = probe_in_tank(device, side)
     # Measured 2026-12-14 with the cubic kernel: 0.62 (2 voxels), 0.82 (4), 0.87 (6; a slow run,
     # not in the suite). Each is the buoyancy of a box smaller by delta on every face, with
     # delta = 0.15, 0.13, 0.14 d: the water packs closer to a voxel face than one voxel (it
@@ -174,6 +197,51 @@ def test_submerged_probe_feels_rho_g_v(device, side):
     delta = side / 2 * (1 - ratio ** (1 / 3))
     assert 0.08 < delta < 0.2, (ratio, delta)
     assert ratio < 1.03, ratio
+
+
+def test_extrapolated_walls_give_a_submerged_probe_rho_g_v(device):
+    # The 4-voxel probe with boundary_pressure: extrapolated (the water's K_i mirrored at the walls,
+    # plus the hydrostatic step, sph.boundary_pressure). Measured 2026-12-18: 1.020 (2 voxels:
+    # 1.071, not in the suite, which cannot afford both; akinci: 0.82 and 0.62). The probe's faces
+    # each carry 0.93-0.99 of rho g h A where akinci's carried 0.65. Issue 11's 3 % holds; 4 %:
+    # the water is not quite still (the probe's sideways force reaches 0.1 rho g V), so a
+    # one-second mean is noisy by about 1 %.
+    ratio = probe_in_tank(device, 4, boundary_pressure="extrapolated")
+    assert ratio == pytest.approx(1.0, abs=0.04), ratio
+
+
+def test_extrapolated_walls_float_a_block_upright(device):
+    # The floating block with extrapolated walls. Measured 2026-12-18: by the water's volume 0.932
+    # (+1.6 %; 0.925 at 6 voxels, a script), by the visible surface 0.879 +- 0.003 (0.871 at 6,
+    # 0.943 at 8: the top water layer's ~0.3 d settling, see the default's test), tilt 1.2 deg (at
+    # 6 voxels 1.2 deg, where akinci's walls tip it 12 deg). Bounds: 3 % by volume (the issue's 2 %
+    # is asked at 6 voxels, too slow here), 7 % visible, upright within 5 deg.
+    frac, by_volume, tilt = float_block(device, boundary_pressure="extrapolated")
+    assert np.mean(by_volume) == pytest.approx(0.917, rel=0.03), by_volume
+    assert np.mean(frac) == pytest.approx(0.917, rel=0.07), frac
+    assert np.std(frac) < 0.02, frac
+    assert max(tilt) < 5.0, tilt
+
+
+def test_extrapolated_walls_hold_no_drop_up(device):
+    # A drop of 8 water particles just under a pinned ice ceiling, Eq. 4 off: nothing may hold it.
+    # The hydrostatic step of a boundary above the water is negative; left whole it would pull the
+    # drop up with about its weight (adhesion that is not Eq. 4's), so where a particle is short
+    # of neighbours the step is bounded to keep the pair's pressure >= 0. It falls freely: 0.0494 m
+    # in 0.1 s (symplectic Euler in 0.01 s steps: g t^2 / 2 (1 + dt / t) = 0.0540 at most).
+    ceiling = box("ceiling", "ice", (6 * D, 6 * D, D), (0, 0, 0.2), 263.15, pinned=True)
+    drop = box("drop", "water", (2 * D, 2 * D, 2 * D), (0, 0, 0.2 - 1.5 * D), 273.15)
+    sc = scene([ceiling, drop], voxel_size_m=D, time_step_s=0.01, ambient={"heat_transfer_coefficient_w_m2k": 0.0},
+               materials={"water": {"interfacial_k_water_n_m": 0.0, "interfacial_k_ice_n_m": 0.0}},
+               solver={"pressure_model": "dfsph", "boundary_pressure": "extrapolated"})
+    sim = Simulation(sc, device=device)
+    water = sim.particles()["phase"] == 1
+    z0 = sim.particles()["position"][water, 2].mean()
+    sim.step(10)
+    p = sim.particles()
+    fell = z0 - p["position"][water, 2].mean()
+    assert 0.98 * 9.81 * 0.1**2 / 2 < fell < 1.1 * 9.81 * 0.1**2 / 2, fell
+    assert p["velocity"][water, 2].mean() == pytest.approx(-9.81 * 0.1, rel=0.01)
 
 
 def test_dam_break_front_against_martin_and_moyce(device):

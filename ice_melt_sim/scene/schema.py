@@ -393,6 +393,14 @@ class SolverSettings(_Strict):
         None, ge=0.0, le=1.0, description="Monaghan alpha between water and ice or rigid particles: the "
         "walls' friction (default: artificial_viscosity; 0: free-slip walls, which with dfsph sink a "
         "4-voxel ice block: the term is one-sided and holds ice up, see bench/RESULTS.md)")
+    boundary_pressure: Literal["akinci", "mirrored", "extrapolated"] | None = Field(
+        None, description="how a boundary (ice, rigid) particle pushes the water (sph.boundary_pressure): "
+        "akinci: with the water particle's pressure once (Akinci et al. 2012; dfsph's default: a "
+        "submerged box feels 0.62-0.82 rho g V); mirrored: p_b = p_i, counted as a water neighbour's "
+        "(tait's and muller's default; with dfsph a box feels 1.36 rho g V and a floating cube tips); "
+        "extrapolated: mirrored plus the hydrostatic step, p_b = p_i + rho0 g . (x_b - x_i) (Adami et "
+        "al. 2012; Band et al. 2018): with dfsph a box feels rho g V to 3-6 % and floating ice stays "
+        "upright, but the floor of a small tank reads 0.93 of rho g H (see README)")
     cfl_number: float = Field(0.4, gt=0.0, le=1.0)
     max_substeps: int = Field(4000, ge=1, le=1_000_000, description="cap on substeps per time step")
     max_particles: int | None = Field(

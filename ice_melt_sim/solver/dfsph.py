@@ -7,20 +7,27 @@ for the pressure that makes the velocity field divergence-free (once per substep
 predicted density equal to the rest density (on the velocity after the other forces), by Jacobi
 iterations with the per-particle factor
 
-    alpha_i = 1 / ( |sum_j m_j grad W_ij|^2 + sum_{j water} m_i m_j |grad W_ij|^2 )
+    alpha_i = 1 / ( (g_w + c g_b) . (g_w + g_b) + sum_{j water} m_i m_j |grad W_ij|^2 ),
+    g_w = sum_{j water} m_j grad W_ij,  g_b = sum_{b boundary} m_b grad W_ib
 
-(Bender & Koschier 2017, Eq. 8, in terms of K_i = p_i / rho_i^2). One iteration:
+(Bender & Koschier 2017, Eq. 8, in terms of K_i = p_i / rho_i^2, with the boundary's share
+weighted by c as in the velocity update below). One iteration:
 
     density:     rho*_i = rho_i + dt sum_j m_j (v_i - v_j) . grad W_ij,   K_i = max(rho*_i - rho0, 0) alpha_i / dt^2
     divergence:  drho_i = sum_j m_j (v_i - v_j) . grad W_ij,              K_i = max(drho_i, 0) alpha_i / dt
-    velocity:    v_i -= dt [ sum_{j water} m_j (K_i + K_j) grad W_ij + sum_{b boundary} m_b K_i grad W_ib ]
+    velocity:    v_i -= dt [ sum_{j water} m_j (K_i + K_j) grad W_ij + sum_{b boundary} m_b c K_i grad W_ib ]
 
 Only compression is resisted (the max): a free surface has a density deficit and no pressure.
 Boundaries (ice, rigid) are voxels of volume d^3, mass m_b = rho0 d^3, moving with their own
-velocity (as in sph.py). The force on a boundary particle is minus the momentum the water took
-from it, f_b = sum_i m_i m_b K_i grad W_ib summed over every iteration of both solves (kept in
-``k_sum``): the same action and reaction as the weakly compressible solver, so ice floats by the
-pressure of the water on it.
+velocity (as in sph.py). By default (``boundary_pressure: akinci``, Akinci et al. 2012) they
+push with K_i once, c = 1; ``mirrored`` and ``extrapolated`` mirror it, K_b = K_i (Band et al.
+2018), c = 2, and ``extrapolated`` adds the hydrostatic step as an explicit force
+(sph.boundary_pressure, applied with the viscosity before the density solve). With c = 1 the
+water leans into every face with half the push a water neighbour would give: a submerged 4-voxel
+box feels 0.82 rho g V (extrapolated: 1.03; mirrored alone: 1.36). The force on a boundary
+particle is minus the momentum the water took from it, f_b = sum_i m_i m_b c K_i grad W_ib summed
+over every iteration of both solves (kept in ``k_sum``): the same action and reaction as the
+weakly compressible solver, so ice floats by the pressure of the water on it.
 
 The iterations stop when the mean density error (or divergence error times dt) over the water is
 below the tolerance, checked on the device, which ends the loop (wp.capture_while). Gradients
@@ -39,6 +46,7 @@ wp.set_module_options({"enable_backward": False})
 # error accumulators: [0] sum of errors, [1] number of water particles, [2] 1 once converged,
 # [3] iterations applied, [4] the mean error when the solve stopped
 ERR_SUM, ERR_COUNT, DONE, ITERATIONS, LAST_ERROR = 0, 1, 2, 3, 4
+IMPLICIT_PRESSURE_MEMORY = wp.constant(10.0)  # substeps over which p_implicit averages (pressure_on_boundaries)
 
 
 @wp.func
@@ -73,7 +81,8 @@ def density_alpha(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.ar
     xi = x[i]
     mi = mass[i]
     s = float(0.0)
-    g_sum = wp.vec3(0.0)
+    g_w = wp.vec3(0.0)
+    g_b = wp.vec3(0.0)
     g2 = float(0.0)
     for j in wp.hash_grid_query(grid, xi, p.support_radius_m):
         ph = phase[j]
@@ -83,11 +92,15 @@ def density_alpha(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.ar
         s += mj * w_density(dx, p)
         if j != i and mj > 0.0:
             g = mj * grad_w(dx, p)
-            g_sum += g
             if ph == WATER:
+                g_w += g
                 g2 += mi / mj * wp.dot(g, g)
+            else:
+                g_b += g
     rho[i] = s
-    den = wp.dot(g_sum, g_sum) + g2
+    # d rho*_i / d K_i over dt^2: the boundary's push is (1 + mirror) K_i; never below the water's
+    # own term (g_w and g_b nearly cancel in a full neighbourhood)
+    den = wp.max(wp.dot(g_w + (1.0 + p.boundary_mirror) * g_b, g_w + g_b), 0.0) + g2
     a = float(0.0)
     if den > 1.0e-12 * mi * mi / (p.d * p.d * p.d * p.d * p.d * p.d * p.d * p.d):
         a = 1.0 / den
@@ -168,8 +181,8 @@ def check_converged(err: wp.array[float], tolerance: float, min_iterations: int,
 def apply_stiffness(grid: wp.uint64, p: Params, dt: float, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
                     mass: wp.array[float], k: wp.array[float], err: wp.array[float], v: wp.array[wp.vec3],
                     k_sum: wp.array[float]):
-    """v_i -= dt sum_j m_j (K_i + K_j) grad W_ij (boundaries: m_b K_i). Only water velocities change;
-    K_i is added to k_sum (the boundary forces)."""
+    """v_i -= dt sum_j m_j (K_i + K_j) grad W_ij (boundaries: m_b (1 + mirror) K_i). Only water
+    velocities change; K_i is added to k_sum (the boundary forces)."""
     tid = wp.tid()
     i = wp.hash_grid_point_id(grid, tid)
     if err[DONE] > 0.0 or phase[i] != WATER:
@@ -185,7 +198,7 @@ def apply_stiffness(grid: wp.uint64, p: Params, dt: float, x: wp.array[wp.vec3],
             if ph == WATER:
                 dv -= dt * mass[j] * (ki + k[j]) * grad_w(xi - x[j], p)
             elif is_boundary(ph):
-                dv -= dt * mb * ki * grad_w(xi - x[j], p)
+                dv -= dt * mb * (1.0 + p.boundary_mirror) * ki * grad_w(xi - x[j], p)
     v[i] = v[i] + dv
 
 
@@ -216,12 +229,21 @@ def keep_warm(k_sum: wp.array[float], k_before: wp.array[float], k_warm: wp.arra
 @wp.kernel
 def pressure_on_boundaries(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
                            mass: wp.array[float], k_sum: wp.array[float], near_water: wp.array[wp.int32],
-                           f_fluid: wp.array[wp.vec3]):
-    """f_b += sum_i m_i m_b K_i grad W_ib: what the pressure of the water does to a boundary particle
-    [N] (minus the momentum per second the boundary gave the water)."""
+                           f_fluid: wp.array[wp.vec3], p_implicit: wp.array[float]):
+    """f_b += sum_i m_i m_b (1 + mirror) K_i grad W_ib: what the pressure of the water does to a boundary
+    particle [N] (minus the momentum per second the boundary gave the water). A water particle
+    keeps a running mean of the pressure applied to it, rho0^2 sum K, in p_implicit [Pa], over
+    about IMPLICIT_PRESSURE_MEMORY substeps (sph.boundary_pressure bounds the hydrostatic step
+    with it): one substep's sum is a noisy estimate, zero whenever a solve had nothing to correct,
+    and a bound that dropped to zero then let the step vanish for a substep and kicked the water
+    (a submerged box felt a sideways force of 0.4 rho g V)."""
     tid = wp.tid()
     i = wp.hash_grid_point_id(grid, tid)
-    if not is_boundary(phase[i]) or near_water[i] == 0:
+    ph = phase[i]
+    if ph == WATER:
+        p_implicit[i] = p_implicit[i] + (p.rho0 * p.rho0 * k_sum[i] - p_implicit[i]) / IMPLICIT_PRESSURE_MEMORY
+        return
+    if not is_boundary(ph) or near_water[i] == 0:
         return
     xi = x[i]
     mb = boundary_mass(p)
@@ -231,7 +253,7 @@ def pressure_on_boundaries(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], pha
             kj = k_sum[j]
             if kj != 0.0:
                 # grad W_jb with respect to the water particle j
-                f += mass[j] * mb * kj * grad_w(x[j] - xi, p)
+                f += mass[j] * mb * (1.0 + p.boundary_mirror) * kj * grad_w(x[j] - xi, p)
     f_fluid[i] = f_fluid[i] + f
 
 
@@ -326,10 +348,12 @@ class PressureSolver:
         """Correct the predicted velocities so the water ends the substep at rest density."""
         self._solve(state, grid, rho, dt, False, self.tolerance, 1)
 
-    def eval_boundary_forces(self, state, grid, near_water: wp.array) -> None:
+    def eval_boundary_forces(self, state, grid, near_water: wp.array, p_implicit: wp.array) -> None:
+        """The water's pressure on the boundary particles (f_fluid), and each water particle's
+        applied pressure [Pa] (p_implicit)."""
         m = self.model
         wp.launch(pressure_on_boundaries, dim=state.n, device=m.device, inputs=[
-            grid.id, m.params, state.x, state.phase, m.mass, self.k_sum, near_water, state.f_fluid])
+            grid.id, m.params, state.x, state.phase, m.mass, self.k_sum, near_water, state.f_fluid, p_implicit])
 
     def eval_advance_velocity(self, state, acc, dt: float) -> None:
         m = self.model

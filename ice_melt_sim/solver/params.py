@@ -52,6 +52,8 @@ class Params:
     sound_speed: float  # [m/s]
     alpha_visc: float  # Monaghan alpha between water particles
     alpha_wall: float  # Monaghan alpha between water and boundary particles
+    boundary_mirror: float  # 1: a boundary particle pushes with the water's pressure mirrored (p_b = p_i), 0: Akinci's
+    boundary_hydrostatic: float  # 1: plus the hydrostatic step (sph.boundary_pressure), 0: without
     mu: float  # [Pa s]
     w_norm: float  # lattice calibration of poly6 (dimensionless)
     grad_norm: float  # lattice calibration of the spiky gradient (dimensionless)

@@ -46,6 +46,9 @@ class Solver:
         self.near_water = wp.zeros(cap, dtype=wp.int32, device=dev)
         self.skip_far_boundaries = True
         self.pressure = wp.zeros(cap, dtype=float, device=dev)  # [Pa] (weakly compressible models; 0 with dfsph)
+        # [Pa] what dfsph's solve applied to each water particle in the last substep (zeros otherwise):
+        # bounds the hydrostatic step of the boundary pressure (sph.boundary_pressure)
+        self.p_implicit = wp.zeros(cap, dtype=float, device=dev)
         self.dfsph = dfsph.PressureSolver(model) if model.scene.solver.pressure_model == "dfsph" else None
         self.n_touch = wp.zeros(cap, dtype=wp.int32, device=dev)  # touching neighbours (exposed area)
         # heat's sub-cycles over a pair list (heat.py), allocated up front (not inside a captured
@@ -177,13 +180,13 @@ class Solver:
             self._clear_near_water(s.n)
             pr.eval_density_alpha(s, self.grid, self.rho, self.near_water)
             pr.eval_divergence_solve(s, self.grid, self.rho, dt)
-            sph.eval_fluid_forces(m, s, self.grid, self.rho, self.pressure, self.near_water, self.acc)  # viscosity
+            sph.eval_fluid_forces(m, s, self.grid, self.rho, self.pressure, self.p_implicit, self.near_water, self.acc)  # viscosity
         with self._timer("interfacial_tension"):
             interfacial_tension.eval_interfacial_tension(m, s, self.grid, self.near_water, self.acc)
         with self._timer("pressure"):
             pr.eval_advance_velocity(s, self.acc, dt)
             pr.eval_density_solve(s, self.grid, self.rho, dt)
-            pr.eval_boundary_forces(s, self.grid, self.near_water)
+            pr.eval_boundary_forces(s, self.grid, self.near_water, self.p_implicit)
         with self._timer("integrate"):
             pr.eval_advance_position(s, dt)
 
@@ -193,7 +196,7 @@ class Solver:
         with self._timer("sph"):
             self._clear_near_water(s.n)
             sph.eval_density_pressure(m, s, self.grid, self.rho, self.pressure, self.near_water)
-            sph.eval_fluid_forces(m, s, self.grid, self.rho, self.pressure, self.near_water, self.acc)
+            sph.eval_fluid_forces(m, s, self.grid, self.rho, self.pressure, self.p_implicit, self.near_water, self.acc)
         with self._timer("interfacial_tension"):
             interfacial_tension.eval_interfacial_tension(m, s, self.grid, self.near_water, self.acc)
         with self._timer("integrate"):

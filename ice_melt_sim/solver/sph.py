@@ -11,8 +11,14 @@ Choices, and why:
   the paper's. Negative pressures are clamped to 0: cohesion comes from Eq. 4, not from tension
   in the state equation (which would clump particles).
 * Boundaries: ice and rigid particles are voxels of solid, so each enters the water's density
-  with its voxel volume d^3 (mass rho0 d^3), and pushes with mirrored pressure (p_b = p_i, as in
-  Akinci et al. 2012 / Band et al. 2018). With the lattice-calibrated kernel a water particle in a
+  with its voxel volume d^3 (mass rho0 d^3), and pushes with mirrored pressure, p_b = p_i
+  (``boundary_pressure: mirrored``, the default here), or that plus the hydrostatic step,
+  p_b = p_i + rho0 g . (x_b - x_i) (``extrapolated``, Adami et al. 2012; Band et al. 2018), or
+  with p_i once (``akinci``, Akinci et al. 2012; dfsph's default). Why the step: a mirrored floor
+  pushes a water particle with the pressure at the particle, not the higher one where the floor
+  is; with Akinci's single p_i, with half what a water neighbour would give. Either way the water
+  leans into every face and packs closer to it than a voxel, and a body displaces less water than
+  its voxels (with dfsph a 4-voxel submerged box feels 0.82 rho g V with akinci, 1.03 extrapolated). With the lattice-calibrated kernel a water particle in a
   voxel next to a wall then sees exactly rest density; one voxel of wall already fills the
   support for h = 2d. (Akinci's V_b = 1/sum_k W_bk was tried: on voxel walls it counts the solid
   twice, +25 % density at a floor.) The force on a boundary particle is minus the sum of what it
@@ -72,6 +78,27 @@ def density_mass(ph: int, m_j: float, p: Params) -> float:
     return 0.0
 
 
+FULL_NEIGHBOURHOOD = wp.constant(0.97)  # rho / rho0 above which a water particle counts as inside the water
+
+
+@wp.func
+def boundary_pressure(pr_i: float, p_implicit_i: float, rho_i: float, x_i: wp.vec3, x_b: wp.vec3,
+                      p: Params) -> float:
+    """The pressure [Pa] boundary particle b pushes water particle i with, beside i's own: pr_i
+    mirrored (the equation of state's, 0 with dfsph; none with ``akinci``) plus, when extrapolated,
+    the hydrostatic step rho0 g . (x_b - x_i).
+    Where i is short of neighbours (rho_i below FULL_NEIGHBOURHOOD rho0: a drop, a film, the
+    surface) the step is limited so that the pair's pressure, p_i + p_b (p_i: pr_i, or
+    p_implicit_i, dfsph's running mean), stays >= 0: a boundary above a drop never pulls it up
+    (no adhesion from the step; that is Eq. 4's). Inside the water the step is whole: dfsph's
+    pressure of one particle is too uneven to bound it there (a bound from it kicked a submerged
+    box, which then felt 1.18 rho g V)."""
+    step = p.rho0 * wp.dot(p.gravity, x_b - x_i)
+    if rho_i < FULL_NEIGHBOURHOOD * p.rho0:
+        step = wp.max(step, -2.0 * (pr_i + p_implicit_i))
+    return p.boundary_mirror * pr_i + p.boundary_hydrostatic * step
+
+
 @wp.func
 def mark_near_water(j: int, ph_j: int, dx: wp.vec3, p: Params, near_water: wp.array[wp.int32]):
     """A water particle's query marks its boundary neighbours within r_e (1 % over, against the
@@ -126,9 +153,11 @@ def pair_acceleration(xi: wp.vec3, vi: wp.vec3, rho_i: float, pr_i: float,
 @wp.kernel
 def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[wp.vec3],
                  phase: wp.array[wp.int32], mass: wp.array[float],
-                 rho: wp.array[float], pressure: wp.array[float], near_water: wp.array[wp.int32],
-                 acc: wp.array[wp.vec3], f_fluid: wp.array[wp.vec3]):
-    """acc [m/s^2] of water particles; f_fluid [N] the water exerts on each boundary particle."""
+                 rho: wp.array[float], pressure: wp.array[float], p_implicit: wp.array[float],
+                 near_water: wp.array[wp.int32], acc: wp.array[wp.vec3], f_fluid: wp.array[wp.vec3]):
+    """acc [m/s^2] of water particles; f_fluid [N] the water exerts on each boundary particle.
+    p_implicit [Pa]: the pressure dfsph's solve applied to each water particle in the last substep
+    (zeros with the weakly compressible models), which bounds the hydrostatic step."""
     tid = wp.tid()
     i = wp.hash_grid_point_id(grid, tid)
     ph_i = phase[i]
@@ -147,14 +176,18 @@ def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[w
                     a += pair_acceleration(xi, vi, rho_i, pr_i, x[j], v[j], mass[j], rho[j], pressure[j],
                                            p.alpha_visc, p)
                 elif is_boundary(ph_j):
-                    a += pair_acceleration(xi, vi, rho_i, pr_i, x[j], v[j], mb, p.rho0, pr_i, p.alpha_wall, p)
+                    xj = x[j]
+                    pb = boundary_pressure(pr_i, p_implicit[i], rho_i, xi, xj, p)
+                    a += pair_acceleration(xi, vi, rho_i, pr_i, xj, v[j], mb, p.rho0, pb, p.alpha_wall, p)
     elif is_boundary(ph_i) and near_water[i] != 0:
         for j in wp.hash_grid_query(grid, xi, p.support_radius_m):
             if phase[j] == WATER:
                 rho_j = rho[j]
                 pr_j = pressure[j]
+                xj = x[j]
+                pb = boundary_pressure(pr_j, p_implicit[j], rho_j, xj, xi, p)
                 # minus the force this boundary particle exerts on water particle j
-                f -= mass[j] * pair_acceleration(x[j], v[j], rho_j, pr_j, xi, vi, mb, p.rho0, pr_j, p.alpha_wall, p)
+                f -= mass[j] * pair_acceleration(xj, v[j], rho_j, pr_j, xi, vi, mb, p.rho0, pb, p.alpha_wall, p)
     acc[i] = a
     f_fluid[i] = f
 
@@ -236,13 +269,13 @@ def eval_density_pressure(model, state, grid: wp.HashGrid, rho: wp.array, pressu
         grid.id, model.params, state.x, state.phase, model.mass, rho, pressure, near_water])
 
 
-def eval_fluid_forces(model, state, grid: wp.HashGrid, rho: wp.array, pressure: wp.array, near_water: wp.array,
-                      acc: wp.array) -> None:
+def eval_fluid_forces(model, state, grid: wp.HashGrid, rho: wp.array, pressure: wp.array, p_implicit: wp.array,
+                      near_water: wp.array, acc: wp.array) -> None:
     """Pressure and viscosity: the water's accelerations (acc) and its force on boundary
     particles (state.f_fluid), for those near_water marks."""
     wp.launch(fluid_forces, dim=state.n, device=model.device, inputs=[
-        grid.id, model.params, state.x, state.v, state.phase, model.mass, rho, pressure, near_water, acc,
-        state.f_fluid])
+        grid.id, model.params, state.x, state.v, state.phase, model.mass, rho, pressure, p_implicit, near_water,
+        acc, state.f_fluid])
 
 
 def eval_integrate_water(model, state, acc: wp.array, dt: float) -> None:
