@@ -180,7 +180,8 @@ class Solver:
             self._clear_near_water(s.n)
             pr.eval_density_alpha(s, self.grid, self.rho, self.near_water)
             pr.eval_divergence_solve(s, self.grid, self.rho, dt)
-            sph.eval_fluid_forces(m, s, self.grid, self.rho, self.pressure, self.p_implicit, self.near_water, self.acc)  # viscosity
+            # viscosity, and the boundary pressure's hydrostatic step (sph.boundary_pressure)
+            sph.eval_fluid_forces(m, s, self.grid, self.rho, self.pressure, self.p_implicit, self.near_water, self.acc)
         with self._timer("interfacial_tension"):
             interfacial_tension.eval_interfacial_tension(m, s, self.grid, self.near_water, self.acc)
         with self._timer("pressure"):

@@ -18,8 +18,9 @@ Choices, and why:
   pushes a water particle with the pressure at the particle, not the higher one where the floor
   is; with Akinci's single p_i, with half what a water neighbour would give. Either way the water
   leans into every face and packs closer to it than a voxel, and a body displaces less water than
-  its voxels (with dfsph a 4-voxel submerged box feels 0.82 rho g V with akinci, 1.03 extrapolated). With the lattice-calibrated kernel a water particle in a
-  voxel next to a wall then sees exactly rest density; one voxel of wall already fills the
+  its voxels (with dfsph a 4-voxel submerged box feels 0.82 rho g V with akinci, 1.02
+  extrapolated; bench/RESULTS.md, 2026-12-18). With the lattice-calibrated kernel a water
+  particle in a voxel next to a wall sees exactly rest density; one voxel of wall already fills the
   support for h = 2d. (Akinci's V_b = 1/sum_k W_bk was tried: on voxel walls it counts the solid
   twice, +25 % density at a floor.) The force on a boundary particle is minus the sum of what it
   does to the water, so momentum is conserved and ice feels buoyancy.
