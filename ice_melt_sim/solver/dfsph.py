@@ -50,6 +50,13 @@ IMPLICIT_PRESSURE_MEMORY = wp.constant(10.0)  # substeps over which p_implicit a
 
 
 @wp.func
+def boundary_share(p: Params) -> float:
+    """c: how many times a boundary particle's push counts K_i (1: akinci, 2: mirrored), in the
+    velocity update, the boundary forces and alpha alike (see the module)."""
+    return 1.0 + p.boundary_mirror
+
+
+@wp.func
 def grad_w(xij: wp.vec3, p: Params) -> wp.vec3:
     """Gradient of w_density: its exact derivative (same kernel, same calibration), so that the
     density a solve predicts, rho + dt sum m (v_i - v_j) . grad W, is the density the next substep
@@ -100,7 +107,7 @@ def density_alpha(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.ar
     rho[i] = s
     # d rho*_i / d K_i over dt^2: the boundary's push is (1 + mirror) K_i; never below the water's
     # own term (g_w and g_b nearly cancel in a full neighbourhood)
-    den = wp.max(wp.dot(g_w + (1.0 + p.boundary_mirror) * g_b, g_w + g_b), 0.0) + g2
+    den = wp.max(wp.dot(g_w + boundary_share(p) * g_b, g_w + g_b), 0.0) + g2
     a = float(0.0)
     if den > 1.0e-12 * mi * mi / (p.d * p.d * p.d * p.d * p.d * p.d * p.d * p.d):
         a = 1.0 / den
@@ -198,7 +205,7 @@ def apply_stiffness(grid: wp.uint64, p: Params, dt: float, x: wp.array[wp.vec3],
             if ph == WATER:
                 dv -= dt * mass[j] * (ki + k[j]) * grad_w(xi - x[j], p)
             elif is_boundary(ph):
-                dv -= dt * mb * (1.0 + p.boundary_mirror) * ki * grad_w(xi - x[j], p)
+                dv -= dt * mb * boundary_share(p) * ki * grad_w(xi - x[j], p)
     v[i] = v[i] + dv
 
 
@@ -253,7 +260,7 @@ def pressure_on_boundaries(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], pha
             kj = k_sum[j]
             if kj != 0.0:
                 # grad W_jb with respect to the water particle j
-                f += mass[j] * mb * (1.0 + p.boundary_mirror) * kj * grad_w(x[j] - xi, p)
+                f += mass[j] * mb * boundary_share(p) * kj * grad_w(x[j] - xi, p)
     f_fluid[i] = f_fluid[i] + f
 
 

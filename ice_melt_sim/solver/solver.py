@@ -46,8 +46,8 @@ class Solver:
         self.near_water = wp.zeros(cap, dtype=wp.int32, device=dev)
         self.skip_far_boundaries = True
         self.pressure = wp.zeros(cap, dtype=float, device=dev)  # [Pa] (weakly compressible models; 0 with dfsph)
-        # [Pa] what dfsph's solve applied to each water particle in the last substep (zeros otherwise):
-        # bounds the hydrostatic step of the boundary pressure (sph.boundary_pressure)
+        # [Pa] running mean of the pressure dfsph's solve applied to each water particle (zeros
+        # otherwise): bounds the hydrostatic step of the boundary pressure (sph.boundary_pressure)
         self.p_implicit = wp.zeros(cap, dtype=float, device=dev)
         self.dfsph = dfsph.PressureSolver(model) if model.scene.solver.pressure_model == "dfsph" else None
         self.n_touch = wp.zeros(cap, dtype=wp.int32, device=dev)  # touching neighbours (exposed area)

@@ -83,21 +83,24 @@ FULL_NEIGHBOURHOOD = wp.constant(0.97)  # rho / rho0 above which a water particl
 
 
 @wp.func
-def boundary_pressure(pr_i: float, p_implicit_i: float, rho_i: float, x_i: wp.vec3, x_b: wp.vec3,
+def boundary_pressure(pr_i: float, p_implicit: wp.array[float], i: int, rho_i: float, x_i: wp.vec3, x_b: wp.vec3,
                       p: Params) -> float:
     """The pressure [Pa] boundary particle b pushes water particle i with, beside i's own: pr_i
     mirrored (the equation of state's, 0 with dfsph; none with ``akinci``) plus, when extrapolated,
     the hydrostatic step rho0 g . (x_b - x_i).
     Where i is short of neighbours (rho_i below FULL_NEIGHBOURHOOD rho0: a drop, a film, the
     surface) the step is limited so that the pair's pressure, p_i + p_b (p_i: pr_i, or
-    p_implicit_i, dfsph's running mean), stays >= 0: a boundary above a drop never pulls it up
+    p_implicit[i], dfsph's running mean), stays >= 0: a boundary above a drop never pulls it up
     (no adhesion from the step; that is Eq. 4's). Inside the water the step is whole: dfsph's
     pressure of one particle is too uneven to bound it there (a bound from it kicked a submerged
-    box, which then felt 1.18 rho g V)."""
+    box, which then felt 1.18 rho g V). Without the step (the defaults) p_implicit is not read."""
+    pb = p.boundary_mirror * pr_i
+    if p.boundary_hydrostatic == 0.0:
+        return pb
     step = p.rho0 * wp.dot(p.gravity, x_b - x_i)
     if rho_i < FULL_NEIGHBOURHOOD * p.rho0:
-        step = wp.max(step, -2.0 * (pr_i + p_implicit_i))
-    return p.boundary_mirror * pr_i + p.boundary_hydrostatic * step
+        step = wp.max(step, -2.0 * (pr_i + p_implicit[i]))
+    return pb + step
 
 
 @wp.func
@@ -157,7 +160,7 @@ def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[w
                  rho: wp.array[float], pressure: wp.array[float], p_implicit: wp.array[float],
                  near_water: wp.array[wp.int32], acc: wp.array[wp.vec3], f_fluid: wp.array[wp.vec3]):
     """acc [m/s^2] of water particles; f_fluid [N] the water exerts on each boundary particle.
-    p_implicit [Pa]: the pressure dfsph's solve applied to each water particle in the last substep
+    p_implicit [Pa]: the running mean of the pressure dfsph's solve applied to each water particle
     (zeros with the weakly compressible models), which bounds the hydrostatic step."""
     tid = wp.tid()
     i = wp.hash_grid_point_id(grid, tid)
@@ -178,7 +181,7 @@ def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[w
                                            p.alpha_visc, p)
                 elif is_boundary(ph_j):
                     xj = x[j]
-                    pb = boundary_pressure(pr_i, p_implicit[i], rho_i, xi, xj, p)
+                    pb = boundary_pressure(pr_i, p_implicit, i, rho_i, xi, xj, p)
                     a += pair_acceleration(xi, vi, rho_i, pr_i, xj, v[j], mb, p.rho0, pb, p.alpha_wall, p)
     elif is_boundary(ph_i) and near_water[i] != 0:
         for j in wp.hash_grid_query(grid, xi, p.support_radius_m):
@@ -186,7 +189,7 @@ def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[w
                 rho_j = rho[j]
                 pr_j = pressure[j]
                 xj = x[j]
-                pb = boundary_pressure(pr_j, p_implicit[j], rho_j, xj, xi, p)
+                pb = boundary_pressure(pr_j, p_implicit, j, rho_j, xj, xi, p)
                 # minus the force this boundary particle exerts on water particle j
                 f -= mass[j] * pair_acceleration(xj, v[j], rho_j, pr_j, xi, vi, mb, p.rho0, pb, p.alpha_wall, p)
     acc[i] = a
