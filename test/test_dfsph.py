@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from ice_melt_sim.solver import Simulation
-from scenes import MARTIN_MOYCE_Z, box, dam_break, dam_break_fronts, floating_block, scene, submerged_fraction
+from scenes import FLOAT_D, MARTIN_MOYCE_Z, box, dam_break, dam_break_fronts, floating_block, scene, submerged_fraction
 
 D = 0.01
 W, L, H = 10, 4, 10  # water block in voxels
@@ -137,7 +137,7 @@ def float_block(device, **solver):
         # the level by volume: the water (n d^3) and the block below that level fill the tank's
         # 10 x 10 voxel inside from its floor (z = 0), so level (A - a) = n d^3 - a bottom: where
         # the water's hydrostatic pressure extrapolates to zero, whatever its top layer does
-        d, a_tank, a_block = 0.01, 0.10**2, (top - bottom) ** 2
+        d, a_tank, a_block = FLOAT_D, (10 * FLOAT_D) ** 2, (top - bottom) ** 2
         level = (n_water * d**3 - a_block * bottom) / (a_tank - a_block)
         by_volume.append((level - bottom) / (top - bottom))
         qx, qy, _, _ = sim.bodies()[0].orientation_xyzw
