@@ -327,6 +327,11 @@ class Contact(_Strict):
     friction: float = Field(0.4, ge=0.0, le=5.0, description="Coulomb coefficient mu")
     tangential_damping_ratio: float = Field(
         1.0, ge=0.0, le=10.0, description="viscous tangential force over critical damping, capped at mu f_n")
+    wetted_contacts: bool = Field(
+        True, description="the water's pressure acts on an ice face resting on a solid (floor, wall, another "
+        "body, a collider) where water reaches the contact's edge, at the depth of the face "
+        "(solver/wetted_contacts.py): a slab lying on a submerged floor floats up; false: only water "
+        "particles push (no water fits under a face lying flat)")
 
 
 class Ambient(_Strict):

@@ -254,6 +254,9 @@ class RigidBodies:
         self._mv = wp.zeros(cap_b, dtype=wp.vec3d, device=dev)
         self._inertia = wp.zeros(cap_b, dtype=wp.mat33d, device=dev)
         self._angd = wp.zeros(cap_b, dtype=wp.vec3d, device=dev)
+        # the water's head at the edges of each body's wetted contacts: sum of w phi, sum of w (wetted_contacts.py)
+        self.contact_head_sum = wp.zeros(cap_b, dtype=wp.float64, device=dev)
+        self.contact_head_weight = wp.zeros(cap_b, dtype=wp.float64, device=dev)
 
     # ------------------------------------------------------------------------------------------
     def relabel(self, state, labels: wp.array, first: bool) -> None:

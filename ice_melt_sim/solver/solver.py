@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import warp as wp
 
-from . import contact, dfsph, exposed_area, heat, interfacial_tension, phase_change, sph
+from . import contact, dfsph, exposed_area, heat, interfacial_tension, phase_change, sph, wetted_contacts
 from . import params as P
 from .colliders import ColliderRuntime
 from .model import Control, Model, State
@@ -160,6 +160,9 @@ class Solver:
             with self._timer("contacts"):
                 contact.eval_ice_contacts(m, s, self.grid, self.contact, dt, self.rigid.slot, self.spring,
                                           self.rigid.f_contact, cols)
+                if m.scene.fluid_enabled and m.scene.contact.wetted_contacts:
+                    # the water's pressure on faces resting on a solid under water (after the contacts: it adds)
+                    wetted_contacts.eval_contact_films(m, s, self.grid, self.rigid, self.near_water, cols)
             with self._timer("rigid_bodies"):
                 self.rigid.step(s, dt, m.params.gravity)
         if cols.count:

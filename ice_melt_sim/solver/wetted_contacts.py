@@ -1,0 +1,254 @@
+"""The water's pressure in the contacts it reaches: an ice body resting on a solid under water.
+
+Why: SPH water pushes a body only where its particles are. An ice slab lying flat on a submerged
+floor touches the floor voxel to voxel; no water particle fits under it, so its underside feels no
+pressure, the water on its top pushes it down, and it never floats up (issue 11). Real contacts
+are rough: water reaches into them, and its pressure acts on the whole face (the effective-stress
+principle of soil mechanics). Here, for each body, the level of the water at the edges of its
+contacts is read from the water particles there and applied to the faces it rests on.
+
+What, each substep, after the contacts (contact.py):
+
+1. The head. Every ice particle of a free body that has a foreign solid (a rigid particle, ice of
+   another body, a face of the domain box) within one voxel of its face, and water within r_e, is
+   an edge of a wetted contact. It reads the water's head there, phi = p / rho0 - g . x, Shepard-
+   averaged over its water neighbours with the cubic kernel (in still water phi = |g| z_level
+   everywhere: p = rho0 |g| (z_level - z)), and adds it to its body's sums.
+2. The film. Every ice particle of a body with a head that has a foreign solid within one voxel of
+   its face gets the pressure of that head at its face, p = rho0 max(phi_body + g . x_face, 0),
+   over the face's area d^2, along the contact normal (the face's normal for a flat rigid face,
+   else the weighted mean direction from the solids near it): f = p d^2 n.
+
+The film applies in full up to a gap of FILM_FULL_GAP voxels, then fades to nothing at FILM_GAP:
+a water particle keeps 0.75 d from every boundary particle (sph.py), so it first fits into a gap of
+~0.5 d, and from a gap of one voxel the water under the face pushes it by itself. Without the full
+band the body would hover at the gap where the film balances it, with no room for water below.
+
+The pressure is the water's own (the equation of state's with tait and muller, dfsph's running
+mean p_implicit with dfsph), so a face in a contact feels what the water beside the contact feels
+at the same depth. A body wetted only by a drop at its top edge gets no film: only particles at a
+contact's edge read the head. A body in a puddle gets the puddle's depth, not more. The film's
+reaction goes to a collider the face rests on (what a collider receives is minus what it gives);
+static objects take none; a body resting on another body feels its own head, the other its own
+(both read the same water, so the pair's forces cancel to within the heads' difference).
+"""
+
+from __future__ import annotations
+
+import warp as wp
+
+from .params import ICE, RIGID, WATER, Params
+
+wp.set_module_options({"enable_backward": False})
+
+FILM_FULL_GAP = wp.constant(1.5)  # gap between the faces [voxels] up to which the film applies in full
+FILM_GAP = wp.constant(2.0)  # gap [voxels] at which the film is gone: water under the face pushes it
+
+
+@wp.func
+def inside_body(i: int, xi: wp.vec3, s_i: int, grid: wp.uint64, p: Params, x: wp.array[wp.vec3],
+                phase: wp.array[wp.int32], slot: wp.array[wp.int32]) -> bool:
+    """All six faces of i covered by its own body (six own neighbours one voxel away, whatever the
+    body's rotation): no face of i can rest on anything. A small query that spares the interior of
+    a large body the wide one of foreign_solids."""
+    own = int(0)
+    for j in wp.hash_grid_query(grid, xi, 1.05 * p.d):
+        if j != i and phase[j] == ICE and slot[j] == s_i:
+            if wp.length(x[j] - xi) < 1.05 * p.d:
+                own += 1
+    return own >= 6
+
+
+@wp.func
+def foreign_solids(i: int, xi: wp.vec3, s_i: int, grid: wp.uint64, p: Params, x: wp.array[wp.vec3],
+                   phase: wp.array[wp.int32], slot: wp.array[wp.int32], face_normal: wp.array[wp.vec3],
+                   collider_of: wp.array[wp.int32], coll_rot_rel: wp.array[wp.quat]):
+    """(weighted sum of the directions from the solids within FILM_GAP voxels of i's faces toward
+    i, the smallest gap between faces [m], the nearest solid particle or -1 for a domain face).
+    A flat rigid face (contact.rigid_normal_force's rule) counts along its normal, for the one ice
+    particle over each of its face cells; other solids as spheres of diameter d, weighted so that a
+    face-on neighbour counts 1 and one a gap away counts 0."""
+    d = p.d
+    reach = (1.0 + FILM_GAP) * d
+    n_sum = wp.vec3(0.0)
+    gap = float(1.0e30)
+    nearest = int(-1)
+    for k in range(3):  # the domain box's faces: a half-particle beyond each (contact.wall_contact)
+        e = wp.vec3(0.0)
+        e[k] = 1.0
+        g_lo = xi[k] - p.domain_lo[k] - 0.5 * d
+        if g_lo < FILM_GAP * d:
+            n_sum += e
+            gap = wp.min(gap, g_lo)
+        g_hi = p.domain_hi[k] - xi[k] - 0.5 * d
+        if g_hi < FILM_GAP * d:
+            n_sum -= e
+            gap = wp.min(gap, g_hi)
+    for j in wp.hash_grid_query(grid, xi, reach):
+        ph = phase[j]
+        if j == i or ph == WATER or (ph == ICE and slot[j] == s_i):
+            continue
+        xij = xi - x[j]
+        n_lat = face_normal[j]
+        g = float(1.0e30)
+        if ph == RIGID and wp.dot(n_lat, n_lat) > 0.5:
+            cj = collider_of[j]
+            q = wp.quat_identity()
+            if cj >= 0:
+                q = coll_rot_rel[cj]
+            xl = wp.quat_rotate_inv(q, xij)
+            sn = wp.dot(xl, n_lat)
+            lat = xl - sn * n_lat
+            inside = sn > 0.0 and sn < reach
+            for k in range(3):
+                if wp.abs(n_lat[k]) < 0.5 and (lat[k] < -0.5 * d or lat[k] >= 0.5 * d):
+                    inside = False
+            if inside:
+                g = sn - d
+                n_sum += wp.quat_rotate(q, n_lat)
+        else:
+            r = wp.length(xij)
+            if r < reach and r > 1.0e-9:
+                g = r - d
+                n_sum += wp.clamp((reach - r) / (FILM_GAP * d), 0.0, 1.0) * (xij / r)
+        if g < gap:
+            gap = g
+            nearest = j
+    return n_sum, gap, nearest
+
+
+@wp.func
+def water_in_gap(xi: wp.vec3, n: wp.vec3, gap: float, grid: wp.uint64, p: Params, x: wp.array[wp.vec3],
+                 phase: wp.array[wp.int32]) -> bool:
+    """A water particle between i's face and the solid it rests on (in front of the face along -n,
+    within half a voxel of its axis): then that water's own pressure acts on the face, and a film
+    beside it would count the pressure twice."""
+    d = p.d
+    for j in wp.hash_grid_query(grid, xi, (1.0 + FILM_GAP) * d):
+        if phase[j] == WATER:
+            r = x[j] - xi
+            a = -wp.dot(r, n)
+            if a > 0.0 and a < gap + d and wp.length(r + a * n) < 0.5 * d:
+                return True
+    return False
+
+
+MAX_LEVEL_STEPS = wp.constant(100000)  # voxels a water column may rise (a bound on the march, not a limit in practice)
+
+
+@wp.func
+def water_level(x0: wp.vec3, up: wp.vec3, grid: wp.uint64, p: Params, x: wp.array[wp.vec3],
+                phase: wp.array[wp.int32]) -> float:
+    """The height (along up, from the origin) of the top of the water column over water at x0: a
+    march up in steps of one voxel while a water particle lies within 0.75 d of the probe; the top
+    particle's height plus d / 2. DFSPH's pressure is no hydrostatic pressure at the walls (with
+    akinci's walls it reads 2-3 times rho g h beside them: the water leans on the wall), so the
+    head comes from the water's height; hydrostatic to the extent that the water is at rest."""
+    d = p.d
+    top = wp.dot(x0, up)
+    probe = x0
+    for _step in range(MAX_LEVEL_STEPS):
+        probe = probe + d * up
+        found = bool(False)
+        for j in wp.hash_grid_query(grid, probe, 0.75 * d):
+            if phase[j] == WATER and wp.length(x[j] - probe) < 0.75 * d:
+                found = True
+                top = wp.max(top, wp.dot(x[j], up))
+        if not found:
+            break
+    return top + 0.5 * d
+
+
+@wp.kernel
+def contact_heads(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
+                  slot: wp.array[wp.int32], pinned: wp.array[wp.int32], near_water: wp.array[wp.int32],
+                  face_normal: wp.array[wp.vec3], collider_of: wp.array[wp.int32], coll_rot_rel: wp.array[wp.quat],
+                  head_sum: wp.array[wp.float64], head_weight: wp.array[wp.float64]):
+    """Step 1: the water's head at the edges of each body's contacts, summed per body."""
+    tid = wp.tid()
+    i = wp.hash_grid_point_id(grid, tid)
+    if phase[i] != ICE or near_water[i] == 0:
+        return
+    s = slot[i]
+    if s < 0:
+        return
+    if pinned[s] != 0:
+        return
+    xi = x[i]
+    if inside_body(i, xi, s, grid, p, x, phase, slot):
+        return
+    n_sum, gap, nearest = foreign_solids(i, xi, s, grid, p, x, phase, slot, face_normal, collider_of, coll_rot_rel)
+    if wp.length(n_sum) < 1.0e-6:
+        return
+    # the nearest water particle within r_e, then the top of the water above it
+    h = p.support_radius_m
+    nearest_water = int(-1)
+    r_near = float(h)
+    for j in wp.hash_grid_query(grid, xi, h):
+        if phase[j] == WATER:
+            r = wp.length(x[j] - xi)
+            if r < r_near:
+                r_near = r
+                nearest_water = j
+    if nearest_water < 0:
+        return
+    g = wp.length(p.gravity)
+    if g < 1.0e-6:
+        return  # no weight, no hydrostatic pressure
+    level = water_level(x[nearest_water], -p.gravity / g, grid, p, x, phase)
+    wp.atomic_add(head_sum, s, wp.float64(g * level))
+    wp.atomic_add(head_weight, s, wp.float64(1.0))
+
+
+@wp.kernel
+def contact_films(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
+                  slot: wp.array[wp.int32], pinned: wp.array[wp.int32], face_normal: wp.array[wp.vec3],
+                  collider_of: wp.array[wp.int32], coll_pos: wp.array[wp.vec3], coll_rot_rel: wp.array[wp.quat],
+                  head_sum: wp.array[wp.float64], head_weight: wp.array[wp.float64], f_contact: wp.array[wp.vec3],
+                  coll_force: wp.array[wp.vec3d], coll_torque: wp.array[wp.vec3d]):
+    """Step 2: the head's pressure on every face of a wet body that rests on a foreign solid,
+    added to the particle's contact force."""
+    tid = wp.tid()
+    i = wp.hash_grid_point_id(grid, tid)
+    if phase[i] != ICE:
+        return
+    s = slot[i]
+    if s < 0:
+        return
+    if pinned[s] != 0 or head_weight[s] <= wp.float64(0.0):
+        return
+    xi = x[i]
+    if inside_body(i, xi, s, grid, p, x, phase, slot):
+        return
+    n_sum, gap, nearest = foreign_solids(i, xi, s, grid, p, x, phase, slot, face_normal, collider_of, coll_rot_rel)
+    if wp.length(n_sum) < 1.0e-6:
+        return
+    d = p.d
+    n = wp.normalize(n_sum)
+    if water_in_gap(xi, n, gap, grid, p, x, phase):
+        return  # water under the face pushes it itself
+    fade = wp.clamp((FILM_GAP * d - gap) / ((FILM_GAP - FILM_FULL_GAP) * d), 0.0, 1.0)
+    phi = float(head_sum[s] / head_weight[s])
+    pr = p.rho0 * wp.max(phi + wp.dot(p.gravity, xi - 0.5 * d * n), 0.0)
+    f = (fade * pr * d * d) * n
+    f_contact[i] = f_contact[i] + f
+    if nearest >= 0 and phase[nearest] == RIGID:
+        cj = collider_of[nearest]
+        if cj >= 0:
+            wp.atomic_add(coll_force, cj, wp.vec3d(-f))
+            wp.atomic_add(coll_torque, cj, wp.vec3d(wp.cross(x[nearest] - coll_pos[cj], -f)))
+
+
+def eval_contact_films(model, state, grid: wp.HashGrid, bodies, near_water: wp.array, colliders) -> None:
+    """Add the water's pressure in wetted contacts to bodies.f_contact (after contact.eval_ice_contacts)."""
+    if bodies.count == 0:
+        return
+    head_sum, head_weight = bodies.contact_head_sum, bodies.contact_head_weight
+    head_sum.zero_()
+    head_weight.zero_()
+    common = [grid.id, model.params, state.x, state.phase, bodies.slot, bodies.pinned]
+    wp.launch(contact_heads, dim=state.n, device=model.device, inputs=[
+        *common, near_water, model.face_normal, model.collider_of, colliders.rot_rel, head_sum, head_weight])
+    wp.launch(contact_films, dim=state.n, device=model.device, inputs=[
+        *common, model.face_normal, model.collider_of, colliders.pos, colliders.rot_rel, head_sum, head_weight,
+        bodies.f_contact, colliders.force, colliders.torque])
