@@ -9,25 +9,31 @@ contacts is read from the water particles there and applied to the faces it rest
 
 What, each substep, after the contacts (contact.py):
 
-1. The head. Every ice particle of a free body that has a foreign solid (a rigid particle, ice of
-   another body, a face of the domain box) within one voxel of its face, and water within r_e, is
-   an edge of a wetted contact. It reads the water's head there, phi = p / rho0 - g . x, Shepard-
-   averaged over its water neighbours with the cubic kernel (in still water phi = |g| z_level
-   everywhere: p = rho0 |g| (z_level - z)), and adds it to its body's sums.
-2. The film. Every ice particle of a body with a head that has a foreign solid within one voxel of
-   its face gets the pressure of that head at its face, p = rho0 max(phi_body + g . x_face, 0),
-   over the face's area d^2, along the contact normal (the face's normal for a flat rigid face,
-   else the weighted mean direction from the solids near it): f = p d^2 n.
+1. The head. Every surface particle of a free body that has a foreign solid (a rigid particle,
+   ice of another body, a face of the domain box) within FILM_GAP voxels of its face, and water
+   within r_e, is an edge of a wetted contact. From the nearest water particle it marches up
+   (against g) to the top of the water column there (water_level) and adds that level to its
+   body's mean: the head phi = |g| z_level.
+2. The film. Every surface particle of a body with a head that has a foreign solid within
+   FILM_GAP voxels of its face, and no water particle between the two, gets the hydrostatic
+   pressure of that head at its face, p = rho0 max(phi + g . x_face, 0) = rho0 |g| (z_level -
+   z_face), over the face's area d^2, along the contact normal (a flat rigid face's normal, else
+   the weighted mean direction from the solids near it): f = p d^2 n.
 
-The film applies in full up to a gap of FILM_FULL_GAP voxels, then fades to nothing at FILM_GAP:
-a water particle keeps 0.75 d from every boundary particle (sph.py), so it first fits into a gap of
-~0.5 d, and from a gap of one voxel the water under the face pushes it by itself. Without the full
-band the body would hover at the gap where the film balances it, with no room for water below.
+The film applies in full up to a gap of FILM_FULL_GAP voxels and fades out at FILM_GAP. Why that
+wide: a water particle keeps 0.75 d from every boundary particle (sph.py), so the first layer of
+water fits under a face at a gap of ~0.5 d, and a layer one particle thick carries less than the
+hydrostatic pressure (dfsph resists only compression, and the layer is under-dense until it
+closes up): with a film ending at one voxel a slab stalled 1.2 d above the floor. Faces with water
+in front of them get no film (that water pushes them itself; counting both lifted a cube in a
+puddle).
 
-The pressure is the water's own (the equation of state's with tait and muller, dfsph's running
-mean p_implicit with dfsph), so a face in a contact feels what the water beside the contact feels
-at the same depth. A body wetted only by a drop at its top edge gets no film: only particles at a
-contact's edge read the head. A body in a puddle gets the puddle's depth, not more. The film's
+Why the water's height and not its pressure: dfsph's pressure beside a wall is no hydrostatic
+pressure (with akinci's walls it read 2-3 x rho g h there, the water leaning on the wall), and
+the height is what every pressure model agrees on for water at rest. Hydrostatic, so it is right
+to the extent that the water near the contact is at rest. A body wetted only by a drop at its
+top gets no film (only particles at a contact read the head); a body in a puddle gets the
+puddle's depth, not more (a test keeps a cube in a shallow puddle on the floor). The film's
 reaction goes to a collider the face rests on (what a collider receives is minus what it gives);
 static objects take none; a body resting on another body feels its own head, the other its own
 (both read the same water, so the pair's forces cancel to within the heads' difference).
