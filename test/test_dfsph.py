@@ -9,7 +9,8 @@ the rest bar of 0.5 % within 1 s (missed by 10 %), and rho g V on a small submer
 (0.8-0.9 of it with the consistent cubic kernel; the previous poly6/spiky pair gave 1.0 but never
 let a tank come to rest). With ``boundary_pressure: extrapolated`` (not the default: a small
 tank's floor then reads 0.93 of rho g H) the probe feels rho g V to 2 %, a floating block sits at
-Archimedes' draft by the water's volume to 2 % and stays upright, and a drop under ice falls.
+Archimedes' draft by the water's volume to 2 % and stays upright, a tall slab rolls where a cube
+stays upright (in gravity 3 degrees off the lattice), and a drop under ice falls.
 """
 
 import numpy as np
@@ -181,24 +182,10 @@ def probe_in_tank(device, side, **solver):
     return np.mean(fz[100:]) / (sim.scene.materials.water.density_kg_m3 * 9.81 * side**3 * D**3)
 
 
-# 2 voxels (0.62 rho g V) is measured in bench/RESULTS.md, not here: CI's time goes to the
-# extrapolated walls' probe below
-@pytest.mark.parametrize("side", [4])
-def test_submerged_probe_feels_rho_g_v(device, side):
-    # a kinematic box held in the middle of a tank of water (issue 11: rho g V within 3 %). The
-    # force on it is what the water's pressure does to its particles; after 1 s of settling, its
-    # mean over the next second. The default walls (boundary_pressure: akinci)
-    ratio = probe_in_tank(device, side)
-    # Measured 2026-12-14 with the cubic kernel: 0.62 (2 voxels), 0.82 (4), 0.87 (6; a slow run,
-    # not in the suite). Each is the buoyancy of a box smaller by delta on every face, with
-    # delta = 0.15, 0.13, 0.14 d: the water packs closer to a voxel face than one voxel (it
-    # settles into the hollows between the face's particles). So the force converges to rho g V
-    # as d / side (the issue's 3 % needs a boundary that is flat to the water: not done). The
-    # bounds: the shrink stays between 0.08 and 0.2 d, and nothing over-counts the force (the
-    # weakly compressible default gives 1.6 and 1.4 rho g V in this tank).
-    delta = side / 2 * (1 - ratio ** (1 / 3))
-    assert 0.08 < delta < 0.2, (ratio, delta)
-    assert ratio < 1.03, ratio
+# The default walls' probe (boundary_pressure: akinci) is measured in bench/RESULTS.md, not
+# here: 0.62 rho g V at 2 voxels, 0.82 at 4, 0.87 at 6 (2026-12-14), each the buoyancy of a box
+# smaller by 0.13-0.15 d on every face (the water leans into each face with half a water
+# neighbour's push). CI's time goes to the extrapolated walls' probe below, and to the rolling test.
 
 
 def test_extrapolated_walls_give_a_submerged_probe_rho_g_v(device):
@@ -223,6 +210,54 @@ def test_extrapolated_walls_float_a_block_upright(device):
     assert np.mean(frac) == pytest.approx(0.917, rel=0.07), frac
     assert np.std(frac) < 0.02, frac
     assert max(tilt) < 5.0, tilt
+
+
+def tilts_in_tilted_gravity(device, size_voxels, steps, **solver):
+    """Tilts [deg] of a floating ice box's z axis off the vertical (-g), every 5 steps of 0.02 s.
+    Gravity is 3 degrees off the tank's z axis (in the y-z plane), so a box voxelised upright on
+    the lattice starts 3 degrees off its float's axis: a stable one comes back to the vertical, an
+    unstable one rolls. A 8 x 8 voxel tank, water 5 deep, the box's bottom 2 voxels above the
+    floor, Eq. 4 off."""
+    tilt = np.radians(3.0)
+    g = 9.81 * np.array([0.0, np.sin(tilt), -np.cos(tilt)])
+    wall = {"name": "tank", "material": "rigid", "temperature_k": 273.15,
+            "shape": {"type": "open_box", "size_m": [10 * D, 10 * D, 9 * D], "wall_thickness_m": D},
+            "pose": {"position_m": [0, 0, 3.5 * D]}}
+    ice = box("ice", "ice", [s * D for s in size_voxels], (0, 0, 2 * D + size_voxels[2] * D / 2), 273.15)
+    water = box("water", "water", (8 * D, 8 * D, 5 * D), (0, 0, 2.5 * D), 273.15)
+    sim = Simulation(scene([wall, ice, water], voxel_size_m=D, time_step_s=0.02, gravity_m_s2=list(g),
+                           ambient={"heat_transfer_coefficient_w_m2k": 0.0},
+                           materials={"water": {"interfacial_k_water_n_m": 0.0, "interfacial_k_ice_n_m": 0.0}},
+                           solver={"pressure_model": "dfsph", **solver}), device=device)
+    up = -g / 9.81
+    out = []
+    for _ in range(steps // 5):
+        sim.step(5)
+        x, y, z, w = sim.bodies()[0].orientation_xyzw
+        axis = np.array([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)])  # the body's z, world
+        out.append(np.degrees(np.arccos(np.clip(axis @ up, -1.0, 1.0))))
+    return np.array(out)
+
+
+@pytest.mark.parametrize("shape", ["tall_slab", "cube"])
+def test_extrapolated_walls_roll_a_tall_slab_and_keep_a_cube_upright(device, shape):
+    # Issue 11, item 2: upright where hydrostatics says it is stable, rolling where not. A box of
+    # width b (across the tilt) and height h, density ratio s = 0.917, floats upright only if its
+    # metacentre is above its centre of mass: b^2 / (12 s h) > h (1 - s) / 2, i.e. b / h >
+    # sqrt(6 s (1 - s)) = 0.68. The 4 x 2 x 4 voxel slab (b / h = 0.5) must roll about its long
+    # axis, the 4-voxel cube (1.0) must not. Measured 2026-12-18 (extrapolated walls): the slab
+    # 8.7 deg at 0.2 s, 43.6 at 1 s, 57.4 at 1.5 s, 72.1 at 3 s (still turning to lie flat, slowly:
+    # the walls' artificial viscosity); the cube 0.2-3.2 deg throughout. With dfsph's default walls
+    # (akinci, 0.82 rho g V on a box) the slab did not roll: 3-15 deg over 1.5 s, riding deeper.
+    # 1.5 s: past 45 deg and still turning is past the barrier between upright and lying.
+    size = (4, 2, 4) if shape == "tall_slab" else (4, 4, 4)
+    tilt = tilts_in_tilted_gravity(device, size, 75, boundary_pressure="extrapolated")
+    if shape == "tall_slab":
+        assert tilt[-1] > 45.0, tilt
+        assert tilt[-1] > tilt[-6] + 5.0, tilt  # still turning toward lying flat, 0.5 s before the end
+    else:
+        assert tilt.max() < 6.0, tilt  # from 3 deg off: never twice that
+        assert tilt[-5:].mean() < 4.0, tilt
 
 
 def test_extrapolated_walls_hold_no_drop_up(device):

@@ -68,7 +68,7 @@ def test_without_the_film_the_slab_stays_on_the_floor(device):
 
 def test_slab_on_a_submerged_floor_rises_with_dfsph(device):
     # The incompressible solver with the walls that give rho g V (boundary_pressure: extrapolated,
-    # test_dfsph.py). Measured 2026-12-18: centre 0.040 m by 1.5 s, lifted 3 d. It stops about one
+    # test_dfsph.py). Measured 2026-12-18: centre 0.039 m at 0.9 s (0.040 at 3 s), lifted 3 d. It stops about one
     # voxel short of afloat (0.0511): a layer of water one particle thick stays on its top face,
     # and a 2-voxel slab feels that layer as half its height (DFSPH's top layer carries no
     # pressure; a 4-voxel block floats to 2-4 %, test_dfsph.py). With dfsph's default walls
@@ -76,7 +76,7 @@ def test_slab_on_a_submerged_floor_rises_with_dfsph(device):
     # leaves the floor but hovers 1.6 d above it (centre 0.027 m at 2 s), where the film fades
     # out: those walls cannot float a submerged body by pressure. Bounds: off the floor by at
     # least 2 d, not above afloat.
-    z, afloat, zmin = slab_on_floor(device, 75, pressure_model="dfsph", boundary_pressure="extrapolated")
+    z, afloat, zmin = slab_on_floor(device, 50, pressure_model="dfsph", boundary_pressure="extrapolated")
     assert zmin > 0.005 + 2 * D, zmin
     assert 0.035 < z < afloat + 0.1 * D, (z, afloat)
 
