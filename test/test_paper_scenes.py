@@ -51,10 +51,14 @@ def test_statue_splits_into_two_bodies_and_both_float():
     assert bodies[0].id == statue.id and bodies[1].id > statue.id  # the larger part keeps the id
     assert sum(b.particle_count for b in bodies) == st.n_ice
     z_split = {b.id: b.center_of_mass_m[2] for b in bodies}
-    sim.step(20)
+    sim.step(30)
     after = {b.id: b for b in sim.bodies()}
     pedestal = after[bodies[1].id]
     # the freed pedestal rises through the water (buoyancy), both parts float up near the surface
-    # (water 0.01-0.11 m), far above the tank floor at 0.01 m
+    # (water 0.01-0.11 m), far above the tank floor at 0.01 m. 0.5 s after the split (measured
+    # 2026-12-18: the pedestal at 0.081 m, 7 particles left; 0.070 after 0.33 s, when the test
+    # stopped before the wetted contacts: until the parts separate by two voxels the water's
+    # pressure now acts on the faces where they touch, where before nothing pushed the pedestal's
+    # top down and it rose faster, 0.077 at 0.33 s)
     assert pedestal.center_of_mass_m[2] > z_split[pedestal.id] + 0.01
     assert all(b.center_of_mass_m[2] > 0.07 for b in after.values())

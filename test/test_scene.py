@@ -9,6 +9,8 @@ import yaml
 
 from ice_melt_sim.scene import SceneError, builtin_scenes, load_scene
 from ice_melt_sim.scene.loader import apply_overrides
+from ice_melt_sim.scene.schema import Scene
+from ice_melt_sim.solver.model import disc_offsets
 from ice_melt_sim.solver import Simulation
 from conftest import DEVICE
 from scenes import box, scene
@@ -139,6 +141,51 @@ def test_emitter_pours_at_its_rate():
     assert abs(st.water_mass_kg - rate * 0.5) <= layer
     v = sim.particles()["velocity"][sim.particles()["phase"] == 1]
     assert np.all(np.isfinite(v))
+
+
+@pytest.mark.parametrize("area_voxels", [0.33, 0.75, 1.33, 3.0, 12.0])
+def test_emitter_layers_are_a_voxel_apart_and_carry_the_flow(area_voxels):
+    # A layer of n particles leaves every n m / flow seconds, so consecutive layers are
+    # v n m / flow = d n d^2 / A apart along the jet. With n = ceil(A / d^2) that is >= one voxel
+    # (< 2 for A >= d^2) and the mass flow is exact. The lattice points inside the circle of area
+    # A gave n = 1 for A = 3 d^2 (the paper's Fig. 7 pour at its shipped 5 mm voxels): layers a
+    # third of a voxel apart, which blew the jet apart (20 m/s) and through the glass.
+    d, v = 0.005, 0.8
+    flow = area_voxels * d * d * v * 1000.0
+    sc = Scene.model_validate(scene([box("floor", "rigid", (0.1, 0.1, 0.01), (0, 0, -0.3), 293.15)], voxel_size_m=d,
+                                    emitters=[{"name": "jug", "position_m": [0, 0, 0.1], "direction": [0.3, 0, -1],
+                                               "speed_m_s": v, "flow_rate_kg_s": flow, "temperature_k": 313.15}]))
+    e = sc.emitters[0]
+    offs = disc_offsets(e, sc)
+    n = len(offs)
+    assert n == max(1, int(np.ceil(area_voxels - 1e-9)))
+    spacing = v * n * 1000.0 * d**3 / flow
+    assert d * (1 - 1e-9) <= spacing < (3.1 if area_voxels < 1 else 2.0) * d, spacing
+    np.testing.assert_allclose(offs @ np.asarray(e.direction), 0.0, atol=1e-12)  # in the nozzle's plane
+    np.testing.assert_allclose(offs.mean(axis=0), 0.0, atol=1e-12)  # centred on the nozzle
+    if n > 1:
+        gaps = np.linalg.norm(offs[:, None] - offs[None], axis=2) + np.eye(n)
+        assert gaps.min() == pytest.approx(d)  # lattice neighbours, none closer
+
+
+def test_a_jet_falls_freely_without_blowing_apart():
+    # The Fig. 7 jet (A = 3 d^2 at 0.8 m/s, 5 mm voxels) falling 0.15 s in the air: no particle
+    # faster than free fall allows (0.8 + g t = 2.3 m/s, 10 % over), none closer than d / 2 to
+    # another (before the fix: 20 m/s within 0.1 s, particles on top of each other; now 0.66 d at
+    # the closest, measured 2026-12-18: Eq. 4's cohesion draws the jet together, as it should)
+    d = 0.005
+    s = scene([box("floor", "rigid", (0.1, 0.1, 0.01), (0, 0, -0.5), 293.15)], voxel_size_m=d, time_step_s=1 / 60,
+              emitters=[{"name": "jug", "position_m": [0, 0, 0.14], "speed_m_s": 0.8, "flow_rate_kg_s": 0.06,
+                         "temperature_k": 313.15, "stop_s": 0.15}], duration_s=1.0)
+    sim = Simulation(s, device=DEVICE)
+    sim.step(9)
+    p = sim.particles()
+    w = p["phase"] == 1
+    x, vel = p["position"][w], p["velocity"][w]
+    assert w.sum() > 50
+    assert np.linalg.norm(vel, axis=1).max() < 1.1 * (0.8 + 9.81 * 0.15)
+    gaps = np.linalg.norm(x[:, None] - x[None], axis=2) + np.eye(len(x))
+    assert gaps.min() > 0.5 * d, gaps.min()
 
 
 def test_cli_run_writes_stats_and_state(tmp_path):

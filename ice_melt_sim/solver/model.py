@@ -171,20 +171,29 @@ def _disc_count(e, scene) -> int:
 
 
 def disc_offsets(e, scene) -> np.ndarray:
-    """Lattice points (m) of the nozzle disc, in the plane normal to the jet, around its centre."""
+    """Lattice points [m] of the nozzle disc, in the plane normal to the jet, around its centre: the
+    ceil(A / d^2) points nearest the centre, A = flow / (rho v) the jet's cross-section. Then a
+    layer of them carries count d^3 rho, it leaves every count d^3 rho / flow seconds, and
+    consecutive layers are count d^2 / A >= 1 voxel apart along the jet: the mass flow is exact and
+    no particle is emitted closer than a voxel to the one before it. (Taking the points inside the
+    circle of area A instead gave a single point for a jet 2 voxels across, A = 3 d^2, with layers
+    a third of a voxel apart: the paper's Fig. 7 pour, as shipped, blew the particles apart and
+    through the glass.) A jet thinner than a voxel (A < d^2) is one particle a layer, more than a
+    voxel apart: a string of drops with the right flow. The points are shifted to centre the disc on the nozzle."""
     d = scene.voxel_size_m
     area = e.flow_rate_kg_s / (scene.materials.water.density_kg_m3 * e.speed_m_s)
-    radius = math.sqrt(area / math.pi)
-    n = int(math.ceil(radius / d)) + 1
+    count = max(1, int(math.ceil(area / (d * d) - 1e-9)))
+    n = int(math.ceil(math.sqrt(count / math.pi))) + 2
     a = np.asarray(e.direction)
     u = np.cross(a, [1.0, 0, 0] if abs(a[0]) < 0.9 else [0, 1.0, 0])
     u /= np.linalg.norm(u)
     w = np.cross(a, u)
-    pts = [(i * d, j * d) for i in range(-n, n + 1) for j in range(-n, n + 1)
-           if (i * d) ** 2 + (j * d) ** 2 <= radius * radius]
-    if not pts:
-        pts = [(0.0, 0.0)]
-    return np.array([pi * u + pj * w for pi, pj in pts])
+    ij = np.array([(i, j) for i in range(-n, n + 1) for j in range(-n, n + 1)], dtype=float)
+    # nearest first; ties (points on one ring) in a fixed order, so the disc is the same every run
+    order = np.lexsort((ij[:, 1], ij[:, 0], np.round(np.hypot(ij[:, 0], ij[:, 1]), 9)))
+    pts = ij[order[:count]] * d
+    pts -= pts.mean(axis=0)  # the stream centred on the nozzle (3 points: an L, off by d / 3)
+    return pts[:, :1] * u + pts[:, 1:] * w
 
 
 def build_model(scene: Scene, base_dir: Path, device=None) -> tuple[Model, State, Control]:

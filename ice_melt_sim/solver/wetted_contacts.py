@@ -44,6 +44,7 @@ from __future__ import annotations
 import warp as wp
 
 from .params import ICE, RIGID, WATER, Params
+from .sph import FULL_NEIGHBOURHOOD
 
 wp.set_module_options({"enable_backward": False})
 
@@ -144,10 +145,13 @@ MAX_LEVEL_STEPS = wp.constant(100000)  # voxels a water column may rise (a bound
 
 @wp.func
 def water_level(x0: wp.vec3, up: wp.vec3, grid: wp.uint64, p: Params, x: wp.array[wp.vec3],
-                phase: wp.array[wp.int32]) -> float:
+                phase: wp.array[wp.int32], rho: wp.array[float]) -> float:
     """The height (along up, from the origin) of the top of the water column over water at x0: a
-    march up in steps of one voxel while a water particle lies within 0.75 d of the probe; the top
-    particle's height plus d / 2. DFSPH's pressure is no hydrostatic pressure at the walls (with
+    march up in steps of one voxel while a water particle inside the water (rho >= FULL_NEIGHBOURHOOD
+    rho0) lies within 0.75 d of the probe; the top particle found, the surface layer's included,
+    plus d / 2. A jet or drops falling onto the pool are short of neighbours and end the march: a
+    stream poured into a glass is no column of water at rest (counting it lifted the ice in the
+    glass with the nozzle's height of head). DFSPH's pressure is no hydrostatic pressure at the walls (with
     akinci's walls it reads 2-3 times rho g h beside them: the water leans on the wall), so the
     head comes from the water's height; hydrostatic to the extent that the water is at rest."""
     d = p.d
@@ -155,12 +159,13 @@ def water_level(x0: wp.vec3, up: wp.vec3, grid: wp.uint64, p: Params, x: wp.arra
     probe = x0
     for _step in range(MAX_LEVEL_STEPS):
         probe = probe + d * up
-        found = bool(False)
+        inside = bool(False)
         for j in wp.hash_grid_query(grid, probe, 0.75 * d):
             if phase[j] == WATER and wp.length(x[j] - probe) < 0.75 * d:
-                found = True
                 top = wp.max(top, wp.dot(x[j], up))
-        if not found:
+                if rho[j] >= FULL_NEIGHBOURHOOD * p.rho0:
+                    inside = True
+        if not inside:
             break
     return top + 0.5 * d
 
@@ -168,7 +173,8 @@ def water_level(x0: wp.vec3, up: wp.vec3, grid: wp.uint64, p: Params, x: wp.arra
 @wp.kernel
 def contact_heads(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
                   slot: wp.array[wp.int32], pinned: wp.array[wp.int32], near_water: wp.array[wp.int32],
-                  face_normal: wp.array[wp.vec3], collider_of: wp.array[wp.int32], coll_rot_rel: wp.array[wp.quat],
+                  rho: wp.array[float], face_normal: wp.array[wp.vec3], collider_of: wp.array[wp.int32],
+                  coll_rot_rel: wp.array[wp.quat],
                   head_sum: wp.array[wp.float64], head_weight: wp.array[wp.float64]):
     """Step 1: the water's head at the edges of each body's contacts, summed per body."""
     tid = wp.tid()
@@ -201,7 +207,7 @@ def contact_heads(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.ar
     g = wp.length(p.gravity)
     if g < 1.0e-6:
         return  # no weight, no hydrostatic pressure
-    level = water_level(x[nearest_water], -p.gravity / g, grid, p, x, phase)
+    level = water_level(x[nearest_water], -p.gravity / g, grid, p, x, phase, rho)
     wp.atomic_add(head_sum, s, wp.float64(g * level))
     wp.atomic_add(head_weight, s, wp.float64(1.0))
 
@@ -245,8 +251,9 @@ def contact_films(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.ar
             wp.atomic_add(coll_torque, cj, wp.vec3d(wp.cross(x[nearest] - coll_pos[cj], -f)))
 
 
-def eval_contact_films(model, state, grid: wp.HashGrid, bodies, near_water: wp.array, colliders) -> None:
-    """Add the water's pressure in wetted contacts to bodies.f_contact (after contact.eval_ice_contacts)."""
+def eval_contact_films(model, state, grid: wp.HashGrid, bodies, near_water: wp.array, rho: wp.array, colliders) -> None:
+    """Add the water's pressure in wetted contacts to bodies.f_contact (after contact.eval_ice_contacts).
+    rho: the water particles' SPH density this substep [kg/m^3]."""
     if bodies.count == 0:
         return
     head_sum, head_weight = bodies.contact_head_sum, bodies.contact_head_weight
@@ -254,7 +261,7 @@ def eval_contact_films(model, state, grid: wp.HashGrid, bodies, near_water: wp.a
     head_weight.zero_()
     common = [grid.id, model.params, state.x, state.phase, bodies.slot, bodies.pinned]
     wp.launch(contact_heads, dim=state.n, device=model.device, inputs=[
-        *common, near_water, model.face_normal, model.collider_of, colliders.rot_rel, head_sum, head_weight])
+        *common, near_water, rho, model.face_normal, model.collider_of, colliders.rot_rel, head_sum, head_weight])
     wp.launch(contact_films, dim=state.n, device=model.device, inputs=[
         *common, model.face_normal, model.collider_of, colliders.pos, colliders.rot_rel, head_sum, head_weight,
         bodies.f_contact, colliders.force, colliders.torque])
