@@ -2,6 +2,7 @@
 
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,6 +12,7 @@ from ice_melt_sim.scene import SceneError, builtin_scenes, load_scene
 from ice_melt_sim.scene.loader import apply_overrides
 from ice_melt_sim.scene.schema import Scene
 from ice_melt_sim.solver.model import disc_offsets
+from ice_melt_sim.solver.voxelize import voxelize_object
 from ice_melt_sim.solver import Simulation
 from conftest import DEVICE
 from scenes import box, scene
@@ -209,6 +211,43 @@ def test_cli_run_writes_stats_and_state(tmp_path):
     assert bad.returncode == 2 and "voxel_size_m" in bad.stderr
 
 
+@pytest.mark.parametrize("wall_voxels", [0.5, 1.0])
+def test_a_thin_glass_holds_water_on_the_lattice(wall_voxels):
+    # A curved wall one voxel thick is a ring whose voxels touch only along edges where it runs at
+    # 45 degrees to the lattice: the empty cells inside and outside then meet corner to corner, and
+    # water flowed through (the Fig. 7 pour lost half its water through a one-voxel glass). Grown
+    # to sqrt(2) voxels the wall is face-connected: no path of empty cells, moving to any of the 26
+    # neighbours, leads from the inside to the outside below the rim. (Before: reached.)
+    d = 0.005
+    glass = Scene.model_validate(scene([{"name": "glass", "material": "rigid", "temperature_k": 293.15,
+                                         "shape": {"type": "glass", "radius_m": 0.045, "height_m": 0.12,
+                                                   "wall_thickness_m": wall_voxels * d},
+                                         "pose": {"position_m": [0, 0, 0.06]}}], voxel_size_m=d)).objects[0]
+    ijk = voxelize_object(glass, d, Path("."), DEVICE, conservative=True)
+    lo = ijk.min(axis=0) - 1
+    top = ijk[:, 2].max() - 1  # below the rim: the glass is open above
+    solid = np.zeros(tuple(ijk.max(axis=0) - lo + 2), bool)
+    solid[tuple((ijk - lo).T)] = True
+    solid = solid[:, :, :top - lo[2]]
+    reached = np.zeros_like(solid)
+    c = np.array(solid.shape) // 2
+    reached[c[0], c[1], solid[c[0], c[1]].nonzero()[0].max() + 1] = True  # just above the floor, on the axis
+    while True:  # flood the empty cells through all 26 neighbours
+        grown = reached.copy()
+        for off in [(a, b, e) for a in (-1, 0, 1) for b in (-1, 0, 1) for e in (-1, 0, 1) if (a, b, e) != (0, 0, 0)]:
+            grown |= np.roll(reached, off, axis=(0, 1, 2))
+        grown &= ~solid
+        grown[[0, -1]] = grown[:, [0, -1]] = False  # (np.roll wraps: the box's faces stay out of the flood,
+        grown[:, :, 0] = False  # and reaching the cells next to them is what is checked)
+        if (grown == reached).all():
+            break
+        reached = grown
+    outside = np.zeros_like(solid)
+    outside[[1, -2]] = outside[:, [1, -2]] = True
+    outside[:, :, 1] = True
+    assert not (reached & outside).any()
+
+
 def test_thin_walls_survive_coarse_voxels():
     # the default tray has 5 mm walls and floor: at 1 cm voxels, centre sampling kept two walls and
     # no floor, and the cube fell through to the domain floor; voxelised conservatively, every wall
@@ -247,7 +286,6 @@ def test_heat_source_shape_fields_follow_their_rules():
 def test_the_readme_headless_example_melts_ice(tmp_path):
     import re
     import shlex
-    from pathlib import Path
 
     readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
     line = next(x for x in readme.splitlines() if x.startswith(".venv/bin/ice-melt-sim run "))

@@ -86,8 +86,8 @@ class Simulation:
         self._last_ice_mass = self.last_stats.ice_mass_kg
 
     def _thin_features(self) -> list[str]:
-        """Rigid objects' and colliders' features thinner than a voxel, which voxelisation grew to
-        one voxel (voxelize.conservative_shape): said once, at load."""
+        """Rigid objects' and colliders' features thinner than the lattice holds, which voxelisation
+        grew (voxelize.conservative_shape): said once, at load."""
         from .voxelize import conservative_shape
 
         d = self.scene.voxel_size_m
@@ -97,8 +97,8 @@ class Simulation:
         for where, o in items:
             grown = conservative_shape(o.shape, d)[1]
             if grown:
-                out.append(f"{where} ({o.name}): {grown} thinner than voxel_size_m={d:g}: voxelised as one "
-                           "voxel layer about its middle")
+                out.append(f"{where} ({o.name}): {grown} thinner than voxel_size_m={d:g} holds: grown about its "
+                           "middle to one voxel (a glass's wall to 1.41 voxels, so that water cannot pass it)")
         return out
 
     def _particle_roles(self) -> np.ndarray:

@@ -162,11 +162,14 @@ def load_closed_mesh(path: Path, scale, center: bool) -> tuple[np.ndarray, np.nd
     return verts, np.asarray(mesh.faces, dtype=np.int32)
 
 
+GLASS_WALL_VOXELS = math.sqrt(2.0)  # a glass's thinnest wall [voxels]: face-connected on the lattice (conservative_shape)
+
+
 def conservative_shape(shape, d: float):
     """`shape` with every feature thinner than a voxel grown to one voxel, about its middle (a
     3 mm tray wall at 1 cm voxels: one layer of boundary particles where its middle is, instead of
-    none or a layer only where the lattice happens to fall inside it). Returns (shape, what was
-    grown, or None)."""
+    none or a layer only where the lattice happens to fall inside it), and a glass's wall to
+    sqrt(2) voxels (GLASS_WALL_VOXELS). Returns (shape, what was grown, or None)."""
     t = shape.type
     grown = []
 
@@ -184,12 +187,16 @@ def conservative_shape(shape, d: float):
         if t != "sphere":
             upd["height_m"] = at_least("height_m", shape.height_m, d if t != "capsule" else 0.0)
         if t == "glass":
-            w = shape.wall_thickness_m
-            if w < d:  # grow the wall and the bottom about their middles
+            # A curved wall one voxel thick is a ring of voxels that touch only along their edges
+            # where it runs at 45 degrees to the lattice; water flows through those gaps (the Fig. 7
+            # pour at 5 mm voxels lost half its water through its 5 mm glass by 2.5 s, none with
+            # a 7 mm one). sqrt(2) d makes the ring face-connected everywhere.
+            w, w_min = shape.wall_thickness_m, GLASS_WALL_VOXELS * d
+            if w < w_min:  # grow the wall and the bottom about their middles
                 grown.append(f"wall_thickness_m {w:g} m")
-                upd["radius_m"] += (d - w) / 2
-                upd["height_m"] += d - w
-                upd["wall_thickness_m"] = d
+                upd["radius_m"] += (w_min - w) / 2
+                upd["height_m"] += w_min - w
+                upd["wall_thickness_m"] = w_min
         new = shape.model_copy(update=upd)
     elif t == "open_box":
         w = shape.wall_thickness_m

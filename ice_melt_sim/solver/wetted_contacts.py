@@ -53,6 +53,19 @@ FILM_GAP = wp.constant(2.0)  # gap [voxels] at which the film is gone: water und
 
 
 @wp.func
+def free_body(i: int, phase: wp.array[wp.int32], slot: wp.array[wp.int32], pinned: wp.array[wp.int32]) -> int:
+    """The body slot of ice particle i if its body is free to move, else -1."""
+    if phase[i] != ICE:
+        return -1
+    s = slot[i]
+    if s < 0:
+        return -1
+    if pinned[s] != 0:
+        return -1
+    return s
+
+
+@wp.func
 def inside_body(i: int, xi: wp.vec3, s_i: int, grid: wp.uint64, p: Params, x: wp.array[wp.vec3],
                 phase: wp.array[wp.int32], slot: wp.array[wp.int32]) -> bool:
     """All six faces of i covered by its own body (six own neighbours one voxel away, whatever the
@@ -125,6 +138,16 @@ def foreign_solids(i: int, xi: wp.vec3, s_i: int, grid: wp.uint64, p: Params, x:
 
 
 @wp.func
+def resting_face(i: int, xi: wp.vec3, s_i: int, grid: wp.uint64, p: Params, x: wp.array[wp.vec3],
+                 phase: wp.array[wp.int32], slot: wp.array[wp.int32], face_normal: wp.array[wp.vec3],
+                 collider_of: wp.array[wp.int32], coll_rot_rel: wp.array[wp.quat]):
+    """foreign_solids of a particle on its body's surface; nothing (a zero direction) inside it."""
+    if inside_body(i, xi, s_i, grid, p, x, phase, slot):
+        return wp.vec3(0.0), float(1.0e30), int(-1)
+    return foreign_solids(i, xi, s_i, grid, p, x, phase, slot, face_normal, collider_of, coll_rot_rel)
+
+
+@wp.func
 def water_in_gap(xi: wp.vec3, n: wp.vec3, gap: float, grid: wp.uint64, p: Params, x: wp.array[wp.vec3],
                  phase: wp.array[wp.int32]) -> bool:
     """A water particle between i's face and the solid it rests on (in front of the face along -n,
@@ -177,21 +200,16 @@ def contact_heads(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.ar
                   coll_rot_rel: wp.array[wp.quat],
                   head_sum: wp.array[wp.float64], head_weight: wp.array[wp.float64]):
     """Step 1: the water's head at the edges of each body's contacts, summed per body."""
-    tid = wp.tid()
-    i = wp.hash_grid_point_id(grid, tid)
-    if phase[i] != ICE or near_water[i] == 0:
+    i = wp.hash_grid_point_id(grid, wp.tid())
+    if near_water[i] == 0:
         return
-    s = slot[i]
+    s = free_body(i, phase, slot, pinned)
     if s < 0:
         return
-    if pinned[s] != 0:
-        return
     xi = x[i]
-    if inside_body(i, xi, s, grid, p, x, phase, slot):
-        return
-    n_sum, gap, nearest = foreign_solids(i, xi, s, grid, p, x, phase, slot, face_normal, collider_of, coll_rot_rel)
+    n_sum, gap, nearest = resting_face(i, xi, s, grid, p, x, phase, slot, face_normal, collider_of, coll_rot_rel)
     if wp.length(n_sum) < 1.0e-6:
-        return
+        return  # inside its body, or resting on nothing
     # the nearest water particle within r_e, then the top of the water above it
     h = p.support_radius_m
     nearest_water = int(-1)
@@ -220,21 +238,16 @@ def contact_films(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.ar
                   coll_force: wp.array[wp.vec3d], coll_torque: wp.array[wp.vec3d]):
     """Step 2: the head's pressure on every face of a wet body that rests on a foreign solid,
     added to the particle's contact force."""
-    tid = wp.tid()
-    i = wp.hash_grid_point_id(grid, tid)
-    if phase[i] != ICE:
-        return
-    s = slot[i]
+    i = wp.hash_grid_point_id(grid, wp.tid())
+    s = free_body(i, phase, slot, pinned)
     if s < 0:
         return
-    if pinned[s] != 0 or head_weight[s] <= wp.float64(0.0):
+    if head_weight[s] <= wp.float64(0.0):
         return
     xi = x[i]
-    if inside_body(i, xi, s, grid, p, x, phase, slot):
-        return
-    n_sum, gap, nearest = foreign_solids(i, xi, s, grid, p, x, phase, slot, face_normal, collider_of, coll_rot_rel)
+    n_sum, gap, nearest = resting_face(i, xi, s, grid, p, x, phase, slot, face_normal, collider_of, coll_rot_rel)
     if wp.length(n_sum) < 1.0e-6:
-        return
+        return  # inside its body, or resting on nothing
     d = p.d
     n = wp.normalize(n_sum)
     if water_in_gap(xi, n, gap, grid, p, x, phase):
