@@ -25,6 +25,8 @@ def main(argv=None) -> int:
     ap.add_argument("--a-over-d", default="10,20")
     ap.add_argument("--width-voxels", type=int, default=4)
     ap.add_argument("--time-step", type=float, default=0.002, help="[s] (fronts are interpolated between steps)")
+    ap.add_argument("--side-wall-friction", type=float, default=None,
+                    help="the side walls' water_friction (0: free-slip symmetry planes); unset: one open box")
     ap.add_argument("--set", action="append", default=[], help="solver.KEY=VALUE (a scene override)")
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--json")
@@ -36,7 +38,8 @@ def main(argv=None) -> int:
 
     rows = []
     for n in (int(v) for v in args.a_over_d.split(",")):
-        sim = Simulation(dam_break(n, args.width_voxels, time_step_s=args.time_step), overrides=args.set,
+        sim = Simulation(dam_break(n, args.width_voxels, args.side_wall_friction, time_step_s=args.time_step),
+                         overrides=args.set,
                          device=args.device)
         t0 = time.perf_counter()
         z = dam_break_fronts(sim)

@@ -71,18 +71,28 @@ MARTIN_MOYCE_Z = (1.217, 1.474, 2.292, 2.995, 4.134)
 DAM_A_M = 0.05715  # the experiment's a: 2.25 in [m]
 
 
-def dam_break(a_over_d, width_voxels=4, **kw):
+def dam_break(a_over_d, width_voxels=4, side_wall_friction=None, **kw):
     """A column a wide and 2 a high at the closed end of a channel 5 a long and width_voxels wide
-    (walls on both sides: a slice of the experiment's channel), 20 degC, Eq. 4 as default."""
+    (walls on both sides: a slice of the experiment's channel), 20 degC, Eq. 4 as default.
+    side_wall_friction: the side walls' water_friction (0: free-slip, the symmetry planes of a slice
+    of the experiment's wide channel), the channel then built of five boxes; None: one open box."""
     a = DAM_A_M
     d = a / a_over_d
     lx = 5 * a
-    tank = {"name": "channel", "material": "rigid", "temperature_k": 293.15, "thermal": {"mode": "insulated"},
-            "shape": {"type": "open_box", "size_m": [lx + 2 * d, (width_voxels + 2) * d, 2.2 * a + d],
-                      "wall_thickness_m": d},
-            "pose": {"position_m": [lx / 2, 0, (2.2 * a + d) / 2 - d]}}
     water = box("water", "water", (a, width_voxels * d, 2 * a), (a / 2, 0, a), 293.15)
-    return scene([tank, water], voxel_size_m=d, ambient={"heat_transfer_coefficient_w_m2k": 0.0}, **kw)
+    if side_wall_friction is None:
+        tank = {"name": "channel", "material": "rigid", "temperature_k": 293.15, "thermal": {"mode": "insulated"},
+                "shape": {"type": "open_box", "size_m": [lx + 2 * d, (width_voxels + 2) * d, 2.2 * a + d],
+                          "wall_thickness_m": d},
+                "pose": {"position_m": [lx / 2, 0, (2.2 * a + d) / 2 - d]}}
+        return scene([tank, water], voxel_size_m=d, ambient={"heat_transfer_coefficient_w_m2k": 0.0}, **kw)
+    wy = (width_voxels + 2) * d
+    walls = [box("floor", "rigid", (lx + 2 * d, wy, d), (lx / 2, 0, -d / 2), 293.15),
+             box("end_0", "rigid", (d, wy, 2.2 * a), (-d / 2, 0, 1.1 * a), 293.15),
+             box("end_1", "rigid", (d, wy, 2.2 * a), (lx + d / 2, 0, 1.1 * a), 293.15)]
+    walls += [box(f"side_{k}", "rigid", (lx, d, 2.2 * a), (lx / 2, sign * (width_voxels + 1) * d / 2, 1.1 * a), 293.15,
+                  water_friction=side_wall_friction) for k, sign in enumerate((-1, 1))]
+    return scene([*walls, water], voxel_size_m=d, ambient={"heat_transfer_coefficient_w_m2k": 0.0}, **kw)
 
 
 def dam_break_fronts(sim):

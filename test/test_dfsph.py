@@ -283,16 +283,20 @@ def test_extrapolated_walls_hold_no_drop_up(device):
 
 def test_dam_break_front_against_martin_and_moyce(device):
     # Issue 11, item 5, at a/d = 10 (the resolution the suite can afford on a CPU; bench/
-    # bench_dam_break.py runs 20 and 40). Measured 2026-12-14: +1.6, -0.4, -4.6, -10.4, -16.4 % at
-    # T = 0.83 ... 3.35. The early collapse is within the issue's 5 %; late, the front falls behind,
-    # by more at a/d = 20 (-21 %): the artificial viscosity against the walls is a friction that
-    # the four-voxel channel feels on three sides (wall_artificial_viscosity = 0 gives -0.3 % late
-    # at a/d = 10 but runs ahead early, +12 % at a/d = 20). The issue's bar is not met; the
-    # bounds hold what is reached.
-    sim = Simulation(dam_break(10, time_step_s=0.002, solver={"pressure_model": "dfsph"}), device=device)
+    # bench_dam_break.py runs 20 and 40). The channel is a slice four voxels wide of the
+    # experiment's wide one, so its side walls are symmetry planes: free-slip (water_friction 0).
+    # With the walls' friction on them (the earlier scene) the slice lagged more the finer it was,
+    # -16.5 % late at a/d = 10, -20.9 % at 20: the wall viscosity's shear stress is rho alpha c U
+    # whatever h, and a slice of four voxels is narrower in metres the finer the voxels, so the
+    # friction per unit mass grew as 1/d. Measured 2026-12-18 (CPU), T = 0.83 ... 3.35: +2.4, +4.4,
+    # +0.8, -3.0, -6.9 % at a/d = 10; +7.6, +8.5, +3.3, +0.1, -3.2 % at 20 (late within the
+    # issue's 5 % and closer than at 10; early ahead, by more at 20: not met). Bounds: the first
+    # two within the issue's 5 %, all within 9 %.
+    sim = Simulation(dam_break(10, side_wall_friction=0.0, time_step_s=0.002, solver={"pressure_model": "dfsph"}),
+                     device=device)
     err = dam_break_fronts(sim) / np.array(MARTIN_MOYCE_Z) - 1
     assert np.abs(err[:2]).max() < 0.05, err
-    assert np.abs(err).max() < 0.2, err
+    assert np.abs(err).max() < 0.09, err
 
 
 def test_warm_start_needs_fewer_iterations_and_keeps_the_tank_incompressible(device):

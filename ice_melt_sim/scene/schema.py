@@ -203,6 +203,10 @@ class SceneObject(_Strict):
         None, min_length=1, max_length=64, description="ice objects with the same group start as one body "
         "where they touch (a statue of several primitives); by default each object is its own body")
     thermal: RigidThermal = RigidThermal()
+    water_friction: float = Field(
+        1.0, ge=0.0, le=10.0, description="rigid: the water's friction along this object, times "
+        "solver.wall_artificial_viscosity (0: free-slip: a symmetry plane that cuts a slice out of a "
+        "wider flow, a hydrophobic coating)")
 
 
 

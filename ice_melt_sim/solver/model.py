@@ -57,6 +57,9 @@ class Model:
     """(capacity,) vec3i, initial lattice index; voxel centre = (ijk + 1/2) d [m]"""
     face_normal: wp.array
     """(capacity,) vec3, rigid particles on a flat face: outward lattice-axis normal (unit); else 0"""
+    water_friction: wp.array
+    """(capacity,) float32, a boundary particle's factor on the water's wall viscosity (its object's
+    water_friction; 1 for ice and colliders)"""
     object_names: list[str]
     object_counts: list[int]  # particles per scene object
     collider_of: wp.array
@@ -222,6 +225,7 @@ def build_model(scene: Scene, base_dir: Path, device=None) -> tuple[Model, State
     rk = np.zeros(n0, np.float32)
     obj = np.empty(n0, np.int32)
     pin = np.zeros(n0, np.int32)
+    friction = np.ones(n0, np.float32)
     col_of = np.full(n0, -1, np.int32)
     col_off = np.zeros((n0, 3), np.float32)
     col_radius = []
@@ -260,6 +264,7 @@ def build_model(scene: Scene, base_dir: Path, device=None) -> tuple[Model, State
             mode[s] = {"insulated": P.THERMAL_INSULATED, "conducting": P.THERMAL_CONDUCTING,
                        "fixed": P.THERMAL_FIXED}[th.mode]
             rc[s], rk[s] = th.specific_heat_j_kgk, th.conductivity_w_mk
+            friction[s] = o.water_friction
 
     tm, L = mat.ice.melting_point_k, mat.ice.latent_heat_j_kg
 
@@ -322,6 +327,7 @@ def build_model(scene: Scene, base_dir: Path, device=None) -> tuple[Model, State
         body_group=dev(body_group, wp.int32, -1),
         pinned=dev(pin, wp.int32),
         voxel_ijk=dev(ijk, wp.vec3i), face_normal=dev(rigid_face_normals(ijk, obj, phase == P.RIGID), wp.vec3),
+        water_friction=dev(friction, float, 1.0),
         object_names=[o.name for o in scene.objects], object_counts=counts,
         collider_of=dev(col_of, wp.int32, -1), collider_offset=dev(col_off, wp.vec3), collider_first=n_obj,
         n_collider_particles=n0 - n_obj, collider_counts=col_counts, collider_radius_m=col_radius,

@@ -158,8 +158,10 @@ def pair_acceleration(xi: wp.vec3, vi: wp.vec3, rho_i: float, pr_i: float,
 def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[wp.vec3],
                  phase: wp.array[wp.int32], mass: wp.array[float],
                  rho: wp.array[float], pressure: wp.array[float], p_implicit: wp.array[float],
-                 near_water: wp.array[wp.int32], acc: wp.array[wp.vec3], f_fluid: wp.array[wp.vec3]):
+                 near_water: wp.array[wp.int32], water_friction: wp.array[float], acc: wp.array[wp.vec3],
+                 f_fluid: wp.array[wp.vec3]):
     """acc [m/s^2] of water particles; f_fluid [N] the water exerts on each boundary particle.
+    The wall viscosity of a pair is p.alpha_wall times the boundary particle's water_friction.
     p_implicit [Pa]: the running mean of the pressure dfsph's solve applied to each water particle
     (zeros with the weakly compressible models), which bounds the hydrostatic step."""
     tid = wp.tid()
@@ -182,7 +184,8 @@ def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[w
                 elif is_boundary(ph_j):
                     xj = x[j]
                     pb = boundary_pressure(pr_i, p_implicit, i, rho_i, xi, xj, p)
-                    a += pair_acceleration(xi, vi, rho_i, pr_i, xj, v[j], mb, p.rho0, pb, p.alpha_wall, p)
+                    a += pair_acceleration(xi, vi, rho_i, pr_i, xj, v[j], mb, p.rho0, pb, p.alpha_wall * water_friction[j],
+                                           p)
     elif is_boundary(ph_i) and near_water[i] != 0:
         for j in wp.hash_grid_query(grid, xi, p.support_radius_m):
             if phase[j] == WATER:
@@ -191,7 +194,8 @@ def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[w
                 xj = x[j]
                 pb = boundary_pressure(pr_j, p_implicit, j, rho_j, xj, xi, p)
                 # minus the force this boundary particle exerts on water particle j
-                f -= mass[j] * pair_acceleration(xj, v[j], rho_j, pr_j, xi, vi, mb, p.rho0, pb, p.alpha_wall, p)
+                f -= mass[j] * pair_acceleration(xj, v[j], rho_j, pr_j, xi, vi, mb, p.rho0, pb,
+                                                 p.alpha_wall * water_friction[i], p)
     acc[i] = a
     f_fluid[i] = f
 
@@ -279,7 +283,7 @@ def eval_fluid_forces(model, state, grid: wp.HashGrid, rho: wp.array, pressure: 
     particles (state.f_fluid), for those near_water marks."""
     wp.launch(fluid_forces, dim=state.n, device=model.device, inputs=[
         grid.id, model.params, state.x, state.v, state.phase, model.mass, rho, pressure, p_implicit, near_water,
-        acc, state.f_fluid])
+        model.water_friction, acc, state.f_fluid])
 
 
 def eval_integrate_water(model, state, acc: wp.array, dt: float) -> None:
