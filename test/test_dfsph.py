@@ -1,11 +1,11 @@
 """The incompressible pressure solver (solver/dfsph.py, ``solver.pressure_model: dfsph``).
 
 What it holds today, against the weakly compressible default: density within 1 % of rest density
-in a tank (Tait lets the bottom compress ~3 %), still water comes to rest (RMS 0.55 % of sqrt(g H)
-at most after 1 s, falling; Tait stays at ~5 %), hydrostatic force on the floor to 3 % and the
-walls to 2 % (+x) and 6 % (+y, a narrow tank), water with no force on it stays at rest, the
+in a tank (Tait lets the bottom compress ~3 %), still water comes to rest (RMS below 0.5 % of
+sqrt(g H) from 1 s on in the 10 cm test tank; Tait stays at ~5 %), hydrostatic force on the floor
+to 3 % and the walls to 2 % (+x) and 6 % (+y, a narrow tank), water with no force on it stays at rest, the
 solves reach their tolerance, an ice block floats upright. What it does not yet do (issue 11):
-the rest bar of 0.5 % within 1 s (missed by 10 %), and rho g V on a small submerged probe
+the rest bar in a tank 10 voxels wide (0.51 % after 1 s), and rho g V on a small submerged probe
 (0.8-0.9 of it with the consistent cubic kernel; the previous poly6/spiky pair gave 1.0 but never
 let a tank come to rest). With ``boundary_pressure: extrapolated`` (not the default: a small
 tank's floor then reads 0.93 of rho g H) the probe feels rho g V to 2 %, a floating block sits at
@@ -83,10 +83,11 @@ def test_still_water_comes_to_rest_incompressible_and_hydrostatic(device):
     rms, rho_max = run["rms"], run["rho_max"]
     # The voxel lattice rearranges as it takes its own weight; with the consistent kernel pair of
     # dfsph.py the noise decays (poly6 densities with spiky gradients kept 2-3 % forever). Measured
-    # 2026-12-14: 0.93 % at 0.5 s, 0.54 % at 1 s, 0.28 % at 1.5 s, 0.15 % at 2 s, at most 0.55 %
-    # after 1 s. The issue's bar is 0.5 % within 1 s: not met by 10 %; the bound holds what is
-    # reached (0.7 %) and that it keeps decaying (the last quarter second below 0.4 %).
-    assert rms[100:].max() < 0.007, rms[100:].max()
+    # 2026-12-18 (CPU): 0.98 % at 0.5 s, 0.33 % at 1 s, 0.31 % at 1.5 s, 0.24 % at 2 s, at most
+    # 0.41 % after 1 s (the 2026-12-14 reading was 0.54 % at 1 s, at most 0.55 %; which change
+    # since moved it is not traced). The issue's bar: below 0.5 % within 1 s and staying there. (In a tank 10
+    # voxels wide in y, a script: 0.45 % at 1 s but 0.51 % at most after it, bench/RESULTS.md.)
+    assert rms[100:].max() < 0.005, rms[100:].max()
     assert rms[150:].mean() < 0.004, rms[150:].mean()
     # density within 1 % of rest everywhere (the issue's bar; measured 1000.6 kg/m^3 at most: the
     # solve stops at a mean error of 0.01 %). The surface's kernel deficit is no compression, so
@@ -101,8 +102,9 @@ def test_still_water_comes_to_rest_incompressible_and_hydrostatic(device):
     assert -f[0] == pytest.approx(m_water * 9.81, rel=0.04), (-f[0], m_water * 9.81)
     # Pressure on the floor and walls: the force on the boundary particles facing the water (the
     # floor under it, each wall beside it) against rho g H A and rho g H^2 / 2 per unit width
-    # (measured 1.014, 0.989, 0.944 of them on the CPU; the floor 0.975 on an H100, 2026-12-14: the
-    # neighbour order, and so the noise, differs, hence 3 % for the floor, not the issue's 2 %).
+    # (measured 1.020, 0.999, 0.942 of them on the CPU, 2026-12-18; the floor 0.975 on an H100,
+    # 2026-12-14: the neighbour order, and so the noise, differs, hence 3 % for the floor, not the
+    # issue's 2 %; in the 10 x 10 x 10 tank 1.017, 0.993, 0.994).
     # The columns and strips at the tank's corners and edges, outside the water's footprint, carry
     # the rest of the kernel's reach (the floor's edge strips 0.2 of the weight, pulled back up by
     # the walls' shear): a band one support radius wide, which shrinks as d / L.
