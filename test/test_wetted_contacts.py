@@ -9,6 +9,7 @@ film must not lift what hydrostatics keeps down: a 4-voxel cube in a puddle 2 vo
 (buoyancy 0.5 of its weight even with water under all of it) stays on the floor.
 """
 
+import numpy as np
 import pytest
 
 from ice_melt_sim.solver import Simulation
@@ -96,3 +97,33 @@ def test_a_cube_in_a_shallow_puddle_stays_on_the_floor(device, model):
     rb = sim.solver.rigid
     level = rb.contact_head_sum.numpy()[0] / rb.contact_head_weight.numpy()[0] / 9.81
     assert level == pytest.approx(0.02, abs=0.5 * D), level
+
+
+def test_a_collider_under_a_wetted_face_takes_the_films_reaction(device):
+    # A heavy slab (3000 kg/m^3, 4 x 4 x 1 voxels) rests under water on a kinematic plate. The film
+    # pushes the slab up by rho g (z_level - z_face) A, about 0.6 N, and must push the plate down by
+    # as much: then what the plate feels in all (contacts, film, water) is what it felt without the
+    # film, the contact force having dropped by what the film carries. Measured 2026-12-18: 0.356 N
+    # with the film, 0.334 without; 0.896 with the film's reaction left out. Bound: a third of the
+    # film's force (the plate's reading is noisy by ~0.3 N a step; means over 40 steps).
+    def plate_force(wetted):
+        plate = {"name": "plate", "shape": {"type": "box", "size_m": [0.06, 0.06, 0.01]},
+                 "pose": {"position_m": [0, 0, 0.015]}}
+        sc = tank_with(box("slab", "ice", (0.04, 0.04, 0.01), (0, 0, 0.025), 273.15), 6, wetted)
+        sc["colliders"] = [plate]
+        sc["materials"]["ice"] = {"density_kg_m3": 3000.0}
+        sim = Simulation(sc, device=device)
+        sim.step(15)
+        fz = []
+        for _ in range(40):
+            sim.step()
+            fz.append(sim.colliders()[0].force_n[2])
+        rb = sim.solver.rigid
+        head = rb.contact_head_sum.numpy()[0] / max(rb.contact_head_weight.numpy()[0], 1e-30)
+        assert sim.bodies()[0].center_of_mass_m[2] == pytest.approx(0.025, abs=0.1 * D)  # resting on the plate
+        return np.mean(fz), head
+    f_on, head = plate_force(True)
+    f_off, _ = plate_force(False)
+    film = 1000.0 * (head - 9.81 * 0.02) * 16 * D**2  # rho0 (phi + g . x_face) A, the face at z = 0.02
+    assert film > 0.4, film
+    assert abs(f_on - f_off) < film / 3, (f_on, f_off, film)
