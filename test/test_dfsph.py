@@ -291,9 +291,9 @@ def test_dam_break_front_against_martin_and_moyce(device):
     # -16.5 % late at a/d = 10, -20.9 % at 20: the wall viscosity's shear stress is rho alpha c U
     # whatever h, and a slice of four voxels is narrower in metres the finer the voxels, so the
     # friction per unit mass grew as 1/d. Measured 2026-12-18 (CPU), T = 0.83 ... 3.35: +2.4, +4.4,
-    # +0.8, -3.0, -6.9 % at a/d = 10; +7.6, +8.5, +3.3, +0.1, -3.2 % at 20 (late within the
-    # issue's 5 % and closer than at 10; early ahead, by more at 20: not met). Bounds: the first
-    # two within the 5 %, all within 9 %.
+    # +0.8, -3.0, -6.9 % at a/d = 10; +7.6, +8.5, +3.3, +0.1, -3.2 % at 20; +8.5, +10.3, +4.7,
+    # +2.1, -1.1 % at 40 (late converging on the data; early ahead, by more the finer: the issue's
+    # 5 % is not met early). Bounds: the first two within the 5 %, all within 9 %.
     sim = Simulation(dam_break(10, side_wall_friction=0.0, time_step_s=0.002, solver={"pressure_model": "dfsph"}),
                      device=device)
     err = dam_break_fronts(sim) / np.array(MARTIN_MOYCE_Z) - 1
