@@ -89,6 +89,18 @@ def normal_force(n: wp.vec3, r: float, vij: wp.vec3, c: ContactParams) -> wp.vec
 
 
 @wp.func
+def in_face_cell(lat: wp.vec3, n_lat: wp.vec3, d: float) -> bool:
+    """Whether an offset lat in the plane of a flat face (n_lat: its lattice-axis normal) lies in the
+    face particle's own cell, half-open, [-d/2, d/2) on each in-plane axis: exactly one cell of a
+    flat face holds any point over it."""
+    h = 0.5 * d
+    for k in range(3):
+        if wp.abs(n_lat[k]) < 0.5 and (lat[k] < -h or lat[k] >= h):
+            return False
+    return True
+
+
+@wp.func
 def rigid_normal_force(xij: wp.vec3, vij: wp.vec3, n_lat: wp.vec3, q: wp.quat, c: ContactParams) -> wp.vec3:
     """Normal contact force on ice particle i from rigid particle j.
 
@@ -104,11 +116,8 @@ def rigid_normal_force(xij: wp.vec3, vij: wp.vec3, n_lat: wp.vec3, q: wp.quat, c
         s = wp.dot(xl, n_lat)
         if s <= 0.0 or s >= c.diameter:
             return wp.vec3(0.0)
-        lat = xl - s * n_lat
-        h = 0.5 * c.diameter
-        for k in range(3):
-            if wp.abs(n_lat[k]) < 0.5 and (lat[k] < -h or lat[k] >= h):
-                return wp.vec3(0.0)
+        if not in_face_cell(xl - s * n_lat, n_lat, c.diameter):
+            return wp.vec3(0.0)
         return normal_force(wp.quat_rotate(q, n_lat), s, vij, c)
     r = wp.length(xij)
     if r >= c.diameter or r < 1.0e-9:

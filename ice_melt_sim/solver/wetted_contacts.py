@@ -43,6 +43,7 @@ from __future__ import annotations
 
 import warp as wp
 
+from .contact import in_face_cell, lattice_rotation
 from .params import ICE, RIGID, WATER, Params
 from .sph import FULL_NEIGHBOURHOOD
 
@@ -85,7 +86,7 @@ def foreign_solids(i: int, xi: wp.vec3, s_i: int, grid: wp.uint64, p: Params, x:
                    collider_of: wp.array[wp.int32], coll_rot_rel: wp.array[wp.quat]):
     """(weighted sum of the directions from the solids within FILM_GAP voxels of i's faces toward
     i, the smallest gap between faces [m], the nearest solid particle or -1 for a domain face).
-    A flat rigid face (contact.rigid_normal_force's rule) counts along its normal, for the one ice
+    A flat rigid face (contact.rigid_normal_force's rule, contact.in_face_cell) counts along its normal, for the one ice
     particle over each of its face cells; other solids as spheres of diameter d, weighted so that a
     face-on neighbour counts 1 and one a gap away counts 0."""
     d = p.d
@@ -112,18 +113,10 @@ def foreign_solids(i: int, xi: wp.vec3, s_i: int, grid: wp.uint64, p: Params, x:
         n_lat = face_normal[j]
         g = float(1.0e30)
         if ph == RIGID and wp.dot(n_lat, n_lat) > 0.5:
-            cj = collider_of[j]
-            q = wp.quat_identity()
-            if cj >= 0:
-                q = coll_rot_rel[cj]
+            q = lattice_rotation(collider_of[j], coll_rot_rel)
             xl = wp.quat_rotate_inv(q, xij)
             sn = wp.dot(xl, n_lat)
-            lat = xl - sn * n_lat
-            inside = sn > 0.0 and sn < reach
-            for k in range(3):
-                if wp.abs(n_lat[k]) < 0.5 and (lat[k] < -0.5 * d or lat[k] >= 0.5 * d):
-                    inside = False
-            if inside:
+            if sn > 0.0 and sn < reach and in_face_cell(xl - sn * n_lat, n_lat, d):
                 g = sn - d
                 n_sum += wp.quat_rotate(q, n_lat)
         else:
