@@ -71,6 +71,29 @@ MARTIN_MOYCE_Z = (1.217, 1.474, 2.292, 2.995, 4.134)
 DAM_A_M = 0.05715  # the experiment's a: 2.25 in [m]
 
 
+
+def float_readings(sim, settle_steps, samples, every=3):
+    """Step a floating_block scene settle_steps, then read it every `every` steps, samples times:
+    (submerged fractions by the visible surface, by the water's volume, tilts [deg]). By volume:
+    the water (n d^3) and the block below the level fill the tank's 10 x 10 voxel inside from its
+    floor (z = 0), so level (A - a) = n d^3 - a bottom: where the water's hydrostatic pressure
+    extrapolates to zero, whatever its top layer does."""
+    import numpy as np
+
+    n_water = int((sim.particles()["phase"] == 1).sum())
+    sim.step(settle_steps)
+    frac, by_volume, tilt = [], [], []
+    for _ in range(samples):
+        sim.step(every)
+        f, bottom, top = submerged_fraction(sim)
+        frac.append(f)
+        d, a_tank, a_block = FLOAT_D, (10 * FLOAT_D) ** 2, (top - bottom) ** 2
+        level = (n_water * d**3 - a_block * bottom) / (a_tank - a_block)
+        by_volume.append((level - bottom) / (top - bottom))
+        qx, qy, _, _ = sim.bodies()[0].orientation_xyzw
+        tilt.append(np.degrees(2 * np.arcsin(min(1.0, np.hypot(qx, qy)))))  # the body's z axis off vertical
+    return frac, by_volume, tilt
+
 def dam_break(a_over_d, width_voxels=4, side_wall_friction=None, **kw):
     """A column a wide and 2 a high at the closed end of a channel 5 a long and width_voxels wide
     (walls on both sides: a slice of the experiment's channel), 20 degC, Eq. 4 as default.

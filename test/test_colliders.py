@@ -302,10 +302,12 @@ def test_cli_drives_the_gripper_demo_headless(tmp_path, capsys):
 
 def test_a_collider_displaces_water_and_the_water_pushes_it_up():
     # a probe held under water: it takes the place of the water it starts in, and the wrench has
-    # the water's force in it: upward, of the order of the buoyancy rho g V. Measured 1.3-1.7 x
-    # rho g V at this resolution (a 4 x 4 x 2 voxel body): the SPH boundary's excess on small
-    # bodies that also makes a floating block ride high (test_rigid_bodies.py); hence the loose
-    # bounds, which still catch a missing, doubled or wrongly signed water force.
+    # the water's force in it: upward, the buoyancy rho g V. Measured 2026-12-18 (a 4 x 4 x 2 voxel
+    # body, Tait, walls extrapolated: the default): 1.08 rho g V, a mean of 50 steps from 0.3 s
+    # whose readings range over -0.3 ... 2.0 of it (the water is still settling). With the
+    # mirrored walls Tait had before: 1.47 (their excess on small bodies, which made a floating
+    # block ride high and roll). 20 %: the settling noise of the mean; it catches that excess,
+    # and a missing, doubled or wrongly signed water force.
     s = scene([{"name": "tank", "material": "rigid", "temperature_k": 273.15,
                 "shape": {"type": "open_box", "size_m": [0.12, 0.12, 0.11], "wall_thickness_m": 0.01},
                 "pose": {"position_m": [0.005, 0.005, 0.055]}},
@@ -324,7 +326,7 @@ def test_a_collider_displaces_water_and_the_water_pushes_it_up():
         fz.append(f[2])
         fxy.append(np.hypot(f[0], f[1]))
     ratio = np.mean(fz) / buoyancy
-    assert 0.8 < ratio < 2.0, ratio
+    assert ratio == pytest.approx(1.0, abs=0.2), ratio
     assert np.mean(fxy) < 0.2 * np.mean(fz)
 
 

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from ice_melt_sim.solver import Simulation
-from scenes import FLOAT_D, MARTIN_MOYCE_Z, box, dam_break, dam_break_fronts, floating_block, scene, submerged_fraction
+from scenes import MARTIN_MOYCE_Z, box, dam_break, dam_break_fronts, float_readings, floating_block, scene
 
 D = 0.01
 W, L, H = 10, 4, 10  # water block in voxels
@@ -127,32 +127,18 @@ def test_weakly_compressible_tank_compresses_more(device):
 
 def float_block(device, **solver):
     """The 4-voxel floating block (scenes.floating_block) with dfsph, settled for 1.1 s, then read
-    every 3 steps over 0.9 s: (submerged fractions by the visible surface, by the water's volume,
-    tilts [deg])."""
+    every 3 steps over 0.9 s (scenes.float_readings; the bob has died down by then)."""
     sim = Simulation(floating_block(solver={"pressure_model": "dfsph", **solver}), device=device)
-    n_water = int((sim.particles()["phase"] == 1).sum())
-    sim.step(55)  # settled by 1.1 s (the bob has died down: the std below is over the next 0.9 s)
-    frac, by_volume, tilt = [], [], []
-    for _ in range(15):
-        sim.step(3)
-        f, bottom, top = submerged_fraction(sim)
-        frac.append(f)
-        # the level by volume: the water (n d^3) and the block below that level fill the tank's
-        # 10 x 10 voxel inside from its floor (z = 0), so level (A - a) = n d^3 - a bottom: where
-        # the water's hydrostatic pressure extrapolates to zero, whatever its top layer does
-        d, a_tank, a_block = FLOAT_D, (10 * FLOAT_D) ** 2, (top - bottom) ** 2
-        level = (n_water * d**3 - a_block * bottom) / (a_tank - a_block)
-        by_volume.append((level - bottom) / (top - bottom))
-        qx, qy, _, _ = sim.bodies()[0].orientation_xyzw
-        tilt.append(np.degrees(2 * np.arcsin(min(1.0, np.hypot(qx, qy)))))  # angle of the body's z axis off vertical
-    return frac, by_volume, tilt
+    return float_readings(sim, 55, 15)
 
 
 def test_ice_block_floats_upright_and_deeper_than_with_tait(device):
     # The floating block of test_rigid_bodies.py (4 voxels, Eq. 4 off), with the incompressible
     # solver. Archimedes says 0.917 of it under water. Measured (this scene, 2026-12-14): dfsph with
     # the cubic kernel 0.945 +- 0.001 and upright (tilt 1.1 deg); with the earlier poly6/spiky pair
-    # 0.865; Tait 0.64 and tipped ~50 deg by 2 s. Within 4 % of Archimedes at 4 voxels (it rides
+    # 0.865; Tait with the mirrored walls it had then 0.64 and tipped ~50 deg by 2 s (with its
+    # walls extrapolated, the default since 2026-12-18: 0.873 and upright, test_rigid_bodies.py).
+    # Within 4 % of Archimedes at 4 voxels (it rides
     # deep by about 0.1 voxel: the water packs closer to its faces, see the probe below); the
     # issue's 2 % at 6 voxels is not yet shown. Upright within 5 deg. What floats it is partly not
     # pressure: with free-slip walls (wall_artificial_viscosity 0) the same block sinks (fraction

@@ -7,7 +7,7 @@ import pytest
 
 from conftest import DEVICE
 from ice_melt_sim.solver import Simulation, connected_components
-from scenes import box, floating_block, scene, submerged_fraction
+from scenes import box, float_readings, floating_block, scene, submerged_fraction
 
 D = 0.01
 G = 9.81
@@ -189,24 +189,25 @@ def test_spinning_block_keeps_its_angular_momentum():
     assert np.abs(d1 - d0).max() < 1e-5
 
 
-def test_ice_block_floats_with_submerged_fraction_near_density_ratio():
-    # a 4-voxel ice cube dropped into a tank of water (Eq. 4 off: buoyancy alone)
+def test_ice_block_floats_upright_near_the_density_ratio():
+    # Issue 11, item 2, with the default pressure model (Tait) and its default walls
+    # (boundary_pressure: extrapolated): a 4-voxel ice cube dropped into a tank of water (Eq. 4
+    # off: buoyancy alone), settled for 1.1 s, then read every 3 steps to 3 s. Archimedes: 0.917
+    # of it under water, and a cube of that density is stable upright. Measured 2026-12-18 (CPU):
+    # 0.873 +- 0.006 below the visible surface, tilt at most 1.9 deg; with the walls Tait had
+    # before (mirrored: p_b = p_i, 1.40 rho g V on a submerged 4-voxel box) it rode at 0.64 and
+    # rolled over, 13 deg at 1.2 s, 50 deg at 1.8 s, 76 deg at 3 s. The visible surface's top layer
+    # carries no pressure (p clamped at 0) and sits lower than the level the water's volume
+    # gives, so the block reads ~0.2-0.4 d shallower than it floats: 7 % at 4 voxels (0.25 of a
+    # voxel of its height is 6 %). The level by the water's volume (test_dfsph.py) is no measure
+    # with Tait: its water is compressed by ~1.5 %, which raises that level by ~0.1 d.
     sim = Simulation(floating_block(), device=DEVICE)
-    sim.step(40)  # settle: 0.8 s
-    frac, vz = [], []
-    for _ in range(10):
-        sim.step(3)
-        f, bottom, top = submerged_fraction(sim)
-        frac.append(f)
-        vz.append(sim.bodies()[0].linear_velocity_m_s[2])
-    # it floats: neither on the tank floor (z = 0) nor thrown out, and bobs only gently
-    assert bottom > 0.01 and top < 0.12
-    assert np.sqrt(np.mean(np.square(vz))) < 0.1
-    # Archimedes: 917/1000 under water. Measured 0.70 at this resolution (block 4 voxels high) and
-    # 0.75 at 8 voxels (5 mm, too slow for CPU CI): the SPH free surface carries no pressure over
-    # about a voxel (kernel deficiency, p clamped at 0), so the block rides ~1 voxel higher than
-    # the visible level says. One voxel of the block's height (0.25) bounds that at 4 voxels.
-    assert 0.917 - 0.25 < np.mean(frac) < 1.0, frac
+    frac, _, tilt = float_readings(sim, 55, 32)
+    bottom, top = submerged_fraction(sim)[1:]
+    assert bottom > 0.01 and top < 0.12  # neither on the tank floor (z = 0) nor thrown out
+    assert np.mean(frac) == pytest.approx(0.917, rel=0.07), frac
+    assert np.std(frac) < 0.02, frac  # settled, bobbing gently
+    assert max(tilt) < 5.0, tilt  # upright to the end, 3 s
 
 
 def tilted(mu, angle_deg=20.0):

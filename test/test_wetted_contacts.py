@@ -35,8 +35,9 @@ def tank_with(ice, water_depth_voxels, wetted=True, **solver):
 
 def slab_on_floor(device, steps, wetted=True, **solver):
     """(the slab's centre height [m] after steps of 0.02 s, its centre height afloat by the water's
-    volume [m], the lowest ice particle [m]). Afloat: the water's volume plus the 0.917 of the slab
-    under the level fill the tank's inside up to that level (Archimedes)."""
+    volume [m], the lowest ice particle [m], the water particles on its top face). Afloat: the
+    water's volume plus the 0.917 of the slab under the level fill the tank's inside up to that
+    level (Archimedes)."""
     sim = Simulation(tank_with(box("slab", "ice", (0.06, 0.06, 0.02), (0, 0, 0.01), 273.15), 6, wetted, **solver),
                      device=device)
     p = sim.particles()
@@ -45,24 +46,44 @@ def slab_on_floor(device, steps, wetted=True, **solver):
     frac = RHO_ICE / 1000.0
     level = (n_water * D**3 + frac * 0.06 * 0.06 * 0.02) / 0.10**2
     afloat = level - frac * 0.02 + 0.01
-    zi = sim.particles()["position"][sim.particles()["phase"] == 0][:, 2]
-    return float(sim.bodies()[0].center_of_mass_m[2]), afloat, float(zi.min())
+    p = sim.particles()
+    zi = p["position"][p["phase"] == 0][:, 2]
+    return float(sim.bodies()[0].center_of_mass_m[2]), afloat, float(zi.min()), water_on_top(sim)
+
+
+def water_on_top(sim):
+    """Water particles resting on the slab's top face: within its 6 x 6 voxel footprint and the
+    voxel above its top layer."""
+    p = sim.particles()
+    ice, w = p["phase"] == 0, p["phase"] == 1
+    top = p["position"][ice][:, 2].max()
+    xw = p["position"][w]
+    on = (np.abs(xw[:, 0]) < 0.03) & (np.abs(xw[:, 1]) < 0.03) & (xw[:, 2] > top) & (xw[:, 2] < top + 1.5 * D)
+    return int(on.sum())
 
 
 def test_slab_on_a_submerged_floor_floats_up(device):
-    # Tait (the default pressure model): with the film the slab leaves the floor and floats. 1 s:
-    # it is up by 0.3 s (measured 2026-12-18: 0.0488 m at 0.3 s, 0.048 +- 0.0005 to 3 s, bobbing;
-    # afloat by volume 0.0511). Within 0.5 d of afloat: the visible surface's top layer sits ~0.3 d
-    # lower than the volume's level (see test_dfsph.py), and the slab bobs by ~0.05 d.
-    z, afloat, _ = slab_on_floor(device, 50)
-    assert z == pytest.approx(afloat, abs=0.5 * D), (z, afloat)
+    # Tait (the default pressure model, its walls extrapolated): with the film the slab leaves the
+    # floor and floats, 1 s. Measured 2026-12-18: centre 0.0401 m, its underside 2.8 d above the
+    # floor (past the film's reach: water carries it), 33 water particles on its top face. That
+    # layer stays: Archimedes leaves a 2-voxel slab 0.17 d of freeboard, less than a particle, and
+    # on a flat top face nothing pushes a particle sideways (the top layer carries no pressure),
+    # so the slab floats loaded with it, one voxel lower for a full layer: afloat by the water's
+    # volume 0.0511 m, loaded with 33 particles 0.0419. (With Tait's walls before, mirrored, the
+    # slab floated at 0.048 unloaded: buoyancy 1.4 rho g V.) Within 0.5 d of the loaded height:
+    # the visible surface's top layer sits ~0.3 d lower than the volume's level.
+    z, afloat, zmin, n_top = slab_on_floor(device, 50)
+    assert zmin > 0.005 + 2 * D, zmin  # off the floor by more than the film's reach
+    assert n_top >= 18, n_top  # the layer on its top face (36 voxels)
+    loaded = afloat - n_top / 36 * D
+    assert z == pytest.approx(loaded, abs=0.5 * D), (z, loaded, n_top)
 
 
 def test_without_the_film_the_slab_stays_on_the_floor(device):
     # The control: contact.wetted_contacts false is the paper's model, in which only water
     # particles push. The slab's centre stays at d (measured 0.0097 m after 1 s: resting on the
     # floor's contact springs), so what lifts it above is the film.
-    z, _, zmin = slab_on_floor(device, 25, wetted=False)
+    z, _, zmin, _ = slab_on_floor(device, 25, wetted=False)
     assert z == pytest.approx(0.01, abs=0.05 * D), z
     assert zmin == pytest.approx(0.005, abs=0.05 * D), zmin
 
@@ -77,7 +98,7 @@ def test_slab_on_a_submerged_floor_rises_with_dfsph(device):
     # leaves the floor but hovers 1.6 d above it (centre 0.027 m at 2 s), where the film fades
     # out: those walls cannot float a submerged body by pressure. Bounds: off the floor by at
     # least 2 d, not above afloat.
-    z, afloat, zmin = slab_on_floor(device, 50, pressure_model="dfsph", boundary_pressure="extrapolated")
+    z, afloat, zmin, _ = slab_on_floor(device, 50, pressure_model="dfsph", boundary_pressure="extrapolated")
     assert zmin > 0.005 + 2 * D, zmin
     assert 0.035 < z < afloat + 0.1 * D, (z, afloat)
 

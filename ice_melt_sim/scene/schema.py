@@ -404,12 +404,12 @@ class SolverSettings(_Strict):
         "4-voxel ice block: the term is one-sided and holds ice up, see bench/RESULTS.md)")
     boundary_pressure: Literal["akinci", "mirrored", "extrapolated"] | None = Field(
         None, description="how a boundary (ice, rigid) particle pushes the water (sph.boundary_pressure): "
-        "akinci: with the water particle's pressure once (Akinci et al. 2012; dfsph's default: a "
-        "submerged box feels 0.62-0.82 rho g V); mirrored: p_b = p_i, counted as a water neighbour's "
-        "(tait's and muller's default; with dfsph a box feels 1.36 rho g V and a floating cube tips); "
-        "extrapolated: mirrored plus the hydrostatic step, p_b = p_i + rho0 g . (x_b - x_i) (Adami et "
-        "al. 2012; Band et al. 2018): with dfsph a box feels rho g V to 3-6 % and floating ice stays "
-        "upright, but the floor of a small tank reads 0.93 of rho g H (see README)")
+        "extrapolated (tait's and muller's default): p_b = p_i + rho0 g . (x_b - x_i), the water's pressure "
+        "mirrored plus the hydrostatic step (Adami et al. 2012; Band et al. 2018): a submerged 4-voxel box "
+        "feels 1.02 rho g V with tait and with dfsph, and floating ice stays upright; akinci (dfsph's "
+        "default): with the water particle's pressure once (Akinci et al. 2012: a submerged box feels "
+        "0.62-0.82 rho g V); mirrored: p_b = p_i alone (tait's default before 2026-12-18: a box feels "
+        "1.4 rho g V and a floating cube tips over). See README, Boundaries")
     cfl_number: float = Field(0.4, gt=0.0, le=1.0)
     max_substeps: int = Field(4000, ge=1, le=1_000_000, description="cap on substeps per time step")
     max_particles: int | None = Field(

@@ -297,7 +297,7 @@ def build_model(scene: Scene, base_dir: Path, device=None) -> tuple[Model, State
         p.eos_gamma, p.eos_b = 1.0, p.rho0 * sv.sound_speed_m_s**2
     p.alpha_visc = sv.artificial_viscosity
     p.alpha_wall = sv.artificial_viscosity if sv.wall_artificial_viscosity is None else sv.wall_artificial_viscosity
-    bp = sv.boundary_pressure or ("akinci" if sv.pressure_model == "dfsph" else "mirrored")
+    bp = sv.boundary_pressure or ("akinci" if sv.pressure_model == "dfsph" else "extrapolated")
     p.boundary_mirror = 0.0 if bp == "akinci" else 1.0
     p.boundary_hydrostatic = 1.0 if bp == "extrapolated" else 0.0
     p.mu = mat.water.viscosity_pa_s
