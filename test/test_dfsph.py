@@ -227,8 +227,9 @@ def tilts_in_tilted_gravity(device, size_voxels, steps, **solver):
     return np.array(out)
 
 
+@pytest.mark.parametrize("model", ["dfsph", "tait"])
 @pytest.mark.parametrize("shape", ["tall_slab", "cube"])
-def test_extrapolated_walls_roll_a_tall_slab_and_keep_a_cube_upright(device, shape):
+def test_extrapolated_walls_roll_a_tall_slab_and_keep_a_cube_upright(device, shape, model):
     # Issue 11, item 2: upright where hydrostatics says it is stable, rolling where not. A box of
     # width b (across the tilt) and height h, density ratio s = 0.917, floats upright only if its
     # metacentre is above its centre of mass: b^2 / (12 s h) > h (1 - s) / 2, i.e. b / h >
@@ -238,14 +239,20 @@ def test_extrapolated_walls_roll_a_tall_slab_and_keep_a_cube_upright(device, sha
     # the walls' artificial viscosity); the cube 0.2-3.2 deg throughout. With dfsph's default walls
     # (akinci, 0.82 rho g V on a box) the slab did not roll: 3-15 deg over 1.5 s, riding deeper.
     # 1.5 s: past 45 deg and still turning is past the barrier between upright and lying.
+    # The same with the default pressure model, Tait, whose walls are extrapolated by default
+    # (measured 2026-12-18): the slab 4.5 deg at 0.1 s, 44.6 at 1.1 s, 57.6 at 1.5 s; the cube
+    # rocks between 2.8 and 7.0 deg without rolling (Tait's water is never still: RMS ~5 % of
+    # sqrt(g H)), hence 10 deg for it, far from the 45 deg a roll passes.
     size = (4, 2, 4) if shape == "tall_slab" else (4, 4, 4)
-    tilt = tilts_in_tilted_gravity(device, size, 75, boundary_pressure="extrapolated")
+    tilt = tilts_in_tilted_gravity(device, size, 75, pressure_model=model, boundary_pressure="extrapolated")
     if shape == "tall_slab":
         assert tilt[-1] > 45.0, tilt
         assert tilt[-1] > tilt[-6] + 5.0, tilt  # still turning toward lying flat, 0.5 s before the end
-    else:
+    elif model == "dfsph":
         assert tilt.max() < 6.0, tilt  # from 3 deg off: never twice that
         assert tilt[-5:].mean() < 4.0, tilt
+    else:
+        assert tilt.max() < 10.0, tilt
 
 
 def test_extrapolated_walls_hold_no_drop_up(device):
