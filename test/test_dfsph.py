@@ -116,13 +116,20 @@ def test_still_water_comes_to_rest_incompressible_and_hydrostatic(device):
     assert f[3] == pytest.approx(rho_g * (H * D) ** 2 / 2 * W * D, rel=0.06), f[3]
 
 
-def test_weakly_compressible_tank_compresses_more(device):
+def test_weakly_compressible_tank_compresses_more_and_settles_slower(device):
     # the reference the incompressible solver improves on: Tait at c = 8 m/s lets the bottom of a
-    # 10 cm column compress beyond 1 % (rho g H / (rho0 c^2) ~ 1.5 %)
-    run = run_tank(Simulation(tank("tait"), device=device), 100)
+    # 10 cm column compress beyond 1 % (rho g H / (rho0 c^2) ~ 1.5 %). Its noise decays with its
+    # default walls (extrapolated), but slower than dfsph's: measured 2026-12-18 (CPU) 2.15 % of
+    # sqrt(g H) at 0.5 s, 1.24 % at 1 s, 0.75 % at 2 s, a mean of 0.77 % over the last 0.5 s; with
+    # the mirrored walls Tait had before, 4.3-5.5 % throughout, never settling (issue 11's "still
+    # water never comes to rest" was those walls' doing as much as Tait's). Bound: 1.2 % for that
+    # mean (the mirrored walls' was 5.2 %), and half of the mean between 0.5 and 1 s (decaying).
+    run = run_tank(Simulation(tank("tait"), device=device), 200)
     fz = run["f"][:, ~run["water"], 2].sum(1)
     assert run["rho_max"].max() > 1.01 * 1000.0, run["rho_max"].max()
     assert -fz[50:].mean() == pytest.approx(run["m_water"] * 9.81, rel=0.02)  # its floor carries the weight too
+    assert run["rms"][150:].mean() < 0.012, run["rms"][150:].mean()
+    assert run["rms"][150:].mean() < 0.5 * run["rms"][50:100].mean(), run["rms"]  # decaying
 
 
 def float_block(device, **solver):
