@@ -71,7 +71,6 @@ MARTIN_MOYCE_Z = (1.217, 1.474, 2.292, 2.995, 4.134)
 DAM_A_M = 0.05715  # the experiment's a: 2.25 in [m]
 
 
-
 def float_readings(sim, settle_steps, samples, every=3):
     """Step a floating_block scene settle_steps, then read it every `every` steps, samples times:
     (submerged fractions by the visible surface, by the water's volume, tilts [deg]). By volume:
@@ -93,6 +92,7 @@ def float_readings(sim, settle_steps, samples, every=3):
         qx, qy, _, _ = sim.bodies()[0].orientation_xyzw
         tilt.append(np.degrees(2 * np.arcsin(min(1.0, np.hypot(qx, qy)))))  # the body's z axis off vertical
     return frac, by_volume, tilt
+
 
 def dam_break(a_over_d, width_voxels=4, side_wall_friction=None, **kw):
     """A column a wide and 2 a high at the closed end of a channel 5 a long and width_voxels wide

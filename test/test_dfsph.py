@@ -2,13 +2,15 @@
 
 What it holds today, against the weakly compressible default: density within 1 % of rest density
 in a tank (Tait lets the bottom compress ~3 %), still water comes to rest (RMS below 0.5 % of
-sqrt(g H) from 1 s on in the 10 cm test tank; Tait stays at ~5 %), hydrostatic force on the floor
+sqrt(g H) from 1 s on in the 10 cm test tank; Tait, with its default walls, 1.2 % at 1 s), hydrostatic force on the floor
 to 3 % and the walls to 2 % (+x) and 6 % (+y, a narrow tank), water with no force on it stays at rest, the
 solves reach their tolerance, an ice block floats upright. What it does not yet do (issue 11):
 the rest bar in a tank 10 voxels wide (0.51 % after 1 s), and rho g V on a small submerged probe
 (0.8-0.9 of it with the consistent cubic kernel; the previous poly6/spiky pair gave 1.0 but never
-let a tank come to rest). With ``boundary_pressure: extrapolated`` (not the default: a small
-tank's floor then reads 0.93 of rho g H) the probe feels rho g V to 2 %, a floating block sits at
+let a tank come to rest). With ``boundary_pressure: extrapolated`` (dfsph's option, Tait's
+default; not dfsph's: the still tank's noise decays later, and a narrow tank's floor reads 0.90 of
+rho g H over the water's footprint, the strips under the walls taking the rest) the probe feels
+rho g V to 2 %, a floating block sits at
 Archimedes' draft by the water's volume to 2 % and stays upright, a tall slab rolls where a cube
 stays upright (in gravity 3 degrees off the lattice), and a drop under ice falls.
 """
@@ -248,8 +250,9 @@ def test_extrapolated_walls_roll_a_tall_slab_and_keep_a_cube_upright(device, sha
     # 1.5 s: past 45 deg and still turning is past the barrier between upright and lying.
     # The same with the default pressure model, Tait, whose walls are extrapolated by default
     # (measured 2026-12-18): the slab 4.5 deg at 0.1 s, 44.6 at 1.1 s, 57.6 at 1.5 s; the cube
-    # rocks between 2.8 and 7.0 deg without rolling (Tait's water is never still: RMS ~5 % of
-    # sqrt(g H)), hence 10 deg for it, far from the 45 deg a roll passes.
+    # rocks between 2.8 and 7.0 deg without rolling (Tait's water settles slower than dfsph's:
+    # RMS 1.2 % of sqrt(g H) at 1 s in the still tank above), hence 10 deg for it, far from the
+    # 45 deg a roll passes.
     size = (4, 2, 4) if shape == "tall_slab" else (4, 4, 4)
     tilt = tilts_in_tilted_gravity(device, size, 75, pressure_model=model, boundary_pressure="extrapolated")
     if shape == "tall_slab":

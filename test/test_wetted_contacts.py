@@ -48,13 +48,12 @@ def slab_on_floor(device, steps, wetted=True, **solver):
     afloat = level - frac * 0.02 + 0.01
     p = sim.particles()
     zi = p["position"][p["phase"] == 0][:, 2]
-    return float(sim.bodies()[0].center_of_mass_m[2]), afloat, float(zi.min()), water_on_top(sim)
+    return float(sim.bodies()[0].center_of_mass_m[2]), afloat, float(zi.min()), water_on_top(p)
 
 
-def water_on_top(sim):
-    """Water particles resting on the slab's top face: within its 6 x 6 voxel footprint and the
-    voxel above its top layer."""
-    p = sim.particles()
+def water_on_top(p):
+    """Water particles resting on the slab's top face (p: sim.particles()): within its 6 x 6 voxel
+    footprint and the voxel above its top layer."""
     ice, w = p["phase"] == 0, p["phase"] == 1
     top = p["position"][ice][:, 2].max()
     xw = p["position"][w]
