@@ -301,6 +301,7 @@ def build_model(scene: Scene, base_dir: Path, device=None) -> tuple[Model, State
     p.boundary_mirror = 0.0 if bp == "akinci" else 1.0
     p.boundary_hydrostatic = 1.0 if bp == "extrapolated" else 0.0
     p.mu = mat.water.viscosity_pa_s
+    p.density_diffusion, p.density_relaxation = sv.density_diffusion, sv.density_relaxation
     p.w_norm = 1.0 / P.poly6_lattice_sum(d, hsup)
     p.grad_norm = 1.0 / P.spiky_gradient_lattice_moment(d, hsup)
     p.cubic_norm = 1.0 / P.cubic_lattice_sum(d, hsup)

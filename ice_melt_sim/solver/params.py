@@ -55,6 +55,8 @@ class Params:
     boundary_mirror: float  # 1: a boundary particle pushes with the water's pressure mirrored (p_b = p_i), 0: Akinci's
     boundary_hydrostatic: float  # 1: plus the hydrostatic step (sph.boundary_pressure), 0: without
     mu: float  # [Pa s]
+    density_diffusion: float  # delta of the continuity density's diffusion term (sph.density_pressure)
+    density_relaxation: float  # fraction per substep toward the summed density inside the water (same)
     w_norm: float  # lattice calibration of poly6 (dimensionless)
     grad_norm: float  # lattice calibration of the spiky gradient (dimensionless)
     cubic_norm: float  # lattice calibration of the cubic spline (dimensionless; dfsph)

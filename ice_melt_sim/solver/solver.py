@@ -42,6 +42,13 @@ class Solver:
         self.acc = wp.zeros(cap, dtype=wp.vec3, device=dev)  # water acceleration [m/s^2]
         self.f_keep = wp.zeros(cap, dtype=wp.vec3, device=dev)  # no-penetration reactions [N] (sph.py)
         self.rho = wp.zeros(cap, dtype=float, device=dev)  # SPH density [kg/m^3]
+        # tait, muller with density: continuity: rho is carried from substep to substep (0 where not
+        # water), rho_sum is the summed density and rho_prev the last substep's rho (sph.density_pressure);
+        # otherwise rho_sum is rho
+        sv = model.scene.solver
+        self.carried_density = sv.pressure_model != "dfsph" and sv.density == "continuity"
+        self.rho_sum = wp.zeros(cap, dtype=float, device=dev) if self.carried_density else self.rho
+        self.rho_prev = wp.zeros(cap, dtype=float, device=dev) if self.carried_density else None
         # 1 where a boundary (ice, rigid) particle is within r_e of water this substep (sph.mark_near_water)
         self.near_water = wp.zeros(cap, dtype=wp.int32, device=dev)
         self.skip_far_boundaries = True
@@ -162,7 +169,7 @@ class Solver:
                                           self.rigid.f_contact, cols)
                 if m.scene.fluid_enabled and m.scene.contact.wetted_contacts:
                     # the water's pressure on faces resting on a solid under water (after the contacts: it adds)
-                    wetted_contacts.eval_contact_films(m, s, self.grid, self.rigid, self.near_water, self.rho, cols)
+                    wetted_contacts.eval_contact_films(m, s, self.grid, self.rigid, self.near_water, self.rho_sum, cols)
             with self._timer("rigid_bodies"):
                 self.rigid.step(s, dt, m.params.gravity)
         if cols.count:
@@ -199,8 +206,13 @@ class Solver:
         m = self.model
         with self._timer("sph"):
             self._clear_near_water(s.n)
-            sph.eval_density_pressure(m, s, self.grid, self.rho, self.pressure, self.near_water)
-            sph.eval_fluid_forces(m, s, self.grid, self.rho, self.pressure, self.p_implicit, self.near_water, self.acc)
+            if self.carried_density:
+                sph.eval_density_pressure(m, s, self.grid, self.rho, self.pressure, self.near_water, dt, self.rho_sum,
+                                          self.rho_prev)
+            else:
+                sph.eval_density_pressure(m, s, self.grid, self.rho, self.pressure, self.near_water)
+            sph.eval_fluid_forces(m, s, self.grid, self.rho, self.pressure, self.p_implicit, self.near_water, self.acc,
+                                  self.rho_sum)
         with self._timer("interfacial_tension"):
             interfacial_tension.eval_interfacial_tension(m, s, self.grid, self.near_water, self.acc)
         with self._timer("integrate"):

@@ -10,6 +10,22 @@ Choices, and why:
   exactly the reaction of the force the ice puts on the water. ``pressure_model: muller`` keeps
   the paper's. Negative pressures are clamped to 0: cohesion comes from Eq. 4, not from tension
   in the state equation (which would clump particles).
+* Density: carried by the continuity equation (``density: continuity``, the default), not summed.
+  A summed density rho_i = sum_j m_j W_ij reads the part of the kernel in the air as expansion,
+  so in the top 2-3 layers the equation of state gives p = 0 whatever the head above: that water
+  has no pressure to flow with, an ice cube rising under water stops ~2 cm below the surface
+  carrying the water on its top face, and the pressure surface lies below the visible one (a
+  floating block's hydrostatic level read 1.08 of its height). Carried, a particle's density
+  changes only by the water's divergence (d rho_i/dt = sum_j m_j v_ij . grad W_ij, boundaries
+  included), so the top layers read their compression. Two terms keep it tied to the particles:
+  delta-SPH's diffusion (Molteni & Colagrossi 2009) less its hydrostatic part (Antuono et al.
+  2012), which removes noise without flattening the hydrostatic gradient; and, inside the water
+  (summed density >= 0.97 rho0, where the sum is exact), a relaxation toward the summed density,
+  without which the gaps between the water and a moving body are neutral (water pressed onto a
+  released ice cube kept its density, and the cube hung in the water at F = m g). A particle
+  that has just become water (melted, emitted) starts at max(summed, rho0). Where a density says
+  whether a water particle is inside the water or short of neighbours (a drop, a film: the
+  boundary step's bound, wetted contacts' level), that is the summed one.
 * Boundaries: ice and rigid particles are voxels of solid, so each enters the water's density
   with its voxel volume d^3 (mass rho0 d^3), and pushes with mirrored pressure, p_b = p_i
   (``boundary_pressure: mirrored``, the default here), or that plus the hydrostatic step,
@@ -113,25 +129,81 @@ def mark_near_water(j: int, ph_j: int, dx: wp.vec3, p: Params, near_water: wp.ar
             near_water[j] = 1
 
 
+@wp.func
+def continuity_terms(xij: wp.vec3, v_ij: wp.vec3, ph_j: int, m_j: float, r_i: float, r_j: float, p: Params) -> wp.vec2:
+    """Neighbour j's part of a water particle's carried density change (sph.density_pressure):
+    (m_j v_ij . grad_i W_ij [kg/(m^3 s)], its delta-SPH diffusion term 2 (rho_j - rho_i - the
+    hydrostatic step) (x_ji . grad_i W_ij) / |x_ji|^2 m_j / rho_j [kg/(m^3 s) over r_e c])."""
+    h = p.support_radius_m
+    r2 = wp.dot(xij, xij)
+    r = wp.sqrt(r2)
+    if r >= h or r < 1.0e-9:
+        return wp.vec2(0.0)
+    g = p.grad_norm * grad_spiky(xij, r, h)
+    if is_boundary(ph_j):
+        return wp.vec2(boundary_mass(p) * wp.dot(v_ij, g), 0.0)
+    if ph_j != WATER:
+        return wp.vec2(0.0)
+    if r_j == 0.0:  # new water: no carried density yet to diffuse
+        return wp.vec2(m_j * wp.dot(v_ij, g), 0.0)
+    # the density step hydrostatics puts between j and i, rho0 g . x_ji / c^2: diffused away, it
+    # would flatten the head
+    hyd = p.rho0 * wp.dot(p.gravity, -xij) / (p.sound_speed * p.sound_speed)
+    diff = 2.0 * (r_j - r_i - hyd) * wp.dot(-xij, g) / (r2 + 0.01 * h * h) * m_j / r_j
+    return wp.vec2(m_j * wp.dot(v_ij, g), diff)
+
+
 @wp.kernel
-def density_pressure(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
-                     mass: wp.array[float], rho: wp.array[float], pressure: wp.array[float],
-                     near_water: wp.array[wp.int32]):
+def density_pressure(grid: wp.uint64, p: Params, dt: float, carried: int, x: wp.array[wp.vec3],
+                     v: wp.array[wp.vec3], phase: wp.array[wp.int32], mass: wp.array[float],
+                     rho_prev: wp.array[float], rho_sum: wp.array[float], rho: wp.array[float],
+                     pressure: wp.array[float], near_water: wp.array[wp.int32]):
+    """Each water particle's summed density rho_sum = sum_j m_j W_ij and its pressure: of rho_sum
+    (carried 0: rho is rho_sum), or of the density carried from rho_prev (the last substep's
+    rho, 0 where a particle was not yet water) by the continuity equation with delta-SPH's
+    diffusion, and relaxed toward rho_sum inside the water (carried 1; module docstring)."""
     tid = wp.tid()
     i = wp.hash_grid_point_id(grid, tid)
     if phase[i] != WATER:
-        rho[i] = p.rho0
+        rho_sum[i] = p.rho0
+        if carried != 0:
+            rho[i] = 0.0
         pressure[i] = 0.0
         return
     xi = x[i]
+    vi = v[i]
+    r_i = float(0.0)
+    if carried != 0:
+        r_i = rho_prev[i]
     s = float(0.0)
+    dr = wp.vec2(0.0)
     for j in wp.hash_grid_query(grid, xi, p.support_radius_m):
         dx = xi - x[j]
         ph_j = phase[j]
         mark_near_water(j, ph_j, dx, p, near_water)
         s += density_mass(ph_j, mass[j], p) * w_poly6(wp.dot(dx, dx), p.support_radius_m)
-    r = p.w_norm * s
-    rho[i] = r
+        if r_i > 0.0 and j != i:
+            r_j = float(0.0)
+            if ph_j == WATER:
+                r_j = rho_prev[j]
+            dr += continuity_terms(dx, vi - v[j], ph_j, mass[j], r_i, r_j, p)
+    r_s = p.w_norm * s
+    rho_sum[i] = r_s
+    r = r_s
+    if carried != 0:
+        if r_i == 0.0:
+            r = wp.max(r_s, p.rho0)  # new water (melted, emitted): no history to carry
+        else:
+            r = r_i + dt * (dr[0] + 0.5 * p.density_diffusion * p.support_radius_m * p.sound_speed * dr[1])
+            if r_s >= FULL_NEIGHBOURHOOD * p.rho0:
+                r += p.density_relaxation * (r_s - r)
+            else:
+                # short of neighbours, not below rho0: an expansion there (a spreading jet, a
+                # splash) is tension, which the equation of state clamps anyway; carried, it left
+                # particles that rejoin the water short of density (a nozzle's jet reached
+                # 490 kg/m^3) and so without pressure
+                r = wp.max(r, p.rho0)
+        rho[i] = r
     pressure[i] = pressure_of(r, p)
 
 
@@ -157,10 +229,12 @@ def pair_acceleration(xi: wp.vec3, vi: wp.vec3, rho_i: float, pr_i: float,
 @wp.kernel
 def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[wp.vec3],
                  phase: wp.array[wp.int32], mass: wp.array[float],
-                 rho: wp.array[float], pressure: wp.array[float], p_implicit: wp.array[float],
-                 near_water: wp.array[wp.int32], water_friction: wp.array[float], acc: wp.array[wp.vec3],
-                 f_fluid: wp.array[wp.vec3]):
+                 rho: wp.array[float], rho_sum: wp.array[float], pressure: wp.array[float],
+                 p_implicit: wp.array[float], near_water: wp.array[wp.int32], water_friction: wp.array[float],
+                 acc: wp.array[wp.vec3], f_fluid: wp.array[wp.vec3]):
     """acc [m/s^2] of water particles; f_fluid [N] the water exerts on each boundary particle.
+    rho: the density the forces use; rho_sum: the summed one, which says whether a particle is
+    short of neighbours (boundary_pressure; the same array unless the density is carried).
     The wall viscosity of a pair is p.alpha_wall times the boundary particle's water_friction.
     p_implicit [Pa]: the running mean of the pressure dfsph's solve applied to each water particle
     (zeros with the weakly compressible models), which bounds the hydrostatic step."""
@@ -183,7 +257,7 @@ def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[w
                                            p.alpha_visc, p)
                 elif is_boundary(ph_j):
                     xj = x[j]
-                    pb = boundary_pressure(pr_i, p_implicit, i, rho_i, xi, xj, p)
+                    pb = boundary_pressure(pr_i, p_implicit, i, rho_sum[i], xi, xj, p)
                     a += pair_acceleration(xi, vi, rho_i, pr_i, xj, v[j], mb, p.rho0, pb, p.alpha_wall * water_friction[j],
                                            p)
     elif is_boundary(ph_i) and near_water[i] != 0:
@@ -192,7 +266,7 @@ def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[w
                 rho_j = rho[j]
                 pr_j = pressure[j]
                 xj = x[j]
-                pb = boundary_pressure(pr_j, p_implicit, j, rho_j, xj, xi, p)
+                pb = boundary_pressure(pr_j, p_implicit, j, rho_sum[j], xj, xi, p)
                 # minus the force this boundary particle exerts on water particle j
                 f -= mass[j] * pair_acceleration(xj, v[j], rho_j, pr_j, xi, vi, mb, p.rho0, pb,
                                                  p.alpha_wall * water_friction[i], p)
@@ -270,20 +344,28 @@ def keep_out_of_boundaries(grid: wp.uint64, p: Params, dt: float, phase: wp.arra
 
 
 def eval_density_pressure(model, state, grid: wp.HashGrid, rho: wp.array, pressure: wp.array,
-                          near_water: wp.array) -> None:
+                          near_water: wp.array, dt: float = 0.0, rho_sum: wp.array | None = None,
+                          rho_prev: wp.array | None = None) -> None:
     """SPH density of every particle and the pressure of the water (the equation of state);
-    marks the boundary particles within r_e of water in near_water (zeroed by the caller)."""
+    marks the boundary particles within r_e of water in near_water (zeroed by the caller).
+    With rho_sum and rho_prev (the last substep's rho, copied here), rho is carried over dt by
+    the continuity equation and rho_sum is the summed density; without, rho is summed."""
+    carried = rho_sum is not None
+    if carried:
+        wp.copy(rho_prev, rho, count=state.n)
     wp.launch(density_pressure, dim=state.n, device=model.device, inputs=[
-        grid.id, model.params, state.x, state.phase, model.mass, rho, pressure, near_water])
+        grid.id, model.params, dt, int(carried), state.x, state.v, state.phase, model.mass,
+        rho_prev if carried else rho, rho_sum if carried else rho, rho, pressure, near_water])
 
 
 def eval_fluid_forces(model, state, grid: wp.HashGrid, rho: wp.array, pressure: wp.array, p_implicit: wp.array,
-                      near_water: wp.array, acc: wp.array) -> None:
+                      near_water: wp.array, acc: wp.array, rho_sum: wp.array | None = None) -> None:
     """Pressure and viscosity: the water's accelerations (acc) and its force on boundary
-    particles (state.f_fluid), for those near_water marks."""
+    particles (state.f_fluid), for those near_water marks. rho_sum: the summed densities where
+    rho is the carried one."""
     wp.launch(fluid_forces, dim=state.n, device=model.device, inputs=[
-        grid.id, model.params, state.x, state.v, state.phase, model.mass, rho, pressure, p_implicit, near_water,
-        model.water_friction, acc, state.f_fluid])
+        grid.id, model.params, state.x, state.v, state.phase, model.mass, rho, rho if rho_sum is None else rho_sum,
+        pressure, p_implicit, near_water, model.water_friction, acc, state.f_fluid])
 
 
 def eval_integrate_water(model, state, acc: wp.array, dt: float) -> None:

@@ -1,0 +1,84 @@
+"""The water's density carried by the continuity equation (``solver.density: continuity``, with
+Tait or Mueller; sph.density_pressure), against the summed density that is the default.
+
+What it holds: still water comes to rest (issue 11, item 1's RMS bar, which Tait with summed
+densities misses: 1.24 % of sqrt(g H) at 1 s), a floating block sits at Archimedes' depth below
+its visible surface (summed: 0.87 of its height), and the energy books stay exact where water is
+made (melting, a nozzle), which is where a carried density has no history and must start.
+Why it is not the default (README, Pressure): drops and films on ice then carry pressure, so a
+drop running down an ice face drips more and drops landing on an ice spike bounce off it before
+they freeze (test_sph.py, test_paper_scenes.py fail with it).
+"""
+
+import numpy as np
+import pytest
+
+import test_dfsph as T
+from ice_melt_sim.solver import Simulation
+from scenes import box, float_readings, floating_block, scene
+from test_phase_change import closed_scene
+
+CARRIED = {"density": "continuity"}
+
+
+def test_carried_density_brings_still_water_to_rest(device):
+    # Issue 11, item 1, with Tait: test_dfsph.py's 10 x 4 x 10 voxel tank, default Eq. 4, 2 s.
+    # Measured 2026-12-18 (CPU): RMS 1.13 % of sqrt(g H) at 0.5 s, 0.17 % at 1 s, at most 0.25 %
+    # after 1 s (summed densities: 2.15, 1.24, at most 1.51 %). The bar is the issue's: below
+    # 0.5 % within 1 s and from then on. Tait still compresses: its bottom by ~g H / c^2 = 1.5 %
+    # (max 1015 kg/m^3 measured), the weight still on the floor (1.0001 of it).
+    sc = T.tank("tait")
+    sc["solver"].update(CARRIED)
+    run = T.run_tank(Simulation(sc, device=device), 200)
+    assert run["rms"][99] < 0.005, run["rms"][90:110]
+    assert run["rms"][100:].max() < 0.005, run["rms"][100:].max()
+    assert 1.01 * 1000.0 < run["rho_max"][100:].max() < 1.03 * 1000.0, run["rho_max"].max()
+    fz = run["f"][100:, ~run["water"], 2].sum(1)
+    assert -fz.mean() == pytest.approx(run["m_water"] * 9.81, rel=0.01)  # the tank carries the weight
+
+
+def test_carried_density_floats_a_block_at_archimedes_depth(device):
+    # Issue 11, item 2: the floating 4-voxel block of test_rigid_bodies.py (Eq. 4 off), settled
+    # 1.1 s, read every 3 steps to 3 s. Archimedes: 0.917 of it under water. Measured 2026-12-18
+    # (CPU): 0.907 +- 0.002 below the visible surface, tilt at most 1.3 deg. Summed densities:
+    # 0.873 (their top 2-3 layers carry no pressure and sit low). Bound: the issue's 2 %. Not
+    # shown here: at 6 voxels (d = 6.7 mm, the same 4 cm block) it reads 0.959, as summed
+    # densities do (README: not converging).
+    sim = Simulation(floating_block(solver=CARRIED), device=device)
+    frac, _, tilt = float_readings(sim, 55, 32)
+    assert np.mean(frac) == pytest.approx(0.917, rel=0.02), frac
+    assert np.std(frac) < 0.02, frac  # settled
+    assert max(tilt) < 5.0, tilt
+
+
+def test_carried_density_starts_new_water_and_keeps_the_books(device):
+    # Water made during a run has no carried density yet: it starts at max(summed, rho0). Hot
+    # water on cold ice (melting and freezing; test_phase_change.py's closed scene) and a nozzle:
+    # every water particle's density stays within a few % of rho0, and the energy books hold to
+    # float64 rounding as they do with summed densities.
+    sc = closed_scene()
+    sc["solver"] = dict(CARRIED)
+    sim = Simulation(sc, device=device)
+    s0 = sim.last_stats
+    scale = float(np.sum(np.abs(sim.enthalpy())))
+    for _ in range(40):
+        s = sim.step()
+    assert s.n_water > 0 and s.n_ice > 0 and s.n_ice != s0.n_ice  # phases changed
+    assert abs(s.total_energy_j - s0.total_energy_j) < 1e-10 * scale
+    water = sim.particles()["phase"] == 1
+    rho = sim.solver.rho.numpy()[: sim.state.n][water]
+    assert np.all(np.isfinite(rho)) and rho.min() > 0.95 * 1000.0 and rho.max() < 1.05 * 1000.0, (rho.min(), rho.max())
+
+    nozzle = scene([box("floor", "rigid", (0.08, 0.08, 0.02), (0, 0, -0.01), 290.0)], voxel_size_m=0.01,
+                   time_step_s=0.02, ambient={"heat_transfer_coefficient_w_m2k": 0.0}, solver=dict(CARRIED),
+                   emitters=[{"name": "nozzle", "position_m": [0, 0, 0.06], "speed_m_s": 0.5,
+                              "flow_rate_kg_s": 0.05, "temperature_k": 285.0}])
+    sim = Simulation(nozzle, device=device)
+    s0 = sim.last_stats
+    for _ in range(25):
+        st = sim.step()
+    assert st.n_water > 20
+    assert st.total_energy_j - s0.total_energy_j == pytest.approx(st.energy_in_total_j, rel=1e-9)
+    water = sim.particles()["phase"] == 1
+    rho = sim.solver.rho.numpy()[: sim.state.n][water]
+    assert np.all(np.isfinite(rho)) and rho.min() >= 0.9 * 1000.0, rho.min()
