@@ -400,13 +400,13 @@ class SolverSettings(_Strict):
         "summation", description="tait, muller: how a water particle's density is found "
         "(sph.density_pressure). summation: rho_i = sum_j m_j W_ij each substep; it reads the part of "
         "the kernel in the air as expansion, so the top 2-3 layers of a body of water carry no "
-        "pressure (a released submerged ice cube stops ~2 cm under the surface with Eq. 4 off; the "
-        "still tank's RMS speed 1.2 % of sqrt(g H) at 1 s), while drops and films, pressureless, "
+        "pressure (the still test tank's RMS speed 1.24 % of sqrt(g H) at 1 s; a floating block "
+        "0.873 of its height under water, Archimedes 0.917), while drops and films, pressureless, "
         "cling to ice as the paper's figures show. continuity: carried from substep to substep by "
         "the continuity equation and relaxed toward the summed density inside the water, so the top "
-        "layers carry the head above them (that cube rises to float; the tank 0.15 % at 1 s; a "
-        "floating block at Archimedes' depth to 0.1 %), but drops on ice carry pressure: they drip "
-        "more, and drops landing on an ice spike bounce off before they freeze. See README, Pressure")
+        "layers carry the head above them (the tank 0.17 % at 1 s, the block 0.907), but drops on "
+        "ice carry pressure: they drip more, and drops landing on an ice spike bounce off before "
+        "they freeze. See README, Pressure")
     density_diffusion: float = Field(
         0.1, ge=0.0, le=1.0, description="continuity: delta of the density diffusion term (delta-SPH, "
         "Molteni & Colagrossi 2009, less its hydrostatic part; the term is delta h c with h = r_e / 2): "
@@ -415,8 +415,7 @@ class SolverSettings(_Strict):
         0.05, ge=0.0, le=1.0, description="continuity: fraction per substep by which a water particle "
         "inside the water (summed density >= 0.97 rho0) moves toward its summed density: ties the "
         "carried density to where the particles are (without it, water pressed against a moving "
-        "body keeps whatever density it had, and a released ice cube hangs in the water; 0.05: "
-        "the still test tank's RMS speed 0.19 % of sqrt(g H) at 1 s)")
+        "body keeps whatever density it had, and a released ice cube hangs in the water)")
     artificial_viscosity: float = Field(
         0.1, ge=0.0, le=1.0, description="Monaghan alpha (dimensionless); damps particle noise")
     wall_artificial_viscosity: float | None = Field(

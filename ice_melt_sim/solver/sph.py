@@ -10,22 +10,24 @@ Choices, and why:
   exactly the reaction of the force the ice puts on the water. ``pressure_model: muller`` keeps
   the paper's. Negative pressures are clamped to 0: cohesion comes from Eq. 4, not from tension
   in the state equation (which would clump particles).
-* Density: carried by the continuity equation (``density: continuity``, the default), not summed.
-  A summed density rho_i = sum_j m_j W_ij reads the part of the kernel in the air as expansion,
-  so in the top 2-3 layers the equation of state gives p = 0 whatever the head above: that water
-  has no pressure to flow with, an ice cube rising under water stops ~2 cm below the surface
-  carrying the water on its top face, and the pressure surface lies below the visible one (a
-  floating block's hydrostatic level read 1.08 of its height). Carried, a particle's density
-  changes only by the water's divergence (d rho_i/dt = sum_j m_j v_ij . grad W_ij, boundaries
-  included), so the top layers read their compression. Two terms keep it tied to the particles:
-  delta-SPH's diffusion (Molteni & Colagrossi 2009) less its hydrostatic part (Antuono et al.
-  2012), which removes noise without flattening the hydrostatic gradient; and, inside the water
-  (summed density >= 0.97 rho0, where the sum is exact), a relaxation toward the summed density,
-  without which the gaps between the water and a moving body are neutral (water pressed onto a
-  released ice cube kept its density, and the cube hung in the water at F = m g). A particle
-  that has just become water (melted, emitted) starts at max(summed, rho0). Where a density says
-  whether a water particle is inside the water or short of neighbours (a drop, a film: the
-  boundary step's bound, wetted contacts' level), that is the summed one.
+* Density: summed, rho_i = sum_j m_j W_ij, by default; carried by the continuity equation with
+  ``density: continuity``. A summed density reads the part of the kernel in the air as expansion,
+  so the top 2-3 layers of a body of water carry no pressure whatever the head above them: the
+  still test tank's noise decays slowly (RMS 1.24 % of sqrt(g H) at 1 s) and a floating block
+  sits 0.873 of its height below the visible surface (Archimedes: 0.917). Carried, a particle's
+  density changes only by the water's divergence (d rho_i/dt = sum_j m_j v_ij . grad W_ij,
+  boundaries included), so the top layers read their compression: 0.17 % and 0.907. Two terms
+  keep it tied to the particles: delta-SPH's diffusion (Molteni & Colagrossi 2009) less its
+  hydrostatic part (Antuono et al. 2012), which removes noise without flattening the head; and,
+  inside the water (summed density >= 0.97 rho0, where the sum is exact), a relaxation toward
+  the summed density, without which the gaps between the water and a moving body are neutral (a
+  released ice cube hung in the water at F = m g). Short of neighbours it is floored at rho0
+  (an expansion there is tension; a nozzle's jet otherwise reached 490 kg/m^3). A particle that
+  has just become water (melted, emitted) starts at max(summed, rho0). Not the default: drops
+  and films on ice then carry the pressure of Eq. 4's pull, so a drop on an ice face drips more
+  and drops landing on an ice spike bounce off before they freeze. Where a density says whether
+  a water particle is inside the water or short of neighbours (the boundary step's bound,
+  wetted contacts' level), that is the summed one.
 * Boundaries: ice and rigid particles are voxels of solid, so each enters the water's density
   with its voxel volume d^3 (mass rho0 d^3), and pushes with mirrored pressure, p_b = p_i
   (``boundary_pressure: mirrored``, the default here), or that plus the hydrostatic step,
