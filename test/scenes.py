@@ -48,6 +48,19 @@ def floating_block(**kw):
                  materials={"water": {"interfacial_k_water_n_m": 0.0, "interfacial_k_ice_n_m": 0.0}}, **kw)
 
 
+def released_cube(z0, **kw):
+    """A 4 cm ice cube (-10 degC, free) with its centre at z0 in a 12 x 12 cm tank of water 10 cm
+    deep (floor z = 0.01 m, surface 0.11 m), d = 1 cm, no air. Afloat, its centre would sit at
+    0.093 m."""
+    tank = {"name": "tank", "material": "rigid", "temperature_k": 293.15, "thermal": {"mode": "insulated"},
+            "shape": {"type": "open_box", "size_m": [0.14, 0.14, 0.14], "wall_thickness_m": 0.01},
+            "pose": {"position_m": [0, 0, 0.07]}}
+    ice = box("cube", "ice", (0.04, 0.04, 0.04), (0, 0, z0), 263.15)
+    water = box("water", "water", (0.12, 0.12, 0.10), (0, 0, 0.06), 273.16)
+    return scene([tank, ice, water], voxel_size_m=0.01, time_step_s=1 / 60,
+                 ambient={"heat_transfer_coefficient_w_m2k": 0.0}, **kw)
+
+
 def submerged_fraction(sim):
     """(fraction of the floating block's height below the water level beside it, its bottom [m],
     its top [m]); the level is the top of the top layer of water voxels away from the block."""

@@ -71,13 +71,22 @@ class WaterMaterial(_Strict):
     conductivity_w_mk: float = Field(0.561, ge=0.0, le=1.0e5, description="thermal conductivity of water [W/(m K)]")
     viscosity_pa_s: float = Field(1.79e-3, ge=0.0, le=1.0e3, description="dynamic viscosity at 0 degC [Pa s]")
     # Eq. 4 coefficients. The paper gives no SI values. Left unset, they are the 5 mm reference
-    # values below scaled by (d / 5 mm)^4 (solver/model.py: interfacial_coefficients).
+    # values below scaled by (d / 5 mm)^interfacial_scaling_exponent (solver/model.py:
+    # interfacial_coefficients).
     interfacial_k_water_n_m: float | None = Field(
         None, ge=0.0, le=1.0, description="Eq. 4 water-water coefficient k_w [N m]; unset: "
-        f"{INTERFACIAL_K_WATER_REF:g} at 5 mm voxels, scaled by (d/5mm)^4")
+        f"{INTERFACIAL_K_WATER_REF:g} at 5 mm voxels, scaled by (d/5mm)^interfacial_scaling_exponent")
     interfacial_k_ice_n_m: float | None = Field(
         None, ge=0.0, le=1.0, description="Eq. 4 water-ice coefficient k_ice [N m]; unset: "
-        f"{INTERFACIAL_K_ICE_REF:g} at 5 mm voxels, scaled by (d/5mm)^4")
+        f"{INTERFACIAL_K_ICE_REF:g} at 5 mm voxels, scaled by (d/5mm)^interfacial_scaling_exponent")
+    interfacial_scaling_exponent: float = Field(
+        4.0, ge=0.0, le=6.0, description="how the unset Eq. 4 coefficients scale with the voxel size. 4 "
+        "(default): Eq. 4's pull over a particle's weight is the same at every d, so drops keep their "
+        "size in voxels (the paper's figures), but the pull of a flat surface's skin on a body below "
+        "it grows as d: at 1 cm voxels it holds a released 4 cm ice cube ~2 cm under the surface. 2: "
+        "the skin's force on a body is the same at every d (an interfacial tension fixed in N/m), "
+        "so that cube rises as with Eq. 4 off; finer voxels than 5 mm then pull harder, relative "
+        "to weight, than the default (untried at the paper-scale presets). See README, Eq. 4")
 
 
 class Materials(_Strict):

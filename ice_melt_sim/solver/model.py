@@ -368,10 +368,13 @@ def bodies_can_move(scene: Scene) -> bool:
 
 def interfacial_coefficients(scene: Scene) -> tuple[float, float]:
     """(k_w, k_ice) of Eq. 4 [N m]: the scene's values, or the 5 mm reference values scaled by
-    (d / 5 mm)^4. Eq. 4 sums ~1/d per neighbour while a particle's weight goes as d^3, so this
-    keeps drops the same size in voxels, and their behaviour the same, at any resolution."""
+    (d / 5 mm)^e, e = materials.water.interfacial_scaling_exponent. Eq. 4 sums ~1/d per
+    neighbour while a particle's weight goes as d^3, so e = 4 (the default) keeps drops the same
+    size in voxels, and their behaviour the same, at any resolution; a flat surface's skin then
+    pulls a body below it with ~4.3 k_w / d per face particle, (L/d)^2 of them: a force growing
+    as d. e = 2 keeps that force the same at any d."""
     w = scene.materials.water
-    s = (scene.voxel_size_m / INTERFACIAL_REFERENCE_VOXEL_M) ** 4
+    s = (scene.voxel_size_m / INTERFACIAL_REFERENCE_VOXEL_M) ** w.interfacial_scaling_exponent
     kw = w.interfacial_k_water_n_m if w.interfacial_k_water_n_m is not None else INTERFACIAL_K_WATER_REF * s
     ki = w.interfacial_k_ice_n_m if w.interfacial_k_ice_n_m is not None else INTERFACIAL_K_ICE_REF * s
     return kw, ki
