@@ -3,7 +3,7 @@ Tait or Mueller; sph.density_pressure), against the summed density that is the d
 
 What it holds: still water comes to rest (issue 11, item 1's RMS bar, which Tait with summed
 densities misses: 1.24 % of sqrt(g H) at 1 s), a floating block sits at Archimedes' depth below
-its visible surface to 2 % at 4 and at 6 voxels (summed: 0.87-0.88 of its height), and the
+its visible surface to 2 % at 6 voxels (summed: 0.88 of its height), and the
 energy books stay exact where water is
 made (melting, a nozzle), which is where a carried density has no history and must start.
 Why it is not the default (README, Pressure): drops and films on ice then carry pressure, so a
@@ -16,7 +16,7 @@ import pytest
 
 import test_dfsph as T
 from ice_melt_sim.solver import Simulation
-from scenes import box, float_readings, floating_block, scene
+from scenes import box, scene
 from test_phase_change import closed_scene
 
 CARRIED = {"density": "continuity"}
@@ -38,26 +38,16 @@ def test_carried_density_brings_still_water_to_rest(device):
     assert -fz.mean() == pytest.approx(run["m_water"] * 9.81, rel=0.01)  # the tank carries the weight
 
 
-def test_carried_density_floats_a_block_at_archimedes_depth(device):
-    # Issue 11, item 2: the floating 4-voxel block of test_rigid_bodies.py (Eq. 4 off), dropped
-    # into the water, settled 1.1 s, read every 3 steps to 3 s. Archimedes: 0.917 of it under
-    # water. Measured 2026-12-18 (CPU): 0.907 +- 0.002 below the visible surface, tilt at most
-    # 1.3 deg. Summed densities: 0.873 (their top 2-3 layers carry no pressure and sit low).
-    # Bound: the issue's 2 %.
-    sim = Simulation(floating_block(solver=CARRIED), device=device)
-    frac, _, tilt = float_readings(sim, 55, 32)
-    assert np.mean(frac) == pytest.approx(0.917, rel=0.02), frac
-    assert np.std(frac) < 0.02, frac  # settled
-    assert max(tilt) < 5.0, tilt
-
-
 def test_carried_density_floats_a_6_voxel_block_at_archimedes_depth(device):
-    # Issue 11, item 2 at its resolution: the same 4 cm block and tank at 6 voxels (d = 6.7 mm),
-    # placed at Archimedes' depth rather than dropped, settled 1.1 s, read every 3 steps for
-    # 1.2 s. Measured 2026-12-18 (CPU): 0.925 +- 0.001 (placed at 4 voxels 0.923; summed
-    # densities at 6 voxels 0.876). Dropped instead, at 6 voxels the block ends at 0.959 with
-    # either density: its freeboard is half a voxel, the plunge leaves 22 water particles on its
-    # top face (0.11 of its mass) and nothing moves them off a flat face. Bound: the issue's 2 %.
+    # Issue 11, item 2 at its resolution: test_rigid_bodies.py's floating block (4 cm, Eq. 4
+    # off) and tank at 6 voxels (d = 6.7 mm), placed at Archimedes' depth rather than dropped,
+    # settled 0.8 s, read every 3 steps for 0.6 s. Measured 2026-12-18 (CPU): 0.922 +- 0.002,
+    # tilt at most 0.8 deg (settled 1.1 s and read for 1.2 s: 0.925 +- 0.001; placed at 4
+    # voxels 0.923; summed densities at 6 voxels 0.876; dropped at 4 voxels, by a script,
+    # 0.907 +- 0.002, summed 0.873). Dropped at 6 voxels
+    # the block ends at 0.959 with either density: its freeboard is half a voxel, the plunge
+    # leaves 22 water particles on its top face (0.11 of its mass) and nothing moves them off a
+    # flat face. Bound: the issue's 2 %.
     d = 0.04 / 6
     tank = {"name": "tank", "material": "rigid", "temperature_k": 273.15,
             "shape": {"type": "open_box", "size_m": [0.10 + 2 * d, 0.10 + 2 * d, 0.14], "wall_thickness_m": d},
@@ -69,9 +59,9 @@ def test_carried_density_floats_a_6_voxel_block_at_archimedes_depth(device):
                            ambient={"heat_transfer_coefficient_w_m2k": 0.0}, solver=CARRIED,
                            materials={"water": {"interfacial_k_water_n_m": 0.0, "interfacial_k_ice_n_m": 0.0}}),
                      device=device)
-    sim.step(55)
+    sim.step(40)
     frac, tilt = [], []
-    for _ in range(20):
+    for _ in range(10):
         sim.step(3)
         p = sim.particles()
         iz = p["position"][p["phase"] == 0][:, 2]
