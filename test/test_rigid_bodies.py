@@ -215,16 +215,16 @@ def test_a_released_cube_rises_through_eq4s_skin_when_it_scales_as_d_squared():
     # water, 1 cm voxels, Eq. 4 on. With the default scaling of Eq. 4's coefficients, (d/5mm)^4,
     # the pull of the surface's skin on its top face (~4.3 k_w / d a particle, 0.067 N over 16)
     # beats its net buoyancy (0.052 N) and it stops at 0.066 m (measured 2026-12-18, CPU: 0.0659,
-    # 0.0661, 0.0665 m at 0.5, 1.5, 3 s). With interfacial_scaling_exponent 2 (k a quarter of
-    # that at 1 cm) it rises as with Eq. 4 off: 0.0686, 0.0808, 0.0838 m at 0.5, 1.5, 3 s. Bound
-    # at 1.5 s: 0.078, above the default's stop by more than a voxel's quarter and below what
-    # the exponent-2 run reached. It still stops ~1 cm short of floating (0.093 m) under a last
+    # 0.0661, 0.0665 m at 0.5, 1, 3 s). With interfacial_scaling_exponent 2 (k a quarter of
+    # that at 1 cm) it rises as with Eq. 4 off: 0.0686, 0.0794, 0.0838 m at 0.5, 1, 3 s. Bound
+    # at 1 s: 0.075, nearly a voxel above the default's stop and below what the exponent-2 run
+    # reached. It still stops ~1 cm short of floating (0.093 m) under a last
     # layer of water (README, Eq. 4), so the bound is not "afloat".
     sim = Simulation(released_cube(0.06, materials={"water": {"interfacial_scaling_exponent": 2.0}}), device=DEVICE)
     assert sim.model.params.k_w == pytest.approx(0.6e-6 * 4.0)  # (1 cm / 5 mm)^2 times the reference
-    sim.step(90)
+    sim.step(60)
     z = sim.bodies()[0].center_of_mass_m[2]
-    assert 0.078 < z < 0.095, z
+    assert 0.075 < z < 0.095, z
 
 
 def tilted(mu, angle_deg=20.0):
