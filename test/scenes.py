@@ -61,12 +61,12 @@ def released_cube(z0, **kw):
                  ambient={"heat_transfer_coefficient_w_m2k": 0.0}, **kw)
 
 
-def submerged_fraction(sim):
+def submerged_fraction(sim, d=FLOAT_D):
     """(fraction of the floating block's height below the water level beside it, its bottom [m],
-    its top [m]); the level is the top of the top layer of water voxels away from the block."""
+    its top [m]); the level is the top of the top layer of water voxels away from the block
+    (floating_block's 4 cm block, at voxel size d)."""
     import numpy as np
 
-    d = FLOAT_D
     p = sim.particles()
     ice_z = p["position"][p["phase"] == 0][:, 2]
     xw = p["position"][p["phase"] == 1]
@@ -84,12 +84,12 @@ MARTIN_MOYCE_Z = (1.217, 1.474, 2.292, 2.995, 4.134)
 DAM_A_M = 0.05715  # the experiment's a: 2.25 in [m]
 
 
-def float_readings(sim, settle_steps, samples, every=3):
-    """Step a floating_block scene settle_steps, then read it every `every` steps, samples times:
-    (submerged fractions by the visible surface, by the water's volume, tilts [deg]). By volume:
-    the water (n d^3) and the block below the level fill the tank's 10 x 10 voxel inside from its
-    floor (z = 0), so level (A - a) = n d^3 - a bottom: where the water's hydrostatic pressure
-    extrapolates to zero, whatever its top layer does."""
+def float_readings(sim, settle_steps, samples, every=3, d=FLOAT_D):
+    """Step a floating_block scene (or one like it at voxel size d) settle_steps, then read it
+    every `every` steps, samples times: (submerged fractions by the visible surface, by the
+    water's volume, tilts [deg]). By volume: the water (n d^3) and the block below the level fill
+    the tank's 10 x 10 cm inside from its floor (z = 0), so level (A - a) = n d^3 - a bottom:
+    where the water's hydrostatic pressure extrapolates to zero, whatever its top layer does."""
     import numpy as np
 
     n_water = int((sim.particles()["phase"] == 1).sum())
@@ -97,9 +97,9 @@ def float_readings(sim, settle_steps, samples, every=3):
     frac, by_volume, tilt = [], [], []
     for _ in range(samples):
         sim.step(every)
-        f, bottom, top = submerged_fraction(sim)
+        f, bottom, top = submerged_fraction(sim, d)
         frac.append(f)
-        d, a_tank, a_block = FLOAT_D, (10 * FLOAT_D) ** 2, (top - bottom) ** 2
+        a_tank, a_block = (10 * FLOAT_D) ** 2, (top - bottom) ** 2
         level = (n_water * d**3 - a_block * bottom) / (a_tank - a_block)
         by_volume.append((level - bottom) / (top - bottom))
         qx, qy, _, _ = sim.bodies()[0].orientation_xyzw

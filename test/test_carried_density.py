@@ -16,7 +16,7 @@ import pytest
 
 import test_dfsph as T
 from ice_melt_sim.solver import Simulation
-from scenes import box, scene
+from scenes import box, float_readings, scene
 from test_phase_change import closed_scene
 
 CARRIED = {"density": "continuity"}
@@ -59,18 +59,7 @@ def test_carried_density_floats_a_6_voxel_block_at_archimedes_depth(device):
                            ambient={"heat_transfer_coefficient_w_m2k": 0.0}, solver=CARRIED,
                            materials={"water": {"interfacial_k_water_n_m": 0.0, "interfacial_k_ice_n_m": 0.0}}),
                      device=device)
-    sim.step(40)
-    frac, tilt = [], []
-    for _ in range(10):
-        sim.step(3)
-        p = sim.particles()
-        iz = p["position"][p["phase"] == 0][:, 2]
-        xw = p["position"][p["phase"] == 1]
-        far = (np.abs(xw[:, 0]) > 0.025) | (np.abs(xw[:, 1]) > 0.025)
-        level = np.percentile(xw[far][:, 2], 99) + d / 2  # as scenes.submerged_fraction
-        frac.append((level - (iz.min() - d / 2)) / (iz.max() - iz.min() + d))
-        qx, qy, _, _ = sim.bodies()[0].orientation_xyzw
-        tilt.append(np.degrees(2 * np.arcsin(min(1.0, np.hypot(qx, qy)))))
+    frac, _, tilt = float_readings(sim, 40, 10, d=d)
     assert np.mean(frac) == pytest.approx(0.917, rel=0.02), frac
     assert np.std(frac) < 0.02, frac
     assert max(tilt) < 5.0, tilt

@@ -206,11 +206,8 @@ class Solver:
         m = self.model
         with self._timer("sph"):
             self._clear_near_water(s.n)
-            if self.carried_density:
-                sph.eval_density_pressure(m, s, self.grid, self.rho, self.pressure, self.near_water, dt, self.rho_sum,
-                                          self.rho_prev)
-            else:
-                sph.eval_density_pressure(m, s, self.grid, self.rho, self.pressure, self.near_water)
+            sph.eval_density_pressure(m, s, self.grid, self.rho, self.pressure, self.near_water, dt, self.rho_sum,
+                                      self.rho_prev)
             sph.eval_fluid_forces(m, s, self.grid, self.rho, self.pressure, self.p_implicit, self.near_water, self.acc,
                                   self.rho_sum)
         with self._timer("interfacial_tension"):

@@ -350,9 +350,10 @@ def eval_density_pressure(model, state, grid: wp.HashGrid, rho: wp.array, pressu
                           rho_prev: wp.array | None = None) -> None:
     """SPH density of every particle and the pressure of the water (the equation of state);
     marks the boundary particles within r_e of water in near_water (zeroed by the caller).
-    With rho_sum and rho_prev (the last substep's rho, copied here), rho is carried over dt by
-    the continuity equation and rho_sum is the summed density; without, rho is summed."""
-    carried = rho_sum is not None
+    With rho_prev (scratch for the last substep's rho, copied here), rho is carried over dt by
+    the continuity equation and rho_sum is the summed density; without (rho_sum None or rho
+    itself), rho is summed."""
+    carried = rho_prev is not None
     if carried:
         wp.copy(rho_prev, rho, count=state.n)
     wp.launch(density_pressure, dim=state.n, device=model.device, inputs=[
