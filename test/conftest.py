@@ -11,8 +11,16 @@ import pytest
 
 os.environ.setdefault("FASTDDS_BUILTIN_TRANSPORTS", "DEFAULT?sockets_size=64MB")
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-# a domain of our own, so a concurrent run on the machine cannot cross-talk
-os.environ.setdefault("ROS_DOMAIN_ID", str(random.Random(os.getpid()).randint(20, 99)))
+# a domain of our own, so a concurrent run on the machine cannot cross-talk. Under pytest-xdist
+# (scripts/test.sh runs two workers) the workers inherit the controller's environment, so the
+# controller picks one base and each worker gw<k> takes base + k: the workers' ROS tests use the same
+# topic names and must not hear each other's node
+os.environ.setdefault("ICE_MELT_TEST_DOMAIN_BASE", str(random.Random(os.getpid()).randint(20, 89)))
+_worker = os.environ.get("PYTEST_XDIST_WORKER", "")
+if _worker.startswith("gw"):
+    os.environ["ROS_DOMAIN_ID"] = str(int(os.environ["ICE_MELT_TEST_DOMAIN_BASE"]) + int(_worker[2:]))
+else:
+    os.environ.setdefault("ROS_DOMAIN_ID", os.environ["ICE_MELT_TEST_DOMAIN_BASE"])
 
 # The suite runs on Warp's CPU backend (CI has no GPU); ICE_MELT_TEST_DEVICE=cuda:0 runs the same
 # tests on a GPU (done through the device tool, see bench/RESULTS.md).
