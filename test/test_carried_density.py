@@ -3,7 +3,7 @@ Tait or Mueller; sph.density_pressure), against the summed density that is the d
 
 What it holds: still water comes to rest (issue 11, item 1's RMS bar, which Tait with summed
 densities misses: 1.24 % of sqrt(g H) at 1 s), a floating block sits at Archimedes' depth below
-its visible surface to 2 % at 6 voxels (summed: 0.88 of its height), and the
+its visible surface to 2 % at 6 voxels and to 1 % at 8 (summed: 0.88 of its height), and the
 energy books stay exact where water is
 made (melting, a nozzle), which is where a carried density has no history and must start.
 Why it is not the default (README, Pressure): drops and films on ice then carry pressure, so a
@@ -38,17 +38,21 @@ def test_carried_density_brings_still_water_to_rest(device):
     assert -fz.mean() == pytest.approx(run["m_water"] * 9.81, rel=0.01)  # the tank carries the weight
 
 
-def test_carried_density_floats_a_6_voxel_block_at_archimedes_depth(device):
-    # Issue 11, item 2 at its resolution: test_rigid_bodies.py's floating block (4 cm, Eq. 4
-    # off) and tank at 6 voxels (d = 6.7 mm), placed at Archimedes' depth rather than dropped,
-    # settled 0.8 s, read every 3 steps for 0.6 s. Measured 2026-12-18 (CPU): 0.922 +- 0.002,
-    # tilt at most 0.8 deg (settled 1.1 s and read for 1.2 s: 0.925 +- 0.001; placed at 4
-    # voxels 0.923; summed densities at 6 voxels 0.876; dropped at 4 voxels, by a script,
-    # 0.907 +- 0.002, summed 0.873). Dropped at 6 voxels
+@pytest.mark.parametrize("voxels, bound", [(6, 0.02), (8, 0.01)])
+def test_carried_density_floats_a_placed_block_at_archimedes_depth(device, voxels, bound):
+    # Issue 11, item 2: test_rigid_bodies.py's floating block (4 cm, Eq. 4 off) and tank at 6
+    # voxels (d = 6.7 mm) and 8 (5 mm), placed at Archimedes' depth rather than dropped, settled
+    # 0.8 s, read every 3 steps for 0.6 s. Measured 2026-12-18 (CPU): 0.922 +- 0.002 at 6 voxels,
+    # 0.913 +- 0.002 at 8, tilt at most 0.8 deg. Settled 1.1 s and read for 1.2 s (a script):
+    # 0.923 at 4 voxels, 0.925 at 6, 0.914 at 8, 0.914 at 10 (+0.7, +0.9, -0.3, -0.4 %: within
+    # 1 % from 4 voxels on, closest at the finest two, but not a steady approach); summed
+    # densities at 6 voxels 0.876; dropped at 4 voxels, by a script, 0.907 +- 0.002, summed
+    # 0.873. Dropped at 6 voxels
     # the block ends at 0.959 with either density: its freeboard is half a voxel, the plunge
     # leaves 22 water particles on its top face (0.11 of its mass) and nothing moves them off a
-    # flat face. Bound: the issue's 2 %.
-    d = 0.04 / 6
+    # flat face. Bounds: the issue's 2 % at 6 voxels; at 8, half of it, where the scripts' two
+    # finest runs are within 0.5 %.
+    d = 0.04 / voxels
     tank = {"name": "tank", "material": "rigid", "temperature_k": 273.15,
             "shape": {"type": "open_box", "size_m": [0.10 + 2 * d, 0.10 + 2 * d, 0.14], "wall_thickness_m": d},
             "pose": {"position_m": [0, 0, 0.07 - d]}}
@@ -60,7 +64,7 @@ def test_carried_density_floats_a_6_voxel_block_at_archimedes_depth(device):
                            materials={"water": {"interfacial_k_water_n_m": 0.0, "interfacial_k_ice_n_m": 0.0}}),
                      device=device)
     frac, _, tilt = float_readings(sim, 40, 10, d=d)
-    assert np.mean(frac) == pytest.approx(0.917, rel=0.02), frac
+    assert np.mean(frac) == pytest.approx(0.917, rel=bound), frac
     assert np.std(frac) < 0.02, frac
     assert max(tilt) < 5.0, tilt
 
