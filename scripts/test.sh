@@ -8,11 +8,6 @@ bash scripts/setup.sh
 # loadscope: a module's tests run on one worker, in file order, so a module-scoped fixture (a node
 # process, a built scene) is made once, as in a serial run; modules go to whichever worker is free. Each worker's ROS tests use a DDS domain of their own
 # (test/conftest.py).
-# Arguments go to pytest; where one names a test file or folder (test/test_heat.py, or
-# test/test_heat.py::test_x), only those run, else the whole of test/.
-targets=(test)
-for a in "$@"; do
-  case "$a" in -*) ;; *) if [ -e "${a%%::*}" ]; then targets=(); fi ;; esac
-done
-exec .venv/bin/python -m pytest -q -p no:cacheprovider -n "${ICE_MELT_TEST_WORKERS:-2}" --dist loadscope \
-  "${targets[@]}" "$@"
+# Arguments go to pytest: with no test path among them it runs test/ (pytest.ini's testpaths),
+# with one (test/test_heat.py, test/test_heat.py::test_x) only that.
+exec .venv/bin/python -m pytest -q -p no:cacheprovider -n "${ICE_MELT_TEST_WORKERS:-2}" --dist loadscope "$@"
