@@ -440,10 +440,22 @@ class SolverSettings(_Strict):
         "0.62-0.82 rho g V); mirrored: p_b = p_i alone (tait's default before 2026-12-18: a box feels "
         "1.4 rho g V and a floating cube tips over). See README, Boundaries")
     cfl_number: float = Field(0.4, gt=0.0, le=1.0)
+    adaptive_cfl: bool = Field(
+        False, description="dfsph only: each step, set the CFL limit from the fastest ice or water there is "
+        "(one device read a step: 1.25 x that speed plus what gravity adds over the step, at least 0.1 m/s) "
+        "instead of the fastest the scene may reach (a fall through the domain's height), so slow water "
+        "takes fewer, longer substeps; never more than without it")
     max_substeps: int = Field(4000, ge=1, le=1_000_000, description="cap on substeps per time step")
     max_particles: int | None = Field(
         None, ge=1, le=100_000_000, description="capacity for emitted water (default: what the emitters "
         "pour over duration_s)")
+
+    @model_validator(mode="after")
+    def _adaptive_cfl_needs_dfsph(self):
+        if self.adaptive_cfl and self.pressure_model != "dfsph":
+            raise ValueError("adaptive_cfl: only with pressure_model dfsph (tait and muller are bound by the "
+                             "sound speed, not the water's)")
+        return self
 
 
 class SurfaceSettings(_Strict):

@@ -38,7 +38,7 @@ from __future__ import annotations
 
 import warp as wp
 
-from .params import WATER, Params, grad_cubic, w_cubic
+from .params import ICE, WATER, Params, grad_cubic, w_cubic
 from .sph import boundary_mass, density_mass, is_boundary, mark_near_water, stop_at_domain
 
 wp.set_module_options({"enable_backward": False})
@@ -369,3 +369,25 @@ class PressureSolver:
     def eval_advance_position(self, state, dt: float) -> None:
         m = self.model
         wp.launch(advance_position, dim=state.n, device=m.device, inputs=[m.params, dt, state.phase, state.x, state.v])
+
+
+@wp.kernel
+def fastest_speed(v: wp.array(dtype=wp.vec3), phase: wp.array(dtype=int), out: wp.array(dtype=float)):
+    """The largest speed [m/s] of ice and water particles (solver.adaptive_cfl: the CFL limit from
+    what moves, read once a step), into out[0] (zeroed by the caller)."""
+    i = wp.tid()
+    if phase[i] == WATER or phase[i] == ICE:
+        wp.atomic_max(out, 0, wp.length(v[i]))
+
+
+# substep counts an adaptive plan rounds up to (each at most 1.25 x the one before), so that a step's count
+# repeats from step to step and its captured graph is replayed rather than captured again
+_NICE = sorted({int(round(b * 2**e)) for e in range(0, 20) for b in (1.0, 1.25, 1.5, 1.75)} | {1, 2, 3})
+
+
+def nice_substeps(n: int) -> int:
+    """The smallest of the rounded counts (1, 2, 3, 4, 5, 6, 7, 8, 10, 12, 14, 16, 20, ...) >= n."""
+    for k in _NICE:
+        if k >= n:
+            return k
+    return n

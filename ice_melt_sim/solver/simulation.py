@@ -76,6 +76,7 @@ class Simulation:
         self._graph_key = None
         self._last_key = None
         self.graph_captures = 0
+        self._speed_buf = None  # (1,) float, solver.adaptive_cfl's fastest speed
         self._stats_buf = wp.zeros(S.N_SLOTS, dtype=wp.float64, device=self.device)
         self._surface_builder = None
         self.roles = self._particle_roles()
@@ -143,6 +144,8 @@ class Simulation:
             self.solver.colliders.begin_step(self.control.colliders, st.time_s, self.substeps)
             self.solver.set_ambient(self.control)
             self.solver.update_exposed_area(st)
+            if self.scene.solver.adaptive_cfl:
+                self._plan_adaptive(st)
             self._substeps()
             st.step += 1
             st.time_s = st.step * self.scene.time_step_s
@@ -151,6 +154,36 @@ class Simulation:
                 self.n_bodies = self._label_bodies()
             self.last_stats = self._stats(wall_ms=(time.perf_counter() - t_wall) * 1e3)
         return self.last_stats
+
+    def _plan_adaptive(self, st) -> None:
+        """solver.adaptive_cfl (dfsph): this step's substeps from the fastest ice or water now,
+        read once (the step's one device-to-host read beyond the stats), rather than from the
+        fastest the scene may reach. The speed allowed for is 1.25 x that plus what gravity adds
+        over the step (at least 0.1 m/s); the CFL limit is never tighter than the scene's own, so
+        the count is never above the static plan's (nor above max_substeps). Counts are rounded up
+        to a few values (dfsph.nice_substeps) so that a captured graph is replayed, not recaptured,
+        while the water's speed changes little."""
+        from .dfsph import fastest_speed, nice_substeps
+
+        limits = dict(self.model.substep_limits_s)
+        dt = self.scene.time_step_s
+        if "cfl" not in limits or st.n == 0:
+            return
+        if self._speed_buf is None:
+            self._speed_buf = wp.zeros(1, dtype=float, device=self.device)
+        self._speed_buf.zero_()
+        wp.launch(fastest_speed, dim=st.n, device=self.device, inputs=[st.v, st.phase, self._speed_buf])
+        g = float(np.linalg.norm(self.scene.gravity_m_s2))
+        v = max(1.25 * float(self._speed_buf.numpy()[0]) + g * dt, 0.1)
+        h = self.model.params.support_radius_m
+        limits["cfl"] = max(limits["cfl"], self.scene.solver.cfl_number * h / v)
+        n_static, _ = substep_plan(dt, self.model.substep_limits_s)
+        n, _ = substep_plan(dt, limits)
+        n = min(nice_substeps(n), n_static)
+        heat = {"heat": limits["heat"]} if "heat" in limits else {}
+        self.substeps = n
+        self.heat_cycles = substeps_for(dt / n, heat) if heat else 1
+        self.dt_sub = dt / n
 
     def _substeps(self) -> None:
         """The step's substeps: launched one by one, or replayed as one captured graph.

@@ -1,0 +1,80 @@
+"""``solver.adaptive_cfl`` (dfsph): each step's substeps from the fastest ice or water there is,
+read once a step, instead of from the fastest the scene may reach (Simulation._plan_adaptive).
+
+What it holds: where the CFL limit sets the substeps (the heater scene's slow meltwater), the step
+takes far fewer of them and melts the same ice with the energy books exact; where another limit
+sets them (a still tank: the contact springs), nothing changes, bit for bit (on a GPU, to the
+bodies' atomic sums); the option is refused with the weakly compressible models, which the sound
+speed binds.
+"""
+
+import collections
+
+import pytest
+
+import test_dfsph as T
+from conftest import assert_same_runs
+from ice_melt_sim.scene.loader import SceneError
+from ice_melt_sim.solver import Simulation
+
+
+def run_counting(sim, steps):
+    """Step sim `steps` times; the substep counts the steps took (a Counter) and the last stats."""
+    counts = collections.Counter()
+    s = None
+    for _ in range(steps):
+        s = sim.step()
+        counts[sim.substeps] += 1
+    return counts, s
+
+
+def test_slow_meltwater_takes_fewer_substeps_and_melts_the_same(device):
+    # heater_behind_object at its shipped (CI) size with dfsph, 60 steps of 1/60 s (1 s). Its
+    # static plan takes 13 substeps a step (CFL 1.32 ms, from a fall through the domain's
+    # height); the meltwater moves at most ~0.35 m/s, and the adaptive plan takes 3-5 (the
+    # gravity and tension limits, 7.1 and 6.7 ms, then bind; heat sub-cycles 2-3 times).
+    # Measured 2026-12-18 (CPU): water 9.465 g against 9.433 g static (0.34 %), ice 113.662 g
+    # against 113.694 g. Bounds: at most half the static substeps on average; the melt to 1 %
+    # of the water made (the two runs differ only in the step length: the melt rate is heat's,
+    # and heat is sub-cycled to its own limit in both); the books as exact as the solver's
+    # float64 sums (1e-9 of the energy moved, as in test_heat.py).
+    ov = {"solver.pressure_model": "dfsph"}
+    static = Simulation("heater_behind_object", overrides=ov, device=device)
+    adaptive = Simulation("heater_behind_object", overrides={**ov, "solver.adaptive_cfl": True}, device=device)
+    e0 = adaptive.last_stats.total_energy_j
+    n_static = static.substeps
+    c_static, s_static = run_counting(static, 60)
+    c_adapt, s_adapt = run_counting(adaptive, 60)
+    assert set(c_static) == {n_static}
+    assert max(c_adapt) <= n_static
+    mean_adapt = sum(k * v for k, v in c_adapt.items()) / 60
+    assert mean_adapt <= 0.5 * n_static, c_adapt
+    assert s_static.water_mass_kg > 1e-3  # something melted
+    assert s_adapt.water_mass_kg == pytest.approx(s_static.water_mass_kg, rel=0.01)
+    assert s_adapt.ice_mass_kg == pytest.approx(s_static.ice_mass_kg, abs=0.01 * s_static.water_mass_kg)
+    moved = s_adapt.energy_in_total_j
+    assert abs((s_adapt.total_energy_j - e0) - moved) < 1e-9 * max(abs(moved), 1.0)
+
+
+def test_where_another_limit_binds_nothing_changes(device):
+    # test_dfsph.py's still tank: its contact springs (0.71 ms) bind, not the CFL limit (3.1 ms),
+    # so the adaptive plan takes the static 15 substeps and the run is the same, bit for bit
+    sims = []
+    for adapt in (False, True):
+        sc = T.tank("dfsph")
+        sc["solver"]["adaptive_cfl"] = adapt
+        sim = Simulation(sc, device=device)
+        counts, _ = run_counting(sim, 20)
+        sims.append((sim, counts))
+    (a, ca), (b, cb) = sims
+    assert ca == cb == collections.Counter({15: 20})
+    pa, pb = a.particles(), b.particles()
+    assert_same_runs([pa["position"], pa["velocity"]], [pb["position"], pb["velocity"]], device)
+
+
+@pytest.mark.parametrize("model", ["tait", "muller"])
+def test_refused_with_the_weakly_compressible_models(model):
+    sc = T.tank(model)
+    sc["solver"]["adaptive_cfl"] = True
+    with pytest.raises(SceneError, match="adaptive_cfl: only with pressure_model dfsph"):
+        Simulation(sc, device="cpu")
