@@ -8,6 +8,7 @@
 #   bash bench/gpu_session.sh surfaces  the surface tests on cuda:0, bench_surfaces.py (cost, README picture)
 #   bash bench/gpu_session.sh paper     the surface and exposed-area tests, then bench_paper.py (the paper's scenes)
 #   bash bench/gpu_session.sh dfsph     the dfsph tests, then bench_paper.py with tait and with dfsph
+#   bash bench/gpu_session.sh adaptive  the adaptive-CFL tests, then bench_paper.py with dfsph, static and adaptive CFL
 #   bash bench/gpu_session.sh heat      the heat tests, then bench_paper.py with heat's direct kernel and its pair list
 #   bash bench/gpu_session.sh before    bench_paper.py from the tree in .before (a git worktree of an earlier commit, carried:
 #                                       `git worktree add .before REV; echo /.before/ >> .git/info/exclude`) and from this
@@ -53,6 +54,17 @@ if [ "$mode" = dfsph ]; then
     extra=(--set solver.pressure_model=${m%_warm})
     [ "$m" = dfsph_warm ] && extra+=(--set solver.pressure_warm_start=true)
     timeout 170 python3 bench/bench_paper.py --device cuda:0 --steps 3 --run-in 2 --no-example-sph \
+      "${extra[@]}" --json "$OUT/bench_paper_$m.json" 2>"$OUT/bench_paper_${m}_err.log" | tee "$OUT/bench_paper_$m.md"
+  done
+fi
+if [ "$mode" = adaptive ]; then
+  # issue 12: dfsph with the static CFL limit against solver.adaptive_cfl (same card, same call)
+  ICE_MELT_TEST_DEVICE=cuda:0 timeout 100 python3 -m pytest -q -p no:cacheprovider test/test_adaptive_cfl.py 2>&1 \
+    | tail -20 | tee "$OUT/gpu_adaptive_tests.log"
+  for m in dfsph dfsph_adaptive; do
+    extra=(--set solver.pressure_model=dfsph)
+    [ "$m" = dfsph_adaptive ] && extra+=(--set solver.adaptive_cfl=true)
+    timeout 200 python3 bench/bench_paper.py --device cuda:0 --steps 5 --run-in 3 --no-example-sph \
       "${extra[@]}" --json "$OUT/bench_paper_$m.json" 2>"$OUT/bench_paper_${m}_err.log" | tee "$OUT/bench_paper_$m.md"
   done
 fi
