@@ -138,14 +138,14 @@ class Simulation:
             t_wall = time.perf_counter()
             st = self.state
             self.warnings += self.emitters.emit(st, st.time_s, self.scene.time_step_s)
+            if self.scene.solver.adaptive_cfl:  # (after the emitters: their jets count; before the colliders take the count)
+                self._plan_adaptive(st)
             # radiation once per step (the paper's N photons per time step), where particles are now
             self.radiation.step(st, self.control.heat_sources, st.step)
             self.solver.n_changed.zero_()
             self.solver.colliders.begin_step(self.control.colliders, st.time_s, self.substeps)
             self.solver.set_ambient(self.control)
             self.solver.update_exposed_area(st)
-            if self.scene.solver.adaptive_cfl:
-                self._plan_adaptive(st)
             self._substeps()
             st.step += 1
             st.time_s = st.step * self.scene.time_step_s
@@ -181,9 +181,10 @@ class Simulation:
         n, _ = substep_plan(dt, limits)
         n = min(nice_substeps(n), n_static)
         heat = {"heat": limits["heat"]} if "heat" in limits else {}
-        self.substeps = n
-        self.heat_cycles = substeps_for(dt / n, heat) if heat else 1
-        self.dt_sub = dt / n
+        cycles = substeps_for(dt / n, heat) if heat else 1
+        if n * cycles > self.scene.solver.max_substeps:  # (heat's rounding: keep the static plan)
+            n, cycles = substep_plan(dt, self.model.substep_limits_s)
+        self.substeps, self.heat_cycles, self.dt_sub = n, cycles, dt / n
 
     def _substeps(self) -> None:
         """The step's substeps: launched one by one, or replayed as one captured graph.
