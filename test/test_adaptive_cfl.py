@@ -5,7 +5,8 @@ What it holds: where the CFL limit sets the substeps (the heater scene's slow me
 takes far fewer of them and melts the same ice with the energy books exact; where another limit
 sets them (a still tank: the contact springs), nothing changes, bit for bit (on a GPU, to the
 bodies' atomic sums); the option is refused with the weakly compressible models, which the sound
-speed binds.
+speed binds; counts that change from step to step each replay their own captured graph, and the
+replayed run is the launched one.
 """
 
 import collections
@@ -78,3 +79,28 @@ def test_refused_with_the_weakly_compressible_models(model):
     sc["solver"]["adaptive_cfl"] = True
     with pytest.raises(SceneError, match="adaptive_cfl: only with pressure_model dfsph"):
         Simulation(sc, device="cpu")
+
+
+def test_changing_counts_replay_their_graphs_and_match_launching(device):
+    # The icicle at its shipped (CI) size with dfsph, 900 steps of 1/60 s (15 s): drops form and
+    # fall, so the count the adaptive plan needs changes all the time (measured 2026-12-18, CPU:
+    # 3-13 substeps, nine counts, against 13 static). Each count's graph is captured once and
+    # replayed whenever the count comes back (9 captures; before the per-count cache, 86), and
+    # the replayed run is the launched one, bit for bit on the CPU. The melt matches the static
+    # plan's: water 10.456 g against 10.448 g (bound 1 %: heat is sub-cycled to its own limit in
+    # both; only the step lengths differ).
+    ov = {"solver.pressure_model": "dfsph", "solver.adaptive_cfl": True}
+    replayed = Simulation("icicle", overrides=ov, device=device)
+    launched = Simulation("icicle", overrides=ov, device=device, graph=False)
+    static = Simulation("icicle", overrides={"solver.pressure_model": "dfsph"}, device=device)
+    counts, s = run_counting(replayed, 900)
+    run_counting(launched, 900)
+    _, s_static = run_counting(static, 900)
+    assert len(counts) >= 3 and max(counts) <= static.substeps
+    assert sum(k * v for k, v in counts.items()) / 900 <= 0.75 * static.substeps, counts
+    assert 2 <= replayed.graph_captures <= len(counts), (replayed.graph_captures, counts)
+    pr, pl = replayed.particles(), launched.particles()
+    assert_same_runs([pr["position"], pr["velocity"], replayed.enthalpy()],
+                     [pl["position"], pl["velocity"], launched.enthalpy()], device)
+    assert s_static.water_mass_kg > 0.005
+    assert s.water_mass_kg == pytest.approx(s_static.water_mass_kg, rel=0.01)

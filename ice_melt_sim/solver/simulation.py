@@ -72,11 +72,12 @@ class Simulation:
                 f"{self.scene.solver.max_substeps}; lower time_step_s or thermal_time_scale, "
                 "or raise max_substeps")
         self.dt_sub = dt / self.substeps
-        self._graph = None
+        self._graphs = {}  # (substeps, heat cycles, dt) -> captured graph, all under _graph_key
         self._graph_key = None
         self._last_key = None
         self.graph_captures = 0
         self._speed_buf = None  # (1,) float, solver.adaptive_cfl's fastest speed
+        self._adaptive_n = None  # solver.adaptive_cfl's count of the last step
         self._stats_buf = wp.zeros(S.N_SLOTS, dtype=wp.float64, device=self.device)
         self._surface_builder = None
         self.roles = self._particle_roles()
@@ -161,8 +162,9 @@ class Simulation:
         fastest the scene may reach. The speed allowed for is 1.25 x that plus what gravity adds
         over the step (at least 0.1 m/s); the CFL limit is never tighter than the scene's own, so
         the count is never above the static plan's (nor above max_substeps). Counts are rounded up
-        to a few values (dfsph.nice_substeps) so that a captured graph is replayed, not recaptured,
-        while the water's speed changes little."""
+        to a few values (dfsph.nice_substeps) and fall only when the need falls by more than 1.6x
+        (they rise at once), so that a captured graph is replayed, not recaptured, while the
+        water's speed changes little."""
         from .dfsph import fastest_speed, nice_substeps
 
         limits = dict(self.model.substep_limits_s)
@@ -180,6 +182,9 @@ class Simulation:
         n_static, _ = substep_plan(dt, self.model.substep_limits_s)
         n, _ = substep_plan(dt, limits)
         n = min(nice_substeps(n), n_static)
+        if self._adaptive_n is not None and n < self._adaptive_n < 1.6 * n:
+            n = self._adaptive_n  # (hysteresis: fall only by two rounded values or more, so counts settle)
+        self._adaptive_n = n
         heat = {"heat": limits["heat"]} if "heat" in limits else {}
         cycles = substeps_for(dt / n, heat) if heat else 1
         if n * cycles > self.scene.solver.max_substeps:  # (heat's rounding: keep the static plan)
@@ -195,13 +200,19 @@ class Simulation:
         never captures) and replayed while they stay the same. Times that change within a step are
         read on the device (colliders.t_now), and so are the ambient inputs (solver.ambient)."""
         key = self._graph_signature() if self.graph else None
-        if key is not None and key == self._last_key:
-            if self._graph is None or self._graph_key != key:
-                with wp.ScopedCapture(device=self.device) as cap:
-                    self._loop()
-                self._graph, self._graph_key = cap.graph, key
-                self.graph_captures += 1
-            wp.capture_launch(self._graph)
+        if key is not None and key[1:] != self._graph_key:
+            # what the graphs were captured under (arrays, parameters) changed: none is valid now.
+            # Graphs are kept per (substeps, heat cycles, dt), all under the same live arrays
+            # (solver.adaptive_cfl's counts change from step to step and come back)
+            self._graphs, self._graph_key = {}, key[1:]
+        graph = self._graphs.get(key[0]) if key is not None else None
+        if graph is None and key is not None and key == self._last_key:
+            with wp.ScopedCapture(device=self.device) as cap:
+                self._loop()
+            graph = self._graphs[key[0]] = cap.graph
+            self.graph_captures += 1
+        if graph is not None:
+            wp.capture_launch(graph)
         else:
             self._loop()
         self._last_key = key
@@ -217,7 +228,7 @@ class Simulation:
         def values(struct):
             return tuple(tuple(v) if hasattr(v, "__len__") else v
                          for v in (getattr(struct, k) for k in struct._cls.vars))
-        return (self.state.n, self.substeps, self.heat_cycles, self.dt_sub, r.count, id(r.m), id(r.slot), sv.bodies_move(),
+        return ((self.substeps, self.heat_cycles, self.dt_sub), self.state.n, r.count, id(r.m), id(r.slot), sv.bodies_move(),
                 values(p), values(c))  # (ambient inputs are device values the graph reads: not here)
 
     def run(self, duration_s: float, callback=None) -> S.Stats:
