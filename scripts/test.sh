@@ -6,8 +6,8 @@ bash scripts/setup.sh
 # Warp's CPU backend runs a kernel on one thread, so the tests run in ICE_MELT_TEST_WORKERS worker
 # processes (pytest-xdist, default 2: CI's and these machines' cores; 0 runs them in this process).
 # loadscope: a module's tests run on one worker, in file order, so a module-scoped fixture (a node
-# process, a built scene) is made once, as in a serial run; modules go to whichever worker is free. Each worker's ROS tests use a DDS domain of their own
-# (test/conftest.py).
+# process, a built scene) is made once, as in a serial run; modules go to whichever worker is free.
+# Each worker's ROS tests use a DDS domain of their own (test/conftest.py).
 # Arguments go to pytest: with no test path among them it runs test/ (pytest.ini's testpaths),
 # with one (test/test_heat.py, test/test_heat.py::test_x) only that.
 exec .venv/bin/python -m pytest -q -p no:cacheprovider -n "${ICE_MELT_TEST_WORKERS:-2}" --dist loadscope "$@"

@@ -47,10 +47,9 @@ def test_carried_density_floats_a_placed_block_at_archimedes_depth(device, voxel
     # 0.923 at 4 voxels, 0.925 at 6, 0.914 at 8, 0.914 at 10 (+0.7, +0.9, -0.3, -0.4 %: within
     # 1 % from 4 voxels on, closest at the finest two, but not a steady approach); summed
     # densities at 6 voxels 0.876; dropped at 4 voxels, by a script, 0.907 +- 0.002, summed
-    # 0.873. Dropped at 6 voxels
-    # the block ends at 0.959 with either density: its freeboard is half a voxel, the plunge
-    # leaves 22 water particles on its top face (0.11 of its mass) and nothing moves them off a
-    # flat face. Bounds: the issue's 2 % at 6 voxels; at 8, half of it, where the scripts' two
+    # 0.873. Dropped at 6 voxels the block ends at 0.959 with either density: its freeboard is
+    # half a voxel, the plunge leaves 22 water particles on its top face (0.11 of its mass) and
+    # nothing moves them off a flat face. Bounds: the issue's 2 % at 6 voxels; at 8, half of it, where the scripts' two
     # finest runs are within 0.5 %.
     d = 0.04 / voxels
     tank = {"name": "tank", "material": "rigid", "temperature_k": 273.15,

@@ -185,8 +185,7 @@ class Simulation:
         if self._adaptive_n is not None and n < self._adaptive_n < 1.6 * n:
             n = self._adaptive_n  # (hysteresis: fall only by two rounded values or more, so counts settle)
         self._adaptive_n = n
-        heat = {"heat": limits["heat"]} if "heat" in limits else {}
-        cycles = substeps_for(dt / n, heat) if heat else 1
+        cycles = heat_cycles_for(dt / n, limits)
         if n * cycles > self.scene.solver.max_substeps:  # (heat's rounding: keep the static plan)
             n, cycles = substep_plan(dt, self.model.substep_limits_s)
         self.substeps, self.heat_cycles, self.dt_sub = n, cycles, dt / n
@@ -488,7 +487,12 @@ def substep_plan(time_step_s: float, limits_s: dict[str, float]) -> tuple[int, i
     if not others or "heat" not in limits_s:
         return substeps_for(time_step_s, limits_s), 1
     n = substeps_for(time_step_s, others)
-    return n, substeps_for(time_step_s / n, {"heat": limits_s["heat"]})
+    return n, heat_cycles_for(time_step_s / n, limits_s)
+
+
+def heat_cycles_for(substep_s: float, limits_s: dict[str, float]) -> int:
+    """Heat's sub-cycles within a substep of substep_s under limits_s's heat limit (1 without one)."""
+    return substeps_for(substep_s, {"heat": limits_s["heat"]}) if "heat" in limits_s else 1
 
 
 def substeps_for(time_step_s: float, limits_s: dict[str, float]) -> int:
