@@ -334,8 +334,19 @@ class Contact(_Strict):
     particles or the domain box (spring-dashpot normal force, Coulomb-capped viscous friction, after
     the DEM the paper cites [TSK07]). One contact per pair of particles closer than d."""
     stiffness_n_m: float | None = Field(
-        None, gt=0.0, le=1.0e9, description="normal spring per particle pair [N/m]; unset: "
-        "m (2 pi / (20 dt_sub))^2, a contact resolved over ~20 substeps whatever the voxel size")
+        None, gt=0.0, le=1.0e9, description="normal spring per particle pair [N/m] (before stiffness_scaling); "
+        "unset: from sag_fraction. The substep resolves a contact oscillation, 2 pi sqrt(m / k), in 20 substeps")
+    sag_fraction: float = Field(
+        0.005, ge=1.0e-4, le=0.2, description="static overlap of a contact under one particle's weight, as a "
+        "fraction of the voxel size: sets k = m g / (sag_fraction d) unless stiffness_n_m is given. With "
+        "stiffness_scaling: body every body rests with this overlap under its own weight; the contact substep "
+        "limit grows as sqrt(sag_fraction) (0.02: twice as long as at 0.005)")
+    stiffness_scaling: Literal["particle", "body"] = Field(
+        "body", description="body: a body's n contacts share N k (k N / n each, damping likewise, contact.py), so "
+        "every body of N particles rests with one particle's sag and oscillates and is damped as one particle, "
+        "the case the contact substep limit is set for; particle: every pair has k, as in the paper's DEM, so "
+        "a body N voxels tall on its face sags N times sag_fraction and rings sqrt(N) slower, damped sqrt(N) "
+        "less (README, Contact springs per body)")
     damping_ratio: float = Field(0.3, ge=0.0, le=2.0, description="normal damping over critical (sets restitution)")
     friction: float = Field(0.4, ge=0.0, le=5.0, description="Coulomb coefficient mu")
     tangential_damping_ratio: float = Field(

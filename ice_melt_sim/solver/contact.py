@@ -9,8 +9,17 @@ delta = d - r and relative velocity v_ij = v_i - v_j:
     ice-rigid:  f_t = -k_t xi - eta_t v_t, |f_t| <= mu |f_n|   (with a tangential spring xi: static friction)
 
 eta = 2 zeta sqrt(m k) with zeta the damping ratio (m: one particle's mass). The default k makes a
-particle's weight compress a contact by 0.5 % of a voxel; the substep then resolves a contact
-oscillation in 20 steps (model.substep_limits_s["contact"]). Ice particles collide with rigid
+particle's weight compress a contact by `contact.sag_fraction` (0.5 %) of a voxel; the substep then
+resolves a contact oscillation in 20 steps (model.substep_limits_s["contact"]).
+
+`contact.stiffness_scaling: body` (the default) shares N k among the n contacts a body of N
+particles has this substep (k N / n and eta N / n each, count_contacts first): every body, one
+particle or many, then rests on a total stiffness N k with the sag of one particle (m g / k),
+oscillates as one particle does (sqrt(k / m), so the substep limit fits every body) and keeps the
+damping ratio zeta. With the same k per pair (`particle`) a body N voxels tall sags sag_fraction
+x N of a voxel and its contact mode is sqrt(n / N) slower, and damped sqrt(n / N) less, than the
+single particle the limit is set for. With body scaling a softer k (a larger sag_fraction) is a
+plain trade: every body sags that much, and the limit grows as sqrt(sag_fraction). Ice particles collide with rigid
 particles (static objects and the kinematic colliders, whose friction and restitution are their
 own), with ice particles of other bodies (or not yet in a body), and with the faces of the domain
 box (as with a half-particle there). The pair force is antisymmetric, so body-body contacts
@@ -30,7 +39,6 @@ wp.set_module_options({"enable_backward": False})
 
 
 G_REF = 9.81  # [m/s^2] load used for the default stiffness, also in zero gravity
-DEFAULT_SAG = 0.005  # default static overlap under one particle's weight, as a fraction of d
 
 
 def particle_mass(scene) -> float:
@@ -38,11 +46,13 @@ def particle_mass(scene) -> float:
 
 
 def contact_stiffness(scene) -> float:
-    """Normal spring per particle pair [N/m]. Unset: one particle's weight compresses a contact by
-    0.5 % of d, so a resting block of N^3 particles (N^2 contacts) sinks ~0.5 % N of a voxel."""
+    """Normal spring per particle pair [N/m], before any scaling by body. Unset: one particle's
+    weight compresses a contact by sag_fraction of d (with stiffness_scaling: body, so does every
+    body's own weight; with particle a resting block of N^3 particles on N^2 contacts sinks N times
+    that)."""
     if scene.contact.stiffness_n_m is not None:
         return scene.contact.stiffness_n_m
-    return particle_mass(scene) * G_REF / (DEFAULT_SAG * scene.voxel_size_m)
+    return particle_mass(scene) * G_REF / (scene.contact.sag_fraction * scene.voxel_size_m)
 
 
 TANGENTIAL_STIFFNESS_RATIO = 2.0 / 7.0  # k_t / k, the usual linear-DEM choice (Cundall & Strack)
@@ -66,6 +76,7 @@ class ContactParams:
     eta_t: float  # [N s/m]
     k_t: float  # tangential spring against rigid particles [N/m]
     mu: float
+    per_body: int  # 1: k, k_t, eta, eta_t scaled by N / n of the body (stiffness_scaling: body)
 
 
 @wp.func
@@ -101,6 +112,25 @@ def in_face_cell(lat: wp.vec3, n_lat: wp.vec3, d: float) -> bool:
 
 
 @wp.func
+def rigid_contact_geometry(xij: wp.vec3, n_lat: wp.vec3, q: wp.quat, d: float) -> wp.vec4:
+    """(normal from j to i, distance along it) of ice particle i against rigid particle j; a distance
+    of d or more: no contact (rigid_normal_force says how a face or a sphere is touched)."""
+    if wp.dot(n_lat, n_lat) > 0.5:
+        xl = wp.quat_rotate_inv(q, xij)
+        s = wp.dot(xl, n_lat)
+        if s <= 0.0 or s >= d:
+            return wp.vec4(0.0, 0.0, 0.0, d)
+        if not in_face_cell(xl - s * n_lat, n_lat, d):
+            return wp.vec4(0.0, 0.0, 0.0, d)
+        n = wp.quat_rotate(q, n_lat)
+        return wp.vec4(n[0], n[1], n[2], s)
+    r = wp.length(xij)
+    if r >= d or r < 1.0e-9:
+        return wp.vec4(0.0, 0.0, 0.0, d)
+    return wp.vec4(xij[0] / r, xij[1] / r, xij[2] / r, r)
+
+
+@wp.func
 def rigid_normal_force(xij: wp.vec3, vij: wp.vec3, n_lat: wp.vec3, q: wp.quat, c: ContactParams) -> wp.vec3:
     """Normal contact force on ice particle i from rigid particle j.
 
@@ -111,18 +141,10 @@ def rigid_normal_force(xij: wp.vec3, vij: wp.vec3, n_lat: wp.vec3, q: wp.quat, c
     along the normal: the face is flat to a sliding block, where sphere-sphere contacts would make
     a lattice of bumps that interlock two voxel surfaces (a block on a 20 degree slope with mu = 0
     did not slide). Edges, corners and curved walls are spheres."""
-    if wp.dot(n_lat, n_lat) > 0.5:
-        xl = wp.quat_rotate_inv(q, xij)
-        s = wp.dot(xl, n_lat)
-        if s <= 0.0 or s >= c.diameter:
-            return wp.vec3(0.0)
-        if not in_face_cell(xl - s * n_lat, n_lat, c.diameter):
-            return wp.vec3(0.0)
-        return normal_force(wp.quat_rotate(q, n_lat), s, vij, c)
-    r = wp.length(xij)
-    if r >= c.diameter or r < 1.0e-9:
+    g = rigid_contact_geometry(xij, n_lat, q, c.diameter)
+    if g[3] >= c.diameter:
         return wp.vec3(0.0)
-    return normal_force(xij / r, r, vij, c)
+    return normal_force(wp.vec3(g[0], g[1], g[2]), g[3], vij, c)
 
 
 @wp.func
@@ -151,13 +173,57 @@ def wall_contact(x: wp.vec3, v: wp.vec3, lo: wp.vec3, hi: wp.vec3, c: ContactPar
 
 
 @wp.func
-def rigid_pair_params(c: ContactParams, cj: int, coll_mu: wp.array[float], coll_eta: wp.array[float]) -> ContactParams:
-    """The scene's contact parameters, or a collider's material (friction, restitution)."""
+def wall_contact_count(x: wp.vec3, lo: wp.vec3, hi: wp.vec3, d: float) -> int:
+    """How many faces of the domain box touch a particle at x (wall_contact's half-particle rule)."""
+    n = int(0)
+    for k in range(3):
+        if x[k] - lo[k] < 0.5 * d:
+            n += 1
+        if hi[k] - x[k] < 0.5 * d:
+            n += 1
+    return n
+
+
+@wp.func
+def scaled(c: ContactParams, s: float) -> ContactParams:
+    """c with its springs and dashpots times s (friction's mu and the diameter unchanged)."""
     out = c
+    out.k = c.k * s
+    out.k_t = c.k_t * s
+    out.eta = c.eta * s
+    out.eta_t = c.eta_t * s
+    return out
+
+
+@wp.func
+def body_scale(c: ContactParams, s_i: int, n_body: wp.array[wp.int32], contacts: wp.array[wp.int32]) -> float:
+    """N / n of body s_i (stiffness_scaling: body), else 1: its n contacts share N particles' stiffness."""
+    if c.per_body == 0 or s_i < 0:
+        return 1.0
+    return float(n_body[s_i]) / float(wp.max(contacts[s_i], 1))
+
+
+@wp.func
+def rigid_pair_params(c: ContactParams, c0: ContactParams, cj: int, coll_mu: wp.array[float],
+                      coll_eta: wp.array[float]) -> ContactParams:
+    """Against a static object the body's contact parameters c (body_scale applied); against collider
+    cj one spring per pair (c0, unscaled) with the collider's material (friction, restitution): a
+    finger presses with its contact area times k times the squeeze, whatever the body, as the
+    paper's DEM has it, and its force sensor reads that."""
     if cj >= 0:
+        out = c0
         out.mu = coll_mu[cj]
         out.eta = coll_eta[cj]
-    return out
+        return out
+    return c
+
+
+@wp.func
+def pair_scale(cj: int, scale_i: float) -> float:
+    """The scale a rigid contact's springs take: 1 against a collider (rigid_pair_params), else the body's."""
+    if cj >= 0:
+        return 1.0
+    return scale_i
 
 
 @wp.func
@@ -168,11 +234,12 @@ def lattice_rotation(cj: int, coll_rot_rel: wp.array[wp.quat]) -> wp.quat:
 
 
 @wp.kernel
-def ice_contacts(grid: wp.uint64, p: Params, c: ContactParams, dt: float, x: wp.array[wp.vec3],
+def ice_contacts(grid: wp.uint64, p: Params, c0: ContactParams, dt: float, x: wp.array[wp.vec3],
                  v: wp.array[wp.vec3], phase: wp.array[wp.int32], slot: wp.array[wp.int32],
                  face_normal: wp.array[wp.vec3], collider_of: wp.array[wp.int32],
                  coll_pos: wp.array[wp.vec3], coll_rot_rel: wp.array[wp.quat], coll_mu: wp.array[float],
-                 coll_eta: wp.array[float], spring: wp.array[wp.vec3], f_contact: wp.array[wp.vec3],
+                 coll_eta: wp.array[float], n_body: wp.array[wp.int32], body_contacts: wp.array[wp.int32],
+                 spring: wp.array[wp.vec3], f_contact: wp.array[wp.vec3],
                  coll_force: wp.array[wp.vec3d], coll_torque: wp.array[wp.vec3d], coll_contacts: wp.array[wp.int32]):
     """Contact force on every ice particle of a body; reactions summed on the colliders.
 
@@ -182,7 +249,11 @@ def ice_contacts(grid: wp.uint64, p: Params, c: ContactParams, dt: float, x: wp.
     to 0 when contact ends. Static friction then holds a block on a slope or between two fingers
     instead of letting it creep at load/eta_t. The rigid contacts of one particle share one spring
     (they are one surface, in practice one face), the relative velocity and mu weighted by their
-    normal forces. Ice-ice contacts (no per-pair memory) keep the viscous, Coulomb-capped form."""
+    normal forces. Ice-ice contacts (no per-pair memory) keep the viscous, Coulomb-capped form.
+    With stiffness_scaling: body every spring and dashpot is scaled by the body's N / n
+    (body_contacts from count_contacts), except against colliders; a pair of two bodies takes the
+    smaller of their scales, so its force stays antisymmetric and neither body's total exceeds N k.
+    The tangential spring takes the contacts' scales weighted by their normal forces, as mu."""
     tid = wp.tid()
     i = wp.hash_grid_point_id(grid, tid)
     s_i = slot[i]
@@ -192,18 +263,21 @@ def ice_contacts(grid: wp.uint64, p: Params, c: ContactParams, dt: float, x: wp.
         return
     xi = x[i]
     vi = v[i]
+    scale_i = body_scale(c0, s_i, n_body, body_contacts)
+    c = scaled(c0, scale_i)
     f = wall_contact(xi, vi, p.domain_lo, p.domain_hi, c)
     fn_sum = float(0.0)
     n_sum = wp.vec3(0.0)
     v_sum = wp.vec3(0.0)
     mu_sum = float(0.0)
+    scale_sum = float(0.0)
     touches_collider = bool(False)
     for j in wp.hash_grid_query(grid, xi, 1.5 * c.diameter):
         if j != i:
             ph = phase[j]
             if ph == RIGID:
                 cj = collider_of[j]
-                cc = rigid_pair_params(c, cj, coll_mu, coll_eta)
+                cc = rigid_pair_params(c, c0, cj, coll_mu, coll_eta)
                 fn = rigid_normal_force(xi - x[j], vi - v[j], face_normal[j], lattice_rotation(cj, coll_rot_rel), cc)
                 m = wp.length(fn)
                 if m > 0.0:
@@ -212,10 +286,14 @@ def ice_contacts(grid: wp.uint64, p: Params, c: ContactParams, dt: float, x: wp.
                     n_sum += fn
                     v_sum += m * (vi - v[j])
                     mu_sum += m * cc.mu
+                    scale_sum += m * pair_scale(cj, scale_i)
                     if cj >= 0:
                         touches_collider = True
             elif ph == ICE and slot[j] != s_i:
-                f += dem_pair(xi - x[j], vi - v[j], c)
+                cp = c
+                if slot[j] >= 0:
+                    cp = scaled(c0, wp.min(scale_i, body_scale(c0, slot[j], n_body, body_contacts)))
+                f += dem_pair(xi - x[j], vi - v[j], cp)
     ft = wp.vec3(0.0)
     xi_t = wp.vec3(0.0)
     if fn_sum > 0.0:
@@ -224,12 +302,13 @@ def ice_contacts(grid: wp.uint64, p: Params, c: ContactParams, dt: float, x: wp.
         vt = vr - wp.dot(vr, n) * n
         xi_t = spring[i]
         xi_t = xi_t - wp.dot(xi_t, n) * n + dt * vt  # kept in the current tangent plane
-        ft = -c.k_t * xi_t - c.eta_t * vt
+        st = scale_sum / fn_sum  # exactly 1 unscaled
+        ft = -(c0.k_t * st) * xi_t - (c0.eta_t * st) * vt
         cap = mu_sum  # sum over contacts of mu f_n
         ftn = wp.length(ft)
         if ftn > cap:
             ft = ft * (cap / ftn)
-            xi_t = -ft / c.k_t  # slipping: the spring stays at the Coulomb limit
+            xi_t = -ft / (c0.k_t * st)  # slipping: the spring stays at the Coulomb limit
         f += ft
     spring[i] = xi_t
     f_contact[i] = f
@@ -239,7 +318,7 @@ def ice_contacts(grid: wp.uint64, p: Params, c: ContactParams, dt: float, x: wp.
             if j != i and phase[j] == RIGID:
                 cj = collider_of[j]
                 if cj >= 0:
-                    cc = rigid_pair_params(c, cj, coll_mu, coll_eta)
+                    cc = rigid_pair_params(c, c0, cj, coll_mu, coll_eta)
                     fn = rigid_normal_force(xi - x[j], vi - v[j], face_normal[j], coll_rot_rel[cj], cc)
                     m = wp.length(fn)
                     if m > 0.0:
@@ -247,6 +326,37 @@ def ice_contacts(grid: wp.uint64, p: Params, c: ContactParams, dt: float, x: wp.
                         wp.atomic_add(coll_force, cj, wp.vec3d(-fij))
                         wp.atomic_add(coll_torque, cj, wp.vec3d(wp.cross(x[j] - coll_pos[cj], -fij)))
                         wp.atomic_add(coll_contacts, cj, 1)
+
+
+@wp.kernel
+def count_contacts(grid: wp.uint64, p: Params, c: ContactParams, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
+                   slot: wp.array[wp.int32], face_normal: wp.array[wp.vec3], collider_of: wp.array[wp.int32],
+                   body_contacts: wp.array[wp.int32]):
+    """Contacts of each body this substep (stiffness_scaling: body): the pairs ice_contacts will
+    find in touch and scale (static rigid faces and spheres, ice of other bodies, the domain box;
+    not colliders, whose springs stay one per pair), by geometry alone."""
+    tid = wp.tid()
+    i = wp.hash_grid_point_id(grid, tid)
+    s_i = slot[i]
+    if phase[i] != ICE or s_i < 0:
+        return
+    xi = x[i]
+    d = c.diameter
+    n = wall_contact_count(xi, p.domain_lo, p.domain_hi, d)
+    for j in wp.hash_grid_query(grid, xi, 1.5 * d):
+        if j != i:
+            ph = phase[j]
+            if ph == RIGID:
+                if collider_of[j] < 0:
+                    g = rigid_contact_geometry(xi - x[j], face_normal[j], wp.quat_identity(), d)
+                    if g[3] < d:
+                        n += 1
+            elif ph == ICE and slot[j] != s_i:
+                r = wp.length(xi - x[j])
+                if r < d and r >= 1.0e-9:
+                    n += 1
+    if n > 0:
+        wp.atomic_add(body_contacts, s_i, n)
 
 
 def rigid_face_normals(ijk: np.ndarray, object_id: np.ndarray, is_rigid: np.ndarray) -> np.ndarray:
@@ -286,11 +396,17 @@ def rigid_face_normals(ijk: np.ndarray, object_id: np.ndarray, is_rigid: np.ndar
     return out
 
 
-def eval_ice_contacts(model, state, grid: wp.HashGrid, c: ContactParams, dt: float, slot: wp.array,
+def eval_ice_contacts(model, state, grid: wp.HashGrid, c: ContactParams, dt: float, bodies,
                       spring: wp.array, f_contact: wp.array, colliders) -> None:
     """DEM contacts of the ice particles of every body (with each other, rigid objects, colliders
-    and the domain walls): forces into f_contact, reactions onto the colliders' sums."""
+    and the domain walls): forces into f_contact, reactions onto the colliders' sums. bodies:
+    rigid_bodies.RigidBodies (slot of each particle; particles and contacts of each body)."""
+    if c.per_body:
+        bodies.contacts.zero_()
+        wp.launch(count_contacts, dim=state.n, device=model.device, inputs=[
+            grid.id, model.params, c, state.x, state.phase, bodies.slot, model.face_normal, model.collider_of,
+            bodies.contacts])
     wp.launch(ice_contacts, dim=state.n, device=model.device, inputs=[
-        grid.id, model.params, c, dt, state.x, state.v, state.phase, slot, model.face_normal, model.collider_of,
-        colliders.pos, colliders.rot_rel, colliders.mu, colliders.eta, spring, f_contact, colliders.force,
-        colliders.torque, colliders.contacts])
+        grid.id, model.params, c, dt, state.x, state.v, state.phase, bodies.slot, model.face_normal,
+        model.collider_of, colliders.pos, colliders.rot_rel, colliders.mu, colliders.eta, bodies.n_particles,
+        bodies.contacts, spring, f_contact, colliders.force, colliders.torque, colliders.contacts])

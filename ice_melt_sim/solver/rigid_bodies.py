@@ -248,6 +248,7 @@ class RigidBodies:
         self.inertia_inv = wp.zeros(cap_b, dtype=wp.mat33, device=dev)
         self.pinned = wp.zeros(cap_b, dtype=wp.int32, device=dev)
         self.n_particles = wp.zeros(cap_b, dtype=wp.int32, device=dev)
+        self.contacts = wp.zeros(cap_b, dtype=wp.int32, device=dev)  # this substep's (contact.count_contacts)
         self.force = wp.zeros(cap_b * FORCE_LANES, dtype=wp.vec3d, device=dev)  # partial sums (FORCE_LANES)
         self.torque = wp.zeros(cap_b * FORCE_LANES, dtype=wp.vec3d, device=dev)
         self._mx = wp.zeros(cap_b, dtype=wp.vec3d, device=dev)

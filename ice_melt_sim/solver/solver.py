@@ -25,6 +25,7 @@ def contact_params(model: Model) -> contact.ContactParams:
     c.eta_t = sc.contact.tangential_damping_ratio * crit
     c.mu = sc.contact.friction
     c.k_t = contact.TANGENTIAL_STIFFNESS_RATIO * c.k
+    c.per_body = int(sc.contact.stiffness_scaling == "body")
     return c
 
 
@@ -165,7 +166,7 @@ class Solver:
         # with colliders, contacts also run for pinned bodies: a finger pressing an icicle feels it
         if self.bodies_move() or (cols.count and self.rigid.count):
             with self._timer("contacts"):
-                contact.eval_ice_contacts(m, s, self.grid, self.contact, dt, self.rigid.slot, self.spring,
+                contact.eval_ice_contacts(m, s, self.grid, self.contact, dt, self.rigid, self.spring,
                                           self.rigid.f_contact, cols)
                 if m.scene.fluid_enabled and m.scene.contact.wetted_contacts:
                     # the water's pressure on faces resting on a solid under water (after the contacts: it adds)
