@@ -11,8 +11,8 @@
 #   bash bench/gpu_session.sh adaptive  the adaptive-CFL tests, then bench_paper.py with dfsph, static and adaptive CFL
 #   bash bench/gpu_session.sh heat      the heat tests, then bench_paper.py with heat's direct kernel and its pair list
 #   bash bench/gpu_session.sh contacts  the contact-stiffness tests, then bench_paper.py with dfsph: springs per particle,
-#                                       per body (the counting pass's cost), per body at a 2 % sag (twice the contact
-#                                       limit) (SCENES: the four contact-bound ones by default)
+#                                       per body at a 2 % sag (twice the contact limit; the counting pass is the split's
+#                                       contacts), and that with adaptive_cfl (SCENES: the four contact-bound by default)
 #   bash bench/gpu_session.sh before    bench_paper.py from the tree in .before (a git worktree of an earlier commit, carried:
 #                                       `git worktree add .before REV; echo /.before/ >> .git/info/exclude`) and from this
 #                                       one, one after the other: a before/after on one card (SCENES, STEPS, RUN_IN,
@@ -75,9 +75,11 @@ if [ "$mode" = contacts ]; then
   # issue 12: contact.stiffness_scaling particle against body (the contact substep limit doubled), same card, same call
   ICE_MELT_TEST_DEVICE=cuda:0 timeout 60 python3 -m pytest -q -p no:cacheprovider test/test_contact_stiffness.py 2>&1 \
     | tail -10 | tee "$OUT/gpu_contact_tests.log"
-  for v in particle body body_sag2; do
-    extra=(--set solver.pressure_model=dfsph --set "contact.stiffness_scaling=${v%_sag2}")
-    [ "$v" = body_sag2 ] && extra+=(--set contact.sag_fraction=0.02)
+  for v in particle sag2 sag2_adaptive; do
+    extra=(--set solver.pressure_model=dfsph)
+    [ "$v" = particle ] && extra+=(--set contact.stiffness_scaling=particle)
+    [ "$v" != particle ] && extra+=(--set contact.sag_fraction=0.02)
+    [ "$v" = sag2_adaptive ] && extra+=(--set solver.adaptive_cfl=true)
     timeout 170 python3 bench/bench_paper.py --device cuda:0 --steps 3 --run-in 2 --no-example-sph \
       --scenes "${SCENES:-large_melt,pour_into_glass,statue_in_hot_water,ice_spike}" \
       "${extra[@]}" --json "$OUT/bench_paper_contacts_$v.json" 2>"$OUT/bench_paper_contacts_${v}_err.log" \
