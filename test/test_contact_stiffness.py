@@ -94,15 +94,16 @@ def test_a_fourfold_sag_doubles_the_contact_substep_limit():
     assert limit(stiffness_n_m=500.0) == pytest.approx(limit(stiffness_n_m=500.0, sag_fraction=0.02))
 
 
-def test_a_body_resting_on_another_shares_the_lower_scale():
+@pytest.mark.parametrize("base_pinned", [False, True])
+def test_a_body_resting_on_another_shares_the_lower_scale(base_pinned):
     # A 2 x 2 x 2 block on a 4 x 4 x 2 base: the pair between two bodies takes the smaller of their
     # N / n (antisymmetric force, neither body's springs above N k): the top's 4 contacts get the
     # base's 32 / (16 + 4) = 1.6, not its own 8 / 4 = 2, so it sags 2 / 1.6 of a lone body's sag
     # (0.5 %): 0.625 % of d. The base carries its own 32 particles' weight and the top's 8 on its 16
     # floor contacts at 1.6: 40 / (16 x 1.6) x 0.5 % = 0.78 % of d. Softer than a lone body, never
-    # stiffer; to 5 %.
+    # stiffer; to 5 %. A pinned base does not move, so against it the top keeps its own 2: 0.5 %.
     s = scene([box("floor", "rigid", (0.2, 0.2, 0.02), (0, 0, -0.01), 273.15),
-               box("base", "ice", (0.04, 0.04, 0.02), (0, 0, 0.01), 260.0),
+               box("base", "ice", (0.04, 0.04, 0.02), (0, 0, 0.01), 260.0, pinned=base_pinned),
                box("top", "ice", (0.02, 0.02, 0.02), (0, 0, 0.03), 260.0)],
               voxel_size_m=D, time_step_s=0.01, fluid_enabled=False, ambient={"heat_transfer_coefficient_w_m2k": 0.0})
     sim = Simulation(s, device="cpu")
@@ -112,6 +113,10 @@ def test_a_body_resting_on_another_shares_the_lower_scale():
     zf, zb, zt = (p["position"][sl][:, 2] for sl in (slice(0, nfl), slice(nfl, nfl + nb), slice(nfl + nb, None)))
     base_sag = (zf.max() + D - zb.min()) / D
     top_sag = (zb.max() + D - zt.min()) / D
+    if base_pinned:
+        assert top_sag == pytest.approx(SAG, rel=0.05), top_sag
+        assert base_sag == pytest.approx(0.0, abs=1e-6), base_sag  # placed touching, held there
+        return
     assert top_sag == pytest.approx(2 / 1.6 * SAG, rel=0.05), top_sag
     assert base_sag == pytest.approx(40 / (16 * 1.6) * SAG, rel=0.05), base_sag
 

@@ -204,6 +204,21 @@ def body_scale(c: ContactParams, s_i: int, n_body: wp.array[wp.int32], contacts:
 
 
 @wp.func
+def two_body_scale(c0: ContactParams, s_i: int, s_j: int, scale_i: float, n_body: wp.array[wp.int32],
+                   contacts: wp.array[wp.int32], pinned: wp.array[wp.int32]) -> float:
+    """The scale of a pair of bodies s_i, s_j: the smaller of their N / n, the same number from either
+    side (an antisymmetric force); a pinned body does not move, so against one the free body's own."""
+    scale_j = body_scale(c0, s_j, n_body, contacts)
+    if pinned[s_i] != 0 and pinned[s_j] != 0:
+        return 1.0
+    if pinned[s_j] != 0:
+        return scale_i
+    if pinned[s_i] != 0:
+        return scale_j
+    return wp.min(scale_i, scale_j)
+
+
+@wp.func
 def rigid_pair_params(c: ContactParams, c0: ContactParams, cj: int, coll_mu: wp.array[float],
                       coll_eta: wp.array[float]) -> ContactParams:
     """Against a static object the body's contact parameters c (body_scale applied); against collider
@@ -239,7 +254,7 @@ def ice_contacts(grid: wp.uint64, p: Params, c0: ContactParams, dt: float, x: wp
                  face_normal: wp.array[wp.vec3], collider_of: wp.array[wp.int32],
                  coll_pos: wp.array[wp.vec3], coll_rot_rel: wp.array[wp.quat], coll_mu: wp.array[float],
                  coll_eta: wp.array[float], n_body: wp.array[wp.int32], body_contacts: wp.array[wp.int32],
-                 spring: wp.array[wp.vec3], f_contact: wp.array[wp.vec3],
+                 pinned: wp.array[wp.int32], spring: wp.array[wp.vec3], f_contact: wp.array[wp.vec3],
                  coll_force: wp.array[wp.vec3d], coll_torque: wp.array[wp.vec3d], coll_contacts: wp.array[wp.int32]):
     """Contact force on every ice particle of a body; reactions summed on the colliders.
 
@@ -252,7 +267,8 @@ def ice_contacts(grid: wp.uint64, p: Params, c0: ContactParams, dt: float, x: wp
     normal forces. Ice-ice contacts (no per-pair memory) keep the viscous, Coulomb-capped form.
     With stiffness_scaling: body every spring and dashpot is scaled by the body's N / n
     (body_contacts from count_contacts), except against colliders; a pair of two bodies takes the
-    smaller of their scales, so its force stays antisymmetric and neither body's total exceeds N k.
+    smaller of their scales (against a pinned body the free one's), so its force stays
+    antisymmetric and no free body's total exceeds N k.
     The tangential spring takes the contacts' scales weighted by their normal forces, as mu."""
     tid = wp.tid()
     i = wp.hash_grid_point_id(grid, tid)
@@ -292,7 +308,7 @@ def ice_contacts(grid: wp.uint64, p: Params, c0: ContactParams, dt: float, x: wp
             elif ph == ICE and slot[j] != s_i:
                 cp = c
                 if slot[j] >= 0:
-                    cp = scaled(c0, wp.min(scale_i, body_scale(c0, slot[j], n_body, body_contacts)))
+                    cp = scaled(c0, two_body_scale(c0, s_i, slot[j], scale_i, n_body, body_contacts, pinned))
                 f += dem_pair(xi - x[j], vi - v[j], cp)
     ft = wp.vec3(0.0)
     xi_t = wp.vec3(0.0)
@@ -409,4 +425,4 @@ def eval_ice_contacts(model, state, grid: wp.HashGrid, c: ContactParams, dt: flo
     wp.launch(ice_contacts, dim=state.n, device=model.device, inputs=[
         grid.id, model.params, c, dt, state.x, state.v, state.phase, bodies.slot, model.face_normal,
         model.collider_of, colliders.pos, colliders.rot_rel, colliders.mu, colliders.eta, bodies.n_particles,
-        bodies.contacts, spring, f_contact, colliders.force, colliders.torque, colliders.contacts])
+        bodies.contacts, bodies.pinned, spring, f_contact, colliders.force, colliders.torque, colliders.contacts])
