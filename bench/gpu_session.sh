@@ -78,7 +78,7 @@ if [ "$mode" = contacts ]; then
   for v in particle sag2 sag2_adaptive; do
     extra=(--set solver.pressure_model=dfsph)
     [ "$v" = particle ] && extra+=(--set contact.stiffness_scaling=particle)
-    [ "$v" != particle ] && extra+=(--set contact.sag_fraction=0.02)
+    [ "$v" != particle ] && extra+=(--set contact.stiffness_scaling=body --set contact.sag_fraction=0.02)
     [ "$v" = sag2_adaptive ] && extra+=(--set solver.adaptive_cfl=true)
     timeout 170 python3 bench/bench_paper.py --device cuda:0 --steps 3 --run-in 2 --no-example-sph \
       --scenes "${SCENES:-large_melt,pour_into_glass,statue_in_hot_water,ice_spike}" \

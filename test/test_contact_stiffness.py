@@ -2,12 +2,12 @@
 
 Against the analytic spring-dashpot: a body of mass M on springs of total stiffness K and damping
 C, landing at v, compresses them to the peak of M x'' = M g - max(K x + C x', 0) (the dashpot never
-pulls) and rests at M g / K. With ``body`` (the default) a body's n contacts share N k, so K / M =
+pulls) and rests at M g / K. With ``body`` (an option) a body's n contacts share N k, so K / M =
 k / m and C / M = 2 zeta sqrt(k / m) whatever its size: every body sags ``sag_fraction`` (0.5 %) of
-a voxel and takes an impact as one particle does. With ``particle`` every pair has k, so a block N
-voxels tall on its N^2 face contacts has K / M = k / (N m): it sags 0.5 % N of a voxel and rings
-sqrt(N) slower, with a damping ratio sqrt(N) smaller, than the single particle the substep limit
-is set for.
+a voxel and takes an impact as one particle does. With ``particle`` (the default, the paper's DEM)
+every pair has k, so a block N voxels tall on its N^2 face contacts has K / M = k / (N m): it sags
+0.5 % N of a voxel and rings sqrt(N) slower, with a damping ratio sqrt(N) smaller, than the single
+particle the substep limit is set for.
 """
 
 import math
@@ -58,7 +58,6 @@ def drop(n: int, scaling: str, fall_m: float = 0.05, steps: int = 400, **contact
 def test_every_body_rests_with_one_particles_sag_and_takes_an_impact_as_one(n, sag):
     h, pen, sim = drop(n, "body", sag_fraction=sag)
     (b,) = sim.bodies()
-    assert type(sim.model.scene.contact)().stiffness_scaling == "body"  # the default
     # at rest after 0.4 s with one particle's sag whatever the size (the floor's half-open face
     # cells give each bottom particle exactly one contact); to 5 % of the sag
     assert pen[-1] == pytest.approx(sag, rel=0.05), pen[-1]
@@ -73,7 +72,7 @@ def test_every_body_rests_with_one_particles_sag_and_takes_an_impact_as_one(n, s
 
 @pytest.mark.parametrize("n", [1, 3, 6])
 def test_per_particle_springs_make_a_larger_body_softer(n):
-    # the previous model, still an option: K / M = k / (n m), zeta / sqrt(n) (measured 0.146,
+    # the default (the paper's DEM): K / M = k / (n m), zeta / sqrt(n) (measured 0.146,
     # 0.310, 0.480 d against 0.153, 0.314, 0.483); the larger the body, the deeper it goes
     h, pen, _ = drop(n, "particle", steps=150)
     x = peak_compression(math.sqrt(2 * G * h), G / (SAG * n * D), ZETA / math.sqrt(n)) / D
@@ -105,7 +104,8 @@ def test_a_body_resting_on_another_shares_the_lower_scale(base_pinned):
     s = scene([box("floor", "rigid", (0.2, 0.2, 0.02), (0, 0, -0.01), 273.15),
                box("base", "ice", (0.04, 0.04, 0.02), (0, 0, 0.01), 260.0, pinned=base_pinned),
                box("top", "ice", (0.02, 0.02, 0.02), (0, 0, 0.03), 260.0)],
-              voxel_size_m=D, time_step_s=0.01, fluid_enabled=False, ambient={"heat_transfer_coefficient_w_m2k": 0.0})
+              voxel_size_m=D, time_step_s=0.01, fluid_enabled=False, ambient={"heat_transfer_coefficient_w_m2k": 0.0},
+              contact={"stiffness_scaling": "body"})
     sim = Simulation(s, device="cpu")
     sim.step(60)
     p = sim.particles()

@@ -342,11 +342,12 @@ class Contact(_Strict):
         "stiffness_scaling: body every body rests with this overlap under its own weight; the contact substep "
         "limit grows as sqrt(sag_fraction) (0.02: twice as long as at 0.005)")
     stiffness_scaling: Literal["particle", "body"] = Field(
-        "body", description="body: a body's n contacts share N k (k N / n each, damping likewise, contact.py), so "
-        "every body of N particles rests with one particle's sag and oscillates and is damped as one particle, "
-        "the case the contact substep limit is set for; particle: every pair has k, as in the paper's DEM, so "
-        "a body N voxels tall on its face sags N times sag_fraction and rings sqrt(N) slower, damped sqrt(N) "
-        "less (README, Contact springs per body)")
+        "particle", description="particle: every pair has k, as in the paper's DEM, so a body N voxels tall on "
+        "its face sags N times sag_fraction and rings sqrt(N) slower, damped sqrt(N) less, than the one particle "
+        "the contact substep limit is set for; body: a body's n contacts (not those with colliders) share N k "
+        "(k N / n each, damping likewise; contact.py), so every body rests with one particle's sag and rings "
+        "and is damped as one particle: with sag_fraction 0.02, twice the contact limit for every body "
+        "(README, Contact springs per body). Costs a counting pass over the bodies' neighbours each substep")
     damping_ratio: float = Field(0.3, ge=0.0, le=2.0, description="normal damping over critical (sets restitution)")
     friction: float = Field(0.4, ge=0.0, le=5.0, description="Coulomb coefficient mu")
     tangential_damping_ratio: float = Field(

@@ -12,7 +12,7 @@ eta = 2 zeta sqrt(m k) with zeta the damping ratio (m: one particle's mass). The
 particle's weight compress a contact by `contact.sag_fraction` (0.5 %) of a voxel; the substep then
 resolves a contact oscillation in 20 steps (model.substep_limits_s["contact"]).
 
-`contact.stiffness_scaling: body` (the default) shares N k among the n contacts a body of N
+`contact.stiffness_scaling: body` (an option; `particle` is the default) shares N k among the n contacts a body of N
 particles has this substep (k N / n and eta N / n each, count_contacts first): every body, one
 particle or many, then rests on a total stiffness N k with the sag of one particle (m g / k),
 oscillates as one particle does (sqrt(k / m), so the substep limit fits every body) and keeps the
