@@ -80,10 +80,17 @@ class ContactParams:
 
 
 @wp.func
+def touches(r: float, d: float) -> bool:
+    """Whether two particles (or a particle and a mirrored wall particle) r apart are in contact:
+    closer than one diameter d, and not at the same point (no normal there)."""
+    return r < d and r >= 1.0e-9
+
+
+@wp.func
 def dem_pair(xij: wp.vec3, vij: wp.vec3, c: ContactParams) -> wp.vec3:
     """Force on i from j [N]; xij = x_i - x_j, vij = v_i - v_j."""
     r = wp.length(xij)
-    if r >= c.diameter or r < 1.0e-9:
+    if not touches(r, c.diameter):
         return wp.vec3(0.0)
     return dem_contact(xij / r, r, vij, c)
 
@@ -125,7 +132,7 @@ def rigid_contact_geometry(xij: wp.vec3, n_lat: wp.vec3, q: wp.quat, d: float) -
         n = wp.quat_rotate(q, n_lat)
         return wp.vec4(n[0], n[1], n[2], s)
     r = wp.length(xij)
-    if r >= d or r < 1.0e-9:
+    if not touches(r, d):
         return wp.vec4(0.0, 0.0, 0.0, d)
     return wp.vec4(xij[0] / r, xij[1] / r, xij[2] / r, r)
 
@@ -177,9 +184,9 @@ def wall_contact_count(x: wp.vec3, lo: wp.vec3, hi: wp.vec3, d: float) -> int:
     """How many faces of the domain box touch a particle at x (wall_contact's half-particle rule)."""
     n = int(0)
     for k in range(3):
-        if x[k] - lo[k] < 0.5 * d:
+        if touches(wp.abs(x[k] - lo[k] + 0.5 * d), d):
             n += 1
-        if hi[k] - x[k] < 0.5 * d:
+        if touches(wp.abs(hi[k] - x[k] + 0.5 * d), d):
             n += 1
     return n
 
@@ -368,8 +375,7 @@ def count_contacts(grid: wp.uint64, p: Params, c: ContactParams, x: wp.array[wp.
                     if g[3] < d:
                         n += 1
             elif ph == ICE and slot[j] != s_i:
-                r = wp.length(xi - x[j])
-                if r < d and r >= 1.0e-9:
+                if touches(wp.length(xi - x[j]), d):
                     n += 1
     if n > 0:
         wp.atomic_add(body_contacts, s_i, n)
