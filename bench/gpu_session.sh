@@ -28,11 +28,23 @@ fi
 export PYTHONPATH=/tmp/site:/tmp/site2:$PWD PYTHONUNBUFFERED=1
 OUT=${OUT:-/tmp/out}
 nvidia-smi --query-gpu=name,driver_version --format=csv,noheader | tee "$OUT/gpu.txt"
+
+gpu_pytest() {  # TIMEOUT LINES LOG PYTEST_ARGS...: pytest on cuda:0, its last LINES lines shown and kept in $OUT/LOG
+  local t=$1 lines=$2 log=$3
+  shift 3
+  ICE_MELT_TEST_DEVICE=cuda:0 timeout "$t" python3 -m pytest -q -p no:cacheprovider "$@" 2>&1 | tail -"$lines" | tee "$OUT/$log"
+}
+
+paper_variant() {  # NAME TIMEOUT STEPS RUN_IN BENCH_ARGS...: bench_paper.py into $OUT/bench_paper_NAME.{md,json,_err.log}
+  local name=$1 t=$2 steps=$3 run_in=$4
+  shift 4
+  timeout "$t" python3 bench/bench_paper.py --device cuda:0 --steps "$steps" --run-in "$run_in" --no-example-sph \
+    "$@" --json "$OUT/bench_paper_$name.json" 2>"$OUT/bench_paper_${name}_err.log" | tee "$OUT/bench_paper_$name.md"
+}
 [ -z "${NO_WARMUP:-}" ] && python3 -m ice_melt_sim.warmup cuda:0 2>&1 | tail -1
 if [ "$mode" = tests ] || [ "$mode" = all ]; then
   # the ROS tests skip themselves there (no rclpy on the GPU machine); the solver tests run on cuda:0
-  ICE_MELT_TEST_DEVICE=cuda:0 timeout 540 python3 -m pytest -q -p no:cacheprovider test \
-    --deselect test/test_scene.py::test_cli_run_writes_stats_and_state 2>&1 | tail -15 | tee "$OUT/gpu_tests.log"
+  gpu_pytest 540 15 gpu_tests.log test --deselect test/test_scene.py::test_cli_run_writes_stats_and_state
 fi
 if [ "$mode" = bench ] || [ "$mode" = all ]; then
   timeout 560 python3 bench/bench_solver.py --device cuda:0 --sizes "${SIZES:-10000,240000}" --substeps 50 \
@@ -40,66 +52,54 @@ if [ "$mode" = bench ] || [ "$mode" = all ]; then
     --json "$OUT/bench_cuda.json" 2>"$OUT/bench_err.log" | tee "$OUT/bench_cuda.md"
 fi
 if [ "$mode" = surfaces ]; then
-  ICE_MELT_TEST_DEVICE=cuda:0 timeout 200 python3 -m pytest -q -p no:cacheprovider test/test_surfaces.py test/test_exposed_area.py 2>&1 \
-    | tail -5 | tee "$OUT/gpu_surface_tests.log"
+  gpu_pytest 200 5 gpu_surface_tests.log test/test_surfaces.py test/test_exposed_area.py
   timeout 380 python3 bench/bench_surfaces.py --device cuda:0 --out "$OUT" 2>"$OUT/bench_surfaces_err.log" | tail -40
 fi
 if [ "$mode" = pytest ]; then
   shift
-  ICE_MELT_TEST_DEVICE=cuda:0 timeout "${PYTEST_TIMEOUT:-540}" python3 -m pytest -q -p no:cacheprovider "$@" 2>&1 \
-    | tail -120 | tee "$OUT/gpu_pytest.log"
+  gpu_pytest "${PYTEST_TIMEOUT:-540}" 120 gpu_pytest.log "$@"
 fi
 if [ "$mode" = dfsph ]; then
   # issue 11/12: the dfsph tests on cuda:0, then the paper scenes with each pressure model (same card, same call)
-  ICE_MELT_TEST_DEVICE=cuda:0 timeout 100 python3 -m pytest -q -p no:cacheprovider test/test_dfsph.py 2>&1 \
-    | tail -40 | tee "$OUT/gpu_dfsph_tests.log"
+  gpu_pytest 100 40 gpu_dfsph_tests.log test/test_dfsph.py
   for m in tait dfsph dfsph_warm; do
     extra=(--set solver.pressure_model=${m%_warm})
     [ "$m" = dfsph_warm ] && extra+=(--set solver.pressure_warm_start=true)
-    timeout 170 python3 bench/bench_paper.py --device cuda:0 --steps 3 --run-in 2 --no-example-sph \
-      "${extra[@]}" --json "$OUT/bench_paper_$m.json" 2>"$OUT/bench_paper_${m}_err.log" | tee "$OUT/bench_paper_$m.md"
+    paper_variant "$m" 170 3 2 "${extra[@]}"
   done
 fi
 if [ "$mode" = adaptive ]; then
   # issue 12: dfsph with the static CFL limit against solver.adaptive_cfl (same card, same call)
-  ICE_MELT_TEST_DEVICE=cuda:0 timeout 100 python3 -m pytest -q -p no:cacheprovider test/test_adaptive_cfl.py 2>&1 \
-    | tail -20 | tee "$OUT/gpu_adaptive_tests.log"
+  gpu_pytest 100 20 gpu_adaptive_tests.log test/test_adaptive_cfl.py
   for m in dfsph dfsph_adaptive; do
     extra=(--set solver.pressure_model=dfsph)
     [ "$m" = dfsph_adaptive ] && extra+=(--set solver.adaptive_cfl=true)
-    timeout 200 python3 bench/bench_paper.py --device cuda:0 --steps 5 --run-in 3 --no-example-sph \
-      "${extra[@]}" --json "$OUT/bench_paper_$m.json" 2>"$OUT/bench_paper_${m}_err.log" | tee "$OUT/bench_paper_$m.md"
+    paper_variant "$m" 200 5 3 "${extra[@]}"
   done
 fi
 if [ "$mode" = contacts ]; then
   # issue 12: contact.stiffness_scaling particle against body (the contact substep limit doubled), same card, same call
-  ICE_MELT_TEST_DEVICE=cuda:0 timeout 60 python3 -m pytest -q -p no:cacheprovider test/test_contact_stiffness.py 2>&1 \
-    | tail -10 | tee "$OUT/gpu_contact_tests.log"
+  gpu_pytest 60 10 gpu_contact_tests.log test/test_contact_stiffness.py
   for v in particle sag2 sag2_adaptive; do
     extra=(--set solver.pressure_model=dfsph)
     [ "$v" = particle ] && extra+=(--set contact.stiffness_scaling=particle)
     [ "$v" != particle ] && extra+=(--set contact.stiffness_scaling=body --set contact.sag_fraction=0.02)
     [ "$v" = sag2_adaptive ] && extra+=(--set solver.adaptive_cfl=true)
-    timeout 170 python3 bench/bench_paper.py --device cuda:0 --steps 3 --run-in 2 --no-example-sph \
-      --scenes "${SCENES:-large_melt,pour_into_glass,statue_in_hot_water,ice_spike}" \
-      "${extra[@]}" --json "$OUT/bench_paper_contacts_$v.json" 2>"$OUT/bench_paper_contacts_${v}_err.log" \
-      | tee "$OUT/bench_paper_contacts_$v.md"
+    paper_variant "contacts_$v" 170 3 2 --scenes "${SCENES:-large_melt,pour_into_glass,statue_in_hot_water,ice_spike}" \
+      "${extra[@]}"
   done
 fi
 if [ "$mode" = heat ]; then
   # issue 12: heat's sub-cycles over the pair list against the direct kernel (same card, same call)
-  ICE_MELT_TEST_DEVICE=cuda:0 timeout 120 python3 -m pytest -q -p no:cacheprovider test/test_heat.py \
-    test/test_phase_change.py 2>&1 | tail -20 | tee "$OUT/gpu_heat_tests.log"
+  gpu_pytest 120 20 gpu_heat_tests.log test/test_heat.py test/test_phase_change.py
   for v in direct pairs; do
     extra=(--set "solver.pressure_model=${PRESSURE:-tait}")
     [ "$v" = direct ] && extra+=(--heat-direct)
-    timeout 200 python3 bench/bench_paper.py --device cuda:0 --steps 3 --run-in 2 --no-example-sph \
-      "${extra[@]}" --json "$OUT/bench_paper_heat_$v.json" 2>"$OUT/bench_paper_heat_${v}_err.log" | tee "$OUT/bench_paper_heat_$v.md"
+    paper_variant "heat_$v" 200 3 2 "${extra[@]}"
   done
 fi
 if [ "$mode" = before ]; then
-  [ -z "${NO_TESTS:-}" ] && ICE_MELT_TEST_DEVICE=cuda:0 timeout 80 python3 -m pytest -q -p no:cacheprovider test/test_heat.py test/test_sph.py \
-    -k "pair_list or skip_their" 2>&1 | tail -20 | tee "$OUT/gpu_same_runs_tests.log"
+  [ -z "${NO_TESTS:-}" ] && gpu_pytest 80 20 gpu_same_runs_tests.log test/test_heat.py test/test_sph.py -k "pair_list or skip_their"
   for v in before after; do
     root=$PWD
     [ "$v" = before ] && root=$PWD/.before
