@@ -179,7 +179,8 @@ class Simulation:
         v = max(1.25 * float(self._speed_buf.numpy()[0]) + g * dt, 0.1)
         h = self.model.params.support_radius_m
         limits["cfl"] = max(limits["cfl"], self.scene.solver.cfl_number * h / v)
-        n_static, _ = substep_plan(dt, self.model.substep_limits_s)
+        static = substep_plan(dt, self.model.substep_limits_s)
+        n_static = static[0]
         n, _ = substep_plan(dt, limits)
         n = min(nice_substeps(n), n_static)
         if self._adaptive_n is not None and n < self._adaptive_n < 1.6 * n:
@@ -187,7 +188,7 @@ class Simulation:
         self._adaptive_n = n
         cycles = heat_cycles_for(dt / n, limits)
         if n * cycles > self.scene.solver.max_substeps:  # (heat's rounding: keep the static plan)
-            n, cycles = substep_plan(dt, self.model.substep_limits_s)
+            n, cycles = static
         self.substeps, self.heat_cycles, self.dt_sub = n, cycles, dt / n
 
     def _substeps(self) -> None:
