@@ -24,6 +24,15 @@ particles (static objects and the kinematic colliders, whose friction and restit
 own), with ice particles of other bodies (or not yet in a body), and with the faces of the domain
 box (as with a half-particle there). The pair force is antisymmetric, so body-body contacts
 conserve momentum, and what a collider receives is exactly minus what it gives.
+
+Interior particles skip both passes (``find_interior``, after each relabelling): an ice particle
+whose six lattice faces are covered by ice of its own body can touch nothing else unless that
+thing overlaps one of the six by 0.08 d or more (a point within d of the particle is within
+0.919 d of the nearest of them, the worst case being the (1,1,1) direction), far past the 0.005 d
+of a resting contact; in any contact short of that its terms are exactly zero, so the skip
+changes no result. A face neighbour that melts (or freezes again elsewhere: its phase is all that
+is read) ends the skip at once, before the next relabelling finds the new surface. In a body N
+voxels across all but ~6/N of the particles are interior (the paper's 236k-particle dragon: most).
 """
 
 from __future__ import annotations
@@ -191,6 +200,43 @@ def wall_contact_count(x: wp.vec3, lo: wp.vec3, hi: wp.vec3, d: float) -> int:
     return n
 
 
+INTERIOR_FACES = 6  # face neighbours of a lattice site (r_contact < sqrt(2) d: only these touch)
+
+
+@wp.kernel
+def find_interior(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
+                  slot: wp.array[wp.int32], interior_nbr: wp.array2d[wp.int32]):
+    """interior_nbr[i] = the six ice particles of i's own body touching i (within r_contact, which
+    on the lattice holds exactly the six face neighbours), or -1 in column 0 where i has fewer
+    (or is not ice of a body): i is then on the surface and its contacts are computed."""
+    tid = wp.tid()
+    i = wp.hash_grid_point_id(grid, tid)
+    s_i = slot[i]
+    n = int(0)
+    if phase[i] == ICE and s_i >= 0:
+        xi = x[i]
+        for j in wp.hash_grid_query(grid, xi, p.r_contact):
+            if j != i and phase[j] == ICE and slot[j] == s_i:
+                r = wp.length(x[j] - xi)
+                if r < p.r_contact and n < INTERIOR_FACES:
+                    interior_nbr[i, n] = j
+                    n += 1
+    if n < INTERIOR_FACES:
+        interior_nbr[i, 0] = -1
+
+
+@wp.func
+def is_interior(i: int, phase: wp.array[wp.int32], interior_nbr: wp.array2d[wp.int32]) -> bool:
+    """Whether ice particle i's six faces are still covered by its own body (find_interior's six
+    neighbours all still ice): then it touches nothing (see the module) and both passes skip it."""
+    if interior_nbr[i, 0] < 0:
+        return False
+    for k in range(INTERIOR_FACES):
+        if phase[interior_nbr[i, k]] != ICE:
+            return False
+    return True
+
+
 @wp.func
 def scaled(c: ContactParams, s: float) -> ContactParams:
     """c with its springs and dashpots times s (friction's mu and the diameter unchanged)."""
@@ -261,8 +307,9 @@ def ice_contacts(grid: wp.uint64, p: Params, c0: ContactParams, dt: float, x: wp
                  face_normal: wp.array[wp.vec3], collider_of: wp.array[wp.int32],
                  coll_pos: wp.array[wp.vec3], coll_rot_rel: wp.array[wp.quat], coll_mu: wp.array[float],
                  coll_eta: wp.array[float], n_body: wp.array[wp.int32], body_contacts: wp.array[wp.int32],
-                 pinned: wp.array[wp.int32], spring: wp.array[wp.vec3], f_contact: wp.array[wp.vec3],
-                 coll_force: wp.array[wp.vec3d], coll_torque: wp.array[wp.vec3d], coll_contacts: wp.array[wp.int32]):
+                 pinned: wp.array[wp.int32], interior_nbr: wp.array2d[wp.int32], spring: wp.array[wp.vec3],
+                 f_contact: wp.array[wp.vec3], coll_force: wp.array[wp.vec3d], coll_torque: wp.array[wp.vec3d],
+                 coll_contacts: wp.array[wp.int32]):
     """Contact force on every ice particle of a body; reactions summed on the colliders.
 
     Against rigid particles (static objects and colliders) friction has a tangential spring (after
@@ -280,7 +327,7 @@ def ice_contacts(grid: wp.uint64, p: Params, c0: ContactParams, dt: float, x: wp
     tid = wp.tid()
     i = wp.hash_grid_point_id(grid, tid)
     s_i = slot[i]
-    if phase[i] != ICE or s_i < 0:
+    if phase[i] != ICE or s_i < 0 or is_interior(i, phase, interior_nbr):
         f_contact[i] = wp.vec3(0.0)
         spring[i] = wp.vec3(0.0)
         return
@@ -354,14 +401,14 @@ def ice_contacts(grid: wp.uint64, p: Params, c0: ContactParams, dt: float, x: wp
 @wp.kernel
 def count_contacts(grid: wp.uint64, p: Params, c: ContactParams, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
                    slot: wp.array[wp.int32], face_normal: wp.array[wp.vec3], collider_of: wp.array[wp.int32],
-                   body_contacts: wp.array[wp.int32]):
+                   interior_nbr: wp.array2d[wp.int32], body_contacts: wp.array[wp.int32]):
     """Contacts of each body this substep (stiffness_scaling: body): the pairs ice_contacts will
     find in touch and scale (static rigid faces and spheres, ice of other bodies, the domain box;
     not colliders, whose springs stay one per pair), by geometry alone."""
     tid = wp.tid()
     i = wp.hash_grid_point_id(grid, tid)
     s_i = slot[i]
-    if phase[i] != ICE or s_i < 0:
+    if phase[i] != ICE or s_i < 0 or is_interior(i, phase, interior_nbr):
         return
     xi = x[i]
     d = c.diameter
@@ -418,17 +465,24 @@ def rigid_face_normals(ijk: np.ndarray, object_id: np.ndarray, is_rigid: np.ndar
     return out
 
 
+def eval_interior(model, state, grid: wp.HashGrid, slot: wp.array, interior_nbr: wp.array) -> None:
+    """find_interior over the state (grid built on its positions); interior_nbr: (capacity, 6) int32."""
+    wp.launch(find_interior, dim=state.n, device=model.device, inputs=[
+        grid.id, model.params, state.x, state.phase, slot], outputs=[interior_nbr])
+
+
 def eval_ice_contacts(model, state, grid: wp.HashGrid, c: ContactParams, dt: float, bodies,
-                      spring: wp.array, f_contact: wp.array, colliders) -> None:
+                      spring: wp.array, f_contact: wp.array, colliders, interior_nbr: wp.array) -> None:
     """DEM contacts of the ice particles of every body (with each other, rigid objects, colliders
     and the domain walls): forces into f_contact, reactions onto the colliders' sums. bodies:
-    rigid_bodies.RigidBodies (slot of each particle; particles and contacts of each body)."""
+    rigid_bodies.RigidBodies (slot of each particle; particles and contacts of each body);
+    interior_nbr: find_interior's (all -1 in column 0: no particle skipped)."""
     if c.per_body:
         bodies.contacts.zero_()
         wp.launch(count_contacts, dim=state.n, device=model.device, inputs=[
             grid.id, model.params, c, state.x, state.phase, bodies.slot, model.face_normal, model.collider_of,
-            bodies.contacts])
+            interior_nbr, bodies.contacts])
     wp.launch(ice_contacts, dim=state.n, device=model.device, inputs=[
         grid.id, model.params, c, dt, state.x, state.v, state.phase, bodies.slot, model.face_normal,
         model.collider_of, colliders.pos, colliders.rot_rel, colliders.mu, colliders.eta, bodies.n_particles,
-        bodies.contacts, bodies.pinned, spring, f_contact, colliders.force, colliders.torque, colliders.contacts])
+        bodies.contacts, bodies.pinned, interior_nbr, spring, f_contact, colliders.force, colliders.torque, colliders.contacts])

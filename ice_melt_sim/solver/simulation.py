@@ -250,6 +250,7 @@ class Simulation:
         group = self.model.body_group if first else self.solver.rigid.slot
         labels = self.cc.label(self.solver.grid, st.x, st.phase, group, st.n, self.model.params.r_contact)
         self.solver.rigid.relabel(st, labels, first)
+        self.solver.update_interior(st)
         return self.solver.rigid.count
 
     def bodies(self) -> list[BodyState]:

@@ -75,6 +75,12 @@ class Solver:
         self.rigid = RigidBodies(model)
         self.contact = contact_params(model)
         self.spring = wp.zeros(cap, dtype=wp.vec3, device=dev)  # tangential contact springs (contact.py)
+        # each body particle's six own-body face neighbours, found after each relabelling
+        # (update_interior): contacts skip particles whose six are still ice (contact.find_interior);
+        # skip_interior_contacts=False computes every particle (tests compare the two)
+        self.interior_nbr = wp.full((cap, contact.INTERIOR_FACES), -1, dtype=wp.int32, device=dev)
+        self.skip_interior_contacts = True
+        self._no_interior = None
         self.colliders = ColliderRuntime(model, contact.critical_damping(model.scene))
         self._grid_n = -1  # particle count the grid was last built for
         # profile=True synchronises after each phase (for bench/ only: it costs throughput on a GPU);
@@ -100,6 +106,19 @@ class Solver:
             self.grid.build(state.x[:state.n], m.params.support_radius_m)
             self._grid_n = state.n
             exposed_area.eval_exposed_area(m, state, self.grid, self.rigid, self.face_mask, self.area_air)
+
+    def update_interior(self, state: State) -> None:
+        """Find the interior particles of the bodies (contact.find_interior) after a relabelling,
+        on the grid the relabelling built for these positions."""
+        if state.n:
+            contact.eval_interior(self.model, state, self.grid, self.rigid.slot, self.interior_nbr)
+
+    def _interior_for_contacts(self) -> wp.array:
+        if self.skip_interior_contacts:
+            return self.interior_nbr
+        if self._no_interior is None:
+            self._no_interior = wp.full(self.interior_nbr.shape, -1, dtype=wp.int32, device=self.model.device)
+        return self._no_interior
 
     def notify_model_changed(self, changed: set[str]) -> None:
         """The model's live settings changed (Model.update_live): refresh what derives from them."""
@@ -167,7 +186,7 @@ class Solver:
         if self.bodies_move() or (cols.count and self.rigid.count):
             with self._timer("contacts"):
                 contact.eval_ice_contacts(m, s, self.grid, self.contact, dt, self.rigid, self.spring,
-                                          self.rigid.f_contact, cols)
+                                          self.rigid.f_contact, cols, self._interior_for_contacts())
                 if m.scene.fluid_enabled and m.scene.contact.wetted_contacts:
                     # the water's pressure on faces resting on a solid under water (after the contacts: it adds)
                     wetted_contacts.eval_contact_films(m, s, self.grid, self.rigid, self.near_water, self.rho_sum, cols)

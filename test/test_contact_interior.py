@@ -1,0 +1,146 @@
+"""Interior particles skip the contact passes (contact.find_interior, Solver.skip_interior_contacts).
+
+An ice particle whose six lattice faces are covered by ice of its own body touches nothing unless
+something overlaps one of those six by 0.08 d or more, so its contact terms are exactly zero and
+skipping it changes no result: the tests compare the skip with every particle computed, bit for bit,
+while bodies land, stack, press on a gripper and melt (a face neighbour that melts ends the skip).
+"""
+
+import numpy as np
+import pytest
+import warp as wp
+
+from ice_melt_sim.solver import Simulation
+from ice_melt_sim.solver import contact
+from scenes import box, scene
+
+D = 0.01
+
+
+def test_a_point_touching_a_particle_overlaps_one_of_its_six_face_neighbours_by_8_percent():
+    # the module's bound: over every direction, the nearest of the six face neighbours of a
+    # particle is at most 0.9194 d (sqrt(2 - 2/sqrt(3))) from a point at distance d from it (and
+    # nearer for any point closer in): a contact of the interior particle needs that overlap
+    rng = np.random.default_rng(1)
+    u = rng.normal(size=(200_000, 3))
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    faces = np.vstack([np.eye(3), -np.eye(3)])
+    for r in (1.0, 0.9, 0.7, 0.5):
+        nearest = np.linalg.norm((r * u)[:, None, :] - faces[None], axis=2).min(axis=1)
+        assert nearest.max() <= np.sqrt(2 - 2 / np.sqrt(3)) + 1e-9
+    assert np.sqrt(2 - 2 / np.sqrt(3)) == pytest.approx(0.9194, abs=1e-4)
+
+
+@wp.kernel
+def _interior_flags(phase: wp.array[wp.int32], nbr: wp.array2d[wp.int32], out: wp.array[wp.int32]):
+    i = wp.tid()
+    out[i] = wp.where(phase[i] == 0 and contact.is_interior(i, phase, nbr), 1, 0)
+
+
+def interior_count(sim) -> int:
+    st = sim.state
+    out = wp.zeros(st.n, dtype=wp.int32, device=sim.device)
+    wp.launch(_interior_flags, dim=st.n, inputs=[st.phase, sim.solver.interior_nbr], outputs=[out],
+              device=sim.device)
+    return int(out.numpy().sum())
+
+
+def test_the_interior_of_a_cube_and_a_melted_particle_ends_its_neighbours_skip():
+    s = scene([box("floor", "rigid", (0.1, 0.1, 0.02), (0, 0, -0.01), 260.0),
+               box("b", "ice", (5 * D,) * 3, (0, 0, 2.5 * D), 260.0)],
+              voxel_size_m=D, time_step_s=0.005, fluid_enabled=False,
+              ambient={"heat_transfer_coefficient_w_m2k": 0.0})
+    sim = Simulation(s, device="cpu")
+    assert interior_count(sim) == 27  # the 3 x 3 x 3 core of a 5-voxel cube
+    # melt the centre particle (its phase is all the skip reads): its six face neighbours are
+    # surface from then on, before any relabelling
+    p = sim.particles()
+    ice = np.flatnonzero(p["phase"] == 0)
+    centre = ice[np.argmin(np.linalg.norm(p["position"][ice] - p["position"][ice].mean(axis=0), axis=1))]
+    phase = sim.state.phase.numpy()
+    phase[centre] = 1
+    sim.state.phase.assign(phase)
+    assert interior_count(sim) == 26 - 6
+
+
+def run_pair(make_scene, steps: int, check=None):
+    """The same scene stepped with the skip and without it; positions compared bit for bit every step."""
+    sims = []
+    for skip in (True, False):
+        sim = Simulation(make_scene(), device="cpu")
+        sim.solver.skip_interior_contacts = skip
+        sims.append(sim)
+    a, b = sims
+    n_interior0 = interior_count(a)
+    for k in range(steps):
+        a.step()
+        b.step()
+        xa, xb = a.state.x.numpy()[:a.state.n], b.state.x.numpy()[:b.state.n]
+        assert a.state.n == b.state.n
+        assert np.array_equal(xa, xb), f"step {k}: {np.abs(xa - xb).max()} m apart"
+    assert np.array_equal(a.state.v.numpy(), b.state.v.numpy())
+    assert np.array_equal(a.solver.rigid.f_contact.numpy(), b.solver.rigid.f_contact.numpy())
+    if check is not None:
+        check(a, n_interior0)
+    return a
+
+
+@pytest.mark.parametrize("scaling", ["particle", "body"])
+def test_the_skip_changes_nothing_while_a_stack_lands_and_melts(scaling):
+    # a 5-voxel cube at 272.9 K on a table and a 3-voxel one at 240 K dropped 1 cm on to it, in air
+    # warm enough that the base melts to its core within the run (thermal_time_scale 250): ice-ice
+    # and ice-rigid contacts, landing, at rest, and a body losing particles under another
+    def make():
+        return scene([box("table", "rigid", (0.08, 0.08, 0.02), (0, 0, -0.01), 290.0),
+                      box("base", "ice", (5 * D,) * 3, (0, 0, 2.5 * D), 272.9),
+                      box("top", "ice", (3 * D,) * 3, (0.005, 0.005, 0.075), 240.0)],
+                     voxel_size_m=D, time_step_s=0.005, fluid_enabled=False, thermal_time_scale=250.0,
+                     ambient={"temperature_k": 330.0, "heat_transfer_coefficient_w_m2k": 200.0},
+                     contact={"stiffness_scaling": scaling})
+
+    def check(sim, n_interior0):
+        st = sim.last_stats
+        assert n_interior0 == 27 + 1  # the base's 3 x 3 x 3 core and the top's centre
+        assert st.n_water > 20  # melted during the run: the skip's phase check was exercised
+        assert interior_count(sim) < n_interior0 - 5  # the melt reached the cores
+        # the top cube at rest on the base (its centre 1.5 d above the base's top face, 0.065 m
+        # less the sag before the melt; both have lost particles since): contacts held it
+        tops = [b for b in sim.bodies() if b.center_of_mass_m[2] > 0.045]
+        assert len(tops) == 1, [b.center_of_mass_m for b in sim.bodies()]
+        assert 0.05 < tops[0].center_of_mass_m[2] < 0.0650
+        assert np.linalg.norm(tops[0].linear_velocity_m_s) < 0.01
+
+    run_pair(make, 210, check)
+
+
+def test_the_skip_changes_nothing_when_a_gripper_squeezes_and_lifts_a_block():
+    # two kinematic fingers squeeze a 5-voxel block 0.1 d past touching and lift it 2 cm (the
+    # scene of test_colliders.py's squeeze test, per-body springs): collider contacts and the
+    # reactions summed on the colliders, with the skip and without
+    def make():
+        return scene([box("table", "rigid", (0.2, 0.2, 0.02), (0.005, 0.005, -0.01), 273.15),
+                      box("cube", "ice", (0.05, 0.05, 0.05), (0.005, 0.005, 0.025), 260.0)],
+                     colliders=[{"name": n, "shape": {"type": "box", "size_m": [0.02, 0.05, 0.04]},
+                                 "pose": {"position_m": [x, 0.005, 0.03]}, "friction": 0.6}
+                                for n, x in (("left", -0.04), ("right", 0.05))],
+                     voxel_size_m=D, time_step_s=0.01, fluid_enabled=False,
+                     ambient={"heat_transfer_coefficient_w_m2k": 0.0}, contact={"stiffness_scaling": "body"})
+
+    sims = [Simulation(make(), device="cpu") for _ in range(2)]
+    sims[1].solver.skip_interior_contacts = False
+    z0 = sims[0].bodies()[0].center_of_mass_m[2]
+    assert interior_count(sims[0]) == 27
+    for k in range(70):
+        t = k * 0.01
+        close = min(t / 0.2, 1.0) * 1.1 * D
+        lift = min(max(t - 0.25, 0.0) / 0.3, 1.0) * 0.02
+        for sim in sims:
+            if k % 5 == 0:
+                sim.set_collider_pose("left", (-0.04 + close, 0.005, 0.03 + lift), stamp_s=sim.time_s)
+                sim.set_collider_pose("right", (0.05 - close, 0.005, 0.03 + lift), stamp_s=sim.time_s)
+            sim.step()
+        a, b = sims
+        assert np.array_equal(a.state.x.numpy(), b.state.x.numpy()), f"step {k}"
+        assert np.array_equal(a.solver.colliders.force.numpy(), b.solver.colliders.force.numpy()), f"step {k}"
+    # lifted with the fingers (the contacts the skip keeps held it), at least half the way so far
+    assert sims[0].bodies()[0].center_of_mass_m[2] - z0 > 0.01
