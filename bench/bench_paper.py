@@ -40,13 +40,15 @@ def timed(obj, name: str, into: dict, key: str, device):
     setattr(obj, name, wrapper)
 
 
-def bench_scene(name: str, device: str, steps: int, run_in: int, extra=(), heat_direct: bool = False) -> dict:
+def bench_scene(name: str, device: str, steps: int, run_in: int, extra=(), heat_direct: bool = False,
+                all_contacts: bool = False) -> dict:
     from ice_melt_sim.scene.paper_scale import PAPER_SCALE, paper_overrides
     from ice_melt_sim.solver import Simulation
 
     paper = PAPER_SCALE[name]
     sim = Simulation(name, overrides=[*paper_overrides(name), *extra], device=device)
     sim.solver.use_heat_pairs = not heat_direct
+    sim.solver.skip_interior_contacts = not all_contacts
     for _ in range(run_in):
         sim.step()
     wp.synchronize_device(sim.device)
@@ -92,6 +94,8 @@ def main(argv=None) -> int:
     ap.add_argument("--json", default=None)
     ap.add_argument("--heat-direct", action="store_true", help="heat's sub-cycles query the grid each cycle "
                     "(the code before heat's pair list), for a before/after in one run")
+    ap.add_argument("--all-contacts", action="store_true", help="the contact passes compute every body particle "
+                    "(the code before the interior skip), for a before/after in one run")
     ap.add_argument("--set", action="append", default=[], help="a scene override for every scene (KEY=VALUE), "
                     "after the paper-scale ones: e.g. solver.pressure_model=dfsph")
     a = ap.parse_args(argv)
@@ -100,8 +104,8 @@ def main(argv=None) -> int:
 
     rows = []
     for name in [x for x in a.scenes.split(",") if x]:
-        r = bench_scene(name, a.device, a.steps, a.run_in, a.set, a.heat_direct)
-        r["heat_direct"] = a.heat_direct
+        r = bench_scene(name, a.device, a.steps, a.run_in, a.set, a.heat_direct, a.all_contacts)
+        r["heat_direct"], r["all_contacts"] = a.heat_direct, a.all_contacts
         if not a.no_example_sph:
             r["example_sph"] = time_warp_example_sph(a.device, r["ice"] + r["water"] + r["rigid"], 40)
         rows.append(r)
@@ -109,7 +113,7 @@ def main(argv=None) -> int:
     print("| scene (paper figure) | ice / water / rigid | substeps (x heat cycles) | ms/step | x real time | "
           "split of a step [ms] | paper, GTX 470 [ms] | ours per substep [ms] | example_sph per substep [ms] (N) |")
     print("|---|---|---|---|---|---|---|---|---|")
-    tag = " ".join([*a.set, *(["heat direct"] if a.heat_direct else [])])
+    tag = " ".join([*a.set, *(["heat direct"] if a.heat_direct else []), *(["all contacts"] if a.all_contacts else [])])
     for r in rows:
         split = ", ".join(f"{k} {v:.1f}" for k, v in sorted(r["split_ms"].items(), key=lambda kv: -kv[1]) if v >= 0.05)
         e = r.get("example_sph", {})

@@ -13,6 +13,10 @@
 #   bash bench/gpu_session.sh contacts  the contact-stiffness tests, then bench_paper.py with dfsph: springs per particle,
 #                                       per body at a 2 % sag (twice the contact limit; the counting pass is the split's
 #                                       contacts), and that with adaptive_cfl (SCENES: the four contact-bound by default)
+#   bash bench/gpu_session.sh now       bench_paper.py on the six scenes as the code stands: tait (the default), dfsph, and
+#                                       the fastest configuration (dfsph, springs per body at a 2 % sag, adaptive_cfl)
+#   bash bench/gpu_session.sh interior  the interior-skip tests, then bench_paper.py with the contact passes' interior skip
+#                                       and without (--all-contacts; SCENES: large_melt,pour_into_glass,statue_in_hot_water)
 #   bash bench/gpu_session.sh before    bench_paper.py from the tree in .before (a git worktree of an earlier commit, carried:
 #                                       `git worktree add .before REV; echo /.before/ >> .git/info/exclude`) and from this
 #                                       one, one after the other: a before/after on one card (SCENES, STEPS, RUN_IN,
@@ -87,6 +91,23 @@ if [ "$mode" = contacts ]; then
     [ "$v" = sag2_adaptive ] && extra+=(--set solver.adaptive_cfl=true)
     paper_variant "contacts_$v" 170 3 2 --scenes "${SCENES:-large_melt,pour_into_glass,statue_in_hot_water,ice_spike}" \
       "${extra[@]}"
+  done
+fi
+if [ "$mode" = now ]; then
+  # every configuration on one card in one call (no tests: the other modes run them)
+  for v in tait dfsph fast; do
+    extra=(--set solver.pressure_model=${v/fast/dfsph})
+    [ "$v" = fast ] && extra+=(--set contact.stiffness_scaling=body --set contact.sag_fraction=0.02 --set solver.adaptive_cfl=true)
+    paper_variant "now_$v" "${BENCH_TIMEOUT:-180}" "${STEPS:-3}" "${RUN_IN:-2}" ${SCENES:+--scenes $SCENES} "${extra[@]}"
+  done
+fi
+if [ "$mode" = interior ]; then
+  [ -z "${NO_TESTS:-}" ] && gpu_pytest 80 10 gpu_interior_tests.log test/test_contact_interior.py
+  for v in skip all; do
+    extra=()
+    [ "$v" = all ] && extra+=(--all-contacts)
+    paper_variant "interior_$v" "${BENCH_TIMEOUT:-150}" "${STEPS:-3}" "${RUN_IN:-2}" \
+      --scenes "${SCENES:-large_melt,pour_into_glass,statue_in_hot_water}" "${extra[@]}"
   done
 fi
 if [ "$mode" = heat ]; then
