@@ -2,14 +2,16 @@
 
 An ice particle whose six lattice faces are covered by ice of its own body touches nothing unless
 something overlaps one of those six by 0.08 d or more, so its contact terms are exactly zero and
-skipping it changes no result: the tests compare the skip with every particle computed, bit for bit,
-while bodies land, stack, press on a gripper and melt (a face neighbour that melts ends the skip).
+skipping it changes no result: the tests compare the skip with every particle computed, bit for bit
+on the CPU (conftest.assert_same_runs), while bodies land, stack, press on a gripper and melt (a face
+neighbour that melts ends the skip).
 """
 
 import numpy as np
 import pytest
 import warp as wp
 
+from conftest import DEVICE, assert_same_runs
 from ice_melt_sim.solver import Simulation
 from ice_melt_sim.solver import contact
 from scenes import box, scene
@@ -50,7 +52,7 @@ def test_the_interior_of_a_cube_and_a_melted_particle_ends_its_neighbours_skip()
                box("b", "ice", (5 * D,) * 3, (0, 0, 2.5 * D), 260.0)],
               voxel_size_m=D, time_step_s=0.005, fluid_enabled=False,
               ambient={"heat_transfer_coefficient_w_m2k": 0.0})
-    sim = Simulation(s, device="cpu")
+    sim = Simulation(s, device=DEVICE)
     assert interior_count(sim) == 27  # the 3 x 3 x 3 core of a 5-voxel cube
     # melt the centre particle (its phase is all the skip reads): its six face neighbours are
     # surface from then on, before any relabelling
@@ -64,22 +66,21 @@ def test_the_interior_of_a_cube_and_a_melted_particle_ends_its_neighbours_skip()
 
 
 def run_pair(make_scene, steps: int, check=None):
-    """The same scene stepped with the skip and without it; positions compared bit for bit every step."""
+    """The same scene stepped with the skip and without it; positions compared every step."""
     sims = []
     for skip in (True, False):
-        sim = Simulation(make_scene(), device="cpu")
+        sim = Simulation(make_scene(), device=DEVICE)
         sim.solver.skip_interior_contacts = skip
         sims.append(sim)
     a, b = sims
     n_interior0 = interior_count(a)
-    for k in range(steps):
+    for _ in range(steps):
         a.step()
         b.step()
-        xa, xb = a.state.x.numpy()[:a.state.n], b.state.x.numpy()[:b.state.n]
         assert a.state.n == b.state.n
-        assert np.array_equal(xa, xb), f"step {k}: {np.abs(xa - xb).max()} m apart"
-    assert np.array_equal(a.state.v.numpy(), b.state.v.numpy())
-    assert np.array_equal(a.solver.rigid.f_contact.numpy(), b.solver.rigid.f_contact.numpy())
+        assert_same_runs([a.state.x.numpy()[:a.state.n]], [b.state.x.numpy()[:b.state.n]], DEVICE)
+    assert_same_runs([a.state.v.numpy(), a.solver.rigid.f_contact.numpy()],
+                     [b.state.v.numpy(), b.solver.rigid.f_contact.numpy()], DEVICE)
     if check is not None:
         check(a, n_interior0)
     return a
@@ -126,7 +127,7 @@ def test_the_skip_changes_nothing_when_a_gripper_squeezes_and_lifts_a_block():
                      voxel_size_m=D, time_step_s=0.01, fluid_enabled=False,
                      ambient={"heat_transfer_coefficient_w_m2k": 0.0}, contact={"stiffness_scaling": "body"})
 
-    sims = [Simulation(make(), device="cpu") for _ in range(2)]
+    sims = [Simulation(make(), device=DEVICE) for _ in range(2)]
     sims[1].solver.skip_interior_contacts = False
     z0 = sims[0].bodies()[0].center_of_mass_m[2]
     assert interior_count(sims[0]) == 27
@@ -140,7 +141,7 @@ def test_the_skip_changes_nothing_when_a_gripper_squeezes_and_lifts_a_block():
                 sim.set_collider_pose("right", (0.05 - close, 0.005, 0.03 + lift), stamp_s=sim.time_s)
             sim.step()
         a, b = sims
-        assert np.array_equal(a.state.x.numpy(), b.state.x.numpy()), f"step {k}"
-        assert np.array_equal(a.solver.colliders.force.numpy(), b.solver.colliders.force.numpy()), f"step {k}"
+        assert_same_runs([a.state.x.numpy(), a.solver.colliders.force.numpy()],
+                         [b.state.x.numpy(), b.solver.colliders.force.numpy()], DEVICE)
     # lifted with the fingers (the contacts the skip keeps held it), at least half the way so far
     assert sims[0].bodies()[0].center_of_mass_m[2] - z0 > 0.01

@@ -15,6 +15,7 @@ import math
 import numpy as np
 import pytest
 
+from conftest import DEVICE
 from ice_melt_sim.solver import Simulation
 from scenes import box, scene
 
@@ -42,7 +43,7 @@ def drop(n: int, scaling: str, fall_m: float = 0.05, steps: int = 400, **contact
                box("b", "ice", (n * D,) * 3, (0, 0, n * D / 2 + fall_m), 260.0)],
               voxel_size_m=D, time_step_s=0.001, fluid_enabled=False,
               ambient={"heat_transfer_coefficient_w_m2k": 0.0}, contact={"stiffness_scaling": scaling, **contact})
-    sim = Simulation(s, device="cpu")
+    sim = Simulation(s, device=DEVICE)
     p = sim.particles()
     ice = p["phase"] == 0
     contact_z = p["position"][p["phase"] == 2][:, 2].max() + D  # an ice particle touches the floor below it
@@ -84,7 +85,7 @@ def test_a_fourfold_sag_doubles_the_contact_substep_limit():
         s = scene([box("floor", "rigid", (0.1, 0.1, 0.02), (0, 0, -0.01), 273.15),
                    box("b", "ice", (0.02,) * 3, (0, 0, 0.02), 260.0)],
                   voxel_size_m=D, time_step_s=0.01, fluid_enabled=False, contact=contact)
-        return Simulation(s, device="cpu").model.substep_limits_s["contact"]
+        return Simulation(s, device=DEVICE).model.substep_limits_s["contact"]
     # a 2 % sag against 0.5 %: a quarter of the stiffness, twice the period 2 pi sqrt(m / k); the
     # limit is one particle's, which with body scaling is every body's
     assert limit(sag_fraction=0.02) / limit() == pytest.approx(2.0, rel=1e-9)
@@ -106,7 +107,7 @@ def test_a_body_resting_on_another_shares_the_lower_scale(base_pinned):
                box("top", "ice", (0.02, 0.02, 0.02), (0, 0, 0.03), 260.0)],
               voxel_size_m=D, time_step_s=0.01, fluid_enabled=False, ambient={"heat_transfer_coefficient_w_m2k": 0.0},
               contact={"stiffness_scaling": "body"})
-    sim = Simulation(s, device="cpu")
+    sim = Simulation(s, device=DEVICE)
     sim.step(60)
     p = sim.particles()
     nfl, nb = sim.model.object_counts[0], sim.model.object_counts[1]
@@ -134,7 +135,7 @@ def test_a_finger_presses_with_its_contact_area_whatever_the_body(depth, scaling
               colliders=[collider("finger", (0.02, 0.04, 0.04), (depth * D / 2 + 0.02, 0, 0))],
               voxel_size_m=D, time_step_s=0.01, fluid_enabled=False, gravity_m_s2=[0, 0, 0],
               ambient={"heat_transfer_coefficient_w_m2k": 0.0}, contact={"stiffness_scaling": scaling})
-    sim = Simulation(s, device="cpu")
+    sim = Simulation(s, device=DEVICE)
     x0 = sim.colliders()[0].position_m[0]
     gap = 0.01  # between the block's face and the finger's (particle centres one voxel + this apart)
     drive(sim, lambda t: {"finger": (x0 - gap - 0.1 * D, 0, 0)}, 20.0, 0.5)

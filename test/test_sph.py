@@ -151,6 +151,34 @@ def test_without_interfacial_tension_water_does_not_cling():
 
 
 @pytest.mark.parametrize("pressure_model", ["tait", "dfsph"])
+def test_interfacial_tension_in_the_fluid_force_pass_is_the_separate_pass_exactly(pressure_model):
+    # Eq. 4 summed in sph.fluid_forces' neighbour loop (Solver.fuse_interfacial_tension, the
+    # default) against its own kernel after that pass: the same pairs in the same order, the
+    # tension summed apart and added last, so bit for bit on the CPU. A floating block with Eq. 4
+    # at its defaults (the water pulls on the ice, and the reaction moves the body), 6 steps.
+    from scenes import floating_block
+
+    def run(fused):
+        s = floating_block(solver={"pressure_model": pressure_model})
+        s["materials"] = {}  # Eq. 4 at its defaults
+        sim = Simulation(s, device=DEVICE)
+        sim.solver.fuse_interfacial_tension = fused
+        sim.step(6)
+        st = sim.state
+        n = st.n
+        return (st.x.numpy()[:n].copy(), st.v.numpy()[:n].copy(), st.f_fluid.numpy()[:n].copy(),
+                sim.solver.rigid.com.numpy().copy())
+
+    fused, separate = run(True), run(False)
+    assert_same_runs(fused, separate, DEVICE)
+    # and Eq. 4 acted: without it the block's water force differs
+    s = floating_block(solver={"pressure_model": pressure_model})
+    sim = Simulation(s, device=DEVICE)  # the scene's own Eq. 4 off (materials k = 0)
+    sim.step(6)
+    assert not np.array_equal(sim.state.f_fluid.numpy()[:sim.state.n], fused[2])
+
+
+@pytest.mark.parametrize("pressure_model", ["tait", "dfsph"])
 def test_boundaries_far_from_water_skip_their_queries_exactly(pressure_model):
     # The water's density pass marks the boundary particles within r_e of it, and only those run
     # their own neighbour queries (water's force on them, the dfsph pressure on them, Eq. 4 on

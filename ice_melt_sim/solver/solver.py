@@ -53,6 +53,8 @@ class Solver:
         # 1 where a boundary (ice, rigid) particle is within r_e of water this substep (sph.mark_near_water)
         self.near_water = wp.zeros(cap, dtype=wp.int32, device=dev)
         self.skip_far_boundaries = True
+        # Eq. 4 summed in the fluid-force pass (sph.fluid_forces) instead of a pass of its own
+        self.fuse_interfacial_tension = True
         self.pressure = wp.zeros(cap, dtype=float, device=dev)  # [Pa] (weakly compressible models; 0 with dfsph)
         # [Pa] running mean of the pressure dfsph's solve applied to each water particle (zeros
         # otherwise): bounds the hydrostatic step of the boundary pressure (sph.boundary_pressure)
@@ -210,10 +212,10 @@ class Solver:
             self._clear_near_water(s.n)
             pr.eval_density_alpha(s, self.grid, self.rho, self.near_water)
             pr.eval_divergence_solve(s, self.grid, self.rho, dt)
-            # viscosity, and the boundary pressure's hydrostatic step (sph.boundary_pressure)
-            sph.eval_fluid_forces(m, s, self.grid, self.rho, self.pressure, self.p_implicit, self.near_water, self.acc)
-        with self._timer("interfacial_tension"):
-            interfacial_tension.eval_interfacial_tension(m, s, self.grid, self.near_water, self.acc)
+            # viscosity, the boundary pressure's hydrostatic step (sph.boundary_pressure), Eq. 4
+            sph.eval_fluid_forces(m, s, self.grid, self.rho, self.pressure, self.p_implicit, self.near_water, self.acc,
+                                  with_tension=self.fuse_interfacial_tension)
+        self._separate_interfacial_tension(s)
         with self._timer("pressure"):
             pr.eval_advance_velocity(s, self.acc, dt)
             pr.eval_density_solve(s, self.grid, self.rho, dt)
@@ -229,11 +231,17 @@ class Solver:
             sph.eval_density_pressure(m, s, self.grid, self.rho, self.pressure, self.near_water, dt, self.rho_sum,
                                       self.rho_prev)
             sph.eval_fluid_forces(m, s, self.grid, self.rho, self.pressure, self.p_implicit, self.near_water, self.acc,
-                                  self.rho_sum)
-        with self._timer("interfacial_tension"):
-            interfacial_tension.eval_interfacial_tension(m, s, self.grid, self.near_water, self.acc)
+                                  self.rho_sum, with_tension=self.fuse_interfacial_tension)
+        self._separate_interfacial_tension(s)
         with self._timer("integrate"):
             sph.eval_integrate_water(m, s, self.acc, dt)
+
+    def _separate_interfacial_tension(self, s: State) -> None:
+        """Eq. 4 in its own pass, after the fluid forces, where it is not fused into them
+        (fuse_interfacial_tension=False: the tests compare the two)."""
+        if not self.fuse_interfacial_tension:
+            with self._timer("interfacial_tension"):
+                interfacial_tension.eval_interfacial_tension(self.model, s, self.grid, self.near_water, self.acc)
 
     def _clear_near_water(self, n: int) -> None:
         """Before the water's density pass marks the boundary particles within its reach: those it

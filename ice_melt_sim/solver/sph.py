@@ -53,6 +53,7 @@ from __future__ import annotations
 
 import warp as wp
 
+from .interfacial_tension import tension_coefficient, tension_pair
 from .params import ICE, RIGID, WATER, Params, grad_spiky, lap_viscosity, w_poly6
 
 wp.set_module_options({"enable_backward": False})
@@ -233,8 +234,12 @@ def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[w
                  phase: wp.array[wp.int32], mass: wp.array[float],
                  rho: wp.array[float], rho_sum: wp.array[float], pressure: wp.array[float],
                  p_implicit: wp.array[float], near_water: wp.array[wp.int32], water_friction: wp.array[float],
-                 acc: wp.array[wp.vec3], f_fluid: wp.array[wp.vec3]):
+                 with_tension: int, acc: wp.array[wp.vec3], f_fluid: wp.array[wp.vec3]):
     """acc [m/s^2] of water particles; f_fluid [N] the water exerts on each boundary particle.
+    with_tension = 1: Eq. 4 as well (interfacial_tension.py's pair terms), over the same
+    neighbours in the same loop: what the separate interfacial_tension kernel would add after
+    this one, bit for bit (the tension summed apart and added last, as that kernel adds it), for
+    one neighbour pass fewer a substep.
     rho: the density the forces use; rho_sum: the summed one, which says whether a particle is
     short of neighbours (boundary_pressure; the same array unless the density is carried).
     The wall viscosity of a pair is p.alpha_wall times the boundary particle's water_friction.
@@ -248,12 +253,16 @@ def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[w
     a = wp.vec3(0.0)
     f = wp.vec3(0.0)
     mb = boundary_mass(p)
+    ft = wp.vec3(0.0)  # Eq. 4 [N]
+    h2 = p.support_radius_m * p.support_radius_m
     if ph_i == WATER:
         rho_i = rho[i]
         pr_i = pressure[i]
         for j in wp.hash_grid_query(grid, xi, p.support_radius_m):
             if j != i:
                 ph_j = phase[j]
+                if with_tension != 0:
+                    ft += tension_term(xi, x[j], ph_i, ph_j, h2, p)
                 if ph_j == WATER:
                     a += pair_acceleration(xi, vi, rho_i, pr_i, x[j], v[j], mass[j], rho[j], pressure[j],
                                            p.alpha_visc, p)
@@ -265,6 +274,8 @@ def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[w
     elif is_boundary(ph_i) and near_water[i] != 0:
         for j in wp.hash_grid_query(grid, xi, p.support_radius_m):
             if phase[j] == WATER:
+                if with_tension != 0:
+                    ft += tension_term(xi, x[j], ph_i, WATER, h2, p)
                 rho_j = rho[j]
                 pr_j = pressure[j]
                 xj = x[j]
@@ -272,8 +283,25 @@ def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[w
                 # minus the force this boundary particle exerts on water particle j
                 f -= mass[j] * pair_acceleration(xj, v[j], rho_j, pr_j, xi, vi, mb, p.rho0, pb,
                                                  p.alpha_wall * water_friction[i], p)
+    if ph_i == WATER:
+        a = a + ft / mass[i]
+    else:
+        f = f + ft
     acc[i] = a
     f_fluid[i] = f
+
+
+@wp.func
+def tension_term(xi: wp.vec3, xj: wp.vec3, ph_i: int, ph_j: int, h2: float, p: Params) -> wp.vec3:
+    """Eq. 4's term of the pair on i [N] (interfacial_tension.py), zero beyond r_e and between
+    pairs it does not act on."""
+    dx = xj - xi
+    out = wp.vec3(0.0)
+    if wp.dot(dx, dx) < h2:
+        k = tension_coefficient(ph_i, ph_j, p)
+        if k > 0.0:
+            out = tension_pair(dx, k, p)
+    return out
 
 
 @wp.func
@@ -362,13 +390,14 @@ def eval_density_pressure(model, state, grid: wp.HashGrid, rho: wp.array, pressu
 
 
 def eval_fluid_forces(model, state, grid: wp.HashGrid, rho: wp.array, pressure: wp.array, p_implicit: wp.array,
-                      near_water: wp.array, acc: wp.array, rho_sum: wp.array | None = None) -> None:
+                      near_water: wp.array, acc: wp.array, rho_sum: wp.array | None = None,
+                      with_tension: bool = False) -> None:
     """Pressure and viscosity: the water's accelerations (acc) and its force on boundary
     particles (state.f_fluid), for those near_water marks. rho_sum: the summed densities where
-    rho is the carried one."""
+    rho is the carried one. with_tension: Eq. 4 too, in the same pass."""
     wp.launch(fluid_forces, dim=state.n, device=model.device, inputs=[
         grid.id, model.params, state.x, state.v, state.phase, model.mass, rho, rho if rho_sum is None else rho_sum,
-        pressure, p_implicit, near_water, model.water_friction, acc, state.f_fluid])
+        pressure, p_implicit, near_water, model.water_friction, int(with_tension), acc, state.f_fluid])
 
 
 def eval_integrate_water(model, state, acc: wp.array, dt: float) -> None:
