@@ -15,8 +15,9 @@
 #                                       contacts), and that with adaptive_cfl (SCENES: the four contact-bound by default)
 #   bash bench/gpu_session.sh now       bench_paper.py on the six scenes as the code stands: tait (the default), dfsph, and
 #                                       the fastest configuration (dfsph, springs per body at a 2 % sag, adaptive_cfl)
-#   bash bench/gpu_session.sh interior  the interior-skip tests, then bench_paper.py with the contact passes' interior skip
-#                                       and without (--all-contacts; SCENES: large_melt,pour_into_glass,statue_in_hot_water)
+#   bash bench/gpu_session.sh fifteenth the fifteenth session's two exact changes: their tests, then bench_paper.py as the
+#                                       code stands and without them (--all-contacts: no interior skip in the contact passes;
+#                                       --separate-tension: Eq. 4 in its own pass; SCENES: the six by default)
 #   bash bench/gpu_session.sh before    bench_paper.py from the tree in .before (a git worktree of an earlier commit, carried:
 #                                       `git worktree add .before REV; echo /.before/ >> .git/info/exclude`) and from this
 #                                       one, one after the other: a before/after on one card (SCENES, STEPS, RUN_IN,
@@ -101,13 +102,13 @@ if [ "$mode" = now ]; then
     paper_variant "now_$v" "${BENCH_TIMEOUT:-180}" "${STEPS:-3}" "${RUN_IN:-2}" ${SCENES:+--scenes $SCENES} "${extra[@]}"
   done
 fi
-if [ "$mode" = interior ]; then
-  [ -z "${NO_TESTS:-}" ] && gpu_pytest 80 10 gpu_interior_tests.log test/test_contact_interior.py
-  for v in skip all; do
+if [ "$mode" = fifteenth ]; then
+  [ -z "${NO_TESTS:-}" ] && gpu_pytest 100 10 gpu_fifteenth_tests.log test/test_contact_interior.py test/test_sph.py \
+    -k "interior or interfacial_tension_in"
+  for v in after before; do
     extra=()
-    [ "$v" = all ] && extra+=(--all-contacts)
-    paper_variant "interior_$v" "${BENCH_TIMEOUT:-150}" "${STEPS:-3}" "${RUN_IN:-2}" \
-      --scenes "${SCENES:-large_melt,pour_into_glass,statue_in_hot_water}" "${extra[@]}"
+    [ "$v" = before ] && extra+=(--all-contacts --separate-tension)
+    paper_variant "fifteenth_$v" "${BENCH_TIMEOUT:-180}" "${STEPS:-3}" "${RUN_IN:-2}" ${SCENES:+--scenes $SCENES} "${extra[@]}"
   done
 fi
 if [ "$mode" = heat ]; then
