@@ -14,7 +14,8 @@
 #                                       per body at a 2 % sag (twice the contact limit; the counting pass is the split's
 #                                       contacts), and that with adaptive_cfl (SCENES: the four contact-bound by default)
 #   bash bench/gpu_session.sh now       bench_paper.py on the six scenes as the code stands: tait (the default), dfsph, and
-#                                       the fastest configuration (dfsph, springs per body at a 2 % sag, adaptive_cfl)
+#                                       the fastest configuration (dfsph, springs per body at a 2 % sag, adaptive_cfl);
+#                                       VARIANTS picks some of "tait dfsph fast"
 #   bash bench/gpu_session.sh fifteenth the fifteenth session's two exact changes: their tests, then bench_paper.py as the
 #                                       code stands and without them (--all-contacts: no interior skip in the contact passes;
 #                                       --separate-tension: Eq. 4 in its own pass; SCENES: the six by default)
@@ -96,7 +97,7 @@ if [ "$mode" = contacts ]; then
 fi
 if [ "$mode" = now ]; then
   # every configuration on one card in one call (no tests: the other modes run them)
-  for v in tait dfsph fast; do
+  for v in ${VARIANTS:-tait dfsph fast}; do
     extra=(--set solver.pressure_model=${v/fast/dfsph})
     [ "$v" = fast ] && extra+=(--set contact.stiffness_scaling=body --set contact.sag_fraction=0.02 --set solver.adaptive_cfl=true)
     paper_variant "now_$v" "${BENCH_TIMEOUT:-180}" "${STEPS:-3}" "${RUN_IN:-2}" ${SCENES:+--scenes $SCENES} "${extra[@]}"
