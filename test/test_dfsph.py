@@ -185,14 +185,16 @@ def probe_in_tank(device, side, **solver):
 # neighbour's push). CI's time goes to the extrapolated walls' probe below, and to the rolling test.
 
 
-def test_extrapolated_walls_give_a_submerged_probe_rho_g_v(device):
-    # The 4-voxel probe with boundary_pressure: extrapolated (the water's K_i mirrored at the walls,
-    # plus the hydrostatic step, sph.boundary_pressure). Measured 2026-12-18: 1.020 (2 voxels:
-    # 1.071, not in the suite, which cannot afford both; akinci: 0.82 and 0.62). The probe's faces
-    # each carry 0.93-0.99 of rho g h A where akinci's carried 0.65. Issue 11's 3 % holds; 4 %:
-    # the water is not quite still (the probe's sideways force reaches 0.1 rho g V), so a
-    # one-second mean is noisy by about 1 %.
-    ratio = probe_in_tank(device, 4, boundary_pressure="extrapolated")
+@pytest.mark.parametrize("model", ["dfsph", "tait"])
+def test_extrapolated_walls_give_a_submerged_probe_rho_g_v(device, model):
+    # The 4-voxel probe with boundary_pressure: extrapolated (the water's pressure mirrored at the
+    # walls, plus the hydrostatic step, sph.boundary_pressure; Tait's default, an option for
+    # dfsph). Measured 2026-12-18: dfsph 1.020 (2 voxels: 1.071, not in the suite, which cannot
+    # afford both; akinci: 0.82 and 0.62); Tait 1.020 (2 voxels: 1.056). The probe's faces each
+    # carry 0.93-0.99 of rho g h A where akinci's carried 0.65. Issue 11's 3 % holds; 4 %: the
+    # water is not quite still (the probe's sideways force reaches 0.1 rho g V), so a one-second
+    # mean is noisy by about 1 %.
+    ratio = probe_in_tank(device, 4, pressure_model=model, boundary_pressure="extrapolated")
     assert ratio == pytest.approx(1.0, abs=0.04), ratio
 
 
