@@ -79,10 +79,12 @@ class Solver:
         self.spring = wp.zeros(cap, dtype=wp.vec3, device=dev)  # tangential contact springs (contact.py)
         # each body particle's six own-body face neighbours, found after each relabelling
         # (update_interior): contacts skip particles whose six are still ice (contact.find_interior);
-        # skip_interior_contacts=False computes every particle (tests compare the two)
+        # skip_interior_contacts=False computes every particle (tests compare the two). These
+        # switches (and skip_far_boundaries, fuse_interfacial_tension) are set before the first
+        # step: a captured graph keeps what it was captured with
         self.interior_nbr = wp.full((cap, contact.INTERIOR_FACES), -1, dtype=wp.int32, device=dev)
-        self.skip_interior_contacts = True
-        self._no_interior = None
+        self._no_interior = None  # all -1: what the contact passes read with the skip off
+        self._skip_interior = True
         self.colliders = ColliderRuntime(model, contact.critical_damping(model.scene))
         self._grid_n = -1  # particle count the grid was last built for
         # profile=True synchronises after each phase (for bench/ only: it costs throughput on a GPU);
@@ -115,12 +117,19 @@ class Solver:
         if state.n:
             contact.eval_interior(self.model, state, self.grid, self.rigid.slot, self.interior_nbr)
 
-    def _interior_for_contacts(self) -> wp.array:
-        if self.skip_interior_contacts:
-            return self.interior_nbr
-        if self._no_interior is None:
+    @property
+    def skip_interior_contacts(self) -> bool:
+        return self._skip_interior
+
+    @skip_interior_contacts.setter
+    def skip_interior_contacts(self, skip: bool) -> None:
+        # (allocated here, not in a step, which may be capturing a graph)
+        if not skip and self._no_interior is None:
             self._no_interior = wp.full(self.interior_nbr.shape, -1, dtype=wp.int32, device=self.model.device)
-        return self._no_interior
+        self._skip_interior = bool(skip)
+
+    def _interior_for_contacts(self) -> wp.array:
+        return self.interior_nbr if self._skip_interior else self._no_interior
 
     def notify_model_changed(self, changed: set[str]) -> None:
         """The model's live settings changed (Model.update_live): refresh what derives from them."""
