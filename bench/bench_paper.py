@@ -41,7 +41,7 @@ def timed(obj, name: str, into: dict, key: str, device):
 
 
 def bench_scene(name: str, device: str, steps: int, run_in: int, extra=(), heat_direct: bool = False,
-                all_contacts: bool = False, separate_tension: bool = False) -> dict:
+                all_contacts: bool = False, separate_tension: bool = False, all_force_sums: bool = False) -> dict:
     from ice_melt_sim.scene.paper_scale import PAPER_SCALE, paper_overrides
     from ice_melt_sim.solver import Simulation
 
@@ -50,6 +50,7 @@ def bench_scene(name: str, device: str, steps: int, run_in: int, extra=(), heat_
     sim.solver.use_heat_pairs = not heat_direct
     sim.solver.skip_interior_contacts = not all_contacts
     sim.solver.fuse_interfacial_tension = not separate_tension
+    sim.solver.rigid.skip_zero_forces = not all_force_sums
     for _ in range(run_in):
         sim.step()
     wp.synchronize_device(sim.device)
@@ -99,6 +100,8 @@ def main(argv=None) -> int:
                     "(the code before the interior skip), for a before/after in one run")
     ap.add_argument("--separate-tension", action="store_true", help="Eq. 4 in a pass of its own after the fluid "
                     "forces (the code before the fusion), for a before/after in one run")
+    ap.add_argument("--all-force-sums", action="store_true", help="every body particle adds its force to its "
+                    "body's sums, zeros included (the code before that skip), for a before/after in one run")
     ap.add_argument("--set", action="append", default=[], help="a scene override for every scene (KEY=VALUE), "
                     "after the paper-scale ones: e.g. solver.pressure_model=dfsph")
     a = ap.parse_args(argv)
@@ -107,8 +110,10 @@ def main(argv=None) -> int:
 
     rows = []
     for name in [x for x in a.scenes.split(",") if x]:
-        r = bench_scene(name, a.device, a.steps, a.run_in, a.set, a.heat_direct, a.all_contacts, a.separate_tension)
-        r["heat_direct"], r["all_contacts"], r["separate_tension"] = a.heat_direct, a.all_contacts, a.separate_tension
+        r = bench_scene(name, a.device, a.steps, a.run_in, a.set, a.heat_direct, a.all_contacts, a.separate_tension,
+                        a.all_force_sums)
+        r.update(heat_direct=a.heat_direct, all_contacts=a.all_contacts, separate_tension=a.separate_tension,
+                 all_force_sums=a.all_force_sums)
         if not a.no_example_sph:
             r["example_sph"] = time_warp_example_sph(a.device, r["ice"] + r["water"] + r["rigid"], 40)
         rows.append(r)
@@ -117,7 +122,8 @@ def main(argv=None) -> int:
           "split of a step [ms] | paper, GTX 470 [ms] | ours per substep [ms] | example_sph per substep [ms] (N) |")
     print("|---|---|---|---|---|---|---|---|---|")
     tag = " ".join([*a.set, *(["heat direct"] if a.heat_direct else []), *(["all contacts"] if a.all_contacts else []),
-                    *(["separate tension"] if a.separate_tension else [])])
+                    *(["separate tension"] if a.separate_tension else []),
+                    *(["all force sums"] if a.all_force_sums else [])])
     for r in rows:
         split = ", ".join(f"{k} {v:.1f}" for k, v in sorted(r["split_ms"].items(), key=lambda kv: -kv[1]) if v >= 0.05)
         e = r.get("example_sph", {})

@@ -16,9 +16,10 @@
 #   bash bench/gpu_session.sh now       bench_paper.py on the six scenes as the code stands: tait (the default), dfsph, and
 #                                       the fastest configuration (dfsph, springs per body at a 2 % sag, adaptive_cfl);
 #                                       VARIANTS picks some of "tait dfsph fast"
-#   bash bench/gpu_session.sh fifteenth the fifteenth session's two exact changes: their tests, then bench_paper.py as the
+#   bash bench/gpu_session.sh fifteenth the fifteenth session's three exact changes: their tests, then bench_paper.py as the
 #                                       code stands and without them (--all-contacts: no interior skip in the contact passes;
-#                                       --separate-tension: Eq. 4 in its own pass; SCENES: the six by default)
+#                                       --separate-tension: Eq. 4 in its own pass; --all-force-sums: zero forces added to the
+#                                       bodies' sums; SCENES: the six by default)
 #   bash bench/gpu_session.sh before    bench_paper.py from the tree in .before (a git worktree of an earlier commit, carried:
 #                                       `git worktree add .before REV; echo /.before/ >> .git/info/exclude`) and from this
 #                                       one, one after the other: a before/after on one card (SCENES, STEPS, RUN_IN,
@@ -108,7 +109,7 @@ if [ "$mode" = fifteenth ]; then
     -k "interior or interfacial_tension_in"
   for v in after before; do
     extra=()
-    [ "$v" = before ] && extra+=(--all-contacts --separate-tension)
+    [ "$v" = before ] && extra+=(--all-contacts --separate-tension --all-force-sums)
     paper_variant "fifteenth_$v" "${BENCH_TIMEOUT:-180}" "${STEPS:-3}" "${RUN_IN:-2}" ${SCENES:+--scenes $SCENES} "${extra[@]}"
   done
 fi

@@ -65,12 +65,20 @@ def test_the_interior_of_a_cube_and_a_melted_particle_ends_its_neighbours_skip()
     assert interior_count(sim) == 26 - 6
 
 
-def run_pair(make_scene, steps: int, check=None):
-    """The same scene stepped with the skip and without it; positions compared every step."""
+def skip_interior(sim, on: bool) -> None:
+    sim.solver.skip_interior_contacts = on
+
+
+def skip_zero_forces(sim, on: bool) -> None:
+    sim.solver.rigid.skip_zero_forces = on
+
+
+def run_pair(make_scene, steps: int, check=None, switch=skip_interior):
+    """The same scene stepped with a skip (switch) on and off; positions compared every step."""
     sims = []
     for skip in (True, False):
         sim = Simulation(make_scene(), device=DEVICE)
-        sim.solver.skip_interior_contacts = skip
+        switch(sim, skip)
         sims.append(sim)
     a, b = sims
     n_interior0 = interior_count(a)
@@ -86,8 +94,9 @@ def run_pair(make_scene, steps: int, check=None):
     return a
 
 
+@pytest.mark.parametrize("switch", [skip_interior, skip_zero_forces])
 @pytest.mark.parametrize("scaling", ["particle", "body"])
-def test_the_skip_changes_nothing_while_a_stack_lands_and_melts(scaling):
+def test_the_skip_changes_nothing_while_a_stack_lands_and_melts(scaling, switch):
     # a 5-voxel cube at 272.9 K on a table and a 3-voxel one at 240 K dropped 1 cm on to it, in air
     # warm enough that the base melts to its core within the run (thermal_time_scale 250): ice-ice
     # and ice-rigid contacts, landing, at rest, and a body losing particles under another
@@ -111,7 +120,9 @@ def test_the_skip_changes_nothing_while_a_stack_lands_and_melts(scaling):
         assert 0.05 < tops[0].center_of_mass_m[2] < 0.0650
         assert np.linalg.norm(tops[0].linear_velocity_m_s) < 0.01
 
-    run_pair(make, 210, check)
+    # (the same for the bodies' force sums skipping particles whose force is exactly zero,
+    # rigid_bodies.accumulate_forces: most of a body's particles, inside it)
+    run_pair(make, 210, check, switch)
 
 
 def test_the_skip_changes_nothing_when_a_gripper_squeezes_and_lifts_a_block():
@@ -145,3 +156,24 @@ def test_the_skip_changes_nothing_when_a_gripper_squeezes_and_lifts_a_block():
                          [b.state.x.numpy(), b.solver.colliders.force.numpy()], DEVICE)
     # lifted with the fingers (the contacts the skip keeps held it), at least half the way so far
     assert sims[0].bodies()[0].center_of_mass_m[2] - z0 > 0.01
+
+
+def test_the_bodies_force_sums_skip_exact_zeros_without_a_change_in_water():
+    # a free 6-voxel block dropped into a tank with Eq. 4 at its defaults: the water's forces on
+    # the particles within r_e (2 d) of it, zero on the core beyond (rigid_bodies.accumulate_forces'
+    # skip), 40 steps
+    from scenes import floating_block
+
+    def make():
+        s = floating_block()
+        s["materials"] = {}
+        ice = next(o for o in s["objects"] if o["name"] == "ice")
+        ice["shape"]["size_m"] = [0.06, 0.06, 0.06]
+        ice["pose"]["position_m"] = [0.0, 0.0, 0.095]
+        return s
+
+    sim = run_pair(make, 40, switch=skip_zero_forces)
+    f = sim.state.f_fluid.numpy()[:sim.state.n]
+    ice = sim.particles()["phase"] == 0
+    zero = np.all(f[ice] == 0.0, axis=1)
+    assert 0 < zero.sum() < ice.sum()  # the block's core feels no water (skipped), the rest does

@@ -146,7 +146,11 @@ FORCE_LANES = wp.constant(64)
 @wp.kernel
 def accumulate_forces(slot: wp.array[wp.int32], phase: wp.array[wp.int32], pinned: wp.array[wp.int32],
                       x: wp.array[wp.vec3], f_fluid: wp.array[wp.vec3], f_contact: wp.array[wp.vec3],
-                      com: wp.array[wp.vec3], force: wp.array[wp.vec3d], torque: wp.array[wp.vec3d]):
+                      com: wp.array[wp.vec3], skip_zero: int, force: wp.array[wp.vec3d], torque: wp.array[wp.vec3d]):
+    """Each body particle's water and contact force, and its torque about the centre of mass, into
+    the body's lanes. skip_zero = 1: a particle whose force is exactly zero (inside its body, away
+    from water and contacts: most of a large body) adds nothing, which changes no sum (x + 0 = x
+    exactly, also for the -0 components of r x 0) and saves most of the atomics in a large body."""
     i = wp.tid()
     s = slot[i]
     if s < 0 or phase[i] != ICE:
@@ -154,6 +158,8 @@ def accumulate_forces(slot: wp.array[wp.int32], phase: wp.array[wp.int32], pinne
     if pinned[s] != 0:
         return  # (a pinned body does not move: integrate_bodies ignores its force)
     f = f_fluid[i] + f_contact[i]
+    if skip_zero != 0 and f[0] == 0.0 and f[1] == 0.0 and f[2] == 0.0:
+        return
     lane = s * FORCE_LANES + i % FORCE_LANES
     wp.atomic_add(force, lane, wp.vec3d(f))
     wp.atomic_add(torque, lane, wp.vec3d(wp.cross(x[i] - com[s], f)))
@@ -235,6 +241,7 @@ class RigidBodies:
         self.next_id = 0
         self._alloc(16)
         self.last_relabel_pairs = 0
+        self.skip_zero_forces = True  # accumulate_forces skips exact zeros (False: every particle adds; tests)
 
     def _alloc(self, cap_b: int) -> None:
         dev = self.device
@@ -367,8 +374,8 @@ class RigidBodies:
         n = state.n
         k = self.count
         wp.launch(accumulate_forces, dim=n, device=dev, inputs=[
-            self.slot, state.phase, self.pinned, state.x, state.f_fluid, self.f_contact, self.com, self.force,
-            self.torque])
+            self.slot, state.phase, self.pinned, state.x, state.f_fluid, self.f_contact, self.com,
+            int(self.skip_zero_forces), self.force, self.torque])
         wp.launch(integrate_bodies, dim=k, device=dev, inputs=[
             dt, gravity, self.m, self.inertia_inv, self.pinned, self.force, self.torque, self.com, self.vel,
             self.ang, self.q, self.omega])
