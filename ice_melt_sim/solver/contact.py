@@ -238,6 +238,13 @@ def is_interior(i: int, phase: wp.array[wp.int32], interior_nbr: wp.array2d[wp.i
 
 
 @wp.func
+def skips_contacts(i: int, s_i: int, phase: wp.array[wp.int32], interior_nbr: wp.array2d[wp.int32]) -> bool:
+    """Whether particle i (of body slot s_i) has no contacts to compute: not ice of a body, or
+    interior. One rule for both passes, so that count_contacts counts what ice_contacts scales."""
+    return phase[i] != ICE or s_i < 0 or is_interior(i, phase, interior_nbr)
+
+
+@wp.func
 def scaled(c: ContactParams, s: float) -> ContactParams:
     """c with its springs and dashpots times s (friction's mu and the diameter unchanged)."""
     out = c
@@ -327,7 +334,7 @@ def ice_contacts(grid: wp.uint64, p: Params, c0: ContactParams, dt: float, x: wp
     tid = wp.tid()
     i = wp.hash_grid_point_id(grid, tid)
     s_i = slot[i]
-    if phase[i] != ICE or s_i < 0 or is_interior(i, phase, interior_nbr):
+    if skips_contacts(i, s_i, phase, interior_nbr):
         f_contact[i] = wp.vec3(0.0)
         spring[i] = wp.vec3(0.0)
         return
@@ -408,7 +415,7 @@ def count_contacts(grid: wp.uint64, p: Params, c: ContactParams, x: wp.array[wp.
     tid = wp.tid()
     i = wp.hash_grid_point_id(grid, tid)
     s_i = slot[i]
-    if phase[i] != ICE or s_i < 0 or is_interior(i, phase, interior_nbr):
+    if skips_contacts(i, s_i, phase, interior_nbr):
         return
     xi = x[i]
     d = c.diameter

@@ -36,6 +36,19 @@ def tension_pair(xij_to_j: wp.vec3, k: float, p: Params) -> wp.vec3:
     return k / wp.max(r2, p.r_min * p.r_min) * xij_to_j
 
 
+@wp.func
+def tension_term(xi: wp.vec3, xj: wp.vec3, ph_i: int, ph_j: int, h2: float, p: Params) -> wp.vec3:
+    """The pair's Eq. 4 term on i [N]: zero beyond r_e (h2 = r_e^2) and between pairs it does not act
+    on. This kernel's sum and sph.fluid_forces' (where Eq. 4 is fused into the fluid forces)."""
+    dx = xj - xi
+    out = wp.vec3(0.0)
+    if wp.dot(dx, dx) < h2:
+        k = tension_coefficient(ph_i, ph_j, p)
+        if k > 0.0:
+            out = tension_pair(dx, k, p)
+    return out
+
+
 @wp.kernel
 def interfacial_tension(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
                         mass: wp.array[float], near_water: wp.array[wp.int32], acc: wp.array[wp.vec3],
@@ -48,13 +61,10 @@ def interfacial_tension(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase:
         return  # ice feels Eq. 4 only from water within r_e (sph.mark_near_water)
     xi = x[i]
     f = wp.vec3(0.0)
+    h2 = p.support_radius_m * p.support_radius_m
     for j in wp.hash_grid_query(grid, xi, p.support_radius_m):
         if j != i:
-            dx = x[j] - xi
-            if wp.dot(dx, dx) < p.support_radius_m * p.support_radius_m:
-                k = tension_coefficient(ph_i, phase[j], p)
-                if k > 0.0:
-                    f += tension_pair(dx, k, p)
+            f += tension_term(xi, x[j], ph_i, phase[j], h2, p)
     if ph_i == WATER:
         acc[i] = acc[i] + f / mass[i]
     else:

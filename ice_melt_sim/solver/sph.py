@@ -53,7 +53,7 @@ from __future__ import annotations
 
 import warp as wp
 
-from .interfacial_tension import tension_coefficient, tension_pair
+from .interfacial_tension import tension_term
 from .params import ICE, RIGID, WATER, Params, grad_spiky, lap_viscosity, w_poly6
 
 wp.set_module_options({"enable_backward": False})
@@ -289,19 +289,6 @@ def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[w
         f = f + ft
     acc[i] = a
     f_fluid[i] = f
-
-
-@wp.func
-def tension_term(xi: wp.vec3, xj: wp.vec3, ph_i: int, ph_j: int, h2: float, p: Params) -> wp.vec3:
-    """Eq. 4's term of the pair on i [N] (interfacial_tension.py), zero beyond r_e and between
-    pairs it does not act on."""
-    dx = xj - xi
-    out = wp.vec3(0.0)
-    if wp.dot(dx, dx) < h2:
-        k = tension_coefficient(ph_i, ph_j, p)
-        if k > 0.0:
-            out = tension_pair(dx, k, p)
-    return out
 
 
 @wp.func
