@@ -175,8 +175,9 @@ class Solver:
         # the same pass (heat.HeatPairs); one cycle, or the paper's wide operator (no list), queries the grid
         pairs = self.heat_pairs if cycles > 1 else None
         if pairs is not None:
-            with self._timer("heat"):
+            with self._timer("heat_pairs"):  # (its own phase in the split: the list's build against its cycles)
                 pairs.build(m, s, self.grid, self.n_touch)
+            with self._timer("heat"):
                 pairs.eval_heat_cycles(m, s, self.ambient, self.grid, dt / cycles, cycles, self.n_touch, self.area_air,
                                        self.n_changed)
         else:
