@@ -1,7 +1,7 @@
 name: large_melt
 description: >
   Paper Fig. 5: a large ice object (~236k ice particles at the default 1.6 mm voxels; a "dragon" of
-  boxes and spheres) melting in warm air on a tray. For the GPU; tests run it with
+  a box, a sphere and a cone, one body: group dragon) melting in warm air on a tray. For the GPU; tests run it with
   --set voxel_size_m=0.01.
 voxel_size_m: 0.0016
 time_step_s: 0.0166667
@@ -15,16 +15,19 @@ objects:
     pose: {position_m: [0.0, 0.0, 0.015]}
     temperature_k: 298.15
   - name: torso
+    group: dragon
     material: ice
     shape: {type: box, size_m: [0.16, 0.07, 0.06]}
     pose: {position_m: [0.0, 0.0, 0.035]}
     temperature_k: 263.15
   - name: neck_head
+    group: dragon
     material: ice
     shape: {type: sphere, radius_m: 0.04}
     pose: {position_m: [0.09, 0.0, 0.08]}
     temperature_k: 263.15
   - name: tail
+    group: dragon
     material: ice
     shape: {type: cone, radius_m: 0.03, height_m: 0.08}
     pose: {position_m: [-0.1, 0.0, 0.035], orientation_xyzw: [0.0, -0.7071068, 0.0, 0.7071068]}
