@@ -64,3 +64,24 @@ def test_statue_splits_into_two_bodies_that_rise():
     # rho g V on a submerged box) it shot up to 0.081 m: buoyancy 40 % too strong.
     assert after[bodies[0].id].center_of_mass_m[2] > 0.08
     assert pedestal.center_of_mass_m[2] > z_split[pedestal.id] + 0.002
+
+
+def test_large_melt_dragon_rests_as_one_body_and_melts():
+    # Fig. 5: one ice object (a torso, a head and a tail: one group) melting in warm air on a
+    # tray. Before the group, each part was its own body and the head, resting half over the
+    # torso's end, fell off it and rolled. Over 1.5 s (x1000 heat, 298 K air) the dragon must
+    # stay one body where it was put (its centre of mass within 1 mm, a tenth of a voxel: it
+    # moves 0.16 mm, the sag of its contacts and what melting moves; the head rolling off moved
+    # it centimetres), at rest, and melt: water runs off it (42 g by then).
+    sim = Simulation("large_melt", overrides=["voxel_size_m=0.01"], device=DEVICE)
+    assert sim.n_bodies == 1
+    sim.step()
+    rb = sim.solver.rigid
+    com0 = rb.com.numpy()[0].copy()
+    sim.run(1.5)
+    st = sim.last_stats
+    assert st.n_bodies == 1
+    com, v, w = rb.com.numpy()[0], rb.vel.numpy()[0], rb.omega.numpy()[0]
+    assert np.linalg.norm(com - com0) < 0.001, (com0, com)
+    assert np.linalg.norm(v) < 0.005 and np.linalg.norm(w) < 0.05, (v, w)
+    assert st.water_mass_kg > 0.01  # (the test at 1 cm: 179 g by 4 s of the docs' run)
