@@ -99,7 +99,7 @@ def test_newton_cooling(device, n_side, k, tol):
 def warm_tank_with_ice(**kw):
     """Ice at 258 K in 300 K water in a conducting tank (a fixed 320 K plate under it, an insulated
     post standing in the water), air at 290 K: every kind of heat pair, melting, and water that
-    moves (the ice drops into it); thermal_time_scale sub-cycles the heat."""
+    moves; thermal_time_scale sub-cycles the heat."""
     tank = {"name": "tank", "material": "rigid", "temperature_k": 290.0, "thermal": {"mode": "conducting"},
             "shape": {"type": "open_box", "size_m": [0.08, 0.08, 0.08], "wall_thickness_m": 0.01},
             "pose": {"position_m": [0, 0, 0.04]}}
@@ -111,54 +111,34 @@ def warm_tank_with_ice(**kw):
                  ambient={"temperature_k": 290.0, "heat_transfer_coefficient_w_m2k": 30.0}, **kw)
 
 
-def run_warm_tank(device, steps=8, use_pairs=True, pairs=None):
-    """warm_tank_with_ice for `steps` steps with heat over the pair list (a given heat.HeatPairs)
-    or the direct kernel; returns the simulation, the particles' enthalpies, phases, positions,
-    air and fixed-source books, and how many particles searched the grid in each step's last
-    substep (of r_list, of r_c)."""
-    from ice_melt_sim.solver import heat
-
-    sim = Simulation(warm_tank_with_ice(), device=device)
-    assert sim.heat_cycles >= 3  # heat is sub-cycled: the list serves many cycles a substep
-    sim.solver.use_heat_pairs = use_pairs
-    if pairs is not None:
-        sim.solver._heat_pairs = pairs(sim.model.capacity, sim.model.device)
-    searched = []
-    for _ in range(steps):
-        sim.step()
-        if use_pairs:
-            mode = sim.solver._heat_pairs.searched.numpy()[: sim.state.n]
-            searched.append((int(np.count_nonzero(mode == heat.SEARCH_SKIN)),
-                             int(np.count_nonzero(mode == heat.SEARCH_FAST))))
-    st = sim.state
-    n = st.n
-    return sim, [st.enthalpy_j.numpy()[:n].copy(), st.phase.numpy()[:n].copy(), st.x.numpy()[:n].copy(),
-                 st.e_air.numpy()[:n].copy(), st.e_fixed.numpy()[:n].copy()], searched
-
-
 @pytest.mark.parametrize("row", [None, 2])
 def test_heat_pair_list_matches_direct_kernel(device, row):
-    # Heat's cycles read a pair list (heat.HeatPairs) instead of querying the grid each cycle.
-    # That is a change of speed only: the list holds the pairs the query finds, with the same
-    # weights, but sums them in index order where the query sums them in the grid's cell order.
-    # So phases and positions agree as the same runs must (heat moves nothing but through a phase
-    # change), and enthalpies and books to float64 rounding: 8 steps of 20 substeps x 15 cycles,
-    # each a sum of ~10 float64 terms reordered, ~1e-16 each; rtol 1e-12 leaves room for that
-    # and none for a pair missed or weighted wrong (one pair is ~1/6 of a particle's flux).
-    # row=2 overflows every row of the list, so the list's fallback (a particle with more pairs
-    # than its row queries the grid) is what runs, and must agree too.
+    # Heat's sub-cycles read a pair list built once a substep (heat.HeatPairs) instead of querying
+    # the grid each cycle. That is a change of speed only: the pairs, their weights and the order
+    # of the sums are the query's, so enthalpies, books and phases must agree bit for bit with the
+    # direct kernel (on the CPU; on a GPU to the bodies' atomic-sum noise: conftest.assert_same_runs).
+    # row=2 overflows every row, so the list's fallback (a particle with more pairs than its row
+    # queries the grid) is what runs, and must agree too.
     from ice_melt_sim.solver import heat
 
-    sim, direct, _ = run_warm_tank(device, use_pairs=False)
-    pairs = None if row is None else (lambda cap, dev: heat.HeatPairs(cap, dev, row=row))
-    sim_pairs, paired, _ = run_warm_tank(device, pairs=pairs)
-    h, phase, x, e_air, e_fixed = direct
-    assert_same_runs([phase, x], paired[1:3], device)
-    rtol = 1e-12 if str(device).startswith("cpu") else 1e-4
-    for a, b in ((h, paired[0]), (e_air, paired[3]), (e_fixed, paired[4])):
-        np.testing.assert_allclose(b, a, rtol=rtol, atol=rtol * float(np.max(np.abs(a))))
+    def run(use_pairs):
+        sim = Simulation(warm_tank_with_ice(), device=device)
+        assert sim.heat_cycles >= 3  # the path under test runs only when heat is sub-cycled
+        sim.solver.use_heat_pairs = use_pairs
+        if use_pairs and row is not None:
+            sim.solver._heat_pairs = heat.HeatPairs(sim.model.capacity, sim.model.device, row=row)
+        sim.step(8)
+        st = sim.state
+        n = st.n
+        return (sim, st.enthalpy_j.numpy()[:n].copy(), st.phase.numpy()[:n].copy(), st.x.numpy()[:n].copy(),
+                st.e_air.numpy()[:n].copy(), st.e_fixed.numpy()[:n].copy())
+
+    sim, *direct = run(False)
+    sim_pairs, *paired = run(True)
+    assert_same_runs(direct, paired, device)
     # the scene did what it is for: ice warmed to the melting point and began to melt, the water
     # moved, the plate and the air gave heat
+    h, phase = direct[0], direct[1]
     st = sim.last_stats
     assert st.energy_in_air_j != 0.0 and st.energy_in_fixed_j > 0.0
     assert np.any((phase == 0) & (h > 0.0)), "no ice particle is absorbing latent heat"
@@ -166,87 +146,42 @@ def test_heat_pair_list_matches_direct_kernel(device, row):
         assert int(sim_pairs.solver._heat_pairs.n_pairs.numpy()[: sim.state.n].max()) > row
 
 
-@pytest.mark.parametrize("candidates,fast_fraction", [(None, None), (None, 0.02), (4, None)])
-def test_heat_pairs_kept_between_substeps_are_those_searched_every_substep(device, candidates, fast_fraction):
-    # The list is kept from substep to substep: a particle searches the grid again only once it
-    # has moved delta = 0.1 d from where it last searched, and enters itself among its new
-    # candidates' candidates (heat.py says why no pair within r_c can be missed). The reference
-    # is skin 0: every particle searches every substep. The list holds the conducting pairs
-    # within r_c in index order however they were found, so the two runs must be the same bit
-    # for bit (to the GPU's atomic-sum noise). In this scene the ice drops into the water and
-    # the water sloshes, so searches, entries and kept candidates all run. Its water is slow
-    # (no fast movers at the default fast_fraction); at 0.02 the moving water searches r_c
-    # every substep, among particles that keep their candidates. candidates=4
-    # overflows every row (18 candidates on the lattice): every particle falls back to the grid,
-    # and that must agree too.
-    from ice_melt_sim.solver import heat
-
-    def pairs(skin):
-        kw = {} if candidates is None else {"candidates": candidates}
-        if fast_fraction is not None:
-            kw["fast_fraction"] = fast_fraction
-        return lambda cap, dev: heat.HeatPairs(cap, dev, skin_fraction=skin, **kw)
-
-    sim, every, searched_every = run_warm_tank(device, pairs=pairs(0.0))
-    _, kept, searched_kept = run_warm_tank(device, pairs=pairs(heat.SKIN_FRACTION))
-    assert_same_runs(every, kept, device)
-    n = sim.state.n
-    assert searched_every == [(0, n)] * len(searched_every)  # skin 0: all are fast movers
-    total = [a + b for a, b in searched_kept]
-    if candidates is None:
-        # after the first step the moving water searches, the tank and the plate do not
-        assert 0 < total[-1] < 0.5 * n, (searched_kept, n)
-        fast = sum(b for _, b in searched_kept[1:])
-        slow = sum(a for a, _ in searched_kept[1:])
-        assert slow > 0 and (fast > 0 or fast_fraction is None), searched_kept
-    else:
-        assert total == [n] * len(total)  # an overflowed row searches again
-    st = sim.last_stats
-    assert st.energy_in_fixed_j > 0.0 and np.any((every[1] == 0) & (every[0] > 0.0))  # heat flowed, ice melts
-
-
-@pytest.mark.parametrize("fast_fraction", [0.5, math.inf])
-def test_heat_pairs_kept_under_random_moves_are_the_pairs_within_r_c(device, fast_fraction):
-    # The kept list against brute force: the warm tank's particles, jittered off the lattice,
-    # two in three take 60 random steps of up to 0.05 d on each axis (a particle searches again
-    # after two to three of them, at different substeps from its neighbours: the case the skin's
-    # 3 delta is for), and the third that stays put never searches after the first update, so
-    # its list is what the movers entered in it. After every update each conducting particle's list must be exactly the
-    # conducting particles within r_c, in index order, and its touching count all within r_c.
+def test_heat_pair_list_is_the_pairs_within_r_c(device):
+    # The pair list against brute force, off the lattice: the warm tank's particles jittered by
+    # 0.15 d (so that pairs lie at every distance around r_c), five times over. Each conducting
+    # particle's list must hold exactly the conducting particles within r_c (as a set: the list
+    # keeps the grid query's order), each with its compact weight s = (1 - (r/r_c)^2) /
+    # (1 - (d/r_c)^2) (float32: 1e-5), and its touching count all particles within r_c.
     from ice_melt_sim.solver import heat
 
     sim = Simulation(warm_tank_with_ice(), device=device)
     m, st, solver = sim.model, sim.state, sim.solver
     n, p = st.n, m.params
+    conducts = m.thermal_mode.numpy()[:n] != heat.THERMAL_INSULATED
+    assert not conducts.all()  # (the post is insulated: its particles count as touching, not as pairs)
+    pairs = heat.HeatPairs(m.capacity, m.device)
     rng = np.random.default_rng(7)
-    x = st.x.numpy()[:n].astype(np.float64) + rng.normal(0.0, 0.15 * D, (n, 3))
-    mode = m.thermal_mode.numpy()[:n]
-    conducts = mode != heat.THERMAL_INSULATED
-    pairs = heat.HeatPairs(m.capacity, m.device, fast_fraction=fast_fraction)
-    dt = 1e-3
-    searched = 0
-    moves = np.arange(n) % 3 != 0  # a third stay put: their candidates must come to list the movers
-    for _ in range(60):
-        step = rng.uniform(-0.05 * D, 0.05 * D, (n, 3)) * moves[:, None]
-        x += step
-        xs = x.astype(np.float32)
-        full, vel = st.x.numpy(), st.v.numpy()
+    x0 = st.x.numpy()[:n].copy()
+    rc, d = np.float32(p.r_contact), p.d
+    checked = 0
+    for _ in range(5):
+        xs = (x0 + rng.normal(0.0, 0.15 * D, (n, 3))).astype(np.float32)
+        full = st.x.numpy()
         full[:n] = xs
-        vel[:n] = step / dt  # (what makes a particle fast: its speed times dt against fast_fraction * delta)
         st.x.assign(full)
-        st.v.assign(vel)
         solver.grid.build(st.x[:n], p.support_radius_m)
-        pairs.update(m, st, solver.grid, solver.n_touch, dt)
-        searched += int(np.count_nonzero(pairs.searched.numpy()[:n]))
+        pairs.build(m, st, solver.grid, solver.n_touch)
         r = np.linalg.norm(xs[:, None, :] - xs[None, :, :], axis=-1)
-        near = (r < np.float32(p.r_contact)) & ~np.eye(n, dtype=bool)
-        n_pairs, pair_j, n_touch = pairs.n_pairs.numpy(), pairs.pair_j.numpy(), solver.n_touch.numpy()
+        near = (r < rc) & ~np.eye(n, dtype=bool)
+        n_pairs, pair_j, pair_s = pairs.n_pairs.numpy(), pairs.pair_j.numpy(), pairs.pair_s.numpy()
+        n_touch = solver.n_touch.numpy()
         for i in np.flatnonzero(conducts):
             want = np.flatnonzero(near[i] & conducts)
             assert n_pairs[i] == len(want) and n_touch[i] == np.count_nonzero(near[i]), i
             if len(want) <= pair_j.shape[1]:  # (a longer list overflows: the cycles query the grid for it)
-                assert np.array_equal(pair_j[i, : len(want)], want), i
-    # the skin saved searches (and the test ran both branches): fewer than one a particle per
-    # two updates, more than the first update's (with fast_fraction 0.5, steps over 0.05 d on
-    # some axis make a fast mover: about half the particles, so the two kinds of search mix)
-    assert n < searched < 30 * n, (searched, n)
+                got = pair_j[i, : len(want)]
+                assert np.array_equal(np.sort(got), want), i
+                s_want = (1.0 - (r[i, got] / rc) ** 2) / (1.0 - (d / rc) ** 2)
+                np.testing.assert_allclose(pair_s[i, : len(want)], s_want, rtol=1e-5, atol=1e-6)
+                checked += len(want)
+    assert checked > 5 * 3 * n  # (most particles have several pairs: the test saw them)

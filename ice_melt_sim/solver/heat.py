@@ -29,8 +29,6 @@ give is booked in ``e_fixed``. Every rate is multiplied by ``thermal_scale``.
 
 from __future__ import annotations
 
-import math
-
 import warp as wp
 
 from .params import (AREA_SURFACE_FIT, HEAT_PAPER, ICE, RIGID, THERMAL_CONDUCTING, THERMAL_FIXED, THERMAL_INSULATED, WATER,
@@ -208,214 +206,49 @@ def eval_heat_transfer(model, state, ambient: wp.array, grid: wp.HashGrid, dt: f
         state.e_air, state.e_fixed, area_fit], outputs=[state.enthalpy_j, state.e_air, state.e_fixed, n_touch])
 
 
-# --- the pair list: heat without a neighbour query each substep -------------------------------
+# --- the pair list: heat's sub-cycles without neighbour queries ---------------------------------
 #
 # Heat is sub-cycled within a substep (simulation.substep_plan: explicit heat scaled by
 # thermal_time_scale may need ten times the water's substeps). Positions are those of the
 # substep's neighbour grid in every cycle, so the pairs within r_c and their compact weights are
-# the same each cycle: they are listed once a substep (``filter_heat_pairs``), and each cycle reads
-# its few pairs (six on the lattice) from the list instead of searching the grid's cells.
-#
-# The list is not found by a grid query each substep either: a query searches ~100 particles in
-# the cells around each particle for its six, and on ice that rests or moves as a body the answer
-# hardly changes. Each particle keeps candidates, the particles within r_list = r_c + 3 delta
-# (delta = skin_fraction * d) of it when it last searched, and the position it searched from.
-# A particle that has moved delta or more from there (or whose candidates overflowed their row)
-# searches again (``refresh_heat_candidates``) and enters itself among its new candidates'
-# candidates where it is missing (``enter_heat_candidates``). Why no pair within r_c can be
-# missed: take the pair's later search, at time T, by j. If i was not within r_list of j then, the
-# pair is farther than r_c now: j has moved less than delta since T, and i less than 2 delta (it
-# was within delta of its own search position at T and is now). If it was, the pair is in j's
-# candidates and, entered, in i's, and neither has searched since.
-#
-# Water that flows, or a body that falls, would search every substep or two, and a search of
-# r_list costs several of r_c. A particle that must search and moves fast_fraction * delta a
-# substep or more searches r_c only, enters itself where it is missing, and searches again the
-# next substep (and r_list once it has slowed down). Its own pairs are then this substep's search;
-# a partner that kept its candidates has it entered the substep it comes within r_c; and the
-# argument above still holds for two particles that kept theirs, since neither has been fast
-# since its last search of r_list.
-#
-# Each substep keeps, of the candidates, the conducting ones within r_c, sorted by index: the
-# list, and so the order of every heat sum, is the same whatever the history of searches
-# (test_heat.py compares a run that searches every particle every substep, bit for bit).
+# the same each cycle: ``build_heat_pairs`` finds them once a substep, and each cycle then reads
+# its few pairs (six on the lattice) from a list instead of searching the grid's cells. The
+# conductances are still formed each cycle from the phases of that cycle, in the order the grid
+# query gives, so a cycle's result is bit for bit the direct kernel's (test_heat.py).
 
 PAIRS_PER_PARTICLE = 16  # a row of the list; a particle with more pairs (dense water) queries the grid
-CANDIDATES_PER_PARTICLE = 32  # a row of candidates: 18 on the lattice (faces and edges), ~22 in water
-SKIN_FRACTION = 0.1  # delta / d: r_list = r_c + 0.3 d stays below the lattice's corner neighbours (sqrt(3) d)
-# a search of r_list (18 candidates, kept in order) costs about four of r_c on the CPU: a particle
-# that would have to search again within four substeps searches r_c
-FAST_FRACTION = 0.25
-FAR_AWAY = 1.0e30  # the search position of a particle that has not searched yet
-
-
-@wp.func
-def insert_sorted(i: int, j: int, k: int, rows: wp.array2d[wp.int32]) -> int:
-    """Put j into rows[i, :k + 1], whose first k entries are in ascending order; its place."""
-    m = k
-    while m > 0:
-        if rows[i, m - 1] < j:
-            break
-        rows[i, m] = rows[i, m - 1]
-        m -= 1
-    rows[i, m] = j
-    return m
-
-
-SEARCH_KEPT = wp.constant(0)  # the particle kept its candidates this substep
-SEARCH_SKIN = wp.constant(1)  # it searched r_list: its candidates serve until it moves delta
-SEARCH_FAST = wp.constant(2)  # it searched r_c only (a fast mover): it searches again next substep
-
-
-@wp.func
-def search_radius(mode: int, r_list: float, p: Params) -> float:
-    if mode == SEARCH_FAST:
-        return p.r_contact
-    return r_list
 
 
 @wp.kernel
-def refresh_heat_candidates(
-    grid: wp.uint64,
-    p: Params,
-    x: wp.array[wp.vec3],
-    v: wp.array[wp.vec3],
-    dt: float,
-    r_list: float,
-    delta: float,
-    fast_step: float,  # [m] a particle moving this far in a substep searches r_c only
-    x_ref: wp.array[wp.vec3],  # where each particle last searched (FAR_AWAY: never)
-    cand_n: wp.array[wp.int32],  # its candidates (more than a row: overflowed, search again)
-    cand_j: wp.array2d[wp.int32],
-    searched: wp.array[wp.int32],  # in: the last substep's SEARCH_*; out: this substep's
-    cand_base: wp.array[wp.int32],  # out: cand_n before the entries of this substep's searches
-):
-    tid = wp.tid()
-    i = wp.hash_grid_point_id(grid, tid)
-    xi = x[i]
-    n = cand_n[i]
-    # (not "moved >= delta", so that a NaN position searches too)
-    if n > cand_j.shape[1] or searched[i] == SEARCH_FAST or not (wp.length(xi - x_ref[i]) < delta):
-        # a search of r_list costs several of r_c: one that would be out of date within a few
-        # substeps is not worth it, and a fast mover searches r_c, every substep
-        mode = SEARCH_SKIN
-        if wp.length(v[i]) * dt >= fast_step:
-            mode = SEARCH_FAST
-        radius = search_radius(mode, r_list, p)
-        n = int(0)
-        for j in wp.hash_grid_query(grid, xi, radius):
-            if j != i:
-                if wp.length(x[j] - xi) < radius:
-                    if n < cand_j.shape[1]:
-                        insert_sorted(i, j, n, cand_j)
-                    n += 1
-        cand_n[i] = n
-        x_ref[i] = xi
-        searched[i] = mode
-    else:
-        searched[i] = SEARCH_KEPT
-    cand_base[i] = n
-
-
-@wp.func
-def enter_candidate(i: int, j: int, thermal_mode: wp.array[wp.int32], cand_base: wp.array[wp.int32],
-                    searched: wp.array[wp.int32], cand_n: wp.array[wp.int32], cand_j: wp.array2d[wp.int32]):
-    """Enter i among j's candidates where j did not search (its search found i itself) and i is
-    missing; insulated particles' candidates serve nobody's heat and are left alone."""
-    if searched[j] == SEARCH_KEPT and thermal_mode[j] != THERMAL_INSULATED:
-        # only entries made before this pass: those made in it are other particles
-        nb = wp.min(cand_base[j], cand_j.shape[1])
-        found = bool(False)
-        for m in range(nb):
-            if cand_j[j, m] == i:
-                found = True
-        if not found:
-            slot = wp.atomic_add(cand_n, j, 1)
-            if slot < cand_j.shape[1]:
-                cand_j[j, slot] = i  # (past the row: j overflowed, and searches next substep)
-
-
-@wp.kernel
-def enter_heat_candidates(
-    grid: wp.uint64,
-    p: Params,
-    x: wp.array[wp.vec3],
-    r_list: float,
-    thermal_mode: wp.array[wp.int32],
-    cand_base: wp.array[wp.int32],
-    searched: wp.array[wp.int32],
-    cand_n: wp.array[wp.int32],
-    cand_j: wp.array2d[wp.int32],
-):
-    tid = wp.tid()
-    i = wp.hash_grid_point_id(grid, tid)
-    mode = searched[i]
-    if mode == SEARCH_KEPT:
-        return
-    n = cand_base[i]
-    if n <= cand_j.shape[1]:
-        for k in range(n):
-            enter_candidate(i, cand_j[i, k], thermal_mode, cand_base, searched, cand_n, cand_j)
-    else:
-        # its own row overflowed: every candidate must still list it, so search them again
-        xi = x[i]
-        radius = search_radius(mode, r_list, p)
-        for j in wp.hash_grid_query(grid, xi, radius):
-            if j != i:
-                if wp.length(x[j] - xi) < radius:
-                    enter_candidate(i, j, thermal_mode, cand_base, searched, cand_n, cand_j)
-
-
-@wp.func
-def keep_pair(i: int, j: int, xi: wp.vec3, p: Params, x: wp.array[wp.vec3], thermal_mode: wp.array[wp.int32],
-              n_touch: int, k: int, pair_j: wp.array2d[wp.int32], pair_s: wp.array2d[float]):
-    """Count j as touching i if within r_c, and list it, in index order, if it conducts."""
-    r = wp.length(x[j] - xi)
-    if r < p.r_contact:
-        n_touch += 1
-        if thermal_mode[j] != THERMAL_INSULATED:
-            if k < pair_j.shape[1]:
-                # (candidates come in index order, but for those entered since their search: one
-                # comparison each, mostly)
-                m = insert_sorted(i, j, k, pair_j)
-                for q in range(k, m, -1):
-                    pair_s[i, q] = pair_s[i, q - 1]
-                pair_s[i, m] = compact_weight(r, p)
-            k += 1
-    return n_touch, k
-
-
-@wp.kernel
-def filter_heat_pairs(
+def build_heat_pairs(
     grid: wp.uint64,
     p: Params,
     x: wp.array[wp.vec3],
     thermal_mode: wp.array[wp.int32],
-    cand_n: wp.array[wp.int32],
-    cand_j: wp.array2d[wp.int32],
     n_pairs_out: wp.array[wp.int32],  # pairs found (may exceed the row: then the cycle queries the grid)
-    pair_j: wp.array2d[wp.int32],  # (capacity, row): a particle's first `row` pairs, by index
+    pair_j: wp.array2d[wp.int32],  # (capacity, row): a particle's first `row` pairs
     pair_s: wp.array2d[float],  # their compact weights s
     n_touch_out: wp.array[wp.int32],
 ):
     tid = wp.tid()
     i = wp.hash_grid_point_id(grid, tid)
-    if thermal_mode[i] == THERMAL_INSULATED:  # (as in heat_transfer: no pairs, no touching count)
+    if thermal_mode[i] == THERMAL_INSULATED:  # (as in heat_transfer: no pairs, no query)
         n_touch_out[i] = 0
         n_pairs_out[i] = 0
         return
     xi = x[i]
     n_touch = int(0)
     k = int(0)
-    nc = cand_n[i]
-    if nc <= cand_j.shape[1]:
-        for m in range(nc):
-            n_touch, k = keep_pair(i, cand_j[i, m], xi, p, x, thermal_mode, n_touch, k, pair_j, pair_s)
-    else:
-        # candidates overflowed (entered by others this substep): the grid has them all
-        for j in wp.hash_grid_query(grid, xi, p.r_contact):
-            if j != i:
-                n_touch, k = keep_pair(i, j, xi, p, x, thermal_mode, n_touch, k, pair_j, pair_s)
+    for j in wp.hash_grid_query(grid, xi, p.r_contact):
+        if j != i:
+            r = wp.length(x[j] - xi)
+            if r < p.r_contact:
+                n_touch += 1
+                if thermal_mode[j] != THERMAL_INSULATED:
+                    if k < pair_j.shape[1]:
+                        pair_j[i, k] = j
+                        pair_s[i, k] = compact_weight(r, p)
+                    k += 1
     n_touch_out[i] = n_touch
     n_pairs_out[i] = k
 
@@ -483,51 +316,21 @@ def heat_cycle_pairs(
 
 
 class HeatPairs:
-    """The conducting pairs within r_c (default operator only) and the candidates they are kept
-    from, and a second buffer of phases and temperatures (a cycle reads one and writes the other).
-    skin_fraction: delta / d (0: every particle searches the grid every substep, the tests'
-    reference); fast_fraction: a particle that must search and moves fast_fraction * delta or more
-    a substep searches r_c only, and again the next substep (inf: never). ``searched`` holds each
-    particle's SEARCH_* of the last update."""
+    """The substep's conducting pairs within r_c (default operator only), for the heat sub-cycles,
+    and a second buffer of phases and temperatures (a cycle reads one and writes the other)."""
 
-    def __init__(self, capacity: int, device, row: int = PAIRS_PER_PARTICLE,
-                 candidates: int = CANDIDATES_PER_PARTICLE, skin_fraction: float = SKIN_FRACTION,
-                 fast_fraction: float = FAST_FRACTION):
-        self.skin_fraction = float(skin_fraction)
-        self.fast_fraction = float(fast_fraction)
+    def __init__(self, capacity: int, device, row: int = PAIRS_PER_PARTICLE):
         self.n_pairs = wp.zeros(capacity, dtype=wp.int32, device=device)
         self.pair_j = wp.zeros((capacity, row), dtype=wp.int32, device=device)
         self.pair_s = wp.zeros((capacity, row), dtype=float, device=device)
-        self.x_ref = wp.full(capacity, wp.vec3(FAR_AWAY, FAR_AWAY, FAR_AWAY), dtype=wp.vec3, device=device)
-        self.cand_n = wp.zeros(capacity, dtype=wp.int32, device=device)
-        self.cand_j = wp.zeros((capacity, candidates), dtype=wp.int32, device=device)
-        self.cand_base = wp.zeros(capacity, dtype=wp.int32, device=device)
-        self.searched = wp.zeros(capacity, dtype=wp.int32, device=device)
         self.phase_b = wp.zeros(capacity, dtype=wp.int32, device=device)
         self.temp_b = wp.zeros(capacity, dtype=float, device=device)
-        self._n = 0  # the particle count last seen: particles only ever join (emitters)
 
-    def update(self, model, state, grid: wp.HashGrid, n_touch: wp.array, dt: float) -> None:
-        """The pairs at the substep's positions (the grid must be built on them), from the
-        candidates, after the particles that moved delta search again; counts the touching
-        neighbours into n_touch on the way, as the direct kernel does. dt [s]: the substep (what
-        makes a particle fast)."""
-        p = model.params
-        n = state.n
-        if n < self._n:  # (not a Simulation's: its particles never leave) every particle searches again
-            self.x_ref.fill_(wp.vec3(FAR_AWAY, FAR_AWAY, FAR_AWAY))
-        self._n = n
-        delta = self.skin_fraction * p.d
-        r_list = p.r_contact + 3.0 * delta
-        fast_step = self.fast_fraction * delta if math.isfinite(self.fast_fraction) else FAR_AWAY
-        wp.launch(refresh_heat_candidates, dim=n, device=model.device, inputs=[
-            grid.id, p, state.x, state.v, float(dt), r_list, delta, fast_step, self.x_ref, self.cand_n, self.cand_j,
-            self.searched], outputs=[self.cand_base])
-        wp.launch(enter_heat_candidates, dim=n, device=model.device, inputs=[
-            grid.id, p, state.x, r_list, model.thermal_mode, self.cand_base, self.searched],
-            outputs=[self.cand_n, self.cand_j])
-        wp.launch(filter_heat_pairs, dim=n, device=model.device, inputs=[
-            grid.id, p, state.x, model.thermal_mode, self.cand_n, self.cand_j],
+    def build(self, model, state, grid: wp.HashGrid, n_touch: wp.array) -> None:
+        """Find the pairs at the substep's positions (the grid must be built on them); counts the
+        touching neighbours into n_touch on the way, as the direct kernel does."""
+        wp.launch(build_heat_pairs, dim=state.n, device=model.device, inputs=[
+            grid.id, model.params, state.x, model.thermal_mode],
             outputs=[self.n_pairs, self.pair_j, self.pair_s, n_touch])
 
     def eval_heat_cycles(self, model, state, ambient: wp.array, grid: wp.HashGrid, dt: float, cycles: int,

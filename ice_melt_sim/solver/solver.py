@@ -61,9 +61,9 @@ class Solver:
         self.p_implicit = wp.zeros(cap, dtype=float, device=dev)
         self.dfsph = dfsph.PressureSolver(model) if model.scene.solver.pressure_model == "dfsph" else None
         self.n_touch = wp.zeros(cap, dtype=wp.int32, device=dev)  # touching neighbours (exposed area)
-        # heat over a pair list kept from substep to substep (heat.HeatPairs), allocated up front
-        # (not inside a captured graph); use_heat_pairs=False keeps the direct kernel, which
-        # queries the grid in each cycle (tests compare the two)
+        # heat's sub-cycles over a pair list (heat.py), allocated up front (not inside a captured
+        # graph: live thermal_time_scale can start sub-cycling later); use_heat_pairs=False keeps
+        # the direct kernel (tests compare the two)
         self.use_heat_pairs = True
         self._heat_pairs = heat.HeatPairs(cap, dev) if model.params.heat_op != P.HEAT_PAPER else None
         self.face_mask = wp.zeros(cap, dtype=wp.int32, device=dev)  # ice faces in the air (exposed_area.py)
@@ -171,13 +171,12 @@ class Solver:
             self.update_exposed_area(s)
         self.set_ambient(control)  # (a host check; Simulation.step uploads before the loop)
         cycles = max(1, int(heat_cycles))
-        # heat's cycles read their pairs from a list kept from substep to substep, each cycle with
-        # its phase change in the same pass (heat.HeatPairs); the paper's wide operator (no list)
-        # queries the grid
-        pairs = self.heat_pairs
+        # sub-cycles read their pairs from a list built once, each cycle with its phase change in
+        # the same pass (heat.HeatPairs); one cycle, or the paper's wide operator (no list), queries the grid
+        pairs = self.heat_pairs if cycles > 1 else None
         if pairs is not None:
-            with self._timer("heat_pairs"):  # (its own phase in the split: the list against its cycles)
-                pairs.update(m, s, self.grid, self.n_touch, dt)
+            with self._timer("heat_pairs"):  # (its own phase in the split: the list's build against its cycles)
+                pairs.build(m, s, self.grid, self.n_touch)
             with self._timer("heat"):
                 pairs.eval_heat_cycles(m, s, self.ambient, self.grid, dt / cycles, cycles, self.n_touch, self.area_air,
                                        self.n_changed)
