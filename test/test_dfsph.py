@@ -106,7 +106,8 @@ def test_still_water_comes_to_rest_incompressible_and_hydrostatic(device):
     # floor under it, each wall beside it) against rho g H A and rho g H^2 / 2 per unit width
     # (measured 1.020, 0.999, 0.942 of them on the CPU, 2026-12-18; the floor 0.975 on an H100,
     # 2026-12-14: the neighbour order, and so the noise, differs, hence 3 % for the floor, not the
-    # issue's 2 %; in the 10 x 10 x 10 tank 1.017, 0.993, 0.994).
+    # issue's 2 %; in the 10 x 10 x 10 tank 1.017, 0.993, 0.994). The +x wall keeps the issue's 2 %,
+    # which an H100 missed on 2026-12-21 (0.979): the bar is met on the CPU, not on every device.
     # The columns and strips at the tank's corners and edges, outside the water's footprint, carry
     # the rest of the kernel's reach (the floor's edge strips 0.2 of the weight, pulled back up by
     # the walls' shear): a band one support radius wide, which shrinks as d / L.
@@ -249,14 +250,17 @@ def test_extrapolated_walls_roll_a_tall_slab_and_keep_a_cube_upright(device, sha
     # 8.7 deg at 0.2 s, 43.6 at 1 s, 57.4 at 1.5 s, 72.1 at 3 s (still turning to lie flat, slowly:
     # the walls' artificial viscosity); the cube 0.2-3.2 deg throughout. With dfsph's default walls
     # (akinci, 0.82 rho g V on a box) the slab did not roll: 3-15 deg over 1.5 s, riding deeper.
-    # 1.5 s: past 45 deg and still turning is past the barrier between upright and lying.
+    # Past 45 deg and still turning is past the barrier between upright and lying.
     # The same with the default pressure model, Tait, whose walls are extrapolated by default
     # (measured 2026-12-18): the slab 4.5 deg at 0.1 s, 44.6 at 1.1 s, 57.6 at 1.5 s; the cube
     # rocks between 2.8 and 7.0 deg without rolling (Tait's water settles slower than dfsph's:
     # RMS 1.2 % of sqrt(g H) at 1 s in the still tank above), hence 10 deg for it, far from the
-    # 45 deg a roll passes.
+    # 45 deg a roll passes. On an H100 (2026-12-21) the Tait slab rolled later, where the noise
+    # of its water differs: 42.9 deg at 1.5 s, 45.8 at 1.6, 62.4 at 2.0, 68.6 at 3.0; so the slab
+    # runs 2 s with Tait (dfsph's rolled on time there: 1.5 s, which costs 40 s on the CPU already).
     size = (4, 2, 4) if shape == "tall_slab" else (4, 4, 4)
-    tilt = tilts_in_tilted_gravity(device, size, 75, pressure_model=model, boundary_pressure="extrapolated")
+    steps = 100 if (shape, model) == ("tall_slab", "tait") else 75
+    tilt = tilts_in_tilted_gravity(device, size, steps, pressure_model=model, boundary_pressure="extrapolated")
     if shape == "tall_slab":
         assert tilt[-1] > 45.0, tilt
         assert tilt[-1] > tilt[-6] + 5.0, tilt  # still turning toward lying flat, 0.5 s before the end
