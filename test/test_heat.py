@@ -185,3 +185,55 @@ def test_heat_pair_list_is_the_pairs_within_r_c(device):
                 np.testing.assert_allclose(pair_s[i, : len(want)], s_want, rtol=1e-5, atol=1e-6)
                 checked += len(want)
     assert checked > 5 * 3 * n  # (most particles have several pairs: the test saw them)
+
+
+def test_rkl1_stages_conduct_as_the_erf_solution_says(device):
+    # solver.heat_stepping: rkl1 covers a substep's heat cycles in s (s + 1) / 2 >= cycles RKL1
+    # stages (heat.py). The conduction bar of test_conduction_matches_erf_solution, pinned, with
+    # the fluid on so that the fluid's limit (the numerical sound speed) sets the substep and heat
+    # (x50000) sub-cycles in it; the same thermal time (1000 s: 7 voxels of diffusion). RKL1 is
+    # first order like the cycles, over the whole substep rather than each cycle: its time error
+    # is that of an explicit step of ~tau / 2, here ~1e-3 of the profile's diffusion time, below
+    # the lattice's 0.3 %; the bound is the erf test's 1 % (measured: cycles 0.12 %, rkl1 0.05 %,
+    # 15 cycles in 5 stages), and the two must agree to 0.5 % of the step (measured 0.17 %).
+    objs = [box("hot", "ice", (0.2, 0.02, 0.02), (-0.1, 0.0, 0.0), T_HOT, pinned=True),
+            box("cold", "ice", (0.2, 0.02, 0.02), (0.1, 0.0, 0.0), T_COLD, pinned=True)]
+    temps, errs = {}, {}
+    for stepping in ("cycles", "rkl1"):
+        sim = Simulation(scene(objs, voxel_size_m=D, time_step_s=0.005, thermal_time_scale=50000.0,
+                               gravity_m_s2=[0, 0, 0], ambient={"heat_transfer_coefficient_w_m2k": 0.0},
+                               solver={"heat_stepping": stepping}), device=device)
+        assert sim.heat_cycles >= 10, sim.heat_cycles  # (so that rkl1 takes several times fewer evaluations)
+        sim.run(0.02)
+        p = sim.particles()
+        t_eff = sim.time_s * sim.scene.thermal_time_scale
+        m = sim.scene.materials.ice
+        alpha = m.conductivity_w_mk / (m.density_kg_m3 * m.specific_heat_j_kgk)
+        expect = 0.5 * (T_HOT + T_COLD) - 0.5 * (T_HOT - T_COLD) * np.vectorize(math.erf)(
+            p["position"][:, 0] / (2 * math.sqrt(alpha * t_eff)))
+        temps[stepping] = p["temperature_k"]
+        errs[stepping] = float(np.max(np.abs(p["temperature_k"] - expect)) / (T_HOT - T_COLD))
+    assert errs["rkl1"] < 0.01 and errs["cycles"] < 0.01, errs
+    assert np.max(np.abs(temps["rkl1"] - temps["cycles"])) < 0.005 * (T_HOT - T_COLD)
+
+
+def test_rkl1_stages_keep_the_books_exact_and_melt_as_cycles_do(device):
+    # The warm tank (47 heat cycles a substep: 10 RKL1 stages): every kind of heat pair, the air,
+    # a fixed plate, melting. Each stage is an affine combination of states whose rates conserve
+    # energy pair by pair and book the air and the plate, so the energy gained is what the books
+    # say, to float64 rounding (1e-9, the books' bar); and the ice melted over 0.2 s agrees with
+    # the explicit cycles' to 1 % of what melted (measured: 0.03 %).
+    out = {}
+    for stepping in ("cycles", "rkl1"):
+        sim = Simulation(warm_tank_with_ice(solver={"heat_stepping": stepping}), device=device)
+        assert sim.heat_cycles >= 40
+        s0 = sim.last_stats
+        st = sim.step(20)
+        gained = st.total_energy_j - s0.total_energy_j
+        assert gained == pytest.approx(st.energy_in_total_j, rel=1e-9), (stepping, gained, st.energy_in_total_j)
+        out[stepping] = (s0.ice_mass_kg - st.ice_mass_kg, st.energy_in_air_j, st.energy_in_fixed_j)
+    melted_c, melted_r = out["cycles"][0], out["rkl1"][0]
+    assert melted_c > 0.5 * out["cycles"][0] > 0.0
+    assert abs(melted_r - melted_c) < 0.01 * melted_c, out
+    for k in (1, 2):  # what the air took and the plate gave, to 1 %
+        assert out["rkl1"][k] == pytest.approx(out["cycles"][k], rel=0.01), out

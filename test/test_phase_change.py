@@ -132,21 +132,31 @@ def test_water_freezes_on_cold_ice(device):
     assert abs(st.total_energy_j - e0) < 1e-10 * scale
 
 
-@pytest.mark.parametrize("case", ["melting", "freezing"])
-def test_calorimetry_final_state(device, case):
+@pytest.mark.parametrize("case,stepping", [("melting", "cycles"), ("freezing", "cycles"), ("melting", "rkl1"),
+                                           ("freezing", "rkl1")])
+def test_calorimetry_final_state(device, case, stepping):
     # Ice and water in an insulated box (no air, no walls) reach the textbook final state. The
     # heat the warm side can give, set against what the cold side can take, fixes how much
     # changes phase: m_changed L = m_w c_w (T_w - T_m) - m_i c_i (T_m - T_i) (melting; the
     # opposite sign freezes), and the mixture ends at T_m. A column along x: water | ice | water.
     # The fluid is off: calorimetry needs no flow, and the water then stays where it conducts.
+    # With solver.heat_stepping rkl1 the fluid is on (without gravity), so that its limit sets the
+    # substep and heat, 10x faster for the same thermal time a step, takes ~28 cycles a substep:
+    # 7 RKL1 stages (heat.py), which must reach the same final state.
     tw, ti, n_water = (303.15, 263.15, 4) if case == "melting" else (275.15, 233.15, 2)
     n_ice = 8
     objs = [box("left", "water", (n_water * D, 2 * D, 2 * D), (0.5 * n_water * D, D, D), tw),
             box("ice", "ice", (n_ice * D, 2 * D, 2 * D), ((n_water + 0.5 * n_ice) * D, D, D), ti),
             box("right", "water", (n_water * D, 2 * D, 2 * D), ((1.5 * n_water + n_ice) * D, D, D), tw)]
-    s = scene(objs, voxel_size_m=D, time_step_s=0.1, thermal_time_scale=1.0e4, fluid_enabled=False,
-              gravity_m_s2=[0, 0, 0], ambient={"heat_transfer_coefficient_w_m2k": 0.0})
+    rkl = stepping == "rkl1"
+    s = scene(objs, voxel_size_m=D, time_step_s=0.01 if rkl else 0.1, thermal_time_scale=1.0e5 if rkl else 1.0e4,
+              fluid_enabled=rkl, gravity_m_s2=[0, 0, 0], ambient={"heat_transfer_coefficient_w_m2k": 0.0},
+              solver={"heat_stepping": stepping})
     sim = Simulation(s, device=device)
+    if rkl:
+        from ice_melt_sim.solver.heat import rkl1_stages
+
+        assert rkl1_stages(sim.heat_cycles) <= sim.heat_cycles / 3, sim.heat_cycles
     mi, mw = sim.scene.materials.ice, sim.scene.materials.water
     tm, lat = mi.melting_point_k, mi.latent_heat_j_kg
     s0 = sim.last_stats

@@ -33,7 +33,7 @@ import warp as wp
 
 from .params import (AREA_SURFACE_FIT, HEAT_PAPER, ICE, RIGID, THERMAL_CONDUCTING, THERMAL_FIXED, THERMAL_INSULATED, WATER,
                      Params, lap_viscosity)
-from .phase_change import settle_phase
+from .phase_change import settle_phase, temperature_of
 
 wp.set_module_options({"enable_backward": False})
 
@@ -347,3 +347,147 @@ class HeatPairs:
         if cycles % 2:
             wp.copy(state.phase, self.phase_b, count=state.n)
             wp.copy(state.temperature, self.temp_b, count=state.n)
+
+
+# --- super-time-stepping: RKL1 stages instead of explicit cycles -------------------------------
+#
+# Explicit heat needs cycles of at most dt_h (the monotone limit, half the forward-Euler one) and
+# scenes sped up by thermal_time_scale need ten to a hundred of them a substep, each a pass over
+# every particle. The first-order Runge-Kutta-Legendre method (Meyer, Balsara & Aslam 2014,
+# "RKL1") covers a substep tau <= dt_h (s^2 + s) / 2 in s stages, each one evaluation of the same
+# heat rates (Eq. 1, Newton cooling) at the last stage's temperatures:
+#     Y_1 = Y_0 + w tau L(Y_0),   w = 2 / (s^2 + s)
+#     Y_j = Y_{j-1} + nu_j (Y_{j-2} - Y_{j-1}) + mu_j w tau L(Y_{j-1}),  mu_j = (2j - 1)/j, nu_j = (1 - j)/j
+# (mu_j + nu_j = 1: the form Y_{j-1} + nu_j (Y_{j-2} - Y_{j-1}) leaves an enthalpy that does not
+# change, a fixed source's, exactly as it was). Its stability polynomial is a shifted Legendre
+# polynomial, bounded by 1 on the whole interval, so the stages are stable at dt_h (s^2 + s)/2
+# with a factor 2 to spare. Y holds the enthalpies and both books: every stage is an affine
+# combination of states whose rates conserve energy pair by pair and book what the air and the
+# fixed sources give, so the books stay exact (to float64 rounding). Labels are those of the
+# substep's start during the stages (temperatures from enthalpy with them: phase_change.
+# temperature_of, flat at T_m through the latent heat); the phase change settles once, after the
+# last stage. Not monotone: the sharpest modes come out damped but of the other sign (down to
+# -0.41 of their amplitude), where explicit cycles at dt_h damp them without a change of sign.
+
+
+def rkl1_stages(cycles: int) -> int:
+    """Fewest RKL1 stages s that cover `cycles` explicit heat cycles: s (s + 1) / 2 >= cycles."""
+    s = 1
+    while s * (s + 1) // 2 < cycles:
+        s += 1
+    return s
+
+
+@wp.kernel
+def heat_stage_pairs(
+    grid: wp.uint64,
+    p: Params,
+    ambient: wp.array[float],  # (2,): air temperature [K], Newton coefficient air_htc [W/(m^2 K)]
+    x: wp.array[wp.vec3],
+    mass: wp.array[float],
+    rigid_c: wp.array[float],
+    thermal_mode: wp.array[wp.int32],
+    rigid_k: wp.array[float],
+    phase: wp.array[wp.int32],  # the substep's labels (fixed through the stages)
+    temp_in: wp.array[float],  # T(Y_{j-1})
+    n_pairs: wp.array[wp.int32],
+    pair_j: wp.array2d[wp.int32],
+    pair_s: wp.array2d[float],
+    n_touch: wp.array[wp.int32],
+    area_fit: wp.array[float],
+    nu: wp.float64,
+    rate_scale: wp.float64,  # mu_j w tau thermal_scale [s]
+    h1: wp.array[wp.float64],  # Y_{j-1}
+    e_air1: wp.array[wp.float64],
+    e_fixed1: wp.array[wp.float64],
+    h2: wp.array[wp.float64],  # Y_{j-2}
+    e_air2: wp.array[wp.float64],
+    e_fixed2: wp.array[wp.float64],
+    h_out: wp.array[wp.float64],  # Y_j
+    e_air_out: wp.array[wp.float64],
+    e_fixed_out: wp.array[wp.float64],
+    temp_out: wp.array[float],
+):
+    """One RKL1 stage: Eq. 1 and Newton cooling at the last stage's temperatures."""
+    tid = wp.tid()
+    i = wp.hash_grid_point_id(grid, tid)
+    mode_i = thermal_mode[i]
+    ph = phase[i]
+    ti = temp_in[i]
+    q = wp.float64(0.0)
+    q_air = wp.float64(0.0)
+    if mode_i != THERMAL_INSULATED:
+        ki = conductivity(ph, rigid_k[i], p)
+        n = n_pairs[i]
+        if n <= pair_j.shape[1]:
+            for k in range(n):
+                j = pair_j[i, k]
+                kbar = harmonic_mean(ki, conductivity(phase[j], rigid_k[j], p))
+                c = compact_conductance(pair_s[i, k], kbar, p)
+                if c > 0.0:
+                    q += wp.float64(c) * (wp.float64(temp_in[j]) - wp.float64(ti))
+        else:
+            q, _n = query_heat_rate(grid, i, x[i], ki, ti, p.r_contact, p, x, phase, thermal_mode, rigid_k, temp_in)
+    h = h1[i] + nu * (h2[i] - h1[i])
+    e_air = e_air1[i] + nu * (e_air2[i] - e_air1[i])
+    e_fixed = e_fixed1[i] + nu * (e_fixed2[i] - e_fixed1[i])
+    if mode_i == THERMAL_FIXED:
+        # an unlimited reservoir: what flows into the scene from it is booked, its H stays
+        e_fixed = e_fixed - q * rate_scale
+    elif mode_i != THERMAL_INSULATED:
+        d_a = exposed_area(n_touch[i], p)
+        if p.area_rule == AREA_SURFACE_FIT and ph == ICE:
+            d_a = area_fit[i]
+        q_air = wp.float64(ambient[1] * d_a) * (wp.float64(ambient[0]) - wp.float64(ti))
+        h = h + (q + q_air) * rate_scale
+        e_air = e_air + q_air * rate_scale
+    h_out[i] = h
+    e_air_out[i] = e_air
+    e_fixed_out[i] = e_fixed
+    if ph == RIGID and mode_i != THERMAL_CONDUCTING:
+        temp_out[i] = ti  # insulated or fixed: the temperature stays what it was set to
+    else:
+        temp_out[i] = temperature_of(ph, h, mass[i], rigid_c[i], p)
+
+
+class HeatStages:
+    """The extra buffers of RKL1 (two more sets of enthalpies and books, one of temperatures)."""
+
+    def __init__(self, capacity: int, device):
+        z = lambda dt: wp.zeros(capacity, dtype=dt, device=device)  # noqa: E731
+        self.h = (z(wp.float64), z(wp.float64))
+        self.e_air = (z(wp.float64), z(wp.float64))
+        self.e_fixed = (z(wp.float64), z(wp.float64))
+        self.temp_b = z(float)
+
+    def eval_heat_stages(self, model, state, ambient: wp.array, grid: wp.HashGrid, pairs: HeatPairs, tau: float,
+                         stages: int, n_touch: wp.array, area_fit: wp.array, n_changed: wp.array) -> None:
+        """Heat over a substep of tau [s] in `stages` RKL1 stages (pairs built on these positions),
+        then the phase change. Results end in the state."""
+        from .phase_change import eval_phase_change
+
+        p = model.params
+        n = state.n
+        s = int(stages)
+        w = 2.0 / (s * s + s)
+        hs = (state.enthalpy_j, *self.h)
+        ea = (state.e_air, *self.e_air)
+        ef = (state.e_fixed, *self.e_fixed)
+        ts = (state.temperature, self.temp_b)
+        for j in range(1, s + 1):
+            a, b, o = (j - 1) % 3, (j - 2) % 3 if j > 1 else 0, j % 3
+            mu, nu = (2.0 * j - 1.0) / j, (1.0 - j) / j if j > 1 else 0.0
+            if j == 1:
+                mu = 1.0
+            wp.launch(heat_stage_pairs, dim=n, device=model.device, inputs=[
+                grid.id, p, ambient, state.x, model.mass, model.rigid_c, model.thermal_mode, model.rigid_k,
+                state.phase, ts[(j - 1) % 2], pairs.n_pairs, pairs.pair_j, pairs.pair_s, n_touch, area_fit,
+                wp.float64(nu), wp.float64(mu * w * tau * p.thermal_scale), hs[a], ea[a], ef[a], hs[b], ea[b], ef[b]],
+                outputs=[hs[o], ea[o], ef[o], ts[j % 2]])
+        last = s % 3
+        if last:
+            wp.copy(state.enthalpy_j, hs[last], count=n)
+            wp.copy(state.e_air, ea[last], count=n)
+            wp.copy(state.e_fixed, ef[last], count=n)
+        # the labels settle once, from the final enthalpies (temperatures with them)
+        eval_phase_change(model, state, n_changed)

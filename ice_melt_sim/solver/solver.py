@@ -66,6 +66,9 @@ class Solver:
         # the direct kernel (tests compare the two)
         self.use_heat_pairs = True
         self._heat_pairs = heat.HeatPairs(cap, dev) if model.params.heat_op != P.HEAT_PAPER else None
+        # solver.heat_stepping: rkl1: heat's cycles of a substep as Runge-Kutta-Legendre stages
+        self._heat_stages = (heat.HeatStages(cap, dev) if self._heat_pairs is not None
+                             and model.scene.solver.heat_stepping == "rkl1" else None)
         self.face_mask = wp.zeros(cap, dtype=wp.int32, device=dev)  # ice faces in the air (exposed_area.py)
         self.area_air = wp.zeros(cap, dtype=float, device=dev)  # ice particles' dA [m^2], surface_fit rule
         self._area_step = -1  # the State.step area_air was computed for
@@ -178,8 +181,13 @@ class Solver:
             with self._timer("heat_pairs"):  # (its own phase in the split: the list's build against its cycles)
                 pairs.build(m, s, self.grid, self.n_touch)
             with self._timer("heat"):
-                pairs.eval_heat_cycles(m, s, self.ambient, self.grid, dt / cycles, cycles, self.n_touch, self.area_air,
-                                       self.n_changed)
+                stages = heat.rkl1_stages(cycles) if self._heat_stages is not None else cycles
+                if stages < cycles:
+                    self._heat_stages.eval_heat_stages(m, s, self.ambient, self.grid, pairs, dt, stages, self.n_touch,
+                                                       self.area_air, self.n_changed)
+                else:
+                    pairs.eval_heat_cycles(m, s, self.ambient, self.grid, dt / cycles, cycles, self.n_touch,
+                                           self.area_air, self.n_changed)
         else:
             for _ in range(cycles):
                 with self._timer("heat"):
