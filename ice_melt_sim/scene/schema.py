@@ -394,8 +394,8 @@ class SolverSettings(_Strict):
     heat_stepping: Literal["cycles", "rkl1"] = Field(
         "cycles", description="how heat covers a substep longer than its explicit limit (brookshaw only): "
         "cycles: as many explicit steps as the limit needs (monotone); rkl1: Runge-Kutta-Legendre "
-        "super-time-stepping (Meyer et al. 2014), s stages for s (s + 1) / 2 cycles (stable, first order, "
-        "not monotone: the sharpest modes change sign)")
+        "super-time-stepping (Meyer et al. 2014), s stages for s (s + 1) / 2 cycles, where s is at most half "
+        "the cycles (stable, first order, not monotone: the sharpest modes change sign)")
     exposed_area: Literal["surface_fit", "face_count"] = Field(
         "surface_fit", description="area of an ice particle in the air (Newton cooling): surface_fit: its "
         "exposed voxel faces, each weighted by the slope of the surface fitted through the exposed faces "

@@ -181,8 +181,10 @@ class Solver:
             with self._timer("heat_pairs"):  # (its own phase in the split: the list's build against its cycles)
                 pairs.build(m, s, self.grid, self.n_touch)
             with self._timer("heat"):
+                # (the stages' extra passes, a phase change and copies, cost about two cycles: on
+                # an H100 3 cycles as 2 stages were slower, 6 as 3 faster)
                 stages = heat.rkl1_stages(cycles) if self._heat_stages is not None else cycles
-                if stages < cycles:
+                if 2 * stages <= cycles:
                     self._heat_stages.eval_heat_stages(m, s, self.ambient, self.grid, pairs, dt, stages, self.n_touch,
                                                        self.area_air, self.n_changed)
                 else:
