@@ -253,6 +253,28 @@ def build_heat_pairs(
     n_pairs_out[i] = k
 
 
+@wp.func
+def listed_heat_rate(grid: wp.uint64, i: int, ph: int, ti: float, p: Params, x: wp.array[wp.vec3],
+                     phase: wp.array[wp.int32], thermal_mode: wp.array[wp.int32], rigid_k: wp.array[float],
+                     temp: wp.array[float], n_pairs: wp.array[wp.int32], pair_j: wp.array2d[wp.int32],
+                     pair_s: wp.array2d[float]) -> wp.float64:
+    """Heat rate into conducting particle i [W] over its listed pairs, at temperatures `temp`."""
+    ki = conductivity(ph, rigid_k[i], p)
+    q = wp.float64(0.0)
+    n = n_pairs[i]
+    if n <= pair_j.shape[1]:
+        for k in range(n):
+            j = pair_j[i, k]
+            kbar = harmonic_mean(ki, conductivity(phase[j], rigid_k[j], p))
+            c = compact_conductance(pair_s[i, k], kbar, p)
+            if c > 0.0:
+                q += wp.float64(c) * (wp.float64(temp[j]) - wp.float64(ti))
+    else:
+        # more pairs than a row holds: the same sum, found as the direct kernel finds it
+        q, _n = query_heat_rate(grid, i, x[i], ki, ti, p.r_contact, p, x, phase, thermal_mode, rigid_k, temp)
+    return q
+
+
 @wp.kernel
 def heat_cycle_pairs(
     grid: wp.uint64,
@@ -289,20 +311,7 @@ def heat_cycle_pairs(
     ph = phase_in[i]
     ti = temp_in[i]
     if mode_i != THERMAL_INSULATED:
-        ki = conductivity(ph, rigid_k[i], p)
-        q = wp.float64(0.0)
-        n = n_pairs[i]
-        if n <= pair_j.shape[1]:
-            for k in range(n):
-                j = pair_j[i, k]
-                kbar = harmonic_mean(ki, conductivity(phase_in[j], rigid_k[j], p))
-                c = compact_conductance(pair_s[i, k], kbar, p)
-                if c > 0.0:
-                    q += wp.float64(c) * (wp.float64(temp_in[j]) - wp.float64(ti))
-        else:
-            # more pairs than a row holds: the same sum, found as the direct kernel finds it
-            q, _n = query_heat_rate(grid, i, x[i], ki, ti, p.r_contact, p, x, phase_in, thermal_mode, rigid_k,
-                                    temp_in)
+        q = listed_heat_rate(grid, i, ph, ti, p, x, phase_in, thermal_mode, rigid_k, temp_in, n_pairs, pair_j, pair_s)
         book_heat(i, mode_i, ph, ti, n_touch[i], q, wp.float64(dt * p.thermal_scale), ambient[0], ambient[1], p,
                   area_fit, h, e_air, e_fixed, h, e_air, e_fixed)
     # the phase change of phase_change.change_phase, for this particle
@@ -417,17 +426,7 @@ def heat_stage_pairs(
     q = wp.float64(0.0)
     q_air = wp.float64(0.0)
     if mode_i != THERMAL_INSULATED:
-        ki = conductivity(ph, rigid_k[i], p)
-        n = n_pairs[i]
-        if n <= pair_j.shape[1]:
-            for k in range(n):
-                j = pair_j[i, k]
-                kbar = harmonic_mean(ki, conductivity(phase[j], rigid_k[j], p))
-                c = compact_conductance(pair_s[i, k], kbar, p)
-                if c > 0.0:
-                    q += wp.float64(c) * (wp.float64(temp_in[j]) - wp.float64(ti))
-        else:
-            q, _n = query_heat_rate(grid, i, x[i], ki, ti, p.r_contact, p, x, phase, thermal_mode, rigid_k, temp_in)
+        q = listed_heat_rate(grid, i, ph, ti, p, x, phase, thermal_mode, rigid_k, temp_in, n_pairs, pair_j, pair_s)
     h = h1[i] + nu * (h2[i] - h1[i])
     e_air = e_air1[i] + nu * (e_air2[i] - e_air1[i])
     e_fixed = e_fixed1[i] + nu * (e_fixed2[i] - e_fixed1[i])
