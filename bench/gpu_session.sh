@@ -13,10 +13,10 @@
 #   bash bench/gpu_session.sh contacts  the contact-stiffness tests, then bench_paper.py with dfsph: springs per particle,
 #                                       per body at a 2 % sag (twice the contact limit; the counting pass is the split's
 #                                       contacts), and that with adaptive_cfl (SCENES: the four contact-bound by default)
-#   bash bench/gpu_session.sh now       bench_paper.py on the six scenes as the code stands: tait (the default), dfsph, and
-#                                       the fastest configuration (dfsph, springs per body at a 2 % sag, adaptive_cfl);
-#                                       VARIANTS picks some of "tait dfsph fast", or fast_rkl / tait_rkl
-#                                       (the same with solver.heat_stepping=rkl1)
+#   bash bench/gpu_session.sh now       bench_paper.py on the six scenes as the code stands: tait (the default), dfsph,
+#                                       fast (dfsph, springs per body at a 2 % sag, adaptive_cfl) and fast_rkl (that with
+#                                       solver.heat_stepping=rkl1); VARIANTS picks some of "tait dfsph fast fast_rkl
+#                                       tait_rkl" (tait_rkl: the default with rkl1)
 #   bash bench/gpu_session.sh fifteenth the fifteenth session's three exact changes: their tests, then bench_paper.py as the
 #                                       code stands and without them (--all-contacts: no interior skip in the contact passes;
 #                                       --separate-tension: Eq. 4 in its own pass; --all-force-sums: zero forces added to the
@@ -99,7 +99,7 @@ if [ "$mode" = contacts ]; then
 fi
 if [ "$mode" = now ]; then
   # every configuration on one card in one call (no tests: the other modes run them)
-  for v in ${VARIANTS:-tait dfsph fast}; do
+  for v in ${VARIANTS:-tait dfsph fast fast_rkl}; do
     extra=(--set solver.pressure_model=${v/fast*/dfsph})
     [ "${v#fast}" != "$v" ] && extra+=(--set contact.stiffness_scaling=body --set contact.sag_fraction=0.02 --set solver.adaptive_cfl=true)
     [ "$v" = fast_rkl ] && extra+=(--set solver.heat_stepping=rkl1)
