@@ -75,3 +75,13 @@ def test_pouring_matches_and_captures_only_between_emissions():
     b = same_run(lambda graph: Simulation("pour_on_ice", overrides=["voxel_size_m=0.01"], device=DEVICE,
                                           graph=graph), 12)
     assert b.graph_captures < 12 / 2
+
+
+def test_graph_replay_matches_with_heat_in_rkl1_stages():
+    # solver.heat_stepping rkl1 (heat.HeatStages): its stages rotate three buffer sets and copy the
+    # last back, all inside the captured substeps; the warm tank's 47 cycles are 10 stages
+    from test_heat import warm_tank_with_ice
+
+    b = same_run(lambda graph: Simulation(warm_tank_with_ice(solver={"heat_stepping": "rkl1"}), device=DEVICE,
+                                          graph=graph), 6)
+    assert b.heat_cycles >= 40 and b.graph_captures >= 1
