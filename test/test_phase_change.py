@@ -141,8 +141,8 @@ def test_calorimetry_final_state(device, case, stepping):
     # opposite sign freezes), and the mixture ends at T_m. A column along x: water | ice | water.
     # The fluid is off: calorimetry needs no flow, and the water then stays where it conducts.
     # With solver.heat_stepping rkl1 the fluid is on (without gravity), so that its limit sets the
-    # substep and heat, 10x faster for the same thermal time a step, takes ~28 cycles a substep:
-    # 7 RKL1 stages (heat.py), which must reach the same final state.
+    # substep and heat, 10x faster for the same thermal time a step, takes 19 cycles a substep:
+    # 6 RKL1 stages (heat.py), which must reach the same final state.
     tw, ti, n_water = (303.15, 263.15, 4) if case == "melting" else (275.15, 233.15, 2)
     n_ice = 8
     objs = [box("left", "water", (n_water * D, 2 * D, 2 * D), (0.5 * n_water * D, D, D), tw),
