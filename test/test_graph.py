@@ -78,8 +78,8 @@ def test_pouring_matches_and_captures_only_between_emissions():
 
 
 def test_graph_replay_matches_with_heat_in_rkl1_stages():
-    # solver.heat_stepping rkl1 (heat.HeatStages): its stages rotate three buffer sets and copy the
-    # last back, all inside the captured substeps; the warm tank's 47 cycles are 10 stages
+    # solver.heat_stepping rkl1 (heat.HeatStages): its stages rotate three buffer sets, ending in the
+    # state's, all inside the captured substeps; the warm tank's 47 cycles are 10 stages
     from test_heat import warm_tank_with_ice
 
     b = same_run(lambda graph: Simulation(warm_tank_with_ice(solver={"heat_stepping": "rkl1"}), device=DEVICE,

@@ -473,8 +473,12 @@ class HeatStages:
         ea = (state.e_air, *self.e_air)
         ef = (state.e_fixed, *self.e_fixed)
         ts = (state.temperature, self.temp_b)
+        # which buffer holds Y_j: the state's (0) first and last, 1 and 2 alternating between, so
+        # that no stage overwrites Y_{j-1} and the result needs no copy back (a stage may write over
+        # Y_{j-2}: each thread reads its own entry of it before writing its own)
+        seq = [0] + [1 if j % 2 else 2 for j in range(1, s)] + [0]
         for j in range(1, s + 1):
-            a, b, o = (j - 1) % 3, (j - 2) % 3 if j > 1 else 0, j % 3
+            a, b, o = seq[j - 1], seq[j - 2] if j > 1 else seq[0], seq[j]
             mu, nu = (2.0 * j - 1.0) / j, (1.0 - j) / j if j > 1 else 0.0
             if j == 1:
                 mu = 1.0
@@ -483,10 +487,5 @@ class HeatStages:
                 state.phase, ts[(j - 1) % 2], pairs.n_pairs, pairs.pair_j, pairs.pair_s, n_touch, area_fit,
                 wp.float64(nu), wp.float64(mu * w * tau * p.thermal_scale), hs[a], ea[a], ef[a], hs[b], ea[b], ef[b]],
                 outputs=[hs[o], ea[o], ef[o], ts[j % 2]])
-        last = s % 3
-        if last:
-            wp.copy(state.enthalpy_j, hs[last], count=n)
-            wp.copy(state.e_air, ea[last], count=n)
-            wp.copy(state.e_fixed, ef[last], count=n)
         # the labels settle once, from the final enthalpies (temperatures with them)
         eval_phase_change(model, state, n_changed)

@@ -181,7 +181,7 @@ class Solver:
             with self._timer("heat_pairs"):  # (its own phase in the split: the list's build against its cycles)
                 pairs.build(m, s, self.grid, self.n_touch)
             with self._timer("heat"):
-                # (the stages' extra passes, a phase change and copies, cost about two cycles: on
+                # (the stages' extra pass, a phase change, and then copies, cost about two cycles: on
                 # an H100 3 cycles as 2 stages were slower, 6 as 3 faster)
                 stages = heat.rkl1_stages(cycles) if self._heat_stages is not None else cycles
                 if 2 * stages <= cycles:
