@@ -33,7 +33,7 @@ import warp as wp
 
 from .params import (AREA_SURFACE_FIT, HEAT_PAPER, ICE, RIGID, THERMAL_CONDUCTING, THERMAL_FIXED, THERMAL_INSULATED, WATER,
                      Params, lap_viscosity)
-from .phase_change import settle_phase, temperature_of
+from .phase_change import eval_phase_change, settle_phase, temperature_of
 
 wp.set_module_options({"enable_backward": False})
 
@@ -109,6 +109,16 @@ def query_heat_rate(grid: wp.uint64, i: int, xi: wp.vec3, ki: float, ti: float, 
 
 
 @wp.func
+def air_heat_rate(i: int, ph_i: int, ti: float, n_touch: int, t_air: float, air_htc_w_m2k: float, p: Params,
+                  area_fit: wp.array[float]) -> wp.float64:
+    """Newton cooling into conducting particle i [W]: h (T_air - T_i) dA, dA by the scene's rule."""
+    d_a = exposed_area(n_touch, p)
+    if p.area_rule == AREA_SURFACE_FIT and ph_i == ICE:
+        d_a = area_fit[i]
+    return wp.float64(air_htc_w_m2k * d_a) * (wp.float64(t_air) - wp.float64(ti))
+
+
+@wp.func
 def book_heat(
     i: int,
     mode_i: int,
@@ -139,10 +149,7 @@ def book_heat(
         e_air_out[i] = e_air_in[i]
         e_fixed_out[i] = e_fixed_in[i] - q * scale
     else:
-        d_a = exposed_area(n_touch, p)
-        if p.area_rule == AREA_SURFACE_FIT and ph_i == ICE:
-            d_a = area_fit[i]
-        q_air = wp.float64(air_htc_w_m2k * d_a) * (wp.float64(t_air) - wp.float64(ti))
+        q_air = air_heat_rate(i, ph_i, ti, n_touch, t_air, air_htc_w_m2k, p, area_fit)
         h_out[i] = h_in[i] + (q + q_air) * scale
         e_air_out[i] = e_air_in[i] + q_air * scale
         e_fixed_out[i] = e_fixed_in[i]
@@ -434,10 +441,7 @@ def heat_stage_pairs(
         # an unlimited reservoir: what flows into the scene from it is booked, its H stays
         e_fixed = e_fixed - q * rate_scale
     elif mode_i != THERMAL_INSULATED:
-        d_a = exposed_area(n_touch[i], p)
-        if p.area_rule == AREA_SURFACE_FIT and ph == ICE:
-            d_a = area_fit[i]
-        q_air = wp.float64(ambient[1] * d_a) * (wp.float64(ambient[0]) - wp.float64(ti))
+        q_air = air_heat_rate(i, ph, ti, n_touch[i], ambient[0], ambient[1], p, area_fit)
         h = h + (q + q_air) * rate_scale
         e_air = e_air + q_air * rate_scale
     h_out[i] = h
@@ -463,8 +467,6 @@ class HeatStages:
                          stages: int, n_touch: wp.array, area_fit: wp.array, n_changed: wp.array) -> None:
         """Heat over a substep of tau [s] in `stages` RKL1 stages (pairs built on these positions),
         then the phase change. Results end in the state."""
-        from .phase_change import eval_phase_change
-
         p = model.params
         n = state.n
         s = int(stages)
@@ -478,10 +480,9 @@ class HeatStages:
         # Y_{j-2}: each thread reads its own entry of it before writing its own)
         seq = [0] + [1 if j % 2 else 2 for j in range(1, s)] + [0]
         for j in range(1, s + 1):
-            a, b, o = seq[j - 1], seq[j - 2] if j > 1 else seq[0], seq[j]
-            mu, nu = (2.0 * j - 1.0) / j, (1.0 - j) / j if j > 1 else 0.0
-            if j == 1:
-                mu = 1.0
+            # (at j = 1: mu = 1, nu = 0, and Y_{j-2} is not read: Y_0 stands in)
+            a, b, o = seq[j - 1], seq[max(j - 2, 0)], seq[j]
+            mu, nu = (2.0 * j - 1.0) / j, (1.0 - j) / j
             wp.launch(heat_stage_pairs, dim=n, device=model.device, inputs=[
                 grid.id, p, ambient, state.x, model.mass, model.rigid_c, model.thermal_mode, model.rigid_k,
                 state.phase, ts[(j - 1) % 2], pairs.n_pairs, pairs.pair_j, pairs.pair_s, n_touch, area_fit,
