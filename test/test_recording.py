@@ -179,14 +179,19 @@ def test_sigkill_mid_run_loses_at_most_the_last_second(ros, tmp_path):
     proc = start_node(scene, "-p", f"record_bag:={bag}", "-r", "__ns:=/killed")
     c = Client("sigkill_client", namespace="/killed")
     try:
-        assert c.wait_for(lambda: c.msgs["melt_stats"] and c.msgs["melt_stats"][-1].sim_time_s >= 3.0, 120.0)
-        seen = c.msgs["melt_stats"][-1].sim_time_s
+        try:
+            assert c.wait_for(lambda: c.msgs["melt_stats"] and c.msgs["melt_stats"][-1].sim_time_s >= 3.0, 120.0)
+            seen = c.msgs["melt_stats"][-1].sim_time_s
+        finally:
+            # Our readers go before the node is killed: destroying them while Fast DDS is still taking
+            # in the dead writer's last samples (or dropping its participant) once segfaulted this
+            # process (CI, 2026-12-21), and a crashed worker hangs pytest-xdist's loadscope.
+            c.node.destroy_node()
         proc.send_signal(signal.SIGKILL)
         proc.communicate(timeout=30)
     finally:
         if proc.poll() is None:
             proc.kill()
-        c.node.destroy_node()
     from rosbags.rosbag2 import ReaderError
 
     with pytest.raises((ReaderError, FileNotFoundError)):  # as left: no reader opens it (no metadata, no footer)
