@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import statistics
 import sys
 import time
@@ -80,7 +81,28 @@ def bench_scene(name: str, device: str, steps: int, run_in: int, extra=(), heat_
     for phase, times in sim.solver.timings_ms.items():
         split[phase] = split.get(phase, 0.0) + sum(times)
     row["split_ms"] = split
+    if wp.get_device(sim.device).is_cuda:
+        row.update(kernel_times(sim))
     return row
+
+
+def kernel_times(sim) -> dict:
+    """One more step, graph off and no synchronisation: each kernel's, copy's and fill's own GPU
+    time (CUDA activity timing), summed by name. Their total against the graph-replayed step says
+    how much of a step is work and how much launch gaps; the names say which passes do the work."""
+    sim.graph = False
+    sim.solver.profile = False
+    wp.timing_begin(cuda_filter=wp.TIMING_KERNEL | wp.TIMING_MEMCPY | wp.TIMING_MEMSET)
+    sim.step()
+    results = wp.timing_end()
+    by: dict = {}
+    for r in results:
+        name = re.sub(r"_[0-9a-f]{6,}$", "", r.name.removeprefix("forward kernel ").split(" ")[0])
+        ms, count = by.get(name, (0.0, 0))
+        by[name] = (ms + r.elapsed, count + 1)
+    top = sorted(by.items(), key=lambda kv: -kv[1][0])
+    return {"gpu_busy_ms": sum(ms for ms, _ in by.values()), "launches": sum(c for _, c in by.values()),
+            "kernels_ms": {k: [round(ms, 3), c] for k, (ms, c) in top[:16]}}
 
 
 def main(argv=None) -> int:
@@ -131,6 +153,11 @@ def main(argv=None) -> int:
               f"{r['substeps']} (x{r.get('heat_cycles', 1)}) | "
               f"{r['ms_per_step']:.1f} | {r['x_real_time']:.3f} | {split} | {r['paper_ms_per_step']} | "
               f"{r['ms_per_step'] / r['substeps']:.2f} | {e.get('substep_ms', float('nan')):.2f} ({e.get('particles', 0):,}) |")
+    for r in rows:
+        if "kernels_ms" in r:
+            top = ", ".join(f"{k} {ms:.2f} (x{c})" for k, (ms, c) in r["kernels_ms"].items())
+            print(f"{r['scene']}: GPU busy {r['gpu_busy_ms']:.1f} ms in {r['launches']} launches, unsynchronised and "
+                  f"not replayed (a replayed step: {r['ms_per_step']:.1f} ms); by kernel: {top}")
     if a.json:
         Path(a.json).write_text(json.dumps(rows, indent=1))
     return 0
