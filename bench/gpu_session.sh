@@ -25,6 +25,9 @@
 #                                       `git worktree add .before REV; echo /.before/ >> .git/info/exclude`) and from this
 #                                       one, one after the other: a before/after on one card (SCENES, STEPS, RUN_IN,
 #                                       BENCH_TIMEOUT, NO_TESTS, NO_WARMUP shorten it)
+#   bash bench/gpu_session.sh lanes     the water's passes over lists with lanes sharing a particle's cells, against the
+#                                       per-particle kernels of the tree in .before (as for before): the water tests, then
+#                                       bench_paper.py from both trees for each of VARIANTS (default "tait fast_rkl")
 #   bash bench/gpu_session.sh pytest ARGS...  pytest on cuda:0 with these arguments, failures in full
 set -uo pipefail
 mode="${1:-tests}"
@@ -97,14 +100,35 @@ if [ "$mode" = contacts ]; then
       "${extra[@]}"
   done
 fi
+variant_args() {  # VARIANT: bench_paper.py's --set options for it, into the array extra
+  extra=(--set solver.pressure_model=${1/fast*/dfsph})
+  [ "${1#fast}" != "$1" ] && extra+=(--set contact.stiffness_scaling=body --set contact.sag_fraction=0.02 --set solver.adaptive_cfl=true)
+  [ "$1" = fast_rkl ] && extra+=(--set solver.heat_stepping=rkl1)
+  [ "$1" = tait_rkl ] && extra=(--set solver.heat_stepping=rkl1)
+  return 0
+}
 if [ "$mode" = now ]; then
   # every configuration on one card in one call (no tests: the other modes run them)
   for v in ${VARIANTS:-tait dfsph fast fast_rkl}; do
-    extra=(--set solver.pressure_model=${v/fast*/dfsph})
-    [ "${v#fast}" != "$v" ] && extra+=(--set contact.stiffness_scaling=body --set contact.sag_fraction=0.02 --set solver.adaptive_cfl=true)
-    [ "$v" = fast_rkl ] && extra+=(--set solver.heat_stepping=rkl1)
-    [ "$v" = tait_rkl ] && extra=(--set solver.heat_stepping=rkl1)
+    variant_args "$v"
     paper_variant "now_$v" "${BENCH_TIMEOUT:-180}" "${STEPS:-3}" "${RUN_IN:-2}" ${SCENES:+--scenes $SCENES} "${extra[@]}"
+  done
+fi
+if [ "$mode" = lanes ]; then
+  # the water's passes over lists, a block's lanes sharing a particle's cells (neighbour_lanes), against the
+  # per-particle kernels of the tree in .before: the water tests on cuda:0, then each variant from both trees
+  [ -z "${NO_TESTS:-}" ] && gpu_pytest "${PYTEST_TIMEOUT:-150}" 25 gpu_lanes_tests.log test/test_sph.py test/test_dfsph.py \
+    test/test_carried_density.py -k "${TESTS_K:-hydrostatics or interfacial_tension_in or skip_their or still_water_comes or carried_density_brings or submerged_probe or drips}"
+  for v in ${VARIANTS:-tait fast_rkl}; do
+    variant_args "$v"
+    for t in after before; do
+      root=$PWD
+      [ "$t" = before ] && root=$PWD/.before
+      (cd "$root" && PYTHONPATH=/tmp/site:/tmp/site2:$root timeout "${BENCH_TIMEOUT:-120}" python3 bench/bench_paper.py \
+         --device cuda:0 --steps "${STEPS:-3}" --run-in "${RUN_IN:-2}" --no-example-sph ${SCENES:+--scenes $SCENES} \
+         "${extra[@]}" --json "$OUT/bench_paper_lanes_${v}_$t.json" 2>"$OUT/bench_paper_lanes_${v}_${t}_err.log" \
+         | grep -v "^|---" | tee "$OUT/bench_paper_lanes_${v}_$t.md")
+    done
   done
 fi
 if [ "$mode" = fifteenth ]; then
