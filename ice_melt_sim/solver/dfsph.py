@@ -40,8 +40,7 @@ import warp as wp
 
 from .params import ICE, WATER, Params, grad_cubic, w_cubic
 from .neighbour_lanes import append, box_cells, cell_point, query_box, vec8
-from .sph import (WaterLists, boundary_mass, density_mass, is_boundary, list_boundaries_near_water, mark_near_water,
-                  stop_at_domain)
+from .sph import WaterLists, boundary_mass, density_mass, is_boundary, mark_near_water, stop_at_domain
 
 wp.set_module_options({"enable_backward": False})
 
@@ -78,7 +77,7 @@ def w_density(xij: wp.vec3, p: Params) -> float:
 @wp.kernel
 def list_water(grid: wp.uint64, p: Params, phase: wp.array[wp.int32], rho: wp.array[float], alpha: wp.array[float],
                k: wp.array[float], k_sum: wp.array[float], acc: wp.array[wp.vec3], f_fluid: wp.array[wp.vec3],
-               ids: wp.array[wp.int32], count: wp.array[wp.int32]):
+               water_ids: wp.array[wp.int32], counts: wp.array[wp.int32]):
     """The water particles, in grid order, into the list the passes walk (neighbour_lanes); the
     others at rest density with no factor and no stiffness; no pressure applied, acceleration or
     fluid force yet."""
@@ -88,7 +87,7 @@ def list_water(grid: wp.uint64, p: Params, phase: wp.array[wp.int32], rho: wp.ar
     acc[i] = wp.vec3(0.0)
     f_fluid[i] = wp.vec3(0.0)
     if phase[i] == WATER:
-        append(ids, count, i)
+        append(water_ids, counts, 0, i)
     else:
         rho[i] = p.rho0
         alpha[i] = 0.0
@@ -98,14 +97,15 @@ def list_water(grid: wp.uint64, p: Params, phase: wp.array[wp.int32], rho: wp.ar
 @wp.kernel
 def density_alpha(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
                   mass: wp.array[float], rho: wp.array[float], alpha: wp.array[float],
-                  near_water: wp.array[wp.int32], ids: wp.array[wp.int32], count: wp.array[wp.int32], blocks: int):
+                  near_water: wp.array[wp.int32], water_ids: wp.array[wp.int32], boundary_ids: wp.array[wp.int32],
+        counts: wp.array[wp.int32], blocks: int):
     """SPH density of the listed water (boundaries counted with their voxel volume) and the DFSPH
     factor; the lanes of a block share one particle's cells (neighbour_lanes)."""
     b, lane = wp.tid()
     h = p.support_radius_m
     q = b
-    while q < count[0]:
-        i = ids[q]
+    while q < counts[0]:
+        i = water_ids[q]
         xi = x[i]
         mi = mass[i]
         s = float(0.0)
@@ -119,7 +119,7 @@ def density_alpha(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.ar
                 ph = phase[j]
                 mj = density_mass(ph, mass[j], p)
                 dx = xi - x[j]
-                mark_near_water(j, ph, dx, p, near_water)
+                mark_near_water(j, ph, dx, p, near_water, boundary_ids, counts)
                 s += mj * w_density(dx, p)
                 if j != i and mj > 0.0:
                     g = mj * grad_w(dx, p)
@@ -129,7 +129,7 @@ def density_alpha(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.ar
                     else:
                         g_b += g
             c += wp.block_dim()
-        tot = wp.tile_sum(wp.tile(vec8(s, g_w[0], g_w[1], g_w[2], g_b[0], g_b[1], g_b[2], g2)), axis=1)
+        tot = wp.tile_sum(wp.tile(vec8(s, g_w[0], g_w[1], g_w[2], g_b[0], g_b[1], g_b[2], g2), preserve_type=True))[0]
         if lane == 0:
             rho[i] = tot[0]
             gw = wp.vec3(tot[1], tot[2], tot[3])
@@ -154,16 +154,16 @@ def begin_solve(err: wp.array[float], running: wp.array[wp.int32]):
 @wp.kernel
 def stiffness(grid: wp.uint64, p: Params, dt: float, divergence: int, x: wp.array[wp.vec3], v: wp.array[wp.vec3],
               phase: wp.array[wp.int32], mass: wp.array[float], rho: wp.array[float], alpha: wp.array[float],
-              err: wp.array[float], k: wp.array[float], ids: wp.array[wp.int32], count: wp.array[wp.int32],
-              blocks: int):
+              err: wp.array[float], k: wp.array[float], water_ids: wp.array[wp.int32],
+              boundary_ids: wp.array[wp.int32], counts: wp.array[wp.int32], blocks: int):
     """K_i of one Jacobi iteration from the current velocities, for the listed water, from
     D rho_i / Dt = sum_j m_j (v_i - v_j) . grad W_ij [kg/(m^3 s)] (boundaries at their velocity);
     the error summed in err."""
     b, lane = wp.tid()
     h = p.support_radius_m
     q = b
-    while q < count[0]:
-        i = ids[q]
+    while q < counts[0]:
+        i = water_ids[q]
         xi = x[i]
         vi = v[i]
         r = float(0.0)
@@ -219,7 +219,8 @@ def check_converged(err: wp.array[float], tolerance: float, min_iterations: int,
 @wp.kernel
 def apply_stiffness(grid: wp.uint64, p: Params, dt: float, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
                     mass: wp.array[float], k: wp.array[float], err: wp.array[float], v: wp.array[wp.vec3],
-                    k_sum: wp.array[float], ids: wp.array[wp.int32], count: wp.array[wp.int32], blocks: int):
+                    k_sum: wp.array[float], water_ids: wp.array[wp.int32], boundary_ids: wp.array[wp.int32],
+        counts: wp.array[wp.int32], blocks: int):
     """v_i -= dt sum_j m_j (K_i + K_j) grad W_ij (boundaries: m_b (1 + mirror) K_i) for the listed
     water; K_i is added to k_sum (the boundary forces)."""
     b, lane = wp.tid()
@@ -228,8 +229,8 @@ def apply_stiffness(grid: wp.uint64, p: Params, dt: float, x: wp.array[wp.vec3],
     h = p.support_radius_m
     mb = boundary_mass(p)
     q = b
-    while q < count[0]:
-        i = ids[q]
+    while q < counts[0]:
+        i = water_ids[q]
         xi = x[i]
         ki = k[i]
         dv = wp.vec3(0.0)
@@ -244,10 +245,10 @@ def apply_stiffness(grid: wp.uint64, p: Params, dt: float, x: wp.array[wp.vec3],
                     elif is_boundary(ph):
                         dv -= dt * mb * boundary_share(p) * ki * grad_w(xi - x[j], p)
             c += wp.block_dim()
-        tot = wp.tile_sum(wp.tile(dv), axis=1)
+        tot = wp.tile_sum(wp.tile(dv, preserve_type=True))[0]
         if lane == 0:
             k_sum[i] = k_sum[i] + ki
-            v[i] = v[i] + wp.vec3(tot[0], tot[1], tot[2])
+            v[i] = v[i] + tot
         q += blocks
 
 
@@ -290,15 +291,16 @@ def implicit_pressure(p: Params, phase: wp.array[wp.int32], k_sum: wp.array[floa
 @wp.kernel
 def pressure_on_boundaries(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
                            mass: wp.array[float], k_sum: wp.array[float], f_fluid: wp.array[wp.vec3],
-                           ids: wp.array[wp.int32], count: wp.array[wp.int32], blocks: int):
+                           water_ids: wp.array[wp.int32], boundary_ids: wp.array[wp.int32],
+        counts: wp.array[wp.int32], blocks: int):
     """f_b += sum_i m_i m_b (1 + mirror) K_i grad W_ib: what the pressure of the water does to a
     listed boundary particle [N] (minus the momentum per second the boundary gave the water)."""
     b, lane = wp.tid()
     h = p.support_radius_m
     mb = boundary_mass(p)
     q = b
-    while q < count[0]:
-        i = ids[q]
+    while q < counts[1]:
+        i = boundary_ids[q]
         xi = x[i]
         f = wp.vec3(0.0)
         lo, nc = query_box(xi, h)
@@ -311,9 +313,9 @@ def pressure_on_boundaries(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], pha
                         # grad W_jb with respect to the water particle j
                         f += mass[j] * mb * boundary_share(p) * kj * grad_w(x[j] - xi, p)
             c += wp.block_dim()
-        tot = wp.tile_sum(wp.tile(f), axis=1)
+        tot = wp.tile_sum(wp.tile(f, preserve_type=True))[0]
         if lane == 0:
-            f_fluid[i] = f_fluid[i] + wp.vec3(tot[0], tot[1], tot[2])
+            f_fluid[i] = f_fluid[i] + tot
         q += blocks
 
 
@@ -373,13 +375,12 @@ class PressureSolver:
         cleared."""
         m = self.model
         self.lists = lists
-        lists.clear()
+        lists.counts.zero_()
         wp.launch(list_water, dim=state.n, device=m.device, inputs=[
             grid.id, m.params, state.phase, rho, self.alpha, self.k, self.k_sum, acc, state.f_fluid,
-            lists.water.ids, lists.water.count])
-        lists.water.launch(density_alpha, m.device, [grid.id, m.params, state.x, state.phase, m.mass, rho, self.alpha,
-                                                     near_water])
-        list_boundaries_near_water(m, state, grid, near_water, lists)
+            lists.water_ids, lists.counts])
+        lists.launch(density_alpha, m.device, [grid.id, m.params, state.x, state.phase, m.mass, rho, self.alpha,
+                                               near_water])
 
     def _solve(self, state, grid, rho, dt, divergence: bool, tolerance: float, min_iterations: int) -> None:
         """Jacobi iterations until the tolerance or max_iterations, as a device-side loop
@@ -392,7 +393,7 @@ class PressureSolver:
         if warm:
             wp.launch(warm_start, dim=state.n, device=m.device, inputs=[
                 state.phase, self.k_warm, self.k_sum, self.k_before, self.k])
-            self.lists.water.launch(apply_stiffness, m.device, [
+            self.lists.launch(apply_stiffness, m.device, [
                 grid.id, m.params, dt, state.x, state.phase, m.mass, self.k, self.err, state.v, self.k_sum])
         wp.capture_while(self.running, self._iteration, state=state, grid=grid, rho=rho, dt=dt,
                          divergence=int(divergence), tolerance=tolerance, min_iterations=min_iterations)
@@ -401,11 +402,11 @@ class PressureSolver:
 
     def _iteration(self, state, grid, rho, dt, divergence, tolerance, min_iterations) -> None:
         m = self.model
-        self.lists.water.launch(stiffness, m.device, [
+        self.lists.launch(stiffness, m.device, [
             grid.id, m.params, dt, divergence, state.x, state.v, state.phase, m.mass, rho, self.alpha, self.err, self.k])
         wp.launch(check_converged, dim=1, device=m.device, inputs=[
             self.err, tolerance, min_iterations, self.max_iterations, self.running])
-        self.lists.water.launch(apply_stiffness, m.device, [
+        self.lists.launch(apply_stiffness, m.device, [
             grid.id, m.params, dt, state.x, state.phase, m.mass, self.k, self.err, state.v, self.k_sum])
 
     def eval_divergence_solve(self, state, grid, rho, dt: float) -> None:
@@ -422,7 +423,7 @@ class PressureSolver:
         particle's applied pressure [Pa] (p_implicit)."""
         m = self.model
         wp.launch(implicit_pressure, dim=state.n, device=m.device, inputs=[m.params, state.phase, self.k_sum, p_implicit])
-        self.lists.boundary.launch(pressure_on_boundaries, m.device, [
+        self.lists.launch(pressure_on_boundaries, m.device, [
             grid.id, m.params, state.x, state.phase, m.mass, self.k_sum, state.f_fluid])
 
     def eval_advance_velocity(self, state, acc, dt: float) -> None:

@@ -10,8 +10,10 @@ the others also cost a thread each to say they have nothing to do.
 
 Here a block of LANES threads takes one listed particle at a time: lane l walks cells l, l + LANES,
 ... of the query's box (one cell each: 27 cells, 32 lanes), and the lanes' sums are added
-(wp.tile_sum) before lane 0 writes them. The blocks stride over the list, whose length stays on
-the device (a captured graph replays it as the water grows).
+(wp.tile_sum over a tile of the partial sums, a warp shuffle for one warp) before lane 0 writes
+them. Every lane reads the sum (tile element access synchronises the block), then lane 0 alone
+writes. The blocks stride over the list, whose length stays on the device (a captured graph
+replays it as the water grows).
 
 On the CPU a block has one lane (Warp's CPU tile semantics), which walks the cells in the order
 wp.hash_grid_query walks them (x fastest, then y, then z) and each cell's particles in grid order:
@@ -55,24 +57,15 @@ def box_cells(nc: wp.vec3i) -> int:
     return nc[0] * nc[1] * nc[2]
 
 
-class ParticleList:
-    """Indices of the particles a pass queries for (ids[:count[0]], count on the device), and the
-    launch shape that strides blocks over it."""
-
-    def __init__(self, capacity: int, device):
-        self.ids = wp.zeros(max(capacity, 1), dtype=wp.int32, device=device)
-        self.count = wp.zeros(1, dtype=wp.int32, device=device)
-        dev = wp.get_device(device)
-        # on the CPU one block walks the whole list, in order (a deterministic sum order)
-        self.blocks = max(1, min(max(capacity, 1), dev.sm_count * BLOCKS_PER_SM)) if dev.is_cuda else 1
-
-    def launch(self, kernel, device, inputs) -> None:
-        """kernel(..., ids, count, blocks) over the listed particles, LANES threads per particle."""
-        wp.launch_tiled(kernel, dim=[self.blocks], device=device, inputs=[*inputs, self.ids, self.count, self.blocks],
-                        block_dim=LANES)
-
-
 @wp.func
-def append(lst: wp.array[wp.int32], count: wp.array[wp.int32], i: int):
-    k = wp.atomic_add(count, 0, 1)
+def append(lst: wp.array[wp.int32], counts: wp.array[wp.int32], slot: int, i: int):
+    """i onto the list lst whose length is counts[slot]."""
+    k = wp.atomic_add(counts, slot, 1)
     lst[k] = i
+
+
+def block_count(capacity: int, device) -> int:
+    """Blocks of LANES threads a listed pass launches: enough to fill the GPU, each striding over
+    the list; on the CPU one, which walks the whole list in order (a deterministic sum order)."""
+    dev = wp.get_device(device)
+    return max(1, min(max(capacity, 1), dev.sm_count * BLOCKS_PER_SM)) if dev.is_cuda else 1

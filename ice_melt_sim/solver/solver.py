@@ -232,6 +232,7 @@ class Solver:
         with self._timer("sph"):
             self._clear_near_water(s.n)
             pr.eval_density_alpha(s, self.grid, self.rho, self.near_water, self.water_lists, self.acc)
+            self._list_all_boundaries(s)
             pr.eval_divergence_solve(s, self.grid, self.rho, dt)
             # viscosity, the boundary pressure's hydrostatic step (sph.boundary_pressure), Eq. 4
             sph.eval_fluid_forces(m, s, self.grid, self.rho, self.pressure, self.p_implicit, self.water_lists, self.acc,
@@ -251,6 +252,7 @@ class Solver:
             self._clear_near_water(s.n)
             sph.eval_density_pressure(m, s, self.grid, self.rho, self.pressure, self.near_water, self.water_lists,
                                       self.acc, dt, self.rho_sum, self.rho_prev)
+            self._list_all_boundaries(s)
             sph.eval_fluid_forces(m, s, self.grid, self.rho, self.pressure, self.p_implicit, self.water_lists, self.acc,
                                   self.rho_sum, with_tension=self.fuse_interfacial_tension)
         self._separate_interfacial_tension(s)
@@ -262,7 +264,7 @@ class Solver:
         (fuse_interfacial_tension=False: the tests compare the two)."""
         if not self.fuse_interfacial_tension:
             with self._timer("interfacial_tension"):
-                interfacial_tension.eval_interfacial_tension(self.model, s, self.grid, self.near_water, self.acc)
+                interfacial_tension.eval_interfacial_tension(self.model, s, self.grid, self.water_lists, self.acc)
 
     def _clear_near_water(self, n: int) -> None:
         """Before the water's density pass marks the boundary particles within its reach: those it
@@ -274,6 +276,12 @@ class Solver:
             live.zero_()
         else:
             live.fill_(1)
+
+    def _list_all_boundaries(self, s: State) -> None:
+        """With skip_far_boundaries off every boundary particle was marked before the density pass,
+        which so listed none: list them all, for the boundary-side passes."""
+        if not self.skip_far_boundaries:
+            sph.list_all_marked(self.model, s, self.grid, self.near_water, self.water_lists)
 
     def bodies_move(self) -> bool:
         return self.model.bodies_can_move and self.rigid.count > 0 and not bool(self.rigid.pinned_host.all())
