@@ -56,18 +56,22 @@ def bench_scene(name: str, device: str, steps: int, run_in: int, extra=(), heat_
         sim.step()
     wp.synchronize_device(sim.device)
     t = []
+    replayed = []
     for _ in range(steps):
         t0 = time.perf_counter()
         sim.step()
         wp.synchronize_device(sim.device)
         t.append((time.perf_counter() - t0) * 1e3)
+        replayed.append(sim.replayed)
     ms = statistics.median(t)
     s = sim.last_stats
+    # a scene whose particle count changes every step (an emitter) is never captured: its substeps
+    # are launched one by one from Python, every step (Simulation._substeps), and the host sets the pace
     row = {"scene": name, "figure": paper.figure, "overrides": [*paper.overrides, *extra], "ice": s.n_ice,
            "water": s.n_water, "rigid": s.n_rigid, "substeps": sim.substeps, "heat_cycles": getattr(sim, "heat_cycles", 1),
            "limits_s": {k: float(v) for k, v in sim.model.substep_limits_s.items()},
            "ms_per_step": ms, "x_real_time": sim.scene.time_step_s * 1e3 / ms, "paper_ms_per_step": paper.paper_ms_per_step,
-           "paper_particles": paper.particles}
+           "paper_particles": paper.particles, "graph_replayed": all(replayed)}
     # the split: one more step, graph off, every phase synchronised
     split: dict = {}
     sim.graph = False
@@ -151,7 +155,8 @@ def main(argv=None) -> int:
         e = r.get("example_sph", {})
         print(f"| {r['scene']} (Fig. {r['figure']}){' ' + tag if tag else ''} | {r['ice']:,} / {r['water']:,} / {r['rigid']:,} | "
               f"{r['substeps']} (x{r.get('heat_cycles', 1)}) | "
-              f"{r['ms_per_step']:.1f} | {r['x_real_time']:.3f} | {split} | {r['paper_ms_per_step']} | "
+              f"{r['ms_per_step']:.1f}{'' if r.get('graph_replayed', True) else ' (launched, no graph)'} | "
+              f"{r['x_real_time']:.3f} | {split} | {r['paper_ms_per_step']} | "
               f"{r['ms_per_step'] / r['substeps']:.2f} | {e.get('substep_ms', float('nan')):.2f} ({e.get('particles', 0):,}) |")
     for r in rows:
         if "kernels_ms" in r:

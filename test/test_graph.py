@@ -28,7 +28,7 @@ def same_run(make, steps, between=None):
     assert a.bodies() == [] or all(np.array_equal(getattr(x, k), getattr(y, k)) for x, y in zip(a.bodies(), b.bodies())
                                    for k in vars(x))
     assert a.last_stats.total_energy_j == b.last_stats.total_energy_j
-    assert a.graph_captures == 0
+    assert a.graph_captures == 0 and not a.replayed
     return b
 
 
@@ -48,7 +48,7 @@ def test_graph_replay_matches_with_colliders_contacts_and_live_changes():
             sim.set_live("gravity_m_s2", [0.0, 0.0, -5.0])
 
     b = same_run(make, 70, between)
-    assert b.graph_captures == 2
+    assert b.graph_captures == 2 and b.replayed  # (the last steps replay the graph captured after the change)
 
 
 def test_graph_replay_matches_through_melting_and_splitting():

@@ -76,6 +76,7 @@ class Simulation:
         self._graph_key = None
         self._last_key = None
         self.graph_captures = 0
+        self.replayed = False  # the last step's substeps were a replayed graph
         self._speed_buf = None  # (1,) float, solver.adaptive_cfl's fastest speed
         self._adaptive_n = None  # solver.adaptive_cfl's count of the last step
         self._stats_buf = wp.zeros(S.N_SLOTS, dtype=wp.float64, device=self.device)
@@ -216,6 +217,7 @@ class Simulation:
         else:
             self._loop()
         self._last_key = key
+        self.replayed = graph is not None  # (benchmarks report it: a step launched kernel by kernel is host-bound)
 
     def _loop(self) -> None:
         for _ in range(self.substeps):
