@@ -25,11 +25,11 @@ D = 0.01
 W, L, H = 10, 4, 10  # water block in voxels
 
 
-def tank(model, gravity=9.81, tension=None):
+def tank(model, gravity=9.81, tension=None, depth=H):
     wall = {"name": "tank", "material": "rigid", "temperature_k": 293.15, "thermal": {"mode": "insulated"},
-            "shape": {"type": "open_box", "size_m": [(W + 2) * D, (L + 2) * D, (H + 3) * D], "wall_thickness_m": D},
-            "pose": {"position_m": [0, 0, (H + 3) * D / 2 - D]}}
-    water = box("water", "water", (W * D, L * D, H * D), (0, 0, H * D / 2), 293.15)
+            "shape": {"type": "open_box", "size_m": [(W + 2) * D, (L + 2) * D, (depth + 3) * D], "wall_thickness_m": D},
+            "pose": {"position_m": [0, 0, (depth + 3) * D / 2 - D]}}
+    water = box("water", "water", (W * D, L * D, depth * D), (0, 0, depth * D / 2), 293.15)
     kw = {}
     if tension is not None:
         kw["materials"] = {"water": {"interfacial_k_water_n_m": tension, "interfacial_k_ice_n_m": tension}}
@@ -37,9 +37,9 @@ def tank(model, gravity=9.81, tension=None):
                  ambient={"heat_transfer_coefficient_w_m2k": 0.0}, solver={"pressure_model": model}, **kw)
 
 
-def run_tank(sim, steps):
+def run_tank(sim, steps, depth=H):
     """Step a tank and record, per step: "rho_max" the densest water particle [kg/m^3], "f" the
-    fluid force on every particle [N] (n x 3), "rms" the water's RMS speed over sqrt(g H) and, with
+    fluid force on every particle [N] (n x 3), "rms" the water's RMS speed over sqrt(g depth) and, with
     dfsph, "iterations" of the last solve. Also "water" (mask) and "m_water" [kg]."""
     water = sim.particles()["phase"] == 1
     rec = {"rho_max": [], "f": [], "rms": [], "iterations": []}
@@ -47,7 +47,7 @@ def run_tank(sim, steps):
         sim.step()
         n = sim.state.n
         v = sim.particles()["velocity"][water]
-        rec["rms"].append(np.sqrt((v**2).sum(1).mean()) / np.sqrt(9.81 * H * D))
+        rec["rms"].append(np.sqrt((v**2).sum(1).mean()) / np.sqrt(9.81 * depth * D))
         rec["rho_max"].append(float(sim.solver.rho.numpy()[:n][water].max()))
         rec["f"].append(sim.state.f_fluid.numpy()[:n].copy())  # (on the CPU numpy() is a view of the live array)
         if sim.solver.dfsph is not None:
@@ -323,3 +323,47 @@ def test_warm_start_needs_fewer_iterations_and_keeps_the_tank_incompressible(dev
     assert its[True] < 0.5 * its[False], its
     assert rho_max[True] < 1.01 * 1000.0, rho_max
     assert rms[True] < 0.015, rms  # 0.5 s in: settling (the cold start: ~1 %)
+
+
+def test_chebyshev_needs_fewer_iterations_in_deep_water_and_keeps_it_at_rest(device):
+    # solver.pressure_chebyshev_rho: Chebyshev's semi-iteration over the density solve's Jacobi
+    # iterations (dfsph.accelerate), from the fifth on. A tank 20 voxels deep, 0.5 s: measured
+    # 2026-12-21 (CPU, 1.5 s) 16.1 -> 9.3 iterations a solve at rho = 0.9, RMS 0.37 % of sqrt(g H)
+    # at 1 s against 0.24 % plain, at most 0.41 % after 1 s against 0.60 %. (rho = 0.95 diverged;
+    # in the 10-voxel tank 7.4 -> 5.4 iterations but 0.52 % at most after 1 s, above issue 11's bar:
+    # an option, not the default.) It is applied as an effective stiffness K~, so the boundaries'
+    # forces (k_sum) are what the water took from them: over the second quarter second, the tank's
+    # impulse on the water plus gravity's is the water's change of momentum. (The force of a
+    # step's last substep alone swings more than plain Jacobi's: +6.5 % of the weight on average.)
+    its, books = {}, {}
+    for rho in (0.0, 0.9):
+        sc = tank("dfsph", depth=20)
+        sc["solver"]["pressure_chebyshev_rho"] = rho
+        sim = Simulation(sc, device=device, graph=False)
+        water = sim.particles()["phase"] == 1
+        m = float(sim.particles()["mass_kg"][water].sum())
+        impulse, momentum = [], []
+        step = sim.solver.step
+
+        def counted(state_in, state_out, control, dt, heat_cycles=1, step=step, water=water, impulse=impulse,
+                    momentum=momentum, m=m):
+            step(state_in, state_out, control, dt, heat_cycles)
+            n = state_out.n
+            f = state_out.f_fluid.numpy()[:n]
+            impulse.append(-float(f[~water, 2].sum()) * dt)  # the reaction, on the water [N s]
+            momentum.append(m * float(state_out.v.numpy()[:n][water, 2].mean()))
+
+        sim.solver.step = counted
+        run = run_tank(sim, 50, depth=20)
+        its[rho] = run["iterations"][25:].mean()
+        k = len(impulse) // 2
+        books[rho] = (sum(impulse[k:]) - m * 9.81 * sim.dt_sub * (len(impulse) - k), momentum[-1] - momentum[k - 1],
+                      m * 9.81 * sim.dt_sub * (len(impulse) - k))
+        if rho > 0.0:
+            assert run["rho_max"][25:].max() < 1.01 * 1000.0, run["rho_max"].max()
+            assert run["rms"][-1] < 0.015, run["rms"][-1]  # 0.5 s in, settling (plain: ~1 %)
+    assert its[0.9] < 0.75 * its[0.0], its
+    for rho, (net, dp, weight_impulse) in books.items():
+        # (f_fluid is the force of a substep: with the last substep's keep-out reactions, added in
+        # the next, the sums agree to ~1e-4 of the weight's impulse)
+        assert abs(net - dp) < 2e-3 * weight_impulse, (rho, net, dp, weight_impulse)

@@ -418,6 +418,9 @@ class SolverSettings(_Strict):
         False, description="dfsph: start each density solve from half the previous substep's pressure (far "
         "fewer iterations in deep water; the 10 cm test tank's side walls then read 0.96 of rho g H^2 / 2, "
         "not 0.98)")
+    pressure_chebyshev_rho: float = Field(
+        0.0, ge=0.0, lt=1.0, description="dfsph: 0 for plain Jacobi iterations; above 0, Chebyshev's "
+        "semi-iteration over them (dfsph.accelerate) with this estimate of the iteration's spectral radius")
     sound_speed_m_s: float = Field(
         8.0, gt=0.0, le=1.0e3, description="numerical speed of sound [m/s] (tait, muller; with dfsph it "
         "only scales the artificial viscosity)")

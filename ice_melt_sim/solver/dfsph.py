@@ -44,8 +44,14 @@ from .sph import boundary_mass, density_mass, is_boundary, mark_near_water, stop
 wp.set_module_options({"enable_backward": False})
 
 # error accumulators: [0] sum of errors, [1] number of water particles, [2] 1 once converged,
-# [3] iterations applied, [4] the mean error when the solve stopped
-ERR_SUM, ERR_COUNT, DONE, ITERATIONS, LAST_ERROR = 0, 1, 2, 3, 4
+# [3] iterations applied, [4] the mean error when the solve stopped, [5] this iteration's
+# Chebyshev weight omega (1 without the acceleration)
+ERR_SUM, ERR_COUNT, DONE, ITERATIONS, LAST_ERROR, OMEGA = 0, 1, 2, 3, 4, 5
+ERR_SLOTS = 6
+# Chebyshev's semi-iteration starts after this many plain iterations: a solve that needs only a
+# few (shallow water) stays plain Jacobi; starting at once, the 10 cm test tank never came to rest
+# (RMS 3 % of sqrt(g H) after 1 s at rho = 0.9)
+CHEBYSHEV_START = wp.constant(4)
 IMPLICIT_PRESSURE_MEMORY = wp.constant(10.0)  # substeps over which p_implicit averages (pressure_on_boundaries)
 
 
@@ -129,8 +135,9 @@ def density_rate(i: int, grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp
 
 @wp.kernel
 def begin_solve(err: wp.array[float], running: wp.array[wp.int32]):
-    for k in range(5):
+    for k in range(ERR_SLOTS):
         err[k] = 0.0
+    err[OMEGA] = 1.0
     running[0] = 1
 
 
@@ -164,7 +171,7 @@ def stiffness(grid: wp.uint64, p: Params, dt: float, divergence: int, x: wp.arra
 
 @wp.kernel
 def check_converged(err: wp.array[float], tolerance: float, min_iterations: int, max_iterations: int,
-                    running: wp.array[wp.int32]):
+                    rho_cheb: float, running: wp.array[wp.int32]):
     n = err[ERR_COUNT]
     e = float(0.0)
     if n > 0.0:
@@ -180,8 +187,36 @@ def check_converged(err: wp.array[float], tolerance: float, min_iterations: int,
         err[ITERATIONS] = err[ITERATIONS] + 1.0
         if int(err[ITERATIONS]) >= max_iterations:
             running[0] = 0
+        if rho_cheb > 0.0:
+            # Chebyshev semi-iteration (Golub & Varga 1961; for position-based solvers Wang 2015):
+            # omega_1 = 1, omega_2 = 2 / (2 - rho^2), omega_{k+1} = 4 / (4 - rho^2 omega_k)
+            # from iteration CHEBYSHEV_START on: a solve that needs only a few (shallow water)
+            # stays plain Jacobi
+            n_it = int(err[ITERATIONS]) - CHEBYSHEV_START
+            w = float(1.0)
+            if n_it == 2:
+                w = 2.0 / (2.0 - rho_cheb * rho_cheb)
+            elif n_it > 2:
+                w = 4.0 / (4.0 - rho_cheb * rho_cheb * err[OMEGA])
+            err[OMEGA] = w
     err[ERR_SUM] = 0.0
     err[ERR_COUNT] = 0.0
+
+
+@wp.kernel
+def accelerate(phase: wp.array[wp.int32], err: wp.array[float], k: wp.array[float], k_eff: wp.array[float]):
+    """Chebyshev's step on the stiffness: K~_k = omega K_k + (omega - 1) K~_{k-1}. The velocity
+    update is linear in K with the positions fixed, so applying K~ is the semi-iteration
+    v_{k+1} = omega (v_k + dv(K_k) - v_{k-1}) + v_{k-1} exactly, and k_sum, summed from K~, stays
+    the momentum the water took from the boundaries. K~ >= 0 (omega >= 1 and K >= 0): it only
+    pushes, as plain Jacobi does."""
+    i = wp.tid()
+    if err[DONE] > 0.0 or phase[i] != WATER:
+        return
+    w = err[OMEGA]
+    kt = w * k[i] + (w - 1.0) * k_eff[i]
+    k[i] = kt
+    k_eff[i] = kt
 
 
 @wp.kernel
@@ -296,7 +331,7 @@ class PressureSolver:
         self.alpha = wp.zeros(cap, dtype=float, device=dev)  # DFSPH factor [m^8/kg^2], see the module
         self.k = wp.zeros(cap, dtype=float, device=dev)  # K_i = p_i / rho_i^2 of this iteration [m^5/(kg s^2)]
         self.k_sum = wp.zeros(cap, dtype=float, device=dev)  # sum of K_i over this substep's iterations
-        self.err = wp.zeros(5, dtype=float, device=dev)
+        self.err = wp.zeros(ERR_SLOTS, dtype=float, device=dev)
         self.running = wp.zeros(1, dtype=wp.int32, device=dev)  # 1 while a solve iterates (capture_while)
         self.k_warm = wp.zeros(cap, dtype=float, device=dev)  # the last density solve's sum of K (warm start)
         self.k_before = wp.zeros(cap, dtype=float, device=dev)
@@ -305,6 +340,8 @@ class PressureSolver:
         self.divergence_tolerance = sv.divergence_tolerance
         self.divergence = sv.divergence_solve
         self.warm_start = sv.pressure_warm_start
+        self.chebyshev_rho = sv.pressure_chebyshev_rho  # 0: plain Jacobi
+        self.k_eff = wp.zeros(cap, dtype=float, device=dev) if self.chebyshev_rho > 0.0 else None  # last K~
 
     def last_solve(self) -> tuple[int, float]:
         """(iterations applied, mean error at the end) of the last solve: a host copy, for
@@ -325,6 +362,8 @@ class PressureSolver:
         cost more than the solve itself: every such launch still spans all particles."""
         m = self.model
         wp.launch(begin_solve, dim=1, device=m.device, inputs=[self.err, self.running])
+        if self.k_eff is not None:
+            self.k_eff.zero_()
         warm = self.warm_start and not divergence
         if warm:
             wp.launch(warm_start, dim=state.n, device=m.device, inputs=[
@@ -342,7 +381,9 @@ class PressureSolver:
             grid.id, m.params, dt, divergence, state.x, state.v, state.phase, m.mass, rho, self.alpha,
             self.err, self.k])
         wp.launch(check_converged, dim=1, device=m.device, inputs=[
-            self.err, tolerance, min_iterations, self.max_iterations, self.running])
+            self.err, tolerance, min_iterations, self.max_iterations, self.chebyshev_rho, self.running])
+        if self.k_eff is not None:
+            wp.launch(accelerate, dim=state.n, device=m.device, inputs=[state.phase, self.err, self.k, self.k_eff])
         wp.launch(apply_stiffness, dim=state.n, device=m.device, inputs=[
             grid.id, m.params, dt, state.x, state.phase, m.mass, self.k, self.err, state.v, self.k_sum])
 
