@@ -65,8 +65,8 @@ def bench_scene(name: str, device: str, steps: int, run_in: int, extra=(), heat_
         replayed.append(sim.replayed)
     ms = statistics.median(t)
     s = sim.last_stats
-    # a scene whose particle count changes every step (an emitter) is never captured: its substeps
-    # are launched one by one from Python, every step (Simulation._substeps), and the host sets the pace
+    # a step whose particles changed since the last (an emission) is not replayed: its substeps are
+    # launched one by one from Python (Simulation._substeps), and the host may set the pace
     row = {"scene": name, "figure": paper.figure, "overrides": [*paper.overrides, *extra], "ice": s.n_ice,
            "water": s.n_water, "rigid": s.n_rigid, "substeps": sim.substeps, "heat_cycles": getattr(sim, "heat_cycles", 1),
            "limits_s": {k: float(v) for k, v in sim.model.substep_limits_s.items()},
@@ -92,7 +92,7 @@ def bench_scene(name: str, device: str, steps: int, run_in: int, extra=(), heat_
 
 def kernel_times(sim) -> dict:
     """One more step, graph off and no synchronisation: each kernel's, copy's and fill's own GPU
-    time (CUDA activity timing), summed by name. Their total against the graph-replayed step says
+    time (CUDA activity timing), summed by name. Their total against the timed (replayed) step says
     how much of a step is work and how much launch gaps; the names say which passes do the work."""
     sim.graph = False
     sim.solver.profile = False
@@ -162,7 +162,7 @@ def main(argv=None) -> int:
         if "kernels_ms" in r:
             top = ", ".join(f"{k} {ms:.2f} (x{c})" for k, (ms, c) in r["kernels_ms"].items())
             print(f"{r['scene']}: GPU busy {r['gpu_busy_ms']:.1f} ms in {r['launches']} launches, unsynchronised and "
-                  f"not replayed (a replayed step: {r['ms_per_step']:.1f} ms); by kernel: {top}")
+                  f"not replayed (a timed step: {r['ms_per_step']:.1f} ms); by kernel: {top}")
     if a.json:
         Path(a.json).write_text(json.dumps(rows, indent=1))
     return 0
