@@ -25,10 +25,9 @@
 #                                       `git worktree add .before REV; echo /.before/ >> .git/info/exclude`) and from this
 #                                       one, one after the other: a before/after on one card (SCENES, STEPS, RUN_IN,
 #                                       BENCH_TIMEOUT, NO_TESTS, NO_WARMUP shorten it)
-#   bash bench/gpu_session.sh lanes     from a checkout of branch water-lanes (the water's passes over lists, a block's lanes
-#                                       sharing a particle's cells), against the per-particle kernels of the tree in .before
-#                                       (main, as for before): the water tests, then bench_paper.py from both trees for each
-#                                       of VARIANTS (default "tait fast_rkl")
+#   bash bench/gpu_session.sh lanes     the water's passes over lists with lanes sharing a particle's cells, against the
+#                                       per-particle kernels of the tree in .before (as for before): the water tests, then
+#                                       bench_paper.py from both trees for each of VARIANTS (default "tait fast_rkl")
 #   bash bench/gpu_session.sh pytest ARGS...  pytest on cuda:0 with these arguments, failures in full
 set -uo pipefail
 mode="${1:-tests}"
@@ -116,8 +115,8 @@ if [ "$mode" = now ]; then
   done
 fi
 if [ "$mode" = lanes ]; then
-  # branch water-lanes (neighbour_lanes.py there) against the per-particle kernels of the tree in .before: the
-  # water tests on cuda:0, then each variant from both trees
+  # the water's passes over lists, a block's lanes sharing a particle's cells (neighbour_lanes), against the
+  # per-particle kernels of the tree in .before: the water tests on cuda:0, then each variant from both trees
   [ -z "${NO_TESTS:-}" ] && gpu_pytest "${PYTEST_TIMEOUT:-150}" 25 gpu_lanes_tests.log test/test_sph.py test/test_dfsph.py \
     test/test_carried_density.py -k "${TESTS_K:-hydrostatics or interfacial_tension_in or skip_their or still_water_comes or carried_density_brings or submerged_probe or drips}"
   for v in ${VARIANTS:-tait fast_rkl}; do

@@ -39,7 +39,8 @@ from __future__ import annotations
 import warp as wp
 
 from .params import ICE, WATER, Params, grad_cubic, w_cubic
-from .sph import boundary_mass, density_mass, is_boundary, mark_near_water, stop_at_domain
+from .neighbour_lanes import append, box_cells, cell_point, query_box, vec8
+from .sph import WaterLists, boundary_mass, density_mass, is_boundary, mark_near_water, stop_at_domain
 
 wp.set_module_options({"enable_backward": False})
 
@@ -80,57 +81,73 @@ def w_density(xij: wp.vec3, p: Params) -> float:
 
 
 @wp.kernel
-def density_alpha(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
-                  mass: wp.array[float], rho: wp.array[float], alpha: wp.array[float], k_sum: wp.array[float],
-                  near_water: wp.array[wp.int32]):
-    """SPH density of the water (boundaries counted with their voxel volume) and the DFSPH factor."""
+def list_water(grid: wp.uint64, p: Params, phase: wp.array[wp.int32], rho: wp.array[float], alpha: wp.array[float],
+               k: wp.array[float], k_sum: wp.array[float], acc: wp.array[wp.vec3], f_fluid: wp.array[wp.vec3],
+               water_ids: wp.array[wp.int32], counts: wp.array[wp.int32]):
+    """The water particles, in grid order, into the list the passes walk (neighbour_lanes); the
+    others at rest density with no factor and no stiffness; no pressure applied, acceleration or
+    fluid force yet."""
     tid = wp.tid()
     i = wp.hash_grid_point_id(grid, tid)
     k_sum[i] = 0.0
-    if phase[i] != WATER:
+    acc[i] = wp.vec3(0.0)
+    f_fluid[i] = wp.vec3(0.0)
+    if phase[i] == WATER:
+        append(water_ids, counts, 0, i)
+    else:
         rho[i] = p.rho0
         alpha[i] = 0.0
-        return
-    xi = x[i]
-    mi = mass[i]
-    s = float(0.0)
-    g_w = wp.vec3(0.0)
-    g_b = wp.vec3(0.0)
-    g2 = float(0.0)
-    for j in wp.hash_grid_query(grid, xi, p.support_radius_m):
-        ph = phase[j]
-        mj = density_mass(ph, mass[j], p)
-        dx = xi - x[j]
-        mark_near_water(j, ph, dx, p, near_water)
-        s += mj * w_density(dx, p)
-        if j != i and mj > 0.0:
-            g = mj * grad_w(dx, p)
-            if ph == WATER:
-                g_w += g
-                g2 += mi / mj * wp.dot(g, g)
-            else:
-                g_b += g
-    rho[i] = s
-    # d rho*_i / d K_i over dt^2: the boundary's push is (1 + mirror) K_i; never below the water's
-    # own term (g_w and g_b nearly cancel in a full neighbourhood)
-    den = wp.max(wp.dot(g_w + boundary_share(p) * g_b, g_w + g_b), 0.0) + g2
-    a = float(0.0)
-    if den > 1.0e-12 * mi * mi / (p.d * p.d * p.d * p.d * p.d * p.d * p.d * p.d):
-        a = 1.0 / den
-    alpha[i] = a
+        k[i] = 0.0
 
 
-@wp.func
-def density_rate(i: int, grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[wp.vec3],
-                 phase: wp.array[wp.int32], mass: wp.array[float]) -> float:
-    """D rho_i / Dt = sum_j m_j (v_i - v_j) . grad W_ij [kg/(m^3 s)], boundaries at their velocity."""
-    xi = x[i]
-    vi = v[i]
-    r = float(0.0)
-    for j in wp.hash_grid_query(grid, xi, p.support_radius_m):
-        if j != i:
-            r += density_mass(phase[j], mass[j], p) * wp.dot(vi - v[j], grad_w(xi - x[j], p))
-    return r
+@wp.kernel
+def density_alpha(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
+                  mass: wp.array[float], rho: wp.array[float], alpha: wp.array[float],
+                  near_water: wp.array[wp.int32], water_ids: wp.array[wp.int32], boundary_ids: wp.array[wp.int32],
+        counts: wp.array[wp.int32], blocks: int):
+    """SPH density of the listed water (boundaries counted with their voxel volume) and the DFSPH
+    factor; the lanes of a block share one particle's cells (neighbour_lanes)."""
+    b, lane = wp.tid()
+    h = p.support_radius_m
+    q = b
+    while q < counts[0]:
+        i = water_ids[q]
+        xi = x[i]
+        mi = mass[i]
+        s = float(0.0)
+        g_w = wp.vec3(0.0)
+        g_b = wp.vec3(0.0)
+        g2 = float(0.0)
+        lo, nc = query_box(xi, h)
+        c = lane
+        while c < box_cells(nc):
+            for j in wp.hash_grid_query(grid, cell_point(lo, nc, c, h), 0.0):
+                ph = phase[j]
+                mj = density_mass(ph, mass[j], p)
+                dx = xi - x[j]
+                mark_near_water(j, ph, dx, p, near_water, boundary_ids, counts)
+                s += mj * w_density(dx, p)
+                if j != i and mj > 0.0:
+                    g = mj * grad_w(dx, p)
+                    if ph == WATER:
+                        g_w += g
+                        g2 += mi / mj * wp.dot(g, g)
+                    else:
+                        g_b += g
+            c += wp.block_dim()
+        tot = wp.tile_sum(wp.tile(vec8(s, g_w[0], g_w[1], g_w[2], g_b[0], g_b[1], g_b[2], g2), preserve_type=True))[0]
+        if lane == 0:
+            rho[i] = tot[0]
+            gw = wp.vec3(tot[1], tot[2], tot[3])
+            gb = wp.vec3(tot[4], tot[5], tot[6])
+            # d rho*_i / d K_i over dt^2: the boundary's push is (1 + mirror) K_i; never below the
+            # water's own term (g_w and g_b nearly cancel in a full neighbourhood)
+            den = wp.max(wp.dot(gw + boundary_share(p) * gb, gw + gb), 0.0) + tot[7]
+            a = float(0.0)
+            if den > 1.0e-12 * mi * mi / (p.d * p.d * p.d * p.d * p.d * p.d * p.d * p.d):
+                a = 1.0 / den
+            alpha[i] = a
+        q += blocks
 
 
 @wp.kernel
@@ -144,29 +161,44 @@ def begin_solve(err: wp.array[float], running: wp.array[wp.int32]):
 @wp.kernel
 def stiffness(grid: wp.uint64, p: Params, dt: float, divergence: int, x: wp.array[wp.vec3], v: wp.array[wp.vec3],
               phase: wp.array[wp.int32], mass: wp.array[float], rho: wp.array[float], alpha: wp.array[float],
-              err: wp.array[float], k: wp.array[float]):
-    """K_i of one Jacobi iteration from the current velocities; the error summed in err."""
-    tid = wp.tid()
-    i = wp.hash_grid_point_id(grid, tid)
-    if phase[i] != WATER:
-        k[i] = 0.0
-        return
-    rate = density_rate(i, grid, p, x, v, phase, mass)
-    kk = float(0.0)
-    e = float(0.0)
-    if divergence != 0:
-        # a particle short of neighbours (free surface, a drop) is left alone: its density deficit
-        # is no compression, and pushing it would blow a surface apart
-        if rho[i] >= p.rho0:
-            e = wp.max(rate, 0.0)
-            kk = e * alpha[i] / dt
-        e = e * dt
-    else:
-        e = wp.max(rho[i] + dt * rate - p.rho0, 0.0)
-        kk = e * alpha[i] / (dt * dt)
-    k[i] = kk
-    wp.atomic_add(err, ERR_SUM, e / p.rho0)
-    wp.atomic_add(err, ERR_COUNT, 1.0)
+              err: wp.array[float], k: wp.array[float], water_ids: wp.array[wp.int32],
+              boundary_ids: wp.array[wp.int32], counts: wp.array[wp.int32], blocks: int):
+    """K_i of one Jacobi iteration from the current velocities, for the listed water, from
+    D rho_i / Dt = sum_j m_j (v_i - v_j) . grad W_ij [kg/(m^3 s)] (boundaries at their velocity);
+    the error summed in err."""
+    b, lane = wp.tid()
+    h = p.support_radius_m
+    q = b
+    while q < counts[0]:
+        i = water_ids[q]
+        xi = x[i]
+        vi = v[i]
+        r = float(0.0)
+        lo, nc = query_box(xi, h)
+        c = lane
+        while c < box_cells(nc):
+            for j in wp.hash_grid_query(grid, cell_point(lo, nc, c, h), 0.0):
+                if j != i:
+                    r += density_mass(phase[j], mass[j], p) * wp.dot(vi - v[j], grad_w(xi - x[j], p))
+            c += wp.block_dim()
+        rate = wp.tile_sum(wp.tile(r))[0]
+        if lane == 0:
+            kk = float(0.0)
+            e = float(0.0)
+            if divergence != 0:
+                # a particle short of neighbours (free surface, a drop) is left alone: its density
+                # deficit is no compression, and pushing it would blow a surface apart
+                if rho[i] >= p.rho0:
+                    e = wp.max(rate, 0.0)
+                    kk = e * alpha[i] / dt
+                e = e * dt
+            else:
+                e = wp.max(rho[i] + dt * rate - p.rho0, 0.0)
+                kk = e * alpha[i] / (dt * dt)
+            k[i] = kk
+            wp.atomic_add(err, ERR_SUM, e / p.rho0)
+            wp.atomic_add(err, ERR_COUNT, 1.0)
+        q += blocks
 
 
 @wp.kernel
@@ -222,26 +254,37 @@ def accelerate(phase: wp.array[wp.int32], err: wp.array[float], k: wp.array[floa
 @wp.kernel
 def apply_stiffness(grid: wp.uint64, p: Params, dt: float, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
                     mass: wp.array[float], k: wp.array[float], err: wp.array[float], v: wp.array[wp.vec3],
-                    k_sum: wp.array[float]):
-    """v_i -= dt sum_j m_j (K_i + K_j) grad W_ij (boundaries: m_b (1 + mirror) K_i). Only water
-    velocities change; K_i is added to k_sum (the boundary forces)."""
-    tid = wp.tid()
-    i = wp.hash_grid_point_id(grid, tid)
-    if err[DONE] > 0.0 or phase[i] != WATER:
+                    k_sum: wp.array[float], water_ids: wp.array[wp.int32], boundary_ids: wp.array[wp.int32],
+        counts: wp.array[wp.int32], blocks: int):
+    """v_i -= dt sum_j m_j (K_i + K_j) grad W_ij (boundaries: m_b (1 + mirror) K_i) for the listed
+    water; K_i is added to k_sum (the boundary forces)."""
+    b, lane = wp.tid()
+    if err[DONE] > 0.0:
         return
-    xi = x[i]
-    ki = k[i]
-    k_sum[i] = k_sum[i] + ki
+    h = p.support_radius_m
     mb = boundary_mass(p)
-    dv = wp.vec3(0.0)
-    for j in wp.hash_grid_query(grid, xi, p.support_radius_m):
-        if j != i:
-            ph = phase[j]
-            if ph == WATER:
-                dv -= dt * mass[j] * (ki + k[j]) * grad_w(xi - x[j], p)
-            elif is_boundary(ph):
-                dv -= dt * mb * boundary_share(p) * ki * grad_w(xi - x[j], p)
-    v[i] = v[i] + dv
+    q = b
+    while q < counts[0]:
+        i = water_ids[q]
+        xi = x[i]
+        ki = k[i]
+        dv = wp.vec3(0.0)
+        lo, nc = query_box(xi, h)
+        c = lane
+        while c < box_cells(nc):
+            for j in wp.hash_grid_query(grid, cell_point(lo, nc, c, h), 0.0):
+                if j != i:
+                    ph = phase[j]
+                    if ph == WATER:
+                        dv -= dt * mass[j] * (ki + k[j]) * grad_w(xi - x[j], p)
+                    elif is_boundary(ph):
+                        dv -= dt * mb * boundary_share(p) * ki * grad_w(xi - x[j], p)
+            c += wp.block_dim()
+        tot = wp.tile_sum(wp.tile(dv, preserve_type=True))[0]
+        if lane == 0:
+            k_sum[i] = k_sum[i] + ki
+            v[i] = v[i] + tot
+        q += blocks
 
 
 @wp.kernel
@@ -269,34 +312,46 @@ def keep_warm(k_sum: wp.array[float], k_before: wp.array[float], k_warm: wp.arra
 
 
 @wp.kernel
-def pressure_on_boundaries(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
-                           mass: wp.array[float], k_sum: wp.array[float], near_water: wp.array[wp.int32],
-                           f_fluid: wp.array[wp.vec3], p_implicit: wp.array[float]):
-    """f_b += sum_i m_i m_b (1 + mirror) K_i grad W_ib: what the pressure of the water does to a boundary
-    particle [N] (minus the momentum per second the boundary gave the water). A water particle
-    keeps a running mean of the pressure applied to it, rho0^2 sum K, in p_implicit [Pa], over
-    about IMPLICIT_PRESSURE_MEMORY substeps (sph.boundary_pressure bounds the hydrostatic step
-    with it): one substep's sum is a noisy estimate, zero whenever a solve had nothing to correct,
-    and a bound that dropped to zero then let the step vanish for a substep and kicked the water
-    (a submerged box felt a sideways force of 0.4 rho g V)."""
-    tid = wp.tid()
-    i = wp.hash_grid_point_id(grid, tid)
-    ph = phase[i]
-    if ph == WATER:
+def implicit_pressure(p: Params, phase: wp.array[wp.int32], k_sum: wp.array[float], p_implicit: wp.array[float]):
+    """A water particle keeps a running mean of the pressure applied to it, rho0^2 sum K, in
+    p_implicit [Pa], over about IMPLICIT_PRESSURE_MEMORY substeps (sph.boundary_pressure bounds the
+    hydrostatic step with it): one substep's sum is a noisy estimate, zero whenever a solve had
+    nothing to correct, and a bound that dropped to zero then let the step vanish for a substep and
+    kicked the water (a submerged box felt a sideways force of 0.4 rho g V)."""
+    i = wp.tid()
+    if phase[i] == WATER:
         p_implicit[i] = p_implicit[i] + (p.rho0 * p.rho0 * k_sum[i] - p_implicit[i]) / IMPLICIT_PRESSURE_MEMORY
-        return
-    if not is_boundary(ph) or near_water[i] == 0:
-        return
-    xi = x[i]
+
+
+@wp.kernel
+def pressure_on_boundaries(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
+                           mass: wp.array[float], k_sum: wp.array[float], f_fluid: wp.array[wp.vec3],
+                           water_ids: wp.array[wp.int32], boundary_ids: wp.array[wp.int32],
+        counts: wp.array[wp.int32], blocks: int):
+    """f_b += sum_i m_i m_b (1 + mirror) K_i grad W_ib: what the pressure of the water does to a
+    listed boundary particle [N] (minus the momentum per second the boundary gave the water)."""
+    b, lane = wp.tid()
+    h = p.support_radius_m
     mb = boundary_mass(p)
-    f = wp.vec3(0.0)
-    for j in wp.hash_grid_query(grid, xi, p.support_radius_m):
-        if phase[j] == WATER:
-            kj = k_sum[j]
-            if kj != 0.0:
-                # grad W_jb with respect to the water particle j
-                f += mass[j] * mb * boundary_share(p) * kj * grad_w(x[j] - xi, p)
-    f_fluid[i] = f_fluid[i] + f
+    q = b
+    while q < counts[1]:
+        i = boundary_ids[q]
+        xi = x[i]
+        f = wp.vec3(0.0)
+        lo, nc = query_box(xi, h)
+        c = lane
+        while c < box_cells(nc):
+            for j in wp.hash_grid_query(grid, cell_point(lo, nc, c, h), 0.0):
+                if phase[j] == WATER:
+                    kj = k_sum[j]
+                    if kj != 0.0:
+                        # grad W_jb with respect to the water particle j
+                        f += mass[j] * mb * boundary_share(p) * kj * grad_w(x[j] - xi, p)
+            c += wp.block_dim()
+        tot = wp.tile_sum(wp.tile(f, preserve_type=True))[0]
+        if lane == 0:
+            f_fluid[i] = f_fluid[i] + tot
+        q += blocks
 
 
 @wp.kernel
@@ -342,6 +397,7 @@ class PressureSolver:
         self.warm_start = sv.pressure_warm_start
         self.chebyshev_rho = sv.pressure_chebyshev_rho  # 0: plain Jacobi
         self.k_eff = wp.zeros(cap, dtype=float, device=dev) if self.chebyshev_rho > 0.0 else None  # last K~
+        self.lists: WaterLists | None = None  # this substep's (eval_density_alpha)
 
     def last_solve(self) -> tuple[int, float]:
         """(iterations applied, mean error at the end) of the last solve: a host copy, for
@@ -349,11 +405,19 @@ class PressureSolver:
         e = self.err.numpy()
         return int(e[ITERATIONS]), float(e[LAST_ERROR])
 
-    def eval_density_alpha(self, state, grid: wp.HashGrid, rho: wp.array, near_water: wp.array) -> None:
-        """Densities and DFSPH factors; marks boundary particles near water (sph.mark_near_water)."""
+    def eval_density_alpha(self, state, grid: wp.HashGrid, rho: wp.array, near_water: wp.array, lists: WaterLists,
+                           acc: wp.array) -> None:
+        """Lists the water (lists, cleared here) and the boundary particles within its reach (marked
+        in near_water, sph.mark_near_water); densities and DFSPH factors; acc, f_fluid and k_sum
+        cleared."""
         m = self.model
-        wp.launch(density_alpha, dim=state.n, device=m.device, inputs=[
-            grid.id, m.params, state.x, state.phase, m.mass, rho, self.alpha, self.k_sum, near_water])
+        self.lists = lists
+        lists.counts.zero_()
+        wp.launch(list_water, dim=state.n, device=m.device, inputs=[
+            grid.id, m.params, state.phase, rho, self.alpha, self.k, self.k_sum, acc, state.f_fluid,
+            lists.water_ids, lists.counts])
+        lists.launch(density_alpha, m.device, [grid.id, m.params, state.x, state.phase, m.mass, rho, self.alpha,
+                                               near_water])
 
     def _solve(self, state, grid, rho, dt, divergence: bool, tolerance: float, min_iterations: int) -> None:
         """Jacobi iterations until the tolerance or max_iterations, as a device-side loop
@@ -368,7 +432,7 @@ class PressureSolver:
         if warm:
             wp.launch(warm_start, dim=state.n, device=m.device, inputs=[
                 state.phase, self.k_warm, self.k_sum, self.k_before, self.k])
-            wp.launch(apply_stiffness, dim=state.n, device=m.device, inputs=[
+            self.lists.launch(apply_stiffness, m.device, [
                 grid.id, m.params, dt, state.x, state.phase, m.mass, self.k, self.err, state.v, self.k_sum])
         wp.capture_while(self.running, self._iteration, state=state, grid=grid, rho=rho, dt=dt,
                          divergence=int(divergence), tolerance=tolerance, min_iterations=min_iterations)
@@ -377,14 +441,13 @@ class PressureSolver:
 
     def _iteration(self, state, grid, rho, dt, divergence, tolerance, min_iterations) -> None:
         m = self.model
-        wp.launch(stiffness, dim=state.n, device=m.device, inputs=[
-            grid.id, m.params, dt, divergence, state.x, state.v, state.phase, m.mass, rho, self.alpha,
-            self.err, self.k])
+        self.lists.launch(stiffness, m.device, [
+            grid.id, m.params, dt, divergence, state.x, state.v, state.phase, m.mass, rho, self.alpha, self.err, self.k])
         wp.launch(check_converged, dim=1, device=m.device, inputs=[
             self.err, tolerance, min_iterations, self.max_iterations, self.chebyshev_rho, self.running])
         if self.k_eff is not None:
             wp.launch(accelerate, dim=state.n, device=m.device, inputs=[state.phase, self.err, self.k, self.k_eff])
-        wp.launch(apply_stiffness, dim=state.n, device=m.device, inputs=[
+        self.lists.launch(apply_stiffness, m.device, [
             grid.id, m.params, dt, state.x, state.phase, m.mass, self.k, self.err, state.v, self.k_sum])
 
     def eval_divergence_solve(self, state, grid, rho, dt: float) -> None:
@@ -396,12 +459,13 @@ class PressureSolver:
         """Correct the predicted velocities so the water ends the substep at rest density."""
         self._solve(state, grid, rho, dt, False, self.tolerance, 1)
 
-    def eval_boundary_forces(self, state, grid, near_water: wp.array, p_implicit: wp.array) -> None:
-        """The water's pressure on the boundary particles (f_fluid), and each water particle's
-        applied pressure [Pa] (p_implicit)."""
+    def eval_boundary_forces(self, state, grid, p_implicit: wp.array) -> None:
+        """The water's pressure on the listed boundary particles (f_fluid), and each water
+        particle's applied pressure [Pa] (p_implicit)."""
         m = self.model
-        wp.launch(pressure_on_boundaries, dim=state.n, device=m.device, inputs=[
-            grid.id, m.params, state.x, state.phase, m.mass, self.k_sum, near_water, state.f_fluid, p_implicit])
+        wp.launch(implicit_pressure, dim=state.n, device=m.device, inputs=[m.params, state.phase, self.k_sum, p_implicit])
+        self.lists.launch(pressure_on_boundaries, m.device, [
+            grid.id, m.params, state.x, state.phase, m.mass, self.k_sum, state.f_fluid])
 
     def eval_advance_velocity(self, state, acc, dt: float) -> None:
         m = self.model

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import warp as wp
 
+from .neighbour_lanes import box_cells, cell_point, query_box
 from .params import ICE, WATER, Params
 
 wp.set_module_options({"enable_backward": False})
@@ -51,27 +52,45 @@ def tension_term(xi: wp.vec3, xj: wp.vec3, ph_i: int, ph_j: int, h2: float, p: P
 
 @wp.kernel
 def interfacial_tension(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
-                        mass: wp.array[float], near_water: wp.array[wp.int32], acc: wp.array[wp.vec3],
-                        f_fluid: wp.array[wp.vec3]):
-    """Adds Eq. 4 to the water's acceleration and, as reaction, to the fluid force on ice."""
-    tid = wp.tid()
-    i = wp.hash_grid_point_id(grid, tid)
-    ph_i = phase[i]
-    if ph_i != WATER and (ph_i != ICE or near_water[i] == 0):
-        return  # ice feels Eq. 4 only from water within r_e (sph.mark_near_water)
-    xi = x[i]
-    f = wp.vec3(0.0)
-    h2 = p.support_radius_m * p.support_radius_m
-    for j in wp.hash_grid_query(grid, xi, p.support_radius_m):
-        if j != i:
-            f += tension_term(xi, x[j], ph_i, phase[j], h2, p)
-    if ph_i == WATER:
-        acc[i] = acc[i] + f / mass[i]
-    else:
-        f_fluid[i] = f_fluid[i] + f
+                        mass: wp.array[float], acc: wp.array[wp.vec3], f_fluid: wp.array[wp.vec3],
+                        water_ids: wp.array[wp.int32], boundary_ids: wp.array[wp.int32], counts: wp.array[wp.int32],
+                        blocks: int):
+    """Adds Eq. 4 to the listed water's acceleration and, as reaction, to the fluid force on the
+    listed ice (ice feels it only from water within r_e: the boundary list, sph.mark_near_water).
+    Walked as sph.fluid_forces walks the lists (neighbour_lanes), so its sum is that pass's."""
+    b, lane = wp.tid()
+    h = p.support_radius_m
+    h2 = h * h
+    n_water = counts[0]
+    k = b
+    while k < n_water + counts[1]:
+        water = k < n_water
+        i = int(0)
+        if water:
+            i = water_ids[k]
+        else:
+            i = boundary_ids[k - n_water]
+        ph_i = phase[i]
+        xi = x[i]
+        f = wp.vec3(0.0)
+        lo, nc = query_box(xi, h)
+        c = lane
+        while c < box_cells(nc):
+            for j in wp.hash_grid_query(grid, cell_point(lo, nc, c, h), 0.0):
+                if j != i:
+                    f += tension_term(xi, x[j], ph_i, phase[j], h2, p)
+            c += wp.block_dim()
+        tot = wp.tile_sum(wp.tile(f, preserve_type=True))[0]
+        if lane == 0:
+            if water:
+                acc[i] = acc[i] + tot / mass[i]
+            elif ph_i == ICE:
+                f_fluid[i] = f_fluid[i] + tot
+        k += blocks
 
 
-def eval_interfacial_tension(model, state, grid: wp.HashGrid, near_water: wp.array, acc: wp.array) -> None:
-    """Eq. 4 between water-water and water-ice pairs: added to acc, reactions to state.f_fluid."""
-    wp.launch(interfacial_tension, dim=state.n, device=model.device, inputs=[
-        grid.id, model.params, state.x, state.phase, model.mass, near_water, acc, state.f_fluid])
+def eval_interfacial_tension(model, state, grid: wp.HashGrid, lists, acc: wp.array) -> None:
+    """Eq. 4 between water-water and water-ice pairs: added to acc, reactions to state.f_fluid.
+    lists: this substep's sph.WaterLists."""
+    lists.launch(interfacial_tension, model.device, [
+        grid.id, model.params, state.x, state.phase, model.mass, acc, state.f_fluid])

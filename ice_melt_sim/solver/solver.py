@@ -52,6 +52,7 @@ class Solver:
         self.rho_prev = wp.zeros(cap, dtype=float, device=dev) if self.carried_density else None
         # 1 where a boundary (ice, rigid) particle is within r_e of water this substep (sph.mark_near_water)
         self.near_water = wp.zeros(cap, dtype=wp.int32, device=dev)
+        self.water_lists = sph.WaterLists(cap, dev)  # the particles the water's passes walk (neighbour_lanes)
         self.skip_far_boundaries = True
         # Eq. 4 summed in the fluid-force pass (sph.fluid_forces) instead of a pass of its own
         self.fuse_interfacial_tension = True
@@ -230,16 +231,17 @@ class Solver:
         m, pr = self.model, self.dfsph
         with self._timer("sph"):
             self._clear_near_water(s.n)
-            pr.eval_density_alpha(s, self.grid, self.rho, self.near_water)
+            pr.eval_density_alpha(s, self.grid, self.rho, self.near_water, self.water_lists, self.acc)
+            self._list_all_boundaries(s)
             pr.eval_divergence_solve(s, self.grid, self.rho, dt)
             # viscosity, the boundary pressure's hydrostatic step (sph.boundary_pressure), Eq. 4
-            sph.eval_fluid_forces(m, s, self.grid, self.rho, self.pressure, self.p_implicit, self.near_water, self.acc,
+            sph.eval_fluid_forces(m, s, self.grid, self.rho, self.pressure, self.p_implicit, self.water_lists, self.acc,
                                   with_tension=self.fuse_interfacial_tension)
         self._separate_interfacial_tension(s)
         with self._timer("pressure"):
             pr.eval_advance_velocity(s, self.acc, dt)
             pr.eval_density_solve(s, self.grid, self.rho, dt)
-            pr.eval_boundary_forces(s, self.grid, self.near_water, self.p_implicit)
+            pr.eval_boundary_forces(s, self.grid, self.p_implicit)
         with self._timer("integrate"):
             pr.eval_advance_position(s, dt)
 
@@ -248,9 +250,10 @@ class Solver:
         m = self.model
         with self._timer("sph"):
             self._clear_near_water(s.n)
-            sph.eval_density_pressure(m, s, self.grid, self.rho, self.pressure, self.near_water, dt, self.rho_sum,
-                                      self.rho_prev)
-            sph.eval_fluid_forces(m, s, self.grid, self.rho, self.pressure, self.p_implicit, self.near_water, self.acc,
+            sph.eval_density_pressure(m, s, self.grid, self.rho, self.pressure, self.near_water, self.water_lists,
+                                      self.acc, dt, self.rho_sum, self.rho_prev)
+            self._list_all_boundaries(s)
+            sph.eval_fluid_forces(m, s, self.grid, self.rho, self.pressure, self.p_implicit, self.water_lists, self.acc,
                                   self.rho_sum, with_tension=self.fuse_interfacial_tension)
         self._separate_interfacial_tension(s)
         with self._timer("integrate"):
@@ -261,7 +264,7 @@ class Solver:
         (fuse_interfacial_tension=False: the tests compare the two)."""
         if not self.fuse_interfacial_tension:
             with self._timer("interfacial_tension"):
-                interfacial_tension.eval_interfacial_tension(self.model, s, self.grid, self.near_water, self.acc)
+                interfacial_tension.eval_interfacial_tension(self.model, s, self.grid, self.water_lists, self.acc)
 
     def _clear_near_water(self, n: int) -> None:
         """Before the water's density pass marks the boundary particles within its reach: those it
@@ -273,6 +276,12 @@ class Solver:
             live.zero_()
         else:
             live.fill_(1)
+
+    def _list_all_boundaries(self, s: State) -> None:
+        """With skip_far_boundaries off every boundary particle was marked before the density pass,
+        which so listed none: list them all, for the boundary-side passes."""
+        if not self.skip_far_boundaries:
+            sph.list_all_marked(self.model, s, self.grid, self.near_water, self.water_lists)
 
     def bodies_move(self) -> bool:
         return self.model.bodies_can_move and self.rigid.count > 0 and not bool(self.rigid.pinned_host.all())

@@ -54,6 +54,7 @@ from __future__ import annotations
 import warp as wp
 
 from .interfacial_tension import tension_term
+from .neighbour_lanes import LANES, append, block_count, box_cells, cell_point, query_box, vec6
 from .params import ICE, RIGID, WATER, Params, grad_spiky, lap_viscosity, w_poly6
 
 wp.set_module_options({"enable_backward": False})
@@ -123,13 +124,16 @@ def boundary_pressure(pr_i: float, p_implicit: wp.array[float], i: int, rho_i: f
 
 
 @wp.func
-def mark_near_water(j: int, ph_j: int, dx: wp.vec3, p: Params, near_water: wp.array[wp.int32]):
+def mark_near_water(j: int, ph_j: int, dx: wp.vec3, p: Params, near_water: wp.array[wp.int32],
+                    boundary_ids: wp.array[wp.int32], counts: wp.array[wp.int32]):
     """A water particle's query marks its boundary neighbours within r_e (1 % over, against the
-    rounding of |x|^2 against |x|): the boundary-side passes (forces on ice and rigid particles)
-    skip the unmarked ones, whose sums over water are exactly zero. Every writer writes 1."""
+    rounding of |x|^2 against |x|), and the first to mark one lists it (boundary_ids, its length
+    counts[1]): the boundary-side passes walk that list, and skip the unmarked particles, whose
+    sums over water are exactly zero."""
     if is_boundary(ph_j):
         if wp.dot(dx, dx) < 1.0201 * p.support_radius_m * p.support_radius_m:
-            near_water[j] = 1
+            if wp.atomic_max(near_water, j, 1) == 0:
+                append(boundary_ids, counts, 1, j)
 
 
 @wp.func
@@ -157,57 +161,96 @@ def continuity_terms(xij: wp.vec3, v_ij: wp.vec3, ph_j: int, m_j: float, r_i: fl
 
 
 @wp.kernel
-def density_pressure(grid: wp.uint64, p: Params, dt: float, carried: int, x: wp.array[wp.vec3],
-                     v: wp.array[wp.vec3], phase: wp.array[wp.int32], mass: wp.array[float],
-                     rho_prev: wp.array[float], rho_sum: wp.array[float], rho: wp.array[float],
-                     pressure: wp.array[float], near_water: wp.array[wp.int32]):
-    """Each water particle's summed density rho_sum = sum_j m_j W_ij and its pressure: of rho_sum
-    (carried 0: rho is rho_sum), or of the density carried from rho_prev (the last substep's
-    rho, 0 where a particle was not yet water) by the continuity equation with delta-SPH's
-    diffusion, and relaxed toward rho_sum inside the water (carried 1; module docstring)."""
+def list_water(grid: wp.uint64, p: Params, carried: int, phase: wp.array[wp.int32], rho_sum: wp.array[float],
+               rho: wp.array[float], pressure: wp.array[float], acc: wp.array[wp.vec3], f_fluid: wp.array[wp.vec3],
+               water_ids: wp.array[wp.int32], counts: wp.array[wp.int32]):
+    """The water particles, in grid order, into the list the water's passes walk
+    (neighbour_lanes); every other particle gets the density and pressure the passes give it (rho0
+    summed, 0 carried: no history; no pressure); none has an acceleration or a fluid force yet."""
     tid = wp.tid()
     i = wp.hash_grid_point_id(grid, tid)
-    if phase[i] != WATER:
+    acc[i] = wp.vec3(0.0)
+    f_fluid[i] = wp.vec3(0.0)
+    if phase[i] == WATER:
+        append(water_ids, counts, 0, i)
+    else:
         rho_sum[i] = p.rho0
         if carried != 0:
             rho[i] = 0.0
         pressure[i] = 0.0
-        return
-    xi = x[i]
-    vi = v[i]
-    r_i = float(0.0)
-    if carried != 0:
-        r_i = rho_prev[i]
-    s = float(0.0)
-    dr = wp.vec2(0.0)
-    for j in wp.hash_grid_query(grid, xi, p.support_radius_m):
-        dx = xi - x[j]
-        ph_j = phase[j]
-        mark_near_water(j, ph_j, dx, p, near_water)
-        s += density_mass(ph_j, mass[j], p) * w_poly6(wp.dot(dx, dx), p.support_radius_m)
-        if r_i > 0.0 and j != i:
-            r_j = float(0.0)
-            if ph_j == WATER:
-                r_j = rho_prev[j]
-            dr += continuity_terms(dx, vi - v[j], ph_j, mass[j], r_i, r_j, p)
-    r_s = p.w_norm * s
-    rho_sum[i] = r_s
-    r = r_s
-    if carried != 0:
-        if r_i == 0.0:
-            r = wp.max(r_s, p.rho0)  # new water (melted, emitted): no history to carry
-        else:
-            r = r_i + dt * (dr[0] + 0.5 * p.density_diffusion * p.support_radius_m * p.sound_speed * dr[1])
-            if r_s >= FULL_NEIGHBOURHOOD * p.rho0:
-                r += p.density_relaxation * (r_s - r)
-            else:
-                # short of neighbours, not below rho0: an expansion there (a spreading jet, a
-                # splash) is tension, which the equation of state clamps anyway; carried, it left
-                # particles that rejoin the water short of density (a nozzle's jet reached
-                # 490 kg/m^3) and so without pressure
-                r = wp.max(r, p.rho0)
-        rho[i] = r
-    pressure[i] = pressure_of(r, p)
+
+
+@wp.kernel
+def list_marked(grid: wp.uint64, phase: wp.array[wp.int32], near_water: wp.array[wp.int32],
+                boundary_ids: wp.array[wp.int32], counts: wp.array[wp.int32]):
+    """Every marked boundary particle, in grid order, into the boundary list: where all are marked
+    beforehand (Solver.skip_far_boundaries off), the density pass lists none itself."""
+    tid = wp.tid()
+    i = wp.hash_grid_point_id(grid, tid)
+    if is_boundary(phase[i]) and near_water[i] != 0:
+        append(boundary_ids, counts, 1, i)
+
+
+@wp.kernel
+def density_pressure(grid: wp.uint64, p: Params, dt: float, carried: int, x: wp.array[wp.vec3],
+                     v: wp.array[wp.vec3], phase: wp.array[wp.int32], mass: wp.array[float],
+                     rho_prev: wp.array[float], rho_sum: wp.array[float], rho: wp.array[float],
+                     pressure: wp.array[float], near_water: wp.array[wp.int32],
+                     water_ids: wp.array[wp.int32], boundary_ids: wp.array[wp.int32], counts: wp.array[wp.int32],
+                     blocks: int):
+    """Each listed water particle's summed density rho_sum = sum_j m_j W_ij and its pressure: of
+    rho_sum (carried 0: rho is rho_sum), or of the density carried from rho_prev (the last
+    substep's rho, 0 where a particle was not yet water) by the continuity equation with
+    delta-SPH's diffusion, and relaxed toward rho_sum inside the water (carried 1; module
+    docstring). Lists the boundary particles within reach (mark_near_water). The lanes of a block
+    share one particle's cells (neighbour_lanes)."""
+    b, lane = wp.tid()
+    h = p.support_radius_m
+    k = b
+    while k < counts[0]:
+        i = water_ids[k]
+        xi = x[i]
+        vi = v[i]
+        r_i = float(0.0)
+        if carried != 0:
+            r_i = rho_prev[i]
+        s = float(0.0)
+        dr = wp.vec2(0.0)
+        lo, nc = query_box(xi, h)
+        c = lane
+        while c < box_cells(nc):
+            for j in wp.hash_grid_query(grid, cell_point(lo, nc, c, h), 0.0):
+                dx = xi - x[j]
+                ph_j = phase[j]
+                mark_near_water(j, ph_j, dx, p, near_water, boundary_ids, counts)
+                s += density_mass(ph_j, mass[j], p) * w_poly6(wp.dot(dx, dx), h)
+                if r_i > 0.0 and j != i:
+                    r_j = float(0.0)
+                    if ph_j == WATER:
+                        r_j = rho_prev[j]
+                    dr += continuity_terms(dx, vi - v[j], ph_j, mass[j], r_i, r_j, p)
+            c += wp.block_dim()
+        tot = wp.tile_sum(wp.tile(wp.vec3(s, dr[0], dr[1]), preserve_type=True))[0]
+        if lane == 0:
+            r_s = p.w_norm * tot[0]
+            rho_sum[i] = r_s
+            r = r_s
+            if carried != 0:
+                if r_i == 0.0:
+                    r = wp.max(r_s, p.rho0)  # new water (melted, emitted): no history to carry
+                else:
+                    r = r_i + dt * (tot[1] + 0.5 * p.density_diffusion * h * p.sound_speed * tot[2])
+                    if r_s >= FULL_NEIGHBOURHOOD * p.rho0:
+                        r += p.density_relaxation * (r_s - r)
+                    else:
+                        # short of neighbours, not below rho0: an expansion there (a spreading jet, a
+                        # splash) is tension, which the equation of state clamps anyway; carried, it
+                        # left particles that rejoin the water short of density (a nozzle's jet
+                        # reached 490 kg/m^3) and so without pressure
+                        r = wp.max(r, p.rho0)
+                rho[i] = r
+            pressure[i] = pressure_of(r, p)
+        k += blocks
 
 
 @wp.func
@@ -233,62 +276,78 @@ def pair_acceleration(xi: wp.vec3, vi: wp.vec3, rho_i: float, pr_i: float,
 def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[wp.vec3],
                  phase: wp.array[wp.int32], mass: wp.array[float],
                  rho: wp.array[float], rho_sum: wp.array[float], pressure: wp.array[float],
-                 p_implicit: wp.array[float], near_water: wp.array[wp.int32], water_friction: wp.array[float],
-                 with_tension: int, acc: wp.array[wp.vec3], f_fluid: wp.array[wp.vec3]):
-    """acc [m/s^2] of water particles; f_fluid [N] the water exerts on each boundary particle.
-    with_tension = 1: Eq. 4 as well (interfacial_tension.py's pair terms), over the same
-    neighbours in the same loop: what the separate interfacial_tension kernel would add after
-    this one, bit for bit (the tension summed apart and added last, as that kernel adds it), for
-    one neighbour pass fewer a substep.
+                 p_implicit: wp.array[float], water_friction: wp.array[float],
+                 with_tension: int, acc: wp.array[wp.vec3], f_fluid: wp.array[wp.vec3],
+                 water_ids: wp.array[wp.int32], boundary_ids: wp.array[wp.int32], counts: wp.array[wp.int32],
+                 blocks: int):
+    """acc [m/s^2] of the listed water particles, then f_fluid [N] the water exerts on the listed
+    boundary particles (minus what each does to its water neighbours), one list after the other.
+    with_tension = 1: Eq. 4 as well (interfacial_tension.py's pair terms), over the same neighbours
+    in the same loop: what the separate interfacial_tension kernel would add after this one, bit
+    for bit (the tension summed apart and added last, as that kernel adds it), for one neighbour
+    pass fewer a substep.
     rho: the density the forces use; rho_sum: the summed one, which says whether a particle is
     short of neighbours (boundary_pressure; the same array unless the density is carried).
     The wall viscosity of a pair is p.alpha_wall times the boundary particle's water_friction.
     p_implicit [Pa]: the running mean of the pressure dfsph's solve applied to each water particle
     (zeros with the weakly compressible models), which bounds the hydrostatic step."""
-    tid = wp.tid()
-    i = wp.hash_grid_point_id(grid, tid)
-    ph_i = phase[i]
-    xi = x[i]
-    vi = v[i]
-    a = wp.vec3(0.0)
-    f = wp.vec3(0.0)
+    b, lane = wp.tid()
+    h = p.support_radius_m
+    h2 = h * h
     mb = boundary_mass(p)
-    ft = wp.vec3(0.0)  # Eq. 4 [N]
-    h2 = p.support_radius_m * p.support_radius_m
-    if ph_i == WATER:
+    n_water = counts[0]
+    k = b
+    while k < n_water + counts[1]:
+        water = k < n_water
+        i = int(0)
+        if water:
+            i = water_ids[k]
+        else:
+            i = boundary_ids[k - n_water]
+        ph_i = phase[i]
+        xi = x[i]
+        vi = v[i]
         rho_i = rho[i]
         pr_i = pressure[i]
-        for j in wp.hash_grid_query(grid, xi, p.support_radius_m):
-            if j != i:
-                ph_j = phase[j]
-                if with_tension != 0:
-                    ft += tension_term(xi, x[j], ph_i, ph_j, h2, p)
-                if ph_j == WATER:
-                    a += pair_acceleration(xi, vi, rho_i, pr_i, x[j], v[j], mass[j], rho[j], pressure[j],
-                                           p.alpha_visc, p)
-                elif is_boundary(ph_j):
-                    xj = x[j]
-                    pb = boundary_pressure(pr_i, p_implicit, i, rho_sum[i], xi, xj, p)
-                    a += pair_acceleration(xi, vi, rho_i, pr_i, xj, v[j], mb, p.rho0, pb, p.alpha_wall * water_friction[j],
-                                           p)
-    elif is_boundary(ph_i) and near_water[i] != 0:
-        for j in wp.hash_grid_query(grid, xi, p.support_radius_m):
-            if phase[j] == WATER:
-                if with_tension != 0:
-                    ft += tension_term(xi, x[j], ph_i, WATER, h2, p)
-                rho_j = rho[j]
-                pr_j = pressure[j]
-                xj = x[j]
-                pb = boundary_pressure(pr_j, p_implicit, j, rho_sum[j], xj, xi, p)
-                # minus the force this boundary particle exerts on water particle j
-                f -= mass[j] * pair_acceleration(xj, v[j], rho_j, pr_j, xi, vi, mb, p.rho0, pb,
-                                                 p.alpha_wall * water_friction[i], p)
-    if ph_i == WATER:
-        a = a + ft / mass[i]
-    else:
-        f = f + ft
-    acc[i] = a
-    f_fluid[i] = f
+        a = wp.vec3(0.0)  # water: its acceleration; boundary: the force on it [N]
+        ft = wp.vec3(0.0)  # Eq. 4 [N]
+        lo, nc = query_box(xi, h)
+        c = lane
+        while c < box_cells(nc):
+            for j in wp.hash_grid_query(grid, cell_point(lo, nc, c, h), 0.0):
+                if j != i:
+                    ph_j = phase[j]
+                    if water:
+                        if with_tension != 0:
+                            ft += tension_term(xi, x[j], ph_i, ph_j, h2, p)
+                        if ph_j == WATER:
+                            a += pair_acceleration(xi, vi, rho_i, pr_i, x[j], v[j], mass[j], rho[j], pressure[j],
+                                                   p.alpha_visc, p)
+                        elif is_boundary(ph_j):
+                            xj = x[j]
+                            pb = boundary_pressure(pr_i, p_implicit, i, rho_sum[i], xi, xj, p)
+                            a += pair_acceleration(xi, vi, rho_i, pr_i, xj, v[j], mb, p.rho0, pb,
+                                                   p.alpha_wall * water_friction[j], p)
+                    elif ph_j == WATER:
+                        if with_tension != 0:
+                            ft += tension_term(xi, x[j], ph_i, WATER, h2, p)
+                        rho_j = rho[j]
+                        pr_j = pressure[j]
+                        xj = x[j]
+                        pb = boundary_pressure(pr_j, p_implicit, j, rho_sum[j], xj, xi, p)
+                        # minus the force this boundary particle exerts on water particle j
+                        a -= mass[j] * pair_acceleration(xj, v[j], rho_j, pr_j, xi, vi, mb, p.rho0, pb,
+                                                         p.alpha_wall * water_friction[i], p)
+            c += wp.block_dim()
+        tot = wp.tile_sum(wp.tile(vec6(a[0], a[1], a[2], ft[0], ft[1], ft[2]), preserve_type=True))[0]
+        if lane == 0:
+            a = wp.vec3(tot[0], tot[1], tot[2])
+            ft = wp.vec3(tot[3], tot[4], tot[5])
+            if water:
+                acc[i] = a + ft / mass[i]
+            else:
+                f_fluid[i] = a + ft
+        k += blocks
 
 
 @wp.func
@@ -360,31 +419,60 @@ def keep_out_of_boundaries(grid: wp.uint64, p: Params, dt: float, phase: wp.arra
     v_out[i] = vi
 
 
+class WaterLists:
+    """The particles the water's passes walk this substep (neighbour_lanes): the water
+    (water_ids[:counts[0]]), listed before its density pass, and the boundary particles that pass
+    found within its reach (boundary_ids[:counts[1]]). Every listed kernel takes these four last."""
+
+    def __init__(self, capacity: int, device):
+        self.water_ids = wp.zeros(max(capacity, 1), dtype=wp.int32, device=device)
+        self.boundary_ids = wp.zeros(max(capacity, 1), dtype=wp.int32, device=device)
+        self.counts = wp.zeros(2, dtype=wp.int32, device=device)
+        self.blocks = block_count(capacity, device)
+
+    def launch(self, kernel, device, inputs) -> None:
+        """kernel(*inputs, water_ids, boundary_ids, counts, blocks): LANES threads per listed particle."""
+        wp.launch_tiled(kernel, dim=[self.blocks], device=device,
+                        inputs=[*inputs, self.water_ids, self.boundary_ids, self.counts, self.blocks], block_dim=LANES)
+
+
+def list_all_marked(model, state, grid: wp.HashGrid, near_water: wp.array, lists: WaterLists) -> None:
+    """After a density pass, where near_water was all 1 before it (Solver.skip_far_boundaries off):
+    every boundary particle into lists' boundary list (the density pass listed none)."""
+    wp.launch(list_marked, dim=state.n, device=model.device, inputs=[
+        grid.id, state.phase, near_water, lists.boundary_ids, lists.counts])
+
+
 def eval_density_pressure(model, state, grid: wp.HashGrid, rho: wp.array, pressure: wp.array,
-                          near_water: wp.array, dt: float = 0.0, rho_sum: wp.array | None = None,
-                          rho_prev: wp.array | None = None) -> None:
-    """SPH density of every particle and the pressure of the water (the equation of state);
-    marks the boundary particles within r_e of water in near_water (zeroed by the caller).
-    With rho_prev (scratch for the last substep's rho, copied here), rho is carried over dt by
-    the continuity equation and rho_sum is the summed density; without (rho_sum None or rho
-    itself), rho is summed."""
+                          near_water: wp.array, lists: WaterLists, acc: wp.array, dt: float = 0.0,
+                          rho_sum: wp.array | None = None, rho_prev: wp.array | None = None) -> None:
+    """Lists the water (lists, cleared here) and the boundary particles within r_e of it (marked
+    in near_water, zeroed by the caller); the SPH density of the water and its pressure (the
+    equation of state); acc and f_fluid cleared for fluid_forces. With rho_prev (scratch for the
+    last substep's rho, copied here), rho is carried over dt by the continuity equation and rho_sum
+    is the summed density; without (rho_sum None or rho itself), rho is summed."""
     carried = rho_prev is not None
     if carried:
         wp.copy(rho_prev, rho, count=state.n)
-    wp.launch(density_pressure, dim=state.n, device=model.device, inputs=[
+    r_sum = rho_sum if carried else rho
+    lists.counts.zero_()
+    wp.launch(list_water, dim=state.n, device=model.device, inputs=[
+        grid.id, model.params, int(carried), state.phase, r_sum, rho, pressure, acc, state.f_fluid,
+        lists.water_ids, lists.counts])
+    lists.launch(density_pressure, model.device, [
         grid.id, model.params, dt, int(carried), state.x, state.v, state.phase, model.mass,
-        rho_prev if carried else rho, rho_sum if carried else rho, rho, pressure, near_water])
+        rho_prev if carried else rho, r_sum, rho, pressure, near_water])
 
 
 def eval_fluid_forces(model, state, grid: wp.HashGrid, rho: wp.array, pressure: wp.array, p_implicit: wp.array,
-                      near_water: wp.array, acc: wp.array, rho_sum: wp.array | None = None,
+                      lists: WaterLists, acc: wp.array, rho_sum: wp.array | None = None,
                       with_tension: bool = False) -> None:
-    """Pressure and viscosity: the water's accelerations (acc) and its force on boundary
-    particles (state.f_fluid), for those near_water marks. rho_sum: the summed densities where
-    rho is the carried one. with_tension: Eq. 4 too, in the same pass."""
-    wp.launch(fluid_forces, dim=state.n, device=model.device, inputs=[
+    """Pressure and viscosity: the listed water's accelerations (acc) and its force on the listed
+    boundary particles (state.f_fluid; both cleared by the density pass). rho_sum: the summed
+    densities where rho is the carried one. with_tension: Eq. 4 too, in the same pass."""
+    lists.launch(fluid_forces, model.device, [
         grid.id, model.params, state.x, state.v, state.phase, model.mass, rho, rho if rho_sum is None else rho_sum,
-        pressure, p_implicit, near_water, model.water_friction, int(with_tension), acc, state.f_fluid])
+        pressure, p_implicit, model.water_friction, int(with_tension), acc, state.f_fluid])
 
 
 def eval_integrate_water(model, state, acc: wp.array, dt: float) -> None:

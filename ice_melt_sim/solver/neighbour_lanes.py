@@ -1,0 +1,71 @@
+"""Neighbour queries shared out by cell among the lanes of a block, over a list of the particles
+that query.
+
+Why: one particle's query walks the 27 hash-grid cells around it, some 200 candidates, and each
+step waits on a load (the candidate's id, then its position). Where few particles query (a few
+drops among 300k ice particles: the paper's melting scenes) a kernel lasts as long as one such
+walk, however little it does: on an H200 a fluid-force pass over 102 water particles took 173 us
+(ice_spike, bench/RESULTS.md), against 7 us for a pass without queries. Launched over all particles,
+the others also cost a thread each to say they have nothing to do.
+
+Here a block of LANES threads takes one listed particle at a time: lane l walks cells l, l + LANES,
+... of the query's box (one cell each: 27 cells, 32 lanes), and the lanes' sums are added
+(wp.tile_sum over a tile of the partial sums, a warp shuffle for one warp) before lane 0 writes
+them. Every lane reads the sum (tile element access synchronises the block), then lane 0 alone
+writes. The blocks stride over the list, whose length stays on the device (a captured graph
+replays it as the water grows).
+
+On the CPU a block has one lane (Warp's CPU tile semantics), which walks the cells in the order
+wp.hash_grid_query walks them (x fastest, then y, then z) and each cell's particles in grid order:
+the same candidates in the same order, so a sum comes out bit for bit as a per-particle query's.
+"""
+
+from __future__ import annotations
+
+import warp as wp
+
+wp.set_module_options({"enable_backward": False})
+
+LANES = 32  # threads per block: one warp, so the lanes' sum needs no block-wide barrier beyond it
+BLOCKS_PER_SM = 16  # blocks in flight per multiprocessor (the list is strided over SMs x this)
+
+vec6 = wp.types.vector(length=6, dtype=float)  # the lanes' partial sums, added in one tile_sum
+vec8 = wp.types.vector(length=8, dtype=float)
+
+
+@wp.func
+def query_box(xi: wp.vec3, r: float):
+    """(first cell, cells per axis) of the box wp.hash_grid_query(grid, xi, r) walks, on a grid
+    built with cell width r: the same float arithmetic as Warp's (hashgrid.h), so the same cells."""
+    inv = 1.0 / r
+    lo = wp.vec3i(int(wp.floor((xi[0] - r) * inv)), int(wp.floor((xi[1] - r) * inv)), int(wp.floor((xi[2] - r) * inv)))
+    hi = wp.vec3i(int(wp.floor((xi[0] + r) * inv)), int(wp.floor((xi[1] + r) * inv)), int(wp.floor((xi[2] + r) * inv)))
+    return lo, hi - lo + wp.vec3i(1, 1, 1)
+
+
+@wp.func
+def cell_point(lo: wp.vec3i, nc: wp.vec3i, c: int, r: float) -> wp.vec3:
+    """The centre of the box's cell c (x fastest): a query there of radius 0 walks that one cell."""
+    ix = c % nc[0]
+    iy = (c / nc[0]) % nc[1]
+    iz = c / (nc[0] * nc[1])
+    return wp.vec3((float(lo[0] + ix) + 0.5) * r, (float(lo[1] + iy) + 0.5) * r, (float(lo[2] + iz) + 0.5) * r)
+
+
+@wp.func
+def box_cells(nc: wp.vec3i) -> int:
+    return nc[0] * nc[1] * nc[2]
+
+
+@wp.func
+def append(lst: wp.array[wp.int32], counts: wp.array[wp.int32], slot: int, i: int):
+    """i onto the list lst whose length is counts[slot]."""
+    k = wp.atomic_add(counts, slot, 1)
+    lst[k] = i
+
+
+def block_count(capacity: int, device) -> int:
+    """Blocks of LANES threads a listed pass launches: enough to fill the GPU, each striding over
+    the list; on the CPU one, which walks the whole list in order (a deterministic sum order)."""
+    dev = wp.get_device(device)
+    return max(1, min(max(capacity, 1), dev.sm_count * BLOCKS_PER_SM)) if dev.is_cuda else 1
