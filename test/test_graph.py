@@ -69,12 +69,43 @@ def test_graph_replay_matches_through_melting_and_splitting():
     assert b.last_stats.n_bodies == 2 and b.graph_captures >= 2
 
 
-def test_pouring_matches_and_captures_only_between_emissions():
-    # an emitter adds a disc of particles every few steps: a graph is captured only when two
-    # steps in a row had the same particles (and dropped at the next emission)
+def test_pouring_replays_one_graph_through_emissions_and_parked_slots_change_nothing():
+    # an emitter adds a disc of particles every few steps. The substeps advance the live particles
+    # and slots parked ahead of the emitter (emitters.py), so a graph is captured once per chunk of
+    # parked slots and replayed through the emissions between, bitwise as launched kernel by kernel
+    seen = []
+
+    def between(sim, k):
+        if k:
+            seen.append((sim.replayed, sim.state.n, sim.state.n_sim))
+
     b = same_run(lambda graph: Simulation("pour_on_ice", overrides=["voxel_size_m=0.01"], device=DEVICE,
-                                          graph=graph), 12)
-    assert b.graph_captures < 12 / 2
+                                          graph=graph), 16, between)
+    graphed = seen[len(seen) // 2:]  # (the graph run's steps 1-15)
+    assert graphed[-1][1] > graphed[0][1], "no emission while replaying"
+    widths = {w for _, _, w in graphed}
+    assert b.graph_captures <= 1 + len(widths), b.graph_captures
+    # every step replays but the first two after the launch width changed (launched, captured)
+    assert sum(1 for r, _, _ in graphed if not r) <= 2 * len(widths), graphed
+    # readouts are the live particles alone
+    assert len(b.particles()["position"]) == b.state.n < b.state.n_sim
+
+    # parked slots are inert: a run that parks none ahead (n_sim == n after each emission) is the
+    # same bit for bit
+    def tight(graph):
+        sim = Simulation("pour_on_ice", overrides=["voxel_size_m=0.01"], device=DEVICE, graph=graph)
+        sim.emitters.park_chunk = 0
+        return sim
+
+    c = tight(False)
+    for _ in range(16):
+        c.step()
+    assert c.state.n == c.state.n_sim == b.state.n
+    pc, pb = c.particles(), b.particles()
+    for k in pb:
+        np.testing.assert_array_equal(pc[k], pb[k], err_msg=k)
+    np.testing.assert_array_equal(c.enthalpy(), b.enthalpy())
+    assert c.last_stats.total_energy_j == b.last_stats.total_energy_j
 
 
 def test_graph_replay_matches_with_heat_in_rkl1_stages():

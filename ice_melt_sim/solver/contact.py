@@ -486,10 +486,10 @@ def eval_ice_contacts(model, state, grid: wp.HashGrid, c: ContactParams, dt: flo
     interior_nbr: find_interior's (all -1 in column 0: no particle skipped)."""
     if c.per_body:
         bodies.contacts.zero_()
-        wp.launch(count_contacts, dim=state.n, device=model.device, inputs=[
+        wp.launch(count_contacts, dim=state.n_sim, device=model.device, inputs=[
             grid.id, model.params, c, state.x, state.phase, bodies.slot, model.face_normal, model.collider_of,
             interior_nbr, bodies.contacts])
-    wp.launch(ice_contacts, dim=state.n, device=model.device, inputs=[
+    wp.launch(ice_contacts, dim=state.n_sim, device=model.device, inputs=[
         grid.id, model.params, c, dt, state.x, state.v, state.phase, bodies.slot, model.face_normal,
         model.collider_of, colliders.pos, colliders.rot_rel, colliders.mu, colliders.eta, bodies.n_particles,
         bodies.contacts, bodies.pinned, interior_nbr, spring, f_contact, colliders.force, colliders.torque, colliders.contacts])

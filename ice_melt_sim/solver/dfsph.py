@@ -413,7 +413,7 @@ class PressureSolver:
         m = self.model
         self.lists = lists
         lists.counts.zero_()
-        wp.launch(list_water, dim=state.n, device=m.device, inputs=[
+        wp.launch(list_water, dim=state.n_sim, device=m.device, inputs=[
             grid.id, m.params, state.phase, rho, self.alpha, self.k, self.k_sum, acc, state.f_fluid,
             lists.water_ids, lists.counts])
         lists.launch(density_alpha, m.device, [grid.id, m.params, state.x, state.phase, m.mass, rho, self.alpha,
@@ -430,14 +430,14 @@ class PressureSolver:
             self.k_eff.zero_()
         warm = self.warm_start and not divergence
         if warm:
-            wp.launch(warm_start, dim=state.n, device=m.device, inputs=[
+            wp.launch(warm_start, dim=state.n_sim, device=m.device, inputs=[
                 state.phase, self.k_warm, self.k_sum, self.k_before, self.k])
             self.lists.launch(apply_stiffness, m.device, [
                 grid.id, m.params, dt, state.x, state.phase, m.mass, self.k, self.err, state.v, self.k_sum])
         wp.capture_while(self.running, self._iteration, state=state, grid=grid, rho=rho, dt=dt,
                          divergence=int(divergence), tolerance=tolerance, min_iterations=min_iterations)
         if warm:
-            wp.launch(keep_warm, dim=state.n, device=m.device, inputs=[self.k_sum, self.k_before, self.k_warm])
+            wp.launch(keep_warm, dim=state.n_sim, device=m.device, inputs=[self.k_sum, self.k_before, self.k_warm])
 
     def _iteration(self, state, grid, rho, dt, divergence, tolerance, min_iterations) -> None:
         m = self.model
@@ -446,7 +446,7 @@ class PressureSolver:
         wp.launch(check_converged, dim=1, device=m.device, inputs=[
             self.err, tolerance, min_iterations, self.max_iterations, self.chebyshev_rho, self.running])
         if self.k_eff is not None:
-            wp.launch(accelerate, dim=state.n, device=m.device, inputs=[state.phase, self.err, self.k, self.k_eff])
+            wp.launch(accelerate, dim=state.n_sim, device=m.device, inputs=[state.phase, self.err, self.k, self.k_eff])
         self.lists.launch(apply_stiffness, m.device, [
             grid.id, m.params, dt, state.x, state.phase, m.mass, self.k, self.err, state.v, self.k_sum])
 
@@ -463,17 +463,17 @@ class PressureSolver:
         """The water's pressure on the listed boundary particles (f_fluid), and each water
         particle's applied pressure [Pa] (p_implicit)."""
         m = self.model
-        wp.launch(implicit_pressure, dim=state.n, device=m.device, inputs=[m.params, state.phase, self.k_sum, p_implicit])
+        wp.launch(implicit_pressure, dim=state.n_sim, device=m.device, inputs=[m.params, state.phase, self.k_sum, p_implicit])
         self.lists.launch(pressure_on_boundaries, m.device, [
             grid.id, m.params, state.x, state.phase, m.mass, self.k_sum, state.f_fluid])
 
     def eval_advance_velocity(self, state, acc, dt: float) -> None:
         m = self.model
-        wp.launch(advance_velocity, dim=state.n, device=m.device, inputs=[m.params, dt, state.phase, acc, state.v])
+        wp.launch(advance_velocity, dim=state.n_sim, device=m.device, inputs=[m.params, dt, state.phase, acc, state.v])
 
     def eval_advance_position(self, state, dt: float) -> None:
         m = self.model
-        wp.launch(advance_position, dim=state.n, device=m.device, inputs=[m.params, dt, state.phase, state.x, state.v])
+        wp.launch(advance_position, dim=state.n_sim, device=m.device, inputs=[m.params, dt, state.phase, state.x, state.v])
 
 
 @wp.kernel

@@ -207,7 +207,7 @@ def eval_heat_transfer(model, state, ambient: wp.array, grid: wp.HashGrid, dt: f
     n_touch: per particle, the touching neighbours counted on the way (the paper's exposed-area rule).
     area_fit: ice particles' dA by the surface-fit rule (exposed_area.py), used with that rule."""
     p = model.params
-    wp.launch(heat_transfer, dim=state.n, device=model.device, inputs=[
+    wp.launch(heat_transfer, dim=state.n_sim, device=model.device, inputs=[
         grid.id, p, ambient, dt,
         state.x, state.phase, model.thermal_mode, model.rigid_k, state.temperature, state.enthalpy_j,
         state.e_air, state.e_fixed, area_fit], outputs=[state.enthalpy_j, state.e_air, state.e_fixed, n_touch])
@@ -345,7 +345,7 @@ class HeatPairs:
     def build(self, model, state, grid: wp.HashGrid, n_touch: wp.array) -> None:
         """Find the pairs at the substep's positions (the grid must be built on them); counts the
         touching neighbours into n_touch on the way, as the direct kernel does."""
-        wp.launch(build_heat_pairs, dim=state.n, device=model.device, inputs=[
+        wp.launch(build_heat_pairs, dim=state.n_sim, device=model.device, inputs=[
             grid.id, model.params, state.x, model.thermal_mode],
             outputs=[self.n_pairs, self.pair_j, self.pair_s, n_touch])
 
@@ -356,13 +356,13 @@ class HeatPairs:
         bufs = ((state.phase, state.temperature), (self.phase_b, self.temp_b))
         for c in range(cycles):
             (ph_in, t_in), (ph_out, t_out) = bufs[c % 2], bufs[(c + 1) % 2]
-            wp.launch(heat_cycle_pairs, dim=state.n, device=model.device, inputs=[
+            wp.launch(heat_cycle_pairs, dim=state.n_sim, device=model.device, inputs=[
                 grid.id, model.params, ambient, dt, state.x, model.mass, model.rigid_c, model.thermal_mode,
                 model.rigid_k, ph_in, t_in, self.n_pairs, self.pair_j, self.pair_s, n_touch, area_fit],
                 outputs=[state.enthalpy_j, state.e_air, state.e_fixed, state.v, ph_out, t_out, n_changed])
         if cycles % 2:
-            wp.copy(state.phase, self.phase_b, count=state.n)
-            wp.copy(state.temperature, self.temp_b, count=state.n)
+            wp.copy(state.phase, self.phase_b, count=state.n_sim)
+            wp.copy(state.temperature, self.temp_b, count=state.n_sim)
 
 
 # --- super-time-stepping: RKL1 stages instead of explicit cycles -------------------------------
@@ -468,7 +468,7 @@ class HeatStages:
         """Heat over a substep of tau [s] in `stages` RKL1 stages (pairs built on these positions),
         then the phase change. Results end in the state."""
         p = model.params
-        n = state.n
+        n = state.n_sim
         s = int(stages)
         w = 2.0 / (s * s + s)
         hs = (state.enthalpy_j, *self.h)

@@ -142,12 +142,21 @@ class State:
     """(1,) float64, cumulative enthalpy brought in by emitted water [J]"""
     time_s: float = 0.0  # simulation time [s]
     step: int = 0  # whole steps taken
+    n_sim: int = -1
+    """slots the substeps advance: the n live particles, then slots parked for an emitter to fill
+    (emitters.py: insulated rigid particles far outside the domain, in no body or collider), so
+    that a captured graph, whose launches are n_sim wide, survives an emission; n until an emitter
+    parks slots (-1 at construction means n)"""
+
+    def __post_init__(self):
+        if self.n_sim < 0:
+            self.n_sim = self.n
 
     def assign(self, other: "State") -> None:
         for name in ("x", "v", "enthalpy_j", "temperature", "phase", "body_id", "f_fluid", "e_air", "e_fixed",
                      "e_sources", "e_emitted"):
             wp.copy(getattr(self, name), getattr(other, name))
-        self.n, self.time_s, self.step = other.n, other.time_s, other.step
+        self.n, self.n_sim, self.time_s, self.step = other.n, other.n_sim, other.time_s, other.step
 
 
 @dataclass

@@ -111,6 +111,6 @@ def change_phase(
 def eval_phase_change(model, state, n_changed: wp.array) -> None:
     """Melt or freeze where the enthalpy crossed a phase's bounds; temperatures from enthalpies
     (in place). n_changed: (1,) int32, incremented per particle that changed phase (relabelling is due)."""
-    wp.launch(change_phase, dim=state.n, device=model.device, inputs=[
+    wp.launch(change_phase, dim=state.n_sim, device=model.device, inputs=[
         model.params, model.mass, model.rigid_c, model.thermal_mode, state.enthalpy_j],
         outputs=[state.phase, state.v, state.temperature, n_changed])

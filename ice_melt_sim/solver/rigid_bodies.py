@@ -371,7 +371,7 @@ class RigidBodies:
         if self.count == 0:
             return
         dev = self.device
-        n = state.n
+        n = state.n_sim
         k = self.count
         wp.launch(accumulate_forces, dim=n, device=dev, inputs=[
             self.slot, state.phase, self.pinned, state.x, state.f_fluid, self.f_contact, self.com,

@@ -230,7 +230,7 @@ class Simulation:
         def values(struct):
             return tuple(tuple(v) if hasattr(v, "__len__") else v
                          for v in (getattr(struct, k) for k in struct._cls.vars))
-        return ((self.substeps, self.heat_cycles, self.dt_sub), self.state.n, r.count, id(r.m), id(r.slot), sv.bodies_move(),
+        return ((self.substeps, self.heat_cycles, self.dt_sub), self.state.n_sim, r.count, id(r.m), id(r.slot), sv.bodies_move(),
                 values(p), values(c))  # (ambient inputs are device values the graph reads: not here)
 
     def run(self, duration_s: float, callback=None) -> S.Stats:
@@ -247,7 +247,7 @@ class Simulation:
         st = self.state
         if st.n == 0:
             return 0
-        self.solver.grid.build(st.x[: st.n], self.model.params.support_radius_m)
+        self.solver.build_grid(st.x, st.n)
         # initially each scene object (or object group) is its own body, even where they touch
         group = self.model.body_group if first else self.solver.rigid.slot
         labels = self.cc.label(self.solver.grid, st.x, st.phase, group, st.n, self.model.params.r_contact)

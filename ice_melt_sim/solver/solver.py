@@ -111,9 +111,14 @@ class Solver:
         if m.params.area_rule != P.AREA_SURFACE_FIT or state.n == 0:
             return
         with self._timer("heat"):
-            self.grid.build(state.x[:state.n], m.params.support_radius_m)
-            self._grid_n = state.n
+            self.build_grid(state.x, state.n)
             exposed_area.eval_exposed_area(m, state, self.grid, self.rigid, self.face_mask, self.area_air)
+
+    def build_grid(self, x: wp.array, n: int) -> None:
+        """The hash grid over the first n positions (the substeps' kernels walk it by point: n is
+        their launch width, State.n_sim, or the live count for the once-a-step passes)."""
+        self.grid.build(x[:n], self.model.params.support_radius_m)
+        self._grid_n = n
 
     def update_interior(self, state: State) -> None:
         """Find the interior particles of the bodies (contact.find_interior) after a relabelling,
@@ -159,7 +164,7 @@ class Solver:
         if state_out is not state_in:
             state_out.assign(state_in)
         s = state_out
-        if s.n == 0:
+        if s.n_sim == 0:
             return
         cols = self.colliders
         with self._timer("neighbours"):
@@ -168,9 +173,8 @@ class Solver:
                 cols.begin_substep()
             # with the fluid off and no free ice body nothing moves: the grid stays valid until
             # particles are added
-            if m.scene.fluid_enabled or self.bodies_move() or cols.count or self._grid_n != s.n:
-                self.grid.build(s.x[:s.n], m.params.support_radius_m)
-                self._grid_n = s.n
+            if m.scene.fluid_enabled or self.bodies_move() or cols.count or self._grid_n != s.n_sim:
+                self.build_grid(s.x, s.n_sim)
         if self._area_step != s.step:  # (a caller stepping the solver alone; Simulation.step updates it first)
             self.update_exposed_area(s)
         self.set_ambient(control)  # (a host check; Simulation.step uploads before the loop)
@@ -230,7 +234,7 @@ class Solver:
         brings the predicted density to rest density, then positions."""
         m, pr = self.model, self.dfsph
         with self._timer("sph"):
-            self._clear_near_water(s.n)
+            self._clear_near_water(s.n_sim)
             pr.eval_density_alpha(s, self.grid, self.rho, self.near_water, self.water_lists, self.acc)
             self._list_all_boundaries(s)
             pr.eval_divergence_solve(s, self.grid, self.rho, dt)
@@ -249,7 +253,7 @@ class Solver:
         """sph.py: pressure from the equation of state, forces, symplectic Euler."""
         m = self.model
         with self._timer("sph"):
-            self._clear_near_water(s.n)
+            self._clear_near_water(s.n_sim)
             sph.eval_density_pressure(m, s, self.grid, self.rho, self.pressure, self.near_water, self.water_lists,
                                       self.acc, dt, self.rho_sum, self.rho_prev)
             self._list_all_boundaries(s)

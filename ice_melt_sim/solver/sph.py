@@ -439,7 +439,7 @@ class WaterLists:
 def list_all_marked(model, state, grid: wp.HashGrid, near_water: wp.array, lists: WaterLists) -> None:
     """After a density pass, where near_water was all 1 before it (Solver.skip_far_boundaries off):
     every boundary particle into lists' boundary list (the density pass listed none)."""
-    wp.launch(list_marked, dim=state.n, device=model.device, inputs=[
+    wp.launch(list_marked, dim=state.n_sim, device=model.device, inputs=[
         grid.id, state.phase, near_water, lists.boundary_ids, lists.counts])
 
 
@@ -453,10 +453,10 @@ def eval_density_pressure(model, state, grid: wp.HashGrid, rho: wp.array, pressu
     is the summed density; without (rho_sum None or rho itself), rho is summed."""
     carried = rho_prev is not None
     if carried:
-        wp.copy(rho_prev, rho, count=state.n)
+        wp.copy(rho_prev, rho, count=state.n_sim)
     r_sum = rho_sum if carried else rho
     lists.counts.zero_()
-    wp.launch(list_water, dim=state.n, device=model.device, inputs=[
+    wp.launch(list_water, dim=state.n_sim, device=model.device, inputs=[
         grid.id, model.params, int(carried), state.phase, r_sum, rho, pressure, acc, state.f_fluid,
         lists.water_ids, lists.counts])
     lists.launch(density_pressure, model.device, [
@@ -477,14 +477,14 @@ def eval_fluid_forces(model, state, grid: wp.HashGrid, rho: wp.array, pressure: 
 
 def eval_integrate_water(model, state, acc: wp.array, dt: float) -> None:
     """Symplectic Euler for the water particles (gravity added here)."""
-    wp.launch(integrate_water, dim=state.n, device=model.device, inputs=[
+    wp.launch(integrate_water, dim=state.n_sim, device=model.device, inputs=[
         model.params, dt, state.phase, acc, state.x, state.v], outputs=[state.x, state.v])
 
 
 def eval_keep_out_of_boundaries(model, state, grid: wp.HashGrid, dt: float, f_keep: wp.array) -> None:
     """Project water that came closer than the no-penetration distance to a boundary particle; the
     momentum it took is added to f_keep [N] of the boundary particles (see apply_keep_out_forces)."""
-    wp.launch(keep_out_of_boundaries, dim=state.n, device=model.device, inputs=[
+    wp.launch(keep_out_of_boundaries, dim=state.n_sim, device=model.device, inputs=[
         grid.id, model.params, dt, state.phase, model.mass, state.x, state.v],
         outputs=[state.x, state.v, f_keep])
 
@@ -498,4 +498,4 @@ def add_and_clear(f_keep: wp.array[wp.vec3], f_fluid: wp.array[wp.vec3]):
 
 def apply_keep_out_forces(model, state, f_keep: wp.array) -> None:
     """Add the previous substep's projection reactions to the fluid force on boundaries, and clear."""
-    wp.launch(add_and_clear, dim=state.n, device=model.device, inputs=[f_keep, state.f_fluid])
+    wp.launch(add_and_clear, dim=state.n_sim, device=model.device, inputs=[f_keep, state.f_fluid])

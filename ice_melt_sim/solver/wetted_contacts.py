@@ -266,8 +266,8 @@ def eval_contact_films(model, state, grid: wp.HashGrid, bodies, near_water: wp.a
     head_sum.zero_()
     head_weight.zero_()
     common = [grid.id, model.params, state.x, state.phase, bodies.slot, bodies.pinned]
-    wp.launch(contact_heads, dim=state.n, device=model.device, inputs=[
+    wp.launch(contact_heads, dim=state.n_sim, device=model.device, inputs=[
         *common, near_water, rho, model.face_normal, model.collider_of, colliders.rot_rel, head_sum, head_weight])
-    wp.launch(contact_films, dim=state.n, device=model.device, inputs=[
+    wp.launch(contact_films, dim=state.n_sim, device=model.device, inputs=[
         *common, model.face_normal, model.collider_of, colliders.pos, colliders.rot_rel, head_sum, head_weight,
         bodies.f_contact, colliders.force, colliders.torque])
