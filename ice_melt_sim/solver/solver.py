@@ -216,7 +216,8 @@ class Solver:
                                           self.rigid.f_contact, cols, self._interior_for_contacts())
                 if m.scene.fluid_enabled and m.scene.contact.wetted_contacts:
                     # the water's pressure on faces resting on a solid under water (after the contacts: it adds)
-                    wetted_contacts.eval_contact_films(m, s, self.grid, self.rigid, self.near_water, self.rho_sum, cols)
+                    wetted_contacts.eval_contact_films(m, s, self.grid, self.rigid, self.near_water, self.rho_sum, cols,
+                                                      self._interior_for_contacts(), self._skip_interior)
             with self._timer("rigid_bodies"):
                 self.rigid.step(s, dt, m.params.gravity)
         if cols.count:

@@ -43,7 +43,7 @@ from __future__ import annotations
 
 import warp as wp
 
-from .contact import in_face_cell, lattice_rotation
+from .contact import in_face_cell, is_interior, lattice_rotation
 from .params import ICE, RIGID, WATER, Params
 from .sph import FULL_NEIGHBOURHOOD
 
@@ -131,11 +131,26 @@ def foreign_solids(i: int, xi: wp.vec3, s_i: int, grid: wp.uint64, p: Params, x:
 
 
 @wp.func
+def covered(i: int, xi: wp.vec3, s_i: int, grid: wp.uint64, p: Params, x: wp.array[wp.vec3],
+            phase: wp.array[wp.int32], slot: wp.array[wp.int32], interior_nbr: wp.array2d[wp.int32],
+            listed: int) -> bool:
+    """Whether all six faces of i are covered by its own body. listed: read it from the contacts'
+    interior list (contact.is_interior: the six face neighbours of i's body found at the last
+    relabelling, all still ice), the same six inside_body finds (a rigid body keeps its lattice;
+    r_contact and 1.05 d both hold exactly the face neighbours), without a query; else (the
+    contacts' interior skip off, the tests' comparison) by inside_body's query."""
+    if listed != 0:
+        return is_interior(i, phase, interior_nbr)
+    return inside_body(i, xi, s_i, grid, p, x, phase, slot)
+
+
+@wp.func
 def resting_face(i: int, xi: wp.vec3, s_i: int, grid: wp.uint64, p: Params, x: wp.array[wp.vec3],
                  phase: wp.array[wp.int32], slot: wp.array[wp.int32], face_normal: wp.array[wp.vec3],
-                 collider_of: wp.array[wp.int32], coll_rot_rel: wp.array[wp.quat]):
+                 collider_of: wp.array[wp.int32], coll_rot_rel: wp.array[wp.quat],
+                 interior_nbr: wp.array2d[wp.int32], listed: int):
     """foreign_solids of a particle on its body's surface; nothing (a zero direction) inside it."""
-    if inside_body(i, xi, s_i, grid, p, x, phase, slot):
+    if covered(i, xi, s_i, grid, p, x, phase, slot, interior_nbr, listed):
         return wp.vec3(0.0), float(1.0e30), int(-1)
     return foreign_solids(i, xi, s_i, grid, p, x, phase, slot, face_normal, collider_of, coll_rot_rel)
 
@@ -190,7 +205,7 @@ def water_level(x0: wp.vec3, up: wp.vec3, grid: wp.uint64, p: Params, x: wp.arra
 def contact_heads(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
                   slot: wp.array[wp.int32], pinned: wp.array[wp.int32], near_water: wp.array[wp.int32],
                   rho: wp.array[float], face_normal: wp.array[wp.vec3], collider_of: wp.array[wp.int32],
-                  coll_rot_rel: wp.array[wp.quat],
+                  coll_rot_rel: wp.array[wp.quat], interior_nbr: wp.array2d[wp.int32], listed: int,
                   head_sum: wp.array[wp.float64], head_weight: wp.array[wp.float64]):
     """Step 1: the water's head at the edges of each body's contacts, summed per body."""
     i = wp.hash_grid_point_id(grid, wp.tid())
@@ -200,7 +215,8 @@ def contact_heads(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.ar
     if s < 0:
         return
     xi = x[i]
-    n_sum, gap, nearest = resting_face(i, xi, s, grid, p, x, phase, slot, face_normal, collider_of, coll_rot_rel)
+    n_sum, gap, nearest = resting_face(i, xi, s, grid, p, x, phase, slot, face_normal, collider_of, coll_rot_rel,
+                                       interior_nbr, listed)
     if wp.length(n_sum) < 1.0e-6:
         return  # inside its body, or resting on nothing
     # the nearest water particle within r_e, then the top of the water above it
@@ -227,7 +243,8 @@ def contact_heads(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.ar
 def contact_films(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
                   slot: wp.array[wp.int32], pinned: wp.array[wp.int32], face_normal: wp.array[wp.vec3],
                   collider_of: wp.array[wp.int32], coll_pos: wp.array[wp.vec3], coll_rot_rel: wp.array[wp.quat],
-                  head_sum: wp.array[wp.float64], head_weight: wp.array[wp.float64], f_contact: wp.array[wp.vec3],
+                  interior_nbr: wp.array2d[wp.int32], listed: int, head_sum: wp.array[wp.float64],
+                  head_weight: wp.array[wp.float64], f_contact: wp.array[wp.vec3],
                   coll_force: wp.array[wp.vec3d], coll_torque: wp.array[wp.vec3d]):
     """Step 2: the head's pressure on every face of a wet body that rests on a foreign solid,
     added to the particle's contact force."""
@@ -238,7 +255,8 @@ def contact_films(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.ar
     if head_weight[s] <= wp.float64(0.0):
         return
     xi = x[i]
-    n_sum, gap, nearest = resting_face(i, xi, s, grid, p, x, phase, slot, face_normal, collider_of, coll_rot_rel)
+    n_sum, gap, nearest = resting_face(i, xi, s, grid, p, x, phase, slot, face_normal, collider_of, coll_rot_rel,
+                                       interior_nbr, listed)
     if wp.length(n_sum) < 1.0e-6:
         return  # inside its body, or resting on nothing
     d = p.d
@@ -257,17 +275,23 @@ def contact_films(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.ar
             wp.atomic_add(coll_torque, cj, wp.vec3d(wp.cross(x[nearest] - coll_pos[cj], -f)))
 
 
-def eval_contact_films(model, state, grid: wp.HashGrid, bodies, near_water: wp.array, rho: wp.array, colliders) -> None:
+def eval_contact_films(model, state, grid: wp.HashGrid, bodies, near_water: wp.array, rho: wp.array, colliders,
+                       interior_nbr: wp.array, listed: bool) -> None:
     """Add the water's pressure in wetted contacts to bodies.f_contact (after contact.eval_ice_contacts).
-    rho: the water particles' SPH density this substep [kg/m^3]."""
+    rho: the water particles' SPH density this substep [kg/m^3]. interior_nbr, listed: the
+    contacts' interior list (contact.find_interior), read for which particles are inside their body
+    where listed (the contacts skip the interior); else a query finds them."""
     if bodies.count == 0:
         return
     head_sum, head_weight = bodies.contact_head_sum, bodies.contact_head_weight
     head_sum.zero_()
     head_weight.zero_()
     common = [grid.id, model.params, state.x, state.phase, bodies.slot, bodies.pinned]
+    listed = int(bool(listed))
     wp.launch(contact_heads, dim=state.n_sim, device=model.device, inputs=[
-        *common, near_water, rho, model.face_normal, model.collider_of, colliders.rot_rel, head_sum, head_weight])
+        *common, near_water, rho, model.face_normal, model.collider_of, colliders.rot_rel, interior_nbr, listed, head_sum,
+        head_weight])
     wp.launch(contact_films, dim=state.n_sim, device=model.device, inputs=[
-        *common, model.face_normal, model.collider_of, colliders.pos, colliders.rot_rel, head_sum, head_weight,
+        *common, model.face_normal, model.collider_of, colliders.pos, colliders.rot_rel, interior_nbr, listed, head_sum,
+        head_weight,
         bodies.f_contact, colliders.force, colliders.torque])
