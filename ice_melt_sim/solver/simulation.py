@@ -195,10 +195,11 @@ class Simulation:
     def _substeps(self) -> None:
         """The step's substeps: launched one by one, or replayed as one captured graph.
 
-        A graph bakes in every launch's arguments: the particle count, the body count and arrays,
-        the parameter structs (live settings), the substep. So it is captured only when those have
-        not changed since the previous step (a pouring emitter, which adds particles every step,
-        never captures) and replayed while they stay the same. Times that change within a step are
+        A graph bakes in every launch's arguments: the launch width (State.n_sim: an emitter pours
+        into slots parked ahead of it, so pouring changes no width until a new chunk is parked),
+        the body count and arrays, the parameter structs (live settings), the substep. So it is
+        captured only when those have not changed since the previous step and replayed while they
+        stay the same. Times that change within a step are
         read on the device (colliders.t_now), and so are the ambient inputs (solver.ambient)."""
         key = self._graph_signature() if self.graph else None
         if key is not None and key[1:] != self._graph_key:
