@@ -228,7 +228,7 @@ class Solver:
         s.time_s += dt
         if m.scene.fluid_enabled:
             with self._timer("integrate"):
-                sph.eval_keep_out_of_boundaries(m, s, self.grid, dt, self.f_keep)
+                sph.eval_keep_out_of_boundaries(m, s, self.grid, dt, self.f_keep, self.water_lists)
 
     def _incompressible_water(self, s: State, dt: float) -> None:
         """dfsph.py: divergence-free velocities, then the other forces, then the pressure that

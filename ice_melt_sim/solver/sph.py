@@ -379,10 +379,33 @@ def integrate_water(p: Params, dt: float, phase: wp.array[wp.int32], acc: wp.arr
     v_out[i] = v
 
 
+@wp.func
+def project_out(grid: wp.uint64, i: int, xi: wp.vec3, vi: wp.vec3, p: Params, dt: float, phase: wp.array[wp.int32],
+                mass: wp.array[float], x: wp.array[wp.vec3], v: wp.array[wp.vec3], f_keep: wp.array[wp.vec3]):
+    """(x, v) of water particle i moved back to r_c = 0.75 d from every boundary particle closer than
+    that, its velocity towards each removed in turn (in the grid's order: each removal sees the
+    velocity the one before left); the momentum taken goes to f_keep of that boundary particle."""
+    rc = 0.75 * p.d
+    dx = wp.vec3(0.0)
+    for j in wp.hash_grid_query(grid, xi, p.support_radius_m):
+        if is_boundary(phase[j]):
+            xjb = xi - x[j]
+            r = wp.length(xjb)
+            if r < rc and r > 1.0e-9:
+                n = xjb / r
+                dx += (rc - r) * n
+                vn = wp.dot(vi - v[j], n)
+                if vn < 0.0:
+                    vi = vi - vn * n
+                    wp.atomic_add(f_keep, j, (mass[i] * vn / dt) * n)
+    return xi + dx, vi
+
+
 @wp.kernel
 def keep_out_of_boundaries(grid: wp.uint64, p: Params, dt: float, phase: wp.array[wp.int32], mass: wp.array[float],
-                           x: wp.array[wp.vec3], v: wp.array[wp.vec3], x_out: wp.array[wp.vec3],
-                           v_out: wp.array[wp.vec3], f_keep: wp.array[wp.vec3]):
+                           x: wp.array[wp.vec3], v: wp.array[wp.vec3], f_keep: wp.array[wp.vec3],
+                           water_ids: wp.array[wp.int32], boundary_ids: wp.array[wp.int32],
+                           counts: wp.array[wp.int32], blocks: int):
     """No-penetration: a water particle closer than r_c = 0.75 d to a boundary particle is moved
     back to r_c and loses its velocity towards it (relative to the boundary particle's).
 
@@ -395,28 +418,49 @@ def keep_out_of_boundaries(grid: wp.uint64, p: Params, dt: float, phase: wp.arra
 
     The momentum the projection takes from the water goes to the boundary particle (f_keep [N],
     added to f_fluid in the next substep): without it the water leaning on a wall would push it
-    with less than its weight (a tank's floor carried 0.86 of the water with dfsph)."""
-    tid = wp.tid()
-    i = wp.hash_grid_point_id(grid, tid)
-    xi = x[i]
-    vi = v[i]
-    if phase[i] == WATER:
-        rc = 0.75 * p.d
-        dx = wp.vec3(0.0)
-        for j in wp.hash_grid_query(grid, xi, p.support_radius_m):
-            if is_boundary(phase[j]):
-                xjb = xi - x[j]
-                r = wp.length(xjb)
-                if r < rc and r > 1.0e-9:
-                    n = xjb / r
-                    dx += (rc - r) * n
-                    vn = wp.dot(vi - v[j], n)
-                    if vn < 0.0:
-                        vi = vi - vn * n
-                        wp.atomic_add(f_keep, j, (mass[i] * vn / dt) * n)
-        xi = xi + dx
-    x_out[i] = xi
-    v_out[i] = vi
+    with less than its weight (a tank's floor carried 0.86 of the water with dfsph).
+
+    Over the listed water, a block's lanes sharing its cells (neighbour_lanes): they count the
+    boundary particles closer than r_c. None (most water): nothing moves. One: the lane that found
+    it projects, which is project_out's result exactly. More (a particle in a wall's square gap, a
+    corner): lane 0 runs project_out over the whole query, in order, as a particle's own query
+    would, so each removal sees the one before's velocity; the same result bit for bit in all three
+    cases. (In place: x and v are only read at boundary particles, which this pass does not move.)"""
+    b, lane = wp.tid()
+    rc = 0.75 * p.d
+    k = b
+    while k < counts[0]:
+        i = water_ids[k]
+        xi = x[i]
+        vi = v[i]
+        mine = int(0)
+        jc = int(-1)
+        lo, nc = query_box(xi, p.support_radius_m)
+        c = lane
+        while c < box_cells(nc):
+            for j in wp.hash_grid_query(grid, cell_point(lo, nc, c, p.support_radius_m), 0.0):
+                if is_boundary(phase[j]):
+                    r = wp.length(xi - x[j])
+                    if r < rc and r > 1.0e-9:
+                        mine += 1
+                        jc = j
+            c += wp.block_dim()
+        close = wp.tile_sum(wp.tile(mine))[0]  # (read by every lane: the read synchronises the block)
+        if close == 1 and mine == 1:
+            xjb = xi - x[jc]
+            r = wp.length(xjb)
+            n = xjb / r
+            vn = wp.dot(vi - v[jc], n)
+            if vn < 0.0:
+                vi = vi - vn * n
+                wp.atomic_add(f_keep, jc, (mass[i] * vn / dt) * n)
+            x[i] = xi + (rc - r) * n
+            v[i] = vi
+        elif close > 1 and lane == 0:
+            xo, vo = project_out(grid, i, xi, vi, p, dt, phase, mass, x, v, f_keep)
+            x[i] = xo
+            v[i] = vo
+        k += blocks
 
 
 class WaterLists:
@@ -481,12 +525,13 @@ def eval_integrate_water(model, state, acc: wp.array, dt: float) -> None:
         model.params, dt, state.phase, acc, state.x, state.v], outputs=[state.x, state.v])
 
 
-def eval_keep_out_of_boundaries(model, state, grid: wp.HashGrid, dt: float, f_keep: wp.array) -> None:
-    """Project water that came closer than the no-penetration distance to a boundary particle; the
-    momentum it took is added to f_keep [N] of the boundary particles (see apply_keep_out_forces)."""
-    wp.launch(keep_out_of_boundaries, dim=state.n_sim, device=model.device, inputs=[
-        grid.id, model.params, dt, state.phase, model.mass, state.x, state.v],
-        outputs=[state.x, state.v, f_keep])
+def eval_keep_out_of_boundaries(model, state, grid: wp.HashGrid, dt: float, f_keep: wp.array,
+                                lists: WaterLists) -> None:
+    """Project the listed water that came closer than the no-penetration distance to a boundary
+    particle; the momentum it took is added to f_keep [N] of the boundary particles (see
+    apply_keep_out_forces)."""
+    lists.launch(keep_out_of_boundaries, model.device, [
+        grid.id, model.params, dt, state.phase, model.mass, state.x, state.v, f_keep])
 
 
 @wp.kernel
