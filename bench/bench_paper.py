@@ -71,7 +71,8 @@ def bench_scene(name: str, device: str, steps: int, run_in: int, extra=(), heat_
            "water": s.n_water, "rigid": s.n_rigid, "substeps": sim.substeps, "heat_cycles": getattr(sim, "heat_cycles", 1),
            "limits_s": {k: float(v) for k, v in sim.model.substep_limits_s.items()},
            "ms_per_step": ms, "x_real_time": sim.scene.time_step_s * 1e3 / ms, "paper_ms_per_step": paper.paper_ms_per_step,
-           "paper_particles": paper.particles, "graph_replayed": all(replayed)}
+           "paper_particles": paper.particles, "graph_replayed": all(replayed),
+           "step_ms": [round(x, 3) for x in t], "steps_replayed": replayed}
     # the split: one more step, graph off, every phase synchronised
     split: dict = {}
     sim.graph = False
