@@ -235,11 +235,6 @@ class RigidBodies:
         self._vals = wp.zeros(2 * cap, dtype=wp.int32, device=dev)
         self._run_vals = wp.zeros(cap, dtype=wp.int32, device=dev)
         self._run_lens = wp.zeros(cap, dtype=wp.int32, device=dev)
-        # the edges of wetted contacts this substep: each one's nearest water particle and body slot,
-        # and their count (wetted_contacts.contact_edges)
-        self.edge_water = wp.zeros(cap, dtype=wp.int32, device=dev)
-        self.edge_slot = wp.zeros(cap, dtype=wp.int32, device=dev)
-        self.edge_count = wp.zeros(1, dtype=wp.int32, device=dev)
         self.count = 0
         self.ids = np.zeros(0, np.int32)  # id of each slot
         self.pinned_host = np.zeros(0, bool)

@@ -44,7 +44,6 @@ from __future__ import annotations
 import warp as wp
 
 from .contact import in_face_cell, is_interior, lattice_rotation
-from .neighbour_lanes import LANES
 from .params import ICE, RIGID, WATER, Params
 from .sph import FULL_NEIGHBOURHOOD
 
@@ -172,13 +171,12 @@ def water_in_gap(xi: wp.vec3, n: wp.vec3, gap: float, grid: wp.uint64, p: Params
     return False
 
 
-EDGE_BLOCKS = 1024  # blocks of LANES striding over the edge list on a GPU (on the CPU one, in order)
 MAX_LEVEL_STEPS = wp.constant(100000)  # voxels a water column may rise (a bound on the march, not a limit in practice)
 
 
 @wp.func
-def level_in_lanes(x0: wp.vec3, up: wp.vec3, grid: wp.uint64, p: Params, x: wp.array[wp.vec3],
-                   phase: wp.array[wp.int32], rho: wp.array[float], lane: int) -> float:
+def water_level(x0: wp.vec3, up: wp.vec3, grid: wp.uint64, p: Params, x: wp.array[wp.vec3],
+                phase: wp.array[wp.int32], rho: wp.array[float]) -> float:
     """The height (along up, from the origin) of the top of the water column over water at x0: a
     march up in steps of one voxel while a water particle inside the water (rho >= FULL_NEIGHBOURHOOD
     rho0) lies within 0.75 d of the probe; the top particle found, the surface layer's included,
@@ -186,54 +184,30 @@ def level_in_lanes(x0: wp.vec3, up: wp.vec3, grid: wp.uint64, p: Params, x: wp.a
     stream poured into a glass is no column of water at rest (counting it lifted the ice in the
     glass with the nozzle's height of head). DFSPH's pressure is no hydrostatic pressure at the walls (with
     akinci's walls it reads 2-3 times rho g h beside them: the water leans on the wall), so the
-    head comes from the water's height; hydrostatic to the extent that the water is at rest.
-
-    The march is shared out among a block's lanes: each chunk probes block_dim steps at once
-    (lane l the chunk's step l, its probe reached by the same repeated additions as a march's), the
-    chunk's first step with no water inside ends it, and the top is the highest water found up to
-    and including that step. A maximum in any order is the same number, so the level is the
-    march's bit for bit (on the CPU a block has one lane: the march itself)."""
+    head comes from the water's height; hydrostatic to the extent that the water is at rest."""
     d = p.d
-    lanes = wp.block_dim()
     top = wp.dot(x0, up)
-    start = x0  # the probe before this chunk's first step
-    steps = int(0)
-    while steps < MAX_LEVEL_STEPS:
-        probe = start
-        for _k in range(lane + 1):
-            probe = probe + d * up
-        mine = float(-1.0e30)
+    probe = x0
+    for _step in range(MAX_LEVEL_STEPS):
+        probe = probe + d * up
         inside = bool(False)
-        if steps + lane < MAX_LEVEL_STEPS:
-            for j in wp.hash_grid_query(grid, probe, 0.75 * d):
-                if phase[j] == WATER and wp.length(x[j] - probe) < 0.75 * d:
-                    mine = wp.max(mine, wp.dot(x[j], up))
-                    if rho[j] >= FULL_NEIGHBOURHOOD * p.rho0:
-                        inside = True
-        fail = lanes
+        for j in wp.hash_grid_query(grid, probe, 0.75 * d):
+            if phase[j] == WATER and wp.length(x[j] - probe) < 0.75 * d:
+                top = wp.max(top, wp.dot(x[j], up))
+                if rho[j] >= FULL_NEIGHBOURHOOD * p.rho0:
+                    inside = True
         if not inside:
-            fail = lane
-        first = wp.tile_min(wp.tile(fail))[0]
-        counted = float(-1.0e30)
-        if lane <= first:
-            counted = mine
-        top = wp.max(top, wp.tile_max(wp.tile(counted))[0])
-        if first < lanes:
             break
-        for _k in range(lanes):
-            start = start + d * up
-        steps += lanes
     return top + 0.5 * d
 
 
 @wp.kernel
-def contact_edges(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
+def contact_heads(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
                   slot: wp.array[wp.int32], pinned: wp.array[wp.int32], near_water: wp.array[wp.int32],
-                  face_normal: wp.array[wp.vec3], collider_of: wp.array[wp.int32],
+                  rho: wp.array[float], face_normal: wp.array[wp.vec3], collider_of: wp.array[wp.int32],
                   coll_rot_rel: wp.array[wp.quat], interior_nbr: wp.array2d[wp.int32], listed: int,
-                  edge_water: wp.array[wp.int32], edge_slot: wp.array[wp.int32], edge_count: wp.array[wp.int32]):
-    """Step 1a: the edges of each body's wetted contacts (a free body's particle resting on a foreign
-    solid with water within r_e), listed with their nearest water particle for contact_levels."""
+                  head_sum: wp.array[wp.float64], head_weight: wp.array[wp.float64]):
+    """Step 1: the water's head at the edges of each body's contacts, summed per body."""
     i = wp.hash_grid_point_id(grid, wp.tid())
     if near_water[i] == 0:
         return
@@ -245,7 +219,7 @@ def contact_edges(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.ar
                                        interior_nbr, listed)
     if wp.length(n_sum) < 1.0e-6:
         return  # inside its body, or resting on nothing
-    # the nearest water particle within r_e
+    # the nearest water particle within r_e, then the top of the water above it
     h = p.support_radius_m
     nearest_water = int(-1)
     r_near = float(h)
@@ -257,33 +231,12 @@ def contact_edges(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.ar
                 nearest_water = j
     if nearest_water < 0:
         return
-    if wp.length(p.gravity) < 1.0e-6:
-        return  # no weight, no hydrostatic pressure
-    k = wp.atomic_add(edge_count, 0, 1)
-    edge_water[k] = nearest_water
-    edge_slot[k] = s
-
-
-@wp.kernel
-def contact_levels(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
-                   rho: wp.array[float], edge_water: wp.array[wp.int32], edge_slot: wp.array[wp.int32],
-                   edge_count: wp.array[wp.int32], blocks: int,
-                   head_sum: wp.array[wp.float64], head_weight: wp.array[wp.float64]):
-    """Step 1b: the top of the water above each listed edge's nearest water particle, its head
-    added to the body's sums (one block of lanes an edge: level_in_lanes). A march is as many
-    dependent queries as the column has voxels; done one per thread among all particles, the
-    deepest column set the pass's length."""
-    b, lane = wp.tid()
     g = wp.length(p.gravity)
-    up = -p.gravity / g
-    k = b
-    while k < edge_count[0]:
-        level = level_in_lanes(x[edge_water[k]], up, grid, p, x, phase, rho, lane)
-        if lane == 0:
-            s = edge_slot[k]
-            wp.atomic_add(head_sum, s, wp.float64(g * level))
-            wp.atomic_add(head_weight, s, wp.float64(1.0))
-        k += blocks
+    if g < 1.0e-6:
+        return  # no weight, no hydrostatic pressure
+    level = water_level(x[nearest_water], -p.gravity / g, grid, p, x, phase, rho)
+    wp.atomic_add(head_sum, s, wp.float64(g * level))
+    wp.atomic_add(head_weight, s, wp.float64(1.0))
 
 
 @wp.kernel
@@ -333,16 +286,11 @@ def eval_contact_films(model, state, grid: wp.HashGrid, bodies, near_water: wp.a
     head_sum, head_weight = bodies.contact_head_sum, bodies.contact_head_weight
     head_sum.zero_()
     head_weight.zero_()
-    bodies.edge_count.zero_()
     common = [grid.id, model.params, state.x, state.phase, bodies.slot, bodies.pinned]
     listed = int(bool(listed))
-    wp.launch(contact_edges, dim=state.n_sim, device=model.device, inputs=[
-        *common, near_water, model.face_normal, model.collider_of, colliders.rot_rel, interior_nbr, listed,
-        bodies.edge_water, bodies.edge_slot, bodies.edge_count])
-    blocks = EDGE_BLOCKS if wp.get_device(model.device).is_cuda else 1
-    wp.launch_tiled(contact_levels, dim=[blocks], device=model.device, block_dim=LANES, inputs=[
-        grid.id, model.params, state.x, state.phase, rho, bodies.edge_water, bodies.edge_slot, bodies.edge_count,
-        blocks, head_sum, head_weight])
+    wp.launch(contact_heads, dim=state.n_sim, device=model.device, inputs=[
+        *common, near_water, rho, model.face_normal, model.collider_of, colliders.rot_rel, interior_nbr, listed, head_sum,
+        head_weight])
     wp.launch(contact_films, dim=state.n_sim, device=model.device, inputs=[
         *common, model.face_normal, model.collider_of, colliders.pos, colliders.rot_rel, interior_nbr, listed, head_sum,
         head_weight,
