@@ -235,6 +235,11 @@ class RigidBodies:
         self._vals = wp.zeros(2 * cap, dtype=wp.int32, device=dev)
         self._run_vals = wp.zeros(cap, dtype=wp.int32, device=dev)
         self._run_lens = wp.zeros(cap, dtype=wp.int32, device=dev)
+        # what wetted_contacts.contact_heads found each near-water particle resting on this substep
+        # (resting_face: direction sum, gap, nearest solid), read again by contact_films
+        self.rest_normal = wp.zeros(cap, dtype=wp.vec3, device=dev)
+        self.rest_gap = wp.zeros(cap, dtype=float, device=dev)
+        self.rest_nearest = wp.zeros(cap, dtype=wp.int32, device=dev)
         self.count = 0
         self.ids = np.zeros(0, np.int32)  # id of each slot
         self.pinned_host = np.zeros(0, bool)

@@ -206,8 +206,10 @@ def contact_heads(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.ar
                   slot: wp.array[wp.int32], pinned: wp.array[wp.int32], near_water: wp.array[wp.int32],
                   rho: wp.array[float], face_normal: wp.array[wp.vec3], collider_of: wp.array[wp.int32],
                   coll_rot_rel: wp.array[wp.quat], interior_nbr: wp.array2d[wp.int32], listed: int,
-                  head_sum: wp.array[wp.float64], head_weight: wp.array[wp.float64]):
-    """Step 1: the water's head at the edges of each body's contacts, summed per body."""
+                  head_sum: wp.array[wp.float64], head_weight: wp.array[wp.float64], rest_normal: wp.array[wp.vec3],
+                  rest_gap: wp.array[float], rest_nearest: wp.array[wp.int32]):
+    """Step 1: the water's head at the edges of each body's contacts, summed per body. What each
+    near-water particle rests on is kept (rest_*) for contact_films, which would find the same."""
     i = wp.hash_grid_point_id(grid, wp.tid())
     if near_water[i] == 0:
         return
@@ -217,6 +219,9 @@ def contact_heads(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.ar
     xi = x[i]
     n_sum, gap, nearest = resting_face(i, xi, s, grid, p, x, phase, slot, face_normal, collider_of, coll_rot_rel,
                                        interior_nbr, listed)
+    rest_normal[i] = n_sum
+    rest_gap[i] = gap
+    rest_nearest[i] = nearest
     if wp.length(n_sum) < 1.0e-6:
         return  # inside its body, or resting on nothing
     # the nearest water particle within r_e, then the top of the water above it
@@ -243,8 +248,9 @@ def contact_heads(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.ar
 def contact_films(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
                   slot: wp.array[wp.int32], pinned: wp.array[wp.int32], face_normal: wp.array[wp.vec3],
                   collider_of: wp.array[wp.int32], coll_pos: wp.array[wp.vec3], coll_rot_rel: wp.array[wp.quat],
-                  interior_nbr: wp.array2d[wp.int32], listed: int, head_sum: wp.array[wp.float64],
-                  head_weight: wp.array[wp.float64], f_contact: wp.array[wp.vec3],
+                  interior_nbr: wp.array2d[wp.int32], listed: int, near_water: wp.array[wp.int32],
+                  rest_normal: wp.array[wp.vec3], rest_gap: wp.array[float], rest_nearest: wp.array[wp.int32],
+                  head_sum: wp.array[wp.float64], head_weight: wp.array[wp.float64], f_contact: wp.array[wp.vec3],
                   coll_force: wp.array[wp.vec3d], coll_torque: wp.array[wp.vec3d]):
     """Step 2: the head's pressure on every face of a wet body that rests on a foreign solid,
     added to the particle's contact force."""
@@ -255,8 +261,16 @@ def contact_films(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.ar
     if head_weight[s] <= wp.float64(0.0):
         return
     xi = x[i]
-    n_sum, gap, nearest = resting_face(i, xi, s, grid, p, x, phase, slot, face_normal, collider_of, coll_rot_rel,
-                                       interior_nbr, listed)
+    n_sum = wp.vec3(0.0)
+    gap = float(0.0)
+    nearest = int(-1)
+    if near_water[i] != 0:  # contact_heads found it (nothing has moved since)
+        n_sum = rest_normal[i]
+        gap = rest_gap[i]
+        nearest = rest_nearest[i]
+    else:
+        n_sum, gap, nearest = resting_face(i, xi, s, grid, p, x, phase, slot, face_normal, collider_of, coll_rot_rel,
+                                           interior_nbr, listed)
     if wp.length(n_sum) < 1.0e-6:
         return  # inside its body, or resting on nothing
     d = p.d
@@ -290,8 +304,8 @@ def eval_contact_films(model, state, grid: wp.HashGrid, bodies, near_water: wp.a
     listed = int(bool(listed))
     wp.launch(contact_heads, dim=state.n_sim, device=model.device, inputs=[
         *common, near_water, rho, model.face_normal, model.collider_of, colliders.rot_rel, interior_nbr, listed, head_sum,
-        head_weight])
+        head_weight, bodies.rest_normal, bodies.rest_gap, bodies.rest_nearest])
     wp.launch(contact_films, dim=state.n_sim, device=model.device, inputs=[
-        *common, model.face_normal, model.collider_of, colliders.pos, colliders.rot_rel, interior_nbr, listed, head_sum,
-        head_weight,
+        *common, model.face_normal, model.collider_of, colliders.pos, colliders.rot_rel, interior_nbr, listed, near_water,
+        bodies.rest_normal, bodies.rest_gap, bodies.rest_nearest, head_sum, head_weight,
         bodies.f_contact, colliders.force, colliders.torque])
