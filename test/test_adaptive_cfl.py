@@ -19,13 +19,20 @@ from ice_melt_sim.scene.loader import SceneError
 from ice_melt_sim.solver import Simulation
 
 
-def run_counting(sim, steps):
-    """Step sim `steps` times; the substep counts the steps took (a Counter) and the last stats."""
+def run_counting(sim, steps, launched=None):
+    """Step sim `steps` times; the substep counts the steps took (a Counter) and the last stats.
+    launched: a list that gets, for each step launched kernel by kernel, whether what a graph is
+    captured under apart from the substep plan (arrays, bodies, parameters) changed at that step."""
     counts = collections.Counter()
     s = None
+    under = None
     for _ in range(steps):
+        now = sim._graph_signature()[1:]  # (what this step's substeps run under: no emitter here)
         s = sim.step()
         counts[sim.substeps] += 1
+        if launched is not None and not sim.replayed:
+            launched.append(now != under)
+        under = now
     return counts, s
 
 
@@ -93,12 +100,16 @@ def test_changing_counts_replay_their_graphs_and_match_launching(device):
     replayed = Simulation("icicle", overrides=ov, device=device)
     launched = Simulation("icicle", overrides=ov, device=device, graph=False)
     static = Simulation("icicle", overrides={"solver.pressure_model": "dfsph"}, device=device)
-    counts, s = run_counting(replayed, 900)
+    not_replayed = []
+    counts, s = run_counting(replayed, 900, not_replayed)
     run_counting(launched, 900)
     _, s_static = run_counting(static, 900)
     assert len(counts) >= 3 and max(counts) <= static.substeps
     assert sum(k * v for k, v in counts.items()) / 900 <= 0.75 * static.substeps, counts
     assert 2 <= replayed.graph_captures <= len(counts), (replayed.graph_captures, counts)
+    # a new count alone is captured at once: a step is launched kernel by kernel only where its
+    # arrays or bodies changed (the first, a relabelling as drops form and fall)
+    assert not_replayed and all(not_replayed), not_replayed
     pr, pl = replayed.particles(), launched.particles()
     assert_same_runs([pr["position"], pr["velocity"], replayed.enthalpy()],
                      [pl["position"], pl["velocity"], launched.enthalpy()], device)
