@@ -2,8 +2,11 @@
 
 import numpy as np
 import pytest
+import warp as wp
 
 from ice_melt_sim.solver import Simulation
+from ice_melt_sim.solver.params import WATER, Params
+from ice_melt_sim.solver.sph import project_out
 from conftest import DEVICE, assert_same_runs
 from scenes import box, scene
 
@@ -210,3 +213,61 @@ def test_boundaries_far_from_water_skip_their_queries_exactly(pressure_model):
     f = skipped[2]
     assert np.all(np.linalg.norm(f[boundary & (near == 0)], axis=1) == 0.0)
     assert np.any(np.linalg.norm(f[boundary & (near == 1)], axis=1) > 0.0)
+
+
+@wp.kernel
+def _project_each(grid: wp.uint64, p: Params, dt: float, phase: wp.array[wp.int32], mass: wp.array[float],
+                  x: wp.array[wp.vec3], v: wp.array[wp.vec3], x_out: wp.array[wp.vec3], v_out: wp.array[wp.vec3],
+                  f_keep: wp.array[wp.vec3]):
+    # the per-particle no-penetration pass the listed one replaced: each water particle's own
+    # query, its projections in the query's order
+    i = wp.hash_grid_point_id(grid, wp.tid())
+    if phase[i] == WATER:
+        xo, vo = project_out(grid, i, x[i], v[i], p, dt, phase, mass, x, v, f_keep)
+        x_out[i] = xo
+        v_out[i] = vo
+
+
+def test_no_penetration_over_the_water_list_is_the_per_particle_pass():
+    # sph.keep_out_of_boundaries walks the water list, a block's lanes counting each particle's
+    # boundary particles closer than 0.75 d: one is projected by the lane that found it, more by
+    # lane 0 in the query's order. Water pushed to 0.5 d of the tank's floor and walls, moving
+    # towards them, has particles with none, one and several (the gaps between wall particles):
+    # positions and velocities come out bit for bit the per-particle pass's, the
+    # momentum given to the walls as well (the same atomic additions; on a GPU in another order).
+    sim = Simulation(tank_scene(), device=DEVICE)
+    sim.step(2)  # (the water list: this substep's, built by the density pass)
+    st, m, sv = sim.state, sim.model, sim.solver
+    d = sim.scene.voxel_size_m
+    n = st.n_sim
+    phase = st.phase.numpy()[:n]
+    x = st.x.numpy()[:n].copy()
+    v = st.v.numpy()[:n].copy()
+    water = phase == 1
+    # each water particle beside a wall: 0.5 d from its nearest wall particle, jittered along the wall
+    rng = np.random.default_rng(7)
+    xb = x[~water]
+    for i in np.nonzero(water)[0]:
+        r = np.linalg.norm(xb - x[i], axis=1)
+        j = int(np.argmin(r))
+        if r[j] < 1.5 * d:
+            n_ = (x[i] - xb[j]) / r[j]
+            jitter = rng.uniform(-0.5, 0.5, 3) * d
+            x[i] = xb[j] + 0.5 * d * n_ + (jitter - np.dot(jitter, n_) * n_)
+            v[i] = -0.2 * n_
+    st.x.assign(np.concatenate([x, st.x.numpy()[n:]]))
+    st.v.assign(np.concatenate([v, st.v.numpy()[n:]]))
+    sv.build_grid(st.x, n)
+    dt = sim.dt_sub
+    x_each, v_each = wp.clone(st.x), wp.clone(st.v)
+    f_each, f_list = wp.zeros_like(sv.f_keep), wp.zeros_like(sv.f_keep)
+    wp.launch(_project_each, dim=n, device=sim.device, inputs=[
+        sv.grid.id, m.params, dt, st.phase, m.mass, st.x, st.v, x_each, v_each, f_each])
+    from ice_melt_sim.solver import sph
+    sph.eval_keep_out_of_boundaries(m, st, sv.grid, dt, f_list, sv.water_lists)
+    close = np.bincount([(np.linalg.norm(x[~water] - xi, axis=1) < 0.75 * d).sum() for xi in x[water]])
+    assert len(close) >= 3 and close[0] and close[1] and close[2:].sum() >= 20, close
+    np.testing.assert_array_equal(st.x.numpy()[:n], x_each.numpy()[:n])
+    np.testing.assert_array_equal(st.v.numpy()[:n], v_each.numpy()[:n])
+    np.testing.assert_allclose(f_list.numpy()[:n], f_each.numpy()[:n], rtol=1e-6, atol=1e-12)
+    assert np.abs(f_each.numpy()[:n]).sum() > 0.0
