@@ -44,6 +44,18 @@ def query_box(xi: wp.vec3, r: float):
 
 
 @wp.func
+def query_box_in(xi: wp.vec3, r: float, cell: float):
+    """(first cell, cells per axis) of the box wp.hash_grid_query(grid, xi, r) walks on a grid built
+    with cell width `cell` (query_box where the radius is not the cell width), with Warp's float
+    arithmetic. (A box more cells wide than the grid's dimension would wrap: the grids here are
+    far wider than a query.)"""
+    inv = 1.0 / cell
+    lo = wp.vec3i(int(wp.floor((xi[0] - r) * inv)), int(wp.floor((xi[1] - r) * inv)), int(wp.floor((xi[2] - r) * inv)))
+    hi = wp.vec3i(int(wp.floor((xi[0] + r) * inv)), int(wp.floor((xi[1] + r) * inv)), int(wp.floor((xi[2] + r) * inv)))
+    return lo, hi - lo + wp.vec3i(1, 1, 1)
+
+
+@wp.func
 def cell_point(lo: wp.vec3i, nc: wp.vec3i, c: int, r: float) -> wp.vec3:
     """The centre of the box's cell c (x fastest): a query there of radius 0 walks that one cell."""
     ix = c % nc[0]

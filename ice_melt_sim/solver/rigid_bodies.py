@@ -21,6 +21,7 @@ import numpy as np
 import warp as wp
 
 from .frame import BodyState
+from .neighbour_lanes import block_count
 from .params import ICE
 
 wp.set_module_options({"enable_backward": False})
@@ -235,8 +236,13 @@ class RigidBodies:
         self._vals = wp.zeros(2 * cap, dtype=wp.int32, device=dev)
         self._run_vals = wp.zeros(cap, dtype=wp.int32, device=dev)
         self._run_lens = wp.zeros(cap, dtype=wp.int32, device=dev)
-        # what wetted_contacts.contact_heads found each near-water particle resting on this substep
-        # (resting_face: direction sum, gap, nearest solid), read again by contact_films
+        # wetted_contacts: the free bodies' surface particles and those near water, listed this
+        # substep (counts: their lengths), the blocks of lanes that walk them, and what contact_heads
+        # found each near-water one resting on (direction sum, gap, nearest solid), read again by contact_films
+        self.surface_ids = wp.zeros(cap, dtype=wp.int32, device=dev)
+        self.wet_ids = wp.zeros(cap, dtype=wp.int32, device=dev)
+        self.surface_counts = wp.zeros(2, dtype=wp.int32, device=dev)
+        self.surface_blocks = block_count(cap, dev)
         self.rest_normal = wp.zeros(cap, dtype=wp.vec3, device=dev)
         self.rest_gap = wp.zeros(cap, dtype=float, device=dev)
         self.rest_nearest = wp.zeros(cap, dtype=wp.int32, device=dev)

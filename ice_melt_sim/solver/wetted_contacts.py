@@ -44,6 +44,7 @@ from __future__ import annotations
 import warp as wp
 
 from .contact import in_face_cell, is_interior, lattice_rotation
+from .neighbour_lanes import LANES, append, box_cells, cell_point, query_box, query_box_in
 from .params import ICE, RIGID, WATER, Params
 from .sph import FULL_NEIGHBOURHOOD
 
@@ -81,56 +82,6 @@ def inside_body(i: int, xi: wp.vec3, s_i: int, grid: wp.uint64, p: Params, x: wp
 
 
 @wp.func
-def foreign_solids(i: int, xi: wp.vec3, s_i: int, grid: wp.uint64, p: Params, x: wp.array[wp.vec3],
-                   phase: wp.array[wp.int32], slot: wp.array[wp.int32], face_normal: wp.array[wp.vec3],
-                   collider_of: wp.array[wp.int32], coll_rot_rel: wp.array[wp.quat]):
-    """(weighted sum of the directions from the solids within FILM_GAP voxels of i's faces toward
-    i, the smallest gap between faces [m], the nearest solid particle or -1 for a domain face).
-    A flat rigid face (contact.rigid_normal_force's rule, contact.in_face_cell) counts along its normal, for the one ice
-    particle over each of its face cells; other solids as spheres of diameter d, weighted so that a
-    face-on neighbour counts 1 and one a gap away counts 0."""
-    d = p.d
-    reach = (1.0 + FILM_GAP) * d
-    n_sum = wp.vec3(0.0)
-    gap = float(1.0e30)
-    nearest = int(-1)
-    for k in range(3):  # the domain box's faces: a half-particle beyond each (contact.wall_contact)
-        e = wp.vec3(0.0)
-        e[k] = 1.0
-        g_lo = xi[k] - p.domain_lo[k] - 0.5 * d
-        if g_lo < FILM_GAP * d:
-            n_sum += e
-            gap = wp.min(gap, g_lo)
-        g_hi = p.domain_hi[k] - xi[k] - 0.5 * d
-        if g_hi < FILM_GAP * d:
-            n_sum -= e
-            gap = wp.min(gap, g_hi)
-    for j in wp.hash_grid_query(grid, xi, reach):
-        ph = phase[j]
-        if j == i or ph == WATER or (ph == ICE and slot[j] == s_i):
-            continue
-        xij = xi - x[j]
-        n_lat = face_normal[j]
-        g = float(1.0e30)
-        if ph == RIGID and wp.dot(n_lat, n_lat) > 0.5:
-            q = lattice_rotation(collider_of[j], coll_rot_rel)
-            xl = wp.quat_rotate_inv(q, xij)
-            sn = wp.dot(xl, n_lat)
-            if sn > 0.0 and sn < reach and in_face_cell(xl - sn * n_lat, n_lat, d):
-                g = sn - d
-                n_sum += wp.quat_rotate(q, n_lat)
-        else:
-            r = wp.length(xij)
-            if r < reach and r > 1.0e-9:
-                g = r - d
-                n_sum += wp.clamp((reach - r) / (FILM_GAP * d), 0.0, 1.0) * (xij / r)
-        if g < gap:
-            gap = g
-            nearest = j
-    return n_sum, gap, nearest
-
-
-@wp.func
 def covered(i: int, xi: wp.vec3, s_i: int, grid: wp.uint64, p: Params, x: wp.array[wp.vec3],
             phase: wp.array[wp.int32], slot: wp.array[wp.int32], interior_nbr: wp.array2d[wp.int32],
             listed: int) -> bool:
@@ -145,30 +96,155 @@ def covered(i: int, xi: wp.vec3, s_i: int, grid: wp.uint64, p: Params, x: wp.arr
 
 
 @wp.func
+def domain_faces(xi: wp.vec3, p: Params):
+    """(sum of the inward normals of the domain box's faces within FILM_GAP voxels of i's faces,
+    the smallest of their gaps [m]; 1e30 where none): a face a half-particle beyond each
+    (contact.wall_contact)."""
+    d = p.d
+    n_sum = wp.vec3(0.0)
+    gap = float(1.0e30)
+    for k in range(3):
+        e = wp.vec3(0.0)
+        e[k] = 1.0
+        g_lo = xi[k] - p.domain_lo[k] - 0.5 * d
+        if g_lo < FILM_GAP * d:
+            n_sum += e
+            gap = wp.min(gap, g_lo)
+        g_hi = p.domain_hi[k] - xi[k] - 0.5 * d
+        if g_hi < FILM_GAP * d:
+            n_sum -= e
+            gap = wp.min(gap, g_hi)
+    return n_sum, gap
+
+
+@wp.func
+def solid_term(i: int, j: int, xi: wp.vec3, s_i: int, p: Params, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
+               slot: wp.array[wp.int32], face_normal: wp.array[wp.vec3], collider_of: wp.array[wp.int32],
+               coll_rot_rel: wp.array[wp.quat]):
+    """Candidate j as a solid i may rest on: (its direction toward i, weighted, the gap between the
+    faces [m], 1e30 where it is none, whether it counts). A flat rigid face (contact.rigid_normal_force's
+    rule, contact.in_face_cell) counts along its normal, for the one ice particle over each of its
+    face cells; other solids as spheres of diameter d, weighted so that a face-on neighbour counts 1
+    and one a gap away counts 0. Water and i's own body are no solids to it."""
+    d = p.d
+    reach = (1.0 + FILM_GAP) * d
+    ph = phase[j]
+    if j == i or ph == WATER or (ph == ICE and slot[j] == s_i):
+        return wp.vec3(0.0), float(1.0e30), False
+    xij = xi - x[j]
+    n_lat = face_normal[j]
+    if ph == RIGID and wp.dot(n_lat, n_lat) > 0.5:
+        q = lattice_rotation(collider_of[j], coll_rot_rel)
+        xl = wp.quat_rotate_inv(q, xij)
+        sn = wp.dot(xl, n_lat)
+        if sn > 0.0 and sn < reach and in_face_cell(xl - sn * n_lat, n_lat, d):
+            return wp.quat_rotate(q, n_lat), sn - d, True
+        return wp.vec3(0.0), float(1.0e30), False
+    r = wp.length(xij)
+    if r < reach and r > 1.0e-9:
+        return wp.clamp((reach - r) / (FILM_GAP * d), 0.0, 1.0) * (xij / r), r - d, True
+    return wp.vec3(0.0), float(1.0e30), False
+
+
+@wp.func
+def first_of_min(mine: float, cell: int, j: int, lo_value: float):
+    """Across the block's lanes: (the smallest of their `mine`, the j of the lane that found it
+    first in the query's order: the lowest cell; -1 where no lane's is below lo_value). Each cell
+    belongs to one lane and a lane keeps the first of equal values in its cells, so this is the
+    first the query would meet, as a strict `<` in one walk keeps it."""
+    best = wp.tile_min(wp.tile(mine))[0]
+    cand = int(2147483647)
+    if mine == best and j >= 0:
+        cand = cell
+    first = wp.tile_min(wp.tile(cand))[0]
+    pick = int(-1)
+    if mine == best and j >= 0 and cell == first:
+        pick = j
+    found = wp.tile_max(wp.tile(pick))[0]
+    if not (best < lo_value):
+        found = -1
+    return best, found
+
+
+@wp.func
 def resting_face(i: int, xi: wp.vec3, s_i: int, grid: wp.uint64, p: Params, x: wp.array[wp.vec3],
                  phase: wp.array[wp.int32], slot: wp.array[wp.int32], face_normal: wp.array[wp.vec3],
-                 collider_of: wp.array[wp.int32], coll_rot_rel: wp.array[wp.quat],
-                 interior_nbr: wp.array2d[wp.int32], listed: int):
-    """foreign_solids of a particle on its body's surface; nothing (a zero direction) inside it."""
-    if covered(i, xi, s_i, grid, p, x, phase, slot, interior_nbr, listed):
-        return wp.vec3(0.0), float(1.0e30), int(-1)
-    return foreign_solids(i, xi, s_i, grid, p, x, phase, slot, face_normal, collider_of, coll_rot_rel)
+                 collider_of: wp.array[wp.int32], coll_rot_rel: wp.array[wp.quat], lane: int):
+    """What surface particle i of body s_i rests on: (the weighted sum of the directions from the
+    solids within FILM_GAP voxels of its faces toward it, the smallest gap between faces [m], the
+    nearest solid particle or -1 for a domain face), the query's cells shared out among the block's
+    lanes (neighbour_lanes). The domain's faces come first, then the solids in the query's order, a
+    strictly smaller gap taking the nearest: on the CPU (one lane) the walk itself; on a GPU the
+    direction is summed in another order."""
+    h = p.support_radius_m
+    n_dom, g_dom = domain_faces(xi, p)
+    part = wp.vec3(0.0)
+    if lane == 0:
+        part = n_dom
+    best = float(1.0e30)
+    best_c = int(-1)
+    best_j = int(-1)
+    lo, nc = query_box_in(xi, (1.0 + FILM_GAP) * p.d, h)
+    c = lane
+    while c < box_cells(nc):
+        for j in wp.hash_grid_query(grid, cell_point(lo, nc, c, h), 0.0):
+            t, g, hit = solid_term(i, j, xi, s_i, p, x, phase, slot, face_normal, collider_of, coll_rot_rel)
+            if hit:
+                part += t
+            if g < best:
+                best = g
+                best_c = c
+                best_j = j
+        c += wp.block_dim()
+    n_sum = wp.tile_sum(wp.tile(part, preserve_type=True))[0]
+    g_min, nearest = first_of_min(best, best_c, best_j, g_dom)
+    return n_sum, wp.min(g_dom, g_min), nearest
+
+
+@wp.func
+def nearest_water(i: int, xi: wp.vec3, grid: wp.uint64, p: Params, x: wp.array[wp.vec3],
+                  phase: wp.array[wp.int32], lane: int) -> int:
+    """The nearest water particle within r_e of i (the first in the query's order of equals), or -1;
+    the cells shared out among the lanes."""
+    h = p.support_radius_m
+    best = float(h)
+    best_c = int(-1)
+    best_j = int(-1)
+    lo, nc = query_box(xi, h)
+    c = lane
+    while c < box_cells(nc):
+        for j in wp.hash_grid_query(grid, cell_point(lo, nc, c, h), 0.0):
+            if phase[j] == WATER:
+                r = wp.length(x[j] - xi)
+                if r < best:
+                    best = r
+                    best_c = c
+                    best_j = j
+        c += wp.block_dim()
+    _r, found = first_of_min(best, best_c, best_j, h)
+    return found
 
 
 @wp.func
 def water_in_gap(xi: wp.vec3, n: wp.vec3, gap: float, grid: wp.uint64, p: Params, x: wp.array[wp.vec3],
-                 phase: wp.array[wp.int32]) -> bool:
+                 phase: wp.array[wp.int32], lane: int) -> bool:
     """A water particle between i's face and the solid it rests on (in front of the face along -n,
     within half a voxel of its axis): then that water's own pressure acts on the face, and a film
-    beside it would count the pressure twice."""
+    beside it would count the pressure twice. (Any lane's find: the cells shared out.)"""
     d = p.d
-    for j in wp.hash_grid_query(grid, xi, (1.0 + FILM_GAP) * d):
-        if phase[j] == WATER:
-            r = x[j] - xi
-            a = -wp.dot(r, n)
-            if a > 0.0 and a < gap + d and wp.length(r + a * n) < 0.5 * d:
-                return True
-    return False
+    h = p.support_radius_m
+    lo, nc = query_box_in(xi, (1.0 + FILM_GAP) * d, h)
+    wet = int(0)
+    c = lane
+    while c < box_cells(nc):
+        for j in wp.hash_grid_query(grid, cell_point(lo, nc, c, h), 0.0):
+            if phase[j] == WATER:
+                r = x[j] - xi
+                a = -wp.dot(r, n)
+                if a > 0.0 and a < gap + d and wp.length(r + a * n) < 0.5 * d:
+                    wet = 1
+        c += wp.block_dim()
+    return wp.tile_max(wp.tile(wet))[0] > 0
 
 
 MAX_LEVEL_STEPS = wp.constant(100000)  # voxels a water column may rise (a bound on the march, not a limit in practice)
@@ -176,7 +252,7 @@ MAX_LEVEL_STEPS = wp.constant(100000)  # voxels a water column may rise (a bound
 
 @wp.func
 def water_level(x0: wp.vec3, up: wp.vec3, grid: wp.uint64, p: Params, x: wp.array[wp.vec3],
-                phase: wp.array[wp.int32], rho: wp.array[float]) -> float:
+                phase: wp.array[wp.int32], rho: wp.array[float], lane: int) -> float:
     """The height (along up, from the origin) of the top of the water column over water at x0: a
     march up in steps of one voxel while a water particle inside the water (rho >= FULL_NEIGHBOURHOOD
     rho0) lies within 0.75 d of the probe; the top particle found, the surface layer's included,
@@ -184,109 +260,140 @@ def water_level(x0: wp.vec3, up: wp.vec3, grid: wp.uint64, p: Params, x: wp.arra
     stream poured into a glass is no column of water at rest (counting it lifted the ice in the
     glass with the nozzle's height of head). DFSPH's pressure is no hydrostatic pressure at the walls (with
     akinci's walls it reads 2-3 times rho g h beside them: the water leans on the wall), so the
-    head comes from the water's height; hydrostatic to the extent that the water is at rest."""
+    head comes from the water's height; hydrostatic to the extent that the water is at rest.
+
+    The march is shared out among the block's lanes: each chunk probes block_dim steps at once
+    (lane l the chunk's step l, its probe reached by the same repeated additions as one march's),
+    the chunk's first step with no water inside ends it, and the top is the highest water found up
+    to and including that step: a maximum, the same number in any order."""
     d = p.d
+    lanes = wp.block_dim()
     top = wp.dot(x0, up)
-    probe = x0
-    for _step in range(MAX_LEVEL_STEPS):
-        probe = probe + d * up
+    start = x0  # the probe before this chunk's first step
+    steps = int(0)
+    while steps < MAX_LEVEL_STEPS:
+        probe = start
+        for _k in range(lane + 1):
+            probe = probe + d * up
+        mine = float(-1.0e30)
         inside = bool(False)
-        for j in wp.hash_grid_query(grid, probe, 0.75 * d):
-            if phase[j] == WATER and wp.length(x[j] - probe) < 0.75 * d:
-                top = wp.max(top, wp.dot(x[j], up))
-                if rho[j] >= FULL_NEIGHBOURHOOD * p.rho0:
-                    inside = True
+        if steps + lane < MAX_LEVEL_STEPS:
+            for j in wp.hash_grid_query(grid, probe, 0.75 * d):
+                if phase[j] == WATER and wp.length(x[j] - probe) < 0.75 * d:
+                    mine = wp.max(mine, wp.dot(x[j], up))
+                    if rho[j] >= FULL_NEIGHBOURHOOD * p.rho0:
+                        inside = True
+        fail = lanes
         if not inside:
+            fail = lane
+        first = wp.tile_min(wp.tile(fail))[0]
+        counted = float(-1.0e30)
+        if lane <= first:
+            counted = mine
+        top = wp.max(top, wp.tile_max(wp.tile(counted))[0])
+        if first < lanes:
             break
+        for _k in range(lanes):
+            start = start + d * up
+        steps += lanes
     return top + 0.5 * d
 
 
 @wp.kernel
-def contact_heads(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
+def list_surfaces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
                   slot: wp.array[wp.int32], pinned: wp.array[wp.int32], near_water: wp.array[wp.int32],
-                  rho: wp.array[float], face_normal: wp.array[wp.vec3], collider_of: wp.array[wp.int32],
-                  coll_rot_rel: wp.array[wp.quat], interior_nbr: wp.array2d[wp.int32], listed: int,
-                  head_sum: wp.array[wp.float64], head_weight: wp.array[wp.float64], rest_normal: wp.array[wp.vec3],
-                  rest_gap: wp.array[float], rest_nearest: wp.array[wp.int32]):
-    """Step 1: the water's head at the edges of each body's contacts, summed per body. What each
-    near-water particle rests on is kept (rest_*) for contact_films, which would find the same."""
+                  interior_nbr: wp.array2d[wp.int32], listed: int, surface_ids: wp.array[wp.int32],
+                  wet_ids: wp.array[wp.int32], counts: wp.array[wp.int32]):
+    """The surface particles of the free bodies (surface_ids[:counts[0]]), and those of them with
+    water within reach (wet_ids[:counts[1]]): the two passes below walk these."""
     i = wp.hash_grid_point_id(grid, wp.tid())
-    if near_water[i] == 0:
-        return
     s = free_body(i, phase, slot, pinned)
     if s < 0:
         return
-    xi = x[i]
-    n_sum, gap, nearest = resting_face(i, xi, s, grid, p, x, phase, slot, face_normal, collider_of, coll_rot_rel,
-                                       interior_nbr, listed)
-    rest_normal[i] = n_sum
-    rest_gap[i] = gap
-    rest_nearest[i] = nearest
-    if wp.length(n_sum) < 1.0e-6:
-        return  # inside its body, or resting on nothing
-    # the nearest water particle within r_e, then the top of the water above it
-    h = p.support_radius_m
-    nearest_water = int(-1)
-    r_near = float(h)
-    for j in wp.hash_grid_query(grid, xi, h):
-        if phase[j] == WATER:
-            r = wp.length(x[j] - xi)
-            if r < r_near:
-                r_near = r
-                nearest_water = j
-    if nearest_water < 0:
-        return
+    if covered(i, x[i], s, grid, p, x, phase, slot, interior_nbr, listed):
+        return  # no face of it can rest on anything
+    append(surface_ids, counts, 0, i)
+    if near_water[i] != 0:
+        append(wet_ids, counts, 1, i)
+
+
+@wp.kernel
+def contact_heads(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
+                  slot: wp.array[wp.int32], rho: wp.array[float], face_normal: wp.array[wp.vec3],
+                  collider_of: wp.array[wp.int32], coll_rot_rel: wp.array[wp.quat], wet_ids: wp.array[wp.int32],
+                  counts: wp.array[wp.int32], blocks: int, head_sum: wp.array[wp.float64],
+                  head_weight: wp.array[wp.float64], rest_normal: wp.array[wp.vec3], rest_gap: wp.array[float],
+                  rest_nearest: wp.array[wp.int32]):
+    """Step 1: the water's head at the edges of each body's contacts, summed per body; a block of
+    lanes per listed wet surface particle. What each rests on is kept (rest_*) for contact_films,
+    which would find the same."""
+    b, lane = wp.tid()
     g = wp.length(p.gravity)
-    if g < 1.0e-6:
-        return  # no weight, no hydrostatic pressure
-    level = water_level(x[nearest_water], -p.gravity / g, grid, p, x, phase, rho)
-    wp.atomic_add(head_sum, s, wp.float64(g * level))
-    wp.atomic_add(head_weight, s, wp.float64(1.0))
+    k = b
+    while k < counts[1]:
+        i = wet_ids[k]
+        xi = x[i]
+        s = slot[i]
+        n_sum, gap, nearest = resting_face(i, xi, s, grid, p, x, phase, slot, face_normal, collider_of, coll_rot_rel,
+                                           lane)
+        if lane == 0:
+            rest_normal[i] = n_sum
+            rest_gap[i] = gap
+            rest_nearest[i] = nearest
+        # resting on something: the nearest water particle within r_e, then the top of the water above it
+        if wp.length(n_sum) >= 1.0e-6:
+            jw = nearest_water(i, xi, grid, p, x, phase, lane)
+            if jw >= 0 and g >= 1.0e-6:  # (no weight, no hydrostatic pressure)
+                level = water_level(x[jw], -p.gravity / g, grid, p, x, phase, rho, lane)
+                if lane == 0:
+                    wp.atomic_add(head_sum, s, wp.float64(g * level))
+                    wp.atomic_add(head_weight, s, wp.float64(1.0))
+        k += blocks
 
 
 @wp.kernel
 def contact_films(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
-                  slot: wp.array[wp.int32], pinned: wp.array[wp.int32], face_normal: wp.array[wp.vec3],
-                  collider_of: wp.array[wp.int32], coll_pos: wp.array[wp.vec3], coll_rot_rel: wp.array[wp.quat],
-                  interior_nbr: wp.array2d[wp.int32], listed: int, near_water: wp.array[wp.int32],
+                  slot: wp.array[wp.int32], face_normal: wp.array[wp.vec3], collider_of: wp.array[wp.int32],
+                  coll_pos: wp.array[wp.vec3], coll_rot_rel: wp.array[wp.quat], near_water: wp.array[wp.int32],
                   rest_normal: wp.array[wp.vec3], rest_gap: wp.array[float], rest_nearest: wp.array[wp.int32],
+                  surface_ids: wp.array[wp.int32], counts: wp.array[wp.int32], blocks: int,
                   head_sum: wp.array[wp.float64], head_weight: wp.array[wp.float64], f_contact: wp.array[wp.vec3],
                   coll_force: wp.array[wp.vec3d], coll_torque: wp.array[wp.vec3d]):
     """Step 2: the head's pressure on every face of a wet body that rests on a foreign solid,
-    added to the particle's contact force."""
-    i = wp.hash_grid_point_id(grid, wp.tid())
-    s = free_body(i, phase, slot, pinned)
-    if s < 0:
-        return
-    if head_weight[s] <= wp.float64(0.0):
-        return
-    xi = x[i]
-    n_sum = wp.vec3(0.0)
-    gap = float(0.0)
-    nearest = int(-1)
-    if near_water[i] != 0:  # contact_heads found it (nothing has moved since)
-        n_sum = rest_normal[i]
-        gap = rest_gap[i]
-        nearest = rest_nearest[i]
-    else:
-        n_sum, gap, nearest = resting_face(i, xi, s, grid, p, x, phase, slot, face_normal, collider_of, coll_rot_rel,
-                                           interior_nbr, listed)
-    if wp.length(n_sum) < 1.0e-6:
-        return  # inside its body, or resting on nothing
+    added to the particle's contact force; a block of lanes per listed surface particle."""
+    b, lane = wp.tid()
     d = p.d
-    n = wp.normalize(n_sum)
-    if water_in_gap(xi, n, gap, grid, p, x, phase):
-        return  # water under the face pushes it itself
-    fade = wp.clamp((FILM_GAP * d - gap) / ((FILM_GAP - FILM_FULL_GAP) * d), 0.0, 1.0)
-    phi = float(head_sum[s] / head_weight[s])
-    pr = p.rho0 * wp.max(phi + wp.dot(p.gravity, xi - 0.5 * d * n), 0.0)
-    f = (fade * pr * d * d) * n
-    f_contact[i] = f_contact[i] + f
-    if nearest >= 0 and phase[nearest] == RIGID:
-        cj = collider_of[nearest]
-        if cj >= 0:
-            wp.atomic_add(coll_force, cj, wp.vec3d(-f))
-            wp.atomic_add(coll_torque, cj, wp.vec3d(wp.cross(x[nearest] - coll_pos[cj], -f)))
+    k = b
+    while k < counts[0]:
+        i = surface_ids[k]
+        s = slot[i]
+        if head_weight[s] > wp.float64(0.0):
+            xi = x[i]
+            n_sum = wp.vec3(0.0)
+            gap = float(0.0)
+            nearest = int(-1)
+            if near_water[i] != 0:  # contact_heads found it (nothing has moved since)
+                n_sum = rest_normal[i]
+                gap = rest_gap[i]
+                nearest = rest_nearest[i]
+            else:
+                n_sum, gap, nearest = resting_face(i, xi, s, grid, p, x, phase, slot, face_normal, collider_of,
+                                                   coll_rot_rel, lane)
+            if wp.length(n_sum) >= 1.0e-6:  # (else resting on nothing)
+                n = wp.normalize(n_sum)
+                # water under the face pushes it itself
+                if not water_in_gap(xi, n, gap, grid, p, x, phase, lane) and lane == 0:
+                    fade = wp.clamp((FILM_GAP * d - gap) / ((FILM_GAP - FILM_FULL_GAP) * d), 0.0, 1.0)
+                    phi = float(head_sum[s] / head_weight[s])
+                    pr = p.rho0 * wp.max(phi + wp.dot(p.gravity, xi - 0.5 * d * n), 0.0)
+                    f = (fade * pr * d * d) * n
+                    f_contact[i] = f_contact[i] + f
+                    if nearest >= 0 and phase[nearest] == RIGID:
+                        cj = collider_of[nearest]
+                        if cj >= 0:
+                            wp.atomic_add(coll_force, cj, wp.vec3d(-f))
+                            wp.atomic_add(coll_torque, cj, wp.vec3d(wp.cross(x[nearest] - coll_pos[cj], -f)))
+        k += blocks
 
 
 def eval_contact_films(model, state, grid: wp.HashGrid, bodies, near_water: wp.array, rho: wp.array, colliders,
@@ -294,18 +401,28 @@ def eval_contact_films(model, state, grid: wp.HashGrid, bodies, near_water: wp.a
     """Add the water's pressure in wetted contacts to bodies.f_contact (after contact.eval_ice_contacts).
     rho: the water particles' SPH density this substep [kg/m^3]. interior_nbr, listed: the
     contacts' interior list (contact.find_interior), read for which particles are inside their body
-    where listed (the contacts skip the interior); else a query finds them."""
+    where listed (the contacts skip the interior); else a query finds them.
+
+    Few particles query here (a body's surface, in water), each a wide query (FILM_GAP voxels
+    beyond its faces) and a march up a column: one per thread, the slowest set the passes' length.
+    So the surface is listed, and a block of lanes shares each listed particle's cells
+    (neighbour_lanes); on the CPU one lane walks them in order, the per-particle walk bit for bit."""
     if bodies.count == 0:
         return
     head_sum, head_weight = bodies.contact_head_sum, bodies.contact_head_weight
     head_sum.zero_()
     head_weight.zero_()
-    common = [grid.id, model.params, state.x, state.phase, bodies.slot, bodies.pinned]
-    listed = int(bool(listed))
-    wp.launch(contact_heads, dim=state.n_sim, device=model.device, inputs=[
-        *common, near_water, rho, model.face_normal, model.collider_of, colliders.rot_rel, interior_nbr, listed, head_sum,
-        head_weight, bodies.rest_normal, bodies.rest_gap, bodies.rest_nearest])
-    wp.launch(contact_films, dim=state.n_sim, device=model.device, inputs=[
-        *common, model.face_normal, model.collider_of, colliders.pos, colliders.rot_rel, interior_nbr, listed, near_water,
-        bodies.rest_normal, bodies.rest_gap, bodies.rest_nearest, head_sum, head_weight,
-        bodies.f_contact, colliders.force, colliders.torque])
+    counts = bodies.surface_counts
+    counts.zero_()
+    wp.launch(list_surfaces, dim=state.n_sim, device=model.device, inputs=[
+        grid.id, model.params, state.x, state.phase, bodies.slot, bodies.pinned, near_water, interior_nbr,
+        int(bool(listed)), bodies.surface_ids, bodies.wet_ids, counts])
+    blocks = bodies.surface_blocks
+    wp.launch_tiled(contact_heads, dim=[blocks], device=model.device, block_dim=LANES, inputs=[
+        grid.id, model.params, state.x, state.phase, bodies.slot, rho, model.face_normal, model.collider_of,
+        colliders.rot_rel, bodies.wet_ids, counts, blocks, head_sum, head_weight, bodies.rest_normal, bodies.rest_gap,
+        bodies.rest_nearest])
+    wp.launch_tiled(contact_films, dim=[blocks], device=model.device, block_dim=LANES, inputs=[
+        grid.id, model.params, state.x, state.phase, bodies.slot, model.face_normal, model.collider_of, colliders.pos,
+        colliders.rot_rel, near_water, bodies.rest_normal, bodies.rest_gap, bodies.rest_nearest, bodies.surface_ids,
+        counts, blocks, head_sum, head_weight, bodies.f_contact, colliders.force, colliders.torque])
