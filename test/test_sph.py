@@ -233,8 +233,9 @@ def test_no_penetration_over_the_water_list_is_the_per_particle_pass():
     # boundary particles closer than 0.75 d: one is projected by the lane that found it, more by
     # lane 0 in the query's order. Water pushed to 0.5 d of the tank's floor and walls, moving
     # towards them, has particles with none, one and several (the gaps between wall particles):
-    # positions and velocities come out bit for bit the per-particle pass's, the
-    # momentum given to the walls as well (the same atomic additions; on a GPU in another order).
+    # positions and velocities come out bit for bit the per-particle pass's on the CPU (on a GPU to
+    # an ulp), the momentum given to the walls as well (the same atomic additions; on a GPU in
+    # another order).
     sim = Simulation(tank_scene(), device=DEVICE)
     sim.step(2)  # (the water list: this substep's, built by the density pass)
     st, m, sv = sim.state, sim.model, sim.solver
@@ -267,7 +268,13 @@ def test_no_penetration_over_the_water_list_is_the_per_particle_pass():
     sph.eval_keep_out_of_boundaries(m, st, sv.grid, dt, f_list, sv.water_lists)
     close = np.bincount([(np.linalg.norm(x[~water] - xi, axis=1) < 0.75 * d).sum() for xi in x[water]])
     assert len(close) >= 3 and close[0] and close[1] and close[2:].sum() >= 20, close
-    np.testing.assert_array_equal(st.x.numpy()[:n], x_each.numpy()[:n])
-    np.testing.assert_array_equal(st.v.numpy()[:n], v_each.numpy()[:n])
+    if sim.device.is_cpu:
+        np.testing.assert_array_equal(st.x.numpy()[:n], x_each.numpy()[:n])
+        np.testing.assert_array_equal(st.v.numpy()[:n], v_each.numpy()[:n])
+    else:
+        # CUDA contracts the one-contact projection x + (r_c - r) n into a fused multiply-add, where
+        # the per-particle walk adds a sum: measured on an H100, 6 of 2532 coordinates 1 ulp apart
+        np.testing.assert_allclose(st.x.numpy()[:n], x_each.numpy()[:n], rtol=0.0, atol=1e-8)
+        np.testing.assert_allclose(st.v.numpy()[:n], v_each.numpy()[:n], rtol=1e-6, atol=1e-9)
     np.testing.assert_allclose(f_list.numpy()[:n], f_each.numpy()[:n], rtol=1e-6, atol=1e-12)
     assert np.abs(f_each.numpy()[:n]).sum() > 0.0
