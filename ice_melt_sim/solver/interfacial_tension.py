@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import warp as wp
 
-from .neighbour_lanes import box_cells, cell_point, query_box
+from .neighbour_lanes import box_cells, cell_point, listed_particle, query_box
 from .params import ICE, WATER, Params
 
 wp.set_module_options({"enable_backward": False})
@@ -64,12 +64,7 @@ def interfacial_tension(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase:
     n_water = counts[0]
     k = b
     while k < n_water + counts[1]:
-        water = k < n_water
-        i = int(0)
-        if water:
-            i = water_ids[k]
-        else:
-            i = boundary_ids[k - n_water]
+        i, water = listed_particle(k, n_water, water_ids, boundary_ids)
         ph_i = phase[i]
         xi = x[i]
         f = wp.vec3(0.0)

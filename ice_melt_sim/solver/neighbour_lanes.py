@@ -76,6 +76,14 @@ def append(lst: wp.array[wp.int32], counts: wp.array[wp.int32], slot: int, i: in
     lst[k] = i
 
 
+@wp.func
+def listed_particle(k: int, n_water: int, water_ids: wp.array[wp.int32], boundary_ids: wp.array[wp.int32]):
+    """(particle, whether it is water) of entry k of the water list followed by the boundary list."""
+    if k < n_water:
+        return water_ids[k], True
+    return boundary_ids[k - n_water], False
+
+
 def block_count(capacity: int, device) -> int:
     """Blocks of LANES threads a listed pass launches: enough to fill the GPU, each striding over
     the list; on the CPU one, which walks the whole list in order (a deterministic sum order)."""

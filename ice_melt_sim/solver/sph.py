@@ -54,7 +54,7 @@ from __future__ import annotations
 import warp as wp
 
 from .interfacial_tension import tension_term
-from .neighbour_lanes import LANES, append, block_count, box_cells, cell_point, query_box, vec6
+from .neighbour_lanes import LANES, append, block_count, box_cells, cell_point, listed_particle, query_box, vec6
 from .params import ICE, RIGID, WATER, Params, grad_spiky, lap_viscosity, w_poly6
 
 wp.set_module_options({"enable_backward": False})
@@ -298,12 +298,7 @@ def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[w
     n_water = counts[0]
     k = b
     while k < n_water + counts[1]:
-        water = k < n_water
-        i = int(0)
-        if water:
-            i = water_ids[k]
-        else:
-            i = boundary_ids[k - n_water]
+        i, water = listed_particle(k, n_water, water_ids, boundary_ids)
         ph_i = phase[i]
         xi = x[i]
         vi = v[i]
