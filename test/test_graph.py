@@ -80,13 +80,14 @@ def test_pouring_replays_one_graph_through_emissions_and_parked_slots_change_not
             seen.append((sim.replayed, sim.state.n, sim.state.n_sim))
 
     b = same_run(lambda graph: Simulation("pour_on_ice", overrides=["voxel_size_m=0.01"], device=DEVICE,
-                                          graph=graph), 16, between)
-    graphed = seen[len(seen) // 2:]  # (the graph run's steps 1-15)
+                                          graph=graph), 40, between)
+    graphed = seen[len(seen) // 2:]  # (the graph run's steps 0-38: replayed, and n, n_sim after)
     assert graphed[-1][1] > graphed[0][1], "no emission while replaying"
     widths = {w for _, _, w in graphed}
-    assert b.graph_captures <= 1 + len(widths), b.graph_captures
-    # every step replays but the first two after the launch width changed (launched, captured)
-    assert sum(1 for r, _, _ in graphed if not r) <= 2 * len(widths), graphed
+    assert len(widths) >= 2, widths  # (chunks of slots parked while it ran)
+    assert b.graph_captures == len(widths), b.graph_captures  # (one graph a width)
+    # every step but the first (launched) replays: a new width (a chunk parked) is captured at once
+    assert not graphed[0][0] and all(r for r, _, _ in graphed[1:]), graphed
     # readouts are the live particles alone
     assert len(b.particles()["position"]) == b.state.n < b.state.n_sim
 
@@ -98,7 +99,7 @@ def test_pouring_replays_one_graph_through_emissions_and_parked_slots_change_not
         return sim
 
     c = tight(False)
-    for _ in range(16):
+    for _ in range(40):
         c.step()
     assert c.state.n == c.state.n_sim == b.state.n
     pc, pb = c.particles(), b.particles()

@@ -199,7 +199,7 @@ class Simulation:
         into slots parked ahead of it, so pouring changes no width until a new chunk is parked),
         the body count and arrays, the parameter structs (live settings), the substep. So it is
         captured only when those have not changed since the previous step and replayed while they
-        stay the same (a new substep plan alone is captured at once). Times that change within a step are
+        stay the same (a new substep plan or launch width alone is captured at once). Times that change within a step are
         read on the device (colliders.t_now), and so are the ambient inputs (solver.ambient)."""
         key = self._graph_signature() if self.graph else None
         if key is not None and key[1:] != self._graph_key:
@@ -208,10 +208,11 @@ class Simulation:
             # (solver.adaptive_cfl's counts change from step to step and come back)
             self._graphs, self._graph_key = {}, key[1:]
         graph = self._graphs.get(key[0]) if key is not None else None
-        # captured at once where only the substep plan is new (solver.adaptive_cfl picked a count:
-        # counts settle, so it will be replayed), else once the arrays and parameters have stayed
-        # the same for two steps (a relabelling or a live change may be followed by another)
-        if graph is None and key is not None and self._last_key is not None and key[1:] == self._last_key[1:]:
+        # captured at once where only the substep plan (solver.adaptive_cfl picked a count: counts
+        # settle) or the launch width (an emitter parked a chunk of slots: it lasts many steps) is
+        # new; else once the bodies and parameters have stayed the same for two steps (a
+        # relabelling or a live change may be followed by another)
+        if graph is None and key is not None and self._last_key is not None and key[2:] == self._last_key[2:]:
             with wp.ScopedCapture(device=self.device) as cap:
                 self._loop()
             graph = self._graphs[key[0]] = cap.graph
