@@ -57,12 +57,15 @@ def bench_scene(name: str, device: str, steps: int, run_in: int, extra=(), heat_
     wp.synchronize_device(sim.device)
     t = []
     replayed = []
+    captured = []
     for _ in range(steps):
+        n_captures = sim.graph_captures
         t0 = time.perf_counter()
         sim.step()
         wp.synchronize_device(sim.device)
         t.append((time.perf_counter() - t0) * 1e3)
         replayed.append(sim.replayed)
+        captured.append(sim.graph_captures > n_captures)
     ms = statistics.median(t)
     s = sim.last_stats
     # a step whose particles changed since the last (an emission) is not replayed: its substeps are
@@ -72,7 +75,7 @@ def bench_scene(name: str, device: str, steps: int, run_in: int, extra=(), heat_
            "limits_s": {k: float(v) for k, v in sim.model.substep_limits_s.items()},
            "ms_per_step": ms, "x_real_time": sim.scene.time_step_s * 1e3 / ms, "paper_ms_per_step": paper.paper_ms_per_step,
            "paper_particles": paper.particles, "graph_replayed": all(replayed),
-           "step_ms": [round(x, 3) for x in t], "steps_replayed": replayed}
+           "step_ms": [round(x, 3) for x in t], "steps_replayed": replayed, "steps_captured": captured}
     # the split: one more step, graph off, every phase synchronised
     split: dict = {}
     sim.graph = False
