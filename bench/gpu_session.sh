@@ -41,10 +41,10 @@ export PYTHONPATH=/tmp/site:/tmp/site2:$PWD PYTHONUNBUFFERED=1
 OUT=${OUT:-/tmp/out}
 nvidia-smi --query-gpu=name,driver_version --format=csv,noheader | tee "$OUT/gpu.txt"
 
-gpu_pytest() {  # TIMEOUT LINES LOG PYTEST_ARGS...: pytest on cuda:0, its last LINES lines shown and kept in $OUT/LOG
+gpu_pytest() {  # TIMEOUT LINES LOG PYTEST_ARGS...: pytest on cuda:0, its whole log kept in $OUT/LOG, its last LINES lines shown
   local t=$1 lines=$2 log=$3
   shift 3
-  ICE_MELT_TEST_DEVICE=cuda:0 timeout "$t" python3 -m pytest -q -p no:cacheprovider "$@" 2>&1 | tail -"$lines" | tee "$OUT/$log"
+  ICE_MELT_TEST_DEVICE=cuda:0 timeout "$t" python3 -m pytest -q -p no:cacheprovider "$@" 2>&1 | tee "$OUT/$log" | tail -"$lines"
 }
 
 paper_variant() {  # NAME TIMEOUT STEPS RUN_IN BENCH_ARGS...: bench_paper.py into $OUT/bench_paper_NAME.{md,json,_err.log}
