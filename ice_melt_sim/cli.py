@@ -39,6 +39,10 @@ def _cmd_run(args) -> int:
     from .solver import Simulation
 
     overrides = list(args.set)
+    if args.fast:
+        from .scene.fast import fast_overrides
+
+        overrides = fast_overrides() + overrides
     if args.paper_scale:
         from .scene.paper_scale import paper_overrides
 
@@ -221,6 +225,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--paper-scale", action="store_true",
                    help="the paper's particle counts for its six scenes (Figs. 5-10; scene/paper_scale.py), "
                         "before any --set")
+    r.add_argument("--fast", action="store_true",
+                   help="the option set with which the paper's scenes run fastest on a GPU (dfsph, adaptive CFL, "
+                        "contact springs per body, RKL1 heat; scene/fast.py), after --paper-scale, before any --set")
     r.add_argument("--out", default=None, help="output folder (default: out/<scene name>)")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
     r.add_argument("--no-graph", action="store_true",

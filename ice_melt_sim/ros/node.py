@@ -71,6 +71,10 @@ class IceMeltNode(Node):
             raise SystemExit(f"ice_melt_sim: {e}") from None
         try:
             overrides = [o for o in prm("scene_overrides") if o.strip()]
+            if prm("fast"):
+                from ..scene.fast import fast_overrides
+
+                overrides = fast_overrides() + overrides
             if prm("paper_scale"):
                 from ..scene.paper_scale import paper_overrides
 

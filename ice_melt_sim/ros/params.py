@@ -55,6 +55,9 @@ NODE_PARAMETERS = {
                               "(e.g. voxel_size_m=0.008, objects.1.temperature_k=260)", True),
     "paper_scale": (False, "the paper's particle counts for its six scenes (Figs. 5-10; scene/paper_scale.py), "
                            "before scene_overrides", True),
+    "fast": (False, "the option set with which the paper's scenes run fastest on a GPU (dfsph, adaptive CFL, "
+                    "contact springs per body, RKL1 heat; scene/fast.py), after paper_scale, before scene_overrides",
+             True),
     "device": ("", "Warp device: cpu, cuda:0; empty: Warp's default", True),
     "graph": (True, "replay each step's substeps as one captured graph (CUDA graph on a GPU); false: launch "
                     "kernel by kernel", True),
