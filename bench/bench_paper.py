@@ -134,7 +134,13 @@ def main(argv=None) -> int:
                     "body's sums, zeros included (the code before that skip), for a before/after in one run")
     ap.add_argument("--set", action="append", default=[], help="a scene override for every scene (KEY=VALUE), "
                     "after the paper-scale ones: e.g. solver.pressure_model=dfsph")
+    ap.add_argument("--fast", action="store_true", help="the fast option set (scene/fast.py, the CLI's --fast) "
+                    "before the --set overrides")
     a = ap.parse_args(argv)
+    if a.fast:
+        from ice_melt_sim.scene.fast import fast_overrides
+
+        a.set = fast_overrides() + a.set
     init_warp()
     from bench_solver import time_warp_example_sph
 
