@@ -117,3 +117,22 @@ def test_graph_replay_matches_with_heat_in_rkl1_stages():
     b = same_run(lambda graph: Simulation(warm_tank_with_ice(solver={"heat_stepping": "rkl1"}), device=DEVICE,
                                           graph=graph), 6)
     assert b.heat_cycles >= 40 and b.graph_captures >= 1
+
+
+def test_a_full_emitter_stops_with_one_warning_and_keeps_replaying():
+    # solver.max_particles caps the emitters' room: the slots parked never pass it, the pour stops
+    # at it with one warning, and the steps after it replay the graph captured at the last width
+    ov = ["voxel_size_m=0.01"]
+    n0 = Simulation("pour_on_ice", overrides=ov, device=DEVICE).state.n
+    sim = Simulation("pour_on_ice", overrides=[*ov, f"solver.max_particles={n0 + 12}"], device=DEVICE)
+    assert sim.model.capacity == n0 + 12
+    replayed = []
+    for _ in range(60):
+        sim.step()
+        replayed.append(sim.replayed)
+        assert sim.state.n <= sim.state.n_sim <= sim.model.capacity
+    full = [w for w in sim.warnings if "particle capacity" in w]
+    assert len(full) == 1, sim.warnings
+    assert n0 < sim.state.n <= n0 + 12 and sim.state.n_sim == sim.model.capacity
+    assert all(replayed[-10:]), replayed
+    assert len(sim.particles()["position"]) == sim.state.n
