@@ -34,25 +34,21 @@ vec8 = wp.types.vector(length=8, dtype=float)
 
 
 @wp.func
-def query_box(xi: wp.vec3, r: float):
-    """(first cell, cells per axis) of the box wp.hash_grid_query(grid, xi, r) walks, on a grid
-    built with cell width r: the same float arithmetic as Warp's (hashgrid.h), so the same cells."""
-    inv = 1.0 / r
+def query_box_in(xi: wp.vec3, r: float, cell: float):
+    """(first cell, cells per axis) of the box wp.hash_grid_query(grid, xi, r) walks on a grid built
+    with cell width `cell`: the same float arithmetic as Warp's (hashgrid.h), so the same cells.
+    (A box more cells wide than the grid's dimension would wrap: the grids here are far wider than
+    a query.)"""
+    inv = 1.0 / cell
     lo = wp.vec3i(int(wp.floor((xi[0] - r) * inv)), int(wp.floor((xi[1] - r) * inv)), int(wp.floor((xi[2] - r) * inv)))
     hi = wp.vec3i(int(wp.floor((xi[0] + r) * inv)), int(wp.floor((xi[1] + r) * inv)), int(wp.floor((xi[2] + r) * inv)))
     return lo, hi - lo + wp.vec3i(1, 1, 1)
 
 
 @wp.func
-def query_box_in(xi: wp.vec3, r: float, cell: float):
-    """(first cell, cells per axis) of the box wp.hash_grid_query(grid, xi, r) walks on a grid built
-    with cell width `cell` (query_box where the radius is not the cell width), with Warp's float
-    arithmetic. (A box more cells wide than the grid's dimension would wrap: the grids here are
-    far wider than a query.)"""
-    inv = 1.0 / cell
-    lo = wp.vec3i(int(wp.floor((xi[0] - r) * inv)), int(wp.floor((xi[1] - r) * inv)), int(wp.floor((xi[2] - r) * inv)))
-    hi = wp.vec3i(int(wp.floor((xi[0] + r) * inv)), int(wp.floor((xi[1] + r) * inv)), int(wp.floor((xi[2] + r) * inv)))
-    return lo, hi - lo + wp.vec3i(1, 1, 1)
+def query_box(xi: wp.vec3, r: float):
+    """query_box_in on a grid built with cell width r (the water's passes: radius r_e, cells r_e)."""
+    return query_box_in(xi, r, r)
 
 
 @wp.func

@@ -375,6 +375,19 @@ def integrate_water(p: Params, dt: float, phase: wp.array[wp.int32], acc: wp.arr
 
 
 @wp.func
+def project_from(i: int, j: int, xjb: wp.vec3, r: float, rc: float, vi: wp.vec3, dt: float, mass: wp.array[float],
+                 v: wp.array[wp.vec3], f_keep: wp.array[wp.vec3]):
+    """Water particle i at xjb (|xjb| = r < r_c) from boundary particle j: (the shift that puts it
+    back at r_c, its velocity with the part towards j removed); the momentum taken goes to f_keep[j]."""
+    n = xjb / r
+    vn = wp.dot(vi - v[j], n)
+    if vn < 0.0:
+        vi = vi - vn * n
+        wp.atomic_add(f_keep, j, (mass[i] * vn / dt) * n)
+    return (rc - r) * n, vi
+
+
+@wp.func
 def project_out(grid: wp.uint64, i: int, xi: wp.vec3, vi: wp.vec3, p: Params, dt: float, phase: wp.array[wp.int32],
                 mass: wp.array[float], x: wp.array[wp.vec3], v: wp.array[wp.vec3], f_keep: wp.array[wp.vec3]):
     """(x, v) of water particle i moved back to r_c = 0.75 d from every boundary particle closer than
@@ -387,12 +400,8 @@ def project_out(grid: wp.uint64, i: int, xi: wp.vec3, vi: wp.vec3, p: Params, dt
             xjb = xi - x[j]
             r = wp.length(xjb)
             if r < rc and r > 1.0e-9:
-                n = xjb / r
-                dx += (rc - r) * n
-                vn = wp.dot(vi - v[j], n)
-                if vn < 0.0:
-                    vi = vi - vn * n
-                    wp.atomic_add(f_keep, j, (mass[i] * vn / dt) * n)
+                shift, vi = project_from(i, j, xjb, r, rc, vi, dt, mass, v, f_keep)
+                dx += shift
     return xi + dx, vi
 
 
@@ -443,14 +452,9 @@ def keep_out_of_boundaries(grid: wp.uint64, p: Params, dt: float, phase: wp.arra
         close = wp.tile_sum(wp.tile(mine))[0]  # (read by every lane: the read synchronises the block)
         if close == 1 and mine == 1:
             xjb = xi - x[jc]
-            r = wp.length(xjb)
-            n = xjb / r
-            vn = wp.dot(vi - v[jc], n)
-            if vn < 0.0:
-                vi = vi - vn * n
-                wp.atomic_add(f_keep, jc, (mass[i] * vn / dt) * n)
-            x[i] = xi + (rc - r) * n
-            v[i] = vi
+            shift, vo = project_from(i, jc, xjb, wp.length(xjb), rc, vi, dt, mass, v, f_keep)
+            x[i] = xi + shift
+            v[i] = vo
         elif close > 1 and lane == 0:
             xo, vo = project_out(grid, i, xi, vi, p, dt, phase, mass, x, v, f_keep)
             x[i] = xo
