@@ -73,6 +73,21 @@ def skip_zero_forces(sim, on: bool) -> None:
     sim.solver.rigid.skip_zero_forces = on
 
 
+def list_contacts(sim, on: bool) -> None:
+    # count_contacts' lists of touching candidates walked by ice_contacts, or the grid queried again
+    sim.solver.list_contacts = on
+
+
+def list_no_contact(sim, on: bool) -> None:
+    # rows of none: a particle touching anything queries the grid (the overflow path)
+    if on:
+        st = sim.solver
+        st.touching = (wp.zeros_like(st.touching[0]), wp.zeros((st.touching[1].shape[0], 0), dtype=wp.int32,
+                                                               device=sim.device))
+    else:
+        sim.solver.list_contacts = False
+
+
 def run_pair(make_scene, steps: int, check=None, switch=skip_interior):
     """The same scene stepped with a skip (switch) on and off; positions compared every step."""
     sims = []
@@ -87,15 +102,16 @@ def run_pair(make_scene, steps: int, check=None, switch=skip_interior):
         b.step()
         assert a.state.n == b.state.n
         assert_same_runs([a.state.x.numpy()[:a.state.n]], [b.state.x.numpy()[:b.state.n]], DEVICE)
-    assert_same_runs([a.state.v.numpy(), a.solver.rigid.f_contact.numpy()],
-                     [b.state.v.numpy(), b.solver.rigid.f_contact.numpy()], DEVICE)
+    assert_same_runs([a.state.v.numpy(), a.solver.rigid.f_contact.numpy(), a.solver.spring.numpy()],
+                     [b.state.v.numpy(), b.solver.rigid.f_contact.numpy(), b.solver.spring.numpy()], DEVICE)
     if check is not None:
         check(a, n_interior0)
     return a
 
 
-@pytest.mark.parametrize("switch", [skip_interior, skip_zero_forces])
-@pytest.mark.parametrize("scaling", ["particle", "body"])
+@pytest.mark.parametrize("scaling, switch", [("particle", skip_interior), ("body", skip_interior),
+                                             ("particle", skip_zero_forces), ("body", skip_zero_forces),
+                                             ("body", list_contacts), ("body", list_no_contact)])
 def test_the_skip_changes_nothing_while_a_stack_lands_and_melts(scaling, switch):
     # a 5-voxel cube at 272.9 K on a table and a 3-voxel one at 240 K dropped 1 cm on to it, in air
     # warm enough that the base melts to its core within the run (thermal_time_scale 250): ice-ice
@@ -121,11 +137,13 @@ def test_the_skip_changes_nothing_while_a_stack_lands_and_melts(scaling, switch)
         assert np.linalg.norm(tops[0].linear_velocity_m_s) < 0.01
 
     # (the same for the bodies' force sums skipping particles whose force is exactly zero,
-    # rigid_bodies.accumulate_forces: most of a body's particles, inside it)
+    # rigid_bodies.accumulate_forces: most of a body's particles, inside it; and for the listed
+    # contacts, with rows of CONTACT_ROW and of none, where every touching particle overflows)
     run_pair(make, 210, check, switch)
 
 
-def test_the_skip_changes_nothing_when_a_gripper_squeezes_and_lifts_a_block():
+@pytest.mark.parametrize("switch", [skip_interior, list_contacts])
+def test_the_skip_changes_nothing_when_a_gripper_squeezes_and_lifts_a_block(switch):
     # two kinematic fingers squeeze a 5-voxel block 0.1 d past touching and lift it 2 cm (the
     # scene of test_colliders.py's squeeze test, per-body springs): collider contacts and the
     # reactions summed on the colliders, with the skip and without
@@ -139,7 +157,8 @@ def test_the_skip_changes_nothing_when_a_gripper_squeezes_and_lifts_a_block():
                      ambient={"heat_transfer_coefficient_w_m2k": 0.0}, contact={"stiffness_scaling": "body"})
 
     sims = [Simulation(make(), device=DEVICE) for _ in range(2)]
-    sims[1].solver.skip_interior_contacts = False
+    switch(sims[0], True)
+    switch(sims[1], False)
     z0 = sims[0].bodies()[0].center_of_mass_m[2]
     assert interior_count(sims[0]) == 27
     for k in range(70):

@@ -308,13 +308,74 @@ def lattice_rotation(cj: int, coll_rot_rel: wp.array[wp.quat]) -> wp.quat:
     return wp.quat_identity()
 
 
+CONTACT_ROW = 8  # touching candidates kept per particle by count_contacts; more: ice_contacts queries
+
+
+@wp.func
+def pair_contact(i: int, j: int, xi: wp.vec3, vi: wp.vec3, s_i: int, scale_i: float, c: ContactParams,
+                 c0: ContactParams, x: wp.array[wp.vec3], v: wp.array[wp.vec3], phase: wp.array[wp.int32],
+                 slot: wp.array[wp.int32], face_normal: wp.array[wp.vec3], collider_of: wp.array[wp.int32],
+                 coll_rot_rel: wp.array[wp.quat], coll_mu: wp.array[float], coll_eta: wp.array[float],
+                 n_body: wp.array[wp.int32], body_contacts: wp.array[wp.int32], pinned: wp.array[wp.int32]):
+    """Ice particle i's contact with particle j: (force on i, its normal force's magnitude against a
+    rigid j (0 otherwise: the tangential spring's weights), mu and scale weights, whether j is a
+    collider it presses). Zero for a j it does not touch."""
+    f = wp.vec3(0.0)
+    m = float(0.0)
+    mu = float(0.0)
+    sc = float(0.0)
+    on_collider = bool(False)
+    ph = phase[j]
+    if ph == RIGID:
+        cj = collider_of[j]
+        cc = rigid_pair_params(c, c0, cj, coll_mu, coll_eta)
+        fn = rigid_normal_force(xi - x[j], vi - v[j], face_normal[j], lattice_rotation(cj, coll_rot_rel), cc)
+        m = wp.length(fn)
+        if m > 0.0:
+            f = fn
+            mu = m * cc.mu
+            sc = m * pair_scale(cj, scale_i)
+            on_collider = cj >= 0
+        else:
+            m = 0.0
+    elif ph == ICE and slot[j] != s_i:
+        cp = c
+        if slot[j] >= 0:
+            cp = scaled(c0, two_body_scale(c0, s_i, slot[j], scale_i, n_body, body_contacts, pinned))
+        f = dem_pair(xi - x[j], vi - v[j], cp)
+    return f, m, mu, sc, on_collider
+
+
+@wp.func
+def collider_reaction(i: int, j: int, xi: wp.vec3, vi: wp.vec3, ft: wp.vec3, fn_sum: float, c: ContactParams,
+                      c0: ContactParams, x: wp.array[wp.vec3], v: wp.array[wp.vec3], phase: wp.array[wp.int32],
+                      face_normal: wp.array[wp.vec3], collider_of: wp.array[wp.int32],
+                      coll_pos: wp.array[wp.vec3], coll_rot_rel: wp.array[wp.quat], coll_mu: wp.array[float],
+                      coll_eta: wp.array[float], coll_force: wp.array[wp.vec3d], coll_torque: wp.array[wp.vec3d],
+                      coll_contacts: wp.array[wp.int32]):
+    """The reaction on collider particle j of its contact with i: its normal force and its share of
+    the friction ft (by normal force), summed on its collider."""
+    if phase[j] == RIGID:
+        cj = collider_of[j]
+        if cj >= 0:
+            cc = rigid_pair_params(c, c0, cj, coll_mu, coll_eta)
+            fn = rigid_normal_force(xi - x[j], vi - v[j], face_normal[j], coll_rot_rel[cj], cc)
+            m = wp.length(fn)
+            if m > 0.0:
+                fij = fn + (m / fn_sum) * ft  # on i from j
+                wp.atomic_add(coll_force, cj, wp.vec3d(-fij))
+                wp.atomic_add(coll_torque, cj, wp.vec3d(wp.cross(x[j] - coll_pos[cj], -fij)))
+                wp.atomic_add(coll_contacts, cj, 1)
+
+
 @wp.kernel
 def ice_contacts(grid: wp.uint64, p: Params, c0: ContactParams, dt: float, x: wp.array[wp.vec3],
                  v: wp.array[wp.vec3], phase: wp.array[wp.int32], slot: wp.array[wp.int32],
                  face_normal: wp.array[wp.vec3], collider_of: wp.array[wp.int32],
                  coll_pos: wp.array[wp.vec3], coll_rot_rel: wp.array[wp.quat], coll_mu: wp.array[float],
                  coll_eta: wp.array[float], n_body: wp.array[wp.int32], body_contacts: wp.array[wp.int32],
-                 pinned: wp.array[wp.int32], interior_nbr: wp.array2d[wp.int32], spring: wp.array[wp.vec3],
+                 pinned: wp.array[wp.int32], interior_nbr: wp.array2d[wp.int32], listed: int,
+                 n_touching: wp.array[wp.int32], touching: wp.array2d[wp.int32], spring: wp.array[wp.vec3],
                  f_contact: wp.array[wp.vec3], coll_force: wp.array[wp.vec3d], coll_torque: wp.array[wp.vec3d],
                  coll_contacts: wp.array[wp.int32]):
     """Contact force on every ice particle of a body; reactions summed on the colliders.
@@ -330,7 +391,12 @@ def ice_contacts(grid: wp.uint64, p: Params, c0: ContactParams, dt: float, x: wp
     (body_contacts from count_contacts), except against colliders; a pair of two bodies takes the
     smaller of their scales (against a pinned body the free one's), so its force stays
     antisymmetric and no free body's total exceeds N k.
-    The tangential spring takes the contacts' scales weighted by their normal forces, as mu."""
+    The tangential spring takes the contacts' scales weighted by their normal forces, as mu.
+
+    listed != 0: count_contacts ran this substep and kept each particle's touching candidates
+    (n_touching, touching, in the query's order); the pass walks those instead of the grid, and
+    so adds the same terms in the same order (a candidate it skips adds exactly zero). A particle
+    with more than a row's worth queries the grid as without the list."""
     tid = wp.tid()
     i = wp.hash_grid_point_id(grid, tid)
     s_i = slot[i]
@@ -349,28 +415,38 @@ def ice_contacts(grid: wp.uint64, p: Params, c0: ContactParams, dt: float, x: wp
     mu_sum = float(0.0)
     scale_sum = float(0.0)
     touches_collider = bool(False)
-    for j in wp.hash_grid_query(grid, xi, 1.5 * c.diameter):
-        if j != i:
-            ph = phase[j]
-            if ph == RIGID:
-                cj = collider_of[j]
-                cc = rigid_pair_params(c, c0, cj, coll_mu, coll_eta)
-                fn = rigid_normal_force(xi - x[j], vi - v[j], face_normal[j], lattice_rotation(cj, coll_rot_rel), cc)
-                m = wp.length(fn)
+    n_list = int(-1)  # -1: query the grid
+    if listed != 0:
+        if n_touching[i] <= touching.shape[1]:
+            n_list = n_touching[i]
+    if n_list >= 0:
+        for k in range(n_list):
+            j = touching[i, k]
+            fj, m, mu, sc, on_coll = pair_contact(i, j, xi, vi, s_i, scale_i, c, c0, x, v, phase, slot, face_normal,
+                                                  collider_of, coll_rot_rel, coll_mu, coll_eta, n_body,
+                                                  body_contacts, pinned)
+            f += fj
+            if m > 0.0:
+                fn_sum += m
+                n_sum += fj
+                v_sum += m * (vi - v[j])
+                mu_sum += mu
+                scale_sum += sc
+                touches_collider = touches_collider or on_coll
+    else:
+        for j in wp.hash_grid_query(grid, xi, 1.5 * c.diameter):
+            if j != i:
+                fj, m, mu, sc, on_coll = pair_contact(i, j, xi, vi, s_i, scale_i, c, c0, x, v, phase, slot,
+                                                      face_normal, collider_of, coll_rot_rel, coll_mu, coll_eta,
+                                                      n_body, body_contacts, pinned)
+                f += fj
                 if m > 0.0:
-                    f += fn
                     fn_sum += m
-                    n_sum += fn
+                    n_sum += fj
                     v_sum += m * (vi - v[j])
-                    mu_sum += m * cc.mu
-                    scale_sum += m * pair_scale(cj, scale_i)
-                    if cj >= 0:
-                        touches_collider = True
-            elif ph == ICE and slot[j] != s_i:
-                cp = c
-                if slot[j] >= 0:
-                    cp = scaled(c0, two_body_scale(c0, s_i, slot[j], scale_i, n_body, body_contacts, pinned))
-                f += dem_pair(xi - x[j], vi - v[j], cp)
+                    mu_sum += mu
+                    scale_sum += sc
+                    touches_collider = touches_collider or on_coll
     ft = wp.vec3(0.0)
     xi_t = wp.vec3(0.0)
     if fn_sum > 0.0:
@@ -390,28 +466,31 @@ def ice_contacts(grid: wp.uint64, p: Params, c0: ContactParams, dt: float, x: wp
     spring[i] = xi_t
     f_contact[i] = f
     if touches_collider:
-        # the reaction on each collider particle: its normal force and its share of the friction
-        for j in wp.hash_grid_query(grid, xi, 1.5 * c.diameter):
-            if j != i and phase[j] == RIGID:
-                cj = collider_of[j]
-                if cj >= 0:
-                    cc = rigid_pair_params(c, c0, cj, coll_mu, coll_eta)
-                    fn = rigid_normal_force(xi - x[j], vi - v[j], face_normal[j], coll_rot_rel[cj], cc)
-                    m = wp.length(fn)
-                    if m > 0.0:
-                        fij = fn + (m / fn_sum) * ft  # on i from j
-                        wp.atomic_add(coll_force, cj, wp.vec3d(-fij))
-                        wp.atomic_add(coll_torque, cj, wp.vec3d(wp.cross(x[j] - coll_pos[cj], -fij)))
-                        wp.atomic_add(coll_contacts, cj, 1)
+        if n_list >= 0:
+            for k in range(n_list):
+                collider_reaction(i, touching[i, k], xi, vi, ft, fn_sum, c, c0, x, v, phase, face_normal, collider_of,
+                                  coll_pos, coll_rot_rel, coll_mu, coll_eta, coll_force, coll_torque, coll_contacts)
+        else:
+            for j in wp.hash_grid_query(grid, xi, 1.5 * c.diameter):
+                if j != i:
+                    collider_reaction(i, j, xi, vi, ft, fn_sum, c, c0, x, v, phase, face_normal, collider_of,
+                                      coll_pos, coll_rot_rel, coll_mu, coll_eta, coll_force, coll_torque,
+                                      coll_contacts)
 
 
 @wp.kernel
 def count_contacts(grid: wp.uint64, p: Params, c: ContactParams, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
                    slot: wp.array[wp.int32], face_normal: wp.array[wp.vec3], collider_of: wp.array[wp.int32],
-                   interior_nbr: wp.array2d[wp.int32], body_contacts: wp.array[wp.int32]):
+                   coll_rot_rel: wp.array[wp.quat], interior_nbr: wp.array2d[wp.int32],
+                   body_contacts: wp.array[wp.int32], n_touching: wp.array[wp.int32],
+                   touching: wp.array2d[wp.int32]):
     """Contacts of each body this substep (stiffness_scaling: body): the pairs ice_contacts will
     find in touch and scale (static rigid faces and spheres, ice of other bodies, the domain box;
-    not colliders, whose springs stay one per pair), by geometry alone."""
+    not colliders, whose springs stay one per pair), by geometry alone. On the way, each
+    particle's touching candidates, colliders' particles too, in the query's order (n_touching:
+    how many; more than a row: ice_contacts queries again), for ice_contacts to walk instead of
+    the grid: the one query of both passes (a rigid j is listed where its contact geometry is
+    within d, the only case in which its force can be nonzero; an ice j where it touches)."""
     tid = wp.tid()
     i = wp.hash_grid_point_id(grid, tid)
     s_i = slot[i]
@@ -420,17 +499,27 @@ def count_contacts(grid: wp.uint64, p: Params, c: ContactParams, x: wp.array[wp.
     xi = x[i]
     d = c.diameter
     n = wall_contact_count(xi, p.domain_lo, p.domain_hi, d)
+    k = int(0)
     for j in wp.hash_grid_query(grid, xi, 1.5 * d):
         if j != i:
             ph = phase[j]
+            listed = bool(False)
             if ph == RIGID:
-                if collider_of[j] < 0:
-                    g = rigid_contact_geometry(xi - x[j], face_normal[j], wp.quat_identity(), d)
-                    if g[3] < d:
+                cj = collider_of[j]
+                g = rigid_contact_geometry(xi - x[j], face_normal[j], lattice_rotation(cj, coll_rot_rel), d)
+                if g[3] < d:
+                    listed = True
+                    if cj < 0:
                         n += 1
             elif ph == ICE and slot[j] != s_i:
                 if touches(wp.length(xi - x[j]), d):
+                    listed = True
                     n += 1
+            if listed:
+                if k < touching.shape[1]:
+                    touching[i, k] = j
+                k += 1
+    n_touching[i] = k
     if n > 0:
         wp.atomic_add(body_contacts, s_i, n)
 
@@ -479,17 +568,23 @@ def eval_interior(model, state, grid: wp.HashGrid, slot: wp.array, interior_nbr:
 
 
 def eval_ice_contacts(model, state, grid: wp.HashGrid, c: ContactParams, dt: float, bodies,
-                      spring: wp.array, f_contact: wp.array, colliders, interior_nbr: wp.array) -> None:
+                      spring: wp.array, f_contact: wp.array, colliders, interior_nbr: wp.array,
+                      touching: tuple[wp.array, wp.array], listed: bool = True) -> None:
     """DEM contacts of the ice particles of every body (with each other, rigid objects, colliders
     and the domain walls): forces into f_contact, reactions onto the colliders' sums. bodies:
     rigid_bodies.RigidBodies (slot of each particle; particles and contacts of each body);
-    interior_nbr: find_interior's (all -1 in column 0: no particle skipped)."""
+    interior_nbr: find_interior's (all -1 in column 0: no particle skipped). touching: (counts
+    (capacity,), candidates (capacity, CONTACT_ROW)) int32, into which count_contacts lists what
+    each particle touches (stiffness_scaling: body, which runs count_contacts; otherwise unused,
+    any size); listed: ice_contacts then walks those lists (False: it queries the grid, as it
+    does without body scaling)."""
     if c.per_body:
         bodies.contacts.zero_()
         wp.launch(count_contacts, dim=state.n_sim, device=model.device, inputs=[
             grid.id, model.params, c, state.x, state.phase, bodies.slot, model.face_normal, model.collider_of,
-            interior_nbr, bodies.contacts])
+            colliders.rot_rel, interior_nbr, bodies.contacts], outputs=[touching[0], touching[1]])
     wp.launch(ice_contacts, dim=state.n_sim, device=model.device, inputs=[
         grid.id, model.params, c, dt, state.x, state.v, state.phase, bodies.slot, model.face_normal,
         model.collider_of, colliders.pos, colliders.rot_rel, colliders.mu, colliders.eta, bodies.n_particles,
-        bodies.contacts, bodies.pinned, interior_nbr, spring, f_contact, colliders.force, colliders.torque, colliders.contacts])
+        bodies.contacts, bodies.pinned, interior_nbr, int(bool(listed) and c.per_body != 0), touching[0],
+        touching[1], spring, f_contact, colliders.force, colliders.torque, colliders.contacts])

@@ -82,10 +82,12 @@ def w_density(xij: wp.vec3, p: Params) -> float:
 
 @wp.kernel
 def list_water(grid: wp.uint64, p: Params, phase: wp.array[wp.int32], rho: wp.array[float], alpha: wp.array[float],
-               k: wp.array[float], k_sum: wp.array[float], acc: wp.array[wp.vec3], f_fluid: wp.array[wp.vec3],
-               water_ids: wp.array[wp.int32], counts: wp.array[wp.int32]):
+               k: wp.array[float], k_sum: wp.array[float], k_warm: wp.array[float], acc: wp.array[wp.vec3],
+               f_fluid: wp.array[wp.vec3], water_ids: wp.array[wp.int32], counts: wp.array[wp.int32]):
     """The water particles, in grid order, into the list the passes walk (neighbour_lanes); the
-    others at rest density with no factor and no stiffness; no pressure applied, acceleration or
+    others at rest density with no factor, no stiffness and no warm start (keep_warm leaves them
+    none either: set here too, so that a substep with no water, whose solves are skipped
+    (Solver.skip_dry_water), leaves what a solve would); no pressure applied, acceleration or
     fluid force yet."""
     tid = wp.tid()
     i = wp.hash_grid_point_id(grid, tid)
@@ -98,6 +100,7 @@ def list_water(grid: wp.uint64, p: Params, phase: wp.array[wp.int32], rho: wp.ar
         rho[i] = p.rho0
         alpha[i] = 0.0
         k[i] = 0.0
+        k_warm[i] = 0.0
 
 
 @wp.kernel
@@ -414,7 +417,7 @@ class PressureSolver:
         self.lists = lists
         lists.counts.zero_()
         wp.launch(list_water, dim=state.n_sim, device=m.device, inputs=[
-            grid.id, m.params, state.phase, rho, self.alpha, self.k, self.k_sum, acc, state.f_fluid,
+            grid.id, m.params, state.phase, rho, self.alpha, self.k, self.k_sum, self.k_warm, acc, state.f_fluid,
             lists.water_ids, lists.counts])
         lists.launch(density_alpha, m.device, [grid.id, m.params, state.x, state.phase, m.mass, rho, self.alpha,
                                                near_water])

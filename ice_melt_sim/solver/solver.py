@@ -53,6 +53,12 @@ class Solver:
         # 1 where a boundary (ice, rigid) particle is within r_e of water this substep (sph.mark_near_water)
         self.near_water = wp.zeros(cap, dtype=wp.int32, device=dev)
         self.water_lists = sph.WaterLists(cap, dev)  # the particles the water's passes walk (neighbour_lanes)
+        # the water's passes after its listing run only where it listed some (wp.capture_if on the
+        # count: a conditional node in a captured graph), so a dry substep (ice melting in air) pays
+        # for one listing pass, not for a dozen passes over empty lists; skip_dry_water=False
+        # launches them all (tests compare the two)
+        self.skip_dry_water = True
+        self._water_count = self.water_lists.counts[0:1]
         self.skip_far_boundaries = True
         # Eq. 4 summed in the fluid-force pass (sph.fluid_forces) instead of a pass of its own
         self.fuse_interfacial_tension = True
@@ -89,6 +95,13 @@ class Solver:
         self.interior_nbr = wp.full((cap, contact.INTERIOR_FACES), -1, dtype=wp.int32, device=dev)
         self._no_interior = None  # all -1: what the contact passes read with the skip off
         self._skip_interior = True
+        # with stiffness_scaling: body, count_contacts lists what each particle touches and
+        # ice_contacts walks that list instead of querying again (list_contacts=False: it queries;
+        # tests compare the two)
+        rows = cap if self.contact.per_body else 1
+        self.touching = (wp.zeros(rows, dtype=wp.int32, device=dev),
+                         wp.zeros((rows, contact.CONTACT_ROW), dtype=wp.int32, device=dev))
+        self.list_contacts = True
         self.colliders = ColliderRuntime(model, contact.critical_damping(model.scene))
         self._grid_n = -1  # particle count the grid was last built for
         # profile=True synchronises after each phase (for bench/ only: it costs throughput on a GPU);
@@ -213,11 +226,14 @@ class Solver:
         if self.bodies_move() or (cols.count and self.rigid.count):
             with self._timer("contacts"):
                 contact.eval_ice_contacts(m, s, self.grid, self.contact, dt, self.rigid, self.spring,
-                                          self.rigid.f_contact, cols, self._interior_for_contacts())
+                                          self.rigid.f_contact, cols, self._interior_for_contacts(),
+                                          self.touching, self.list_contacts)
                 if m.scene.fluid_enabled and m.scene.contact.wetted_contacts:
-                    # the water's pressure on faces resting on a solid under water (after the contacts: it adds)
-                    wetted_contacts.eval_contact_films(m, s, self.grid, self.rigid, self.near_water, self.rho_sum, cols,
-                                                      self._interior_for_contacts(), self._skip_interior)
+                    # the water's pressure on faces resting on a solid under water (after the contacts:
+                    # it adds; with no water it adds nothing: no head is found)
+                    self._if_water(wetted_contacts.eval_contact_films, model=m, state=s, grid=self.grid,
+                                   bodies=self.rigid, near_water=self.near_water, rho=self.rho_sum, colliders=cols,
+                                   interior_nbr=self._interior_for_contacts(), listed=self._skip_interior)
             with self._timer("rigid_bodies"):
                 self.rigid.step(s, dt, m.params.gravity)
         if cols.count:
@@ -228,15 +244,28 @@ class Solver:
         s.time_s += dt
         if m.scene.fluid_enabled:
             with self._timer("integrate"):
-                sph.eval_keep_out_of_boundaries(m, s, self.grid, dt, self.f_keep, self.water_lists)
+                self._if_water(sph.eval_keep_out_of_boundaries, model=m, state=s, grid=self.grid, dt=dt,
+                               f_keep=self.f_keep, lists=self.water_lists)
+
+    def _if_water(self, passes, **kwargs) -> None:
+        """passes(**kwargs) where this substep's listing found water (skip_dry_water), else always.
+        Every pass so skipped walks the water list (or what it marked) and does nothing without it."""
+        if self.skip_dry_water:
+            wp.capture_if(self._water_count, on_true=passes, **kwargs)
+        else:
+            passes(**kwargs)
 
     def _incompressible_water(self, s: State, dt: float) -> None:
         """dfsph.py: divergence-free velocities, then the other forces, then the pressure that
         brings the predicted density to rest density, then positions."""
-        m, pr = self.model, self.dfsph
         with self._timer("sph"):
             self._clear_near_water(s.n_sim)
-            pr.eval_density_alpha(s, self.grid, self.rho, self.near_water, self.water_lists, self.acc)
+            self.dfsph.eval_density_alpha(s, self.grid, self.rho, self.near_water, self.water_lists, self.acc)
+        self._if_water(self._incompressible_solves, s=s, dt=dt)
+
+    def _incompressible_solves(self, s: State, dt: float) -> None:
+        m, pr = self.model, self.dfsph
+        with self._timer("sph"):
             self._list_all_boundaries(s)
             pr.eval_divergence_solve(s, self.grid, self.rho, dt)
             # viscosity, the boundary pressure's hydrostatic step (sph.boundary_pressure), Eq. 4
@@ -257,6 +286,11 @@ class Solver:
             self._clear_near_water(s.n_sim)
             sph.eval_density_pressure(m, s, self.grid, self.rho, self.pressure, self.near_water, self.water_lists,
                                       self.acc, dt, self.rho_sum, self.rho_prev)
+        self._if_water(self._weakly_compressible_forces, s=s, dt=dt)
+
+    def _weakly_compressible_forces(self, s: State, dt: float) -> None:
+        m = self.model
+        with self._timer("sph"):
             self._list_all_boundaries(s)
             sph.eval_fluid_forces(m, s, self.grid, self.rho, self.pressure, self.p_implicit, self.water_lists, self.acc,
                                   self.rho_sum, with_tension=self.fuse_interfacial_tension)
