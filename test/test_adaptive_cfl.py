@@ -19,10 +19,11 @@ from ice_melt_sim.scene.loader import SceneError
 from ice_melt_sim.solver import Simulation
 
 
-def run_counting(sim, steps, launched=None):
+def run_counting(sim, steps, launched=None, plans=None):
     """Step sim `steps` times; the substep counts the steps took (a Counter) and the last stats.
     launched: a list that gets, for each step launched kernel by kernel, whether what a graph is
-    captured under apart from the substep plan (arrays, bodies, parameters) changed at that step."""
+    captured under apart from the substep plan (arrays, bodies, parameters) changed at that step.
+    plans: a set that gets each step's plan (its count, and whether it began dry: a graph each)."""
     counts = collections.Counter()
     s = None
     under = None
@@ -30,6 +31,8 @@ def run_counting(sim, steps, launched=None):
         now = sim._graph_signature()[1:]  # (what this step's substeps run under: no emitter here)
         s = sim.step()
         counts[sim.substeps] += 1
+        if plans is not None:
+            plans.add((sim.substeps, sim.solver.dry_step))
         if launched is not None and not sim.replayed:
             launched.append(now != under)
         under = now
@@ -92,7 +95,8 @@ def test_changing_counts_replay_their_graphs_and_match_launching(device):
     # The icicle at its shipped (CI) size with dfsph, 900 steps of 1/60 s (15 s): drops form and
     # fall, so the count the adaptive plan needs changes all the time (measured 2026-12-18, CPU:
     # 3-13 substeps, nine counts, against 13 static). Each count's graph is captured once and
-    # replayed whenever the count comes back (9 captures; before the per-count cache, 86), and
+    # replayed whenever the count comes back (9 captures, 10 with the dry first steps' own graph;
+    # before the per-count cache, 86), and
     # the replayed run is the launched one, bit for bit on the CPU. The melt matches the static
     # plan's: water 10.456 g against 10.448 g (bound 1 %: heat is sub-cycled to its own limit in
     # both; only the step lengths differ).
@@ -101,12 +105,15 @@ def test_changing_counts_replay_their_graphs_and_match_launching(device):
     launched = Simulation("icicle", overrides=ov, device=device, graph=False)
     static = Simulation("icicle", overrides={"solver.pressure_model": "dfsph"}, device=device)
     not_replayed = []
-    counts, s = run_counting(replayed, 900, not_replayed)
+    plans = set()
+    counts, s = run_counting(replayed, 900, not_replayed, plans)
     run_counting(launched, 900)
     _, s_static = run_counting(static, 900)
     assert len(counts) >= 3 and max(counts) <= static.substeps
     assert sum(k * v for k, v in counts.items()) / 900 <= 0.75 * static.substeps, counts
-    assert 2 <= replayed.graph_captures <= len(counts), (replayed.graph_captures, counts)
+    # (a plan is a count and whether the step began dry, Solver.dry_step: the icicle's first
+    # steps are, before the first drop melts; nine counts, ten plans)
+    assert 2 <= replayed.graph_captures <= len(plans), (replayed.graph_captures, counts, plans)
     # a new count alone is captured at once: a step is launched kernel by kernel only where its
     # arrays or bodies changed (the first, a relabelling as drops form and fall)
     assert not_replayed and all(not_replayed), not_replayed

@@ -368,77 +368,66 @@ def collider_reaction(i: int, j: int, xi: wp.vec3, vi: wp.vec3, ft: wp.vec3, fn_
                 wp.atomic_add(coll_contacts, cj, 1)
 
 
-@wp.kernel
-def ice_contacts(grid: wp.uint64, p: Params, c0: ContactParams, dt: float, x: wp.array[wp.vec3],
-                 v: wp.array[wp.vec3], phase: wp.array[wp.int32], slot: wp.array[wp.int32],
-                 face_normal: wp.array[wp.vec3], collider_of: wp.array[wp.int32],
-                 coll_pos: wp.array[wp.vec3], coll_rot_rel: wp.array[wp.quat], coll_mu: wp.array[float],
-                 coll_eta: wp.array[float], n_body: wp.array[wp.int32], body_contacts: wp.array[wp.int32],
-                 pinned: wp.array[wp.int32], interior_nbr: wp.array2d[wp.int32], listed: int,
-                 n_touching: wp.array[wp.int32], touching: wp.array2d[wp.int32], spring: wp.array[wp.vec3],
-                 f_contact: wp.array[wp.vec3], coll_force: wp.array[wp.vec3d], coll_torque: wp.array[wp.vec3d],
-                 coll_contacts: wp.array[wp.int32]):
-    """Contact force on every ice particle of a body; reactions summed on the colliders.
+def _ice_contacts_kernel(listed: bool):
+    """ice_contacts walking count_contacts' lists (listed) or querying the grid: two kernels, so
+    that the one without lists is no larger than before they were kept."""
 
-    Against rigid particles (static objects and colliders) friction has a tangential spring (after
-    Cundall & Strack 1979): each ice particle keeps the tangential displacement `spring` of its
-    rigid contacts, f_t = -k_t xi - eta_t v_t capped at mu f_n, xi reset to the cap when it slips,
-    to 0 when contact ends. Static friction then holds a block on a slope or between two fingers
-    instead of letting it creep at load/eta_t. The rigid contacts of one particle share one spring
-    (they are one surface, in practice one face), the relative velocity and mu weighted by their
-    normal forces. Ice-ice contacts (no per-pair memory) keep the viscous, Coulomb-capped form.
-    With stiffness_scaling: body every spring and dashpot is scaled by the body's N / n
-    (body_contacts from count_contacts), except against colliders; a pair of two bodies takes the
-    smaller of their scales (against a pinned body the free one's), so its force stays
-    antisymmetric and no free body's total exceeds N k.
-    The tangential spring takes the contacts' scales weighted by their normal forces, as mu.
+    def ice_contacts(grid: wp.uint64, p: Params, c0: ContactParams, dt: float, x: wp.array[wp.vec3],
+                     v: wp.array[wp.vec3], phase: wp.array[wp.int32], slot: wp.array[wp.int32],
+                     face_normal: wp.array[wp.vec3], collider_of: wp.array[wp.int32],
+                     coll_pos: wp.array[wp.vec3], coll_rot_rel: wp.array[wp.quat], coll_mu: wp.array[float],
+                     coll_eta: wp.array[float], n_body: wp.array[wp.int32], body_contacts: wp.array[wp.int32],
+                     pinned: wp.array[wp.int32], interior_nbr: wp.array2d[wp.int32],
+                     n_touching: wp.array[wp.int32], touching: wp.array2d[wp.int32], spring: wp.array[wp.vec3],
+                     f_contact: wp.array[wp.vec3], coll_force: wp.array[wp.vec3d], coll_torque: wp.array[wp.vec3d],
+                     coll_contacts: wp.array[wp.int32]):
+        """Contact force on every ice particle of a body; reactions summed on the colliders.
 
-    listed != 0: count_contacts ran this substep and kept each particle's touching candidates
-    (n_touching, touching, in the query's order); the pass walks those instead of the grid, and
-    so adds the same terms in the same order (a candidate it skips adds exactly zero). A particle
-    with more than a row's worth queries the grid as without the list."""
-    tid = wp.tid()
-    i = wp.hash_grid_point_id(grid, tid)
-    s_i = slot[i]
-    if skips_contacts(i, s_i, phase, interior_nbr):
-        f_contact[i] = wp.vec3(0.0)
-        spring[i] = wp.vec3(0.0)
-        return
-    xi = x[i]
-    vi = v[i]
-    scale_i = body_scale(c0, s_i, n_body, body_contacts)
-    c = scaled(c0, scale_i)
-    f = wall_contact(xi, vi, p.domain_lo, p.domain_hi, c)
-    fn_sum = float(0.0)
-    n_sum = wp.vec3(0.0)
-    v_sum = wp.vec3(0.0)
-    mu_sum = float(0.0)
-    scale_sum = float(0.0)
-    touches_collider = bool(False)
-    n_list = int(-1)  # -1: query the grid
-    if listed != 0:
-        if n_touching[i] <= touching.shape[1]:
-            n_list = n_touching[i]
-    if n_list >= 0:
-        for k in range(n_list):
-            j = touching[i, k]
-            fj, m, mu, sc, on_coll = pair_contact(i, j, xi, vi, s_i, scale_i, c, c0, x, v, phase, slot, face_normal,
-                                                  collider_of, coll_rot_rel, coll_mu, coll_eta, n_body,
-                                                  body_contacts, pinned)
-            f += fj
-            if m > 0.0:
-                fn_sum += m
-                n_sum += fj
-                v_sum += m * (vi - v[j])
-                mu_sum += mu
-                scale_sum += sc
-                touches_collider = touches_collider or on_coll
-    else:
-        for j in wp.hash_grid_query(grid, xi, 1.5 * c.diameter):
-            if j != i:
-                fj, m, mu, sc, on_coll = pair_contact(i, j, xi, vi, s_i, scale_i, c, c0, x, v, phase, slot,
-                                                      face_normal, collider_of, coll_rot_rel, coll_mu, coll_eta,
-                                                      n_body, body_contacts, pinned)
+        Against rigid particles (static objects and colliders) friction has a tangential spring (after
+        Cundall & Strack 1979): each ice particle keeps the tangential displacement `spring` of its
+        rigid contacts, f_t = -k_t xi - eta_t v_t capped at mu f_n, xi reset to the cap when it slips,
+        to 0 when contact ends. Static friction then holds a block on a slope or between two fingers
+        instead of letting it creep at load/eta_t. The rigid contacts of one particle share one spring
+        (they are one surface, in practice one face), the relative velocity and mu weighted by their
+        normal forces. Ice-ice contacts (no per-pair memory) keep the viscous, Coulomb-capped form.
+        With stiffness_scaling: body every spring and dashpot is scaled by the body's N / n
+        (body_contacts from count_contacts), except against colliders; a pair of two bodies takes the
+        smaller of their scales (against a pinned body the free one's), so its force stays
+        antisymmetric and no free body's total exceeds N k.
+        The tangential spring takes the contacts' scales weighted by their normal forces, as mu.
+
+        listed (a kernel of its own): count_contacts ran this substep and kept each particle's touching candidates
+        (n_touching, touching, in the query's order); the pass walks those instead of the grid, and
+        so adds the same terms in the same order (a candidate it skips adds exactly zero). A particle
+        with more than a row's worth queries the grid as without the list."""
+        tid = wp.tid()
+        i = wp.hash_grid_point_id(grid, tid)
+        s_i = slot[i]
+        if skips_contacts(i, s_i, phase, interior_nbr):
+            f_contact[i] = wp.vec3(0.0)
+            spring[i] = wp.vec3(0.0)
+            return
+        xi = x[i]
+        vi = v[i]
+        scale_i = body_scale(c0, s_i, n_body, body_contacts)
+        c = scaled(c0, scale_i)
+        f = wall_contact(xi, vi, p.domain_lo, p.domain_hi, c)
+        fn_sum = float(0.0)
+        n_sum = wp.vec3(0.0)
+        v_sum = wp.vec3(0.0)
+        mu_sum = float(0.0)
+        scale_sum = float(0.0)
+        touches_collider = bool(False)
+        n_list = int(-1)  # -1: query the grid
+        if wp.static(listed):
+            if n_touching[i] <= touching.shape[1]:
+                n_list = n_touching[i]
+        if n_list >= 0:
+            for k in range(n_list):
+                j = touching[i, k]
+                fj, m, mu, sc, on_coll = pair_contact(i, j, xi, vi, s_i, scale_i, c, c0, x, v, phase, slot, face_normal,
+                                                      collider_of, coll_rot_rel, coll_mu, coll_eta, n_body,
+                                                      body_contacts, pinned)
                 f += fj
                 if m > 0.0:
                     fn_sum += m
@@ -447,35 +436,55 @@ def ice_contacts(grid: wp.uint64, p: Params, c0: ContactParams, dt: float, x: wp
                     mu_sum += mu
                     scale_sum += sc
                     touches_collider = touches_collider or on_coll
-    ft = wp.vec3(0.0)
-    xi_t = wp.vec3(0.0)
-    if fn_sum > 0.0:
-        n = wp.normalize(n_sum)
-        vr = v_sum / fn_sum
-        vt = vr - wp.dot(vr, n) * n
-        xi_t = spring[i]
-        xi_t = xi_t - wp.dot(xi_t, n) * n + dt * vt  # kept in the current tangent plane
-        st = scale_sum / fn_sum  # exactly 1 unscaled
-        ft = -(c0.k_t * st) * xi_t - (c0.eta_t * st) * vt
-        cap = mu_sum  # sum over contacts of mu f_n
-        ftn = wp.length(ft)
-        if ftn > cap:
-            ft = ft * (cap / ftn)
-            xi_t = -ft / (c0.k_t * st)  # slipping: the spring stays at the Coulomb limit
-        f += ft
-    spring[i] = xi_t
-    f_contact[i] = f
-    if touches_collider:
-        if n_list >= 0:
-            for k in range(n_list):
-                collider_reaction(i, touching[i, k], xi, vi, ft, fn_sum, c, c0, x, v, phase, face_normal, collider_of,
-                                  coll_pos, coll_rot_rel, coll_mu, coll_eta, coll_force, coll_torque, coll_contacts)
         else:
             for j in wp.hash_grid_query(grid, xi, 1.5 * c.diameter):
                 if j != i:
-                    collider_reaction(i, j, xi, vi, ft, fn_sum, c, c0, x, v, phase, face_normal, collider_of,
-                                      coll_pos, coll_rot_rel, coll_mu, coll_eta, coll_force, coll_torque,
-                                      coll_contacts)
+                    fj, m, mu, sc, on_coll = pair_contact(i, j, xi, vi, s_i, scale_i, c, c0, x, v, phase, slot,
+                                                          face_normal, collider_of, coll_rot_rel, coll_mu, coll_eta,
+                                                          n_body, body_contacts, pinned)
+                    f += fj
+                    if m > 0.0:
+                        fn_sum += m
+                        n_sum += fj
+                        v_sum += m * (vi - v[j])
+                        mu_sum += mu
+                        scale_sum += sc
+                        touches_collider = touches_collider or on_coll
+        ft = wp.vec3(0.0)
+        xi_t = wp.vec3(0.0)
+        if fn_sum > 0.0:
+            n = wp.normalize(n_sum)
+            vr = v_sum / fn_sum
+            vt = vr - wp.dot(vr, n) * n
+            xi_t = spring[i]
+            xi_t = xi_t - wp.dot(xi_t, n) * n + dt * vt  # kept in the current tangent plane
+            st = scale_sum / fn_sum  # exactly 1 unscaled
+            ft = -(c0.k_t * st) * xi_t - (c0.eta_t * st) * vt
+            cap = mu_sum  # sum over contacts of mu f_n
+            ftn = wp.length(ft)
+            if ftn > cap:
+                ft = ft * (cap / ftn)
+                xi_t = -ft / (c0.k_t * st)  # slipping: the spring stays at the Coulomb limit
+            f += ft
+        spring[i] = xi_t
+        f_contact[i] = f
+        if touches_collider:
+            if n_list >= 0:
+                for k in range(n_list):
+                    collider_reaction(i, touching[i, k], xi, vi, ft, fn_sum, c, c0, x, v, phase, face_normal, collider_of,
+                                      coll_pos, coll_rot_rel, coll_mu, coll_eta, coll_force, coll_torque, coll_contacts)
+            else:
+                for j in wp.hash_grid_query(grid, xi, 1.5 * c.diameter):
+                    if j != i:
+                        collider_reaction(i, j, xi, vi, ft, fn_sum, c, c0, x, v, phase, face_normal, collider_of,
+                                          coll_pos, coll_rot_rel, coll_mu, coll_eta, coll_force, coll_torque,
+                                          coll_contacts)
+
+    return wp.kernel(ice_contacts, module="unique")
+
+
+ice_contacts = _ice_contacts_kernel(False)
+ice_contacts_listed = _ice_contacts_kernel(True)
 
 
 @wp.kernel
@@ -583,8 +592,9 @@ def eval_ice_contacts(model, state, grid: wp.HashGrid, c: ContactParams, dt: flo
         wp.launch(count_contacts, dim=state.n_sim, device=model.device, inputs=[
             grid.id, model.params, c, state.x, state.phase, bodies.slot, model.face_normal, model.collider_of,
             colliders.rot_rel, interior_nbr, bodies.contacts], outputs=[touching[0], touching[1]])
-    wp.launch(ice_contacts, dim=state.n_sim, device=model.device, inputs=[
+    kernel = ice_contacts_listed if listed and c.per_body else ice_contacts
+    wp.launch(kernel, dim=state.n_sim, device=model.device, inputs=[
         grid.id, model.params, c, dt, state.x, state.v, state.phase, bodies.slot, model.face_normal,
         model.collider_of, colliders.pos, colliders.rot_rel, colliders.mu, colliders.eta, bodies.n_particles,
-        bodies.contacts, bodies.pinned, interior_nbr, int(bool(listed) and c.per_body != 0), touching[0],
-        touching[1], spring, f_contact, colliders.force, colliders.torque, colliders.contacts])
+        bodies.contacts, bodies.pinned, interior_nbr, touching[0], touching[1], spring, f_contact,
+        colliders.force, colliders.torque, colliders.contacts])

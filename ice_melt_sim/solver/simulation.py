@@ -140,6 +140,8 @@ class Simulation:
             t_wall = time.perf_counter()
             st = self.state
             self.warnings += self.emitters.emit(st, st.time_s, self.scene.time_step_s)
+            # (the water's passes under a conditional node where the step begins dry: Solver.skip_dry_water)
+            self.solver.dry_step = self.last_stats.n_water == 0 and not self.scene.emitters
             if self.scene.solver.adaptive_cfl:  # (after the emitters: their jets count; before the colliders take the count)
                 self._plan_adaptive(st)
             # radiation once per step (the paper's N photons per time step), where particles are now
@@ -235,7 +237,8 @@ class Simulation:
         def values(struct):
             return tuple(tuple(v) if hasattr(v, "__len__") else v
                          for v in (getattr(struct, k) for k in struct._cls.vars))
-        return ((self.substeps, self.heat_cycles, self.dt_sub), self.state.n_sim, r.count, id(r.m), id(r.slot), sv.bodies_move(),
+        plan = (self.substeps, self.heat_cycles, self.dt_sub, sv.dry_step)
+        return (plan, self.state.n_sim, r.count, id(r.m), id(r.slot), sv.bodies_move(),
                 values(p), values(c))  # (ambient inputs are device values the graph reads: not here)
 
     def run(self, duration_s: float, callback=None) -> S.Stats:

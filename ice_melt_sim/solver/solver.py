@@ -56,8 +56,12 @@ class Solver:
         # the water's passes after its listing run only where it listed some (wp.capture_if on the
         # count: a conditional node in a captured graph), so a dry substep (ice melting in air) pays
         # for one listing pass, not for a dozen passes over empty lists; skip_dry_water=False
-        # launches them all (tests compare the two)
+        # launches them all (tests compare the two). A conditional node costs more than those
+        # passes where water is there anyway, so Simulation.step says per step whether it began
+        # dry (dry_step: the last stats counted no water and no emitter pours; water melting
+        # within the step is still found by the device-side count); a wet step launches all
         self.skip_dry_water = True
+        self.dry_step = True
         self._water_count = self.water_lists.counts[0:1]
         self.skip_far_boundaries = True
         # Eq. 4 summed in the fluid-force pass (sph.fluid_forces) instead of a pass of its own
@@ -250,7 +254,7 @@ class Solver:
     def _if_water(self, passes, **kwargs) -> None:
         """passes(**kwargs) where this substep's listing found water (skip_dry_water), else always.
         Every pass so skipped walks the water list (or what it marked) and does nothing without it."""
-        if self.skip_dry_water:
+        if self.skip_dry_water and self.dry_step:
             wp.capture_if(self._water_count, on_true=passes, **kwargs)
         else:
             passes(**kwargs)
