@@ -72,6 +72,7 @@ def bench_scene(name: str, device: str, steps: int, run_in: int, extra=(), heat_
     # launched one by one from Python (Simulation._substeps), and the host may set the pace
     row = {"scene": name, "figure": paper.figure, "overrides": [*paper.overrides, *extra], "ice": s.n_ice,
            "water": s.n_water, "rigid": s.n_rigid, "substeps": sim.substeps, "heat_cycles": getattr(sim, "heat_cycles", 1),
+           "heat_every": getattr(sim, "heat_every", 1),
            "limits_s": {k: float(v) for k, v in sim.model.substep_limits_s.items()},
            "ms_per_step": ms, "x_real_time": sim.scene.time_step_s * 1e3 / ms, "paper_ms_per_step": paper.paper_ms_per_step,
            "paper_particles": paper.particles, "graph_replayed": all(replayed),
@@ -154,7 +155,7 @@ def main(argv=None) -> int:
             r["example_sph"] = time_warp_example_sph(a.device, r["ice"] + r["water"] + r["rigid"], 40)
         rows.append(r)
         print(json.dumps(r), file=sys.stderr, flush=True)
-    print("| scene (paper figure) | ice / water / rigid | substeps (x heat cycles) | ms/step | x real time | "
+    print("| scene (paper figure) | ice / water / rigid | substeps (x heat cycles [every k substeps]) | ms/step | x real time | "
           "split of a step [ms] | paper, GTX 470 [ms] | ours per substep [ms] | example_sph per substep [ms] (N) |")
     print("|---|---|---|---|---|---|---|---|---|")
     tag = " ".join([*a.set, *(["heat direct"] if a.heat_direct else []), *(["all contacts"] if a.all_contacts else []),
@@ -164,7 +165,8 @@ def main(argv=None) -> int:
         split = ", ".join(f"{k} {v:.1f}" for k, v in sorted(r["split_ms"].items(), key=lambda kv: -kv[1]) if v >= 0.05)
         e = r.get("example_sph", {})
         print(f"| {r['scene']} (Fig. {r['figure']}){' ' + tag if tag else ''} | {r['ice']:,} / {r['water']:,} / {r['rigid']:,} | "
-              f"{r['substeps']} (x{r.get('heat_cycles', 1)}) | "
+              f"{r['substeps']} (x{r.get('heat_cycles', 1)}"
+              f"{' every ' + str(r['heat_every']) if r.get('heat_every', 1) > 1 else ''}) | "
               f"{r['ms_per_step']:.1f}{'' if r.get('graph_replayed', True) else ' (launched, no graph)'} | "
               f"{r['x_real_time']:.3f} | {split} | {r['paper_ms_per_step']} | "
               f"{r['ms_per_step'] / r['substeps']:.2f} | {e.get('substep_ms', float('nan')):.2f} ({e.get('particles', 0):,}) |")

@@ -133,7 +133,7 @@ def test_water_freezes_on_cold_ice(device):
 
 
 @pytest.mark.parametrize("case,stepping", [("melting", "cycles"), ("freezing", "cycles"), ("melting", "rkl1"),
-                                           ("freezing", "rkl1")])
+                                           ("freezing", "rkl1"), ("melting", "rkl1_cfl"), ("freezing", "rkl1_cfl")])
 def test_calorimetry_final_state(device, case, stepping):
     # Ice and water in an insulated box (no air, no walls) reach the textbook final state. The
     # heat the warm side can give, set against what the cold side can take, fixes how much
@@ -142,16 +142,21 @@ def test_calorimetry_final_state(device, case, stepping):
     # The fluid is off: calorimetry needs no flow, and the water then stays where it conducts.
     # With solver.heat_stepping rkl1 the fluid is on (without gravity), so that its limit sets the
     # substep and heat, 10x faster for the same thermal time a step, takes 19 cycles a substep:
-    # 6 RKL1 stages (heat.py), which must reach the same final state.
+    # 6 RKL1 stages (heat.py), which must reach the same final state. rkl1_cfl: that with dfsph,
+    # adaptive CFL and solver.heat_interval: cfl, the still water's CFL limit longer than the
+    # step: heat once a step, over all its substeps.
     tw, ti, n_water = (303.15, 263.15, 4) if case == "melting" else (275.15, 233.15, 2)
     n_ice = 8
     objs = [box("left", "water", (n_water * D, 2 * D, 2 * D), (0.5 * n_water * D, D, D), tw),
             box("ice", "ice", (n_ice * D, 2 * D, 2 * D), ((n_water + 0.5 * n_ice) * D, D, D), ti),
             box("right", "water", (n_water * D, 2 * D, 2 * D), ((1.5 * n_water + n_ice) * D, D, D), tw)]
-    rkl = stepping == "rkl1"
+    rkl = stepping.startswith("rkl1")
+    solver = {"heat_stepping": "rkl1" if rkl else stepping}
+    if stepping == "rkl1_cfl":
+        solver.update(pressure_model="dfsph", adaptive_cfl=True, heat_interval="cfl")
     s = scene(objs, voxel_size_m=D, time_step_s=0.01 if rkl else 0.1, thermal_time_scale=1.0e5 if rkl else 1.0e4,
               fluid_enabled=rkl, gravity_m_s2=[0, 0, 0], ambient={"heat_transfer_coefficient_w_m2k": 0.0},
-              solver={"heat_stepping": stepping})
+              solver=solver)
     sim = Simulation(s, device=device)
     if rkl:
         from ice_melt_sim.solver.heat import rkl1_stages
@@ -165,6 +170,9 @@ def test_calorimetry_final_state(device, case, stepping):
     melted = (m_water0 * mw.specific_heat_j_kgk * (tw - tm) - m_ice0 * mi.specific_heat_j_kgk * (tm - ti)) / lat
     # the mixture ends part ice, part water: a third to a half of one side changes phase
     assert (0.3 * m_ice0 < melted < 0.5 * m_ice0) if case == "melting" else (0.3 * m_water0 < -melted < 0.5 * m_water0)
+    if stepping == "rkl1_cfl":
+        sim.step()
+        assert sim.substeps > 1 and sim.heat_every == sim.substeps, (sim.substeps, sim.heat_every)
     for _ in range(60):
         st = sim.step(10)
         t = sim.particles()["temperature_k"]

@@ -14,6 +14,9 @@ What each option changes, and why none is the default (the README's items on eac
   a resting body sagging 2 % of a voxel; doubles the contact limit on the substep.
 - ``solver.heat_stepping=rkl1``: heat's sub-cycles as Runge-Kutta-Legendre stages where they are
   at most half the cycles; exact books, not monotone.
+- ``solver.heat_interval=cfl``: where contact springs set a shorter substep than the water's CFL
+  limit, heat runs once per CFL step, over it; exact books, and the melt water appears once per
+  interval.
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ FAST_OVERRIDES = (
     "contact.stiffness_scaling=body",
     "contact.sag_fraction=0.02",
     "solver.heat_stepping=rkl1",
+    "solver.heat_interval=cfl",
 )
 
 

@@ -63,15 +63,14 @@ class Simulation:
         self.radiation = Radiation(self.model)
         self.cc = ConnectedComponents(self.model.capacity, self.device)
         dt = self.scene.time_step_s
-        self.substeps, self.heat_cycles = substep_plan(dt, self.model.substep_limits_s)
-        if self.substeps * self.heat_cycles > self.scene.solver.max_substeps:
+        self._set_plan(substep_plan(dt, self.model.substep_limits_s)[0], self.model.substep_limits_s)
+        if self.substeps // self.heat_every * self.heat_cycles > self.scene.solver.max_substeps:
             worst = min(self.model.substep_limits_s, key=self.model.substep_limits_s.get)
             raise SceneError(
-                f"time_step_s={dt} needs {self.substeps * self.heat_cycles} substeps (limited by {worst}: "
+                f"time_step_s={dt} needs {self.substeps // self.heat_every * self.heat_cycles} substeps (limited by {worst}: "
                 f"{self.model.substep_limits_s[worst]:.3g} s) > solver.max_substeps="
                 f"{self.scene.solver.max_substeps}; lower time_step_s or thermal_time_scale, "
                 "or raise max_substeps")
-        self.dt_sub = dt / self.substeps
         self._graphs = {}  # (substeps, heat cycles, dt) -> captured graph, all under _graph_key
         self._graph_key = None
         self._last_key = None
@@ -182,17 +181,34 @@ class Simulation:
         v = max(1.25 * float(self._speed_buf.numpy()[0]) + g * dt, 0.1)
         h = self.model.params.support_radius_m
         limits["cfl"] = max(limits["cfl"], self.scene.solver.cfl_number * h / v)
-        static = substep_plan(dt, self.model.substep_limits_s)
-        n_static = static[0]
+        n_static = substep_plan(dt, self.model.substep_limits_s)[0]
         n, _ = substep_plan(dt, limits)
         n = min(nice_substeps(n), n_static)
         if self._adaptive_n is not None and n < self._adaptive_n < 1.6 * n:
             n = self._adaptive_n  # (hysteresis: fall only by two rounded values or more, so counts settle)
         self._adaptive_n = n
-        cycles = heat_cycles_for(dt / n, limits)
-        if n * cycles > self.scene.solver.max_substeps:  # (heat's rounding: keep the static plan)
-            n, cycles = static
-        self.substeps, self.heat_cycles, self.dt_sub = n, cycles, dt / n
+        self._set_plan(n, limits)
+        if self.substeps // self.heat_every * self.heat_cycles > self.scene.solver.max_substeps:
+            self._set_plan(n_static, self.model.substep_limits_s)  # (heat's rounding: keep the static plan)
+
+    def _set_plan(self, n: int, limits: dict[str, float]) -> None:
+        """The step's plan: n substeps; heat every heat_every of them (solver.heat_interval: cfl,
+        else 1), in heat_cycles cycles over that interval. heat_every is the largest divisor of n
+        whose interval fits in limits' CFL limit: between two heat evaluations no ice or water
+        moves more than 0.4 r_e, as between two substeps where the CFL sets the substep, and no
+        collider either (its own limit, 0.2 d a substep, scaled to 0.4 r_e)."""
+        dt_sub = self.scene.time_step_s / n
+        every = 1
+        if self.scene.solver.heat_interval == "cfl" and "cfl" in limits:
+            interval = limits["cfl"]
+            if "colliders" in limits:
+                # a collider moves at most 0.2 d a colliders-limit: 0.4 r_e in 2 r_e / d of them
+                p = self.model.params
+                interval = min(interval, 2.0 * p.support_radius_m / p.d * limits["colliders"])
+            most = max(1, int(interval / dt_sub + 1e-9))
+            every = max(k for k in range(1, n + 1) if n % k == 0 and k <= most)
+        self.substeps, self.heat_every, self.dt_sub = n, every, dt_sub
+        self.heat_cycles = heat_cycles_for(every * dt_sub, limits)
 
     def _substeps(self) -> None:
         """The step's substeps: launched one by one, or replayed as one captured graph.
@@ -227,8 +243,11 @@ class Simulation:
         self.replayed = graph is not None  # (benchmarks report it: a step launched kernel by kernel is host-bound)
 
     def _loop(self) -> None:
-        for _ in range(self.substeps):
-            self.solver.step(self.state, self.state, self.control, self.dt_sub, self.heat_cycles)
+        k = self.heat_every
+        for i in range(self.substeps):
+            # heat (and the phase change) at the first substep of each interval of k, over it
+            heat_dt = k * self.dt_sub if i % k == 0 else 0.0
+            self.solver.step(self.state, self.state, self.control, self.dt_sub, self.heat_cycles, heat_dt=heat_dt)
 
     def _graph_signature(self) -> tuple:
         sv, r = self.solver, self.solver.rigid
@@ -237,7 +256,7 @@ class Simulation:
         def values(struct):
             return tuple(tuple(v) if hasattr(v, "__len__") else v
                          for v in (getattr(struct, k) for k in struct._cls.vars))
-        plan = (self.substeps, self.heat_cycles, self.dt_sub, sv.dry_step)
+        plan = (self.substeps, self.heat_cycles, self.heat_every, self.dt_sub, sv.dry_step)
         return (plan, self.state.n_sim, r.count, id(r.m), id(r.slot), sv.bodies_move(),
                 values(p), values(c))  # (ambient inputs are device values the graph reads: not here)
 
@@ -448,8 +467,7 @@ class Simulation:
             self.control.ambient_temperature_k = scene.ambient.temperature_k
         elif path == "ambient.heat_transfer_coefficient_w_m2k":
             self.control.heat_transfer_coefficient_w_m2k = scene.ambient.heat_transfer_coefficient_w_m2k
-        self.substeps, self.heat_cycles = substep_plan(scene.time_step_s, self.model.substep_limits_s)
-        self.dt_sub = scene.time_step_s / self.substeps
+        self._set_plan(substep_plan(scene.time_step_s, self.model.substep_limits_s)[0], self.model.substep_limits_s)
 
 
 # Device memory of one particle across the model, state and solver arrays (model.py: ~68 B,

@@ -172,11 +172,14 @@ class Solver:
     def _timer(self, phase: str) -> wp.ScopedTimer:
         return wp.ScopedTimer(phase, active=self.profile, print=False, synchronize=True, dict=self.timings_ms)
 
-    def step(self, state_in: State, state_out: State, control: Control, dt: float, heat_cycles: int = 1) -> None:
+    def step(self, state_in: State, state_out: State, control: Control, dt: float, heat_cycles: int = 1,
+             heat_dt: float | None = None) -> None:
         """Advance one substep of dt seconds (paper Fig. 1b). state_out may be state_in (in place).
-        heat_cycles: heat transfer and phase change run that many times at dt / heat_cycles within
-        the substep (explicit heat, tightened by thermal_time_scale, may need a shorter step than
-        the water; positions hardly move within a substep)."""
+        heat_cycles: heat transfer and phase change run that many times at heat_dt / heat_cycles
+        within the substep (explicit heat, tightened by thermal_time_scale, may need a shorter step
+        than the water; positions hardly move within a substep). heat_dt: the time heat covers
+        from here (default dt; solver.heat_interval: cfl, the interval of several substeps at its
+        first, 0 at the others: no heat, no phase change)."""
         m = self.model
         if state_out is not state_in:
             state_out.assign(state_in)
@@ -195,29 +198,8 @@ class Solver:
         if self._area_step != s.step:  # (a caller stepping the solver alone; Simulation.step updates it first)
             self.update_exposed_area(s)
         self.set_ambient(control)  # (a host check; Simulation.step uploads before the loop)
-        cycles = max(1, int(heat_cycles))
-        # sub-cycles read their pairs from a list built once, each cycle with its phase change in
-        # the same pass (heat.HeatPairs); one cycle, or the paper's wide operator (no list), queries the grid
-        pairs = self.heat_pairs if cycles > 1 else None
-        if pairs is not None:
-            with self._timer("heat_pairs"):  # (its own phase in the split: the list's build against its cycles)
-                pairs.build(m, s, self.grid, self.n_touch)
-            with self._timer("heat"):
-                # (the stages' extra pass, a phase change, and then copies, cost about two cycles: on
-                # an H100 3 cycles as 2 stages were slower, 6 as 3 faster)
-                stages = heat.rkl1_stages(cycles) if self._heat_stages is not None else cycles
-                if 2 * stages <= cycles:
-                    self._heat_stages.eval_heat_stages(m, s, self.ambient, self.grid, pairs, dt, stages, self.n_touch,
-                                                       self.area_air, self.n_changed)
-                else:
-                    pairs.eval_heat_cycles(m, s, self.ambient, self.grid, dt / cycles, cycles, self.n_touch,
-                                           self.area_air, self.n_changed)
-        else:
-            for _ in range(cycles):
-                with self._timer("heat"):
-                    heat.eval_heat_transfer(m, s, self.ambient, self.grid, dt / cycles, self.n_touch, self.area_air)
-                with self._timer("phase_change"):
-                    phase_change.eval_phase_change(m, s, self.n_changed)
+        if heat_dt is None or heat_dt > 0.0:
+            self._heat(s, dt if heat_dt is None else heat_dt, heat_cycles)
         if m.scene.fluid_enabled:
             if self.dfsph is not None:
                 self._incompressible_water(s, dt)
@@ -258,6 +240,34 @@ class Solver:
             wp.capture_if(self._water_count, on_true=passes, **kwargs)
         else:
             passes(**kwargs)
+
+    def _heat(self, s: State, dt: float, heat_cycles: int) -> None:
+        """Heat transfer (Eq. 1, Newton cooling) and the phase change over dt [s], in heat_cycles
+        cycles (or RKL1 stages covering them)."""
+        m = self.model
+        cycles = max(1, int(heat_cycles))
+        # sub-cycles read their pairs from a list built once, each cycle with its phase change in
+        # the same pass (heat.HeatPairs); one cycle, or the paper's wide operator (no list), queries the grid
+        pairs = self.heat_pairs if cycles > 1 else None
+        if pairs is not None:
+            with self._timer("heat_pairs"):  # (its own phase in the split: the list's build against its cycles)
+                pairs.build(m, s, self.grid, self.n_touch)
+            with self._timer("heat"):
+                # (the stages' extra pass, a phase change, and then copies, cost about two cycles: on
+                # an H100 3 cycles as 2 stages were slower, 6 as 3 faster)
+                stages = heat.rkl1_stages(cycles) if self._heat_stages is not None else cycles
+                if 2 * stages <= cycles:
+                    self._heat_stages.eval_heat_stages(m, s, self.ambient, self.grid, pairs, dt, stages, self.n_touch,
+                                                       self.area_air, self.n_changed)
+                else:
+                    pairs.eval_heat_cycles(m, s, self.ambient, self.grid, dt / cycles, cycles, self.n_touch,
+                                           self.area_air, self.n_changed)
+        else:
+            for _ in range(cycles):
+                with self._timer("heat"):
+                    heat.eval_heat_transfer(m, s, self.ambient, self.grid, dt / cycles, self.n_touch, self.area_air)
+                with self._timer("phase_change"):
+                    phase_change.eval_phase_change(m, s, self.n_changed)
 
     def _incompressible_water(self, s: State, dt: float) -> None:
         """dfsph.py: divergence-free velocities, then the other forces, then the pressure that
