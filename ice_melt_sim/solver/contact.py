@@ -311,6 +311,37 @@ def lattice_rotation(cj: int, coll_rot_rel: wp.array[wp.quat]) -> wp.quat:
 CONTACT_ROW = 8  # touching candidates kept per particle by count_contacts; more: ice_contacts queries
 
 
+@wp.struct
+class ContactSums:
+    """What ice_contacts adds up over a particle's contacts: the force, and for the tangential
+    spring the rigid contacts' normal forces (their magnitudes, vectors, relative velocities, mu
+    and scales weighted by them) and whether one is a collider."""
+    f: wp.vec3
+    fn_sum: float
+    n_sum: wp.vec3
+    v_sum: wp.vec3
+    mu_sum: float
+    scale_sum: float
+    collider: int
+
+
+@wp.func
+def add_contact(s: ContactSums, fj: wp.vec3, m: float, mu: float, sc: float, on_collider: bool,
+                vij: wp.vec3) -> ContactSums:
+    """s with one contact's terms from pair_contact added (vij = v_i - v_j)."""
+    out = s
+    out.f = s.f + fj
+    if m > 0.0:
+        out.fn_sum = s.fn_sum + m
+        out.n_sum = s.n_sum + fj
+        out.v_sum = s.v_sum + m * vij
+        out.mu_sum = s.mu_sum + mu
+        out.scale_sum = s.scale_sum + sc
+        if on_collider:
+            out.collider = 1
+    return out
+
+
 @wp.func
 def pair_contact(i: int, j: int, xi: wp.vec3, vi: wp.vec3, s_i: int, scale_i: float, c: ContactParams,
                  c0: ContactParams, x: wp.array[wp.vec3], v: wp.array[wp.vec3], phase: wp.array[wp.int32],
@@ -411,13 +442,8 @@ def _ice_contacts_kernel(listed: bool):
         vi = v[i]
         scale_i = body_scale(c0, s_i, n_body, body_contacts)
         c = scaled(c0, scale_i)
-        f = wall_contact(xi, vi, p.domain_lo, p.domain_hi, c)
-        fn_sum = float(0.0)
-        n_sum = wp.vec3(0.0)
-        v_sum = wp.vec3(0.0)
-        mu_sum = float(0.0)
-        scale_sum = float(0.0)
-        touches_collider = bool(False)
+        sums = ContactSums()
+        sums.f = wall_contact(xi, vi, p.domain_lo, p.domain_hi, c)
         n_list = int(-1)  # -1: query the grid
         if wp.static(listed):
             if n_touching[i] <= touching.shape[1]:
@@ -428,28 +454,21 @@ def _ice_contacts_kernel(listed: bool):
                 fj, m, mu, sc, on_coll = pair_contact(i, j, xi, vi, s_i, scale_i, c, c0, x, v, phase, slot, face_normal,
                                                       collider_of, coll_rot_rel, coll_mu, coll_eta, n_body,
                                                       body_contacts, pinned)
-                f += fj
-                if m > 0.0:
-                    fn_sum += m
-                    n_sum += fj
-                    v_sum += m * (vi - v[j])
-                    mu_sum += mu
-                    scale_sum += sc
-                    touches_collider = touches_collider or on_coll
+                sums = add_contact(sums, fj, m, mu, sc, on_coll, vi - v[j])
         else:
             for j in wp.hash_grid_query(grid, xi, 1.5 * c.diameter):
                 if j != i:
                     fj, m, mu, sc, on_coll = pair_contact(i, j, xi, vi, s_i, scale_i, c, c0, x, v, phase, slot,
                                                           face_normal, collider_of, coll_rot_rel, coll_mu, coll_eta,
                                                           n_body, body_contacts, pinned)
-                    f += fj
-                    if m > 0.0:
-                        fn_sum += m
-                        n_sum += fj
-                        v_sum += m * (vi - v[j])
-                        mu_sum += mu
-                        scale_sum += sc
-                        touches_collider = touches_collider or on_coll
+                    sums = add_contact(sums, fj, m, mu, sc, on_coll, vi - v[j])
+        f = sums.f
+        fn_sum = sums.fn_sum
+        n_sum = sums.n_sum
+        v_sum = sums.v_sum
+        mu_sum = sums.mu_sum
+        scale_sum = sums.scale_sum
+        touches_collider = sums.collider != 0
         ft = wp.vec3(0.0)
         xi_t = wp.vec3(0.0)
         if fn_sum > 0.0:
