@@ -424,10 +424,18 @@ def heat_stage_pairs(
     e_fixed_out: wp.array[wp.float64],
     temp_out: wp.array[float],
 ):
-    """One RKL1 stage: Eq. 1 and Newton cooling at the last stage's temperatures."""
+    """One RKL1 stage: Eq. 1 and Newton cooling at the last stage's temperatures.
+
+    An insulated particle (a rigid object's default; the icicle's roof, 345,600 of its 447,091
+    particles) is skipped: no pair lists it and its rate is zero, so every stage's combination
+    leaves its enthalpy, books and temperature what they were in all three buffers (h1 + nu (h2 -
+    h1) with h1 = h2), and the last stage writes the state's, which already holds them. Nothing reads
+    its entries of the other buffers."""
     tid = wp.tid()
     i = wp.hash_grid_point_id(grid, tid)
     mode_i = thermal_mode[i]
+    if mode_i == THERMAL_INSULATED:
+        return
     ph = phase[i]
     ti = temp_in[i]
     q = wp.float64(0.0)
