@@ -349,9 +349,9 @@ def test_chebyshev_needs_fewer_iterations_in_deep_water_and_keeps_it_at_rest(dev
         impulse, momentum = [], []
         step = sim.solver.step
 
-        def counted(state_in, state_out, control, dt, heat_cycles=1, step=step, water=water, impulse=impulse,
-                    momentum=momentum, m=m):
-            step(state_in, state_out, control, dt, heat_cycles)
+        def counted(state_in, state_out, control, dt, heat_cycles=1, heat_dt=None, step=step, water=water,
+                    impulse=impulse, momentum=momentum, m=m):
+            step(state_in, state_out, control, dt, heat_cycles, heat_dt=heat_dt)
             n = state_out.n
             f = state_out.f_fluid.numpy()[:n]
             impulse.append(-float(f[~water, 2].sum()) * dt)  # the reaction, on the water [N s]
