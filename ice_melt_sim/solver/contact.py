@@ -367,8 +367,6 @@ def pair_contact(i: int, j: int, xi: wp.vec3, vi: wp.vec3, s_i: int, scale_i: fl
             mu = m * cc.mu
             sc = m * pair_scale(cj, scale_i)
             on_collider = cj >= 0
-        else:
-            m = 0.0
     elif ph == ICE and slot[j] != s_i:
         cp = c
         if slot[j] >= 0:
@@ -464,22 +462,17 @@ def _ice_contacts_kernel(listed: bool):
                     sums = add_contact(sums, fj, m, mu, sc, on_coll, vi - v[j])
         f = sums.f
         fn_sum = sums.fn_sum
-        n_sum = sums.n_sum
-        v_sum = sums.v_sum
-        mu_sum = sums.mu_sum
-        scale_sum = sums.scale_sum
-        touches_collider = sums.collider != 0
         ft = wp.vec3(0.0)
         xi_t = wp.vec3(0.0)
         if fn_sum > 0.0:
-            n = wp.normalize(n_sum)
-            vr = v_sum / fn_sum
+            n = wp.normalize(sums.n_sum)
+            vr = sums.v_sum / fn_sum
             vt = vr - wp.dot(vr, n) * n
             xi_t = spring[i]
             xi_t = xi_t - wp.dot(xi_t, n) * n + dt * vt  # kept in the current tangent plane
-            st = scale_sum / fn_sum  # exactly 1 unscaled
+            st = sums.scale_sum / fn_sum  # exactly 1 unscaled
             ft = -(c0.k_t * st) * xi_t - (c0.eta_t * st) * vt
-            cap = mu_sum  # sum over contacts of mu f_n
+            cap = sums.mu_sum  # sum over contacts of mu f_n
             ftn = wp.length(ft)
             if ftn > cap:
                 ft = ft * (cap / ftn)
@@ -487,7 +480,7 @@ def _ice_contacts_kernel(listed: bool):
             f += ft
         spring[i] = xi_t
         f_contact[i] = f
-        if touches_collider:
+        if sums.collider != 0:
             if n_list >= 0:
                 for k in range(n_list):
                     collider_reaction(i, touching[i, k], xi, vi, ft, fn_sum, c, c0, x, v, phase, face_normal, collider_of,

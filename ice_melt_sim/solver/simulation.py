@@ -64,10 +64,10 @@ class Simulation:
         self.cc = ConnectedComponents(self.model.capacity, self.device)
         dt = self.scene.time_step_s
         self._set_plan(substep_plan(dt, self.model.substep_limits_s)[0], self.model.substep_limits_s)
-        if self.substeps // self.heat_every * self.heat_cycles > self.scene.solver.max_substeps:
+        if self.heat_evaluations > self.scene.solver.max_substeps:
             worst = min(self.model.substep_limits_s, key=self.model.substep_limits_s.get)
             raise SceneError(
-                f"time_step_s={dt} needs {self.substeps // self.heat_every * self.heat_cycles} substeps (limited by {worst}: "
+                f"time_step_s={dt} needs {self.heat_evaluations} substeps (limited by {worst}: "
                 f"{self.model.substep_limits_s[worst]:.3g} s) > solver.max_substeps="
                 f"{self.scene.solver.max_substeps}; lower time_step_s or thermal_time_scale, "
                 "or raise max_substeps")
@@ -188,7 +188,7 @@ class Simulation:
             n = self._adaptive_n  # (hysteresis: fall only by two rounded values or more, so counts settle)
         self._adaptive_n = n
         self._set_plan(n, limits)
-        if self.substeps // self.heat_every * self.heat_cycles > self.scene.solver.max_substeps:
+        if self.heat_evaluations > self.scene.solver.max_substeps:
             self._set_plan(n_static, self.model.substep_limits_s)  # (heat's rounding: keep the static plan)
 
     def _set_plan(self, n: int, limits: dict[str, float]) -> None:
@@ -209,6 +209,11 @@ class Simulation:
             every = max(k for k in range(1, n + 1) if n % k == 0 and k <= most)
         self.substeps, self.heat_every, self.dt_sub = n, every, dt_sub
         self.heat_cycles = heat_cycles_for(every * dt_sub, limits)
+
+    @property
+    def heat_evaluations(self) -> int:
+        """Heat cycles a step of the current plan runs (what solver.max_substeps bounds)."""
+        return self.substeps // self.heat_every * self.heat_cycles
 
     def _substeps(self) -> None:
         """The step's substeps: launched one by one, or replayed as one captured graph.
