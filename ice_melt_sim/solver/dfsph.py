@@ -39,8 +39,9 @@ from __future__ import annotations
 import warp as wp
 
 from .params import ICE, WATER, Params, grad_cubic, w_cubic
-from .neighbour_lanes import append, box_cells, cell_point, query_box, vec8
+from .neighbour_lanes import box_cells, cell_point, query_box, vec8
 from .sph import WaterLists, boundary_mass, density_mass, is_boundary, mark_near_water, stop_at_domain
+from .water_neighbours import WaterNeighbours, clear_row, listed_count, record_neighbour
 
 wp.set_module_options({"enable_backward": False})
 
@@ -83,8 +84,10 @@ def w_density(xij: wp.vec3, p: Params) -> float:
 @wp.kernel
 def list_water(grid: wp.uint64, p: Params, phase: wp.array[wp.int32], rho: wp.array[float], alpha: wp.array[float],
                k: wp.array[float], k_sum: wp.array[float], k_warm: wp.array[float], acc: wp.array[wp.vec3],
-               f_fluid: wp.array[wp.vec3], water_ids: wp.array[wp.int32], counts: wp.array[wp.int32]):
-    """The water particles, in grid order, into the list the passes walk (neighbour_lanes); the
+               f_fluid: wp.array[wp.vec3], nbr_count: wp.array[wp.int32], water_ids: wp.array[wp.int32],
+               counts: wp.array[wp.int32]):
+    """The water particles, in grid order, into the list the passes walk (neighbour_lanes), each
+    with an empty row of neighbours (water_neighbours); the
     others at rest density with no factor, no stiffness and no warm start (keep_warm leaves them
     none either: set here too, so that a substep with no water, whose solves are skipped
     (Solver.skip_dry_water), leaves what a solve would); no pressure applied, acceleration or
@@ -95,7 +98,9 @@ def list_water(grid: wp.uint64, p: Params, phase: wp.array[wp.int32], rho: wp.ar
     acc[i] = wp.vec3(0.0)
     f_fluid[i] = wp.vec3(0.0)
     if phase[i] == WATER:
-        append(water_ids, counts, 0, i)
+        q = wp.atomic_add(counts, 0, 1)
+        water_ids[q] = i
+        clear_row(nbr_count, q)
     else:
         rho[i] = p.rho0
         alpha[i] = 0.0
@@ -106,10 +111,13 @@ def list_water(grid: wp.uint64, p: Params, phase: wp.array[wp.int32], rho: wp.ar
 @wp.kernel
 def density_alpha(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
                   mass: wp.array[float], rho: wp.array[float], alpha: wp.array[float],
-                  near_water: wp.array[wp.int32], water_ids: wp.array[wp.int32], boundary_ids: wp.array[wp.int32],
-        counts: wp.array[wp.int32], blocks: int):
+                  near_water: wp.array[wp.int32], nbr_ids: wp.array2d[wp.int32], nbr_count: wp.array[wp.int32],
+                  water_ids: wp.array[wp.int32], boundary_ids: wp.array[wp.int32], counts: wp.array[wp.int32],
+                  blocks: int):
     """SPH density of the listed water (boundaries counted with their voxel volume) and the DFSPH
-    factor; the lanes of a block share one particle's cells (neighbour_lanes)."""
+    factor; the lanes of a block share one particle's cells (neighbour_lanes). Each neighbour the
+    solves' iterations sum over (j != i, a mass in the sums, within r_e) goes into the particle's
+    row of the table (water_neighbours)."""
     b, lane = wp.tid()
     h = p.support_radius_m
     q = b
@@ -131,6 +139,8 @@ def density_alpha(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.ar
                 mark_near_water(j, ph, dx, p, near_water, boundary_ids, counts)
                 s += mj * w_density(dx, p)
                 if j != i and mj > 0.0:
+                    if wp.length(dx) < h:
+                        record_neighbour(nbr_ids, nbr_count, q, j)
                     g = mj * grad_w(dx, p)
                     if ph == WATER:
                         g_w += g
@@ -161,14 +171,21 @@ def begin_solve(err: wp.array[float], running: wp.array[wp.int32]):
     running[0] = 1
 
 
+@wp.func
+def rate_term(j: int, xi: wp.vec3, vi: wp.vec3, x: wp.array[wp.vec3], v: wp.array[wp.vec3],
+              phase: wp.array[wp.int32], mass: wp.array[float], p: Params) -> float:
+    """Neighbour j's part of D rho_i / Dt [kg/(m^3 s)]."""
+    return density_mass(phase[j], mass[j], p) * wp.dot(vi - v[j], grad_w(xi - x[j], p))
+
+
 @wp.kernel
 def stiffness(grid: wp.uint64, p: Params, dt: float, divergence: int, x: wp.array[wp.vec3], v: wp.array[wp.vec3],
               phase: wp.array[wp.int32], mass: wp.array[float], rho: wp.array[float], alpha: wp.array[float],
-              err: wp.array[float], k: wp.array[float], water_ids: wp.array[wp.int32],
-              boundary_ids: wp.array[wp.int32], counts: wp.array[wp.int32], blocks: int):
+              err: wp.array[float], k: wp.array[float], nbr_ids: wp.array2d[wp.int32], nbr_count: wp.array[wp.int32],
+              water_ids: wp.array[wp.int32], boundary_ids: wp.array[wp.int32], counts: wp.array[wp.int32], blocks: int):
     """K_i of one Jacobi iteration from the current velocities, for the listed water, from
-    D rho_i / Dt = sum_j m_j (v_i - v_j) . grad W_ij [kg/(m^3 s)] (boundaries at their velocity);
-    the error summed in err."""
+    D rho_i / Dt = sum_j m_j (v_i - v_j) . grad W_ij [kg/(m^3 s)] (boundaries at their velocity),
+    over the particle's row of neighbours (or its cells where it has none); the error summed in err."""
     b, lane = wp.tid()
     h = p.support_radius_m
     q = b
@@ -177,13 +194,20 @@ def stiffness(grid: wp.uint64, p: Params, dt: float, divergence: int, x: wp.arra
         xi = x[i]
         vi = v[i]
         r = float(0.0)
-        lo, nc = query_box(xi, h)
-        c = lane
-        while c < box_cells(nc):
-            for j in wp.hash_grid_query(grid, cell_point(lo, nc, c, h), 0.0):
-                if j != i:
-                    r += density_mass(phase[j], mass[j], p) * wp.dot(vi - v[j], grad_w(xi - x[j], p))
-            c += wp.block_dim()
+        n = listed_count(nbr_ids, nbr_count, q)
+        if n >= 0:
+            s = lane
+            while s < n:
+                r += rate_term(nbr_ids[q, s], xi, vi, x, v, phase, mass, p)
+                s += wp.block_dim()
+        else:
+            lo, nc = query_box(xi, h)
+            c = lane
+            while c < box_cells(nc):
+                for j in wp.hash_grid_query(grid, cell_point(lo, nc, c, h), 0.0):
+                    if j != i:
+                        r += rate_term(j, xi, vi, x, v, phase, mass, p)
+                c += wp.block_dim()
         rate = wp.tile_sum(wp.tile(r))[0]
         if lane == 0:
             kk = float(0.0)
@@ -254,35 +278,51 @@ def accelerate(phase: wp.array[wp.int32], err: wp.array[float], k: wp.array[floa
     k_eff[i] = kt
 
 
+@wp.func
+def push_term(j: int, xi: wp.vec3, ki: float, dt: float, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
+              mass: wp.array[float], k: wp.array[float], p: Params) -> wp.vec3:
+    """What neighbour j takes from v_i in one iteration: dt m_j (K_i + K_j) grad W_ij, or for a
+    boundary dt m_b c K_i grad W_ib [m/s]."""
+    ph = phase[j]
+    if ph == WATER:
+        return dt * mass[j] * (ki + k[j]) * grad_w(xi - x[j], p)
+    if is_boundary(ph):
+        return dt * boundary_mass(p) * boundary_share(p) * ki * grad_w(xi - x[j], p)
+    return wp.vec3(0.0)
+
+
 @wp.kernel
 def apply_stiffness(grid: wp.uint64, p: Params, dt: float, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
                     mass: wp.array[float], k: wp.array[float], err: wp.array[float], v: wp.array[wp.vec3],
-                    k_sum: wp.array[float], water_ids: wp.array[wp.int32], boundary_ids: wp.array[wp.int32],
-        counts: wp.array[wp.int32], blocks: int):
+                    k_sum: wp.array[float], nbr_ids: wp.array2d[wp.int32], nbr_count: wp.array[wp.int32],
+                    water_ids: wp.array[wp.int32], boundary_ids: wp.array[wp.int32], counts: wp.array[wp.int32],
+                    blocks: int):
     """v_i -= dt sum_j m_j (K_i + K_j) grad W_ij (boundaries: m_b (1 + mirror) K_i) for the listed
-    water; K_i is added to k_sum (the boundary forces)."""
+    water, over its row of neighbours (or its cells); K_i is added to k_sum (the boundary forces)."""
     b, lane = wp.tid()
     if err[DONE] > 0.0:
         return
     h = p.support_radius_m
-    mb = boundary_mass(p)
     q = b
     while q < counts[0]:
         i = water_ids[q]
         xi = x[i]
         ki = k[i]
         dv = wp.vec3(0.0)
-        lo, nc = query_box(xi, h)
-        c = lane
-        while c < box_cells(nc):
-            for j in wp.hash_grid_query(grid, cell_point(lo, nc, c, h), 0.0):
-                if j != i:
-                    ph = phase[j]
-                    if ph == WATER:
-                        dv -= dt * mass[j] * (ki + k[j]) * grad_w(xi - x[j], p)
-                    elif is_boundary(ph):
-                        dv -= dt * mb * boundary_share(p) * ki * grad_w(xi - x[j], p)
-            c += wp.block_dim()
+        n = listed_count(nbr_ids, nbr_count, q)
+        if n >= 0:
+            s = lane
+            while s < n:
+                dv -= push_term(nbr_ids[q, s], xi, ki, dt, x, phase, mass, k, p)
+                s += wp.block_dim()
+        else:
+            lo, nc = query_box(xi, h)
+            c = lane
+            while c < box_cells(nc):
+                for j in wp.hash_grid_query(grid, cell_point(lo, nc, c, h), 0.0):
+                    if j != i:
+                        dv -= push_term(j, xi, ki, dt, x, phase, mass, k, p)
+                c += wp.block_dim()
         tot = wp.tile_sum(wp.tile(dv, preserve_type=True))[0]
         if lane == 0:
             k_sum[i] = k_sum[i] + ki
@@ -401,6 +441,12 @@ class PressureSolver:
         self.chebyshev_rho = sv.pressure_chebyshev_rho  # 0: plain Jacobi
         self.k_eff = wp.zeros(cap, dtype=float, device=dev) if self.chebyshev_rho > 0.0 else None  # last K~
         self.lists: WaterLists | None = None  # this substep's (eval_density_alpha)
+        # each listed water particle's neighbours, found by the density pass for every iteration
+        self.neighbours = WaterNeighbours(cap, sv.smoothing_factor, dev)
+
+    @property
+    def _nbr(self) -> tuple[wp.array, wp.array]:
+        return self.neighbours.arrays()
 
     def last_solve(self) -> tuple[int, float]:
         """(iterations applied, mean error at the end) of the last solve: a host copy, for
@@ -418,9 +464,9 @@ class PressureSolver:
         lists.counts.zero_()
         wp.launch(list_water, dim=state.n_sim, device=m.device, inputs=[
             grid.id, m.params, state.phase, rho, self.alpha, self.k, self.k_sum, self.k_warm, acc, state.f_fluid,
-            lists.water_ids, lists.counts])
+            self._nbr[1], lists.water_ids, lists.counts])
         lists.launch(density_alpha, m.device, [grid.id, m.params, state.x, state.phase, m.mass, rho, self.alpha,
-                                               near_water])
+                                               near_water, *self._nbr])
 
     def _solve(self, state, grid, rho, dt, divergence: bool, tolerance: float, min_iterations: int) -> None:
         """Jacobi iterations until the tolerance or max_iterations, as a device-side loop
@@ -436,7 +482,7 @@ class PressureSolver:
             wp.launch(warm_start, dim=state.n_sim, device=m.device, inputs=[
                 state.phase, self.k_warm, self.k_sum, self.k_before, self.k])
             self.lists.launch(apply_stiffness, m.device, [
-                grid.id, m.params, dt, state.x, state.phase, m.mass, self.k, self.err, state.v, self.k_sum])
+                grid.id, m.params, dt, state.x, state.phase, m.mass, self.k, self.err, state.v, self.k_sum, *self._nbr])
         wp.capture_while(self.running, self._iteration, state=state, grid=grid, rho=rho, dt=dt,
                          divergence=int(divergence), tolerance=tolerance, min_iterations=min_iterations)
         if warm:
@@ -445,13 +491,14 @@ class PressureSolver:
     def _iteration(self, state, grid, rho, dt, divergence, tolerance, min_iterations) -> None:
         m = self.model
         self.lists.launch(stiffness, m.device, [
-            grid.id, m.params, dt, divergence, state.x, state.v, state.phase, m.mass, rho, self.alpha, self.err, self.k])
+            grid.id, m.params, dt, divergence, state.x, state.v, state.phase, m.mass, rho, self.alpha, self.err, self.k,
+            *self._nbr])
         wp.launch(check_converged, dim=1, device=m.device, inputs=[
             self.err, tolerance, min_iterations, self.max_iterations, self.chebyshev_rho, self.running])
         if self.k_eff is not None:
             wp.launch(accelerate, dim=state.n_sim, device=m.device, inputs=[state.phase, self.err, self.k, self.k_eff])
         self.lists.launch(apply_stiffness, m.device, [
-            grid.id, m.params, dt, state.x, state.phase, m.mass, self.k, self.err, state.v, self.k_sum])
+            grid.id, m.params, dt, state.x, state.phase, m.mass, self.k, self.err, state.v, self.k_sum, *self._nbr])
 
     def eval_divergence_solve(self, state, grid, rho, dt: float) -> None:
         """Make the water's velocity field divergence-free (where it is compressing)."""

@@ -141,6 +141,7 @@ class Simulation:
             self.warnings += self.emitters.emit(st, st.time_s, self.scene.time_step_s)
             # (the water's passes under a conditional node where the step begins dry: Solver.skip_dry_water)
             self.solver.dry_step = self.last_stats.n_water == 0 and not self.scene.emitters
+            self.solver.reserve_water(self.last_stats.n_water)
             if self.scene.solver.adaptive_cfl:  # (after the emitters: their jets count; before the colliders take the count)
                 self._plan_adaptive(st)
             # radiation once per step (the paper's N photons per time step), where particles are now
@@ -263,7 +264,7 @@ class Simulation:
                          for v in (getattr(struct, k) for k in struct._cls.vars))
         plan = (self.substeps, self.heat_cycles, self.heat_every, self.dt_sub, sv.dry_step)
         return (plan, self.state.n_sim, r.count, id(r.m), id(r.slot), sv.bodies_move(),
-                values(p), values(c))  # (ambient inputs are device values the graph reads: not here)
+                values(p), values(c), sv.water_table_id())  # (ambient inputs are device values the graph reads: not here)
 
     def run(self, duration_s: float, callback=None) -> S.Stats:
         steps = int(round(duration_s / self.scene.time_step_s))

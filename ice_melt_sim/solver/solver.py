@@ -169,6 +169,16 @@ class Solver:
             self.ambient.assign(np.array(v, dtype=np.float32))
             self._ambient_host = v
 
+    def reserve_water(self, n_water: int) -> None:
+        """Room in dfsph's neighbour table (water_neighbours) for the water a step begins with, and
+        more; a host call before the substeps (never inside a captured graph)."""
+        if self.dfsph is not None:
+            self.dfsph.neighbours.reserve(n_water)
+
+    def water_table_id(self) -> int | None:
+        """Which neighbour table the kernels read (a captured graph holds it)."""
+        return id(self.dfsph.neighbours.arrays()[0]) if self.dfsph is not None else None
+
     def _timer(self, phase: str) -> wp.ScopedTimer:
         return wp.ScopedTimer(phase, active=self.profile, print=False, synchronize=True, dict=self.timings_ms)
 

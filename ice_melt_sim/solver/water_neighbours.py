@@ -1,0 +1,104 @@
+"""Each listed water particle's neighbours, found once a substep by dfsph's density pass and
+walked by every Jacobi iteration of its two solves.
+
+Why: positions do not move between dfsph's density pass and the end of its density solve, so
+every iteration walks the same neighbours. Walking them through the hash grid costs each
+iteration the grid's 27 cells, some 200 candidates of which ~35 are within r_e, and a load
+chain per cell. Deep water takes many iterations a substep (Fig. 9's tank ~70), and there the
+two passes of an iteration were 97 % of the step (bench/RESULTS.md, 2026-12-21: 0.38 ms an
+iteration for 37k water particles on an H200).
+
+Row q of the table belongs to entry q of the water list (WaterLists.water_ids). The density pass
+appends each neighbour j != i within r_e that has a mass in the water's sums (water, ice,
+rigid) to row q; its count is count[q]. Rows are contiguous (ids[q, 0..slots)), so the lanes of a
+block that share one particle (neighbour_lanes) read its row in one or two transactions. On the
+CPU one lane appends in the grid query's order and walks the row in that order, so an
+iteration's sums come out bit for bit as the query's (test_water_neighbours.py).
+
+A row that overflows (count > slots: a squeezed neighbourhood), and water listed beyond the rows
+reserved (water that melted or poured within the step, past what reserve() made room for), are
+walked through the grid instead, exactly as before: the table only saves work, never changes
+what is summed.
+"""
+
+from __future__ import annotations
+
+import math
+
+import warp as wp
+
+wp.set_module_options({"enable_backward": False})
+
+# rows reserved at least, and the most water the table grows ahead of (reserve: twice the water)
+MIN_ROWS = 4096
+# slots a row holds, over the mean neighbour count (4/3) pi (r_e/d)^3 of water at rest density
+# (33.5 at r_e = 2 d, where rows need up to ~45 at the lattice's boundaries)
+SLOT_MARGIN = 1.5
+
+
+@wp.func
+def record_neighbour(ids: wp.array2d[wp.int32], count: wp.array[wp.int32], q: int, j: int):
+    """j onto row q (if the table has that row; slots past the row's width are counted, not kept)."""
+    if q < ids.shape[0]:
+        s = wp.atomic_add(count, q, 1)
+        if s < ids.shape[1]:
+            ids[q, s] = j
+
+
+@wp.func
+def listed_count(ids: wp.array2d[wp.int32], count: wp.array[wp.int32], q: int) -> int:
+    """The neighbours row q lists, or -1 where the grid must be walked (no row, or it overflowed)."""
+    if q < ids.shape[0]:
+        n = count[q]
+        if n <= ids.shape[1]:
+            return n
+    return -1
+
+
+@wp.func
+def clear_row(count: wp.array[wp.int32], q: int):
+    if q < count.shape[0]:
+        count[q] = 0
+
+
+def slots_for(smoothing_factor: float) -> int:
+    """Slots a row holds for r_e = smoothing_factor d, in multiples of 8."""
+    mean = 4.0 / 3.0 * math.pi * smoothing_factor**3
+    return int(8 * math.ceil(SLOT_MARGIN * mean / 8.0))
+
+
+class WaterNeighbours:
+    """The table (ids: rows x slots int32, count: rows), reserved for about twice the water there
+    is; Simulation.step reserves before a step's substeps (a new table invalidates its graphs:
+    Simulation._graph_signature)."""
+
+    def __init__(self, capacity: int, smoothing_factor: float, device):
+        self.device = device
+        self.capacity = max(int(capacity), 1)
+        self.slots = slots_for(smoothing_factor)
+        self.enabled = True  # False: every iteration walks the grid (tests compare the two)
+        self.ids = self.count = None
+        self._allocate(min(self.capacity, MIN_ROWS))
+
+    def _allocate(self, rows: int) -> None:
+        self.ids = wp.zeros((rows, self.slots), dtype=wp.int32, device=self.device)
+        # rows past `rows` are treated as absent; with the table off, no row at all
+        self.count = wp.zeros(rows, dtype=wp.int32, device=self.device)
+        self._off = wp.zeros((0, self.slots), dtype=wp.int32, device=self.device)
+        self._off_count = wp.zeros(0, dtype=wp.int32, device=self.device)
+
+    @property
+    def rows(self) -> int:
+        return self.ids.shape[0]
+
+    def reserve(self, n_water: int) -> bool:
+        """Room for twice n_water (up to the capacity) once n_water passes 3/4 of the rows; True
+        if the table was reallocated."""
+        if n_water <= 0.75 * self.rows or self.rows >= self.capacity:
+            return False
+        self._allocate(min(self.capacity, max(MIN_ROWS, 2 * int(n_water))))
+        return True
+
+    def arrays(self) -> tuple[wp.array, wp.array]:
+        """(ids, count) the kernels take: empty ones with the table off, so that every row walks the grid."""
+        return (self.ids, self.count) if self.enabled else (self._off, self._off_count)
