@@ -1,5 +1,6 @@
-"""dfsph's table of neighbours (solver/water_neighbours.py): the density pass lists each water
-particle's neighbours once a substep and every Jacobi iteration walks that row instead of the grid.
+"""The water's table of neighbours (solver/water_neighbours.py): the density pass (dfsph's or the
+weakly compressible one's) lists each water particle's neighbours once a substep, and the fluid
+forces and every Jacobi iteration of dfsph's solves walk that row instead of the grid.
 The table only saves work: the tests compare it, bit for bit on the CPU (conftest.assert_same_runs),
 with every iteration walking the grid, with rows too narrow for any neighbourhood (every row
 overflows and walks the grid), and with too few rows for the water (water listed past the rows
@@ -12,21 +13,21 @@ import numpy as np
 import pytest
 
 from conftest import DEVICE, assert_same_runs
-from ice_melt_sim.solver import Simulation
+from ice_melt_sim.solver import Simulation, sph
 from ice_melt_sim.solver.water_neighbours import MIN_ROWS, slots_for
 from scenes import box, floating_block, scene
 
 D = 0.01
 
 
-def melting_block():
+def melting_block(model="dfsph"):
     # a 4-voxel block at 273.1 K on a table in 330 K air, heat sped up 2000x: its surface melts
     # within a few steps and the water runs down it
     return scene([box("table", "rigid", (0.08, 0.08, 0.02), (0, 0, -0.01), 273.15, thermal={"mode": "insulated"}),
                   box("block", "ice", (4 * D,) * 3, (0, 0, 2 * D), 273.1)],
                  voxel_size_m=D, time_step_s=0.005, thermal_time_scale=2000.0,
                  ambient={"temperature_k": 330.0, "heat_transfer_coefficient_w_m2k": 500.0},
-                 solver={"pressure_model": "dfsph"})
+                 solver={"pressure_model": model})
 
 
 def runs(make, steps, variants):
@@ -35,7 +36,7 @@ def runs(make, steps, variants):
     sims = []
     for set_up in variants:
         sim = Simulation(make(), device=DEVICE)
-        set_up(sim.solver.dfsph.neighbours)
+        set_up(sim.solver.water_lists.neighbours)
         sims.append(sim)
     water = []
     for _ in range(steps):
@@ -74,40 +75,45 @@ def test_slots_cover_a_neighbourhood_at_rest_density():
     assert slots_for(3.0) == 176
 
 
-@pytest.mark.parametrize("solver", [{}, {"pressure_warm_start": True, "pressure_chebyshev_rho": 0.9}],
-                         ids=["plain", "warm_chebyshev"])
+@pytest.mark.parametrize("solver", [{"pressure_model": "dfsph"},
+                                    {"pressure_model": "dfsph", "pressure_warm_start": True,
+                                     "pressure_chebyshev_rho": 0.9},
+                                    {"pressure_model": "tait"}], ids=["dfsph", "dfsph_warm_chebyshev", "tait"])
 def test_the_table_changes_nothing_in_a_tank_with_a_floating_block(solver):
-    sims, water = runs(lambda: floating_block(solver={"pressure_model": "dfsph", **solver}), 12,
-                       [table_on, table_off, narrow_rows])
+    sims, water = runs(lambda: floating_block(solver=solver), 12, [table_on, table_off, narrow_rows])
     on = sims[0]
     assert water[-1] == 600  # 10 x 10 x 6 voxels of water
-    # a row lists exactly the neighbours within r_e that weigh in the sums (water, ice, rigid):
-    # the density pass again at the present positions, against a count by brute force (pairs
-    # within 1e-5 of r_e either way allowed: the lattice puts many at exactly 2 d)
+    # a row lists exactly the neighbours within reach (r_e and 1 %): the density pass again at the
+    # present positions, against a count by brute force (pairs within 1e-5 of the reach either
+    # way allowed: rounding)
     sv, s = on.solver, on.state
     sv.build_grid(s.x, s.n_sim)
     sv._clear_near_water(s.n_sim)
-    sv.dfsph.eval_density_alpha(s, sv.grid, sv.rho, sv.near_water, sv.water_lists, sv.acc)
-    nb = sv.dfsph.neighbours
+    if sv.dfsph is not None:
+        sv.dfsph.eval_density_alpha(s, sv.grid, sv.rho, sv.near_water, sv.water_lists, sv.acc)
+    else:
+        sph.eval_density_pressure(on.model, s, sv.grid, sv.rho, sv.pressure, sv.near_water, sv.water_lists, sv.acc,
+                                  on.dt_sub, sv.rho_sum, sv.rho_prev)
+    nb = sv.water_lists.neighbours
     n_w = int(sv.water_lists.counts.numpy()[0])
     ids = sv.water_lists.water_ids.numpy()[:n_w]
     count = nb.count.numpy()[:n_w]
     x = s.x.numpy()[:s.n].astype(np.float64)
-    heavy = np.isin(s.phase.numpy()[:s.n], (0, 1, 2))  # ice, water, rigid
-    r = np.linalg.norm(x[ids][:, None, :] - x[heavy][None], axis=2)
-    h = on.model.params.support_radius_m
-    lo = ((r > 1e-9) & (r < h * (1 - 1e-5))).sum(1)
-    hi = ((r > 1e-9) & (r < h * (1 + 1e-5))).sum(1)
+    r = np.linalg.norm(x[ids][:, None, :] - x[None], axis=2)
+    reach = 1.01 * on.model.params.support_radius_m
+    lo = ((r > 1e-9) & (r < reach * (1 - 1e-5))).sum(1)
+    hi = ((r > 1e-9) & (r < reach * (1 + 1e-5))).sum(1)
     assert np.all((lo <= count) & (count <= hi))
-    assert count.max() <= nb.slots  # no row overflowed at rest density
-    assert 25 <= count.mean() <= 40, count.mean()  # (33.5 inside, about half at the surface)
-    assert sims[2].solver.dfsph.neighbours.count.numpy()[:n_w].min() > 4  # (every narrow row overflowed)
+    assert count.max() <= nb.slots  # no row overflowed in the tank
+    assert 25 <= count.mean() <= 45, count.mean()  # (33.5 within r_e inside, about half at the surface)
+    assert sims[2].solver.water_lists.neighbours.count.numpy()[:n_w].min() > 4  # (every narrow row overflowed)
 
 
-def test_water_listed_past_the_rows_walks_the_grid_until_more_are_reserved():
-    sims, water = runs(melting_block, 40, [table_on, table_off, few_rows])
+@pytest.mark.parametrize("model", ["dfsph", "tait"])
+def test_water_listed_past_the_rows_walks_the_grid_until_more_are_reserved(model):
+    sims, water = runs(lambda: melting_block(model), 40, [table_on, table_off, few_rows])
     assert water[0] < 8 < water[-1], water  # the melt water outgrew the 8 rows within the run
-    small = sims[2].solver.dfsph.neighbours
+    small = sims[2].solver.water_lists.neighbours
     # Simulation.step reserved twice the water (at least MIN_ROWS) once it passed 3/4 of 8 rows
     assert small.rows == min(small.capacity, MIN_ROWS)
     assert sims[2].graph_captures >= 2  # (the new table was captured again)

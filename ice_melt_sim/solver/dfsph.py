@@ -41,7 +41,7 @@ import warp as wp
 from .params import ICE, WATER, Params, grad_cubic, w_cubic
 from .neighbour_lanes import box_cells, cell_point, query_box, vec8
 from .sph import WaterLists, boundary_mass, density_mass, is_boundary, mark_near_water, stop_at_domain
-from .water_neighbours import WaterNeighbours, clear_row, listed_count, record_neighbour
+from .water_neighbours import NEIGHBOUR_REACH2, clear_row, listed_count, record_neighbour
 
 wp.set_module_options({"enable_backward": False})
 
@@ -115,9 +115,8 @@ def density_alpha(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.ar
                   water_ids: wp.array[wp.int32], boundary_ids: wp.array[wp.int32], counts: wp.array[wp.int32],
                   blocks: int):
     """SPH density of the listed water (boundaries counted with their voxel volume) and the DFSPH
-    factor; the lanes of a block share one particle's cells (neighbour_lanes). Each neighbour the
-    solves' iterations sum over (j != i, a mass in the sums, within r_e) goes into the particle's
-    row of the table (water_neighbours)."""
+    factor; the lanes of a block share one particle's cells (neighbour_lanes). Each neighbour
+    within reach goes into the particle's row of the table (water_neighbours)."""
     b, lane = wp.tid()
     h = p.support_radius_m
     q = b
@@ -138,9 +137,9 @@ def density_alpha(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.ar
                 dx = xi - x[j]
                 mark_near_water(j, ph, dx, p, near_water, boundary_ids, counts)
                 s += mj * w_density(dx, p)
+                if j != i and wp.dot(dx, dx) < NEIGHBOUR_REACH2 * h * h:
+                    record_neighbour(nbr_ids, nbr_count, q, j)
                 if j != i and mj > 0.0:
-                    if wp.length(dx) < h:
-                        record_neighbour(nbr_ids, nbr_count, q, j)
                     g = mj * grad_w(dx, p)
                     if ph == WATER:
                         g_w += g
@@ -441,12 +440,11 @@ class PressureSolver:
         self.chebyshev_rho = sv.pressure_chebyshev_rho  # 0: plain Jacobi
         self.k_eff = wp.zeros(cap, dtype=float, device=dev) if self.chebyshev_rho > 0.0 else None  # last K~
         self.lists: WaterLists | None = None  # this substep's (eval_density_alpha)
-        # each listed water particle's neighbours, found by the density pass for every iteration
-        self.neighbours = WaterNeighbours(cap, sv.smoothing_factor, dev)
 
     @property
     def _nbr(self) -> tuple[wp.array, wp.array]:
-        return self.neighbours.arrays()
+        """The water's table of neighbours (WaterLists.neighbours), built by density_alpha."""
+        return self.lists.table
 
     def last_solve(self) -> tuple[int, float]:
         """(iterations applied, mean error at the end) of the last solve: a host copy, for
@@ -464,9 +462,9 @@ class PressureSolver:
         lists.counts.zero_()
         wp.launch(list_water, dim=state.n_sim, device=m.device, inputs=[
             grid.id, m.params, state.phase, rho, self.alpha, self.k, self.k_sum, self.k_warm, acc, state.f_fluid,
-            self._nbr[1], lists.water_ids, lists.counts])
+            lists.table[1], lists.water_ids, lists.counts])
         lists.launch(density_alpha, m.device, [grid.id, m.params, state.x, state.phase, m.mass, rho, self.alpha,
-                                               near_water, *self._nbr])
+                                               near_water, *lists.table])
 
     def _solve(self, state, grid, rho, dt, divergence: bool, tolerance: float, min_iterations: int) -> None:
         """Jacobi iterations until the tolerance or max_iterations, as a device-side loop

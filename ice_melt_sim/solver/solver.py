@@ -52,7 +52,8 @@ class Solver:
         self.rho_prev = wp.zeros(cap, dtype=float, device=dev) if self.carried_density else None
         # 1 where a boundary (ice, rigid) particle is within r_e of water this substep (sph.mark_near_water)
         self.near_water = wp.zeros(cap, dtype=wp.int32, device=dev)
-        self.water_lists = sph.WaterLists(cap, dev)  # the particles the water's passes walk (neighbour_lanes)
+        # the particles the water's passes walk (neighbour_lanes), and the water's neighbours (water_neighbours)
+        self.water_lists = sph.WaterLists(cap, dev, model.scene.solver.smoothing_factor)
         # the water's passes after its listing run only where it listed some (wp.capture_if on the
         # count: a conditional node in a captured graph), so a dry substep (ice melting in air) pays
         # for one listing pass, not for a dozen passes over empty lists; skip_dry_water=False
@@ -170,14 +171,13 @@ class Solver:
             self._ambient_host = v
 
     def reserve_water(self, n_water: int) -> None:
-        """Room in dfsph's neighbour table (water_neighbours) for the water a step begins with, and
-        more; a host call before the substeps (never inside a captured graph)."""
-        if self.dfsph is not None:
-            self.dfsph.neighbours.reserve(n_water)
+        """Room in the water's table of neighbours (water_neighbours) for the water a step begins
+        with, and more; a host call before the substeps (never inside a captured graph)."""
+        self.water_lists.neighbours.reserve(n_water)
 
-    def water_table_id(self) -> int | None:
-        """Which neighbour table the kernels read (a captured graph holds it)."""
-        return id(self.dfsph.neighbours.arrays()[0]) if self.dfsph is not None else None
+    def water_table_id(self) -> int:
+        """Which table of neighbours the kernels read (a captured graph holds it)."""
+        return id(self.water_lists.table[0])
 
     def _timer(self, phase: str) -> wp.ScopedTimer:
         return wp.ScopedTimer(phase, active=self.profile, print=False, synchronize=True, dict=self.timings_ms)

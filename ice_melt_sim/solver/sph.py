@@ -56,6 +56,7 @@ import warp as wp
 from .interfacial_tension import tension_term
 from .neighbour_lanes import LANES, append, block_count, box_cells, cell_point, listed_particle, query_box, vec6
 from .params import ICE, RIGID, WATER, Params, grad_spiky, lap_viscosity, w_poly6
+from .water_neighbours import NEIGHBOUR_REACH2, WaterNeighbours, clear_row, listed_count, record_neighbour
 
 wp.set_module_options({"enable_backward": False})
 
@@ -163,16 +164,19 @@ def continuity_terms(xij: wp.vec3, v_ij: wp.vec3, ph_j: int, m_j: float, r_i: fl
 @wp.kernel
 def list_water(grid: wp.uint64, p: Params, carried: int, phase: wp.array[wp.int32], rho_sum: wp.array[float],
                rho: wp.array[float], pressure: wp.array[float], acc: wp.array[wp.vec3], f_fluid: wp.array[wp.vec3],
-               water_ids: wp.array[wp.int32], counts: wp.array[wp.int32]):
+               nbr_count: wp.array[wp.int32], water_ids: wp.array[wp.int32], counts: wp.array[wp.int32]):
     """The water particles, in grid order, into the list the water's passes walk
-    (neighbour_lanes); every other particle gets the density and pressure the passes give it (rho0
-    summed, 0 carried: no history; no pressure); none has an acceleration or a fluid force yet."""
+    (neighbour_lanes), each with an empty row of neighbours (water_neighbours); every other
+    particle gets the density and pressure the passes give it (rho0 summed, 0 carried: no history;
+    no pressure); none has an acceleration or a fluid force yet."""
     tid = wp.tid()
     i = wp.hash_grid_point_id(grid, tid)
     acc[i] = wp.vec3(0.0)
     f_fluid[i] = wp.vec3(0.0)
     if phase[i] == WATER:
-        append(water_ids, counts, 0, i)
+        q = wp.atomic_add(counts, 0, 1)
+        water_ids[q] = i
+        clear_row(nbr_count, q)
     else:
         rho_sum[i] = p.rho0
         if carried != 0:
@@ -195,15 +199,16 @@ def list_marked(grid: wp.uint64, phase: wp.array[wp.int32], near_water: wp.array
 def density_pressure(grid: wp.uint64, p: Params, dt: float, carried: int, x: wp.array[wp.vec3],
                      v: wp.array[wp.vec3], phase: wp.array[wp.int32], mass: wp.array[float],
                      rho_prev: wp.array[float], rho_sum: wp.array[float], rho: wp.array[float],
-                     pressure: wp.array[float], near_water: wp.array[wp.int32],
-                     water_ids: wp.array[wp.int32], boundary_ids: wp.array[wp.int32], counts: wp.array[wp.int32],
-                     blocks: int):
+                     pressure: wp.array[float], near_water: wp.array[wp.int32], nbr_ids: wp.array2d[wp.int32],
+                     nbr_count: wp.array[wp.int32], water_ids: wp.array[wp.int32], boundary_ids: wp.array[wp.int32],
+                     counts: wp.array[wp.int32], blocks: int):
     """Each listed water particle's summed density rho_sum = sum_j m_j W_ij and its pressure: of
     rho_sum (carried 0: rho is rho_sum), or of the density carried from rho_prev (the last
     substep's rho, 0 where a particle was not yet water) by the continuity equation with
     delta-SPH's diffusion, and relaxed toward rho_sum inside the water (carried 1; module
-    docstring). Lists the boundary particles within reach (mark_near_water). The lanes of a block
-    share one particle's cells (neighbour_lanes)."""
+    docstring). Lists the boundary particles within reach (mark_near_water), and each particle's
+    neighbours in its row of the table (water_neighbours). The lanes of a block share one
+    particle's cells (neighbour_lanes)."""
     b, lane = wp.tid()
     h = p.support_radius_m
     k = b
@@ -223,6 +228,8 @@ def density_pressure(grid: wp.uint64, p: Params, dt: float, carried: int, x: wp.
                 dx = xi - x[j]
                 ph_j = phase[j]
                 mark_near_water(j, ph_j, dx, p, near_water, boundary_ids, counts)
+                if j != i and wp.dot(dx, dx) < NEIGHBOUR_REACH2 * h * h:
+                    record_neighbour(nbr_ids, nbr_count, k, j)
                 s += density_mass(ph_j, mass[j], p) * w_poly6(wp.dot(dx, dx), h)
                 if r_i > 0.0 and j != i:
                     r_j = float(0.0)
@@ -272,12 +279,34 @@ def pair_acceleration(xi: wp.vec3, vi: wp.vec3, rho_i: float, pr_i: float,
     return a
 
 
+@wp.func
+def water_pair_forces(i: int, j: int, xi: wp.vec3, vi: wp.vec3, ph_i: int, rho_i: float, pr_i: float,
+                      x: wp.array[wp.vec3], v: wp.array[wp.vec3], phase: wp.array[wp.int32], mass: wp.array[float],
+                      rho: wp.array[float], rho_sum: wp.array[float], pressure: wp.array[float],
+                      p_implicit: wp.array[float], water_friction: wp.array[float], with_tension: int, h2: float,
+                      mb: float, p: Params):
+    """Neighbour j's part of water particle i's acceleration [m/s^2] and of its Eq. 4 force [N]."""
+    ph_j = phase[j]
+    a = wp.vec3(0.0)
+    ft = wp.vec3(0.0)
+    if with_tension != 0:
+        ft = tension_term(xi, x[j], ph_i, ph_j, h2, p)
+    if ph_j == WATER:
+        a = pair_acceleration(xi, vi, rho_i, pr_i, x[j], v[j], mass[j], rho[j], pressure[j], p.alpha_visc, p)
+    elif is_boundary(ph_j):
+        xj = x[j]
+        pb = boundary_pressure(pr_i, p_implicit, i, rho_sum[i], xi, xj, p)
+        a = pair_acceleration(xi, vi, rho_i, pr_i, xj, v[j], mb, p.rho0, pb, p.alpha_wall * water_friction[j], p)
+    return a, ft
+
+
 @wp.kernel
 def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[wp.vec3],
                  phase: wp.array[wp.int32], mass: wp.array[float],
                  rho: wp.array[float], rho_sum: wp.array[float], pressure: wp.array[float],
                  p_implicit: wp.array[float], water_friction: wp.array[float],
                  with_tension: int, acc: wp.array[wp.vec3], f_fluid: wp.array[wp.vec3],
+                 nbr_ids: wp.array2d[wp.int32], nbr_count: wp.array[wp.int32],
                  water_ids: wp.array[wp.int32], boundary_ids: wp.array[wp.int32], counts: wp.array[wp.int32],
                  blocks: int):
     """acc [m/s^2] of the listed water particles, then f_fluid [N] the water exerts on the listed
@@ -290,7 +319,9 @@ def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[w
     short of neighbours (boundary_pressure; the same array unless the density is carried).
     The wall viscosity of a pair is p.alpha_wall times the boundary particle's water_friction.
     p_implicit [Pa]: the running mean of the pressure dfsph's solve applied to each water particle
-    (zeros with the weakly compressible models), which bounds the hydrostatic step."""
+    (zeros with the weakly compressible models), which bounds the hydrostatic step.
+    A water particle walks its row of neighbours where the density pass made one (water_neighbours),
+    a boundary particle its cells."""
     b, lane = wp.tid()
     h = p.support_radius_m
     h2 = h * h
@@ -306,34 +337,42 @@ def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[w
         pr_i = pressure[i]
         a = wp.vec3(0.0)  # water: its acceleration; boundary: the force on it [N]
         ft = wp.vec3(0.0)  # Eq. 4 [N]
-        lo, nc = query_box(xi, h)
-        c = lane
-        while c < box_cells(nc):
-            for j in wp.hash_grid_query(grid, cell_point(lo, nc, c, h), 0.0):
-                if j != i:
-                    ph_j = phase[j]
-                    if water:
-                        if with_tension != 0:
-                            ft += tension_term(xi, x[j], ph_i, ph_j, h2, p)
-                        if ph_j == WATER:
-                            a += pair_acceleration(xi, vi, rho_i, pr_i, x[j], v[j], mass[j], rho[j], pressure[j],
-                                                   p.alpha_visc, p)
-                        elif is_boundary(ph_j):
+        n = -1
+        if water:
+            n = listed_count(nbr_ids, nbr_count, k)
+        if n >= 0:
+            t = lane
+            while t < n:
+                j = nbr_ids[k, t]
+                aw, fw = water_pair_forces(i, j, xi, vi, ph_i, rho_i, pr_i, x, v, phase, mass, rho, rho_sum, pressure,
+                                           p_implicit, water_friction, with_tension, h2, mb, p)
+                a += aw
+                ft += fw
+                t += wp.block_dim()
+        else:
+            lo, nc = query_box(xi, h)
+            c = lane
+            while c < box_cells(nc):
+                for j in wp.hash_grid_query(grid, cell_point(lo, nc, c, h), 0.0):
+                    if j != i:
+                        ph_j = phase[j]
+                        if water:
+                            aw, fw = water_pair_forces(i, j, xi, vi, ph_i, rho_i, pr_i, x, v, phase, mass, rho,
+                                                       rho_sum, pressure, p_implicit, water_friction, with_tension,
+                                                       h2, mb, p)
+                            a += aw
+                            ft += fw
+                        elif ph_j == WATER:
+                            if with_tension != 0:
+                                ft += tension_term(xi, x[j], ph_i, WATER, h2, p)
+                            rho_j = rho[j]
+                            pr_j = pressure[j]
                             xj = x[j]
-                            pb = boundary_pressure(pr_i, p_implicit, i, rho_sum[i], xi, xj, p)
-                            a += pair_acceleration(xi, vi, rho_i, pr_i, xj, v[j], mb, p.rho0, pb,
-                                                   p.alpha_wall * water_friction[j], p)
-                    elif ph_j == WATER:
-                        if with_tension != 0:
-                            ft += tension_term(xi, x[j], ph_i, WATER, h2, p)
-                        rho_j = rho[j]
-                        pr_j = pressure[j]
-                        xj = x[j]
-                        pb = boundary_pressure(pr_j, p_implicit, j, rho_sum[j], xj, xi, p)
-                        # minus the force this boundary particle exerts on water particle j
-                        a -= mass[j] * pair_acceleration(xj, v[j], rho_j, pr_j, xi, vi, mb, p.rho0, pb,
-                                                         p.alpha_wall * water_friction[i], p)
-            c += wp.block_dim()
+                            pb = boundary_pressure(pr_j, p_implicit, j, rho_sum[j], xj, xi, p)
+                            # minus the force this boundary particle exerts on water particle j
+                            a -= mass[j] * pair_acceleration(xj, v[j], rho_j, pr_j, xi, vi, mb, p.rho0, pb,
+                                                             p.alpha_wall * water_friction[i], p)
+                c += wp.block_dim()
         tot = wp.tile_sum(wp.tile(vec6(a[0], a[1], a[2], ft[0], ft[1], ft[2]), preserve_type=True))[0]
         if lane == 0:
             a = wp.vec3(tot[0], tot[1], tot[2])
@@ -465,13 +504,20 @@ def keep_out_of_boundaries(grid: wp.uint64, p: Params, dt: float, phase: wp.arra
 class WaterLists:
     """The particles the water's passes walk this substep (neighbour_lanes): the water
     (water_ids[:counts[0]]), listed before its density pass, and the boundary particles that pass
-    found within its reach (boundary_ids[:counts[1]]). Every listed kernel takes these four last."""
+    found within its reach (boundary_ids[:counts[1]]). Every listed kernel takes these four last.
+    neighbours: each listed water particle's neighbours, found by its density pass
+    (water_neighbours; ``table`` the two arrays the kernels take)."""
 
-    def __init__(self, capacity: int, device):
+    def __init__(self, capacity: int, device, smoothing_factor: float = 2.0):
+        self.neighbours = WaterNeighbours(capacity, smoothing_factor, device)
         self.water_ids = wp.zeros(max(capacity, 1), dtype=wp.int32, device=device)
         self.boundary_ids = wp.zeros(max(capacity, 1), dtype=wp.int32, device=device)
         self.counts = wp.zeros(2, dtype=wp.int32, device=device)
         self.blocks = block_count(capacity, device)
+
+    @property
+    def table(self) -> tuple[wp.array, wp.array]:
+        return self.neighbours.arrays()
 
     def launch(self, kernel, device, inputs) -> None:
         """kernel(*inputs, water_ids, boundary_ids, counts, blocks): LANES threads per listed particle."""
@@ -501,10 +547,10 @@ def eval_density_pressure(model, state, grid: wp.HashGrid, rho: wp.array, pressu
     lists.counts.zero_()
     wp.launch(list_water, dim=state.n_sim, device=model.device, inputs=[
         grid.id, model.params, int(carried), state.phase, r_sum, rho, pressure, acc, state.f_fluid,
-        lists.water_ids, lists.counts])
+        lists.table[1], lists.water_ids, lists.counts])
     lists.launch(density_pressure, model.device, [
         grid.id, model.params, dt, int(carried), state.x, state.v, state.phase, model.mass,
-        rho_prev if carried else rho, r_sum, rho, pressure, near_water])
+        rho_prev if carried else rho, r_sum, rho, pressure, near_water, *lists.table])
 
 
 def eval_fluid_forces(model, state, grid: wp.HashGrid, rho: wp.array, pressure: wp.array, p_implicit: wp.array,
@@ -515,7 +561,7 @@ def eval_fluid_forces(model, state, grid: wp.HashGrid, rho: wp.array, pressure: 
     densities where rho is the carried one. with_tension: Eq. 4 too, in the same pass."""
     lists.launch(fluid_forces, model.device, [
         grid.id, model.params, state.x, state.v, state.phase, model.mass, rho, rho if rho_sum is None else rho_sum,
-        pressure, p_implicit, model.water_friction, int(with_tension), acc, state.f_fluid])
+        pressure, p_implicit, model.water_friction, int(with_tension), acc, state.f_fluid, *lists.table])
 
 
 def eval_integrate_water(model, state, acc: wp.array, dt: float) -> None:

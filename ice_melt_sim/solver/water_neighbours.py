@@ -9,8 +9,9 @@ two passes of an iteration were 97 % of the step (bench/RESULTS.md, 2026-12-21: 
 iteration for 37k water particles on an H200).
 
 Row q of the table belongs to entry q of the water list (WaterLists.water_ids). The density pass
-appends each neighbour j != i within r_e that has a mass in the water's sums (water, ice,
-rigid) to row q; its count is count[q]. Rows are contiguous (ids[q, 0..slots)), so the lanes of a
+(dfsph's, or the weakly compressible one's) appends each neighbour j != i within reach (r_e, 1 %
+more: NEIGHBOUR_REACH2) to row q; its count is count[q]. The fluid forces (viscosity, Eq. 4, the
+boundary pressure), at the same positions, walk the water's rows too. Rows are contiguous (ids[q, 0..slots)), so the lanes of a
 block that share one particle (neighbour_lanes) read its row in one or two transactions. On the
 CPU one lane appends in the grid query's order and walks the row in that order, so an
 iteration's sums come out bit for bit as the query's (test_water_neighbours.py).
@@ -29,10 +30,14 @@ import warp as wp
 
 wp.set_module_options({"enable_backward": False})
 
+# a neighbour is listed within r_e and 1 % more (in radius): what a pair's terms test against r_e,
+# |x|^2 < r_e^2 or |x| < r_e, rounds either way near r_e, and the lattice puts many pairs at exactly
+# 2 d; a pair listed beyond r_e adds exactly zero
+NEIGHBOUR_REACH2 = wp.constant(1.0201)
 # rows reserved at least, and the most water the table grows ahead of (reserve: twice the water)
 MIN_ROWS = 4096
 # slots a row holds, over the mean neighbour count (4/3) pi (r_e/d)^3 of water at rest density
-# (33.5 at r_e = 2 d, where rows need up to ~45 at the lattice's boundaries)
+# (33.5 at r_e = 2 d; rows at rest held up to 38 in the tests' tanks)
 SLOT_MARGIN = 1.5
 
 
