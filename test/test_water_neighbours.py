@@ -7,6 +7,12 @@ overflows and walks the grid), and with too few rows for the water (water listed
 walks the grid until Simulation.step reserves more). The scenes: an ice block dropped into a
 tank (the body moves, so boundary rows change), with the warm start and Chebyshev's iterations,
 and a block melting in warm air (water appears within steps, past the rows reserved).
+
+On a GPU the rows fill in whatever order the lanes append, so the sums differ in their last bits,
+and a dfsph solve that stops on its tolerance may then stop one iteration sooner or later: the
+tank's velocities differed by up to half their size after 12 steps (H100). There the solves run
+a fixed number of iterations (tolerances no solve reaches) and the runs are shorter, so what is
+compared is the table's sums, not where a stopping rule fell.
 """
 
 import numpy as np
@@ -18,6 +24,14 @@ from ice_melt_sim.solver.water_neighbours import MIN_ROWS, slots_for
 from scenes import box, floating_block, scene
 
 D = 0.01
+ON_CPU = str(DEVICE).startswith("cpu")
+# on a GPU: every solve runs its 30 iterations (see the module)
+FIXED_ITERATIONS = {} if ON_CPU else {"density_tolerance": 1e-9, "divergence_tolerance": 1e-9,
+                                       "pressure_max_iterations": 30}
+
+
+def steps(on_cpu: int, on_gpu: int) -> int:
+    return on_cpu if ON_CPU else on_gpu
 
 
 def melting_block(model="dfsph"):
@@ -27,7 +41,7 @@ def melting_block(model="dfsph"):
                   box("block", "ice", (4 * D,) * 3, (0, 0, 2 * D), 273.1)],
                  voxel_size_m=D, time_step_s=0.005, thermal_time_scale=2000.0,
                  ambient={"temperature_k": 330.0, "heat_transfer_coefficient_w_m2k": 500.0},
-                 solver={"pressure_model": model})
+                 solver={"pressure_model": model, **(FIXED_ITERATIONS if model == "dfsph" else {})})
 
 
 def runs(make, steps, variants):
@@ -80,7 +94,9 @@ def test_slots_cover_a_neighbourhood_at_rest_density():
                                      "pressure_chebyshev_rho": 0.9},
                                     {"pressure_model": "tait"}], ids=["dfsph", "dfsph_warm_chebyshev", "tait"])
 def test_the_table_changes_nothing_in_a_tank_with_a_floating_block(solver):
-    sims, water = runs(lambda: floating_block(solver=solver), 12, [table_on, table_off, narrow_rows])
+    fixed = FIXED_ITERATIONS if solver["pressure_model"] == "dfsph" else {}
+    sims, water = runs(lambda: floating_block(solver={**solver, **fixed}), steps(12, 3),
+                       [table_on, table_off, narrow_rows])
     on = sims[0]
     assert water[-1] == 600  # 10 x 10 x 6 voxels of water
     # a row lists exactly the neighbours within reach (r_e and 1 %): the density pass again at the

@@ -184,9 +184,13 @@ def stiffness(grid: wp.uint64, p: Params, dt: float, divergence: int, x: wp.arra
               water_ids: wp.array[wp.int32], boundary_ids: wp.array[wp.int32], counts: wp.array[wp.int32], blocks: int):
     """K_i of one Jacobi iteration from the current velocities, for the listed water, from
     D rho_i / Dt = sum_j m_j (v_i - v_j) . grad W_ij [kg/(m^3 s)] (boundaries at their velocity),
-    over the particle's row of neighbours (or its cells where it has none); the error summed in err."""
+    over the particle's row of neighbours (or its cells where it has none); the error summed in err,
+    once a block (a block's sum in lane 0, in list order: one atomic add per block, not per
+    particle, where 36k particles adding into one slot cost 0.1 ms an iteration on an H100)."""
     b, lane = wp.tid()
     h = p.support_radius_m
+    e_sum = float(0.0)
+    n_sum = float(0.0)
     q = b
     while q < counts[0]:
         i = water_ids[q]
@@ -222,9 +226,12 @@ def stiffness(grid: wp.uint64, p: Params, dt: float, divergence: int, x: wp.arra
                 e = wp.max(rho[i] + dt * rate - p.rho0, 0.0)
                 kk = e * alpha[i] / (dt * dt)
             k[i] = kk
-            wp.atomic_add(err, ERR_SUM, e / p.rho0)
-            wp.atomic_add(err, ERR_COUNT, 1.0)
+            e_sum += e / p.rho0
+            n_sum += 1.0
         q += blocks
+    if lane == 0 and n_sum > 0.0:
+        wp.atomic_add(err, ERR_SUM, e_sum)
+        wp.atomic_add(err, ERR_COUNT, n_sum)
 
 
 @wp.kernel

@@ -263,8 +263,10 @@ class Simulation:
             return tuple(tuple(v) if hasattr(v, "__len__") else v
                          for v in (getattr(struct, k) for k in struct._cls.vars))
         plan = (self.substeps, self.heat_cycles, self.heat_every, self.dt_sub, sv.dry_step)
-        return (plan, self.state.n_sim, r.count, id(r.m), id(r.slot), sv.bodies_move(),
-                values(p), values(c), sv.water_table_id())  # (ambient inputs are device values the graph reads: not here)
+        # (the launch width and the water's table of neighbours, which grows with the water, are
+        # new arrays a graph is captured for at once)
+        return (plan, (self.state.n_sim, sv.water_table_id()), r.count, id(r.m), id(r.slot), sv.bodies_move(),
+                values(p), values(c))  # (ambient inputs are device values the graph reads: not here)
 
     def run(self, duration_s: float, callback=None) -> S.Stats:
         steps = int(round(duration_s / self.scene.time_step_s))

@@ -34,7 +34,7 @@ wp.set_module_options({"enable_backward": False})
 # |x|^2 < r_e^2 or |x| < r_e, rounds either way near r_e, and the lattice puts many pairs at exactly
 # 2 d; a pair listed beyond r_e adds exactly zero
 NEIGHBOUR_REACH2 = wp.constant(1.0201)
-# rows reserved at least, and the most water the table grows ahead of (reserve: twice the water)
+# rows reserved at least (reserve grows the table to 4 x the water once the water fills half)
 MIN_ROWS = 4096
 # slots a row holds, over the mean neighbour count (4/3) pi (r_e/d)^3 of water at rest density
 # (33.5 at r_e = 2 d; rows at rest held up to 38 in the tests' tanks)
@@ -73,7 +73,7 @@ def slots_for(smoothing_factor: float) -> int:
 
 
 class WaterNeighbours:
-    """The table (ids: rows x slots int32, count: rows), reserved for about twice the water there
+    """The table (ids: rows x slots int32, count: rows), reserved for 2-4 times the water there
     is; Simulation.step reserves before a step's substeps (a new table invalidates its graphs:
     Simulation._graph_signature)."""
 
@@ -97,11 +97,14 @@ class WaterNeighbours:
         return self.ids.shape[0]
 
     def reserve(self, n_water: int) -> bool:
-        """Room for twice n_water (up to the capacity) once n_water passes 3/4 of the rows; True
-        if the table was reallocated."""
-        if n_water <= 0.75 * self.rows or self.rows >= self.capacity:
+        """Room for 4 x n_water (up to the capacity) once n_water passes half the rows; True if
+        the table was reallocated. Coarse, because each new table is a graph captured again (a
+        pour at the paper's rate, ~1,400 water particles a step, reallocates at 2k, 8k, 33k...),
+        and with room to spare, because water melted or poured within a step walks the grid past
+        the rows."""
+        if n_water <= 0.5 * self.rows or self.rows >= self.capacity:
             return False
-        self._allocate(min(self.capacity, max(MIN_ROWS, 2 * int(n_water))))
+        self._allocate(min(self.capacity, max(MIN_ROWS, 4 * int(n_water))))
         return True
 
     def arrays(self) -> tuple[wp.array, wp.array]:
