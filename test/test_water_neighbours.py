@@ -10,9 +10,9 @@ and a block melting in warm air (water appears within steps, past the rows reser
 
 On a GPU the rows fill in whatever order the lanes append, so the sums differ in their last bits,
 and a dfsph solve that stops on its tolerance may then stop one iteration sooner or later: the
-tank's velocities differed by up to half their size after 12 steps (H100). There the solves run
-a fixed number of iterations (tolerances no solve reaches) and the runs are shorter, so what is
-compared is the table's sums, not where a stopping rule fell.
+tank's water velocities differed by up to 0.015 m/s (speeds of a few cm/s) within 12 steps
+(H100). There the solves run a fixed number of iterations (tolerances no solve reaches) and the
+runs are shorter, so what is compared is the table's sums, not where a stopping rule fell.
 """
 
 import numpy as np
