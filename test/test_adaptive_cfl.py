@@ -122,3 +122,29 @@ def test_changing_counts_replay_their_graphs_and_match_launching(device):
                      [pl["position"], pl["velocity"], launched.enthalpy()], device)
     assert s_static.water_mass_kg > 0.005
     assert s.water_mass_kg == pytest.approx(s_static.water_mass_kg, rel=0.01)
+
+
+@pytest.mark.parametrize("n", [1, 255, 257, 1000])
+def test_the_fastest_speed_is_the_largest_of_the_ice_and_water_alone(n):
+    # one block's largest and then one atomic per block: the same maximum, whatever the count's
+    # remainder over the block; rigid particles (phase 2), however fast, do not count
+    import types
+
+    import numpy as np
+    import warp as wp
+
+    from conftest import DEVICE
+    from ice_melt_sim.solver.dfsph import eval_fastest_speed
+
+    rng = np.random.default_rng(n)
+    v = rng.normal(size=(n + 7, 3)).astype(np.float32)  # 7 slots past n, which must not count
+    phase = rng.integers(0, 3, n + 7).astype(np.int32)
+    v[n:] = 100.0
+    v[phase == 2] *= 50.0
+    state = types.SimpleNamespace(n=n, v=wp.array(v, dtype=wp.vec3, device=DEVICE),
+                                  phase=wp.array(phase, dtype=wp.int32, device=DEVICE))
+    out = wp.full(1, 7.0, dtype=float, device=DEVICE)  # (zeroed by the call)
+    eval_fastest_speed(state, out, DEVICE)
+    moving = phase[:n] != 2
+    want = float(np.linalg.norm(v[:n][moving], axis=1).max()) if moving.any() else 0.0
+    assert out.numpy()[0] == pytest.approx(want, rel=1e-6)

@@ -531,13 +531,33 @@ class PressureSolver:
         wp.launch(advance_position, dim=state.n_sim, device=m.device, inputs=[m.params, dt, state.phase, state.x, state.v])
 
 
+SPEED_BLOCK = 256  # threads a block of fastest_speed takes the largest of (one on the CPU)
+
+
 @wp.kernel
-def fastest_speed(v: wp.array(dtype=wp.vec3), phase: wp.array(dtype=int), out: wp.array(dtype=float)):
+def fastest_speed(v: wp.array(dtype=wp.vec3), phase: wp.array(dtype=int), n: int, out: wp.array(dtype=float)):
     """The largest speed [m/s] of ice and water particles (solver.adaptive_cfl: the CFL limit from
-    what moves, read once a step), into out[0] (zeroed by the caller)."""
-    i = wp.tid()
-    if phase[i] == WATER or phase[i] == ICE:
-        wp.atomic_max(out, 0, wp.length(v[i]))
+    what moves, read once a step), into out[0] (zeroed by the caller): each block's largest
+    (wp.tile_max), then one atomic per block; one per particle into the one slot cost 1.0 ms a
+    step for Fig. 5's 338k particles on an H100 (a maximum is exact in any order)."""
+    b, lane = wp.tid()
+    i = b * wp.block_dim() + lane
+    s = float(0.0)
+    if i < n:
+        if phase[i] == WATER or phase[i] == ICE:
+            s = wp.length(v[i])
+    top = wp.tile_max(wp.tile(s))
+    if lane == 0:
+        wp.atomic_max(out, 0, top[0])
+
+
+def eval_fastest_speed(state, out: wp.array, device) -> None:
+    """out[0] = the largest speed of ice and water [m/s] (out zeroed here)."""
+    out.zero_()
+    n = state.n
+    blocks = (n + SPEED_BLOCK - 1) // SPEED_BLOCK if wp.get_device(device).is_cuda else n
+    wp.launch_tiled(fastest_speed, dim=[max(blocks, 1)], device=device, inputs=[state.v, state.phase, n, out],
+                    block_dim=SPEED_BLOCK)
 
 
 # substep counts an adaptive plan rounds up to (each at most 1.25 x the one before), so that a step's count

@@ -168,7 +168,7 @@ class Simulation:
         to a few values (dfsph.nice_substeps) and fall only when the need falls by more than 1.6x
         (they rise at once), so that a captured graph is replayed, not recaptured, while the
         water's speed changes little."""
-        from .dfsph import fastest_speed, nice_substeps
+        from .dfsph import eval_fastest_speed, nice_substeps
 
         limits = dict(self.model.substep_limits_s)
         dt = self.scene.time_step_s
@@ -176,8 +176,7 @@ class Simulation:
             return
         if self._speed_buf is None:
             self._speed_buf = wp.zeros(1, dtype=float, device=self.device)
-        self._speed_buf.zero_()
-        wp.launch(fastest_speed, dim=st.n, device=self.device, inputs=[st.v, st.phase, self._speed_buf])
+        eval_fastest_speed(st, self._speed_buf, self.device)
         g = float(np.linalg.norm(self.scene.gravity_m_s2))
         v = max(1.25 * float(self._speed_buf.numpy()[0]) + g * dt, 0.1)
         h = self.model.params.support_radius_m
