@@ -53,9 +53,12 @@ def runs(make, steps, variants):
         set_up(sim.solver.water_lists.neighbours)
         sims.append(sim)
     water = []
+    for sim in sims:
+        sim.replayed_steps = []
     for _ in range(steps):
         for sim in sims:
             sim.step()
+            sim.replayed_steps.append(sim.replayed)
         water.append(sims[0].last_stats.n_water)
         ref = sims[0]
         for other in sims[1:]:
@@ -133,3 +136,8 @@ def test_water_listed_past_the_rows_walks_the_grid_until_more_are_reserved(model
     # Simulation.step reserved twice the water (at least MIN_ROWS) once it passed 3/4 of 8 rows
     assert small.rows == min(small.capacity, MIN_ROWS)
     assert sims[2].graph_captures >= 2  # (the new table was captured again)
+    # at once: the table's growth launched no step kernel by kernel that the run whose table never
+    # grew did not launch too (relabellings do; a pour grows its table every few steps at first,
+    # and a launched step costs it twice a replayed one on an H100)
+    assert sims[0].solver.water_lists.neighbours.rows == sims[0].solver.water_lists.neighbours.capacity
+    assert sims[2].replayed_steps == sims[0].replayed_steps
