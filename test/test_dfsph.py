@@ -90,7 +90,7 @@ def test_still_water_comes_to_rest_incompressible_and_hydrostatic(device):
     # since moved it is not traced). The issue's bar: below 0.5 % within 1 s and staying there. (In a tank 10
     # voxels wide in y, a script: 0.45 % at 1 s but 0.51 % at most after it, bench/RESULTS.md.)
     # This run is one realisation of the lattice's settling: with the water's start jittered by
-    # 1 um the most after 1 s was 0.39-0.62 % on the CPU (4 of 8 above the bar) and 0.36-0.56 %
+    # 1 um the most after 1 s was 0.39-0.62 % on the CPU (3 of 8 above the bar) and 0.36-0.56 %
     # on an H100 (3 of 8), whatever the solves' tolerances (bench/RESULTS.md, 2026-12-23): the bar
     # is met here, not in every realisation (issue 11 stays open on it).
     assert rms[100:].max() < 0.005, rms[100:].max()

@@ -133,7 +133,7 @@ def test_water_listed_past_the_rows_walks_the_grid_until_more_are_reserved(model
     sims, water = runs(lambda: melting_block(model), 40, [table_on, table_off, few_rows])
     assert water[0] < 8 < water[-1], water  # the melt water outgrew the 8 rows within the run
     small = sims[2].solver.water_lists.neighbours
-    # Simulation.step reserved twice the water (at least MIN_ROWS) once it passed 3/4 of 8 rows
+    # Simulation.step reserved 4x the water (at least MIN_ROWS) once it passed half of 8 rows
     assert small.rows == min(small.capacity, MIN_ROWS)
     assert sims[2].graph_captures >= 2  # (the new table was captured again)
     # at once: the table's growth launched no step kernel by kernel that the run whose table never
