@@ -1,20 +1,21 @@
-"""Each listed water particle's neighbours, found once a substep by dfsph's density pass and
-walked by every Jacobi iteration of its two solves.
+"""Each listed water particle's neighbours, found once a substep by the water's density pass and
+walked by the passes after it at the same positions: every Jacobi iteration of dfsph's two solves,
+and the fluid forces (viscosity, Eq. 4, the boundary pressure) of either pressure model.
 
-Why: positions do not move between dfsph's density pass and the end of its density solve, so
-every iteration walks the same neighbours. Walking them through the hash grid costs each
-iteration the grid's 27 cells, some 200 candidates of which ~35 are within r_e, and a load
+Why: positions do not move between the water's density pass and the end of dfsph's density
+solve, so every iteration walks the same neighbours. Walking them through the hash grid costs
+each iteration the grid's 27 cells, some 200 candidates of which ~35 are within r_e, and a load
 chain per cell. Deep water takes many iterations a substep (Fig. 9's tank ~70), and there the
 two passes of an iteration were 97 % of the step (bench/RESULTS.md, 2026-12-21: 0.38 ms an
-iteration for 37k water particles on an H200).
+iteration for 37k water particles on an H200; with the table, 2026-12-23, an H100: the statue's
+step 566.7 -> 311.0 ms).
 
 Row q of the table belongs to entry q of the water list (WaterLists.water_ids). The density pass
 (dfsph's, or the weakly compressible one's) appends each neighbour j != i within reach (r_e, 1 %
-more: NEIGHBOUR_REACH2) to row q; its count is count[q]. The fluid forces (viscosity, Eq. 4, the
-boundary pressure), at the same positions, walk the water's rows too. Rows are contiguous (ids[q, 0..slots)), so the lanes of a
-block that share one particle (neighbour_lanes) read its row in one or two transactions. On the
-CPU one lane appends in the grid query's order and walks the row in that order, so an
-iteration's sums come out bit for bit as the query's (test_water_neighbours.py).
+more: NEIGHBOUR_REACH2) to row q; its count is count[q]. Rows are contiguous (ids[q, 0..slots)),
+so the lanes of a block that share one particle (neighbour_lanes) read its row in one or two
+transactions. On the CPU one lane appends in the grid query's order and walks the row in that
+order, so every sum comes out bit for bit as the query's (test_water_neighbours.py).
 
 A row that overflows (count > slots: a squeezed neighbourhood), and water listed beyond the rows
 reserved (water that melted or poured within the step, past what reserve() made room for), are
