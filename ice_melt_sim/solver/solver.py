@@ -175,9 +175,10 @@ class Solver:
         with, and more; a host call before the substeps (never inside a captured graph)."""
         self.water_lists.neighbours.reserve(n_water)
 
-    def water_table_id(self) -> int:
+    def water_table_id(self) -> tuple[int, bool]:
         """Which table of neighbours the kernels read (a captured graph holds it)."""
-        return id(self.water_lists.table[0])
+        nb = self.water_lists.neighbours
+        return nb.generation, nb.enabled
 
     def _timer(self, phase: str) -> wp.ScopedTimer:
         return wp.ScopedTimer(phase, active=self.profile, print=False, synchronize=True, dict=self.timings_ms)

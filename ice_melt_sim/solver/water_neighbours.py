@@ -84,9 +84,13 @@ class WaterNeighbours:
         self.slots = slots_for(smoothing_factor)
         self.enabled = True  # False: every iteration walks the grid (tests compare the two)
         self.ids = self.count = None
+        # counts the tables allocated: what a captured graph was captured with (an id() of a freed
+        # table could come back for the next one)
+        self.generation = 0
         self._allocate(min(self.capacity, MIN_ROWS))
 
     def _allocate(self, rows: int) -> None:
+        self.generation += 1
         self.ids = wp.zeros((rows, self.slots), dtype=wp.int32, device=self.device)
         # rows past `rows` are treated as absent; with the table off, no row at all
         self.count = wp.zeros(rows, dtype=wp.int32, device=self.device)
