@@ -41,7 +41,7 @@ import warp as wp
 from .params import ICE, WATER, Params, grad_cubic, w_cubic
 from .neighbour_lanes import box_cells, cell_point, query_box, vec8
 from .sph import WaterLists, boundary_mass, density_mass, is_boundary, mark_near_water, stop_at_domain
-from .water_neighbours import NEIGHBOUR_REACH2, clear_row, listed_count, record_neighbour
+from .water_neighbours import list_water_particle, listed_count, record_neighbour
 
 wp.set_module_options({"enable_backward": False})
 
@@ -98,9 +98,7 @@ def list_water(grid: wp.uint64, p: Params, phase: wp.array[wp.int32], rho: wp.ar
     acc[i] = wp.vec3(0.0)
     f_fluid[i] = wp.vec3(0.0)
     if phase[i] == WATER:
-        q = wp.atomic_add(counts, 0, 1)
-        water_ids[q] = i
-        clear_row(nbr_count, q)
+        list_water_particle(water_ids, counts, nbr_count, i)
     else:
         rho[i] = p.rho0
         alpha[i] = 0.0
@@ -137,8 +135,7 @@ def density_alpha(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.ar
                 dx = xi - x[j]
                 mark_near_water(j, ph, dx, p, near_water, boundary_ids, counts)
                 s += mj * w_density(dx, p)
-                if j != i and wp.dot(dx, dx) < NEIGHBOUR_REACH2 * h * h:
-                    record_neighbour(nbr_ids, nbr_count, q, j)
+                record_neighbour(nbr_ids, nbr_count, q, i, j, dx, h)
                 if j != i and mj > 0.0:
                     g = mj * grad_w(dx, p)
                     if ph == WATER:
@@ -448,11 +445,6 @@ class PressureSolver:
         self.k_eff = wp.zeros(cap, dtype=float, device=dev) if self.chebyshev_rho > 0.0 else None  # last K~
         self.lists: WaterLists | None = None  # this substep's (eval_density_alpha)
 
-    @property
-    def _nbr(self) -> tuple[wp.array, wp.array]:
-        """The water's table of neighbours (WaterLists.neighbours), built by density_alpha."""
-        return self.lists.table
-
     def last_solve(self) -> tuple[int, float]:
         """(iterations applied, mean error at the end) of the last solve: a host copy, for
         diagnostics and tests."""
@@ -487,7 +479,7 @@ class PressureSolver:
             wp.launch(warm_start, dim=state.n_sim, device=m.device, inputs=[
                 state.phase, self.k_warm, self.k_sum, self.k_before, self.k])
             self.lists.launch(apply_stiffness, m.device, [
-                grid.id, m.params, dt, state.x, state.phase, m.mass, self.k, self.err, state.v, self.k_sum, *self._nbr])
+                grid.id, m.params, dt, state.x, state.phase, m.mass, self.k, self.err, state.v, self.k_sum, *self.lists.table])
         wp.capture_while(self.running, self._iteration, state=state, grid=grid, rho=rho, dt=dt,
                          divergence=int(divergence), tolerance=tolerance, min_iterations=min_iterations)
         if warm:
@@ -497,13 +489,13 @@ class PressureSolver:
         m = self.model
         self.lists.launch(stiffness, m.device, [
             grid.id, m.params, dt, divergence, state.x, state.v, state.phase, m.mass, rho, self.alpha, self.err, self.k,
-            *self._nbr])
+            *self.lists.table])
         wp.launch(check_converged, dim=1, device=m.device, inputs=[
             self.err, tolerance, min_iterations, self.max_iterations, self.chebyshev_rho, self.running])
         if self.k_eff is not None:
             wp.launch(accelerate, dim=state.n_sim, device=m.device, inputs=[state.phase, self.err, self.k, self.k_eff])
         self.lists.launch(apply_stiffness, m.device, [
-            grid.id, m.params, dt, state.x, state.phase, m.mass, self.k, self.err, state.v, self.k_sum, *self._nbr])
+            grid.id, m.params, dt, state.x, state.phase, m.mass, self.k, self.err, state.v, self.k_sum, *self.lists.table])
 
     def eval_divergence_solve(self, state, grid, rho, dt: float) -> None:
         """Make the water's velocity field divergence-free (where it is compressing)."""

@@ -56,7 +56,7 @@ import warp as wp
 from .interfacial_tension import tension_term
 from .neighbour_lanes import LANES, append, block_count, box_cells, cell_point, listed_particle, query_box, vec6
 from .params import ICE, RIGID, WATER, Params, grad_spiky, lap_viscosity, w_poly6
-from .water_neighbours import NEIGHBOUR_REACH2, WaterNeighbours, clear_row, listed_count, record_neighbour
+from .water_neighbours import NEIGHBOUR_REACH2, WaterNeighbours, list_water_particle, listed_count, record_neighbour
 
 wp.set_module_options({"enable_backward": False})
 
@@ -132,7 +132,7 @@ def mark_near_water(j: int, ph_j: int, dx: wp.vec3, p: Params, near_water: wp.ar
     counts[1]): the boundary-side passes walk that list, and skip the unmarked particles, whose
     sums over water are exactly zero."""
     if is_boundary(ph_j):
-        if wp.dot(dx, dx) < 1.0201 * p.support_radius_m * p.support_radius_m:
+        if wp.dot(dx, dx) < NEIGHBOUR_REACH2 * p.support_radius_m * p.support_radius_m:
             if wp.atomic_max(near_water, j, 1) == 0:
                 append(boundary_ids, counts, 1, j)
 
@@ -174,9 +174,7 @@ def list_water(grid: wp.uint64, p: Params, carried: int, phase: wp.array[wp.int3
     acc[i] = wp.vec3(0.0)
     f_fluid[i] = wp.vec3(0.0)
     if phase[i] == WATER:
-        q = wp.atomic_add(counts, 0, 1)
-        water_ids[q] = i
-        clear_row(nbr_count, q)
+        list_water_particle(water_ids, counts, nbr_count, i)
     else:
         rho_sum[i] = p.rho0
         if carried != 0:
@@ -228,8 +226,7 @@ def density_pressure(grid: wp.uint64, p: Params, dt: float, carried: int, x: wp.
                 dx = xi - x[j]
                 ph_j = phase[j]
                 mark_near_water(j, ph_j, dx, p, near_water, boundary_ids, counts)
-                if j != i and wp.dot(dx, dx) < NEIGHBOUR_REACH2 * h * h:
-                    record_neighbour(nbr_ids, nbr_count, k, j)
+                record_neighbour(nbr_ids, nbr_count, k, i, j, dx, h)
                 s += density_mass(ph_j, mass[j], p) * w_poly6(wp.dot(dx, dx), h)
                 if r_i > 0.0 and j != i:
                     r_j = float(0.0)
@@ -508,7 +505,7 @@ class WaterLists:
     neighbours: each listed water particle's neighbours, found by its density pass
     (water_neighbours; ``table`` the two arrays the kernels take)."""
 
-    def __init__(self, capacity: int, device, smoothing_factor: float = 2.0):
+    def __init__(self, capacity: int, device, smoothing_factor: float):
         self.neighbours = WaterNeighbours(capacity, smoothing_factor, device)
         self.water_ids = wp.zeros(max(capacity, 1), dtype=wp.int32, device=device)
         self.boundary_ids = wp.zeros(max(capacity, 1), dtype=wp.int32, device=device)

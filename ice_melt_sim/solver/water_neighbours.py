@@ -34,7 +34,7 @@ wp.set_module_options({"enable_backward": False})
 # a neighbour is listed within r_e and 1 % more (in radius): what a pair's terms test against r_e,
 # |x|^2 < r_e^2 or |x| < r_e, rounds either way near r_e, and the lattice puts many pairs at exactly
 # 2 d; a pair listed beyond r_e adds exactly zero
-NEIGHBOUR_REACH2 = wp.constant(1.0201)
+NEIGHBOUR_REACH2 = wp.constant(1.0201)  # (sph.mark_near_water marks boundaries within the same reach)
 # rows reserved at least (reserve grows the table to 4 x the water once the water fills half)
 MIN_ROWS = 4096
 # slots a row holds, over the mean neighbour count (4/3) pi (r_e/d)^3 of water at rest density
@@ -43,9 +43,11 @@ SLOT_MARGIN = 1.5
 
 
 @wp.func
-def record_neighbour(ids: wp.array2d[wp.int32], count: wp.array[wp.int32], q: int, j: int):
-    """j onto row q (if the table has that row; slots past the row's width are counted, not kept)."""
-    if q < ids.shape[0]:
+def record_neighbour(ids: wp.array2d[wp.int32], count: wp.array[wp.int32], q: int, i: int, j: int, dx: wp.vec3,
+                     h: float):
+    """j onto row q of particle i if j is another particle within reach (dx = x_i - x_j, h = r_e),
+    and if the table has that row; slots past the row's width are counted, not kept."""
+    if j != i and wp.dot(dx, dx) < NEIGHBOUR_REACH2 * h * h and q < ids.shape[0]:
         s = wp.atomic_add(count, q, 1)
         if s < ids.shape[1]:
             ids[q, s] = j
@@ -62,7 +64,10 @@ def listed_count(ids: wp.array2d[wp.int32], count: wp.array[wp.int32], q: int) -
 
 
 @wp.func
-def clear_row(count: wp.array[wp.int32], q: int):
+def list_water_particle(water_ids: wp.array[wp.int32], counts: wp.array[wp.int32], count: wp.array[wp.int32], i: int):
+    """Water particle i onto the water list (its length counts[0]), with an empty row."""
+    q = wp.atomic_add(counts, 0, 1)
+    water_ids[q] = i
     if q < count.shape[0]:
         count[q] = 0
 
@@ -84,6 +89,9 @@ class WaterNeighbours:
         self.slots = slots_for(smoothing_factor)
         self.enabled = True  # False: every iteration walks the grid (tests compare the two)
         self.ids = self.count = None
+        # with the table off, no row at all
+        self._off = wp.zeros((0, self.slots), dtype=wp.int32, device=device)
+        self._off_count = wp.zeros(0, dtype=wp.int32, device=device)
         # counts the tables allocated: what a captured graph was captured with (an id() of a freed
         # table could come back for the next one)
         self.generation = 0
@@ -92,10 +100,7 @@ class WaterNeighbours:
     def _allocate(self, rows: int) -> None:
         self.generation += 1
         self.ids = wp.zeros((rows, self.slots), dtype=wp.int32, device=self.device)
-        # rows past `rows` are treated as absent; with the table off, no row at all
-        self.count = wp.zeros(rows, dtype=wp.int32, device=self.device)
-        self._off = wp.zeros((0, self.slots), dtype=wp.int32, device=self.device)
-        self._off_count = wp.zeros(0, dtype=wp.int32, device=self.device)
+        self.count = wp.zeros(rows, dtype=wp.int32, device=self.device)  # rows past `rows` are absent
 
     @property
     def rows(self) -> int:
