@@ -18,7 +18,8 @@
 #                                       solver.heat_stepping=rkl1); VARIANTS picks some of "tait dfsph fast fast_rkl
 #                                       fast_cheb fast_cfl tait_rkl" (tait_rkl: the default with rkl1; fast_cheb: fast_rkl with
 #                                       solver.pressure_chebyshev_rho=0.9; fast_cfl: fast_rkl with solver.heat_interval=cfl,
-#                                       what --fast sets since 2026-12-23; fast_cfl_cheb: that with Chebyshev's rho 0.9)
+#                                       what --fast sets since 2026-12-23; fast_cfl_cheb: that with Chebyshev's rho 0.9;
+#                                       a _warm before it adds solver.pressure_warm_start: fast_cfl_warm, fast_cfl_warm_cheb)
 #   bash bench/gpu_session.sh fifteenth the fifteenth session's three exact changes: their tests, then bench_paper.py as the
 #                                       code stands and without them (--all-contacts: no interior skip in the contact passes;
 #                                       --separate-tension: Eq. 4 in its own pass; --all-force-sums: zero forces added to the
@@ -108,6 +109,7 @@ variant_args() {  # VARIANT: bench_paper.py's --set options for it, into the arr
   [ "$1" = fast_rkl ] || [ "$1" = fast_cheb ] || [ "${1#fast_cfl}" != "$1" ] && extra+=(--set solver.heat_stepping=rkl1)
   [ "${1#fast_cfl}" != "$1" ] && extra+=(--set solver.heat_interval=cfl)
   [ "${1%cheb}" != "$1" ] && extra+=(--set solver.pressure_chebyshev_rho=0.9)
+  [ "${1#*_warm}" != "$1" ] && extra+=(--set solver.pressure_warm_start=true)
   [ "$1" = tait_rkl ] && extra=(--set solver.heat_stepping=rkl1)
   return 0
 }

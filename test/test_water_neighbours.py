@@ -9,10 +9,15 @@ tank (the body moves, so boundary rows change), with the warm start and Chebyshe
 and a block melting in warm air (water appears within steps, past the rows reserved).
 
 On a GPU the rows fill in whatever order the lanes append, so the sums differ in their last bits,
-and a dfsph solve that stops on its tolerance may then stop one iteration sooner or later: the
-tank's water velocities differed by up to 0.015 m/s (speeds of a few cm/s) within 12 steps
-(H100). There the solves run a fixed number of iterations (tolerances no solve reaches) and the
-runs are shorter, so what is compared is the table's sums, not where a stopping rule fell.
+and the tank turns that into another realisation of its motion within a few steps: a dfsph solve
+that stops on its tolerance stops one iteration sooner or later (water velocities 0.015 m/s apart
+within 12 steps, H100), and even with a fixed number of iterations the fluid forces were 5e-4 of
+their largest apart after 3 steps (H200, 2026-12-23). So on a GPU the solves run a fixed number of
+iterations (tolerances no solve reaches) and the states are compared (to conftest's 1e-4 of the
+largest) only while rounding has not yet grown: the tank's first step, and the melting block's
+steps up to the one after its water first outgrew the 8 rows, where the grid walk for water past
+the rows is what is tested. A pair missed or listed twice changes a particle's density by ~3 %
+within the substep, far above that tolerance.
 """
 
 import numpy as np
@@ -44,9 +49,10 @@ def melting_block(model="dfsph"):
                  solver={"pressure_model": model, **(FIXED_ITERATIONS if model == "dfsph" else {})})
 
 
-def runs(make, steps, variants):
+def runs(make, steps, variants, compared=lambda water: True):
     """Step one simulation per variant (a function of its table) side by side, comparing states
-    after every step; returns the simulations and the water counts per step."""
+    after every step for which compared(water counts so far) holds (on the CPU, every step);
+    returns the simulations and the water counts per step."""
     sims = []
     for set_up in variants:
         sim = Simulation(make(), device=DEVICE)
@@ -60,6 +66,8 @@ def runs(make, steps, variants):
             sim.step()
             sim.replayed_steps.append(sim.replayed)
         water.append(sims[0].last_stats.n_water)
+        if not (ON_CPU or compared(water)):
+            continue
         ref = sims[0]
         for other in sims[1:]:
             assert_same_runs([ref.state.x.numpy(), ref.state.v.numpy(), ref.state.f_fluid.numpy(), ref.enthalpy()],
@@ -99,7 +107,7 @@ def test_slots_cover_a_neighbourhood_at_rest_density():
 def test_the_table_changes_nothing_in_a_tank_with_a_floating_block(solver):
     fixed = FIXED_ITERATIONS if solver["pressure_model"] == "dfsph" else {}
     sims, water = runs(lambda: floating_block(solver={**solver, **fixed}), steps(12, 3),
-                       [table_on, table_off, narrow_rows])
+                       [table_on, table_off, narrow_rows], compared=lambda water: len(water) == 1)
     on = sims[0]
     assert water[-1] == 600  # 10 x 10 x 6 voxels of water
     # a row lists exactly the neighbours within reach (r_e and 1 %): the density pass again at the
@@ -130,7 +138,9 @@ def test_the_table_changes_nothing_in_a_tank_with_a_floating_block(solver):
 
 @pytest.mark.parametrize("model", ["dfsph", "tait"])
 def test_water_listed_past_the_rows_walks_the_grid_until_more_are_reserved(model):
-    sims, water = runs(lambda: melting_block(model), 40, [table_on, table_off, few_rows])
+    # (on a GPU: compared through the step after the water first outgrew the 8 rows)
+    sims, water = runs(lambda: melting_block(model), 40, [table_on, table_off, few_rows],
+                       compared=lambda water: sum(w > 8 for w in water) <= 2)
     assert water[0] < 8 < water[-1], water  # the melt water outgrew the 8 rows within the run
     small = sims[2].solver.water_lists.neighbours
     # Simulation.step reserved 4x the water (at least MIN_ROWS) once it passed half of 8 rows
