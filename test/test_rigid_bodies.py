@@ -333,3 +333,60 @@ def test_bodies_frozen_together_keep_the_larger_ones_id():
     (b,) = sim.bodies()
     assert b.id == before[64] and b.particle_count == 64 + 4 + 8
     assert b.id < before[8]  # the larger (first) block's id; the smaller's is gone for good
+
+
+def test_body_sums_by_block_match_numpy_for_blocks_in_one_body_and_across_bodies():
+    # rigid_bodies.reduce_mass and body_frame sum a block of BODY_BLOCK particles at once where the
+    # block's particles are all in one body (or in none), and particle by particle where it
+    # straddles bodies. Slots laid out so that a GPU sees every case: whole blocks of body 0, a
+    # block that changes body midway, bodies 1 and 2 interleaved, no body with body 0 scattered,
+    # body 3 among particles in no body, and a last block cut short by n. (On the CPU a block is
+    # one particle.) Against numpy's float64 sums of the same float32 inputs: only the order of
+    # the float64 additions differs, ~1e-16 relative; a block added twice or a particle lost is
+    # 1/n or more.
+    import warp as wp
+
+    from ice_melt_sim.solver import rigid_bodies as rb
+    from ice_melt_sim.solver.neighbour_lanes import tiled_blocks
+
+    rng = np.random.default_rng(3)
+    slot = np.concatenate([np.zeros(600), np.arange(300) % 2 + 1, np.where(np.arange(200) % 37 == 0, 0, -1),
+                           np.where(np.arange(333) % 3 == 0, -1, 3)]).astype(np.int32)
+    n, k = len(slot), 4
+    mass = rng.uniform(0.5, 2.0, n).astype(np.float32)
+    x = rng.normal(0.0, 0.1, (n, 3)).astype(np.float32)
+    v = rng.normal(0.0, 1.0, (n, 3)).astype(np.float32)
+    a = {name: wp.array(val, device=DEVICE) for name, val in (("slot", slot), ("mass", mass))}
+    xa, va = wp.array(x, dtype=wp.vec3, device=DEVICE), wp.array(v, dtype=wp.vec3, device=DEVICE)
+    m_b = wp.zeros(k, dtype=wp.float64, device=DEVICE)
+    mx_b, mv_b = wp.zeros(k, dtype=wp.vec3d, device=DEVICE), wp.zeros(k, dtype=wp.vec3d, device=DEVICE)
+    count_b = wp.zeros(k, dtype=wp.int32, device=DEVICE)
+    blocks = [tiled_blocks(n, rb.BODY_BLOCK, DEVICE)]
+    wp.launch_tiled(rb.reduce_mass, dim=blocks, block_dim=rb.BODY_BLOCK, device=DEVICE,
+                    inputs=[a["slot"], a["mass"], xa, va, n, m_b, mx_b, mv_b, count_b])
+    com = np.array([0.01, -0.02, 0.03, 0.0] * k, np.float32).reshape(k, 4)[:, :3]
+    q = np.tile(np.array([0.0, 0.0, np.sin(0.3), np.cos(0.3)], np.float32), (k, 1))
+    r_body = wp.zeros(n, dtype=wp.vec3, device=DEVICE)
+    inertia_b = wp.zeros(k, dtype=wp.mat33d, device=DEVICE)
+    ang_b = wp.zeros(k, dtype=wp.vec3d, device=DEVICE)
+    own = 1e-4
+    wp.launch_tiled(rb.body_frame, dim=blocks, block_dim=rb.BODY_BLOCK, device=DEVICE,
+                    inputs=[a["slot"], a["mass"], xa, va, n, wp.array(com, dtype=wp.vec3, device=DEVICE),
+                            wp.array(q, dtype=wp.quat, device=DEVICE), own, r_body, inertia_b, ang_b])
+    rot_inv = np.array([[np.cos(0.6), np.sin(0.6), 0], [-np.sin(0.6), np.cos(0.6), 0], [0, 0, 1]])  # 0.6 rad about z
+    m64, x64, v64 = mass.astype(np.float64), x.astype(np.float64), v.astype(np.float64)
+    for s in range(k):
+        sel = slot == s
+        assert count_b.numpy()[s] == sel.sum()
+        np.testing.assert_allclose(m_b.numpy()[s], m64[sel].sum(), rtol=1e-12)
+        np.testing.assert_allclose(mx_b.numpy()[s], (m64[sel, None] * x64[sel]).sum(0), rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(mv_b.numpy()[s], (m64[sel, None] * v64[sel]).sum(0), rtol=1e-12, atol=1e-12)
+        rw = x64[sel] - com[s]
+        rb_ = rw @ rot_inv.T
+        np.testing.assert_allclose(r_body.numpy()[sel], rb_, atol=1e-6)
+        inertia = sum(mi * (r @ r * np.eye(3) - np.outer(r, r)) + mi * own * np.eye(3) for mi, r in zip(m64[sel], rb_))
+        # (the kernel forms each particle's term in float32: 1e-6 relative)
+        np.testing.assert_allclose(inertia_b.numpy()[s], inertia, rtol=1e-5, atol=1e-6 * np.abs(inertia).max())
+        L = (m64[sel, None] * np.cross(rw, v64[sel])).sum(0)
+        np.testing.assert_allclose(ang_b.numpy()[s], L, rtol=1e-5, atol=1e-6 * np.abs(L).max())
+    assert np.all(r_body.numpy()[slot < 0] == 0.0)  # (a particle in no body keeps its offset)

@@ -39,7 +39,7 @@ from __future__ import annotations
 import warp as wp
 
 from .params import ICE, WATER, Params, grad_cubic, w_cubic
-from .neighbour_lanes import box_cells, cell_point, query_box, vec8
+from .neighbour_lanes import box_cells, cell_point, query_box, tiled_blocks, vec8
 from .sph import WaterLists, boundary_mass, density_mass, is_boundary, mark_near_water, stop_at_domain
 from .water_neighbours import list_water_particle, listed_count, record_neighbour
 
@@ -547,9 +547,8 @@ def eval_fastest_speed(state, out: wp.array, device) -> None:
     """out[0] = the largest speed of ice and water [m/s] (out zeroed here)."""
     out.zero_()
     n = state.n
-    blocks = (n + SPEED_BLOCK - 1) // SPEED_BLOCK if wp.get_device(device).is_cuda else n
-    wp.launch_tiled(fastest_speed, dim=[max(blocks, 1)], device=device, inputs=[state.v, state.phase, n, out],
-                    block_dim=SPEED_BLOCK)
+    wp.launch_tiled(fastest_speed, dim=[tiled_blocks(n, SPEED_BLOCK, device)], device=device,
+                    inputs=[state.v, state.phase, n, out], block_dim=SPEED_BLOCK)
 
 
 # substep counts an adaptive plan rounds up to (each at most 1.25 x the one before), so that a step's count

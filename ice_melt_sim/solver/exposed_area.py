@@ -99,12 +99,20 @@ def face_area(alpha: float, beta: float) -> float:
     return wp.sqrt(1.0 + alpha * alpha + beta * beta) / (1.0 + wp.abs(alpha) + wp.abs(beta))
 
 
+vec6 = wp.types.vector(length=6, dtype=float)  # one sum for each of a particle's six faces
+
+
 @wp.kernel
 def fitted_area(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
                 slot: wp.array[wp.int32], r_body: wp.array[wp.vec3], mask: wp.array[wp.int32],
                 fit_radius: float, area: wp.array[float]):
     """dA of each ice particle [m^2]: its exposed faces, each weighted by face_area of the plane
-    fitted through the same-direction exposed faces around it (see the module's docstring)."""
+    fitted through the same-direction exposed faces around it (see the module's docstring).
+
+    One grid query serves all six faces: each neighbour adds to the sums of every face exposed at
+    both (each face's sums take the neighbours in the query's order, as one query per face did:
+    bit for bit on the CPU). A query per exposed face took 2.1 ms of an H100 step at Fig. 5's and
+    Fig. 8's scale."""
     tid = wp.tid()
     i = wp.hash_grid_point_id(grid, tid)
     mi = mask[i]
@@ -112,41 +120,43 @@ def fitted_area(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.arra
         area[i] = 0.0
         return
     si = slot[i]
-    total = float(0.0)
     inv_d = 1.0 / p.d
+    # normal equations of w = alpha u + beta v + gamma for each face k (in voxels, i itself
+    # included): u, v, w are the offset's components along (a+1, a+2, a) % 3, a = k // 2
+    suu = vec6(RIDGE)
+    svv = vec6(RIDGE)
+    suv = vec6(0.0)
+    su = vec6(0.0)
+    sv = vec6(0.0)
+    n = vec6(1.0)
+    suw = vec6(0.0)
+    svw = vec6(0.0)
+    sw = vec6(0.0)
+    for j in wp.hash_grid_query(grid, x[i], fit_radius * p.d):
+        both = mi & mask[j]
+        if j != i and both != 0 and phase[j] == ICE and slot[j] == si:
+            o = lattice_offset(i, j, si, x, r_body) * inv_d
+            if wp.length(o) <= fit_radius:
+                for k in range(6):
+                    if (both >> k) & 1 == 1:
+                        a = k // 2
+                        u = o[(a + 1) % 3]
+                        v = o[(a + 2) % 3]
+                        w = o[a]
+                        suu[k] += u * u
+                        svv[k] += v * v
+                        suv[k] += u * v
+                        su[k] += u
+                        sv[k] += v
+                        n[k] += 1.0
+                        suw[k] += u * w
+                        svw[k] += v * w
+                        sw[k] += w
+    total = float(0.0)
     for k in range(6):
         if (mi >> k) & 1 == 1:
-            a = k // 2
-            b = (a + 1) % 3
-            c = (a + 2) % 3
-            # normal equations of w = alpha u + beta v + gamma, in voxels, i itself included
-            suu = float(RIDGE)
-            svv = float(RIDGE)
-            suv = float(0.0)
-            su = float(0.0)
-            sv = float(0.0)
-            n = float(1.0)
-            suw = float(0.0)
-            svw = float(0.0)
-            sw = float(0.0)
-            for j in wp.hash_grid_query(grid, x[i], fit_radius * p.d):
-                if j != i and phase[j] == ICE and slot[j] == si and (mask[j] >> k) & 1 == 1:
-                    o = lattice_offset(i, j, si, x, r_body) * inv_d
-                    if wp.length(o) <= fit_radius:
-                        u = o[b]
-                        v = o[c]
-                        w = o[a]
-                        suu += u * u
-                        svv += v * v
-                        suv += u * v
-                        su += u
-                        sv += v
-                        n += 1.0
-                        suw += u * w
-                        svw += v * w
-                        sw += w
-            mat = wp.mat33(suu, suv, su, suv, svv, sv, su, sv, n)
-            coef = wp.inverse(mat) * wp.vec3(suw, svw, sw)
+            mat = wp.mat33(suu[k], suv[k], su[k], suv[k], svv[k], sv[k], su[k], sv[k], n[k])
+            coef = wp.inverse(mat) * wp.vec3(suw[k], svw[k], sw[k])
             total += face_area(coef[0], coef[1])
     area[i] = total * p.d * p.d
 

@@ -80,6 +80,14 @@ def listed_particle(k: int, n_water: int, water_ids: wp.array[wp.int32], boundar
     return boundary_ids[k - n_water], False
 
 
+def tiled_blocks(n: int, block_dim: int, device) -> int:
+    """Blocks a tiled launch over n items takes, one item a thread: n / block_dim rounded up on a
+    GPU; on the CPU (where Warp runs a block as one thread) n, at least 1."""
+    if wp.get_device(device).is_cuda:
+        return max(1, (n + block_dim - 1) // block_dim)
+    return max(n, 1)
+
+
 def block_count(capacity: int, device) -> int:
     """Blocks of LANES threads a listed pass launches: enough to fill the GPU, each striding over
     the list; on the CPU one, which walks the whole list in order (a deterministic sum order)."""

@@ -21,7 +21,7 @@ import numpy as np
 import warp as wp
 
 from .frame import BodyState
-from .neighbour_lanes import block_count
+from .neighbour_lanes import block_count, tiled_blocks
 from .params import ICE
 
 wp.set_module_options({"enable_backward": False})
@@ -66,19 +66,60 @@ def inherit_orientation(inherit: wp.array[wp.int32], q_old: wp.array[wp.quat], q
     q_new[b] = wp.where(s >= 0, q_old[wp.max(s, 0)], wp.quat_identity())
 
 
+# The relabelling's sums per body (mass, momentum, inertia, angular momentum) are taken a block of
+# BODY_BLOCK particles at a time: a block whose particles (those in a body) are all in one body adds
+# its tile sum once, a block that straddles bodies adds particle by particle. One atomic add per
+# particle into the same doubles held one relabelling of Fig. 8's 133k-particle bunny at 3.0 ms on
+# an H100 (body_frame 1.9, reduce_mass 1.1). On the CPU a block is one particle: the same sums in
+# the same order as one add per particle.
+BODY_BLOCK = 256
+NO_BODY = wp.constant(2147483647)
+vec8d = wp.types.vector(length=8, dtype=wp.float64)
+vec12d = wp.types.vector(length=12, dtype=wp.float64)
+
+
+@wp.func
+def block_body(s: int) -> int:
+    """The one body slot of every particle in this block that has one, or -1 (none has one, or
+    they are in different bodies)."""
+    lo = wp.tile_min(wp.tile(wp.where(s >= 0, s, NO_BODY)))[0]
+    hi = wp.tile_max(wp.tile(s))[0]
+    if lo == hi:
+        return hi
+    return -1
+
+
+@wp.func
+def slot_of(slot: wp.array[wp.int32], i: int, n: int) -> int:
+    """Particle i's body slot, -1 past the end of a tiled launch's last block."""
+    if i < n:
+        return slot[i]
+    return -1
+
+
 @wp.kernel
 def reduce_mass(slot: wp.array[wp.int32], mass: wp.array[float], x: wp.array[wp.vec3], v: wp.array[wp.vec3],
-                m_b: wp.array[wp.float64], mx_b: wp.array[wp.vec3d], mv_b: wp.array[wp.vec3d],
+                n: int, m_b: wp.array[wp.float64], mx_b: wp.array[wp.vec3d], mv_b: wp.array[wp.vec3d],
                 count_b: wp.array[wp.int32]):
-    i = wp.tid()
-    s = slot[i]
-    if s < 0:
-        return
-    m = wp.float64(mass[i])
-    wp.atomic_add(m_b, s, m)
-    wp.atomic_add(mx_b, s, m * wp.vec3d(x[i]))
-    wp.atomic_add(mv_b, s, m * wp.vec3d(v[i]))
-    wp.atomic_add(count_b, s, 1)
+    """Each body's mass, first moment and momentum (SI, float64) and particle count."""
+    b, lane = wp.tid()
+    i = b * wp.block_dim() + lane
+    s = slot_of(slot, i, n)
+    c = vec8d(wp.float64(0.0))  # (m, m x, m v, 1)
+    if s >= 0:
+        m = wp.float64(mass[i])
+        mx = m * wp.vec3d(x[i])
+        mv = m * wp.vec3d(v[i])
+        c = vec8d(m, mx[0], mx[1], mx[2], mv[0], mv[1], mv[2], wp.float64(1.0))
+    one = block_body(s)
+    if one >= 0:
+        c = wp.tile_sum(wp.tile(c, preserve_type=True))[0]
+        s = wp.where(lane == 0, one, -1)
+    if s >= 0:
+        wp.atomic_add(m_b, s, c[0])
+        wp.atomic_add(mx_b, s, wp.vec3d(c[1], c[2], c[3]))
+        wp.atomic_add(mv_b, s, wp.vec3d(c[4], c[5], c[6]))
+        wp.atomic_add(count_b, s, int(c[7]))
 
 
 @wp.kernel
@@ -92,21 +133,31 @@ def finish_mass(m_b: wp.array[wp.float64], mx_b: wp.array[wp.vec3d], mv_b: wp.ar
 
 @wp.kernel
 def body_frame(slot: wp.array[wp.int32], mass: wp.array[float], x: wp.array[wp.vec3], v: wp.array[wp.vec3],
-               com: wp.array[wp.vec3], q: wp.array[wp.quat], self_inertia: float,
+               n: int, com: wp.array[wp.vec3], q: wp.array[wp.quat], self_inertia: float,
                r_body: wp.array[wp.vec3], inertia_b: wp.array[wp.mat33d], ang_b: wp.array[wp.vec3d]):
     """Offsets in the body frame, body-frame inertia and world angular momentum about the centre."""
-    i = wp.tid()
-    s = slot[i]
-    if s < 0:
-        return
-    m = mass[i]
-    rw = x[i] - com[s]
-    rb = wp.quat_rotate_inv(q[s], rw)
-    r_body[i] = rb
-    # a voxel's own inertia m d^2 / 6 keeps one-particle bodies invertible
-    ii = m * (wp.dot(rb, rb) * wp.identity(3, float) - wp.outer(rb, rb)) + (m * self_inertia) * wp.identity(3, float)
-    wp.atomic_add(inertia_b, s, wp.mat33d(ii))
-    wp.atomic_add(ang_b, s, wp.vec3d(m * wp.cross(rw, v[i])))
+    b, lane = wp.tid()
+    i = b * wp.block_dim() + lane
+    s = slot_of(slot, i, n)
+    c = vec12d(wp.float64(0.0))  # (the inertia's 9 entries, m r x v)
+    if s >= 0:
+        m = mass[i]
+        rw = x[i] - com[s]
+        rb = wp.quat_rotate_inv(q[s], rw)
+        r_body[i] = rb
+        # a voxel's own inertia m d^2 / 6 keeps one-particle bodies invertible
+        ii = wp.mat33d(m * (wp.dot(rb, rb) * wp.identity(3, float) - wp.outer(rb, rb))
+                       + (m * self_inertia) * wp.identity(3, float))
+        L = wp.vec3d(m * wp.cross(rw, v[i]))
+        c = vec12d(ii[0, 0], ii[0, 1], ii[0, 2], ii[1, 0], ii[1, 1], ii[1, 2], ii[2, 0], ii[2, 1], ii[2, 2],
+                   L[0], L[1], L[2])
+    one = block_body(s)
+    if one >= 0:
+        c = wp.tile_sum(wp.tile(c, preserve_type=True))[0]
+        s = wp.where(lane == 0, one, -1)
+    if s >= 0:
+        wp.atomic_add(inertia_b, s, wp.mat33d(c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8]))
+        wp.atomic_add(ang_b, s, wp.vec3d(c[9], c[10], c[11]))
 
 
 @wp.kernel
@@ -319,12 +370,14 @@ class RigidBodies:
         wp.copy(self.pinned, wp.array(pinned.astype(np.int32), dtype=wp.int32, device=dev), count=k)
         for a in (self.m, self._mx, self._mv, self.n_particles, self._inertia, self._angd):
             a.zero_()
-        wp.launch(reduce_mass, dim=n, device=dev, inputs=[self.slot, m.mass, state.x, state.v, self.m, self._mx,
-                                                        self._mv, self.n_particles])
+        blocks = [tiled_blocks(n, BODY_BLOCK, dev)]
+        wp.launch_tiled(reduce_mass, dim=blocks, device=dev, block_dim=BODY_BLOCK,
+                        inputs=[self.slot, m.mass, state.x, state.v, n, self.m, self._mx, self._mv, self.n_particles])
         wp.launch(finish_mass, dim=k, device=dev, inputs=[self.m, self._mx, self._mv, self.com, self.vel])
         d = m.scene.voxel_size_m
-        wp.launch(body_frame, dim=n, device=dev, inputs=[self.slot, m.mass, state.x, state.v, self.com, self.q,
-                                                       d * d / 6.0, self.r_body, self._inertia, self._angd])
+        wp.launch_tiled(body_frame, dim=blocks, device=dev, block_dim=BODY_BLOCK,
+                        inputs=[self.slot, m.mass, state.x, state.v, n, self.com, self.q, d * d / 6.0, self.r_body,
+                                self._inertia, self._angd])
         wp.launch(finish_frame, dim=k, device=dev, inputs=[self._inertia, self._angd, self.m, d * d / 6.0, self.q,
                                                          self.vel, self.pinned, self.inertia_inv, self.ang])
         self.omega.zero_()
