@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import warp as wp
 
+from .neighbour_lanes import LANES, append, block_count, box_cells, cell_point, query_box_in
 from .params import ICE, Params
 
 wp.set_module_options({"enable_backward": False})
@@ -57,10 +58,13 @@ def body_rotation(slot: int, q: wp.array[wp.quat]) -> wp.quat:
 
 @wp.kernel
 def exposed_faces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
-                  slot: wp.array[wp.int32], q: wp.array[wp.quat], mask: wp.array[wp.int32]):
-    """Bit k of mask[i]: face k of ice particle i (in its body's lattice frame) is in the air."""
+                  slot: wp.array[wp.int32], q: wp.array[wp.quat], mask: wp.array[wp.int32],
+                  area: wp.array[float], surface_ids: wp.array[wp.int32], surface_count: wp.array[wp.int32]):
+    """Bit k of mask[i]: face k of ice particle i (in its body's lattice frame) is in the air.
+    Ice with a face in the air is listed for fitted_area; every particle's area is zeroed."""
     tid = wp.tid()
     i = wp.hash_grid_point_id(grid, tid)
+    area[i] = 0.0
     if phase[i] != ICE:
         mask[i] = 0
         return
@@ -83,6 +87,8 @@ def exposed_faces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.ar
                         best = k
                 m = m & ~(1 << best)
     mask[i] = m
+    if m != 0:
+        append(surface_ids, surface_count, 0, i)
 
 
 @wp.func
@@ -99,72 +105,114 @@ def face_area(alpha: float, beta: float) -> float:
     return wp.sqrt(1.0 + alpha * alpha + beta * beta) / (1.0 + wp.abs(alpha) + wp.abs(beta))
 
 
-vec6 = wp.types.vector(length=6, dtype=float)  # one sum for each of a particle's six faces
+SUMS = 9  # the normal equations' sums of one face: uu, vv, uv, u, v, count, uw, vw, w
+vec54 = wp.types.vector(length=6 * SUMS, dtype=float)  # the sums of a particle's six faces
+
+
+@wp.func
+def add_face_terms(acc: vec54, both: int, o: wp.vec3) -> vec54:
+    """Neighbour offset o [voxels] into the sums of every face in the bit mask `both`: for face k
+    along axis a = k // 2, u, v, w are o's components along (a + 1, a + 2, a) % 3."""
+    for k in range(6):
+        if (both >> k) & 1 == 1:
+            a = k // 2
+            u = o[(a + 1) % 3]
+            v = o[(a + 2) % 3]
+            w = o[a]
+            f = SUMS * k
+            acc[f + 0] += u * u
+            acc[f + 1] += v * v
+            acc[f + 2] += u * v
+            acc[f + 3] += u
+            acc[f + 4] += v
+            acc[f + 5] += 1.0
+            acc[f + 6] += u * w
+            acc[f + 7] += v * w
+            acc[f + 8] += w
+    return acc
+
+
+@wp.func
+def own_terms() -> vec54:
+    """What the particle itself puts in every face's sums: the ridge on the slope terms and its
+    own face centre (offset 0: a count of 1)."""
+    acc = vec54(0.0)
+    for k in range(6):
+        acc[SUMS * k + 0] = RIDGE
+        acc[SUMS * k + 1] = RIDGE
+        acc[SUMS * k + 5] = 1.0
+    return acc
 
 
 @wp.kernel
 def fitted_area(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
                 slot: wp.array[wp.int32], r_body: wp.array[wp.vec3], mask: wp.array[wp.int32],
-                fit_radius: float, area: wp.array[float]):
-    """dA of each ice particle [m^2]: its exposed faces, each weighted by face_area of the plane
-    fitted through the same-direction exposed faces around it (see the module's docstring).
+                fit_radius: float, surface_ids: wp.array[wp.int32], surface_count: wp.array[wp.int32],
+                blocks: int, area: wp.array[float]):
+    """dA of each listed ice particle [m^2]: its exposed faces, each weighted by face_area of the
+    plane fitted through the same-direction exposed faces around it (see the module's docstring).
 
-    One grid query serves all six faces: each neighbour adds to the sums of every face exposed at
-    both (each face's sums take the neighbours in the query's order, as one query per face did:
-    bit for bit on the CPU). A query per exposed face took 2.1 ms of an H100 step at Fig. 5's and
-    Fig. 8's scale."""
-    tid = wp.tid()
-    i = wp.hash_grid_point_id(grid, tid)
-    mi = mask[i]
-    if phase[i] != ICE or mi == 0:
-        area[i] = 0.0
-        return
-    si = slot[i]
+    One walk of the particle's cells serves all six faces: each neighbour adds to the sums of every
+    face exposed at both. The lanes of a block share the cells (neighbour_lanes; lane 0 starts from
+    the particle's own terms, the others from zero) and their sums are added before lane 0 solves.
+    Only a few % of the particles are at the surface, so one thread each walking its cells left
+    the GPU mostly idle, waiting on loads: a walk per exposed face took 2.1 ms of an H100 step at
+    Fig. 5's and Fig. 8's scale. On the CPU one lane walks the cells in the query's order, so each
+    face's sums take the same terms in the same order as a query per face: bit for bit."""
+    b, lane = wp.tid()
+    h = p.support_radius_m
     inv_d = 1.0 / p.d
-    # normal equations of w = alpha u + beta v + gamma for each face k (in voxels, i itself
-    # included): u, v, w are the offset's components along (a+1, a+2, a) % 3, a = k // 2
-    suu = vec6(RIDGE)
-    svv = vec6(RIDGE)
-    suv = vec6(0.0)
-    su = vec6(0.0)
-    sv = vec6(0.0)
-    n = vec6(1.0)
-    suw = vec6(0.0)
-    svw = vec6(0.0)
-    sw = vec6(0.0)
-    for j in wp.hash_grid_query(grid, x[i], fit_radius * p.d):
-        both = mi & mask[j]
-        if j != i and both != 0 and phase[j] == ICE and slot[j] == si:
-            o = lattice_offset(i, j, si, x, r_body) * inv_d
-            if wp.length(o) <= fit_radius:
-                for k in range(6):
-                    if (both >> k) & 1 == 1:
-                        a = k // 2
-                        u = o[(a + 1) % 3]
-                        v = o[(a + 2) % 3]
-                        w = o[a]
-                        suu[k] += u * u
-                        svv[k] += v * v
-                        suv[k] += u * v
-                        su[k] += u
-                        sv[k] += v
-                        n[k] += 1.0
-                        suw[k] += u * w
-                        svw[k] += v * w
-                        sw[k] += w
-    total = float(0.0)
-    for k in range(6):
-        if (mi >> k) & 1 == 1:
-            mat = wp.mat33(suu[k], suv[k], su[k], suv[k], svv[k], sv[k], su[k], sv[k], n[k])
-            coef = wp.inverse(mat) * wp.vec3(suw[k], svw[k], sw[k])
-            total += face_area(coef[0], coef[1])
-    area[i] = total * p.d * p.d
+    r = fit_radius * p.d
+    q = b
+    while q < surface_count[0]:
+        i = surface_ids[q]
+        mi = mask[i]
+        si = slot[i]
+        xi = x[i]
+        acc = vec54(0.0)
+        if lane == 0:
+            acc = own_terms()
+        lo, nc = query_box_in(xi, r, h)
+        c = lane
+        while c < box_cells(nc):
+            for j in wp.hash_grid_query(grid, cell_point(lo, nc, c, h), 0.0):
+                both = mi & mask[j]
+                if j != i and both != 0 and phase[j] == ICE and slot[j] == si:
+                    o = lattice_offset(i, j, si, x, r_body) * inv_d
+                    if wp.length(o) <= fit_radius:
+                        acc = add_face_terms(acc, both, o)
+            c += wp.block_dim()
+        tot = wp.tile_sum(wp.tile(acc, preserve_type=True))[0]
+        if lane == 0:
+            total = float(0.0)
+            for k in range(6):
+                if (mi >> k) & 1 == 1:
+                    f = SUMS * k
+                    mat = wp.mat33(tot[f + 0], tot[f + 2], tot[f + 3], tot[f + 2], tot[f + 1], tot[f + 4],
+                                   tot[f + 3], tot[f + 4], tot[f + 5])
+                    coef = wp.inverse(mat) * wp.vec3(tot[f + 6], tot[f + 7], tot[f + 8])
+                    total += face_area(coef[0], coef[1])
+            area[i] = total * p.d * p.d
+        q += blocks
 
 
-def eval_exposed_area(model, state, grid: wp.HashGrid, rigid, mask: wp.array, area: wp.array) -> None:
+class SurfaceList:
+    """The ice particles with a face in the air (exposed_faces lists them for fitted_area); the
+    count stays on the device, so a captured step needs no read of it."""
+
+    def __init__(self, capacity: int, device):
+        self.ids = wp.zeros(max(capacity, 1), dtype=wp.int32, device=device)
+        self.count = wp.zeros(1, dtype=wp.int32, device=device)
+        self.blocks = block_count(capacity, device)
+
+
+def eval_exposed_area(model, state, grid: wp.HashGrid, rigid, mask: wp.array, area: wp.array,
+                      surface: SurfaceList) -> None:
     """area[i]: dA of every ice particle by the surface-fit rule [m^2] (0 elsewhere), this substep."""
     p = model.params
+    surface.count.zero_()
     wp.launch(exposed_faces, dim=state.n, device=model.device,
-              inputs=[grid.id, p, state.x, state.phase, rigid.slot, rigid.q, mask])
-    wp.launch(fitted_area, dim=state.n, device=model.device,
-              inputs=[grid.id, p, state.x, state.phase, rigid.slot, rigid.r_body, mask, FIT_RADIUS_VOXELS, area])
+              inputs=[grid.id, p, state.x, state.phase, rigid.slot, rigid.q, mask, area, surface.ids, surface.count])
+    wp.launch_tiled(fitted_area, dim=[surface.blocks], block_dim=LANES, device=model.device,
+                    inputs=[grid.id, p, state.x, state.phase, rigid.slot, rigid.r_body, mask, FIT_RADIUS_VOXELS,
+                            surface.ids, surface.count, surface.blocks, area])

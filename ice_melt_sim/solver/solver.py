@@ -83,6 +83,7 @@ class Solver:
                              and model.scene.solver.heat_stepping == "rkl1" else None)
         self.face_mask = wp.zeros(cap, dtype=wp.int32, device=dev)  # ice faces in the air (exposed_area.py)
         self.area_air = wp.zeros(cap, dtype=float, device=dev)  # ice particles' dA [m^2], surface_fit rule
+        self.surface_list = exposed_area.SurfaceList(cap, dev)  # the ice in the air, for area_air
         self._area_step = -1  # the State.step area_air was computed for
         self.n_changed = wp.zeros(1, dtype=wp.int32, device=dev)  # phase changes since the step began
         # the Control's ambient inputs on the device (air temperature [K], coefficient [W/(m^2 K)]):
@@ -130,7 +131,8 @@ class Solver:
             return
         with self._timer("heat"):
             self.build_grid(state.x, state.n)
-            exposed_area.eval_exposed_area(m, state, self.grid, self.rigid, self.face_mask, self.area_air)
+            exposed_area.eval_exposed_area(m, state, self.grid, self.rigid, self.face_mask, self.area_air,
+                                           self.surface_list)
 
     def build_grid(self, x: wp.array, n: int) -> None:
         """The hash grid over the first n positions (the substeps' kernels walk it by point: n is
