@@ -47,6 +47,55 @@ def test_labels_match_reference_on_random_clouds(seed, n, radius):
     assert len(set(lab.tolist())) > 1  # a case with several components, not a trivial one
 
 
+@pytest.mark.parametrize("layout", ["cloud_in_groups", "line", "slab"])
+def test_union_find_labels_are_the_papers_sweeps_labels(layout):
+    # connected_components: union-find (the default) and the paper's sweeps give each component
+    # its largest index, exactly. A random cloud whose particles are in bodies -1 (new ice), 0, 1
+    # and 2 (touching bodies do not fuse unless new ice joins them), some not ice; a line of
+    # 3000 (the deepest trees: pairs linked in order); a lattice slab (every particle touching 6).
+    import warp as wp
+
+    from ice_melt_sim.solver.connected_components import ConnectedComponents
+
+    rng = np.random.default_rng(7)
+    if layout == "cloud_in_groups":
+        pts = rng.random((1500, 3)).astype(np.float32)
+        radius = 0.06
+        group = rng.integers(-1, 3, len(pts)).astype(np.int32)
+        phase = np.where(rng.random(len(pts)) < 0.1, 1, 0).astype(np.int32)  # 10 % water
+    elif layout == "line":
+        pts = np.zeros((3000, 3), np.float32)
+        pts[:, 0] = np.arange(3000) * 0.01
+        pts = pts[rng.permutation(3000)]
+        radius, group, phase = 0.0105, np.zeros(3000, np.int32), np.zeros(3000, np.int32)
+        phase[1500] = 1  # one water particle cuts it in two
+    else:
+        g = np.stack(np.meshgrid(np.arange(40), np.arange(30), np.arange(3), indexing="ij"), -1).reshape(-1, 3)
+        pts = (g * 0.01).astype(np.float32)
+        radius, group, phase = 0.0105, np.zeros(len(pts), np.int32), np.zeros(len(pts), np.int32)
+        phase[(g[:, 0] == 20)] = 1  # a melted plane: two slabs
+    n = len(pts)
+    x = wp.array(pts, dtype=wp.vec3, device=DEVICE)
+    grid = wp.HashGrid(64, 64, 64, device=DEVICE)
+    grid.build(x, radius)
+    labels = {}
+    for method in ("union_find", "sweeps"):
+        cc = ConnectedComponents(n, DEVICE)
+        cc.method = method
+        labels[method] = cc.label(grid, x, wp.array(phase, device=DEVICE), wp.array(group, device=DEVICE), n,
+                                  radius).numpy()[:n].copy()
+    np.testing.assert_array_equal(labels["union_find"], labels["sweeps"])
+    lab = labels["union_find"]
+    assert np.all(lab[phase != 0] == -1)
+    roots = np.unique(lab[phase == 0])
+    for r in roots:  # each component is labelled by its largest index
+        assert r == np.nonzero(lab == r)[0].max()
+    if layout == "line":
+        assert len(roots) == 2
+    if layout == "slab":
+        assert len(roots) == 2
+
+
 def test_labels_of_a_dumbbell_with_and_without_its_bridge():
     g = np.arange(5) * 1.0
     block = np.stack(np.meshgrid(g, g, g, indexing="ij"), -1).reshape(-1, 3)
