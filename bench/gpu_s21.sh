@@ -5,21 +5,32 @@
 # changes touch (example_sph beside the after run), then the statue and the spike with softer
 # contacts and dfsph's warm start with Chebyshev. Outputs into $OUT, tarred into one file.
 set -uo pipefail
-NO_WARMUP=1 PYTEST_TIMEOUT=150 bash bench/gpu_session.sh pytest test/test_water_neighbours.py test/test_exposed_area.py
+REAL=$OUT
+OUT=/tmp/o
+mkdir -p "$OUT"
+export OUT
+pack() {  # everything so far into one file under the real $OUT (a run cut short still returns it)
+  tar czf /tmp/all.tgz -C "$OUT" . && cp /tmp/all.tgz "$REAL/all.tgz"
+}
+NO_WARMUP=1 PYTEST_TIMEOUT="${PYTEST_TIMEOUT:-120}" bash bench/gpu_session.sh pytest test/test_water_neighbours.py \
+  test/test_exposed_area.py
+pack
 export PYTHONPATH=/tmp/site:/tmp/site2:$PWD PYTHONUNBUFFERED=1
-ICE_MELT_TEST_DEVICE=cuda:0 timeout 120 python3 -m pytest -q -p no:cacheprovider test/test_rigid_bodies.py \
+ICE_MELT_TEST_DEVICE=cuda:0 timeout 90 python3 -m pytest -q -p no:cacheprovider test/test_rigid_bodies.py \
   -k "body_sums or union_find or labels or dumbbell or splits" > "$OUT/gpu_rigid_tests.log" 2>&1
 tail -3 "$OUT/gpu_rigid_tests.log"
+pack
 for t in before after; do
   r=$PWD; x=(--no-example-sph)
   [ "$t" = before ] && r=$PWD/.before
   [ "$t" = after ] && x=()
-  (cd "$r" && PYTHONPATH=/tmp/site:/tmp/site2:$r timeout "${BENCH_TIMEOUT:-200}" python3 bench/bench_paper.py --device cuda:0 \
-     --fast --steps 7 --run-in 3 "${x[@]}" --scenes "${SCENES:-heater_behind_object,icicle,large_melt,ice_spike}" \
+  (cd "$r" && PYTHONPATH=/tmp/site:/tmp/site2:$r timeout "${BENCH_TIMEOUT:-150}" python3 bench/bench_paper.py --device cuda:0 \
+     --fast --steps "${STEPS:-5}" --run-in 3 "${x[@]}" --scenes "${SCENES:-heater_behind_object,icicle,large_melt,ice_spike}" \
      --json "$OUT/s21_$t.json" 2>"$OUT/s21_${t}_err.log" | grep -v "^|---" | tee "$OUT/s21_$t.md")
+  pack
 done
-timeout "${SOFT_TIMEOUT:-150}" python3 bench/bench_paper.py --device cuda:0 --fast --steps 5 --run-in 3 --no-example-sph \
+timeout "${SOFT_TIMEOUT:-110}" python3 bench/bench_paper.py --device cuda:0 --fast --steps 5 --run-in 3 --no-example-sph \
   --scenes statue_in_hot_water,ice_spike --set contact.sag_fraction=0.08 --set solver.pressure_warm_start=true \
   --set solver.pressure_chebyshev_rho=0.9 --json "$OUT/s21_soft.json" 2>"$OUT/s21_soft_err.log" | grep -v "^|---" \
   | tee "$OUT/s21_soft.md"
-cd "$OUT" && tar czf /tmp/all.tgz . && rm -rf "${OUT:?}"/* && mv /tmp/all.tgz "$OUT/"
+pack
