@@ -55,7 +55,7 @@ def drop(n: int, scaling: str, fall_m: float = 0.05, steps: int = 400, **contact
     return h, np.array(pen), sim
 
 
-@pytest.mark.parametrize("n, sag", [(1, SAG), (3, SAG), (6, SAG), (1, 0.02), (6, 0.02)])
+@pytest.mark.parametrize("n, sag", [(1, SAG), (3, SAG), (6, SAG), (1, 0.02), (6, 0.02), (1, 0.08), (6, 0.08)])
 def test_every_body_rests_with_one_particles_sag_and_takes_an_impact_as_one(n, sag):
     h, pen, sim = drop(n, "body", sag_fraction=sag)
     (b,) = sim.bodies()
@@ -65,7 +65,8 @@ def test_every_body_rests_with_one_particles_sag_and_takes_an_impact_as_one(n, s
     assert np.linalg.norm(b.linear_velocity_m_s) < 1e-3
     # the impact: one spring-dashpot of one particle's k / m and zeta (measured at a 2 % sag
     # 0.2995 d for 1, 3 and 6 voxels against 0.3126: the peak falls between 1 ms samples and the
-    # substep, 1/20 of the contact period, rounds it); 6 %, and never deeper than the analytic peak
+    # substep, 1/20 of the contact period, rounds it); 6 %, and never deeper than the analytic peak.
+    # (An 8 % sag, twice the contact limit of 2 %, for the README's trade: 0.651 d analytic.)
     x = peak_compression(math.sqrt(2 * G * h), G / (sag * D), ZETA) / D
     assert pen.max() == pytest.approx(x, rel=0.06), (pen.max(), x)
     assert pen.max() <= x
