@@ -8,16 +8,16 @@ walks the grid until Simulation.step reserves more). The scenes: an ice block dr
 tank (the body moves, so boundary rows change), with the warm start and Chebyshev's iterations,
 and a block melting in warm air (water appears within steps, past the rows reserved).
 
-On a GPU the rows fill in whatever order the lanes append, so the sums differ in their last bits,
-and the tank turns that into another realisation of its motion within a few steps: a dfsph solve
-that stops on its tolerance stops one iteration sooner or later (water velocities 0.015 m/s apart
-within 12 steps, H100), and even with a fixed number of iterations the fluid forces were 5e-4 of
-their largest apart after 3 steps (H200, 2026-12-23). So on a GPU the solves run a fixed number of
-iterations (tolerances no solve reaches) and the states are compared (to conftest's 1e-4 of the
-largest) only while rounding has not yet grown: the tank's first step, and the melting block's
-steps up to the one after its water first outgrew the 8 rows, where the grid walk for water past
-the rows is what is tested. A pair missed or listed twice changes a particle's density by ~3 %
-within the substep, far above that tolerance.
+On a GPU the rows fill in whatever order the lanes append, so the sums differ in their last bits.
+A whole step then differs by more than rounding wherever a particle sits on a switch: water at
+rest on the lattice is at rest density to rounding, and dfsph's divergence solve treats a
+particle by whether its density is at least rest density, so the tank's first step came out
+deterministically 5e-4 of the largest fluid force apart, 7 % with Chebyshev (H200, 2026-12-23,
+twice). So on a GPU dfsph's runs are not compared state by state; each pass that walks the table
+is compared instead, once from the same state with the table and with the grid walk (its sums
+to 1e-5 of their largest: a pair missed or listed twice is a few % of a sum). Tait's runs are
+compared over the tank's first step, and the melting block's through the step after its water
+first outgrew the 8 rows, where the grid walk for water past the rows is what is tested.
 """
 
 import numpy as np
@@ -106,8 +106,9 @@ def test_slots_cover_a_neighbourhood_at_rest_density():
                                     {"pressure_model": "tait"}], ids=["dfsph", "dfsph_warm_chebyshev", "tait"])
 def test_the_table_changes_nothing_in_a_tank_with_a_floating_block(solver):
     fixed = FIXED_ITERATIONS if solver["pressure_model"] == "dfsph" else {}
+    dfsph_on_gpu = solver["pressure_model"] == "dfsph"  # (where not ON_CPU: see the module)
     sims, water = runs(lambda: floating_block(solver={**solver, **fixed}), steps(12, 3),
-                       [table_on, table_off, narrow_rows], compared=lambda water: len(water) == 1)
+                       [table_on, table_off, narrow_rows], compared=lambda water: len(water) == 1 and not dfsph_on_gpu)
     on = sims[0]
     assert water[-1] == 600  # 10 x 10 x 6 voxels of water
     # a row lists exactly the neighbours within reach (r_e and 1 %): the density pass again at the
@@ -151,3 +152,60 @@ def test_water_listed_past_the_rows_walks_the_grid_until_more_are_reserved(model
     # and a launched step costs it twice a replayed one on an H100)
     assert sims[0].solver.water_lists.neighbours.rows == sims[0].solver.water_lists.neighbours.capacity
     assert sims[2].replayed_steps == sims[0].replayed_steps
+
+
+def test_each_pass_over_the_table_sums_what_the_grid_walk_sums():
+    # From one state of the tank with the floating block (3 steps in: water and block moving),
+    # dfsph's density pass fills the table; then a stiffness pass (density mode), an application
+    # of the same stiffness and the fluid forces each run twice from the same inputs, over the
+    # rows and over the grid. On the CPU bit for bit; on a GPU to rounding (see the module).
+    import warp as wp
+
+    from ice_melt_sim.solver import dfsph
+
+    sim = Simulation(floating_block(solver={"pressure_model": "dfsph"}), device=DEVICE)
+    sim.step(3)
+    sv, s, m = sim.solver, sim.state, sim.model
+    pr, lists = sv.dfsph, sv.water_lists
+    nb = lists.neighbours
+    sv.build_grid(s.x, s.n_sim)
+    sv._clear_near_water(s.n_sim)
+    pr.eval_density_alpha(s, sv.grid, sv.rho, sv.near_water, lists, sv.acc)
+    sv._list_all_boundaries(s)
+    n_w = int(lists.counts.numpy()[0])
+    assert n_w == 600 and nb.count.numpy()[:n_w].min() > 10  # every row listed
+    dt = sim.dt_sub
+    v0 = wp.clone(s.v)
+    # the application's stiffness: the same on both walks, different on every water particle
+    push = np.zeros(pr.k.shape[0], np.float32)
+    water = s.phase.numpy()[: s.n] == 1
+    push[: s.n][water] = np.random.default_rng(0).uniform(0.5, 1.5, water.sum()) * 1.0e3
+
+    def passes(enabled):
+        nb.enabled = enabled
+        wp.copy(s.v, v0)
+        wp.launch(dfsph.begin_solve, dim=1, device=m.device, inputs=[pr.err, pr.running])
+        lists.launch(dfsph.stiffness, m.device, [sv.grid.id, m.params, dt, 0, s.x, s.v, s.phase, m.mass, sv.rho,
+                                                 pr.alpha, pr.err, pr.k, *lists.table])
+        k = pr.k.numpy()[: s.n].copy()
+        err = pr.err.numpy()[[dfsph.ERR_SUM, dfsph.ERR_COUNT]].copy()
+        pr.k.assign(push)
+        pr.k_sum.zero_()
+        lists.launch(dfsph.apply_stiffness, m.device, [sv.grid.id, m.params, dt, s.x, s.phase, m.mass, pr.k, pr.err,
+                                                       s.v, pr.k_sum, *lists.table])
+        dv = s.v.numpy()[: s.n] - v0.numpy()[: s.n]
+        wp.copy(s.v, v0)
+        sv.acc.zero_()
+        s.f_fluid.zero_()
+        sph.eval_fluid_forces(m, s, sv.grid, sv.rho, sv.pressure, sv.p_implicit, lists, sv.acc, with_tension=True)
+        out = [k, err, dv, sv.acc.numpy()[: s.n].copy(), s.f_fluid.numpy()[: s.n].copy()]
+        nb.enabled = True
+        return out
+
+    on, off = passes(True), passes(False)
+    for name, a, b in zip(["stiffness", "error", "velocity change", "acceleration", "fluid force"], on, off, strict=True):
+        assert np.abs(b).max() > 0.0, name  # (something to compare)
+        if ON_CPU:
+            np.testing.assert_array_equal(a, b, err_msg=name)
+        else:
+            np.testing.assert_allclose(a, b, rtol=0.0, atol=1e-5 * float(np.abs(b).max()), err_msg=name)
