@@ -24,6 +24,7 @@ import math
 import numpy as np
 import warp as wp
 
+from .neighbour_lanes import tiled_blocks
 from .params import ICE, THERMAL_FIXED, THERMAL_INSULATED, WATER
 
 wp.set_module_options({"enable_backward": False})
@@ -76,14 +77,15 @@ def absorptivity(phase: int, a_ice: float, a_water: float, a_rigid: float) -> fl
     return a_rigid
 
 
-@wp.kernel
-def trace_photons(
-    seed: int, center: wp.vec3, rot: wp.quat, shape: int, ext: wp.vec2, e_photon: wp.float64,
+@wp.func
+def trace_photon(
+    tid: int, seed: int, center: wp.vec3, rot: wp.quat, shape: int, ext: wp.vec2, e_photon: wp.float64,
     lo: wp.vec3, d: float, dims: wp.vec3i, occ: wp.array[wp.int32], phase: wp.array[wp.int32],
-    max_bounces: int, a_ice: float, a_water: float, a_rigid: float,
-    absorbed: wp.array[wp.float64], lost: wp.array[wp.float64],
-):
-    tid = wp.tid()
+    max_bounces: int, a_ice: float, a_water: float, a_rigid: float, absorbed: wp.array[wp.float64],
+) -> wp.float64:
+    """Photon tid from its birth on the source to its last absorption or its exit: what it leaves
+    in the particles it hits goes into absorbed; returns what it carried out of the grid [J]."""
+    out = wp.float64(0.0)
     state = wp.rand_init(seed, tid)
     ex = wp.quat_rotate(rot, wp.vec3(1.0, 0.0, 0.0))
     ey = wp.quat_rotate(rot, wp.vec3(0.0, 1.0, 0.0))
@@ -159,7 +161,7 @@ def trace_photons(
                     break
                 t_max[k] = t_max[k] + t_delta[k]
         if hit < 0:
-            wp.atomic_add(lost, 0, w * e_photon)
+            out = w * e_photon
             alive = False
         else:
             a = wp.float64(absorptivity(phase[hit], a_ice, a_water, a_rigid))
@@ -176,21 +178,53 @@ def trace_photons(
                 o = o + t_hit * dirv + 1.0e-3 * d * n
                 dirv = cosine_direction(state, n)
                 bounce += 1
+    return out
+
+
+# The photons' lost energy and the particles' blocked energy are each one float64 slot: a block of
+# RADIATION_BLOCK threads adds its sum once (wp.tile_sum), where one add per photon or particle put
+# most of them on the same address (Fig. 8's heater loses 63 % of its 100k photons a step). On the
+# CPU a block is one thread: the same adds in the same order.
+RADIATION_BLOCK = 256
 
 
 @wp.kernel
-def deposit(absorbed: wp.array[wp.float64], thermal_mode: wp.array[wp.int32], h: wp.array[wp.float64],
+def trace_photons(
+    n_photons: int, seed: int, center: wp.vec3, rot: wp.quat, shape: int, ext: wp.vec2, e_photon: wp.float64,
+    lo: wp.vec3, d: float, dims: wp.vec3i, occ: wp.array[wp.int32], phase: wp.array[wp.int32],
+    max_bounces: int, a_ice: float, a_water: float, a_rigid: float,
+    absorbed: wp.array[wp.float64], lost: wp.array[wp.float64],
+):
+    b, lane = wp.tid()
+    i = b * wp.block_dim() + lane
+    e_lost = wp.float64(0.0)
+    if i < n_photons:
+        e_lost = trace_photon(i, seed, center, rot, shape, ext, e_photon, lo, d, dims, occ, phase, max_bounces,
+                              a_ice, a_water, a_rigid, absorbed)
+    tot = wp.tile_sum(wp.tile(e_lost))[0]
+    if lane == 0 and tot > wp.float64(0.0):
+        wp.atomic_add(lost, 0, tot)
+
+
+@wp.kernel
+def deposit(n: int, absorbed: wp.array[wp.float64], thermal_mode: wp.array[wp.int32], h: wp.array[wp.float64],
             e_sources: wp.array[wp.float64], blocked: wp.array[wp.float64]):
-    i = wp.tid()
-    e = absorbed[i]
-    if e > wp.float64(0.0):
-        mode = thermal_mode[i]
-        if mode == THERMAL_INSULATED or mode == THERMAL_FIXED:
-            wp.atomic_add(blocked, 0, e)
-        else:
-            h[i] = h[i] + e
-            e_sources[i] = e_sources[i] + e
-        absorbed[i] = wp.float64(0.0)
+    b, lane = wp.tid()
+    i = b * wp.block_dim() + lane
+    e_blocked = wp.float64(0.0)
+    if i < n:
+        e = absorbed[i]
+        if e > wp.float64(0.0):
+            mode = thermal_mode[i]
+            if mode == THERMAL_INSULATED or mode == THERMAL_FIXED:
+                e_blocked = e
+            else:
+                h[i] = h[i] + e
+                e_sources[i] = e_sources[i] + e
+            absorbed[i] = wp.float64(0.0)
+    tot = wp.tile_sum(wp.tile(e_blocked))[0]
+    if lane == 0 and tot > wp.float64(0.0):
+        wp.atomic_add(blocked, 0, tot)
 
 
 class Radiation:
@@ -236,15 +270,17 @@ class Radiation:
             ep = self.photon_energy_j(s, dt_thermal)
             seed = (sc.seed * 1_000_003 + step_index * 7_919 + k * 104_729 + 12_345) % (2**31 - 1)
             ext = (s.radius_m, 0.0) if s.shape == "disc" else s.size_m
-            wp.launch(trace_photons, dim=s.photons_per_step, device=dev, inputs=[
-                int(seed), wp.vec3(*s.pose.position_m), wp.quat(*s.pose.orientation_xyzw),
+            wp.launch_tiled(trace_photons, dim=[tiled_blocks(s.photons_per_step, RADIATION_BLOCK, dev)], device=dev,
+                            block_dim=RADIATION_BLOCK, inputs=[
+                int(s.photons_per_step), int(seed), wp.vec3(*s.pose.position_m), wp.quat(*s.pose.orientation_xyzw),
                 SHAPE_DISC if s.shape == "disc" else SHAPE_RECT, wp.vec2(*ext), wp.float64(ep),
                 wp.vec3(*self.lo), float(d), wp.vec3i(*self.dims.tolist()), self.occ, state.phase,
                 int(rad.max_bounces), rad.absorptivity_ice, rad.absorptivity_water, rad.absorptivity_rigid,
                 self.absorbed, self.acc[0:1]])
             self.emitted_j += ep * s.photons_per_step
-        wp.launch(deposit, dim=state.n, device=dev, inputs=[
-            self.absorbed, m.thermal_mode, state.enthalpy_j, state.e_sources, self.acc[1:2]])
+        wp.launch_tiled(deposit, dim=[tiled_blocks(state.n, RADIATION_BLOCK, dev)], device=dev,
+                        block_dim=RADIATION_BLOCK, inputs=[
+            state.n, self.absorbed, m.thermal_mode, state.enthalpy_j, state.e_sources, self.acc[1:2]])
 
     def books(self) -> tuple[float, float, float]:
         """(emitted, lost, blocked) cumulative [J]."""
