@@ -6,6 +6,7 @@ from dataclasses import asdict, dataclass
 
 import warp as wp
 
+from .neighbour_lanes import tiled_blocks
 from .params import ICE, THERMAL_FIXED, THERMAL_INSULATED, WATER
 
 wp.set_module_options({"enable_backward": False})
@@ -25,11 +26,17 @@ def liquid_fraction(h: wp.float64, m: float, latent: float) -> wp.float64:
 
 vec_stats = wp.types.vector(length=N_SLOTS, dtype=wp.float64)
 
-# Particles a thread sums in registers before its one atomic add per slot. One atomic add per
-# particle and slot put ~10 adds per particle on the same 13 addresses, serialised in the GPU's
-# cache: 3.2 ms a step at 340k particles on an H100 (issue 12). Threads read particle
-# tid + k * threads, so that neighbouring threads read neighbouring particles.
+# Particles a thread sums in registers, then a block of STATS_BLOCK threads adds its sums
+# (wp.tile_sum) and one lane adds them to the 13 slots. One atomic add per particle and slot put
+# ~10 adds per particle on the same 13 addresses, serialised in the GPU's cache: 3.2 ms a step at
+# 340k particles on an H100 (issue 12). 64 particles a thread, with an add per thread, left so few
+# threads that each waited out 64 loads in a row (0.15 ms at Fig. 8's 291k on an H200); on a GPU
+# a thread now sums 4. Threads read particle t + k * threads, so that neighbouring threads read
+# neighbouring particles. On the CPU a block is one thread and a thread sums 64: the same sums in
+# the same order as before the blocks.
 PARTICLES_PER_THREAD = 64
+PARTICLES_PER_GPU_THREAD = 4
+STATS_BLOCK = 256
 
 
 @wp.func
@@ -68,24 +75,32 @@ def reduce_stats(n: int, threads: int, phase: wp.array[wp.int32], mass: wp.array
                  thermal_mode: wp.array[wp.int32], h: wp.array[wp.float64], e_air: wp.array[wp.float64],
                  e_fixed: wp.array[wp.float64], e_sources: wp.array[wp.float64], v: wp.array[wp.vec3], latent: float,
                  out: wp.array[wp.float64]):
-    """Adds the statistics of particles tid, tid + threads, tid + 2 threads, ... below n to out."""
-    tid = wp.tid()
+    """Adds the statistics of particles t, t + threads, t + 2 threads, ... below n to out, for
+    thread t of the launch, a block's sums at once."""
+    b, lane = wp.tid()
+    t = b * wp.block_dim() + lane
     acc = vec_stats()
-    i = tid
-    while i < n:
-        acc += particle_stats(i, phase, mass, thermal_mode, h, e_air, e_fixed, e_sources, v, latent)
-        i += threads
-    for k in range(N_SLOTS):
-        if acc[k] != wp.float64(0.0):
-            wp.atomic_add(out, k, acc[k])
+    if t < threads:
+        i = t
+        while i < n:
+            acc += particle_stats(i, phase, mass, thermal_mode, h, e_air, e_fixed, e_sources, v, latent)
+            i += threads
+    acc = wp.tile_sum(wp.tile(acc, preserve_type=True))[0]
+    if lane == 0:
+        for k in range(N_SLOTS):
+            if acc[k] != wp.float64(0.0):
+                wp.atomic_add(out, k, acc[k])
 
 
 def eval_reduce_stats(state, model, out: wp.array) -> None:
-    """The step's statistics into out (N_SLOTS float64, zeroed by the caller): a few thousand
-    threads, each summing PARTICLES_PER_THREAD particles before adding to out."""
+    """The step's statistics into out (N_SLOTS float64, zeroed by the caller): threads each
+    summing PARTICLES_PER_THREAD particles (PARTICLES_PER_GPU_THREAD on a GPU), in blocks that add
+    their sums at once."""
     n = state.n
-    threads = max(1, -(-n // PARTICLES_PER_THREAD))
-    wp.launch(reduce_stats, dim=threads, device=model.device, inputs=[
+    per = PARTICLES_PER_GPU_THREAD if wp.get_device(model.device).is_cuda else PARTICLES_PER_THREAD
+    threads = max(1, -(-n // per))
+    wp.launch_tiled(reduce_stats, dim=[tiled_blocks(threads, STATS_BLOCK, model.device)], device=model.device,
+                    block_dim=STATS_BLOCK, inputs=[
         n, threads, state.phase, model.mass, model.thermal_mode, state.enthalpy_j, state.e_air, state.e_fixed,
         state.e_sources, state.v, float(model.params.latent), out])
 
