@@ -215,6 +215,7 @@ def time_bodies(device: str, n_particles: int, steps: int) -> dict:
     ice = int(np.sum(sim.particles()["phase"] == 0))
     return {"particles": st.n, "ice": ice, "bodies": sim.solver.rigid.count,
             "label_and_relabel_ms": statistics.median(label_ms), "label_sweeps": int(statistics.median(sweeps)),
+            "label_method": sim.cc.method,
             "contacts_ms": ph.get("contacts", 0.0), "rigid_bodies_ms": ph.get("rigid_bodies", 0.0),
             "neighbours_ms": ph.get("neighbours", 0.0)}
 
@@ -303,7 +304,8 @@ def main(argv=None) -> int:
         for n in (int(x) for x in args.bodies.split(",")):
             r = time_bodies(args.device, n, max(5, args.substeps // 2))
             body_rows.append(r)
-            print(f"| {dev.name} | {r['particles']} ({r['ice']}) | {r['bodies']} | {r['label_sweeps']} | "
+            labels = r["label_sweeps"] if r["label_method"] == "sweeps" else "union-find"
+            print(f"| {dev.name} | {r['particles']} ({r['ice']}) | {r['bodies']} | {labels} | "
                   f"{r['label_and_relabel_ms']:.2f} | {r['neighbours_ms']:.3f} | {r['contacts_ms']:.3f} | "
                   f"{r['rigid_bodies_ms']:.3f} |", flush=True)
     grip_rows = []
