@@ -413,7 +413,7 @@ def test_body_sums_by_block_match_numpy_for_blocks_in_one_body_and_across_bodies
     blocks = [tiled_blocks(n, rb.BODY_BLOCK, DEVICE)]
     wp.launch_tiled(rb.reduce_mass, dim=blocks, block_dim=rb.BODY_BLOCK, device=DEVICE,
                     inputs=[a["slot"], a["mass"], xa, va, n, m_b, mx_b, mv_b, count_b])
-    com = np.array([0.01, -0.02, 0.03, 0.0] * k, np.float32).reshape(k, 4)[:, :3]
+    com = np.tile(np.array([0.01, -0.02, 0.03], np.float32), (k, 1))  # (any centre: the offsets are about it)
     q = np.tile(np.array([0.0, 0.0, np.sin(0.3), np.cos(0.3)], np.float32), (k, 1))
     r_body = wp.zeros(n, dtype=wp.vec3, device=DEVICE)
     inertia_b = wp.zeros(k, dtype=wp.mat33d, device=DEVICE)
