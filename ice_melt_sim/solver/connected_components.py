@@ -96,8 +96,10 @@ def find_root(parent: wp.array[wp.int32], i: int) -> int:
 def link_touching(grid: wp.uint64, radius: float, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
                   group: wp.array[wp.int32], parent: wp.array[wp.int32]):
     """Union of every joined pair (i < j, found from i): the smaller of the two roots is hung
-    under the larger, by a compare-and-swap that fails if another thread moved it first (then
-    the roots are found again)."""
+    under the larger, by a compare-and-swap that fails if another thread moved it first. Then
+    the find goes on from the parent the swap returned (read where the swap is, in L2, not from a
+    cache line another multiprocessor may have left stale), so each retry starts from a larger
+    index and the loop ends, whatever the reads see."""
     tid = wp.tid()
     i = wp.hash_grid_point_id(grid, tid)
     if phase[i] != ICE:
@@ -106,17 +108,18 @@ def link_touching(grid: wp.uint64, radius: float, x: wp.array[wp.vec3], phase: w
     gi = group[i]
     for j in wp.hash_grid_query(grid, xi, radius):
         if j > i and connects(i, j, xi, x, phase, group, gi, radius):
-            linked = int(0)
-            while linked == 0:
-                ri = find_root(parent, i)
-                rj = find_root(parent, j)
-                if ri == rj:
-                    linked = 1
+            ri = find_root(parent, i)
+            rj = find_root(parent, j)
+            while ri != rj:
+                lo = wp.min(ri, rj)
+                hi = wp.max(ri, rj)
+                old = wp.atomic_cas(parent, lo, lo, hi)
+                if old == lo:
+                    rj = ri  # linked
                 else:
-                    lo = wp.min(ri, rj)
-                    hi = wp.max(ri, rj)
-                    if wp.atomic_cas(parent, lo, lo, hi) == lo:
-                        linked = 1
+                    # lo is no longer a root: its root is at or above old (> lo)
+                    ri = find_root(parent, old)
+                    rj = hi
 
 
 @wp.kernel
