@@ -90,10 +90,8 @@ def test_union_find_labels_are_the_papers_sweeps_labels(layout):
     roots = np.unique(lab[phase == 0])
     for r in roots:  # each component is labelled by its largest index
         assert r == np.nonzero(lab == r)[0].max()
-    if layout == "line":
-        assert len(roots) == 2
-    if layout == "slab":
-        assert len(roots) == 2
+    if layout in ("line", "slab"):
+        assert len(roots) == 2  # (cut in two by the water)
 
 
 def test_labels_of_a_dumbbell_with_and_without_its_bridge():

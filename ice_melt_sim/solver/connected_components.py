@@ -44,9 +44,21 @@ def init_labels(phase: wp.array[wp.int32], label: wp.array[wp.int32]):
     label[i] = wp.where(phase[i] == ICE, i, -1)
 
 
+@wp.func
+def connects(i: int, j: int, xi: wp.vec3, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
+             group: wp.array[wp.int32], gi: int, radius: float) -> bool:
+    """Whether ice particle i and particle j are joined: j is ice, touching, and of i's group
+    (or either is new ice)."""
+    if j == i or phase[j] != ICE or wp.length(x[j] - xi) >= radius:
+        return False
+    gj = group[j]
+    return gi == gj or gi < 0 or gj < 0
+
+
 @wp.kernel
-def sweep_labels(grid: wp.uint64, radius: float, x: wp.array[wp.vec3], group: wp.array[wp.int32],
-                 label_in: wp.array[wp.int32], label_out: wp.array[wp.int32], changed: wp.array[wp.int32]):
+def sweep_labels(grid: wp.uint64, radius: float, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
+                 group: wp.array[wp.int32], label_in: wp.array[wp.int32], label_out: wp.array[wp.int32],
+                 changed: wp.array[wp.int32]):
     tid = wp.tid()
     i = wp.hash_grid_point_id(grid, tid)
     li = label_in[i]
@@ -58,25 +70,11 @@ def sweep_labels(grid: wp.uint64, radius: float, x: wp.array[wp.vec3], group: wp
     gi = group[i]
     for j in wp.hash_grid_query(grid, xi, radius):
         lj = label_in[j]
-        if lj > m and wp.length(x[j] - xi) < radius:
-            gj = group[j]
-            # touching is not fusing: two bodies join only through ice that froze onto both
-            if gi == gj or gi < 0 or gj < 0:
-                m = lj
+        if lj > m and connects(i, j, xi, x, phase, group, gi, radius):
+            m = lj
     label_out[i] = m
     if m != li:
         changed[0] = 1
-
-
-@wp.func
-def connects(i: int, j: int, xi: wp.vec3, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
-             group: wp.array[wp.int32], gi: int, radius: float) -> bool:
-    """Whether ice particle i and particle j are joined: j is ice, touching, and of i's group
-    (or either is new ice)."""
-    if j == i or phase[j] != ICE or wp.length(x[j] - xi) >= radius:
-        return False
-    gj = group[j]
-    return gi == gj or gi < 0 or gj < 0
 
 
 @wp.func
@@ -156,19 +154,19 @@ class ConnectedComponents:
         `grid` must have been built over x[:n] with a cell size >= radius. Touching particles
         connect when their `group` (the body they were in) is equal or either is -1 (new ice)."""
         dev = self.device
+        wp.launch(init_labels, dim=n, inputs=[phase, self.a], device=dev)  # (union-find: ice its own root)
         if self.method == "union_find":
-            wp.launch(init_labels, dim=n, inputs=[phase, self.a], device=dev)  # (ice: its own root)
             wp.launch(link_touching, dim=n, inputs=[grid.id, radius, x, phase, group, self.a], device=dev)
             wp.launch(point_at_roots, dim=n, inputs=[phase, self.a, self.b], device=dev)
             self.last_sweeps = 0
             return self.b
-        wp.launch(init_labels, dim=n, inputs=[phase, self.a], device=dev)
         src, dst = self.a, self.b
         sweeps = 0
         while sweeps < max_sweeps:
             self.changed.zero_()
             for _ in range(SWEEPS_PER_CHECK):
-                wp.launch(sweep_labels, dim=n, inputs=[grid.id, radius, x, group, src, dst, self.changed], device=dev)
+                wp.launch(sweep_labels, dim=n, inputs=[grid.id, radius, x, phase, group, src, dst, self.changed],
+                          device=dev)
                 src, dst = dst, src
                 sweeps += 1
             if int(self.changed.numpy()[0]) == 0:
