@@ -187,6 +187,85 @@ def test_heat_pair_list_is_the_pairs_within_r_c(device):
     assert checked > 5 * 3 * n  # (most particles have several pairs: the test saw them)
 
 
+def _rows(pairs, n_touch, n):
+    """Each particle's pair row as the cycles read it: (count, pairs, weights, touching count)."""
+    n_pairs, pair_j, pair_s, touch = (a.numpy() for a in (pairs.n_pairs, pairs.pair_j, pairs.pair_s, n_touch))
+    return [(int(n_pairs[i]), tuple(pair_j[i, : min(n_pairs[i], pair_j.shape[1])]),
+             tuple(pair_s[i, : min(n_pairs[i], pair_j.shape[1])]), int(touch[i])) for i in range(n)]
+
+
+def test_heat_pair_rows_are_kept_only_where_nothing_moved(device):
+    # A build keeps a particle's row where no particle within r_c of it moved since the last build
+    # (heat.STAMP_MARGIN). Every row is poisoned (weights -1) after a build, so a kept row shows
+    # itself; then: (1) nothing moves: every conducting row must be kept; (2) a few particles move
+    # (off the lattice, into other cells, one far out of its neighbourhood): every row must be
+    # bit for bit what a fresh list built at the new positions holds, every row whose content
+    # changed must have been rebuilt, and the rows far from the moves kept.
+    from ice_melt_sim.solver import heat
+
+    sim = Simulation(warm_tank_with_ice(), device=device)
+    m, st, solver = sim.model, sim.state, sim.solver
+    n, p = st.n, m.params
+    conducts = m.thermal_mode.numpy()[:n] != heat.THERMAL_INSULATED
+    pairs = heat.HeatPairs(m.capacity, m.device)
+
+    def build(into):
+        solver.grid.build(st.x[:n], p.support_radius_m)
+        into.build(m, st, solver.grid, solver.n_touch)
+        return _rows(into, solver.n_touch, n)
+
+    before = build(pairs)
+    poisoned = np.full(pairs.pair_s.shape, -1.0, dtype=np.float32)
+    pairs.pair_s.assign(poisoned)
+    kept = build(pairs)
+    assert all(all(w == -1.0 for w in kept[i][2]) for i in np.flatnonzero(conducts))
+    assert sum(len(r[2]) for r in kept) > 3 * n  # (rows hold pairs: the check above saw them)
+
+    pairs.pair_s.assign(poisoned)
+    x = st.x.numpy()
+    rng = np.random.default_rng(3)
+    moved = rng.choice(np.flatnonzero(conducts), 5, replace=False)
+    x[moved[:4]] += rng.normal(0.0, 0.3 * D, (4, 3)).astype(np.float32)
+    x[moved[4]] = x[moved[4]] + np.float32(6 * D)  # out of its neighbourhood, into another's
+    st.x.assign(x)
+    after = build(pairs)
+    fresh = build(heat.HeatPairs(m.capacity, m.device))
+    n_kept = n_changed = 0
+    for i in np.flatnonzero(conducts):
+        if len(after[i][2]) and all(w == -1.0 for w in after[i][2]):
+            n_kept += 1
+            assert before[i] == fresh[i], f"row {i} changed but was kept"
+        else:
+            assert after[i] == fresh[i], f"row {i} rebuilt wrongly"
+            n_changed += before[i] != fresh[i]
+    # (a move stamps two cells 2 d wide, and rows within r_c of them rebuild: ~5 d boxes, a good
+    # part of this small tank; measured 226 of 429 rows kept)
+    assert n_changed >= 5 and n_kept > 0.4 * np.count_nonzero(conducts), (n_changed, n_kept)
+
+
+def test_kept_heat_pair_rows_give_the_runs_of_rebuilt_ones(device):
+    # End to end: the warm tank (water moving, ice melting, a static tank and plate) and the ice
+    # spike (a pinned block, an emitter adding particles every step, drops freezing on the block)
+    # with the rows kept where nothing moved and with every row rebuilt every substep: the same
+    # runs (bit for bit on the CPU).
+    def run(sc, keep, steps):
+        # (the spike sub-cycles its heat, and so builds the list, from thermal_time_scale 2000 on)
+        sim = Simulation(sc, device=device, overrides=["thermal_time_scale=3000"] if sc == "ice_spike" else [])
+        assert sim.heat_cycles >= 2 and sim.solver.heat_pairs is not None  # (the list is in use)
+        sim.solver.heat_pairs.keep_unchanged_rows = keep
+        sim.step(steps)
+        st = sim.state
+        n = st.n
+        return [st.enthalpy_j.numpy()[:n].copy(), st.phase.numpy()[:n].copy(), st.x.numpy()[:n].copy(),
+                st.e_air.numpy()[:n].copy(), st.e_fixed.numpy()[:n].copy()]
+
+    for sc, steps in ((warm_tank_with_ice(), 8), ("ice_spike", 20)):
+        kept, rebuilt = run(sc, True, steps), run(sc, False, steps)
+        assert_same_runs(kept, rebuilt, device)
+        if sc == "ice_spike":
+            assert np.count_nonzero(kept[1] == 1) > 0  # (the drip is on: particles were added)
+
+
 def test_rkl1_stages_conduct_as_the_erf_solution_says(device):
     # solver.heat_stepping: rkl1 covers a substep's heat cycles in s (s + 1) / 2 >= cycles RKL1
     # stages (heat.py). The conduction bar of test_conduction_matches_erf_solution, pinned, with

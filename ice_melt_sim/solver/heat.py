@@ -225,6 +225,86 @@ def eval_heat_transfer(model, state, ambient: wp.array, grid: wp.HashGrid, dt: f
 
 PAIRS_PER_PARTICLE = 16  # a row of the list; a particle with more pairs (dense water) queries the grid
 
+# Rows kept where nothing moved. Most of a paper-scale scene stands still between substeps (a pinned
+# block, a glass, a heater, ice bodies at rest), and its rows would come out of the query exactly as
+# they are: the same pairs, weights, order (a bucket's points by index) and touching count. Each
+# build first stamps the cells (r_e wide, hashed into a table of its own) that a particle left or
+# entered since the last build; a row is rebuilt only where a stamped cell lies within
+# r_c + STAMP_MARGIN of the particle, so a kept row is bit for bit what the query would give.
+# (Without this the build was the largest kernel of the heater scene on an H200: 0.12 ms of a
+# 0.72 ms substep.)
+STAMP_MARGIN = 0.05  # over d, added to r_c: a float32 rounding at a cell's edge stays on the safe side
+
+
+@wp.func
+def stamp_cell(x: wp.vec3, w_inv: float, dim: int) -> int:
+    """The table slot of the r_e-wide cell holding x (the coordinates wrapped into dim^3; a
+    coordinate that is not finite maps to cell 0, so it is still stamped somewhere)."""
+    idx = int(0)
+    for a in range(3):
+        c = wp.floor(x[a] * w_inv)
+        if not (c > -1.0e9 and c < 1.0e9):
+            c = 0.0
+        k = int(c) % dim
+        if k < 0:
+            k += dim
+        idx = idx * dim + k
+    return idx
+
+
+@wp.func
+def cells_stamped(cell_stamp: wp.array[wp.int32], now: int, x: wp.vec3, r: float, w_inv: float, dim: int) -> bool:
+    """Whether a cell of the box x +- r carries this build's stamp."""
+    lo = wp.vec3i(0)
+    hi = wp.vec3i(0)
+    for a in range(3):
+        c0 = wp.floor((x[a] - r) * w_inv)
+        c1 = wp.floor((x[a] + r) * w_inv)
+        if not (c0 > -1.0e9 and c1 < 1.0e9):
+            return True  # (not finite: rebuild)
+        lo[a] = int(c0)
+        hi[a] = wp.min(int(c1), int(c0) + dim - 1)
+    for cx in range(lo[0], hi[0] + 1):
+        for cy in range(lo[1], hi[1] + 1):
+            for cz in range(lo[2], hi[2] + 1):
+                k = wp.vec3i(cx % dim, cy % dim, cz % dim)
+                for a in range(3):
+                    if k[a] < 0:
+                        k[a] += dim
+                if cell_stamp[(k[0] * dim + k[1]) * dim + k[2]] == now:
+                    return True
+    return False
+
+
+@wp.kernel
+def begin_pair_build(book: wp.array[wp.int32]):
+    """book: [this build's stamp, 1 if every row is rebuilt, a rebuild asked for (invalidate)]."""
+    book[0] = book[0] + 1
+    book[1] = book[2]
+    book[2] = 0
+
+
+@wp.kernel
+def stamp_moved(
+    x: wp.array[wp.vec3],
+    n_last: int,  # particles at the last build (those beyond are new: stamped where they are)
+    w_inv: float,
+    dim: int,
+    book: wp.array[wp.int32],
+    x_last: wp.array[wp.vec3],  # positions at the last build, updated here
+    cell_stamp: wp.array[wp.int32],
+):
+    i = wp.tid()
+    xi = x[i]
+    now = book[0]
+    if i < n_last:
+        xo = x_last[i]
+        if xo[0] == xi[0] and xo[1] == xi[1] and xo[2] == xi[2]:
+            return
+        cell_stamp[stamp_cell(xo, w_inv, dim)] = now
+    cell_stamp[stamp_cell(xi, w_inv, dim)] = now
+    x_last[i] = xi
+
 
 @wp.kernel
 def build_heat_pairs(
@@ -236,6 +316,11 @@ def build_heat_pairs(
     pair_j: wp.array2d[wp.int32],  # (capacity, row): a particle's first `row` pairs
     pair_s: wp.array2d[float],  # their compact weights s
     n_touch_out: wp.array[wp.int32],
+    book: wp.array[wp.int32],  # (begin_pair_build)
+    cell_stamp: wp.array[wp.int32],  # (stamp_moved)
+    r_check: float,  # r_c + STAMP_MARGIN d [m]
+    w_inv: float,
+    dim: int,
 ):
     tid = wp.tid()
     i = wp.hash_grid_point_id(grid, tid)
@@ -244,6 +329,8 @@ def build_heat_pairs(
         n_pairs_out[i] = 0
         return
     xi = x[i]
+    if book[1] == 0 and not cells_stamped(cell_stamp, book[0], xi, r_check, w_inv, dim):
+        return  # nothing within r_c moved: the row, its count and n_touch are what the query gives
     n_touch = int(0)
     k = int(0)
     for j in wp.hash_grid_query(grid, xi, p.r_contact):
@@ -341,13 +428,35 @@ class HeatPairs:
         self.pair_s = wp.zeros((capacity, row), dtype=float, device=device)
         self.phase_b = wp.zeros(capacity, dtype=wp.int32, device=device)
         self.temp_b = wp.zeros(capacity, dtype=float, device=device)
+        # rows kept where nothing moved (see STAMP_MARGIN); keep_unchanged_rows=False rebuilds every
+        # row every build (tests compare the two)
+        self.keep_unchanged_rows = True
+        self.stamp_dim = int(min(128, max(16, round(2 * capacity ** (1 / 3)))))  # as the solver's grid
+        self.cell_stamp = wp.zeros(self.stamp_dim**3, dtype=wp.int32, device=device)
+        self.x_last = wp.zeros(capacity, dtype=wp.vec3, device=device)
+        self.book = wp.array([0, 0, 1], dtype=wp.int32, device=device)  # the first build rebuilds all
+        self._n_last = 0
+
+    def invalidate(self) -> None:
+        """Rebuild every row at the next build: n_touch was written by another pass (the direct
+        kernel), or particles vanished. A device-side fill, so a captured graph replays it too."""
+        self.book[2:3].fill_(1)
 
     def build(self, model, state, grid: wp.HashGrid, n_touch: wp.array) -> None:
         """Find the pairs at the substep's positions (the grid must be built on them); counts the
-        touching neighbours into n_touch on the way, as the direct kernel does."""
-        wp.launch(build_heat_pairs, dim=state.n_sim, device=model.device, inputs=[
-            grid.id, model.params, state.x, model.thermal_mode],
-            outputs=[self.n_pairs, self.pair_j, self.pair_s, n_touch])
+        touching neighbours into n_touch on the way, as the direct kernel does. Rows whose
+        particles within r_c stood still since the last build are kept as they are."""
+        n, p, dev = state.n_sim, model.params, model.device
+        if n < self._n_last or not self.keep_unchanged_rows:
+            self.invalidate()
+        w_inv = 1.0 / p.support_radius_m
+        wp.launch(begin_pair_build, dim=1, device=dev, inputs=[self.book])
+        wp.launch(stamp_moved, dim=n, device=dev, inputs=[state.x, self._n_last, w_inv, self.stamp_dim, self.book],
+                  outputs=[self.x_last, self.cell_stamp])
+        wp.launch(build_heat_pairs, dim=n, device=dev, inputs=[
+            grid.id, p, state.x, model.thermal_mode, self.n_pairs, self.pair_j, self.pair_s, n_touch, self.book,
+            self.cell_stamp, p.r_contact + STAMP_MARGIN * p.d, w_inv, self.stamp_dim])
+        self._n_last = n
 
     def eval_heat_cycles(self, model, state, ambient: wp.array, grid: wp.HashGrid, dt: float, cycles: int,
                          n_touch: wp.array, area_fit: wp.array, n_changed: wp.array) -> None:

@@ -276,6 +276,8 @@ class Solver:
                     pairs.eval_heat_cycles(m, s, self.ambient, self.grid, dt / cycles, cycles, self.n_touch,
                                            self.area_air, self.n_changed)
         else:
+            if self._heat_pairs is not None:
+                self._heat_pairs.invalidate()  # (the direct kernel writes n_touch: the list's rows must follow)
             for _ in range(cycles):
                 with self._timer("heat"):
                     heat.eval_heat_transfer(m, s, self.ambient, self.grid, dt / cycles, self.n_touch, self.area_air)
