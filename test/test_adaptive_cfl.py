@@ -3,10 +3,11 @@ read once a step, instead of from the fastest the scene may reach (Simulation._p
 
 What it holds: where the CFL limit sets the substeps (the heater scene's slow meltwater), the step
 takes far fewer of them and melts the same ice with the energy books exact; where another limit
-sets them (a still tank: the contact springs), nothing changes, bit for bit (on a GPU, to the
-bodies' atomic sums); the option is refused with the weakly compressible models, which the sound
-speed binds; counts that change from step to step each replay their own captured graph, and the
-replayed run is the launched one.
+sets them (a floating block: the contact springs), nothing changes, bit for bit (on a GPU, to the
+bodies' atomic sums); where no body can move (pinned ice, or none), the springs' limit is
+dropped; the option is refused with the weakly compressible models, which the sound speed binds;
+counts that change from step to step each replay their own captured graph, and the replayed run is
+the launched one.
 """
 
 import collections
@@ -68,17 +69,21 @@ def test_slow_meltwater_takes_fewer_substeps_and_melts_the_same(device):
 
 
 def test_where_another_limit_binds_nothing_changes(device):
-    # test_dfsph.py's still tank: its contact springs (0.71 ms) bind, not the CFL limit (3.1 ms),
-    # so the adaptive plan takes the static 15 substeps and the run is the same, bit for bit
+    # The floating block of scenes.py (a free 4-voxel cube in a tank) with dfsph: its contact
+    # springs (0.71 ms) bind, not the CFL limit (3.1 ms), so the adaptive plan takes the static 29
+    # substeps and the run is the same, bit for bit. (test_dfsph.py's still tank, which this test
+    # used before 2026-12-24, holds no ice: no body the springs could move, so the plan now
+    # drops their limit there; test_pinned_ice_alone_drops_the_contact_limit.)
+    from scenes import floating_block
+
     sims = []
     for adapt in (False, True):
-        sc = T.tank("dfsph")
-        sc["solver"]["adaptive_cfl"] = adapt
-        sim = Simulation(sc, device=device)
+        sim = Simulation(floating_block(solver={"pressure_model": "dfsph", "adaptive_cfl": adapt}), device=device)
+        assert sim.model.substep_limits_s["contact"] < sim.model.substep_limits_s["cfl"]
         counts, _ = run_counting(sim, 20)
         sims.append((sim, counts))
     (a, ca), (b, cb) = sims
-    assert ca == cb == collections.Counter({15: 20})
+    assert ca == cb == collections.Counter({29: 20})
     pa, pb = a.particles(), b.particles()
     assert_same_runs([pa["position"], pa["velocity"]], [pb["position"], pb["velocity"]], device)
 
@@ -148,3 +153,35 @@ def test_the_fastest_speed_is_the_largest_of_the_ice_and_water_alone(n):
     moving = phase[:n] != 2
     want = float(np.linalg.norm(v[:n][moving], axis=1).max()) if moving.any() else 0.0
     assert out.numpy()[0] == pytest.approx(want, rel=1e-6)
+
+
+def test_pinned_ice_alone_drops_the_contact_limit(device):
+    # The ice spike (Fig. 10) at 1 cm voxels with --fast's options: drops freeze onto a pinned
+    # block and are pinned with it, so no body can move and the contact springs' limit (2.0 ms
+    # here, at least 9 substeps a step) guards nothing; the plan takes the CFL's (measured
+    # 2026-12-24, CPU: 2-3 substeps a step, against 12 with the limit kept, and after 4 s the
+    # same 79 ice and 10 water particles). The spike must still grow as test_paper_scenes' does
+    # (its block's top layer passed), one pinned body, and the books
+    # stay exact. Where a body is free (the floating block above) the limit binds as before;
+    # where there is no ice at all (test_dfsph.py's still tank) it is dropped as here.
+    import math
+
+    from ice_melt_sim.scene.fast import FAST_OVERRIDES
+
+    sim = Simulation("ice_spike", overrides=[*FAST_OVERRIDES, "voxel_size_m=0.01"], device=device)
+    n_contact = math.ceil(sim.scene.time_step_s / sim.model.substep_limits_s["contact"] - 1e-9)
+    p = sim.particles()
+    n0, top0, e0 = sim.last_stats.n_ice, p["position"][:, 2].max(), sim.last_stats.total_energy_j
+    counts, s = run_counting(sim, 240)
+    assert max(counts) < n_contact, (counts, n_contact)
+    p = sim.particles()
+    ice = p["phase"] == 0
+    assert s.n_ice > n0 + 3
+    assert p["position"][ice][:, 2].max() > top0 + 0.004
+    assert s.n_bodies == 1 and sim.bodies()[0].pinned
+    tank = Simulation(T.tank("dfsph") | {"solver": {"pressure_model": "dfsph", "adaptive_cfl": True}}, device=device)
+    assert "contact" in tank.model.substep_limits_s
+    counts, _ = run_counting(tank, 5)
+    assert max(counts) < 15, counts  # (15 with the springs' limit)
+    moved = s.energy_in_total_j
+    assert abs((s.total_energy_j - e0) - moved) < 1e-9 * max(abs(moved), 1.0)

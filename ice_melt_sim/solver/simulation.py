@@ -181,6 +181,14 @@ class Simulation:
         v = max(1.25 * float(self._speed_buf.numpy()[0]) + g * dt, 0.1)
         h = self.model.params.support_radius_m
         limits["cfl"] = max(limits["cfl"], self.scene.solver.cfl_number * h / v)
+        if "contact" in limits and self._all_bodies_pinned():
+            # contact springs move only free bodies (a pinned one ignores its forces): with none
+            # there, their limit guards nothing this step (the ice spike: drops freeze onto the
+            # pinned block and are pinned with it). Bodies and their flags change only at a
+            # relabelling, at the end of a step, and ice frozen within a step stands still until
+            # then (no body yet), so a free body (a fragment breaking off, a drop freezing apart)
+            # brings the limit back from the next step's plan on, before it first moves
+            del limits["contact"]
         n_static = substep_plan(dt, self.model.substep_limits_s)[0]
         n, _ = substep_plan(dt, limits)
         n = min(nice_substeps(n), n_static)
@@ -190,6 +198,12 @@ class Simulation:
         self._set_plan(n, limits)
         if self.heat_evaluations > self.scene.solver.max_substeps:
             self._set_plan(n_static, self.model.substep_limits_s)  # (heat's rounding: keep the static plan)
+
+    def _all_bodies_pinned(self) -> bool:
+        """Whether every ice body is pinned (none can be moved by a contact); host-side flags
+        from the last relabelling, so no device read."""
+        rb = self.solver.rigid
+        return bool(np.all(rb.pinned_host[: rb.count]))
 
     def _set_plan(self, n: int, limits: dict[str, float]) -> None:
         """The step's plan: n substeps; heat every heat_every of them (solver.heat_interval: cfl,

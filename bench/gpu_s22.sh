@@ -1,0 +1,29 @@
+#!/usr/bin/env bash
+# The twenty-second session's call (device tool, after the first call that copied .devwarp/a): the
+# GPU tests of its changes (heat pair rows kept where nothing moved; the contact limit dropped
+# where every body is pinned) and of the twenty-first session's passes not yet run on a GPU (the
+# per-pass table test, radiation's and the statistics' block sums, union-find's retry), then
+# --fast from the tree in .before and from this one on the scenes the changes touch (example_sph
+# beside the after run). Outputs into $OUT, tarred into one file after each stage.
+set -uo pipefail
+REAL=$OUT
+OUT=/tmp/o
+mkdir -p "$OUT"
+export OUT
+pack() {  # everything so far into one file under the real $OUT (a run cut short still returns it)
+  tar czf /tmp/all.tgz -C "$OUT" . && cp /tmp/all.tgz "$REAL/all.tgz"
+}
+NO_WARMUP=1 PYTEST_TIMEOUT="${PYTEST_TIMEOUT:-200}" bash bench/gpu_session.sh pytest test/test_heat.py \
+  test/test_adaptive_cfl.py test/test_water_neighbours.py test/test_radiation.py test/test_rigid_bodies.py \
+  -k "pair or kept or rows or pinned or another_limit or each_pass or union_find or labels or books or energy"
+pack
+export PYTHONPATH=/tmp/site:/tmp/site2:$PWD PYTHONUNBUFFERED=1
+for t in before after; do
+  r=$PWD; x=(--no-example-sph)
+  [ "$t" = before ] && r=$PWD/.before
+  [ "$t" = after ] && x=()
+  (cd "$r" && PYTHONPATH=/tmp/site:/tmp/site2:$r timeout "${BENCH_TIMEOUT:-150}" python3 bench/bench_paper.py --device cuda:0 \
+     --fast --steps "${STEPS:-5}" --run-in 3 "${x[@]}" --scenes "${SCENES:-heater_behind_object,ice_spike,icicle,large_melt}" \
+     --json "$OUT/s22_$t.json" 2>"$OUT/s22_${t}_err.log" | grep -v "^|---" | tee "$OUT/s22_$t.md")
+  pack
+done
