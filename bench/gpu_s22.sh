@@ -4,7 +4,7 @@
 # where every body is pinned) and of the twenty-first session's passes not yet run on a GPU (the
 # per-pass table test, radiation's and the statistics' block sums, union-find's retry), then
 # --fast from the tree in .before and from this one on the scenes the changes touch (example_sph
-# beside the after run). Outputs into $OUT, tarred into one file after each stage.
+# beside the after run; 20 steps of run-in: the spike's drip reaches its steady 32 substeps by step 15). Outputs into $OUT, tarred into one file after each stage.
 set -uo pipefail
 REAL=$OUT
 OUT=/tmp/o
@@ -23,7 +23,7 @@ for t in before after; do
   [ "$t" = before ] && r=$PWD/.before
   [ "$t" = after ] && x=()
   (cd "$r" && PYTHONPATH=/tmp/site:/tmp/site2:$r timeout "${BENCH_TIMEOUT:-150}" python3 bench/bench_paper.py --device cuda:0 \
-     --fast --steps "${STEPS:-5}" --run-in 3 "${x[@]}" --scenes "${SCENES:-heater_behind_object,ice_spike,icicle,large_melt}" \
+     --fast --steps "${STEPS:-5}" --run-in "${RUN_IN:-20}" "${x[@]}" --scenes "${SCENES:-heater_behind_object,ice_spike,icicle,large_melt}" \
      --json "$OUT/s22_$t.json" 2>"$OUT/s22_${t}_err.log" | grep -v "^|---" | tee "$OUT/s22_$t.md")
   pack
 done
