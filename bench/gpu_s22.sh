@@ -4,7 +4,8 @@
 # where every body is pinned) and of the twenty-first session's passes not yet run on a GPU (the
 # per-pass table test, radiation's and the statistics' block sums, union-find's retry), then
 # --fast from the tree in .before and from this one on the scenes the changes touch (example_sph
-# beside the after run; 20 steps of run-in: the spike's drip reaches its steady 32 substeps by step 15). Outputs into $OUT, tarred into one file after each stage.
+# beside the after run; 20 steps of run-in: the spike's drip reaches its steady 32 substeps by
+# step 15). Outputs into $OUT, tarred into one file after each stage.
 set -uo pipefail
 REAL=$OUT
 OUT=/tmp/o
