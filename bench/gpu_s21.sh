@@ -4,14 +4,7 @@
 # union-find labels), then --fast from the tree in .before and from this one on the scenes its
 # changes touch (example_sph beside the after run), then the statue and the spike with softer
 # contacts and dfsph's warm start with Chebyshev. Outputs into $OUT, tarred into one file.
-set -uo pipefail
-REAL=$OUT
-OUT=/tmp/o
-mkdir -p "$OUT"
-export OUT
-pack() {  # everything so far into one file under the real $OUT (a run cut short still returns it)
-  tar czf /tmp/all.tgz -C "$OUT" . && cp /tmp/all.tgz "$REAL/all.tgz"
-}
+source bench/gpu_pack.sh
 NO_WARMUP=1 PYTEST_TIMEOUT="${PYTEST_TIMEOUT:-120}" bash bench/gpu_session.sh pytest test/test_water_neighbours.py \
   test/test_exposed_area.py
 pack

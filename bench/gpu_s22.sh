@@ -6,14 +6,7 @@
 # --fast from the tree in .before and from this one on the scenes the changes touch (example_sph
 # beside the after run; 20 steps of run-in: the spike's drip reaches its steady 32 substeps by
 # step 15). Outputs into $OUT, tarred into one file after each stage.
-set -uo pipefail
-REAL=$OUT
-OUT=/tmp/o
-mkdir -p "$OUT"
-export OUT
-pack() {  # everything so far into one file under the real $OUT (a run cut short still returns it)
-  tar czf /tmp/all.tgz -C "$OUT" . && cp /tmp/all.tgz "$REAL/all.tgz"
-}
+source bench/gpu_pack.sh
 NO_WARMUP=1 PYTEST_TIMEOUT="${PYTEST_TIMEOUT:-200}" bash bench/gpu_session.sh pytest test/test_heat.py \
   test/test_adaptive_cfl.py test/test_water_neighbours.py test/test_radiation.py test/test_rigid_bodies.py \
   -k "pair or kept or rows or pinned or another_limit or each_pass or union_find or labels or books or energy"
