@@ -9,7 +9,7 @@
 source bench/gpu_pack.sh
 NO_WARMUP=1 PYTEST_TIMEOUT="${PYTEST_TIMEOUT:-200}" bash bench/gpu_session.sh pytest test/test_heat.py \
   test/test_adaptive_cfl.py test/test_water_neighbours.py test/test_radiation.py test/test_rigid_bodies.py \
-  -k "pair or kept or rows or pinned or another_limit or each_pass or union_find or labels or books or energy"
+  -k "${TESTS_K:-pair or kept or rows or pinned or another_limit or each_pass or union_find or labels or books or energy}"
 pack
 export PYTHONPATH=/tmp/site:/tmp/site2:$PWD PYTHONUNBUFFERED=1
 for t in before after; do
