@@ -445,7 +445,8 @@ class HeatPairs:
     def build(self, model, state, grid: wp.HashGrid, n_touch: wp.array) -> None:
         """Find the pairs at the substep's positions (the grid must be built on them); counts the
         touching neighbours into n_touch on the way, as the direct kernel does. Rows whose
-        particles within r_c stood still since the last build are kept as they are."""
+        particles within r_c stood still since the last build are kept as they are, and so are
+        their entries of n_touch: pass the same n_touch every build (the solver's)."""
         n, p, dev = state.n_sim, model.params, model.device
         if n < self._n_last or not self.keep_unchanged_rows:
             self.invalidate()
