@@ -241,6 +241,11 @@ def test_heat_pair_rows_are_kept_only_where_nothing_moved(device):
     # (a move stamps two cells 2 d wide, and rows within r_c of them rebuild: ~5 d boxes, a good
     # part of this small tank; measured 226 of 429 rows kept)
     assert n_changed >= 5 and n_kept > 0.4 * np.count_nonzero(conducts), (n_changed, n_kept)
+    # (3) after invalidate() (the direct kernel wrote the touching counts) the next build
+    # searches every row again: no poisoned row is left, and the list is the fresh one
+    pairs.pair_s.assign(poisoned)
+    pairs.invalidate()
+    assert build(pairs) == fresh
 
 
 def test_kept_heat_pair_rows_give_the_runs_of_rebuilt_ones(device):
