@@ -32,7 +32,7 @@ from __future__ import annotations
 import warp as wp
 
 from .params import (AREA_SURFACE_FIT, HEAT_PAPER, ICE, RIGID, THERMAL_CONDUCTING, THERMAL_FIXED, THERMAL_INSULATED, WATER,
-                     Params, lap_viscosity)
+                     Params, hash_grid_dim, lap_viscosity)
 from .phase_change import eval_phase_change, settle_phase, temperature_of
 
 wp.set_module_options({"enable_backward": False})
@@ -237,19 +237,27 @@ STAMP_MARGIN = 0.05  # over d, added to r_c: a float32 rounding at a cell's edge
 
 
 @wp.func
-def stamp_cell(x: wp.vec3, w_inv: float, dim: int) -> int:
-    """The table slot of the r_e-wide cell holding x (the coordinates wrapped into dim^3; a
-    coordinate that is not finite maps to cell 0, so it is still stamped somewhere)."""
+def table_slot(c: wp.vec3i, dim: int) -> int:
+    """The slot of integer cell c in the dim^3 table (each coordinate wrapped into 0..dim-1)."""
     idx = int(0)
     for a in range(3):
-        c = wp.floor(x[a] * w_inv)
-        if not (c > -1.0e9 and c < 1.0e9):
-            c = 0.0
-        k = int(c) % dim
+        k = c[a] % dim
         if k < 0:
             k += dim
         idx = idx * dim + k
     return idx
+
+
+@wp.func
+def stamp_cell(x: wp.vec3, w_inv: float, dim: int) -> int:
+    """The table slot of the r_e-wide cell holding x (a coordinate that is not finite maps to
+    cell 0, so it is still stamped somewhere)."""
+    c = wp.vec3i(0)
+    for a in range(3):
+        f = wp.floor(x[a] * w_inv)
+        if f > -1.0e9 and f < 1.0e9:
+            c[a] = int(f)
+    return table_slot(c, dim)
 
 
 @wp.func
@@ -267,11 +275,7 @@ def cells_stamped(cell_stamp: wp.array[wp.int32], now: int, x: wp.vec3, r: float
     for cx in range(lo[0], hi[0] + 1):
         for cy in range(lo[1], hi[1] + 1):
             for cz in range(lo[2], hi[2] + 1):
-                k = wp.vec3i(cx % dim, cy % dim, cz % dim)
-                for a in range(3):
-                    if k[a] < 0:
-                        k[a] += dim
-                if cell_stamp[(k[0] * dim + k[1]) * dim + k[2]] == now:
+                if cell_stamp[table_slot(wp.vec3i(cx, cy, cz), dim)] == now:
                     return True
     return False
 
@@ -431,7 +435,7 @@ class HeatPairs:
         # rows kept where nothing moved (see STAMP_MARGIN); keep_unchanged_rows=False rebuilds every
         # row every build (tests compare the two)
         self.keep_unchanged_rows = True
-        self.stamp_dim = int(min(128, max(16, round(2 * capacity ** (1 / 3)))))  # as the solver's grid
+        self.stamp_dim = hash_grid_dim(capacity)
         self.cell_stamp = wp.zeros(self.stamp_dim**3, dtype=wp.int32, device=device)
         self.x_last = wp.zeros(capacity, dtype=wp.vec3, device=device)
         self.book = wp.array([0, 0, 1], dtype=wp.int32, device=device)  # the first build rebuilds all

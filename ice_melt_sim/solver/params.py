@@ -29,6 +29,13 @@ AREA_FACE_COUNT = wp.constant(0)  # the paper's dA = (6 - n)/6 A
 AREA_SURFACE_FIT = wp.constant(1)  # exposed faces weighted by the fitted surface's slope (exposed_area.py)
 
 
+def hash_grid_dim(capacity: int) -> int:
+    """Buckets per axis of a table of r_e-wide cells hashed into dim^3 (the solver's neighbour
+    grid, heat's cell stamps): ~8 buckets per particle up to Warp's usual 128^3 (clearing 2M
+    buckets every substep dominated small CPU scenes)."""
+    return int(min(128, max(16, round(2 * capacity ** (1 / 3)))))
+
+
 
 @wp.struct
 class Params:

@@ -36,9 +36,7 @@ class Solver:
         self.model = model
         dev = model.device
         cap = model.capacity
-        # cells r_e wide, hashed into dim^3 buckets: ~8 buckets per particle up to Warp's usual 128^3
-        # (clearing 2M buckets every substep dominated small CPU scenes)
-        dim = int(min(128, max(16, round(2 * cap ** (1 / 3)))))
+        dim = P.hash_grid_dim(cap)  # (cells r_e wide)
         self.grid = wp.HashGrid(dim, dim, dim, device=dev)
         self.acc = wp.zeros(cap, dtype=wp.vec3, device=dev)  # water acceleration [m/s^2]
         self.f_keep = wp.zeros(cap, dtype=wp.vec3, device=dev)  # no-penetration reactions [N] (sph.py)
