@@ -1,6 +1,7 @@
 # Sourced by a session's GPU script (bench/gpu_s*.sh): outputs go to /tmp/o, and pack() tars
 # everything so far into one file under the device tool's $OUT, so a run cut short at its time
-# limit still returns what it finished (the tool fetches files, not folders of many).
+# limit still returns what it finished (the tool fetches files, not folders of many);
+# before_after runs the paper scenes' before/after pair.
 set -uo pipefail
 REAL=$OUT
 OUT=/tmp/o
@@ -8,4 +9,19 @@ mkdir -p "$OUT"
 export OUT
 pack() {
   tar czf /tmp/all.tgz -C "$OUT" . && cp /tmp/all.tgz "$REAL/all.tgz"
+}
+
+before_after() {  # TAG RUN_IN DEFAULT_SCENES: bench_paper.py --fast from the tree in .before, then from this one
+  # (example_sph beside the after run) into $OUT/TAG_{before,after}.{json,md}, packed after each;
+  # STEPS, SCENES and BENCH_TIMEOUT from the environment
+  local tag=$1 run_in=$2 scenes=$3 t r x
+  for t in before after; do
+    r=$PWD; x=(--no-example-sph)
+    [ "$t" = before ] && r=$PWD/.before
+    [ "$t" = after ] && x=()
+    (cd "$r" && PYTHONPATH=/tmp/site:/tmp/site2:$r timeout "${BENCH_TIMEOUT:-150}" python3 bench/bench_paper.py --device cuda:0 \
+       --fast --steps "${STEPS:-5}" --run-in "$run_in" "${x[@]}" --scenes "${SCENES:-$scenes}" \
+       --json "$OUT/${tag}_$t.json" 2>"$OUT/${tag}_${t}_err.log" | grep -v "^|---" | tee "$OUT/${tag}_$t.md")
+    pack
+  done
 }

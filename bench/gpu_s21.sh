@@ -13,15 +13,7 @@ ICE_MELT_TEST_DEVICE=cuda:0 timeout 90 python3 -m pytest -q -p no:cacheprovider 
   -k "body_sums or union_find or labels or dumbbell or splits" > "$OUT/gpu_rigid_tests.log" 2>&1
 tail -3 "$OUT/gpu_rigid_tests.log"
 pack
-for t in before after; do
-  r=$PWD; x=(--no-example-sph)
-  [ "$t" = before ] && r=$PWD/.before
-  [ "$t" = after ] && x=()
-  (cd "$r" && PYTHONPATH=/tmp/site:/tmp/site2:$r timeout "${BENCH_TIMEOUT:-150}" python3 bench/bench_paper.py --device cuda:0 \
-     --fast --steps "${STEPS:-5}" --run-in 3 "${x[@]}" --scenes "${SCENES:-heater_behind_object,icicle,large_melt,ice_spike}" \
-     --json "$OUT/s21_$t.json" 2>"$OUT/s21_${t}_err.log" | grep -v "^|---" | tee "$OUT/s21_$t.md")
-  pack
-done
+before_after s21 3 heater_behind_object,icicle,large_melt,ice_spike
 timeout "${SOFT_TIMEOUT:-110}" python3 bench/bench_paper.py --device cuda:0 --fast --steps 5 --run-in 3 --no-example-sph \
   --scenes statue_in_hot_water,ice_spike --set contact.sag_fraction=0.08 --set solver.pressure_warm_start=true \
   --set solver.pressure_chebyshev_rho=0.9 --json "$OUT/s21_soft.json" 2>"$OUT/s21_soft_err.log" | grep -v "^|---" \

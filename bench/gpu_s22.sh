@@ -12,12 +12,4 @@ NO_WARMUP=1 PYTEST_TIMEOUT="${PYTEST_TIMEOUT:-200}" bash bench/gpu_session.sh py
   -k "${TESTS_K:-pair or kept or rows or pinned or another_limit or each_pass or union_find or labels or books or energy}"
 pack
 export PYTHONPATH=/tmp/site:/tmp/site2:$PWD PYTHONUNBUFFERED=1
-for t in before after; do
-  r=$PWD; x=(--no-example-sph)
-  [ "$t" = before ] && r=$PWD/.before
-  [ "$t" = after ] && x=()
-  (cd "$r" && PYTHONPATH=/tmp/site:/tmp/site2:$r timeout "${BENCH_TIMEOUT:-150}" python3 bench/bench_paper.py --device cuda:0 \
-     --fast --steps "${STEPS:-5}" --run-in "${RUN_IN:-20}" "${x[@]}" --scenes "${SCENES:-heater_behind_object,ice_spike,icicle,large_melt}" \
-     --json "$OUT/s22_$t.json" 2>"$OUT/s22_${t}_err.log" | grep -v "^|---" | tee "$OUT/s22_$t.md")
-  pack
-done
+before_after s22 "${RUN_IN:-20}" heater_behind_object,ice_spike,icicle,large_melt
