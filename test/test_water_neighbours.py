@@ -191,8 +191,7 @@ def test_each_pass_over_the_table_sums_what_the_grid_walk_sums():
         err = pr.err.numpy()[[dfsph.ERR_SUM, dfsph.ERR_COUNT]].copy()
         pr.k.assign(push)
         pr.k_sum.zero_()
-        lists.launch(dfsph.apply_stiffness, m.device, [sv.grid.id, m.params, dt, s.x, s.phase, m.mass, pr.k, pr.err,
-                                                       s.v, pr.k_sum, *lists.table])
+        pr._apply(s, sv.grid, dt, 0, 0.0, 0)  # (no decision: K applied as it is)
         dv = s.v.numpy()[: s.n] - v0.numpy()[: s.n]
         wp.copy(s.v, v0)
         sv.acc.zero_()
@@ -203,9 +202,17 @@ def test_each_pass_over_the_table_sums_what_the_grid_walk_sums():
         return out
 
     on, off = passes(True), passes(False)
+    # a stiffness is K = (rho + dt D rho/Dt - rho0) alpha / dt^2: a difference of terms of rho0's size,
+    # so a sum rounded in another order on a GPU moves it by a few float32 ulps of rho0 times
+    # alpha / dt^2, however small K is (measured on an H200, 2026-12-24: one particle of 1380 off by
+    # 5.4e-8 where 1e-5 of the largest K was 3.3e-9); 8 ulps of that scale, and 1e-5 of the largest
+    # value for the rest
+    k_round = 8.0 * float(np.spacing(np.float32(m.scene.materials.water.density_kg_m3))) * float(
+        pr.alpha.numpy()[: s.n].max()) / dt**2
     for name, a, b in zip(["stiffness", "error", "velocity change", "acceleration", "fluid force"], on, off, strict=True):
         assert np.abs(b).max() > 0.0, name  # (something to compare)
         if ON_CPU:
             np.testing.assert_array_equal(a, b, err_msg=name)
         else:
-            np.testing.assert_allclose(a, b, rtol=0.0, atol=1e-5 * float(np.abs(b).max()), err_msg=name)
+            atol = 1e-5 * float(np.abs(b).max()) + (k_round if name == "stiffness" else 0.0)
+            np.testing.assert_allclose(a, b, rtol=0.0, atol=atol, err_msg=name)

@@ -45,11 +45,17 @@ from .water_neighbours import list_water_particle, listed_count, record_neighbou
 
 wp.set_module_options({"enable_backward": False})
 
-# error accumulators: [0] sum of errors, [1] number of water particles, [2] 1 once converged,
-# [3] iterations applied, [4] the mean error when the solve stopped, [5] this iteration's
-# Chebyshev weight omega (1 without the acceleration)
-ERR_SUM, ERR_COUNT, DONE, ITERATIONS, LAST_ERROR, OMEGA = 0, 1, 2, 3, 4, 5
-ERR_SLOTS = 6
+# the solve's state on the device: the error sum and count of an iteration, in one of two pairs
+# by the iteration's parity (ERR_SUM + 2 par, ERR_COUNT + 2 par: an iteration adds into one while
+# the other is cleared for the next), 1 once converged, the iterations applied as this iteration's
+# passes read them and as its decision left them (the host reads the latter), the mean error of
+# the last decision, and the Chebyshev weight omega likewise (1 without the acceleration). The
+# decision (converged? the next omega) is taken by every thread of the passes after the stiffness
+# pass from slots no thread of that launch writes, and written by one thread into slots none of
+# them reads: no pass of one iteration reads what it writes, so no launch of its own is needed
+# (a one-thread check_converged launch per iteration was the most frequent node of a step)
+ERR_SUM, ERR_COUNT, DONE, ITERATIONS, ITERATIONS_NEXT, LAST_ERROR, OMEGA, OMEGA_NEXT = 0, 1, 4, 5, 6, 7, 8, 9
+ERR_SLOTS = 10
 # Chebyshev's semi-iteration starts after this many plain iterations: a solve that needs only a
 # few (shallow water) stays plain Jacobi; starting at once, the 10 cm test tank never came to rest
 # (RMS 3 % of sqrt(g H) after 1 s at rho = 0.9)
@@ -109,13 +115,17 @@ def list_water(grid: wp.uint64, p: Params, phase: wp.array[wp.int32], rho: wp.ar
 @wp.kernel
 def density_alpha(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
                   mass: wp.array[float], rho: wp.array[float], alpha: wp.array[float],
-                  near_water: wp.array[wp.int32], nbr_ids: wp.array2d[wp.int32], nbr_count: wp.array[wp.int32],
+                  near_water: wp.array[wp.int32], err: wp.array[float], running: wp.array[wp.int32],
+                  nbr_ids: wp.array2d[wp.int32], nbr_count: wp.array[wp.int32],
                   water_ids: wp.array[wp.int32], boundary_ids: wp.array[wp.int32], counts: wp.array[wp.int32],
                   blocks: int):
     """SPH density of the listed water (boundaries counted with their voxel volume) and the DFSPH
     factor; the lanes of a block share one particle's cells (neighbour_lanes). Each neighbour
-    within reach goes into the particle's row of the table (water_neighbours)."""
+    within reach goes into the particle's row of the table (water_neighbours). Its first thread
+    resets the solve state for the divergence solve (reset_solve: a launch of its own saved)."""
     b, lane = wp.tid()
+    if b == 0 and lane == 0:
+        reset_solve(err, running)
     h = p.support_radius_m
     q = b
     while q < counts[0]:
@@ -159,12 +169,20 @@ def density_alpha(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.ar
         q += blocks
 
 
-@wp.kernel
-def begin_solve(err: wp.array[float], running: wp.array[wp.int32]):
+@wp.func
+def reset_solve(err: wp.array[float], running: wp.array[wp.int32]):
+    """A solve's state at its start: no iterations, omega 1, the loop running."""
     for k in range(ERR_SLOTS):
         err[k] = 0.0
     err[OMEGA] = 1.0
+    err[OMEGA_NEXT] = 1.0
     running[0] = 1
+
+
+@wp.kernel
+def begin_solve(err: wp.array[float], running: wp.array[wp.int32]):
+    """reset_solve on its own (the substep's passes before a solve do it in their first thread)."""
+    reset_solve(err, running)
 
 
 @wp.func
@@ -186,6 +204,14 @@ def stiffness(grid: wp.uint64, p: Params, dt: float, divergence: int, x: wp.arra
     particle, where 36k particles adding into one slot cost 0.1 ms an iteration on an H100)."""
     b, lane = wp.tid()
     h = p.support_radius_m
+    par = int(err[ITERATIONS_NEXT]) % 2
+    if b == 0 and lane == 0:
+        # the last decision becomes what this iteration's passes read; the other pair is cleared
+        # for the next iteration (the last one read it)
+        err[ITERATIONS] = err[ITERATIONS_NEXT]
+        err[OMEGA] = err[OMEGA_NEXT]
+        err[ERR_SUM + 2 * (1 - par)] = 0.0
+        err[ERR_COUNT + 2 * (1 - par)] = 0.0
     e_sum = float(0.0)
     n_sum = float(0.0)
     q = b
@@ -227,55 +253,68 @@ def stiffness(grid: wp.uint64, p: Params, dt: float, divergence: int, x: wp.arra
             n_sum += 1.0
         q += blocks
     if lane == 0 and n_sum > 0.0:
-        wp.atomic_add(err, ERR_SUM, e_sum)
-        wp.atomic_add(err, ERR_COUNT, n_sum)
+        wp.atomic_add(err, ERR_SUM + 2 * par, e_sum)
+        wp.atomic_add(err, ERR_COUNT + 2 * par, n_sum)
 
 
-@wp.kernel
-def check_converged(err: wp.array[float], tolerance: float, min_iterations: int, max_iterations: int,
-                    rho_cheb: float, running: wp.array[wp.int32]):
-    n = err[ERR_COUNT]
+@wp.func
+def decide(err: wp.array[float], tolerance: float, min_iterations: int, max_iterations: int, rho_cheb: float):
+    """This iteration's decision from its stiffness pass's error (the slots no pass after it
+    writes): (converged, the mean error, the iterations applied after it, whether the loop stops,
+    omega). The error is that of the velocities before this iteration's correction: below the
+    tolerance (after the minimum number of corrections), the correction is not applied and the
+    solve ends; otherwise this iteration's correction is applied, and it is the last one at
+    max_iterations."""
+    it = int(err[ITERATIONS])
+    par = it % 2
+    n = err[ERR_COUNT + 2 * par]
     e = float(0.0)
     if n > 0.0:
-        e = err[ERR_SUM] / n
+        e = err[ERR_SUM + 2 * par] / n
+    w = err[OMEGA]
+    if it >= min_iterations and e <= tolerance:
+        return True, e, it, True, w
+    it += 1
+    if rho_cheb > 0.0:
+        # Chebyshev semi-iteration (Golub & Varga 1961; for position-based solvers Wang 2015):
+        # omega_1 = 1, omega_2 = 2 / (2 - rho^2), omega_{k+1} = 4 / (4 - rho^2 omega_k)
+        # from iteration CHEBYSHEV_START on: a solve that needs only a few (shallow water)
+        # stays plain Jacobi
+        n_it = it - CHEBYSHEV_START
+        w_prev = w
+        w = 1.0
+        if n_it == 2:
+            w = 2.0 / (2.0 - rho_cheb * rho_cheb)
+        elif n_it > 2:
+            w = 4.0 / (4.0 - rho_cheb * rho_cheb * w_prev)
+    return False, e, it, it >= max_iterations, w
+
+
+@wp.func
+def record_decision(err: wp.array[float], running: wp.array[wp.int32], done: bool, e: float, it: int, stop: bool,
+                    w: float):
+    """The decision into the slots the next stiffness pass (and the host) read."""
     err[LAST_ERROR] = e
-    # the error is that of the velocities before this iteration's correction: below the tolerance
-    # (after the minimum number of corrections), the correction is not applied and the solve ends;
-    # otherwise this iteration's correction is applied, and it is the last one at max_iterations
-    if int(err[ITERATIONS]) >= min_iterations and e <= tolerance:
+    err[ITERATIONS_NEXT] = float(it)
+    err[OMEGA_NEXT] = w
+    if done:
         err[DONE] = 1.0
+    if stop:
         running[0] = 0
-    else:
-        err[ITERATIONS] = err[ITERATIONS] + 1.0
-        if int(err[ITERATIONS]) >= max_iterations:
-            running[0] = 0
-        if rho_cheb > 0.0:
-            # Chebyshev semi-iteration (Golub & Varga 1961; for position-based solvers Wang 2015):
-            # omega_1 = 1, omega_2 = 2 / (2 - rho^2), omega_{k+1} = 4 / (4 - rho^2 omega_k)
-            # from iteration CHEBYSHEV_START on: a solve that needs only a few (shallow water)
-            # stays plain Jacobi
-            n_it = int(err[ITERATIONS]) - CHEBYSHEV_START
-            w = float(1.0)
-            if n_it == 2:
-                w = 2.0 / (2.0 - rho_cheb * rho_cheb)
-            elif n_it > 2:
-                w = 4.0 / (4.0 - rho_cheb * rho_cheb * err[OMEGA])
-            err[OMEGA] = w
-    err[ERR_SUM] = 0.0
-    err[ERR_COUNT] = 0.0
 
 
 @wp.kernel
-def accelerate(phase: wp.array[wp.int32], err: wp.array[float], k: wp.array[float], k_eff: wp.array[float]):
+def accelerate(phase: wp.array[wp.int32], err: wp.array[float], tolerance: float, min_iterations: int,
+               max_iterations: int, rho_cheb: float, k: wp.array[float], k_eff: wp.array[float]):
     """Chebyshev's step on the stiffness: K~_k = omega K_k + (omega - 1) K~_{k-1}. The velocity
     update is linear in K with the positions fixed, so applying K~ is the semi-iteration
     v_{k+1} = omega (v_k + dv(K_k) - v_{k-1}) + v_{k-1} exactly, and k_sum, summed from K~, stays
     the momentum the water took from the boundaries. K~ >= 0 (omega >= 1 and K >= 0): it only
     pushes, as plain Jacobi does."""
     i = wp.tid()
-    if err[DONE] > 0.0 or phase[i] != WATER:
+    done, e, it, stop, w = decide(err, tolerance, min_iterations, max_iterations, rho_cheb)
+    if done or phase[i] != WATER:
         return
-    w = err[OMEGA]
     kt = w * k[i] + (w - 1.0) * k_eff[i]
     k[i] = kt
     k_eff[i] = kt
@@ -296,15 +335,22 @@ def push_term(j: int, xi: wp.vec3, ki: float, dt: float, x: wp.array[wp.vec3], p
 
 @wp.kernel
 def apply_stiffness(grid: wp.uint64, p: Params, dt: float, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
-                    mass: wp.array[float], k: wp.array[float], err: wp.array[float], v: wp.array[wp.vec3],
-                    k_sum: wp.array[float], nbr_ids: wp.array2d[wp.int32], nbr_count: wp.array[wp.int32],
-                    water_ids: wp.array[wp.int32], boundary_ids: wp.array[wp.int32], counts: wp.array[wp.int32],
-                    blocks: int):
+                    mass: wp.array[float], k: wp.array[float], err: wp.array[float], check: int, tolerance: float,
+                    min_iterations: int, max_iterations: int, rho_cheb: float, running: wp.array[wp.int32],
+                    v: wp.array[wp.vec3], k_sum: wp.array[float], nbr_ids: wp.array2d[wp.int32],
+                    nbr_count: wp.array[wp.int32], water_ids: wp.array[wp.int32], boundary_ids: wp.array[wp.int32],
+                    counts: wp.array[wp.int32], blocks: int):
     """v_i -= dt sum_j m_j (K_i + K_j) grad W_ij (boundaries: m_b (1 + mirror) K_i) for the listed
-    water, over its row of neighbours (or its cells); K_i is added to k_sum (the boundary forces)."""
+    water, over its row of neighbours (or its cells); K_i is added to k_sum (the boundary forces).
+    check: 1 in a solve's loop, where this iteration's decision (decide) is taken here and its
+    first thread records it; 0 applies K without one (the warm start's application)."""
     b, lane = wp.tid()
-    if err[DONE] > 0.0:
-        return
+    if check != 0:
+        done, e, it, stop, w = decide(err, tolerance, min_iterations, max_iterations, rho_cheb)
+        if b == 0 and lane == 0:
+            record_decision(err, running, done, e, it, stop, w)
+        if done:
+            return
     h = p.support_radius_m
     q = b
     while q < counts[0]:
@@ -357,16 +403,14 @@ def keep_warm(k_sum: wp.array[float], k_before: wp.array[float], k_warm: wp.arra
     k_warm[i] = k_sum[i] - k_before[i]
 
 
-@wp.kernel
-def implicit_pressure(p: Params, phase: wp.array[wp.int32], k_sum: wp.array[float], p_implicit: wp.array[float]):
+@wp.func
+def implicit_pressure(p: Params, i: int, k_sum: wp.array[float], p_implicit: wp.array[float]):
     """A water particle keeps a running mean of the pressure applied to it, rho0^2 sum K, in
     p_implicit [Pa], over about IMPLICIT_PRESSURE_MEMORY substeps (sph.boundary_pressure bounds the
     hydrostatic step with it): one substep's sum is a noisy estimate, zero whenever a solve had
     nothing to correct, and a bound that dropped to zero then let the step vanish for a substep and
     kicked the water (a submerged box felt a sideways force of 0.4 rho g V)."""
-    i = wp.tid()
-    if phase[i] == WATER:
-        p_implicit[i] = p_implicit[i] + (p.rho0 * p.rho0 * k_sum[i] - p_implicit[i]) / IMPLICIT_PRESSURE_MEMORY
+    p_implicit[i] = p_implicit[i] + (p.rho0 * p.rho0 * k_sum[i] - p_implicit[i]) / IMPLICIT_PRESSURE_MEMORY
 
 
 @wp.kernel
@@ -401,19 +445,26 @@ def pressure_on_boundaries(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], pha
 
 
 @wp.kernel
-def advance_velocity(p: Params, dt: float, phase: wp.array[wp.int32], acc: wp.array[wp.vec3], v: wp.array[wp.vec3]):
-    """v* = v + dt (a_non-pressure + g) for the water."""
+def advance_velocity(p: Params, dt: float, phase: wp.array[wp.int32], acc: wp.array[wp.vec3], v: wp.array[wp.vec3],
+                     err: wp.array[float], running: wp.array[wp.int32]):
+    """v* = v + dt (a_non-pressure + g) for the water; the first thread resets the solve state for
+    the density solve that follows (reset_solve)."""
     i = wp.tid()
+    if i == 0:
+        reset_solve(err, running)
     if phase[i] == WATER:
         v[i] = v[i] + dt * (acc[i] + p.gravity)
 
 
 @wp.kernel
-def advance_position(p: Params, dt: float, phase: wp.array[wp.int32], x: wp.array[wp.vec3], v: wp.array[wp.vec3]):
-    """x += dt v for the water; the domain box stops particles (normal velocity removed)."""
+def advance_position(p: Params, dt: float, phase: wp.array[wp.int32], x: wp.array[wp.vec3], v: wp.array[wp.vec3],
+                     k_sum: wp.array[float], p_implicit: wp.array[float]):
+    """x += dt v for the water; the domain box stops particles (normal velocity removed). The
+    substep's applied pressure into p_implicit's running mean (implicit_pressure) in the same pass."""
     i = wp.tid()
     if phase[i] != WATER:
         return
+    implicit_pressure(p, i, k_sum, p_implicit)
     vi = v[i]
     xi, vi = stop_at_domain(x[i] + dt * vi, vi, p)
     x[i] = xi
@@ -449,7 +500,7 @@ class PressureSolver:
         """(iterations applied, mean error at the end) of the last solve: a host copy, for
         diagnostics and tests."""
         e = self.err.numpy()
-        return int(e[ITERATIONS]), float(e[LAST_ERROR])
+        return int(e[ITERATIONS_NEXT]), float(e[LAST_ERROR])
 
     def eval_density_alpha(self, state, grid: wp.HashGrid, rho: wp.array, near_water: wp.array, lists: WaterLists,
                            acc: wp.array) -> None:
@@ -463,39 +514,46 @@ class PressureSolver:
             grid.id, m.params, state.phase, rho, self.alpha, self.k, self.k_sum, self.k_warm, acc, state.f_fluid,
             lists.table[1], lists.water_ids, lists.counts])
         lists.launch(density_alpha, m.device, [grid.id, m.params, state.x, state.phase, m.mass, rho, self.alpha,
-                                               near_water, *lists.table])
+                                               near_water, self.err, self.running, *lists.table])
 
     def _solve(self, state, grid, rho, dt, divergence: bool, tolerance: float, min_iterations: int) -> None:
         """Jacobi iterations until the tolerance or max_iterations, as a device-side loop
         (wp.capture_while: a conditional node in a CUDA graph, a host loop reading the flag when not
         captured). Launching max_iterations fixed iterations that return at once after convergence
-        cost more than the solve itself: every such launch still spans all particles."""
+        cost more than the solve itself: every such launch still spans all particles. The pass
+        before a solve has reset its state (reset_solve: density_alpha for the divergence solve,
+        advance_velocity for the density solve)."""
         m = self.model
-        wp.launch(begin_solve, dim=1, device=m.device, inputs=[self.err, self.running])
         if self.k_eff is not None:
             self.k_eff.zero_()
         warm = self.warm_start and not divergence
         if warm:
             wp.launch(warm_start, dim=state.n_sim, device=m.device, inputs=[
                 state.phase, self.k_warm, self.k_sum, self.k_before, self.k])
-            self.lists.launch(apply_stiffness, m.device, [
-                grid.id, m.params, dt, state.x, state.phase, m.mass, self.k, self.err, state.v, self.k_sum, *self.lists.table])
+            self._apply(state, grid, dt, 0, tolerance, min_iterations)
         wp.capture_while(self.running, self._iteration, state=state, grid=grid, rho=rho, dt=dt,
                          divergence=int(divergence), tolerance=tolerance, min_iterations=min_iterations)
         if warm:
             wp.launch(keep_warm, dim=state.n_sim, device=m.device, inputs=[self.k_sum, self.k_before, self.k_warm])
 
+    def _apply(self, state, grid, dt, check: int, tolerance: float, min_iterations: int) -> None:
+        m = self.model
+        self.lists.launch(apply_stiffness, m.device, [
+            grid.id, m.params, dt, state.x, state.phase, m.mass, self.k, self.err, check, tolerance, min_iterations,
+            self.max_iterations, self.chebyshev_rho, self.running, state.v, self.k_sum, *self.lists.table])
+
     def _iteration(self, state, grid, rho, dt, divergence, tolerance, min_iterations) -> None:
+        """One Jacobi iteration: the stiffness pass (its error summed), [Chebyshev's step], the
+        application, which decides on the error whether it applies and whether the loop goes on."""
         m = self.model
         self.lists.launch(stiffness, m.device, [
             grid.id, m.params, dt, divergence, state.x, state.v, state.phase, m.mass, rho, self.alpha, self.err, self.k,
             *self.lists.table])
-        wp.launch(check_converged, dim=1, device=m.device, inputs=[
-            self.err, tolerance, min_iterations, self.max_iterations, self.chebyshev_rho, self.running])
         if self.k_eff is not None:
-            wp.launch(accelerate, dim=state.n_sim, device=m.device, inputs=[state.phase, self.err, self.k, self.k_eff])
-        self.lists.launch(apply_stiffness, m.device, [
-            grid.id, m.params, dt, state.x, state.phase, m.mass, self.k, self.err, state.v, self.k_sum, *self.lists.table])
+            wp.launch(accelerate, dim=state.n_sim, device=m.device, inputs=[
+                state.phase, self.err, tolerance, min_iterations, self.max_iterations, self.chebyshev_rho, self.k,
+                self.k_eff])
+        self._apply(state, grid, dt, 1, tolerance, min_iterations)
 
     def eval_divergence_solve(self, state, grid, rho, dt: float) -> None:
         """Make the water's velocity field divergence-free (where it is compressing)."""
@@ -506,21 +564,23 @@ class PressureSolver:
         """Correct the predicted velocities so the water ends the substep at rest density."""
         self._solve(state, grid, rho, dt, False, self.tolerance, 1)
 
-    def eval_boundary_forces(self, state, grid, p_implicit: wp.array) -> None:
-        """The water's pressure on the listed boundary particles (f_fluid), and each water
-        particle's applied pressure [Pa] (p_implicit)."""
+    def eval_boundary_forces(self, state, grid) -> None:
+        """The water's pressure on the listed boundary particles (f_fluid)."""
         m = self.model
-        wp.launch(implicit_pressure, dim=state.n_sim, device=m.device, inputs=[m.params, state.phase, self.k_sum, p_implicit])
         self.lists.launch(pressure_on_boundaries, m.device, [
             grid.id, m.params, state.x, state.phase, m.mass, self.k_sum, state.f_fluid])
 
     def eval_advance_velocity(self, state, acc, dt: float) -> None:
+        """v* for the water, and the density solve's state reset (its first thread)."""
         m = self.model
-        wp.launch(advance_velocity, dim=state.n_sim, device=m.device, inputs=[m.params, dt, state.phase, acc, state.v])
+        wp.launch(advance_velocity, dim=state.n_sim, device=m.device, inputs=[
+            m.params, dt, state.phase, acc, state.v, self.err, self.running])
 
-    def eval_advance_position(self, state, dt: float) -> None:
+    def eval_advance_position(self, state, dt: float, p_implicit: wp.array) -> None:
+        """Positions of the water, and each water particle's applied pressure [Pa] (p_implicit)."""
         m = self.model
-        wp.launch(advance_position, dim=state.n_sim, device=m.device, inputs=[m.params, dt, state.phase, state.x, state.v])
+        wp.launch(advance_position, dim=state.n_sim, device=m.device, inputs=[
+            m.params, dt, state.phase, state.x, state.v, self.k_sum, p_implicit])
 
 
 SPEED_BLOCK = 256  # threads a block of fastest_speed takes the largest of (one on the CPU)

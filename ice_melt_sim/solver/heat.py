@@ -280,12 +280,12 @@ def cells_stamped(cell_stamp: wp.array[wp.int32], now: int, x: wp.vec3, r: float
     return False
 
 
-@wp.kernel
-def begin_pair_build(book: wp.array[wp.int32]):
-    """book: [this build's stamp, 1 if every row is rebuilt, a rebuild asked for (invalidate)]."""
-    book[0] = book[0] + 1
-    book[1] = book[2]
-    book[2] = 0
+# the pair list's book on the device (HeatPairs.book): [this build's stamp, 1 if this build searches
+# every row, a search of every row asked for (invalidate), the last build's stamp]. stamp_moved's
+# first thread opens a build (the stamp one past the last, the asked-for search taken) and
+# build_heat_pairs' closes it (its stamp the last one): each kernel's threads read only what no
+# thread of the same launch writes, so the build needs no launch of its own to open it
+STAMP_NOW, REBUILD_ALL, REBUILD_ASKED, STAMP_LAST = 0, 1, 2, 3
 
 
 @wp.kernel
@@ -300,7 +300,11 @@ def stamp_moved(
 ):
     i = wp.tid()
     xi = x[i]
-    now = book[0]
+    now = book[STAMP_LAST] + 1
+    if i == 0:
+        book[STAMP_NOW] = now
+        book[REBUILD_ALL] = book[REBUILD_ASKED]
+        book[REBUILD_ASKED] = 0
     if i < n_last:
         xo = x_last[i]
         if xo[0] == xi[0] and xo[1] == xi[1] and xo[2] == xi[2]:
@@ -320,20 +324,22 @@ def build_heat_pairs(
     pair_j: wp.array2d[wp.int32],  # (capacity, row): a particle's first `row` pairs
     pair_s: wp.array2d[float],  # their compact weights s
     n_touch_out: wp.array[wp.int32],
-    book: wp.array[wp.int32],  # (begin_pair_build)
+    book: wp.array[wp.int32],  # (stamp_moved opened this build)
     cell_stamp: wp.array[wp.int32],  # (stamp_moved)
     r_check: float,  # r_c + STAMP_MARGIN d [m]
     w_inv: float,
     dim: int,
 ):
     tid = wp.tid()
+    if tid == 0:
+        book[STAMP_LAST] = book[STAMP_NOW]
     i = wp.hash_grid_point_id(grid, tid)
     if thermal_mode[i] == THERMAL_INSULATED:  # (as in heat_transfer: no pairs, no query)
         n_touch_out[i] = 0
         n_pairs_out[i] = 0
         return
     xi = x[i]
-    if book[1] == 0 and not cells_stamped(cell_stamp, book[0], xi, r_check, w_inv, dim):
+    if book[REBUILD_ALL] == 0 and not cells_stamped(cell_stamp, book[STAMP_NOW], xi, r_check, w_inv, dim):
         return  # nothing within r_c moved: the row, its count and n_touch are what the query gives
     n_touch = int(0)
     k = int(0)
@@ -438,13 +444,13 @@ class HeatPairs:
         self.stamp_dim = hash_grid_dim(capacity)
         self.cell_stamp = wp.zeros(self.stamp_dim**3, dtype=wp.int32, device=device)
         self.x_last = wp.zeros(capacity, dtype=wp.vec3, device=device)
-        self.book = wp.array([0, 0, 1], dtype=wp.int32, device=device)  # the first build rebuilds all
+        self.book = wp.array([0, 0, 1, 0], dtype=wp.int32, device=device)  # the first build rebuilds all
         self._n_last = 0
 
     def invalidate(self) -> None:
         """Rebuild every row at the next build: n_touch was written by another pass (the direct
         kernel), or particles vanished. A device-side fill, so a captured graph replays it too."""
-        self.book[2:3].fill_(1)
+        self.book[REBUILD_ASKED:REBUILD_ASKED + 1].fill_(1)
 
     def build(self, model, state, grid: wp.HashGrid, n_touch: wp.array) -> None:
         """Find the pairs at the substep's positions (the grid must be built on them); counts the
@@ -455,7 +461,6 @@ class HeatPairs:
         if n < self._n_last or not self.keep_unchanged_rows:
             self.invalidate()
         w_inv = 1.0 / p.support_radius_m
-        wp.launch(begin_pair_build, dim=1, device=dev, inputs=[self.book])
         wp.launch(stamp_moved, dim=n, device=dev, inputs=[state.x, self._n_last, w_inv, self.stamp_dim, self.book],
                   outputs=[self.x_last, self.cell_stamp])
         wp.launch(build_heat_pairs, dim=n, device=dev, inputs=[

@@ -302,9 +302,9 @@ class Solver:
         with self._timer("pressure"):
             pr.eval_advance_velocity(s, self.acc, dt)
             pr.eval_density_solve(s, self.grid, self.rho, dt)
-            pr.eval_boundary_forces(s, self.grid, self.p_implicit)
+            pr.eval_boundary_forces(s, self.grid)
         with self._timer("integrate"):
-            pr.eval_advance_position(s, dt)
+            pr.eval_advance_position(s, dt, self.p_implicit)
 
     def _weakly_compressible_water(self, s: State, dt: float) -> None:
         """sph.py: pressure from the equation of state, forces, symplectic Euler."""

@@ -1,0 +1,108 @@
+"""Solver switches against each other on the same run (a benchmark, not a test).
+
+    python bench/bench_ab.py --device cuda:0 [--switch heat_rows] [--scenes ice_spike,...] [--run-in 20]
+
+Where bench_paper.py's before/after pairs run two trees one after the other, the two runs of a
+scene drift apart (rounding on a GPU, a plan that differs early on), and a scene whose cost
+follows its state (water reaching the floor, a drip) then compares two different states. Here one
+simulation of each paper scene (at the paper's scale, --fast's options) is stepped with the
+switch's settings in turn, a few replayed steps each, the graphs captured again at each change:
+both settings see the same state, to within the steps between them. Prints each setting's
+median ms per step and, from one unsynchronised step each, the largest kernels.
+
+Switches (each a solver attribute the graphs bake in):
+- heat_rows: heat's pair list keeps the rows where nothing moved (heat.HeatPairs.keep_unchanged_rows)
+  against every row searched again each build.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import warp as wp
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+
+def _heat_rows(sim, on: bool) -> None:
+    sim.solver.heat_pairs.keep_unchanged_rows = on
+
+
+SWITCHES = {"heat_rows": (("rows kept", lambda sim: _heat_rows(sim, True)),
+                          ("rows searched", lambda sim: _heat_rows(sim, False)))}
+
+
+def bench_scene(name: str, device: str, switch: str, run_in: int, reps: int, steps: int, extra) -> dict:
+    from bench_paper import kernel_times
+    from ice_melt_sim.scene.paper_scale import paper_overrides
+    from ice_melt_sim.solver import Simulation
+
+    sim = Simulation(name, overrides=[*paper_overrides(name), *extra], device=device)
+    for _ in range(run_in):
+        sim.step()
+    settings = SWITCHES[switch]
+    times: dict = {label: [] for label, _ in settings}
+    for _ in range(reps):
+        for label, apply in settings:
+            apply(sim)
+            sim._graphs, sim._graph_key = {}, None  # (captured again under this setting)
+            sim.step()
+            for _ in range(steps):
+                wp.synchronize_device(sim.device)
+                t0 = time.perf_counter()
+                sim.step()
+                wp.synchronize_device(sim.device)
+                if sim.replayed:
+                    times[label].append((time.perf_counter() - t0) * 1e3)
+    row = {"scene": name, "switch": switch, "substeps": sim.substeps, "ice": sim.last_stats.n_ice,
+           "water": sim.last_stats.n_water, "rigid": sim.last_stats.n_rigid,
+           "ms_per_step": {k: (statistics.median(v) if v else None) for k, v in times.items()},
+           "step_ms": {k: [round(x, 3) for x in v] for k, v in times.items()}}
+    if wp.get_device(sim.device).is_cuda:
+        row["kernels"] = {}
+        for label, apply in settings:
+            apply(sim)
+            row["kernels"][label] = kernel_times(sim)
+            sim.graph = True
+    return row
+
+
+def main(argv=None) -> int:
+    from ice_melt_sim.scene.fast import fast_overrides
+    from ice_melt_sim.scene.paper_scale import PAPER_SCALE
+    from ice_melt_sim.solver.warp_init import init_warp
+
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--device", default="cuda:0")
+    ap.add_argument("--switch", default="heat_rows", choices=sorted(SWITCHES))
+    ap.add_argument("--scenes", default=",".join(PAPER_SCALE))
+    ap.add_argument("--run-in", type=int, default=20)
+    ap.add_argument("--reps", type=int, default=3, help="rounds of the settings in turn")
+    ap.add_argument("--steps", type=int, default=3, help="timed steps of a setting in a round (after its capture)")
+    ap.add_argument("--set", action="append", default=[], help="a scene override after --fast's (KEY=VALUE)")
+    ap.add_argument("--json", default=None)
+    a = ap.parse_args(argv)
+    init_warp()
+    rows = []
+    for name in [x for x in a.scenes.split(",") if x]:
+        r = bench_scene(name, a.device, a.switch, a.run_in, a.reps, a.steps, [*fast_overrides(), *a.set])
+        rows.append(r)
+        print(json.dumps(r), file=sys.stderr, flush=True)
+        ms = ", ".join(f"{k} {v:.2f}" if v is not None else f"{k} (none replayed)" for k, v in r["ms_per_step"].items())
+        print(f"{name} ({r['substeps']} substeps; {r['ice']:,} / {r['water']:,} / {r['rigid']:,}): {ms} ms a step")
+        for label, k in r.get("kernels", {}).items():
+            top = ", ".join(f"{n} {t:.2f} (x{c})" for n, (t, c) in list(k["kernels_ms"].items())[:8])
+            print(f"  {label}: GPU busy {k['gpu_busy_ms']:.1f} ms, {k['launches']} launches: {top}")
+    if a.json:
+        Path(a.json).write_text(json.dumps(rows, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
