@@ -314,6 +314,49 @@ def stamp_moved(
     x_last[i] = xi
 
 
+@wp.func
+def mark_around(grid: wp.uint64, x: wp.array[wp.vec3], c: wp.vec3, r: float, now: int, row_stamp: wp.array[wp.int32]):
+    """Stamp the rows of the particles within r of c (the grid at this build's positions)."""
+    for j in wp.hash_grid_query(grid, c, r):
+        if wp.length(x[j] - c) < r:
+            row_stamp[j] = now
+
+
+@wp.kernel
+def mark_moved(
+    grid: wp.uint64,
+    x: wp.array[wp.vec3],
+    n_last: int,  # particles at the last build (those beyond are new: marked where they are)
+    r_mark: float,  # r_c + STAMP_MARGIN d [m]
+    book: wp.array[wp.int32],
+    x_last: wp.array[wp.vec3],  # positions at the last build, updated here
+    row_stamp: wp.array[wp.int32],
+):
+    """The movers' rule (HeatPairs.row_rule "movers"): a particle that moved since the last build
+    stamps the rows of every particle within r_mark of where it was and of where it is (itself
+    among them), so a row is searched again where a pair of it may have come, gone or changed
+    length. The work is two grid queries per particle that moved, none for one that stood still
+    (the cells' rule tests a box of cells for every row); several movers stamping one row write the
+    same value. Opens the build as stamp_moved does."""
+    i = wp.tid()
+    xi = x[i]
+    now = book[STAMP_LAST] + 1
+    if i == 0:
+        book[STAMP_NOW] = now
+        book[REBUILD_ALL] = book[REBUILD_ASKED]
+        book[REBUILD_ASKED] = 0
+    if i < n_last:
+        xo = x_last[i]
+        if xo[0] == xi[0] and xo[1] == xi[1] and xo[2] == xi[2]:
+            return
+        mark_around(grid, x, xo, r_mark, now, row_stamp)
+    mark_around(grid, x, xi, r_mark, now, row_stamp)
+    x_last[i] = xi
+
+
+ROW_RULE_CELLS, ROW_RULE_MOVERS = 0, 1
+
+
 @wp.kernel
 def build_heat_pairs(
     grid: wp.uint64,
@@ -324,8 +367,10 @@ def build_heat_pairs(
     pair_j: wp.array2d[wp.int32],  # (capacity, row): a particle's first `row` pairs
     pair_s: wp.array2d[float],  # their compact weights s
     n_touch_out: wp.array[wp.int32],
-    book: wp.array[wp.int32],  # (stamp_moved opened this build)
+    book: wp.array[wp.int32],  # (stamp_moved or mark_moved opened this build)
+    rule: int,  # ROW_RULE_CELLS: the rows near a stamped cell are searched; ROW_RULE_MOVERS: the stamped rows
     cell_stamp: wp.array[wp.int32],  # (stamp_moved)
+    row_stamp: wp.array[wp.int32],  # (mark_moved)
     r_check: float,  # r_c + STAMP_MARGIN d [m]
     w_inv: float,
     dim: int,
@@ -339,8 +384,13 @@ def build_heat_pairs(
         n_pairs_out[i] = 0
         return
     xi = x[i]
-    if book[REBUILD_ALL] == 0 and not cells_stamped(cell_stamp, book[STAMP_NOW], xi, r_check, w_inv, dim):
-        return  # nothing within r_c moved: the row, its count and n_touch are what the query gives
+    if book[REBUILD_ALL] == 0:
+        now = book[STAMP_NOW]
+        if rule == ROW_RULE_MOVERS:
+            if row_stamp[i] != now:
+                return  # nothing within r_c moved: the row, its count and n_touch are what the query gives
+        elif not cells_stamped(cell_stamp, now, xi, r_check, w_inv, dim):
+            return
     n_touch = int(0)
     k = int(0)
     for j in wp.hash_grid_query(grid, xi, p.r_contact):
@@ -441,6 +491,11 @@ class HeatPairs:
         # rows kept where nothing moved (see STAMP_MARGIN); keep_unchanged_rows=False rebuilds every
         # row every build (tests compare the two)
         self.keep_unchanged_rows = True
+        # which rows a build searches again: "cells" (a row near a cell a particle left or entered:
+        # a test of a box of cells per row) or "movers" (a row within reach of a particle that
+        # moved: two queries per particle that moved)
+        self.row_rule = "cells"
+        self.row_stamp = wp.zeros(capacity, dtype=wp.int32, device=device)
         self.stamp_dim = hash_grid_dim(capacity)
         self.cell_stamp = wp.zeros(self.stamp_dim**3, dtype=wp.int32, device=device)
         self.x_last = wp.zeros(capacity, dtype=wp.vec3, device=device)
@@ -461,11 +516,17 @@ class HeatPairs:
         if n < self._n_last or not self.keep_unchanged_rows:
             self.invalidate()
         w_inv = 1.0 / p.support_radius_m
-        wp.launch(stamp_moved, dim=n, device=dev, inputs=[state.x, self._n_last, w_inv, self.stamp_dim, self.book],
-                  outputs=[self.x_last, self.cell_stamp])
+        r_check = p.r_contact + STAMP_MARGIN * p.d
+        rule = ROW_RULE_MOVERS if self.row_rule == "movers" else ROW_RULE_CELLS
+        if rule == ROW_RULE_MOVERS:
+            wp.launch(mark_moved, dim=n, device=dev, inputs=[grid.id, state.x, self._n_last, r_check, self.book],
+                      outputs=[self.x_last, self.row_stamp])
+        else:
+            wp.launch(stamp_moved, dim=n, device=dev, inputs=[state.x, self._n_last, w_inv, self.stamp_dim, self.book],
+                      outputs=[self.x_last, self.cell_stamp])
         wp.launch(build_heat_pairs, dim=n, device=dev, inputs=[
-            grid.id, p, state.x, model.thermal_mode, self.n_pairs, self.pair_j, self.pair_s, n_touch, self.book,
-            self.cell_stamp, p.r_contact + STAMP_MARGIN * p.d, w_inv, self.stamp_dim])
+            grid.id, p, state.x, model.thermal_mode, self.n_pairs, self.pair_j, self.pair_s, n_touch, self.book, rule,
+            self.cell_stamp, self.row_stamp, r_check, w_inv, self.stamp_dim])
         self._n_last = n
 
     def eval_heat_cycles(self, model, state, ambient: wp.array, grid: wp.HashGrid, dt: float, cycles: int,
