@@ -11,8 +11,8 @@ both settings see the same state, to within the steps between them. Prints each 
 median ms per step and, from one unsynchronised step each, the largest kernels.
 
 Switches (each a solver attribute the graphs bake in):
-- heat_rows: heat's pair list keeps the rows where nothing moved (heat.HeatPairs.keep_unchanged_rows),
-  by either rule (HeatPairs.row_rule: cells, movers), against every row searched again each build.
+- heat_rows: heat's pair list keeps the rows where nothing moved (heat.HeatPairs.keep_unchanged_rows)
+  against every row searched again each build.
 """
 
 from __future__ import annotations
@@ -30,13 +30,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 
-def _heat_rows(sim, keep: bool, rule: str = "cells") -> None:
+def _heat_rows(sim, keep: bool) -> None:
     sim.solver.heat_pairs.keep_unchanged_rows = keep
-    sim.solver.heat_pairs.row_rule = rule
 
 
-SWITCHES = {"heat_rows": (("rows kept (cells)", lambda sim: _heat_rows(sim, True, "cells")),
-                          ("rows kept (movers)", lambda sim: _heat_rows(sim, True, "movers")),
+SWITCHES = {"heat_rows": (("rows kept", lambda sim: _heat_rows(sim, True)),
                           ("rows searched", lambda sim: _heat_rows(sim, False)))}
 
 

@@ -194,12 +194,11 @@ def _rows(pairs, n_touch, n):
              tuple(pair_s[i, : min(n_pairs[i], pair_j.shape[1])]), int(touch[i])) for i in range(n)]
 
 
-@pytest.mark.parametrize("rule", ["cells", "movers"])
-def test_heat_pair_rows_are_kept_only_where_nothing_moved(device, rule):
+def test_heat_pair_rows_are_kept_only_where_nothing_moved(device):
     # A build keeps a particle's row where no particle within r_c of it moved since the last build
-    # (heat.STAMP_MARGIN), by either rule (HeatPairs.row_rule: a row near a cell a particle left or
-    # entered is searched again, or a row within reach of a particle that moved). Every row is
-    # poisoned (weights -1) after a build, so a kept row shows
+    # (heat.py, rows kept: a mover stamps the cells it left and entered with their neighbours, and
+    # a row in a stamped cell is searched again). Every row is poisoned (weights -1) after a build,
+    # so a kept row shows
     # itself; then: (1) nothing moves: every conducting row must be kept; (2) a few particles move
     # (off the lattice, into other cells, one far out of its neighbourhood): every row must be
     # bit for bit what a fresh list built at the new positions holds, every row whose content
@@ -211,7 +210,6 @@ def test_heat_pair_rows_are_kept_only_where_nothing_moved(device, rule):
     n, p = st.n, m.params
     conducts = m.thermal_mode.numpy()[:n] != heat.THERMAL_INSULATED
     pairs = heat.HeatPairs(m.capacity, m.device)
-    pairs.row_rule = rule
 
     def build(into):
         solver.grid.build(st.x[:n], p.support_radius_m)
@@ -242,11 +240,9 @@ def test_heat_pair_rows_are_kept_only_where_nothing_moved(device, rule):
         else:
             assert after[i] == fresh[i], f"row {i} rebuilt wrongly"
             n_changed += before[i] != fresh[i]
-    # (cells: a move stamps two cells 2 d wide, and rows within r_c of them rebuild: ~5 d boxes, a
-    # good part of this small tank; measured 226 of 429 rows kept. Movers: the rows within r_c of
-    # the five particles' old and new places, measured 347 kept)
-    assert n_changed >= 5 and n_kept > (0.4 if rule == "cells" else 0.7) * np.count_nonzero(conducts), (
-        n_changed, n_kept)
+    # (a move stamps the 3 x 3 x 3 cells 1.47 d wide around where it was and is, and the rows in
+    # them are searched: 4.4 d boxes, a good part of this small tank; measured 227 of 429 rows kept)
+    assert n_changed >= 5 and n_kept > 0.4 * np.count_nonzero(conducts), (n_changed, n_kept)
     # (3) after invalidate() (the direct kernel wrote the touching counts) the next build
     # searches every row again: no poisoned row is left, and the list is the fresh one
     pairs.pair_s.assign(poisoned)
@@ -254,8 +250,7 @@ def test_heat_pair_rows_are_kept_only_where_nothing_moved(device, rule):
     assert build(pairs) == fresh
 
 
-@pytest.mark.parametrize("rule", ["cells", "movers"])
-def test_kept_heat_pair_rows_give_the_runs_of_rebuilt_ones(device, rule):
+def test_kept_heat_pair_rows_give_the_runs_of_rebuilt_ones(device):
     # End to end: the warm tank (water moving, ice melting, a static tank and plate) and the ice
     # spike (a pinned block, an emitter adding particles every step, drops freezing on the block)
     # with the rows kept where nothing moved and with every row rebuilt every substep: the same
@@ -265,7 +260,6 @@ def test_kept_heat_pair_rows_give_the_runs_of_rebuilt_ones(device, rule):
         sim = Simulation(sc, device=device, overrides=["thermal_time_scale=3000"] if sc == "ice_spike" else [])
         assert sim.heat_cycles >= 2 and sim.solver.heat_pairs is not None  # (the list is in use)
         sim.solver.heat_pairs.keep_unchanged_rows = keep
-        sim.solver.heat_pairs.row_rule = rule
         sim.step(steps)
         st = sim.state
         n = st.n

@@ -228,56 +228,49 @@ PAIRS_PER_PARTICLE = 16  # a row of the list; a particle with more pairs (dense 
 # Rows kept where nothing moved. Most of a paper-scale scene stands still between substeps (a pinned
 # block, a glass, a heater, ice bodies at rest), and its rows would come out of the query exactly as
 # they are: the same pairs, weights, order (a bucket's points by index) and touching count. Each
-# build first stamps the cells (r_e wide, hashed into a table of its own) that a particle left or
-# entered since the last build; a row is rebuilt only where a stamped cell lies within
-# r_c + STAMP_MARGIN of the particle, so a kept row is bit for bit what the query would give.
-# (Without this the build was the largest kernel of the heater scene on an H200: 0.12 ms of a
-# 0.72 ms substep.)
-STAMP_MARGIN = 0.05  # over d, added to r_c: a float32 rounding at a cell's edge stays on the safe side
+# build first stamps, for every particle that moved since the last build (or is new), the cell it
+# left and the one it entered together with their 26 neighbours, in a table of cells 1.05 r_c wide
+# (STAMP_CELL_OVER_RC) of its own; a row is searched again only where its own cell carries this
+# build's stamp. A pair within r_c has its two ends in the same or adjacent cells, so every row a
+# move can change is stamped (a 4.4 d cube around each place), and a kept row is bit for bit what
+# the query would give. The test per row is one read
+# (its cell's stamp, shared with the threads beside it); the work of stamping is 27 writes per cell
+# a mover touched. (Without kept rows the build was the largest kernel of the heater scene on an
+# H200: 0.12 ms of a 0.72 ms substep. A first form tested, per row, every cell within r_c + 0.05 d
+# for a stamp, 8-27 hashed reads with an integer modulo each: on an H200 that cost more than the
+# query it saves wherever water moved, the spike's build 0.12 -> 0.37 ms, bench/RESULTS.md.)
+
+
+STAMP_CELL_OVER_RC = 1.05  # the stamp table's cells over r_c
 
 
 @wp.func
 def table_slot(c: wp.vec3i, dim: int) -> int:
-    """The slot of integer cell c in the dim^3 table (each coordinate wrapped into 0..dim-1)."""
-    idx = int(0)
-    for a in range(3):
-        k = c[a] % dim
-        if k < 0:
-            k += dim
-        idx = idx * dim + k
-    return idx
+    """The slot of integer cell c in the dim^3 table, dim a power of two (each coordinate wrapped
+    into 0..dim-1 by a mask: two's complement wraps negative ones too)."""
+    m = dim - 1
+    return ((c[0] & m) * dim + (c[1] & m)) * dim + (c[2] & m)
 
 
 @wp.func
-def stamp_cell(x: wp.vec3, w_inv: float, dim: int) -> int:
-    """The table slot of the r_e-wide cell holding x (a coordinate that is not finite maps to
-    cell 0, so it is still stamped somewhere)."""
+def cell_of(x: wp.vec3, w_inv: float) -> wp.vec3i:
+    """The stamp table's cell holding x (a coordinate that is not finite maps to 0: it is still stamped
+    somewhere, and its own row is searched, see build_heat_pairs)."""
     c = wp.vec3i(0)
     for a in range(3):
         f = wp.floor(x[a] * w_inv)
         if f > -1.0e9 and f < 1.0e9:
             c[a] = int(f)
-    return table_slot(c, dim)
+    return c
 
 
 @wp.func
-def cells_stamped(cell_stamp: wp.array[wp.int32], now: int, x: wp.vec3, r: float, w_inv: float, dim: int) -> bool:
-    """Whether a cell of the box x +- r carries this build's stamp."""
-    lo = wp.vec3i(0)
-    hi = wp.vec3i(0)
-    for a in range(3):
-        c0 = wp.floor((x[a] - r) * w_inv)
-        c1 = wp.floor((x[a] + r) * w_inv)
-        if not (c0 > -1.0e9 and c1 < 1.0e9):
-            return True  # (not finite: rebuild)
-        lo[a] = int(c0)
-        hi[a] = wp.min(int(c1), int(c0) + dim - 1)
-    for cx in range(lo[0], hi[0] + 1):
-        for cy in range(lo[1], hi[1] + 1):
-            for cz in range(lo[2], hi[2] + 1):
-                if cell_stamp[table_slot(wp.vec3i(cx, cy, cz), dim)] == now:
-                    return True
-    return False
+def stamp_around(c: wp.vec3i, now: int, dim: int, cell_stamp: wp.array[wp.int32]):
+    """Stamp cell c and its 26 neighbours."""
+    for dx in range(-1, 2):
+        for dy in range(-1, 2):
+            for dz in range(-1, 2):
+                cell_stamp[table_slot(wp.vec3i(c[0] + dx, c[1] + dy, c[2] + dz), dim)] = now
 
 
 # the pair list's book on the device (HeatPairs.book): [this build's stamp, 1 if this build searches
@@ -305,56 +298,16 @@ def stamp_moved(
         book[STAMP_NOW] = now
         book[REBUILD_ALL] = book[REBUILD_ASKED]
         book[REBUILD_ASKED] = 0
+    c_new = cell_of(xi, w_inv)
     if i < n_last:
         xo = x_last[i]
         if xo[0] == xi[0] and xo[1] == xi[1] and xo[2] == xi[2]:
             return
-        cell_stamp[stamp_cell(xo, w_inv, dim)] = now
-    cell_stamp[stamp_cell(xi, w_inv, dim)] = now
+        c_old = cell_of(xo, w_inv)
+        if c_old[0] != c_new[0] or c_old[1] != c_new[1] or c_old[2] != c_new[2]:
+            stamp_around(c_old, now, dim, cell_stamp)
+    stamp_around(c_new, now, dim, cell_stamp)
     x_last[i] = xi
-
-
-@wp.func
-def mark_around(grid: wp.uint64, x: wp.array[wp.vec3], c: wp.vec3, r: float, now: int, row_stamp: wp.array[wp.int32]):
-    """Stamp the rows of the particles within r of c (the grid at this build's positions)."""
-    for j in wp.hash_grid_query(grid, c, r):
-        if wp.length(x[j] - c) < r:
-            row_stamp[j] = now
-
-
-@wp.kernel
-def mark_moved(
-    grid: wp.uint64,
-    x: wp.array[wp.vec3],
-    n_last: int,  # particles at the last build (those beyond are new: marked where they are)
-    r_mark: float,  # r_c + STAMP_MARGIN d [m]
-    book: wp.array[wp.int32],
-    x_last: wp.array[wp.vec3],  # positions at the last build, updated here
-    row_stamp: wp.array[wp.int32],
-):
-    """The movers' rule (HeatPairs.row_rule "movers"): a particle that moved since the last build
-    stamps the rows of every particle within r_mark of where it was and of where it is (itself
-    among them), so a row is searched again where a pair of it may have come, gone or changed
-    length. The work is two grid queries per particle that moved, none for one that stood still
-    (the cells' rule tests a box of cells for every row); several movers stamping one row write the
-    same value. Opens the build as stamp_moved does."""
-    i = wp.tid()
-    xi = x[i]
-    now = book[STAMP_LAST] + 1
-    if i == 0:
-        book[STAMP_NOW] = now
-        book[REBUILD_ALL] = book[REBUILD_ASKED]
-        book[REBUILD_ASKED] = 0
-    if i < n_last:
-        xo = x_last[i]
-        if xo[0] == xi[0] and xo[1] == xi[1] and xo[2] == xi[2]:
-            return
-        mark_around(grid, x, xo, r_mark, now, row_stamp)
-    mark_around(grid, x, xi, r_mark, now, row_stamp)
-    x_last[i] = xi
-
-
-ROW_RULE_CELLS, ROW_RULE_MOVERS = 0, 1
 
 
 @wp.kernel
@@ -367,11 +320,8 @@ def build_heat_pairs(
     pair_j: wp.array2d[wp.int32],  # (capacity, row): a particle's first `row` pairs
     pair_s: wp.array2d[float],  # their compact weights s
     n_touch_out: wp.array[wp.int32],
-    book: wp.array[wp.int32],  # (stamp_moved or mark_moved opened this build)
-    rule: int,  # ROW_RULE_CELLS: the rows near a stamped cell are searched; ROW_RULE_MOVERS: the stamped rows
+    book: wp.array[wp.int32],  # (stamp_moved opened this build)
     cell_stamp: wp.array[wp.int32],  # (stamp_moved)
-    row_stamp: wp.array[wp.int32],  # (mark_moved)
-    r_check: float,  # r_c + STAMP_MARGIN d [m]
     w_inv: float,
     dim: int,
 ):
@@ -384,13 +334,9 @@ def build_heat_pairs(
         n_pairs_out[i] = 0
         return
     xi = x[i]
-    if book[REBUILD_ALL] == 0:
-        now = book[STAMP_NOW]
-        if rule == ROW_RULE_MOVERS:
-            if row_stamp[i] != now:
-                return  # nothing within r_c moved: the row, its count and n_touch are what the query gives
-        elif not cells_stamped(cell_stamp, now, xi, r_check, w_inv, dim):
-            return
+    if book[REBUILD_ALL] == 0 and wp.isfinite(xi):
+        if cell_stamp[table_slot(cell_of(xi, w_inv), dim)] != book[STAMP_NOW]:
+            return  # nothing within r_c moved: the row, its count and n_touch are what the query gives
     n_touch = int(0)
     k = int(0)
     for j in wp.hash_grid_query(grid, xi, p.r_contact):
@@ -488,15 +434,10 @@ class HeatPairs:
         self.pair_s = wp.zeros((capacity, row), dtype=float, device=device)
         self.phase_b = wp.zeros(capacity, dtype=wp.int32, device=device)
         self.temp_b = wp.zeros(capacity, dtype=float, device=device)
-        # rows kept where nothing moved (see STAMP_MARGIN); keep_unchanged_rows=False rebuilds every
+        # rows kept where nothing moved (see the rows kept above); keep_unchanged_rows=False rebuilds every
         # row every build (tests compare the two)
         self.keep_unchanged_rows = True
-        # which rows a build searches again: "cells" (a row near a cell a particle left or entered:
-        # a test of a box of cells per row) or "movers" (a row within reach of a particle that
-        # moved: two queries per particle that moved)
-        self.row_rule = "cells"
-        self.row_stamp = wp.zeros(capacity, dtype=wp.int32, device=device)
-        self.stamp_dim = hash_grid_dim(capacity)
+        self.stamp_dim = 1 << (hash_grid_dim(capacity) - 1).bit_length()  # (a power of two: table_slot masks)
         self.cell_stamp = wp.zeros(self.stamp_dim**3, dtype=wp.int32, device=device)
         self.x_last = wp.zeros(capacity, dtype=wp.vec3, device=device)
         self.book = wp.array([0, 0, 1, 0], dtype=wp.int32, device=device)  # the first build rebuilds all
@@ -515,18 +456,14 @@ class HeatPairs:
         n, p, dev = state.n_sim, model.params, model.device
         if n < self._n_last or not self.keep_unchanged_rows:
             self.invalidate()
-        w_inv = 1.0 / p.support_radius_m
-        r_check = p.r_contact + STAMP_MARGIN * p.d
-        rule = ROW_RULE_MOVERS if self.row_rule == "movers" else ROW_RULE_CELLS
-        if rule == ROW_RULE_MOVERS:
-            wp.launch(mark_moved, dim=n, device=dev, inputs=[grid.id, state.x, self._n_last, r_check, self.book],
-                      outputs=[self.x_last, self.row_stamp])
-        else:
-            wp.launch(stamp_moved, dim=n, device=dev, inputs=[state.x, self._n_last, w_inv, self.stamp_dim, self.book],
-                      outputs=[self.x_last, self.cell_stamp])
+        # cells 1.05 r_c wide: the ends of a pair within r_c then lie in the same or adjacent cells,
+        # with float32 rounding of the two cell coordinates to spare
+        w_inv = 1.0 / (STAMP_CELL_OVER_RC * p.r_contact)
+        wp.launch(stamp_moved, dim=n, device=dev, inputs=[state.x, self._n_last, w_inv, self.stamp_dim, self.book],
+                  outputs=[self.x_last, self.cell_stamp])
         wp.launch(build_heat_pairs, dim=n, device=dev, inputs=[
-            grid.id, p, state.x, model.thermal_mode, self.n_pairs, self.pair_j, self.pair_s, n_touch, self.book, rule,
-            self.cell_stamp, self.row_stamp, r_check, w_inv, self.stamp_dim])
+            grid.id, p, state.x, model.thermal_mode, self.n_pairs, self.pair_j, self.pair_s, n_touch, self.book,
+            self.cell_stamp, w_inv, self.stamp_dim])
         self._n_last = n
 
     def eval_heat_cycles(self, model, state, ambient: wp.array, grid: wp.HashGrid, dt: float, cycles: int,
