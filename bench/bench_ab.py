@@ -6,8 +6,8 @@ Where bench_paper.py's before/after pairs run two trees one after the other, the
 scene drift apart (rounding on a GPU, a plan that differs early on), and a scene whose cost
 follows its state (water reaching the floor, a drip) then compares two different states. Here one
 simulation of each paper scene (at the paper's scale, --fast's options) is stepped with the
-switch's settings in turn, a few replayed steps each, the graphs captured again at each change:
-both settings see the same state, to within the steps between them. Prints each setting's
+switch's settings in turn, a few replayed steps each, the graphs captured again at each change, the
+order reversed every other round: both settings see the same state, to within the steps between them. Prints each setting's
 median ms per step and, from one unsynchronised step each, the largest kernels.
 
 Switches (each a solver attribute the graphs bake in):
@@ -48,8 +48,10 @@ def bench_scene(name: str, device: str, switch: str, run_in: int, reps: int, ste
         sim.step()
     settings = SWITCHES[switch]
     times: dict = {label: [] for label, _ in settings}
-    for _ in range(reps):
-        for label, apply in settings:
+    for rep in range(reps):
+        # (the order turns round every round: a scene whose cost grows as it runs, water gathering,
+        # would otherwise favour the setting that comes first)
+        for label, apply in (settings if rep % 2 == 0 else settings[::-1]):
             apply(sim)
             sim._graphs, sim._graph_key = {}, None  # (captured again under this setting)
             sim.step()
@@ -83,7 +85,7 @@ def main(argv=None) -> int:
     ap.add_argument("--switch", default="heat_rows", choices=sorted(SWITCHES))
     ap.add_argument("--scenes", default=",".join(PAPER_SCALE))
     ap.add_argument("--run-in", type=int, default=20)
-    ap.add_argument("--reps", type=int, default=3, help="rounds of the settings in turn")
+    ap.add_argument("--reps", type=int, default=4, help="rounds of the settings in turn (the order reversed every other)")
     ap.add_argument("--steps", type=int, default=3, help="timed steps of a setting in a round (after its capture)")
     ap.add_argument("--set", action="append", default=[], help="a scene override after --fast's (KEY=VALUE)")
     ap.add_argument("--json", default=None)
