@@ -1,7 +1,7 @@
 # Sourced by a session's GPU script (bench/gpu_s*.sh): outputs go to /tmp/o, and pack() tars
 # everything so far into one file under the device tool's $OUT, so a run cut short at its time
 # limit still returns what it finished (the tool fetches files, not folders of many);
-# before_after runs the paper scenes' before/after pair.
+# before_after runs the paper scenes' before/after pair, ab bench_ab.py's switch on one run.
 set -uo pipefail
 REAL=$OUT
 OUT=/tmp/o
@@ -24,4 +24,13 @@ before_after() {  # TAG RUN_IN DEFAULT_SCENES: bench_paper.py --fast from the tr
        --json "$OUT/${tag}_$t.json" 2>"$OUT/${tag}_${t}_err.log" | grep -v "^|---" | tee "$OUT/${tag}_$t.md")
     pack
   done
+}
+
+ab() {  # TAG SWITCH DEFAULT_SCENES: bench_ab.py (one run of each scene, the switch's settings in turn)
+  # into $OUT/TAG_ab_SWITCH.{md,json}, packed after; SCENES, RUN_IN and BENCH_TIMEOUT from the environment
+  local tag=$1 switch=$2 scenes=$3
+  PYTHONPATH=/tmp/site:/tmp/site2:$PWD timeout "${BENCH_TIMEOUT:-400}" python3 bench/bench_ab.py --device cuda:0 \
+    --switch "$switch" --scenes "${SCENES:-$scenes}" --run-in "${RUN_IN:-20}" \
+    --json "$OUT/${tag}_ab_$switch.json" 2>"$OUT/${tag}_ab_err.log" | tee "$OUT/${tag}_ab_$switch.md"
+  pack
 }

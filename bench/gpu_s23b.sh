@@ -7,8 +7,4 @@ source bench/gpu_pack.sh
 NO_WARMUP=1 PYTEST_TIMEOUT="${PYTEST_TIMEOUT:-120}" bash bench/gpu_session.sh pytest test/test_heat.py \
   test/test_water_neighbours.py -k "${TESTS_K:-each_pass or pair or kept or rows}"
 pack
-export PYTHONPATH=/tmp/site:/tmp/site2:$PWD PYTHONUNBUFFERED=1
-timeout "${BENCH_TIMEOUT:-400}" python3 bench/bench_ab.py --device cuda:0 --switch heat_rows \
-  --scenes "${SCENES:-ice_spike,heater_behind_object,icicle,statue_in_hot_water,large_melt}" --run-in "${RUN_IN:-20}" \
-  --json "$OUT/s23_ab_heat_rows.json" 2>"$OUT/s23_ab_err.log" | tee "$OUT/s23_ab_heat_rows.md"
-pack
+ab s23 heat_rows ice_spike,heater_behind_object,icicle,statue_in_hot_water,large_melt
