@@ -441,6 +441,28 @@ def project_out(grid: wp.uint64, i: int, xi: wp.vec3, vi: wp.vec3, p: Params, dt
     return xi + dx, vi
 
 
+@wp.func
+def project_out_cells(grid: wp.uint64, i: int, xi: wp.vec3, vi: wp.vec3, lo: wp.vec3i, nc: wp.vec3i, marked: int,
+                      p: Params, dt: float, phase: wp.array[wp.int32], mass: wp.array[float], x: wp.array[wp.vec3],
+                      v: wp.array[wp.vec3], f_keep: wp.array[wp.vec3]):
+    """project_out over only the cells of the query's box whose bit is set in `marked` (those that
+    hold a boundary particle closer than r_c), in the query's cell order: the same projections in
+    the same order, so the same (x, v) bit for bit, without walking the cells that hold none."""
+    rc = 0.75 * p.d
+    h = p.support_radius_m
+    dx = wp.vec3(0.0)
+    for c in range(box_cells(nc)):
+        if (marked >> c) & 1 != 0:
+            for j in wp.hash_grid_query(grid, cell_point(lo, nc, c, h), 0.0):
+                if is_boundary(phase[j]):
+                    xjb = xi - x[j]
+                    r = wp.length(xjb)
+                    if r < rc and r > 1.0e-9:
+                        shift, vi = project_from(i, j, xjb, r, rc, vi, dt, mass, v, f_keep)
+                        dx += shift
+    return xi + dx, vi
+
+
 @wp.kernel
 def keep_out_of_boundaries(grid: wp.uint64, p: Params, dt: float, phase: wp.array[wp.int32], mass: wp.array[float],
                            x: wp.array[wp.vec3], v: wp.array[wp.vec3], f_keep: wp.array[wp.vec3],
@@ -463,9 +485,12 @@ def keep_out_of_boundaries(grid: wp.uint64, p: Params, dt: float, phase: wp.arra
     Over the listed water, a block's lanes sharing its cells (neighbour_lanes): they count the
     boundary particles closer than r_c. None (most water): nothing moves. One: the lane that found
     it projects, which is project_out's result exactly. More (a particle in a wall's square gap, a
-    corner): lane 0 runs project_out over the whole query, in order, as a particle's own query
-    would, so each removal sees the one before's velocity; the same result bit for bit in all three
-    cases. (In place: x and v are only read at boundary particles, which this pass does not move.)"""
+    corner, water resting in a hollow of an ice lattice): lane 0 projects in the query's order, as
+    a particle's own query would, so each removal sees the one before's velocity, walking only the
+    cells the lanes marked as holding one (project_out_cells: lane 0 walking all 27 cells alone was
+    the pass's cost, 50-150 us a launch on an H200/H100 wherever water rests on ice); the same
+    result bit for bit in all three cases. (In place: x and v are only read at boundary particles,
+    which this pass does not move.)"""
     b, lane = wp.tid()
     rc = 0.75 * p.d
     k = b
@@ -475,6 +500,7 @@ def keep_out_of_boundaries(grid: wp.uint64, p: Params, dt: float, phase: wp.arra
         vi = v[i]
         mine = int(0)
         jc = int(-1)
+        cells = int(0)  # bit c: cell c of the box holds one (a box has at most 27 cells)
         lo, nc = query_box(xi, p.support_radius_m)
         c = lane
         while c < box_cells(nc):
@@ -484,6 +510,7 @@ def keep_out_of_boundaries(grid: wp.uint64, p: Params, dt: float, phase: wp.arra
                     if r < rc and r > 1.0e-9:
                         mine += 1
                         jc = j
+                        cells = cells | (1 << c)
             c += wp.block_dim()
         close = wp.tile_sum(wp.tile(mine))[0]  # (read by every lane: the read synchronises the block)
         if close == 1 and mine == 1:
@@ -491,10 +518,14 @@ def keep_out_of_boundaries(grid: wp.uint64, p: Params, dt: float, phase: wp.arra
             shift, vo = project_from(i, jc, xjb, wp.length(xjb), rc, vi, dt, mass, v, f_keep)
             x[i] = xi + shift
             v[i] = vo
-        elif close > 1 and lane == 0:
-            xo, vo = project_out(grid, i, xi, vi, p, dt, phase, mass, x, v, f_keep)
-            x[i] = xo
-            v[i] = vo
+        elif close > 1:
+            # (every lane takes this branch: close is the block's) the lanes' cells are disjoint,
+            # so the sum of their bits is the union
+            marked = wp.tile_sum(wp.tile(cells))[0]
+            if lane == 0:
+                xo, vo = project_out_cells(grid, i, xi, vi, lo, nc, marked, p, dt, phase, mass, x, v, f_keep)
+                x[i] = xo
+                v[i] = vo
         k += blocks
 
 
