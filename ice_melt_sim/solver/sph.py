@@ -424,6 +424,21 @@ def project_from(i: int, j: int, xjb: wp.vec3, r: float, rc: float, vi: wp.vec3,
 
 
 @wp.func
+def project_step(i: int, j: int, xi: wp.vec3, vi: wp.vec3, dx: wp.vec3, rc: float, dt: float,
+                 phase: wp.array[wp.int32], mass: wp.array[float], x: wp.array[wp.vec3], v: wp.array[wp.vec3],
+                 f_keep: wp.array[wp.vec3]):
+    """One candidate j of a projection of water particle i (first at xi): (the shifts so far, its
+    velocity) after j, where j is a boundary particle closer than rc."""
+    if is_boundary(phase[j]):
+        xjb = xi - x[j]
+        r = wp.length(xjb)
+        if r < rc and r > 1.0e-9:
+            shift, vi = project_from(i, j, xjb, r, rc, vi, dt, mass, v, f_keep)
+            dx += shift
+    return dx, vi
+
+
+@wp.func
 def project_out(grid: wp.uint64, i: int, xi: wp.vec3, vi: wp.vec3, p: Params, dt: float, phase: wp.array[wp.int32],
                 mass: wp.array[float], x: wp.array[wp.vec3], v: wp.array[wp.vec3], f_keep: wp.array[wp.vec3]):
     """(x, v) of water particle i moved back to r_c = 0.75 d from every boundary particle closer than
@@ -432,12 +447,7 @@ def project_out(grid: wp.uint64, i: int, xi: wp.vec3, vi: wp.vec3, p: Params, dt
     rc = 0.75 * p.d
     dx = wp.vec3(0.0)
     for j in wp.hash_grid_query(grid, xi, p.support_radius_m):
-        if is_boundary(phase[j]):
-            xjb = xi - x[j]
-            r = wp.length(xjb)
-            if r < rc and r > 1.0e-9:
-                shift, vi = project_from(i, j, xjb, r, rc, vi, dt, mass, v, f_keep)
-                dx += shift
+        dx, vi = project_step(i, j, xi, vi, dx, rc, dt, phase, mass, x, v, f_keep)
     return xi + dx, vi
 
 
@@ -454,12 +464,7 @@ def project_out_cells(grid: wp.uint64, i: int, xi: wp.vec3, vi: wp.vec3, lo: wp.
     for c in range(box_cells(nc)):
         if (marked >> c) & 1 != 0:
             for j in wp.hash_grid_query(grid, cell_point(lo, nc, c, h), 0.0):
-                if is_boundary(phase[j]):
-                    xjb = xi - x[j]
-                    r = wp.length(xjb)
-                    if r < rc and r > 1.0e-9:
-                        shift, vi = project_from(i, j, xjb, r, rc, vi, dt, mass, v, f_keep)
-                        dx += shift
+                dx, vi = project_step(i, j, xi, vi, dx, rc, dt, phase, mass, x, v, f_keep)
     return xi + dx, vi
 
 
