@@ -47,15 +47,15 @@ wp.set_module_options({"enable_backward": False})
 
 # the solve's state on the device: the error sum and count of an iteration, in one of two pairs
 # by the iteration's parity (ERR_SUM + 2 par, ERR_COUNT + 2 par: an iteration adds into one while
-# the other is cleared for the next), 1 once converged, the iterations applied as this iteration's
+# the other is cleared for the next), the iterations applied as this iteration's
 # passes read them and as its decision left them (the host reads the latter), the mean error of
 # the last decision, and the Chebyshev weight omega likewise (1 without the acceleration). The
 # decision (converged? the next omega) is taken by every thread of the passes after the stiffness
 # pass from slots no thread of that launch writes, and written by one thread into slots none of
 # them reads: no pass of one iteration reads what it writes, so no launch of its own is needed
 # (a one-thread check_converged launch per iteration was the most frequent node of a step)
-ERR_SUM, ERR_COUNT, DONE, ITERATIONS, ITERATIONS_NEXT, LAST_ERROR, OMEGA, OMEGA_NEXT = 0, 1, 4, 5, 6, 7, 8, 9
-ERR_SLOTS = 10
+ERR_SUM, ERR_COUNT, ITERATIONS, ITERATIONS_NEXT, LAST_ERROR, OMEGA, OMEGA_NEXT = 0, 1, 4, 5, 6, 7, 8
+ERR_SLOTS = 9
 # Chebyshev's semi-iteration starts after this many plain iterations: a solve that needs only a
 # few (shallow water) stays plain Jacobi; starting at once, the 10 cm test tank never came to rest
 # (RMS 3 % of sqrt(g H) after 1 s at rho = 0.9)
@@ -291,14 +291,11 @@ def decide(err: wp.array[float], tolerance: float, min_iterations: int, max_iter
 
 
 @wp.func
-def record_decision(err: wp.array[float], running: wp.array[wp.int32], done: bool, e: float, it: int, stop: bool,
-                    w: float):
+def record_decision(err: wp.array[float], running: wp.array[wp.int32], e: float, it: int, stop: bool, w: float):
     """The decision into the slots the next stiffness pass (and the host) read."""
     err[LAST_ERROR] = e
     err[ITERATIONS_NEXT] = float(it)
     err[OMEGA_NEXT] = w
-    if done:
-        err[DONE] = 1.0
     if stop:
         running[0] = 0
 
@@ -348,7 +345,7 @@ def apply_stiffness(grid: wp.uint64, p: Params, dt: float, x: wp.array[wp.vec3],
     if check != 0:
         done, e, it, stop, w = decide(err, tolerance, min_iterations, max_iterations, rho_cheb)
         if b == 0 and lane == 0:
-            record_decision(err, running, done, e, it, stop, w)
+            record_decision(err, running, e, it, stop, w)
         if done:
             return
     h = p.support_radius_m

@@ -233,12 +233,12 @@ PAIRS_PER_PARTICLE = 16  # a row of the list; a particle with more pairs (dense 
 # (STAMP_CELL_OVER_RC) of its own; a row is searched again only where its own cell carries this
 # build's stamp. A pair within r_c has its two ends in the same or adjacent cells, so every row a
 # move can change is stamped (a 4.4 d cube around each place), and a kept row is bit for bit what
-# the query would give. The test per row is one read
-# (its cell's stamp, shared with the threads beside it); the work of stamping is 27 writes per cell
-# a mover touched. (Without kept rows the build was the largest kernel of the heater scene on an
-# H200: 0.12 ms of a 0.72 ms substep. A first form tested, per row, every cell within r_c + 0.05 d
-# for a stamp, 8-27 hashed reads with an integer modulo each: on an H200 that cost more than the
-# query it saves wherever water moved, the spike's build 0.12 -> 0.37 ms, bench/RESULTS.md.)
+# the query would give. The test per row is one read (its cell's stamp, shared with the threads
+# beside it); the work of stamping is 27 writes per cell a mover touched. (Without kept rows the
+# build was the largest kernel of the heater scene on an H200: 0.12 ms of a 0.72 ms substep. A
+# first form tested, per row, every cell within r_c + 0.05 d for a stamp, 8-27 hashed reads with
+# an integer modulo each: on an H200 that cost more than the query it saves wherever water moved,
+# the spike's build 0.12 -> 0.37 ms, bench/RESULTS.md.)
 
 
 STAMP_CELL_OVER_RC = 1.05  # the stamp table's cells over r_c

@@ -30,9 +30,9 @@ AREA_SURFACE_FIT = wp.constant(1)  # exposed faces weighted by the fitted surfac
 
 
 def hash_grid_dim(capacity: int) -> int:
-    """Buckets per axis of a table of r_e-wide cells hashed into dim^3 (the solver's neighbour
-    grid, heat's cell stamps): ~8 buckets per particle up to Warp's usual 128^3 (clearing 2M
-    buckets every substep dominated small CPU scenes)."""
+    """Buckets per axis of a table of cells hashed into dim^3 (the solver's neighbour grid, of
+    r_e-wide cells; heat's cell stamps round it up to a power of two): ~8 buckets per particle up
+    to Warp's usual 128^3 (clearing 2M buckets every substep dominated small CPU scenes)."""
     return int(min(128, max(16, round(2 * capacity ** (1 / 3)))))
 
 
