@@ -13,6 +13,8 @@ median ms per step and, from one unsynchronised step each, the largest kernels.
 Switches (each a solver attribute the graphs bake in):
 - heat_rows: heat's pair list keeps the rows where nothing moved (heat.HeatPairs.keep_unchanged_rows)
   against every row searched again each build.
+- heat_row_width: heat's pair list with rows of heat.pair_slots (24 at r_c = 1.4 d) against rows
+  of 16 (the width before 2026-12-24; a row that overflows queries the grid every cycle).
 """
 
 from __future__ import annotations
@@ -34,8 +36,23 @@ def _heat_rows(sim, keep: bool) -> None:
     sim.solver.heat_pairs.keep_unchanged_rows = keep
 
 
+def _heat_row_width(sim, row: int | None) -> None:
+    """The solver's pair list swapped for one whose rows hold `row` pairs (None: the solver's own,
+    heat.pair_slots), each kept for the run; the one swapped in searches every row at its next
+    build (its rows are of an older state)."""
+    from ice_melt_sim.solver import heat
+
+    lists = sim.__dict__.setdefault("_ab_heat_pairs", {None: sim.solver._heat_pairs})
+    if row not in lists:
+        lists[row] = heat.HeatPairs(sim.model.capacity, sim.model.device, row=row)
+    lists[row].invalidate()
+    sim.solver._heat_pairs = lists[row]
+
+
 SWITCHES = {"heat_rows": (("rows kept", lambda sim: _heat_rows(sim, True)),
-                          ("rows searched", lambda sim: _heat_rows(sim, False)))}
+                          ("rows searched", lambda sim: _heat_rows(sim, False))),
+            "heat_row_width": (("rows of pair_slots", lambda sim: _heat_row_width(sim, None)),
+                               ("rows of 16", lambda sim: _heat_row_width(sim, 16)))}
 
 
 def bench_scene(name: str, device: str, switch: str, run_in: int, reps: int, steps: int, extra) -> dict:

@@ -148,7 +148,7 @@ def test_heat_pair_list_matches_direct_kernel(device, row):
 
 def test_heat_pair_list_is_the_pairs_within_r_c(device):
     # The pair list against brute force, off the lattice: the warm tank's particles jittered by
-    # 0.15 d (so that pairs lie at every distance around r_c), five times over. Each conducting
+    # 0.15 d (so that pairs lie at every distance around r_c), five times over, then squeezed. Each conducting
     # particle's list must hold exactly the conducting particles within r_c (as a set: the list
     # keeps the grid query's order), each with its compact weight s = (1 - (r/r_c)^2) /
     # (1 - (d/r_c)^2) (float32: 1e-5), and its touching count all particles within r_c.
@@ -159,13 +159,18 @@ def test_heat_pair_list_is_the_pairs_within_r_c(device):
     n, p = st.n, m.params
     conducts = m.thermal_mode.numpy()[:n] != heat.THERMAL_INSULATED
     assert not conducts.all()  # (the post is insulated: its particles count as touching, not as pairs)
-    pairs = heat.HeatPairs(m.capacity, m.device)
+    pairs = heat.HeatPairs(m.capacity, m.device, row=heat.pair_slots(sim.scene.solver.contact_radius_factor))
     rng = np.random.default_rng(7)
     x0 = st.x.numpy()[:n].copy()
     rc, d = np.float32(p.r_contact), p.d
-    checked = 0
-    for _ in range(5):
+    checked = most = 0
+    for k in range(6):
         xs = (x0 + rng.normal(0.0, 0.15 * D, (n, 3))).astype(np.float32)
+        if k == 5:
+            # squeezed to 0.9 d apart (water frozen off the lattice packs so: the ice spike's rows
+            # reached 18 pairs): the 12 edge neighbours come within r_c, 18 pairs in all
+            c = x0.mean(axis=0)
+            xs = (c + 0.9 * (x0 - c)).astype(np.float32)
         full = st.x.numpy()
         full[:n] = xs
         st.x.assign(full)
@@ -178,13 +183,17 @@ def test_heat_pair_list_is_the_pairs_within_r_c(device):
         for i in np.flatnonzero(conducts):
             want = np.flatnonzero(near[i] & conducts)
             assert n_pairs[i] == len(want) and n_touch[i] == np.count_nonzero(near[i]), i
-            if len(want) <= pair_j.shape[1]:  # (a longer list overflows: the cycles query the grid for it)
-                got = pair_j[i, : len(want)]
-                assert np.array_equal(np.sort(got), want), i
-                s_want = (1.0 - (r[i, got] / rc) ** 2) / (1.0 - (d / rc) ** 2)
-                np.testing.assert_allclose(pair_s[i, : len(want)], s_want, rtol=1e-5, atol=1e-6)
-                checked += len(want)
+            # a row holds every pair here (heat.pair_slots: 24 slots at r_c = 1.4 d; rows of 16
+            # overflowed off the lattice, and an overflowing row queries the grid every cycle)
+            assert len(want) <= pair_j.shape[1], (i, len(want))
+            most = max(most, len(want))
+            got = pair_j[i, : len(want)]
+            assert np.array_equal(np.sort(got), want), i
+            s_want = (1.0 - (r[i, got] / rc) ** 2) / (1.0 - (d / rc) ** 2)
+            np.testing.assert_allclose(pair_s[i, : len(want)], s_want, rtol=1e-5, atol=1e-6)
+            checked += len(want)
     assert checked > 5 * 3 * n  # (most particles have several pairs: the test saw them)
+    assert most == 18, most  # (the squeezed rows: more than the 16 a row used to hold)
 
 
 def _rows(pairs, n_touch, n):

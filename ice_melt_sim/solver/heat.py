@@ -29,6 +29,8 @@ give is booked in ``e_fixed``. Every rate is multiplied by ``thermal_scale``.
 
 from __future__ import annotations
 
+import math
+
 import warp as wp
 
 from .params import (AREA_SURFACE_FIT, HEAT_PAPER, ICE, RIGID, THERMAL_CONDUCTING, THERMAL_FIXED, THERMAL_INSULATED, WATER,
@@ -223,7 +225,20 @@ def eval_heat_transfer(model, state, ambient: wp.array, grid: wp.HashGrid, dt: f
 # conductances are still formed each cycle from the phases of that cycle, in the order the grid
 # query gives, so a cycle's result is bit for bit the direct kernel's (test_heat.py).
 
-PAIRS_PER_PARTICLE = 16  # a row of the list; a particle with more pairs (dense water) queries the grid
+# A row of the list holds PAIR_SLOT_MARGIN times the mean count of pairs within r_c at rest density,
+# (4/3) pi (r_c / d)^3 (11.5 at r_c = 1.4 d: 24 slots), in multiples of 8; a particle with more
+# pairs queries the grid (listed_heat_rate: the same sum). Rows of 16 overflowed where water froze
+# off the lattice (the ice spike at the paper's scale: 14 rows of up to 18 pairs after 45 steps,
+# CPU, 2026-12-24) and in dense water, and one thread that queries the grid holds up its whole
+# launch on a GPU (the spike's heat_cycle_pairs went from 0.013 ms a launch dry to 0.146 ms after
+# 45 steps, NVIDIA H100 80GB HBM3, 2026-12-24)
+PAIR_SLOT_MARGIN = 1.5
+
+
+def pair_slots(contact_radius_factor: float) -> int:
+    """Slots a row of the pair list holds for r_c = contact_radius_factor d."""
+    mean = 4.0 / 3.0 * math.pi * contact_radius_factor**3
+    return max(8, int(8 * math.ceil(PAIR_SLOT_MARGIN * mean / 8.0)))
 
 # Rows kept where nothing moved. Most of a paper-scale scene stands still between substeps (a pinned
 # block, a glass, a heater, ice bodies at rest), and its rows would come out of the query exactly as
@@ -428,7 +443,9 @@ class HeatPairs:
     """The substep's conducting pairs within r_c (default operator only), for the heat sub-cycles,
     and a second buffer of phases and temperatures (a cycle reads one and writes the other)."""
 
-    def __init__(self, capacity: int, device, row: int = PAIRS_PER_PARTICLE):
+    def __init__(self, capacity: int, device, row: int | None = None):
+        if row is None:
+            row = pair_slots(1.4)  # (the scene schema's default contact_radius_factor; the solver passes its own)
         self.n_pairs = wp.zeros(capacity, dtype=wp.int32, device=device)
         self.pair_j = wp.zeros((capacity, row), dtype=wp.int32, device=device)
         self.pair_s = wp.zeros((capacity, row), dtype=float, device=device)
