@@ -15,6 +15,9 @@ Switches (each a solver attribute the graphs bake in):
   against every row searched again each build.
 - heat_row_width: heat's pair list with rows of heat.pair_slots (24 at r_c = 1.4 d) against rows
   of 16 (the width before 2026-12-24; a row that overflows queries the grid every cycle).
+- lane_blocks: the water's listed passes over 16 (neighbour_lanes.BLOCKS_PER_SM), 32 and 64 blocks
+  of one warp a multiprocessor (16 one-warp blocks are a quarter of an H100 SM's 64 warps: the
+  grid walks of a block are dependent reads, and more warps in flight may hide them).
 """
 
 from __future__ import annotations
@@ -49,10 +52,19 @@ def _heat_row_width(sim, row: int | None) -> None:
     sim.solver._heat_pairs = lists[row]
 
 
+def _lane_blocks(sim, per_sm: int) -> None:
+    """The water's listed passes (sph.WaterLists) launched over per_sm blocks of LANES threads per
+    multiprocessor (neighbour_lanes.BLOCKS_PER_SM: 16), each block striding over the list."""
+    dev = wp.get_device(sim.device)
+    sim.solver.water_lists.blocks = max(1, min(sim.model.capacity, dev.sm_count * per_sm)) if dev.is_cuda else 1
+
+
 SWITCHES = {"heat_rows": (("rows kept", lambda sim: _heat_rows(sim, True)),
                           ("rows searched", lambda sim: _heat_rows(sim, False))),
             "heat_row_width": (("rows of pair_slots", lambda sim: _heat_row_width(sim, None)),
-                               ("rows of 16", lambda sim: _heat_row_width(sim, 16)))}
+                               ("rows of 16", lambda sim: _heat_row_width(sim, 16))),
+            "lane_blocks": tuple((f"{k} blocks a multiprocessor", lambda sim, k=k: _lane_blocks(sim, k))
+                                 for k in (16, 32, 64))}
 
 
 def bench_scene(name: str, device: str, switch: str, run_in: int, reps: int, steps: int, extra) -> dict:
