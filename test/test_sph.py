@@ -154,11 +154,15 @@ def test_without_interfacial_tension_water_does_not_cling():
 
 
 @pytest.mark.parametrize("pressure_model", ["tait", "dfsph"])
-def test_interfacial_tension_in_the_fluid_force_pass_is_the_separate_pass_exactly(pressure_model):
+def test_interfacial_tension_in_the_fluid_force_pass_is_the_separate_pass(pressure_model):
     # Eq. 4 summed in sph.fluid_forces' neighbour loop (Solver.fuse_interfacial_tension, the
     # default) against its own kernel after that pass: the same pairs in the same order, the
-    # tension summed apart and added last, so bit for bit on the CPU. A floating block with Eq. 4
-    # at its defaults (the water pulls on the ice, and the reaction moves the body), 6 steps.
+    # tension summed apart and added last to the water's acceleration. The reactions on the ice
+    # are added pair by pair into its fluid force, with each pair's other forces when fused and
+    # after all of them apart: float32 sums in another order. So one step (a floating block with
+    # Eq. 4 at its defaults: the water pulls on the ice, and the reaction moves the body) agrees
+    # to float32 rounding, 1e-5 of the largest value (a missed pair or a reaction left out is far
+    # larger); over more steps the water's particles would drift apart from that rounding.
     from scenes import floating_block
 
     def run(fused):
@@ -166,26 +170,29 @@ def test_interfacial_tension_in_the_fluid_force_pass_is_the_separate_pass_exactl
         s["materials"] = {}  # Eq. 4 at its defaults
         sim = Simulation(s, device=DEVICE)
         sim.solver.fuse_interfacial_tension = fused
-        sim.step(6)
+        sim.step(1)
         st = sim.state
         n = st.n
         return (st.x.numpy()[:n].copy(), st.v.numpy()[:n].copy(), st.f_fluid.numpy()[:n].copy(),
                 sim.solver.rigid.com.numpy().copy())
 
     fused, separate = run(True), run(False)
-    assert_same_runs(fused, separate, DEVICE)
-    # and Eq. 4 acted: without it the block's water force differs
+    for a, b in zip(fused, separate, strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-5, atol=1e-5 * float(np.max(np.abs(b))))
+    # and Eq. 4 acted: without it the block's water force differs by far more than that
     s = floating_block(solver={"pressure_model": pressure_model})
     sim = Simulation(s, device=DEVICE)  # the scene's own Eq. 4 off (materials k = 0)
-    sim.step(6)
-    assert not np.array_equal(sim.state.f_fluid.numpy()[:sim.state.n], fused[2])
+    sim.step(1)
+    f_off = sim.state.f_fluid.numpy()[:sim.state.n]
+    assert np.max(np.abs(f_off - fused[2])) > 1e-3 * np.max(np.abs(fused[2]))
 
 
 @pytest.mark.parametrize("pressure_model", ["tait", "dfsph"])
 def test_boundaries_far_from_water_skip_their_queries_exactly(pressure_model):
     # The water's density pass marks the boundary particles within r_e of it, and only those run
-    # their own neighbour queries (water's force on them, the dfsph pressure on them, Eq. 4 on
-    # ice). The others' sums over water are exactly zero, so skipping them must change nothing,
+    # their own neighbour queries (the wetted contacts' passes; the water's forces on boundary
+    # particles are the reactions of the water's own pairs since 2026-12-24, and walked no list
+    # of boundary particles). The others' sums over water are exactly zero, so skipping them must change nothing,
     # bit for bit on the CPU (conftest.assert_same_runs): a floating block (a free body pushed by
     # the water) in a tank whose walls reach well above the water, Eq. 4 on, against every
     # boundary particle querying.

@@ -171,7 +171,6 @@ def test_each_pass_over_the_table_sums_what_the_grid_walk_sums():
     sv.build_grid(s.x, s.n_sim)
     sv._clear_near_water(s.n_sim)
     pr.eval_density_alpha(s, sv.grid, sv.rho, sv.near_water, lists, sv.acc)
-    sv._list_all_boundaries(s)
     n_w = int(lists.counts.numpy()[0])
     assert n_w == 600 and nb.count.numpy()[:n_w].min() > 10  # every row listed
     dt = sim.dt_sub

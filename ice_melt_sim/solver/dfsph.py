@@ -117,7 +117,7 @@ def density_alpha(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.ar
                   mass: wp.array[float], rho: wp.array[float], alpha: wp.array[float],
                   near_water: wp.array[wp.int32], err: wp.array[float], running: wp.array[wp.int32],
                   nbr_ids: wp.array2d[wp.int32], nbr_count: wp.array[wp.int32],
-                  water_ids: wp.array[wp.int32], boundary_ids: wp.array[wp.int32], counts: wp.array[wp.int32],
+                  water_ids: wp.array[wp.int32], counts: wp.array[wp.int32],
                   blocks: int):
     """SPH density of the listed water (boundaries counted with their voxel volume) and the DFSPH
     factor; the lanes of a block share one particle's cells (neighbour_lanes). Each neighbour
@@ -143,7 +143,7 @@ def density_alpha(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.ar
                 ph = phase[j]
                 mj = density_mass(ph, mass[j], p)
                 dx = xi - x[j]
-                mark_near_water(j, ph, dx, p, near_water, boundary_ids, counts)
+                mark_near_water(j, ph, dx, p, near_water)
                 s += mj * w_density(dx, p)
                 record_neighbour(nbr_ids, nbr_count, q, i, j, dx, h)
                 if j != i and mj > 0.0:
@@ -196,7 +196,7 @@ def rate_term(j: int, xi: wp.vec3, vi: wp.vec3, x: wp.array[wp.vec3], v: wp.arra
 def stiffness(grid: wp.uint64, p: Params, dt: float, divergence: int, x: wp.array[wp.vec3], v: wp.array[wp.vec3],
               phase: wp.array[wp.int32], mass: wp.array[float], rho: wp.array[float], alpha: wp.array[float],
               err: wp.array[float], k: wp.array[float], nbr_ids: wp.array2d[wp.int32], nbr_count: wp.array[wp.int32],
-              water_ids: wp.array[wp.int32], boundary_ids: wp.array[wp.int32], counts: wp.array[wp.int32], blocks: int):
+              water_ids: wp.array[wp.int32], counts: wp.array[wp.int32], blocks: int):
     """K_i of one Jacobi iteration from the current velocities, for the listed water, from
     D rho_i / Dt = sum_j m_j (v_i - v_j) . grad W_ij [kg/(m^3 s)] (boundaries at their velocity),
     over the particle's row of neighbours (or its cells where it has none); the error summed in err,
@@ -335,7 +335,7 @@ def apply_stiffness(grid: wp.uint64, p: Params, dt: float, x: wp.array[wp.vec3],
                     mass: wp.array[float], k: wp.array[float], err: wp.array[float], check: int, tolerance: float,
                     min_iterations: int, max_iterations: int, rho_cheb: float, running: wp.array[wp.int32],
                     v: wp.array[wp.vec3], k_sum: wp.array[float], nbr_ids: wp.array2d[wp.int32],
-                    nbr_count: wp.array[wp.int32], water_ids: wp.array[wp.int32], boundary_ids: wp.array[wp.int32],
+                    nbr_count: wp.array[wp.int32], water_ids: wp.array[wp.int32],
                     counts: wp.array[wp.int32], blocks: int):
     """v_i -= dt sum_j m_j (K_i + K_j) grad W_ij (boundaries: m_b (1 + mirror) K_i) for the listed
     water, over its row of neighbours (or its cells); K_i is added to k_sum (the boundary forces).
@@ -410,34 +410,49 @@ def implicit_pressure(p: Params, i: int, k_sum: wp.array[float], p_implicit: wp.
     p_implicit[i] = p_implicit[i] + (p.rho0 * p.rho0 * k_sum[i] - p_implicit[i]) / IMPLICIT_PRESSURE_MEMORY
 
 
+@wp.func
+def push_on_boundary(j: int, xi: wp.vec3, mki: float, x: wp.array[wp.vec3], phase: wp.array[wp.int32], p: Params,
+                     f_fluid: wp.array[wp.vec3]):
+    """Where j is a boundary particle, what water particle i's pressure does to it [N],
+    m_i m_b (1 + mirror) K_i grad W_ij (mki = m_i K_i, K summed over the substep's iterations), into
+    j's fluid force (a float atomic add: several water particles share a boundary particle)."""
+    if is_boundary(phase[j]):
+        wp.atomic_add(f_fluid, j, mki * boundary_mass(p) * boundary_share(p) * grad_w(xi - x[j], p))
+
+
 @wp.kernel
 def pressure_on_boundaries(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
                            mass: wp.array[float], k_sum: wp.array[float], f_fluid: wp.array[wp.vec3],
-                           water_ids: wp.array[wp.int32], boundary_ids: wp.array[wp.int32],
-        counts: wp.array[wp.int32], blocks: int):
-    """f_b += sum_i m_i m_b (1 + mirror) K_i grad W_ib: what the pressure of the water does to a
-    listed boundary particle [N] (minus the momentum per second the boundary gave the water)."""
+                           nbr_ids: wp.array2d[wp.int32], nbr_count: wp.array[wp.int32],
+                           water_ids: wp.array[wp.int32],
+                           counts: wp.array[wp.int32], blocks: int):
+    """f_b += sum_i m_i m_b (1 + mirror) K_i grad W_ib: what the pressure of the water does to the
+    boundary particles [N] (minus the momentum per second the boundary gave the water), from each
+    listed water particle's row of neighbours (or its cells), the reaction of the push its velocity
+    took (push_term). The boundary list was walked for it, a grid query of 27 cells per boundary
+    particle: the same pairs, now in another order (on the CPU the water list's)."""
     b, lane = wp.tid()
     h = p.support_radius_m
-    mb = boundary_mass(p)
     q = b
-    while q < counts[1]:
-        i = boundary_ids[q]
-        xi = x[i]
-        f = wp.vec3(0.0)
-        lo, nc = query_box(xi, h)
-        c = lane
-        while c < box_cells(nc):
-            for j in wp.hash_grid_query(grid, cell_point(lo, nc, c, h), 0.0):
-                if phase[j] == WATER:
-                    kj = k_sum[j]
-                    if kj != 0.0:
-                        # grad W_jb with respect to the water particle j
-                        f += mass[j] * mb * boundary_share(p) * kj * grad_w(x[j] - xi, p)
-            c += wp.block_dim()
-        tot = wp.tile_sum(wp.tile(f, preserve_type=True))[0]
-        if lane == 0:
-            f_fluid[i] = f_fluid[i] + tot
+    while q < counts[0]:
+        i = water_ids[q]
+        mki = mass[i] * k_sum[i]
+        if mki != 0.0:
+            xi = x[i]
+            n = listed_count(nbr_ids, nbr_count, q)
+            if n >= 0:
+                s = lane
+                while s < n:
+                    push_on_boundary(nbr_ids[q, s], xi, mki, x, phase, p, f_fluid)
+                    s += wp.block_dim()
+            else:
+                lo, nc = query_box(xi, h)
+                c = lane
+                while c < box_cells(nc):
+                    for j in wp.hash_grid_query(grid, cell_point(lo, nc, c, h), 0.0):
+                        if j != i:
+                            push_on_boundary(j, xi, mki, x, phase, p, f_fluid)
+                    c += wp.block_dim()
         q += blocks
 
 
@@ -565,7 +580,7 @@ class PressureSolver:
         """The water's pressure on the listed boundary particles (f_fluid)."""
         m = self.model
         self.lists.launch(pressure_on_boundaries, m.device, [
-            grid.id, m.params, state.x, state.phase, m.mass, self.k_sum, state.f_fluid])
+            grid.id, m.params, state.x, state.phase, m.mass, self.k_sum, state.f_fluid, *self.lists.table])
 
     def eval_advance_velocity(self, state, acc, dt: float) -> None:
         """v* for the water, and the density solve's state reset (its first thread)."""

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import warp as wp
 
-from .neighbour_lanes import box_cells, cell_point, listed_particle, query_box
+from .neighbour_lanes import box_cells, cell_point, query_box
 from .params import ICE, WATER, Params
 
 wp.set_module_options({"enable_backward": False})
@@ -53,19 +53,18 @@ def tension_term(xi: wp.vec3, xj: wp.vec3, ph_i: int, ph_j: int, h2: float, p: P
 @wp.kernel
 def interfacial_tension(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
                         mass: wp.array[float], acc: wp.array[wp.vec3], f_fluid: wp.array[wp.vec3],
-                        water_ids: wp.array[wp.int32], boundary_ids: wp.array[wp.int32], counts: wp.array[wp.int32],
+                        water_ids: wp.array[wp.int32], counts: wp.array[wp.int32],
                         blocks: int):
     """Adds Eq. 4 to the listed water's acceleration and, as reaction, to the fluid force on the
-    listed ice (ice feels it only from water within r_e: the boundary list, sph.mark_near_water).
-    Walked as sph.fluid_forces walks the lists (neighbour_lanes), so its sum is that pass's."""
+    ice within r_e of it (each pair's term on the water particle, subtracted from the ice
+    particle's: as sph.fluid_forces gives the reactions, in the same order on the CPU, added
+    after that pass's). Walked over the lists' lanes (neighbour_lanes)."""
     b, lane = wp.tid()
     h = p.support_radius_m
     h2 = h * h
-    n_water = counts[0]
     k = b
-    while k < n_water + counts[1]:
-        i, water = listed_particle(k, n_water, water_ids, boundary_ids)
-        ph_i = phase[i]
+    while k < counts[0]:
+        i = water_ids[k]
         xi = x[i]
         f = wp.vec3(0.0)
         lo, nc = query_box(xi, h)
@@ -73,14 +72,15 @@ def interfacial_tension(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase:
         while c < box_cells(nc):
             for j in wp.hash_grid_query(grid, cell_point(lo, nc, c, h), 0.0):
                 if j != i:
-                    f += tension_term(xi, x[j], ph_i, phase[j], h2, p)
+                    ph_j = phase[j]
+                    fj = tension_term(xi, x[j], WATER, ph_j, h2, p)
+                    if ph_j == ICE:
+                        wp.atomic_sub(f_fluid, j, fj)
+                    f += fj
             c += wp.block_dim()
         tot = wp.tile_sum(wp.tile(f, preserve_type=True))[0]
         if lane == 0:
-            if water:
-                acc[i] = acc[i] + tot / mass[i]
-            elif ph_i == ICE:
-                f_fluid[i] = f_fluid[i] + tot
+            acc[i] = acc[i] + tot / mass[i]
         k += blocks
 
 

@@ -72,14 +72,6 @@ def append(lst: wp.array[wp.int32], counts: wp.array[wp.int32], slot: int, i: in
     lst[k] = i
 
 
-@wp.func
-def listed_particle(k: int, n_water: int, water_ids: wp.array[wp.int32], boundary_ids: wp.array[wp.int32]):
-    """(particle, whether it is water) of entry k of the water list followed by the boundary list."""
-    if k < n_water:
-        return water_ids[k], True
-    return boundary_ids[k - n_water], False
-
-
 def tiled_blocks(n: int, block_dim: int, device) -> int:
     """Blocks a tiled launch over n items takes, one item a thread: n / block_dim rounded up on a
     GPU; on the CPU (where Warp runs a block as one thread) n, at least 1."""

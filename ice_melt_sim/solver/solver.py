@@ -294,7 +294,6 @@ class Solver:
     def _incompressible_solves(self, s: State, dt: float) -> None:
         m, pr = self.model, self.dfsph
         with self._timer("sph"):
-            self._list_all_boundaries(s)
             pr.eval_divergence_solve(s, self.grid, self.rho, dt)
             # viscosity, the boundary pressure's hydrostatic step (sph.boundary_pressure), Eq. 4
             sph.eval_fluid_forces(m, s, self.grid, self.rho, self.pressure, self.p_implicit, self.water_lists, self.acc,
@@ -319,7 +318,6 @@ class Solver:
     def _weakly_compressible_forces(self, s: State, dt: float) -> None:
         m = self.model
         with self._timer("sph"):
-            self._list_all_boundaries(s)
             sph.eval_fluid_forces(m, s, self.grid, self.rho, self.pressure, self.p_implicit, self.water_lists, self.acc,
                                   self.rho_sum, with_tension=self.fuse_interfacial_tension)
         self._separate_interfacial_tension(s)
@@ -335,20 +333,14 @@ class Solver:
 
     def _clear_near_water(self, n: int) -> None:
         """Before the water's density pass marks the boundary particles within its reach: those it
-        does not mark skip their own neighbour queries (sph.mark_near_water). With
-        skip_far_boundaries=False all are marked, and every boundary particle queries (the tests
-        compare the two)."""
+        does not mark skip the wetted contacts' neighbour queries (sph.mark_near_water). With
+        skip_far_boundaries=False all are marked, and every one queries (the tests compare the
+        two)."""
         live = self.near_water[:n]
         if self.skip_far_boundaries:
             live.zero_()
         else:
             live.fill_(1)
-
-    def _list_all_boundaries(self, s: State) -> None:
-        """With skip_far_boundaries off every boundary particle was marked before the density pass,
-        which so listed none: list them all, for the boundary-side passes."""
-        if not self.skip_far_boundaries:
-            sph.list_all_marked(self.model, s, self.grid, self.near_water, self.water_lists)
 
     def bodies_move(self) -> bool:
         return self.model.bodies_can_move and self.rigid.count > 0 and not bool(self.rigid.pinned_host.all())

@@ -54,7 +54,7 @@ from __future__ import annotations
 import warp as wp
 
 from .interfacial_tension import tension_term
-from .neighbour_lanes import LANES, append, block_count, box_cells, cell_point, listed_particle, query_box, vec6
+from .neighbour_lanes import LANES, block_count, box_cells, cell_point, query_box, vec6
 from .params import ICE, RIGID, WATER, Params, grad_spiky, lap_viscosity, w_poly6
 from .water_neighbours import NEIGHBOUR_REACH2, WaterNeighbours, list_water_particle, listed_count, record_neighbour
 
@@ -125,16 +125,12 @@ def boundary_pressure(pr_i: float, p_implicit: wp.array[float], i: int, rho_i: f
 
 
 @wp.func
-def mark_near_water(j: int, ph_j: int, dx: wp.vec3, p: Params, near_water: wp.array[wp.int32],
-                    boundary_ids: wp.array[wp.int32], counts: wp.array[wp.int32]):
+def mark_near_water(j: int, ph_j: int, dx: wp.vec3, p: Params, near_water: wp.array[wp.int32]):
     """A water particle's query marks its boundary neighbours within r_e (1 % over, against the
-    rounding of |x|^2 against |x|), and the first to mark one lists it (boundary_ids, its length
-    counts[1]): the boundary-side passes walk that list, and skip the unmarked particles, whose
-    sums over water are exactly zero."""
+    rounding of |x|^2 against |x|): the wetted contacts' passes walk only the marked particles."""
     if is_boundary(ph_j):
         if wp.dot(dx, dx) < NEIGHBOUR_REACH2 * p.support_radius_m * p.support_radius_m:
-            if wp.atomic_max(near_water, j, 1) == 0:
-                append(boundary_ids, counts, 1, j)
+            near_water[j] = 1
 
 
 @wp.func
@@ -183,22 +179,11 @@ def list_water(grid: wp.uint64, p: Params, carried: int, phase: wp.array[wp.int3
 
 
 @wp.kernel
-def list_marked(grid: wp.uint64, phase: wp.array[wp.int32], near_water: wp.array[wp.int32],
-                boundary_ids: wp.array[wp.int32], counts: wp.array[wp.int32]):
-    """Every marked boundary particle, in grid order, into the boundary list: where all are marked
-    beforehand (Solver.skip_far_boundaries off), the density pass lists none itself."""
-    tid = wp.tid()
-    i = wp.hash_grid_point_id(grid, tid)
-    if is_boundary(phase[i]) and near_water[i] != 0:
-        append(boundary_ids, counts, 1, i)
-
-
-@wp.kernel
 def density_pressure(grid: wp.uint64, p: Params, dt: float, carried: int, x: wp.array[wp.vec3],
                      v: wp.array[wp.vec3], phase: wp.array[wp.int32], mass: wp.array[float],
                      rho_prev: wp.array[float], rho_sum: wp.array[float], rho: wp.array[float],
                      pressure: wp.array[float], near_water: wp.array[wp.int32], nbr_ids: wp.array2d[wp.int32],
-                     nbr_count: wp.array[wp.int32], water_ids: wp.array[wp.int32], boundary_ids: wp.array[wp.int32],
+                     nbr_count: wp.array[wp.int32], water_ids: wp.array[wp.int32],
                      counts: wp.array[wp.int32], blocks: int):
     """Each listed water particle's summed density rho_sum = sum_j m_j W_ij and its pressure: of
     rho_sum (carried 0: rho is rho_sum), or of the density carried from rho_prev (the last
@@ -225,7 +210,7 @@ def density_pressure(grid: wp.uint64, p: Params, dt: float, carried: int, x: wp.
             for j in wp.hash_grid_query(grid, cell_point(lo, nc, c, h), 0.0):
                 dx = xi - x[j]
                 ph_j = phase[j]
-                mark_near_water(j, ph_j, dx, p, near_water, boundary_ids, counts)
+                mark_near_water(j, ph_j, dx, p, near_water)
                 record_neighbour(nbr_ids, nbr_count, k, i, j, dx, h)
                 s += density_mass(ph_j, mass[j], p) * w_poly6(wp.dot(dx, dx), h)
                 if r_i > 0.0 and j != i:
@@ -297,6 +282,15 @@ def water_pair_forces(i: int, j: int, xi: wp.vec3, vi: wp.vec3, ph_i: int, rho_i
     return a, ft
 
 
+@wp.func
+def react_on_boundary(j: int, phase: wp.array[wp.int32], f_on_water: wp.vec3, f_fluid: wp.array[wp.vec3]):
+    """Where j is a boundary particle, minus the force [N] of the pair on the water particle into
+    j's fluid force: the pair's action and reaction (a float atomic add: several water particles
+    share a boundary particle)."""
+    if is_boundary(phase[j]):
+        wp.atomic_sub(f_fluid, j, f_on_water)
+
+
 @wp.kernel
 def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[wp.vec3],
                  phase: wp.array[wp.int32], mass: wp.array[float],
@@ -304,10 +298,13 @@ def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[w
                  p_implicit: wp.array[float], water_friction: wp.array[float],
                  with_tension: int, acc: wp.array[wp.vec3], f_fluid: wp.array[wp.vec3],
                  nbr_ids: wp.array2d[wp.int32], nbr_count: wp.array[wp.int32],
-                 water_ids: wp.array[wp.int32], boundary_ids: wp.array[wp.int32], counts: wp.array[wp.int32],
+                 water_ids: wp.array[wp.int32], counts: wp.array[wp.int32],
                  blocks: int):
-    """acc [m/s^2] of the listed water particles, then f_fluid [N] the water exerts on the listed
-    boundary particles (minus what each does to its water neighbours), one list after the other.
+    """acc [m/s^2] of the listed water particles, and f_fluid [N] the water exerts on the boundary
+    particles: minus each pair's force on the water particle, added into the boundary particle
+    (react_on_boundary; f_fluid cleared by the density pass). The boundary list was walked for that
+    with a grid query of its own per boundary particle, 27 cells each: the same pairs, now read
+    from the water's rows, in another order (on the CPU in the water list's).
     with_tension = 1: Eq. 4 as well (interfacial_tension.py's pair terms), over the same neighbours
     in the same loop: what the separate interfacial_tension kernel would add after this one, bit
     for bit (the tension summed apart and added last, as that kernel adds it), for one neighbour
@@ -318,31 +315,30 @@ def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[w
     p_implicit [Pa]: the running mean of the pressure dfsph's solve applied to each water particle
     (zeros with the weakly compressible models), which bounds the hydrostatic step.
     A water particle walks its row of neighbours where the density pass made one (water_neighbours),
-    a boundary particle its cells."""
+    else its cells."""
     b, lane = wp.tid()
     h = p.support_radius_m
     h2 = h * h
     mb = boundary_mass(p)
-    n_water = counts[0]
     k = b
-    while k < n_water + counts[1]:
-        i, water = listed_particle(k, n_water, water_ids, boundary_ids)
+    while k < counts[0]:
+        i = water_ids[k]
         ph_i = phase[i]
         xi = x[i]
         vi = v[i]
+        mi = mass[i]
         rho_i = rho[i]
         pr_i = pressure[i]
-        a = wp.vec3(0.0)  # water: its acceleration; boundary: the force on it [N]
+        a = wp.vec3(0.0)
         ft = wp.vec3(0.0)  # Eq. 4 [N]
-        n = -1
-        if water:
-            n = listed_count(nbr_ids, nbr_count, k)
+        n = listed_count(nbr_ids, nbr_count, k)
         if n >= 0:
             t = lane
             while t < n:
                 j = nbr_ids[k, t]
                 aw, fw = water_pair_forces(i, j, xi, vi, ph_i, rho_i, pr_i, x, v, phase, mass, rho, rho_sum, pressure,
                                            p_implicit, water_friction, with_tension, h2, mb, p)
+                react_on_boundary(j, phase, mi * aw + fw, f_fluid)
                 a += aw
                 ft += fw
                 t += wp.block_dim()
@@ -352,32 +348,16 @@ def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[w
             while c < box_cells(nc):
                 for j in wp.hash_grid_query(grid, cell_point(lo, nc, c, h), 0.0):
                     if j != i:
-                        ph_j = phase[j]
-                        if water:
-                            aw, fw = water_pair_forces(i, j, xi, vi, ph_i, rho_i, pr_i, x, v, phase, mass, rho,
-                                                       rho_sum, pressure, p_implicit, water_friction, with_tension,
-                                                       h2, mb, p)
-                            a += aw
-                            ft += fw
-                        elif ph_j == WATER:
-                            if with_tension != 0:
-                                ft += tension_term(xi, x[j], ph_i, WATER, h2, p)
-                            rho_j = rho[j]
-                            pr_j = pressure[j]
-                            xj = x[j]
-                            pb = boundary_pressure(pr_j, p_implicit, j, rho_sum[j], xj, xi, p)
-                            # minus the force this boundary particle exerts on water particle j
-                            a -= mass[j] * pair_acceleration(xj, v[j], rho_j, pr_j, xi, vi, mb, p.rho0, pb,
-                                                             p.alpha_wall * water_friction[i], p)
+                        aw, fw = water_pair_forces(i, j, xi, vi, ph_i, rho_i, pr_i, x, v, phase, mass, rho,
+                                                   rho_sum, pressure, p_implicit, water_friction, with_tension,
+                                                   h2, mb, p)
+                        react_on_boundary(j, phase, mi * aw + fw, f_fluid)
+                        a += aw
+                        ft += fw
                 c += wp.block_dim()
         tot = wp.tile_sum(wp.tile(vec6(a[0], a[1], a[2], ft[0], ft[1], ft[2]), preserve_type=True))[0]
         if lane == 0:
-            a = wp.vec3(tot[0], tot[1], tot[2])
-            ft = wp.vec3(tot[3], tot[4], tot[5])
-            if water:
-                acc[i] = a + ft / mass[i]
-            else:
-                f_fluid[i] = a + ft
+            acc[i] = wp.vec3(tot[0], tot[1], tot[2]) + wp.vec3(tot[3], tot[4], tot[5]) / mi
         k += blocks
 
 
@@ -471,7 +451,7 @@ def project_out_cells(grid: wp.uint64, i: int, xi: wp.vec3, vi: wp.vec3, lo: wp.
 @wp.kernel
 def keep_out_of_boundaries(grid: wp.uint64, p: Params, dt: float, phase: wp.array[wp.int32], mass: wp.array[float],
                            x: wp.array[wp.vec3], v: wp.array[wp.vec3], f_keep: wp.array[wp.vec3],
-                           water_ids: wp.array[wp.int32], boundary_ids: wp.array[wp.int32],
+                           water_ids: wp.array[wp.int32],
                            counts: wp.array[wp.int32], blocks: int):
     """No-penetration: a water particle closer than r_c = 0.75 d to a boundary particle is moved
     back to r_c and loses its velocity towards it (relative to the boundary particle's).
@@ -536,16 +516,17 @@ def keep_out_of_boundaries(grid: wp.uint64, p: Params, dt: float, phase: wp.arra
 
 class WaterLists:
     """The particles the water's passes walk this substep (neighbour_lanes): the water
-    (water_ids[:counts[0]]), listed before its density pass, and the boundary particles that pass
-    found within its reach (boundary_ids[:counts[1]]). Every listed kernel takes these four last.
+    (water_ids[:counts[0]]), listed before its density pass. Every listed kernel takes these three
+    last. (A list of the boundary particles within the water's reach was walked by the passes of
+    the water's force on them until 2026-12-24: those forces are now the reactions of the water's
+    own pairs, sph.react_on_boundary and dfsph.push_on_boundary.)
     neighbours: each listed water particle's neighbours, found by its density pass
     (water_neighbours; ``table`` the two arrays the kernels take)."""
 
     def __init__(self, capacity: int, device, smoothing_factor: float):
         self.neighbours = WaterNeighbours(capacity, smoothing_factor, device)
         self.water_ids = wp.zeros(max(capacity, 1), dtype=wp.int32, device=device)
-        self.boundary_ids = wp.zeros(max(capacity, 1), dtype=wp.int32, device=device)
-        self.counts = wp.zeros(2, dtype=wp.int32, device=device)
+        self.counts = wp.zeros(1, dtype=wp.int32, device=device)
         self.blocks = block_count(capacity, device)
 
     @property
@@ -553,16 +534,9 @@ class WaterLists:
         return self.neighbours.arrays()
 
     def launch(self, kernel, device, inputs) -> None:
-        """kernel(*inputs, water_ids, boundary_ids, counts, blocks): LANES threads per listed particle."""
+        """kernel(*inputs, water_ids, counts, blocks): LANES threads per listed particle."""
         wp.launch_tiled(kernel, dim=[self.blocks], device=device,
-                        inputs=[*inputs, self.water_ids, self.boundary_ids, self.counts, self.blocks], block_dim=LANES)
-
-
-def list_all_marked(model, state, grid: wp.HashGrid, near_water: wp.array, lists: WaterLists) -> None:
-    """After a density pass, where near_water was all 1 before it (Solver.skip_far_boundaries off):
-    every boundary particle into lists' boundary list (the density pass listed none)."""
-    wp.launch(list_marked, dim=state.n_sim, device=model.device, inputs=[
-        grid.id, state.phase, near_water, lists.boundary_ids, lists.counts])
+                        inputs=[*inputs, self.water_ids, self.counts, self.blocks], block_dim=LANES)
 
 
 def eval_density_pressure(model, state, grid: wp.HashGrid, rho: wp.array, pressure: wp.array,
