@@ -34,3 +34,17 @@ ab() {  # TAG SWITCH DEFAULT_SCENES: bench_ab.py (one run of each scene, the swi
     --json "$OUT/${tag}_ab_$switch.json" 2>"$OUT/${tag}_ab_err.log" | tee "$OUT/${tag}_ab_$switch.md"
   pack
 }
+
+trees() {  # TAG RUN_IN DEFAULT_SCENES TREE...: bench_paper.py --fast (no example_sph) from each tree in
+  # turn (NAME: the worktree .NAME carried beside this one; after: this tree) into
+  # $OUT/TAG_TREE.{json,md}, packed after each; STEPS, SCENES and BENCH_TIMEOUT from the environment
+  local tag=$1 run_in=$2 scenes=$3 t r
+  shift 3
+  for t in "$@"; do
+    r=$PWD/.$t; [ "$t" = after ] && r=$PWD
+    (cd "$r" && PYTHONPATH=/tmp/site:/tmp/site2:$r timeout "${BENCH_TIMEOUT:-150}" python3 bench/bench_paper.py --device cuda:0 \
+       --fast --steps "${STEPS:-5}" --run-in "$run_in" --no-example-sph --scenes "${SCENES:-$scenes}" \
+       --json "$OUT/${tag}_$t.json" 2>"$OUT/${tag}_${t}_err.log" | grep -v "^|---" | tee "$OUT/${tag}_$t.md")
+    pack
+  done
+}
