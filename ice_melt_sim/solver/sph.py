@@ -307,8 +307,8 @@ def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[w
     from the water's rows, in another order (on the CPU in the water list's).
     with_tension = 1: Eq. 4 as well (interfacial_tension.py's pair terms), over the same neighbours
     in the same loop: what the separate interfacial_tension kernel would add after this one, bit
-    for bit (the tension summed apart and added last, as that kernel adds it), for one neighbour
-    pass fewer a substep.
+    for bit in the water's acceleration (the tension summed apart and added last, as that kernel
+    adds it; the reactions on the ice come in another order), for one neighbour pass fewer a substep.
     rho: the density the forces use; rho_sum: the summed one, which says whether a particle is
     short of neighbours (boundary_pressure; the same array unless the density is carried).
     The wall viscosity of a pair is p.alpha_wall times the boundary particle's water_friction.
