@@ -237,12 +237,15 @@ def _project_each(grid: wp.uint64, p: Params, dt: float, phase: wp.array[wp.int3
 
 def test_no_penetration_over_the_water_list_is_the_per_particle_pass():
     # sph.keep_out_of_boundaries walks the water list, a block's lanes counting each particle's
-    # boundary particles closer than 0.75 d: one is projected by the lane that found it, more by
-    # lane 0 in the query's order. Water pushed to 0.5 d of the tank's floor and walls, moving
-    # towards them, has particles with none, one and several (the gaps between wall particles):
-    # positions and velocities come out bit for bit the per-particle pass's on the CPU (on a GPU to
-    # an ulp), the momentum given to the walls as well (the same atomic additions; on a GPU in
-    # another order).
+    # boundary particles closer than 0.75 d, over its row of neighbours where it moved less than
+    # 0.4 d this substep and over its cells where it moved more: one is projected by the lane that
+    # found it, more by lane 0 in the query's order. Water pushed to 0.5 d of the tank's floor and
+    # walls, moving towards them, has particles with none, one and several (the gaps between wall
+    # particles). Half of it came there slowly, half from 1.5 d away in the substep (so its row, made
+    # where the substep began, need not hold the wall particles now closest: a row used for it
+    # anyway misses some, and the test fails). Positions and velocities come out bit for bit the
+    # per-particle pass's on the CPU (on a GPU to an ulp), the momentum given to the walls as well
+    # (the same atomic additions; on a GPU in another order).
     sim = Simulation(tank_scene(), device=DEVICE)
     sim.step(2)  # (the water list: this substep's, built by the density pass)
     st, m, sv = sim.state, sim.model, sim.solver
@@ -263,18 +266,28 @@ def test_no_penetration_over_the_water_list_is_the_per_particle_pass():
             jitter = rng.uniform(-0.5, 0.5, 3) * d
             x[i] = xb[j] + 0.5 * d * n_ + (jitter - np.dot(jitter, n_) * n_)
             v[i] = -0.2 * n_
+    dt = sim.dt_sub
+    fast = water & (rng.uniform(size=n) < 0.5)
+    v[fast] *= 1.5 * d / (0.2 * dt)  # (1.5 d in the substep: past the rows' 0.4 d)
+    from ice_melt_sim.solver import sph
+    # the substep's start: the grid, the water list and its rows of neighbours where the water was
+    # (x - dt v); then the water where it moved to
+    x_start = np.where(water[:, None], x - dt * v, x).astype(np.float32)
+    st.x.assign(np.concatenate([x_start, st.x.numpy()[n:]]))
+    sv.build_grid(st.x, n)
+    sv._clear_near_water(n)
+    sph.eval_density_pressure(m, st, sv.grid, sv.rho, sv.pressure, sv.near_water, sv.water_lists, sv.acc)
+    assert int(sv.water_lists.counts.numpy()[0]) == int(water.sum())
     st.x.assign(np.concatenate([x, st.x.numpy()[n:]]))
     st.v.assign(np.concatenate([v, st.v.numpy()[n:]]))
-    sv.build_grid(st.x, n)
-    dt = sim.dt_sub
     x_each, v_each = wp.clone(st.x), wp.clone(st.v)
     f_each, f_list = wp.zeros_like(sv.f_keep), wp.zeros_like(sv.f_keep)
     wp.launch(_project_each, dim=n, device=sim.device, inputs=[
         sv.grid.id, m.params, dt, st.phase, m.mass, st.x, st.v, x_each, v_each, f_each])
-    from ice_melt_sim.solver import sph
     sph.eval_keep_out_of_boundaries(m, st, sv.grid, dt, f_list, sv.water_lists)
-    close = np.bincount([(np.linalg.norm(x[~water] - xi, axis=1) < 0.75 * d).sum() for xi in x[water]])
-    assert len(close) >= 3 and close[0] and close[1] and close[2:].sum() >= 20, close
+    for sel in (fast[water], ~fast[water]):  # (both walks saw none, one and several)
+        close = np.bincount([(np.linalg.norm(x[~water] - xi, axis=1) < 0.75 * d).sum() for xi in x[water][sel]])
+        assert len(close) >= 3 and close[0] and close[1] and close[2:].sum() >= 8, close
     if sim.device.is_cpu:
         np.testing.assert_array_equal(st.x.numpy()[:n], x_each.numpy()[:n])
         np.testing.assert_array_equal(st.v.numpy()[:n], v_each.numpy()[:n])

@@ -448,11 +448,39 @@ def project_out_cells(grid: wp.uint64, i: int, xi: wp.vec3, vi: wp.vec3, lo: wp.
     return xi + dx, vi
 
 
+@wp.func
+def close_in_cells(grid: wp.uint64, xi: wp.vec3, lo: wp.vec3i, nc: wp.vec3i, lane: int, rc: float, h: float,
+                   phase: wp.array[wp.int32], x: wp.array[wp.vec3]):
+    """This lane's share of the boundary particles closer than rc to xi, over its cells of the
+    query's box: (how many, the last one, a bit per cell that holds one)."""
+    mine = int(0)
+    jc = int(-1)
+    cells = int(0)  # bit c: cell c of the box holds one (a box has at most 27 cells)
+    c = lane
+    while c < box_cells(nc):
+        for j in wp.hash_grid_query(grid, cell_point(lo, nc, c, h), 0.0):
+            if is_boundary(phase[j]):
+                r = wp.length(xi - x[j])
+                if r < rc and r > 1.0e-9:
+                    mine += 1
+                    jc = j
+                    cells = cells | (1 << c)
+        c += wp.block_dim()
+    return mine, jc, cells
+
+
+# a water particle that moved less than this [d] in the substep finds its close boundary particles in
+# its row of the table (made at the substep's start within 1.01 r_e = 2.02 d): a boundary particle
+# within 0.75 d now was within 0.75 + 0.4 + 0.64 = 1.79 d then, boundaries moving at most 0.4 r_e /
+# 1.25 a substep (the adaptive CFL counts ice; colliders 0.2 d; Tait's step, the sound speed's)
+ROW_MOVE_MAX_OVER_D = wp.constant(0.4)
+
+
 @wp.kernel
 def keep_out_of_boundaries(grid: wp.uint64, p: Params, dt: float, phase: wp.array[wp.int32], mass: wp.array[float],
                            x: wp.array[wp.vec3], v: wp.array[wp.vec3], f_keep: wp.array[wp.vec3],
-                           water_ids: wp.array[wp.int32],
-                           counts: wp.array[wp.int32], blocks: int):
+                           nbr_ids: wp.array2d[wp.int32], nbr_count: wp.array[wp.int32],
+                           water_ids: wp.array[wp.int32], counts: wp.array[wp.int32], blocks: int):
     """No-penetration: a water particle closer than r_c = 0.75 d to a boundary particle is moved
     back to r_c and loses its velocity towards it (relative to the boundary particle's).
 
@@ -467,36 +495,45 @@ def keep_out_of_boundaries(grid: wp.uint64, p: Params, dt: float, phase: wp.arra
     added to f_fluid in the next substep): without it the water leaning on a wall would push it
     with less than its weight (a tank's floor carried 0.86 of the water with dfsph).
 
-    Over the listed water, a block's lanes sharing its cells (neighbour_lanes): they count the
-    boundary particles closer than r_c. None (most water): nothing moves. One: the lane that found
-    it projects, which is project_out's result exactly. More (a particle in a wall's square gap, a
-    corner, water resting in a hollow of an ice lattice): lane 0 projects in the query's order, as
-    a particle's own query would, so each removal sees the one before's velocity, walking only the
+    Over the listed water, a block's lanes sharing its row of neighbours, or its cells where it
+    moved ROW_MOVE_MAX_OVER_D or more this substep (or has no row): they count the boundary
+    particles closer than r_c. None (most water): nothing moves. One: the lane that found it
+    projects, which is project_out's result exactly. More (a particle in a wall's square gap, a
+    corner, water resting in a hollow of an ice lattice): lane 0 projects in the query's order, as a
+    particle's own query would, so each removal sees the one before's velocity, walking only the
     cells the lanes marked as holding one (project_out_cells: lane 0 walking all 27 cells alone was
     the pass's cost, 50-150 us a launch on an H200/H100 wherever water rests on ice); the same
-    result bit for bit in all three cases. (In place: x and v are only read at boundary particles,
-    which this pass does not move.)"""
+    result bit for bit in all three cases. Counting over the row (35-40 neighbours) instead of the
+    27 cells (some 200 candidates) is the same count: the row holds every boundary particle that can
+    be that close. (In place: x and v are only read at boundary particles, which this pass does not
+    move.)"""
     b, lane = wp.tid()
     rc = 0.75 * p.d
+    h = p.support_radius_m
+    lim = ROW_MOVE_MAX_OVER_D * p.d
     k = b
     while k < counts[0]:
         i = water_ids[k]
         xi = x[i]
         vi = v[i]
+        lo, nc = query_box(xi, h)
+        n = listed_count(nbr_ids, nbr_count, k)
+        by_row = n >= 0 and dt * dt * wp.dot(vi, vi) < lim * lim
         mine = int(0)
         jc = int(-1)
-        cells = int(0)  # bit c: cell c of the box holds one (a box has at most 27 cells)
-        lo, nc = query_box(xi, p.support_radius_m)
-        c = lane
-        while c < box_cells(nc):
-            for j in wp.hash_grid_query(grid, cell_point(lo, nc, c, p.support_radius_m), 0.0):
+        cells = int(0)
+        if by_row:
+            t = lane
+            while t < n:
+                j = nbr_ids[k, t]
                 if is_boundary(phase[j]):
                     r = wp.length(xi - x[j])
                     if r < rc and r > 1.0e-9:
                         mine += 1
                         jc = j
-                        cells = cells | (1 << c)
-            c += wp.block_dim()
+                t += wp.block_dim()
+        else:
+            mine, jc, cells = close_in_cells(grid, xi, lo, nc, lane, rc, h, phase, x)
         close = wp.tile_sum(wp.tile(mine))[0]  # (read by every lane: the read synchronises the block)
         if close == 1 and mine == 1:
             xjb = xi - x[jc]
@@ -504,8 +541,11 @@ def keep_out_of_boundaries(grid: wp.uint64, p: Params, dt: float, phase: wp.arra
             x[i] = xi + shift
             v[i] = vo
         elif close > 1:
-            # (every lane takes this branch: close is the block's) the lanes' cells are disjoint,
-            # so the sum of their bits is the union
+            # (every lane takes this branch: close is the block's) the cells are marked by a walk of
+            # the box (the row does not say which cell of the grid holds a particle); the lanes'
+            # cells are disjoint, so the sum of their bits is the union
+            if by_row:
+                _m, _j, cells = close_in_cells(grid, xi, lo, nc, lane, rc, h, phase, x)
             marked = wp.tile_sum(wp.tile(cells))[0]
             if lane == 0:
                 xo, vo = project_out_cells(grid, i, xi, vi, lo, nc, marked, p, dt, phase, mass, x, v, f_keep)
@@ -583,7 +623,7 @@ def eval_keep_out_of_boundaries(model, state, grid: wp.HashGrid, dt: float, f_ke
     particle; the momentum it took is added to f_keep [N] of the boundary particles (see
     apply_keep_out_forces)."""
     lists.launch(keep_out_of_boundaries, model.device, [
-        grid.id, model.params, dt, state.phase, model.mass, state.x, state.v, f_keep])
+        grid.id, model.params, dt, state.phase, model.mass, state.x, state.v, f_keep, *lists.table])
 
 
 @wp.kernel
