@@ -3,7 +3,7 @@
 # states) on the four scenes that start dry, from three trees one after the other on one card:
 # .before at cf3d079 (before the no-penetration change), .mid at c1cb52a (the no-penetration change
 # and the wider heat rows) and this one (the water's forces on boundaries as the reactions of its
-# own pairs: no boundary list walked).
+# own pairs: no boundary list walked; no-penetration counted over the rows).
 source bench/gpu_pack.sh
 NO_WARMUP=1 bash bench/gpu_session.sh pytest test/test_sph.py -k separate_pass >"$OUT/s24b_tests.log" 2>&1  # (unpacks Warp)
 pack
