@@ -47,7 +47,7 @@ def _heat_row_width(sim, row: int | None) -> None:
 
     lists = sim.__dict__.setdefault("_ab_heat_pairs", {None: sim.solver._heat_pairs})
     if row not in lists:
-        lists[row] = heat.HeatPairs(sim.model.capacity, sim.model.device, row=row)
+        lists[row] = heat.HeatPairs(sim.model, row=row)
     lists[row].invalidate()
     sim.solver._heat_pairs = lists[row]
 

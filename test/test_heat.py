@@ -126,7 +126,7 @@ def test_heat_pair_list_matches_direct_kernel(device, row):
         assert sim.heat_cycles >= 3  # the path under test runs only when heat is sub-cycled
         sim.solver.use_heat_pairs = use_pairs
         if use_pairs and row is not None:
-            sim.solver._heat_pairs = heat.HeatPairs(sim.model.capacity, sim.model.device, row=row)
+            sim.solver._heat_pairs = heat.HeatPairs(sim.model, row=row)
         sim.step(8)
         st = sim.state
         n = st.n
@@ -159,7 +159,7 @@ def test_heat_pair_list_is_the_pairs_within_r_c(device):
     n, p = st.n, m.params
     conducts = m.thermal_mode.numpy()[:n] != heat.THERMAL_INSULATED
     assert not conducts.all()  # (the post is insulated: its particles count as touching, not as pairs)
-    pairs = heat.HeatPairs(m.capacity, m.device, row=heat.pair_slots(sim.scene.solver.contact_radius_factor))
+    pairs = heat.HeatPairs(m)
     rng = np.random.default_rng(7)
     x0 = st.x.numpy()[:n].copy()
     rc, d = np.float32(p.r_contact), p.d
@@ -218,7 +218,7 @@ def test_heat_pair_rows_are_kept_only_where_nothing_moved(device):
     m, st, solver = sim.model, sim.state, sim.solver
     n, p = st.n, m.params
     conducts = m.thermal_mode.numpy()[:n] != heat.THERMAL_INSULATED
-    pairs = heat.HeatPairs(m.capacity, m.device)
+    pairs = heat.HeatPairs(m)
 
     def build(into):
         solver.grid.build(st.x[:n], p.support_radius_m)
@@ -240,7 +240,7 @@ def test_heat_pair_rows_are_kept_only_where_nothing_moved(device):
     x[moved[4]] = x[moved[4]] + np.float32(6 * D)  # out of its neighbourhood, into another's
     st.x.assign(x)
     after = build(pairs)
-    fresh = build(heat.HeatPairs(m.capacity, m.device))
+    fresh = build(heat.HeatPairs(m))
     n_kept = n_changed = 0
     for i in np.flatnonzero(conducts):
         if len(after[i][2]) and all(w == -1.0 for w in after[i][2]):

@@ -443,9 +443,12 @@ class HeatPairs:
     """The substep's conducting pairs within r_c (default operator only), for the heat sub-cycles,
     and a second buffer of phases and temperatures (a cycle reads one and writes the other)."""
 
-    def __init__(self, capacity: int, device, row: int | None = None):
+    def __init__(self, model, row: int | None = None):
+        """For the model's capacity, device and r_c; rows of `row` slots (pair_slots of r_c by
+        default; tests and bench_ab.py set others)."""
+        capacity, device = model.capacity, model.device
         if row is None:
-            row = pair_slots(1.4)  # (the scene schema's default contact_radius_factor; the solver passes its own)
+            row = pair_slots(model.scene.solver.contact_radius_factor)
         self.n_pairs = wp.zeros(capacity, dtype=wp.int32, device=device)
         self.pair_j = wp.zeros((capacity, row), dtype=wp.int32, device=device)
         self.pair_s = wp.zeros((capacity, row), dtype=float, device=device)

@@ -75,8 +75,7 @@ class Solver:
         # graph: live thermal_time_scale can start sub-cycling later); use_heat_pairs=False keeps
         # the direct kernel (tests compare the two)
         self.use_heat_pairs = True
-        self._heat_pairs = (heat.HeatPairs(cap, dev, row=heat.pair_slots(model.scene.solver.contact_radius_factor))
-                            if model.params.heat_op != P.HEAT_PAPER else None)
+        self._heat_pairs = heat.HeatPairs(model) if model.params.heat_op != P.HEAT_PAPER else None
         # solver.heat_stepping: rkl1: heat's cycles of a substep as Runge-Kutta-Legendre stages
         self._heat_stages = (heat.HeatStages(cap, dev) if self._heat_pairs is not None
                              and model.scene.solver.heat_stepping == "rkl1" else None)
