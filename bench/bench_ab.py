@@ -55,8 +55,9 @@ def _heat_row_width(sim, row: int | None) -> None:
 def _lane_blocks(sim, per_sm: int) -> None:
     """The water's listed passes (sph.WaterLists) launched over per_sm blocks of LANES threads per
     multiprocessor (neighbour_lanes.BLOCKS_PER_SM: 16), each block striding over the list."""
-    dev = wp.get_device(sim.device)
-    sim.solver.water_lists.blocks = max(1, min(sim.model.capacity, dev.sm_count * per_sm)) if dev.is_cuda else 1
+    from ice_melt_sim.solver.neighbour_lanes import block_count
+
+    sim.solver.water_lists.blocks = block_count(sim.model.capacity, sim.device, per_sm)
 
 
 SWITCHES = {"heat_rows": (("rows kept", lambda sim: _heat_rows(sim, True)),

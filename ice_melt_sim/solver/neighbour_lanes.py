@@ -80,8 +80,9 @@ def tiled_blocks(n: int, block_dim: int, device) -> int:
     return max(n, 1)
 
 
-def block_count(capacity: int, device) -> int:
-    """Blocks of LANES threads a listed pass launches: enough to fill the GPU, each striding over
-    the list; on the CPU one, which walks the whole list in order (a deterministic sum order)."""
+def block_count(capacity: int, device, per_sm: int = BLOCKS_PER_SM) -> int:
+    """Blocks of LANES threads a listed pass launches: enough to fill the GPU (per_sm a
+    multiprocessor), each striding over the list; on the CPU one, which walks the whole list in
+    order (a deterministic sum order)."""
     dev = wp.get_device(device)
-    return max(1, min(max(capacity, 1), dev.sm_count * BLOCKS_PER_SM)) if dev.is_cuda else 1
+    return max(1, min(max(capacity, 1), dev.sm_count * per_sm)) if dev.is_cuda else 1
