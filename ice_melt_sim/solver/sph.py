@@ -404,17 +404,24 @@ def project_from(i: int, j: int, xjb: wp.vec3, r: float, rc: float, vi: wp.vec3,
 
 
 @wp.func
+def closer_than(j: int, xi: wp.vec3, rc: float, phase: wp.array[wp.int32], x: wp.array[wp.vec3]) -> bool:
+    """Whether j is a boundary particle closer than rc to xi (and not at it)."""
+    if is_boundary(phase[j]):
+        r = wp.length(xi - x[j])
+        return r < rc and r > 1.0e-9
+    return False
+
+
+@wp.func
 def project_step(i: int, j: int, xi: wp.vec3, vi: wp.vec3, dx: wp.vec3, rc: float, dt: float,
                  phase: wp.array[wp.int32], mass: wp.array[float], x: wp.array[wp.vec3], v: wp.array[wp.vec3],
                  f_keep: wp.array[wp.vec3]):
     """One candidate j of a projection of water particle i (first at xi): (the shifts so far, its
     velocity) after j, where j is a boundary particle closer than rc."""
-    if is_boundary(phase[j]):
+    if closer_than(j, xi, rc, phase, x):
         xjb = xi - x[j]
-        r = wp.length(xjb)
-        if r < rc and r > 1.0e-9:
-            shift, vi = project_from(i, j, xjb, r, rc, vi, dt, mass, v, f_keep)
-            dx += shift
+        shift, vi = project_from(i, j, xjb, wp.length(xjb), rc, vi, dt, mass, v, f_keep)
+        dx += shift
     return dx, vi
 
 
@@ -459,12 +466,10 @@ def close_in_cells(grid: wp.uint64, xi: wp.vec3, lo: wp.vec3i, nc: wp.vec3i, lan
     c = lane
     while c < box_cells(nc):
         for j in wp.hash_grid_query(grid, cell_point(lo, nc, c, h), 0.0):
-            if is_boundary(phase[j]):
-                r = wp.length(xi - x[j])
-                if r < rc and r > 1.0e-9:
-                    mine += 1
-                    jc = j
-                    cells = cells | (1 << c)
+            if closer_than(j, xi, rc, phase, x):
+                mine += 1
+                jc = j
+                cells = cells | (1 << c)
         c += wp.block_dim()
     return mine, jc, cells
 
@@ -526,11 +531,9 @@ def keep_out_of_boundaries(grid: wp.uint64, p: Params, dt: float, phase: wp.arra
             t = lane
             while t < n:
                 j = nbr_ids[k, t]
-                if is_boundary(phase[j]):
-                    r = wp.length(xi - x[j])
-                    if r < rc and r > 1.0e-9:
-                        mine += 1
-                        jc = j
+                if closer_than(j, xi, rc, phase, x):
+                    mine += 1
+                    jc = j
                 t += wp.block_dim()
         else:
             mine, jc, cells = close_in_cells(grid, xi, lo, nc, lane, rc, h, phase, x)
