@@ -185,3 +185,79 @@ def test_pinned_ice_alone_drops_the_contact_limit(device):
     assert max(counts) < 15, counts  # (15 with the springs' limit)
     moved = s.energy_in_total_j
     assert abs((s.total_energy_j - e0) - moved) < 1e-9 * max(abs(moved), 1.0)
+
+
+@pytest.mark.parametrize("where, share", [("flat_wall", 0.904), ("hole", 0.5)])
+def test_the_artificial_viscosity_rate_bounds_the_kernels(where, share):
+    # model.artificial_viscosity_rate, the bound behind the substep limit below, against the
+    # acceleration sph.pair_acceleration gives a water particle moving at 1 m/s (-z) into still
+    # boundary particles of the voxel lattice (pressure 0, physical viscosity off): 0.75 d above
+    # a flat wall (all its neighbours ahead) and at a site of a full lattice (a one-voxel hole:
+    # only the half ahead is approached). The shares are the lattice sums' (h = 2 d), to 0.1 %.
+    import numpy as np
+    import warp as wp
+
+    from conftest import DEVICE
+    from ice_melt_sim.solver import params as P
+    from ice_melt_sim.solver.model import artificial_viscosity_rate
+    from ice_melt_sim.solver.sph import pair_acceleration
+
+    @wp.kernel
+    def walk(p: P.Params, xs: wp.array[wp.vec3], x0: wp.vec3, v0: wp.vec3, alpha: float, out: wp.array[wp.vec3]):
+        a = wp.vec3(0.0)
+        for j in range(xs.shape[0]):
+            a += pair_acceleration(x0, v0, p.rho0, 0.0, xs[j], wp.vec3(0.0), p.rho0 * p.d * p.d * p.d, p.rho0,
+                                   0.0, alpha, p)
+        out[0] = a
+
+    d = 0.0015
+    p = P.Params()
+    p.d, p.support_radius_m, p.sound_speed, p.rho0, p.mu = d, 2 * d, 8.0, 1000.0, 0.0
+    p.grad_norm = 1.0 / P.spiky_gradient_lattice_moment(d, 2 * d)
+    offs = P.lattice_offsets(d, 3 * d)
+    if where == "flat_wall":
+        lattice, x0 = offs[offs[:, 2] <= 0], (0.0, 0.0, 0.75 * d)
+    else:
+        lattice, x0 = offs[np.any(offs != 0, axis=1)], (0.0, 0.0, 0.0)
+    out = wp.zeros(1, dtype=wp.vec3, device=DEVICE)
+    wp.launch(walk, dim=1, inputs=[p, wp.array(lattice.astype(np.float32), dtype=wp.vec3, device=DEVICE),
+                                   wp.vec3(*x0), wp.vec3(0.0, 0.0, -1.0), 0.1, out], device=DEVICE)
+    a = out.numpy()[0]
+    assert abs(a[0]) < 1e-3 * a[2] and abs(a[1]) < 1e-3 * a[2]
+    assert a[2] == pytest.approx(share * artificial_viscosity_rate(p, 0.1), rel=1e-3)
+
+
+def test_long_substeps_do_not_fling_meltwater(device):
+    # A pinned ice ball (9 mm radius, 1.5 mm voxels) at 0 degC on a plate in air at 300 K
+    # (thermal_time_scale 2000), dfsph with the adaptive plan: meltwater appears at step 6 and
+    # runs down the ball's voxel steps. The artificial viscosity is explicit, at a rate set by
+    # the numerical sound speed (8 m/s): its limit here is 1.34 ms (one substep reverses no
+    # particle, model.artificial_viscosity_rate), where the plan's other limits (gravity 4.4 ms,
+    # Eq. 4 4.1 ms) would take 5 substeps of 3.3 ms. Without the limit (measured 2026-12-24,
+    # CPU: the limit taken out of the model's), water was flung off at 5.1 m/s at step 9 and the
+    # plan rose to 29 substeps; with it, 14 substeps a step and the water at most 0.22 m/s to
+    # step 12 (0.33 m/s to step 29). Bound: 1 m/s, since nothing in the scene gives water more
+    # than a fall from the ball's top to the plate, sqrt(2 g 2 R) = 0.59 m/s.
+    import numpy as np
+
+    from scenes import box, scene
+
+    d, radius = 0.0015, 0.009
+    ball = {"name": "ball", "material": "ice", "shape": {"type": "sphere", "radius_m": radius},
+            "pose": {"position_m": [0, 0, radius + d]}, "temperature_k": 273.149, "pinned": True}
+    plate = box("plate", "rigid", (3 * radius, 3 * radius, d), (0, 0, 0.5 * d), 283.15)
+    sim = Simulation(scene([plate, ball], voxel_size_m=d, time_step_s=1 / 60, thermal_time_scale=2000.0,
+                           ambient={"temperature_k": 300.0, "heat_transfer_coefficient_w_m2k": 50.0},
+                           solver={"pressure_model": "dfsph", "adaptive_cfl": True}), device=device)
+    limit = sim.model.substep_limits_s["artificial_viscosity"]
+    assert limit == pytest.approx(0.00134, rel=0.01)
+    fastest = 0.0
+    for _ in range(12):
+        sim.step()
+        assert sim.dt_sub <= limit
+        p = sim.particles()
+        water = p["phase"] == 1
+        if water.any():
+            fastest = max(fastest, float(np.linalg.norm(p["velocity"][water], axis=1).max()))
+    assert sim.last_stats.n_water > 100
+    assert fastest < 1.0

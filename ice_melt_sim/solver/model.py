@@ -319,7 +319,7 @@ def build_model(scene: Scene, base_dir: Path, device=None) -> tuple[Model, State
     p.gravity = wp.vec3(*scene.gravity_m_s2)
     p.domain_lo, p.domain_hi = wp.vec3(*lo), wp.vec3(*hi)
 
-    limits = substep_limits(scene, p, mode, rk, rc, mass, phase, pin)
+    limits = substep_limits(scene, p, mode, rk, rc, mass, phase, pin, friction)
     can_move = scene.rigid_bodies_enabled and bodies_can_move(scene)
 
     body_group = np.full(n0, -1, np.int32)  # colliders: no body
@@ -402,7 +402,31 @@ def fastest_water_m_s(scene: Scene, p: P.Params) -> float:
     return max(speeds)
 
 
-def substep_limits(scene: Scene, p: P.Params, mode, rk, rc, mass, phase, pin=None) -> dict[str, float]:
+def artificial_viscosity_rate(p: P.Params, alpha: float) -> float:
+    """An upper bound on the rate [1/s] at which Monaghan's artificial viscosity
+    (sph.artificial_viscosity, this alpha) takes away a water particle's speed toward still
+    neighbours at rest density: every voxel-lattice neighbour within the support radius
+    approached along one axis. Pair j takes the speed along the line between them at
+    m_b nu gn K (h - r)^2 r / (r^2 + 0.01 h^2), nu = alpha h c / rho0, K (h - r)^2 the spiky
+    gradient's size and gn its lattice calibration, times the squared cosine to the axis.
+    Explicit Euler under a rate overshoots (reverses the particle) for dt > 1 / rate and grows
+    without bound beyond 2 / rate. What a particle sees (h = 2 d; test_adaptive_cfl.py checks
+    both against sph.pair_acceleration): 0.90 of the bound 0.75 d above a flat wall (the closest
+    the no-penetration lets it come), 0.5 in a one-voxel hole (only the neighbours ahead are
+    approached). Water against water counts a pair twice (both move), and the pressure resists
+    that mode."""
+    d, h = p.d, p.support_radius_m
+    offs = P.lattice_offsets(d, h)
+    r = np.linalg.norm(offs, axis=1)
+    keep = r > 0
+    r, cos = r[keep], offs[keep, 2] / r[keep]
+    nu = alpha * h * p.sound_speed / p.rho0
+    k = 45.0 / (math.pi * h**6)
+    pair = p.rho0 * d**3 * nu * p.grad_norm * k * (h - r) ** 2 * r / (r * r + 0.01 * h * h)
+    return float(np.sum(pair * cos * cos))
+
+
+def substep_limits(scene: Scene, p: P.Params, mode, rk, rc, mass, phase, pin=None, friction=None) -> dict[str, float]:
     """Largest stable substep [s] for each process; the solver takes the smallest."""
     d = scene.voxel_size_m
     mat = scene.materials
@@ -442,6 +466,16 @@ def substep_limits(scene: Scene, p: P.Params, mode, rk, rc, mass, phase, pin=Non
             out["gravity"] = 0.25 * math.sqrt(p.support_radius_m / g)
         if p.mu > 0:
             out["viscosity"] = 0.125 * p.support_radius_m * p.support_radius_m * p.rho0 / p.mu
+        # Monaghan's artificial viscosity is explicit, at a rate set by the numerical sound speed:
+        # Tait's sound limit resolves it (by 8x or more for alpha <= 0.1), dfsph's CFL limit on the
+        # water's speed need not, and an adaptive plan's long substeps (solver.adaptive_cfl) made it
+        # overshoot: water melting against the heater's bunny at 1.5 mm voxels, 5 substeps of
+        # 3.3 ms, was flung off at 45 m/s. One substep at most reverses no particle
+        rigid = phase == P.RIGID
+        walls = float(np.max(friction[rigid])) if friction is not None and np.any(rigid) else float(np.any(rigid))
+        alpha = max(p.alpha_visc, p.alpha_wall * max(walls, 1.0 if has(P.ICE) else 0.0))
+        if alpha > 0:
+            out["artificial_viscosity"] = 1.0 / artificial_viscosity_rate(p, alpha)
         # Eq. 4 on a particle at a flat surface (one-sided lattice sum sum z_j/r_j^2 = 4.33/d)
         # plus one neighbour at the distance floor: the largest tension acceleration in practice
         kmax = max(p.k_w, p.k_ice_w)
