@@ -43,10 +43,10 @@ def run_counting(sim, steps, launched=None, plans=None):
 def test_slow_meltwater_takes_fewer_substeps_and_melts_the_same(device):
     # heater_behind_object at its shipped (CI) size with dfsph, 60 steps of 1/60 s (1 s). Its
     # static plan takes 13 substeps a step (CFL 1.32 ms, from a fall through the domain's
-    # height); the meltwater moves at most ~0.35 m/s, and the adaptive plan takes 3-5 (the
-    # gravity and tension limits, 7.1 and 6.7 ms, then bind; heat sub-cycles 2-3 times).
-    # Measured 2026-12-18 (CPU): water 9.465 g against 9.433 g static (0.34 %), ice 113.662 g
-    # against 113.694 g. Bounds: at most half the static substeps on average; the melt to 1 %
+    # height); the meltwater moves at most ~0.35 m/s, and the adaptive plan takes 5 (the
+    # artificial viscosity's limit, 3.6 ms, then binds; 3-5 before it, 2026-12-18, when the
+    # gravity and tension limits, 7.1 and 6.7 ms, bound). Measured 2026-12-24 (CPU): water
+    # 9.461 g against 9.433 g static (0.30 %), ice 113.666 g against 113.694 g. Bounds: at most half the static substeps on average; the melt to 1 %
     # of the water made (the two runs differ only in the step length: the melt rate is heat's,
     # and heat is sub-cycled to its own limit in both); the books as exact as the solver's
     # float64 sums (1e-9 of the energy moved, as in test_heat.py).
@@ -98,12 +98,13 @@ def test_refused_with_the_weakly_compressible_models(model):
 
 def test_changing_counts_replay_their_graphs_and_match_launching(device):
     # The icicle at its shipped (CI) size with dfsph, 900 steps of 1/60 s (15 s): drops form and
-    # fall, so the count the adaptive plan needs changes all the time (measured 2026-12-18, CPU:
-    # 3-13 substeps, nine counts, against 13 static). Each count's graph is captured once and
-    # replayed whenever the count comes back (9 captures, 10 with the dry first steps' own graph;
-    # before the per-count cache, 86), and
+    # fall, so the count the adaptive plan needs changes all the time (measured 2026-12-24, CPU:
+    # 5-13 substeps, seven counts, against 13 static; 3-13 and nine counts before the artificial
+    # viscosity's limit, 3.6 ms here). Each count's graph is captured once and replayed whenever
+    # the count comes back (8 captures with the dry first steps' own graph; before the per-count
+    # cache, 86), and
     # the replayed run is the launched one, bit for bit on the CPU. The melt matches the static
-    # plan's: water 10.456 g against 10.448 g (bound 1 %: heat is sub-cycled to its own limit in
+    # plan's: water 10.457 g against 10.448 g (bound 1 %: heat is sub-cycled to its own limit in
     # both; only the step lengths differ).
     ov = {"solver.pressure_model": "dfsph", "solver.adaptive_cfl": True}
     replayed = Simulation("icicle", overrides=ov, device=device)
@@ -235,7 +236,7 @@ def test_long_substeps_do_not_fling_meltwater(device):
     # particle, model.artificial_viscosity_rate), where the plan's other limits (gravity 4.4 ms,
     # Eq. 4 4.1 ms) would take 5 substeps of 3.3 ms. Without the limit (measured 2026-12-24,
     # CPU: the limit taken out of the model's), water was flung off at 5.1 m/s at step 9 and the
-    # plan rose to 29 substeps; with it, 14 substeps a step and the water at most 0.22 m/s to
+    # plan rose to 29 substeps; with it, 14 substeps a step and the water at most 0.17 m/s to
     # step 12 (0.33 m/s to step 29). Bound: 1 m/s, since nothing in the scene gives water more
     # than a fall from the ball's top to the plate, sqrt(2 g 2 R) = 0.59 m/s.
     import numpy as np
