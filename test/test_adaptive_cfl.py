@@ -46,9 +46,10 @@ def test_slow_meltwater_takes_fewer_substeps_and_melts_the_same(device):
     # height); the meltwater moves at most ~0.35 m/s, and the adaptive plan takes 5 (the
     # artificial viscosity's limit, 3.6 ms, then binds; 3-5 before it, 2026-12-18, when the
     # gravity and tension limits, 7.1 and 6.7 ms, bound). Measured 2026-12-24 (CPU): water
-    # 9.461 g against 9.433 g static (0.30 %), ice 113.666 g against 113.694 g. Bounds: at most half the static substeps on average; the melt to 1 %
-    # of the water made (the two runs differ only in the step length: the melt rate is heat's,
-    # and heat is sub-cycled to its own limit in both); the books as exact as the solver's
+    # 9.461 g against 9.433 g static (0.30 %), ice 113.666 g against 113.694 g. Bounds: at
+    # most half the static substeps on average; the melt to 1 % of the water made (the two
+    # runs differ only in the step length: the melt rate is heat's, and heat is sub-cycled to
+    # its own limit in both); the books as exact as the solver's
     # float64 sums (1e-9 of the energy moved, as in test_heat.py).
     ov = {"solver.pressure_model": "dfsph"}
     static = Simulation("heater_behind_object", overrides=ov, device=device)

@@ -225,12 +225,12 @@ def test_boundaries_far_from_water_skip_their_queries_exactly(pressure_model):
 @wp.kernel
 def _project_each(grid: wp.uint64, p: Params, dt: float, phase: wp.array[wp.int32], mass: wp.array[float],
                   x: wp.array[wp.vec3], v: wp.array[wp.vec3], x_out: wp.array[wp.vec3], v_out: wp.array[wp.vec3],
-                  f_keep: wp.array[wp.vec3]):
+                  f_react: wp.array2d[wp.int64]):
     # the per-particle no-penetration pass the listed one replaced: each water particle's own
     # query, its projections in the query's order
     i = wp.hash_grid_point_id(grid, wp.tid())
     if phase[i] == WATER:
-        xo, vo = project_out(grid, i, x[i], v[i], p, dt, phase, mass, x, v, f_keep)
+        xo, vo = project_out(grid, i, x[i], v[i], p, dt, phase, mass, x, v, f_react)
         x_out[i] = xo
         v_out[i] = vo
 
@@ -244,8 +244,8 @@ def test_no_penetration_over_the_water_list_is_the_per_particle_pass():
     # particles). Half of it came there slowly, half from 1.5 d away in the substep (so its row, made
     # where the substep began, need not hold the wall particles now closest: a row used for it
     # anyway misses some, and the test fails). Positions and velocities come out bit for bit the
-    # per-particle pass's on the CPU (on a GPU to an ulp), the momentum given to the walls as well
-    # (the same atomic additions; on a GPU in another order).
+    # per-particle pass's on the CPU (on a GPU to an ulp), the momentum given to the walls exactly
+    # (the same fixed-point additions, whose sum is the same in any order).
     sim = Simulation(tank_scene(), device=DEVICE)
     sim.step(2)  # (the water list: this substep's, built by the density pass)
     st, m, sv = sim.state, sim.model, sim.solver
@@ -281,7 +281,7 @@ def test_no_penetration_over_the_water_list_is_the_per_particle_pass():
     st.x.assign(np.concatenate([x, st.x.numpy()[n:]]))
     st.v.assign(np.concatenate([v, st.v.numpy()[n:]]))
     x_each, v_each = wp.clone(st.x), wp.clone(st.v)
-    f_each, f_list = wp.zeros_like(sv.f_keep), wp.zeros_like(sv.f_keep)
+    f_each, f_list = wp.zeros_like(sv.f_react), wp.zeros_like(sv.f_react)
     wp.launch(_project_each, dim=n, device=sim.device, inputs=[
         sv.grid.id, m.params, dt, st.phase, m.mass, st.x, st.v, x_each, v_each, f_each])
     sph.eval_keep_out_of_boundaries(m, st, sv.grid, dt, f_list, sv.water_lists)
@@ -296,5 +296,8 @@ def test_no_penetration_over_the_water_list_is_the_per_particle_pass():
         # the per-particle walk adds a sum: measured on an H100, 6 of 2532 coordinates 1 ulp apart
         np.testing.assert_allclose(st.x.numpy()[:n], x_each.numpy()[:n], rtol=0.0, atol=1e-8)
         np.testing.assert_allclose(st.v.numpy()[:n], v_each.numpy()[:n], rtol=1e-6, atol=1e-9)
-    np.testing.assert_allclose(f_list.numpy()[:n], f_each.numpy()[:n], rtol=1e-6, atol=1e-12)
-    assert np.abs(f_each.numpy()[:n]).sum() > 0.0
+    if sim.device.is_cpu:
+        np.testing.assert_array_equal(f_list.numpy()[:n], f_each.numpy()[:n])
+    else:  # (the velocities an ulp apart, above)
+        np.testing.assert_allclose(f_list.numpy()[:n], f_each.numpy()[:n], rtol=1e-6, atol=2.0**32 * 1e-6)
+    assert np.abs(f_each.numpy()[:n]).sum() > 0

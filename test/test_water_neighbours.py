@@ -195,7 +195,10 @@ def test_each_pass_over_the_table_sums_what_the_grid_walk_sums():
         wp.copy(s.v, v0)
         sv.acc.zero_()
         s.f_fluid.zero_()
-        sph.eval_fluid_forces(m, s, sv.grid, sv.rho, sv.pressure, sv.p_implicit, lists, sv.acc, with_tension=True)
+        sv.f_react.zero_()
+        sph.eval_fluid_forces(m, s, sv.grid, sv.rho, sv.pressure, sv.p_implicit, lists, sv.acc, sv.f_react,
+                              with_tension=True)
+        sph.apply_reactions(m, s, sv.f_react)
         out = [k, err, dv, sv.acc.numpy()[: s.n].copy(), s.f_fluid.numpy()[: s.n].copy()]
         nb.enabled = True
         return out

@@ -38,7 +38,7 @@ from __future__ import annotations
 
 import warp as wp
 
-from .params import ICE, WATER, Params, grad_cubic, w_cubic
+from .params import ICE, WATER, Params, add_reaction, grad_cubic, w_cubic
 from .neighbour_lanes import box_cells, cell_point, query_box, tiled_blocks, vec8
 from .sph import WaterLists, boundary_mass, density_mass, is_boundary, mark_near_water, stop_at_domain
 from .water_neighbours import list_water_particle, listed_count, record_neighbour
@@ -412,17 +412,17 @@ def implicit_pressure(p: Params, i: int, k_sum: wp.array[float], p_implicit: wp.
 
 @wp.func
 def push_on_boundary(j: int, xi: wp.vec3, mki: float, x: wp.array[wp.vec3], phase: wp.array[wp.int32], p: Params,
-                     f_fluid: wp.array[wp.vec3]):
+                     f_react: wp.array2d[wp.int64]):
     """Where j is a boundary particle, what water particle i's pressure does to it [N],
     m_i m_b (1 + mirror) K_i grad W_ij (mki = m_i K_i, K summed over the substep's iterations), into
-    j's fluid force (a float atomic add: several water particles share a boundary particle)."""
+    j's reactions (sph.add_reaction: several water particles share a boundary particle)."""
     if is_boundary(phase[j]):
-        wp.atomic_add(f_fluid, j, mki * boundary_mass(p) * boundary_share(p) * grad_w(xi - x[j], p))
+        add_reaction(f_react, j, mki * boundary_mass(p) * boundary_share(p) * grad_w(xi - x[j], p), p)
 
 
 @wp.kernel
 def pressure_on_boundaries(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
-                           mass: wp.array[float], k_sum: wp.array[float], f_fluid: wp.array[wp.vec3],
+                           mass: wp.array[float], k_sum: wp.array[float], f_react: wp.array2d[wp.int64],
                            nbr_ids: wp.array2d[wp.int32], nbr_count: wp.array[wp.int32],
                            water_ids: wp.array[wp.int32],
                            counts: wp.array[wp.int32], blocks: int):
@@ -443,7 +443,7 @@ def pressure_on_boundaries(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], pha
             if n >= 0:
                 s = lane
                 while s < n:
-                    push_on_boundary(nbr_ids[q, s], xi, mki, x, phase, p, f_fluid)
+                    push_on_boundary(nbr_ids[q, s], xi, mki, x, phase, p, f_react)
                     s += wp.block_dim()
             else:
                 lo, nc = query_box(xi, h)
@@ -451,7 +451,7 @@ def pressure_on_boundaries(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], pha
                 while c < box_cells(nc):
                     for j in wp.hash_grid_query(grid, cell_point(lo, nc, c, h), 0.0):
                         if j != i:
-                            push_on_boundary(j, xi, mki, x, phase, p, f_fluid)
+                            push_on_boundary(j, xi, mki, x, phase, p, f_react)
                     c += wp.block_dim()
         q += blocks
 
@@ -576,11 +576,12 @@ class PressureSolver:
         """Correct the predicted velocities so the water ends the substep at rest density."""
         self._solve(state, grid, rho, dt, False, self.tolerance, 1)
 
-    def eval_boundary_forces(self, state, grid) -> None:
-        """The water's pressure on the listed boundary particles (f_fluid)."""
+    def eval_boundary_forces(self, state, grid, f_react: wp.array) -> None:
+        """The water's pressure on the boundary particles within its reach (into f_react:
+        sph.add_reaction)."""
         m = self.model
         self.lists.launch(pressure_on_boundaries, m.device, [
-            grid.id, m.params, state.x, state.phase, m.mass, self.k_sum, state.f_fluid, *self.lists.table])
+            grid.id, m.params, state.x, state.phase, m.mass, self.k_sum, f_react, *self.lists.table])
 
     def eval_advance_velocity(self, state, acc, dt: float) -> None:
         """v* for the water, and the density solve's state reset (its first thread)."""

@@ -16,7 +16,7 @@ from __future__ import annotations
 import warp as wp
 
 from .neighbour_lanes import box_cells, cell_point, query_box
-from .params import ICE, WATER, Params
+from .params import ICE, WATER, Params, add_reaction
 
 wp.set_module_options({"enable_backward": False})
 
@@ -52,7 +52,7 @@ def tension_term(xi: wp.vec3, xj: wp.vec3, ph_i: int, ph_j: int, h2: float, p: P
 
 @wp.kernel
 def interfacial_tension(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
-                        mass: wp.array[float], acc: wp.array[wp.vec3], f_fluid: wp.array[wp.vec3],
+                        mass: wp.array[float], acc: wp.array[wp.vec3], f_react: wp.array2d[wp.int64],
                         water_ids: wp.array[wp.int32], counts: wp.array[wp.int32],
                         blocks: int):
     """Adds Eq. 4 to the listed water's acceleration and, as reaction, to the fluid force on the
@@ -75,7 +75,7 @@ def interfacial_tension(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase:
                     ph_j = phase[j]
                     fj = tension_term(xi, x[j], WATER, ph_j, h2, p)
                     if ph_j == ICE:
-                        wp.atomic_sub(f_fluid, j, fj)
+                        add_reaction(f_react, j, -fj, p)
                     f += fj
             c += wp.block_dim()
         tot = wp.tile_sum(wp.tile(f, preserve_type=True))[0]
@@ -84,8 +84,8 @@ def interfacial_tension(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase:
         k += blocks
 
 
-def eval_interfacial_tension(model, state, grid: wp.HashGrid, lists, acc: wp.array) -> None:
-    """Eq. 4 between water-water and water-ice pairs: added to acc, reactions to state.f_fluid.
+def eval_interfacial_tension(model, state, grid: wp.HashGrid, lists, acc: wp.array, f_react: wp.array) -> None:
+    """Eq. 4 between water-water and water-ice pairs: added to acc, reactions to f_react.
     lists: this substep's sph.WaterLists."""
     lists.launch(interfacial_tension, model.device, [
-        grid.id, model.params, state.x, state.phase, model.mass, acc, state.f_fluid])
+        grid.id, model.params, state.x, state.phase, model.mass, acc, f_react])

@@ -316,6 +316,10 @@ def build_model(scene: Scene, base_dir: Path, device=None) -> tuple[Model, State
     p.cubic_norm = 1.0 / P.cubic_lattice_sum(d, hsup)
     p.k_w, p.k_ice_w = interfacial_coefficients(scene)
     p.r_min = 0.5 * d
+    # the water's reactions on boundary particles are summed as integers, so that their sum does
+    # not depend on the order of a GPU's atomics: 2^-32 of a water voxel's weight (float32 rounds a
+    # force of that size at 2^-24)
+    p.force_fix = 2.0**32 / (p.rho0 * d**3 * 9.81)
     p.gravity = wp.vec3(*scene.gravity_m_s2)
     p.domain_lo, p.domain_hi = wp.vec3(*lo), wp.vec3(*hi)
 

@@ -70,6 +70,7 @@ class Params:
     k_w: float  # Eq. 4 [N m]
     k_ice_w: float  # Eq. 4 [N m]
     r_min: float  # Eq. 4 distance floor [m]
+    force_fix: float  # fixed-point units of the water's reactions on boundaries per newton (sph.add_reaction)
     gravity: wp.vec3
     domain_lo: wp.vec3
     domain_hi: wp.vec3
@@ -174,3 +175,17 @@ def spiky_gradient_lattice_moment(d: float, h: float) -> float:
     dw_dr = -45.0 / (math.pi * h**6) * (h - r[ok]) ** 2
     gx = dw_dr * o[ok, 0] / r[ok]
     return float(-np.sum(o[ok, 0] * gx) * d**3)
+
+
+REACTION_LIMIT = wp.constant(9.0e15)  # (2^53: an int64 sum of many of them does not overflow)
+
+
+@wp.func
+def add_reaction(f_react: wp.array2d[wp.int64], j: int, f: wp.vec3, p: Params):
+    """Add force f [N] to boundary particle j's reactions, in fixed point (p.force_fix units a
+    newton): several water particles share a boundary particle, and an integer sum is the same
+    whatever the order of the atomics (a float sum is not, on a GPU), so two runs of one scene
+    give their bodies the same forces. sph.add_and_clear turns the sum into f_fluid."""
+    for k in range(3):
+        q = wp.clamp(f[k] * p.force_fix, -REACTION_LIMIT, REACTION_LIMIT)
+        wp.atomic_add(f_react, j, k, wp.int64(q))

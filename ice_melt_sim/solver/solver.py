@@ -39,7 +39,8 @@ class Solver:
         dim = P.hash_grid_dim(cap)  # (cells r_e wide)
         self.grid = wp.HashGrid(dim, dim, dim, device=dev)
         self.acc = wp.zeros(cap, dtype=wp.vec3, device=dev)  # water acceleration [m/s^2]
-        self.f_keep = wp.zeros(cap, dtype=wp.vec3, device=dev)  # no-penetration reactions [N] (sph.py)
+        # the water's reactions on boundary particles, fixed point (sph.add_reaction)
+        self.f_react = wp.zeros((cap, 3), dtype=wp.int64, device=dev)
         self.rho = wp.zeros(cap, dtype=float, device=dev)  # SPH density [kg/m^3]
         # tait, muller with density: continuity: rho is carried from substep to substep (0 where not
         # water), rho_sum is the summed density and rho_prev the last substep's rho (sph.density_pressure);
@@ -217,8 +218,9 @@ class Solver:
             else:
                 self._weakly_compressible_water(s, dt)
             with self._timer("sph"):
-                # the last substep's no-penetration reactions, before the bodies read f_fluid
-                sph.apply_keep_out_forces(m, s, self.f_keep)
+                # this substep's reactions and the last substep's no-penetration ones, before the
+                # bodies read f_fluid
+                sph.apply_reactions(m, s, self.f_react)
         # with colliders, contacts also run for pinned bodies: a finger pressing an icicle feels it
         if self.bodies_move() or (cols.count and self.rigid.count):
             with self._timer("contacts"):
@@ -242,7 +244,7 @@ class Solver:
         if m.scene.fluid_enabled:
             with self._timer("integrate"):
                 self._if_water(sph.eval_keep_out_of_boundaries, model=m, state=s, grid=self.grid, dt=dt,
-                               f_keep=self.f_keep, lists=self.water_lists)
+                               f_react=self.f_react, lists=self.water_lists)
 
     def _if_water(self, passes, **kwargs) -> None:
         """passes(**kwargs) where this substep's listing found water (skip_dry_water), else always.
@@ -296,12 +298,12 @@ class Solver:
             pr.eval_divergence_solve(s, self.grid, self.rho, dt)
             # viscosity, the boundary pressure's hydrostatic step (sph.boundary_pressure), Eq. 4
             sph.eval_fluid_forces(m, s, self.grid, self.rho, self.pressure, self.p_implicit, self.water_lists, self.acc,
-                                  with_tension=self.fuse_interfacial_tension)
+                                  self.f_react, with_tension=self.fuse_interfacial_tension)
         self._separate_interfacial_tension(s)
         with self._timer("pressure"):
             pr.eval_advance_velocity(s, self.acc, dt)
             pr.eval_density_solve(s, self.grid, self.rho, dt)
-            pr.eval_boundary_forces(s, self.grid)
+            pr.eval_boundary_forces(s, self.grid, self.f_react)
         with self._timer("integrate"):
             pr.eval_advance_position(s, dt, self.p_implicit)
 
@@ -318,7 +320,7 @@ class Solver:
         m = self.model
         with self._timer("sph"):
             sph.eval_fluid_forces(m, s, self.grid, self.rho, self.pressure, self.p_implicit, self.water_lists, self.acc,
-                                  self.rho_sum, with_tension=self.fuse_interfacial_tension)
+                                  self.f_react, self.rho_sum, with_tension=self.fuse_interfacial_tension)
         self._separate_interfacial_tension(s)
         with self._timer("integrate"):
             sph.eval_integrate_water(m, s, self.acc, dt)
@@ -328,7 +330,8 @@ class Solver:
         (fuse_interfacial_tension=False: the tests compare the two)."""
         if not self.fuse_interfacial_tension:
             with self._timer("interfacial_tension"):
-                interfacial_tension.eval_interfacial_tension(self.model, s, self.grid, self.water_lists, self.acc)
+                interfacial_tension.eval_interfacial_tension(self.model, s, self.grid, self.water_lists, self.acc,
+                                                             self.f_react)
 
     def _clear_near_water(self, n: int) -> None:
         """Before the water's density pass marks the boundary particles within its reach: those it

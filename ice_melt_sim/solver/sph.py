@@ -55,7 +55,7 @@ import warp as wp
 
 from .interfacial_tension import tension_term
 from .neighbour_lanes import LANES, block_count, box_cells, cell_point, query_box, vec6
-from .params import ICE, RIGID, WATER, Params, grad_spiky, lap_viscosity, w_poly6
+from .params import ICE, RIGID, WATER, Params, add_reaction, grad_spiky, lap_viscosity, w_poly6
 from .water_neighbours import NEIGHBOUR_REACH2, WaterNeighbours, list_water_particle, listed_count, record_neighbour
 
 wp.set_module_options({"enable_backward": False})
@@ -283,12 +283,12 @@ def water_pair_forces(i: int, j: int, xi: wp.vec3, vi: wp.vec3, ph_i: int, rho_i
 
 
 @wp.func
-def react_on_boundary(j: int, phase: wp.array[wp.int32], f_on_water: wp.vec3, f_fluid: wp.array[wp.vec3]):
+def react_on_boundary(j: int, phase: wp.array[wp.int32], f_on_water: wp.vec3, f_react: wp.array2d[wp.int64],
+                      p: Params):
     """Where j is a boundary particle, minus the force [N] of the pair on the water particle into
-    j's fluid force: the pair's action and reaction (a float atomic add: several water particles
-    share a boundary particle)."""
+    j's reactions: the pair's action and reaction."""
     if is_boundary(phase[j]):
-        wp.atomic_sub(f_fluid, j, f_on_water)
+        add_reaction(f_react, j, -f_on_water, p)
 
 
 @wp.kernel
@@ -296,13 +296,13 @@ def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[w
                  phase: wp.array[wp.int32], mass: wp.array[float],
                  rho: wp.array[float], rho_sum: wp.array[float], pressure: wp.array[float],
                  p_implicit: wp.array[float], water_friction: wp.array[float],
-                 with_tension: int, acc: wp.array[wp.vec3], f_fluid: wp.array[wp.vec3],
+                 with_tension: int, acc: wp.array[wp.vec3], f_react: wp.array2d[wp.int64],
                  nbr_ids: wp.array2d[wp.int32], nbr_count: wp.array[wp.int32],
                  water_ids: wp.array[wp.int32], counts: wp.array[wp.int32],
                  blocks: int):
-    """acc [m/s^2] of the listed water particles, and f_fluid [N] the water exerts on the boundary
+    """acc [m/s^2] of the listed water particles, and the force [N] the water exerts on the boundary
     particles: minus each pair's force on the water particle, added into the boundary particle
-    (react_on_boundary; f_fluid cleared by the density pass). The boundary list was walked for that
+    (react_on_boundary, into f_react; apply_reactions adds them to f_fluid). The boundary list was walked for that
     with a grid query of its own per boundary particle, 27 cells each: the same pairs, now read
     from the water's rows, in another order (on the CPU in the water list's).
     with_tension = 1: Eq. 4 as well (interfacial_tension.py's pair terms), over the same neighbours
@@ -338,7 +338,7 @@ def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[w
                 j = nbr_ids[k, t]
                 aw, fw = water_pair_forces(i, j, xi, vi, ph_i, rho_i, pr_i, x, v, phase, mass, rho, rho_sum, pressure,
                                            p_implicit, water_friction, with_tension, h2, mb, p)
-                react_on_boundary(j, phase, mi * aw + fw, f_fluid)
+                react_on_boundary(j, phase, mi * aw + fw, f_react, p)
                 a += aw
                 ft += fw
                 t += wp.block_dim()
@@ -351,7 +351,7 @@ def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[w
                         aw, fw = water_pair_forces(i, j, xi, vi, ph_i, rho_i, pr_i, x, v, phase, mass, rho,
                                                    rho_sum, pressure, p_implicit, water_friction, with_tension,
                                                    h2, mb, p)
-                        react_on_boundary(j, phase, mi * aw + fw, f_fluid)
+                        react_on_boundary(j, phase, mi * aw + fw, f_react, p)
                         a += aw
                         ft += fw
                 c += wp.block_dim()
@@ -392,14 +392,14 @@ def integrate_water(p: Params, dt: float, phase: wp.array[wp.int32], acc: wp.arr
 
 @wp.func
 def project_from(i: int, j: int, xjb: wp.vec3, r: float, rc: float, vi: wp.vec3, dt: float, mass: wp.array[float],
-                 v: wp.array[wp.vec3], f_keep: wp.array[wp.vec3]):
+                 v: wp.array[wp.vec3], f_react: wp.array2d[wp.int64], p: Params):
     """Water particle i at xjb (|xjb| = r < r_c) from boundary particle j: (the shift that puts it
-    back at r_c, its velocity with the part towards j removed); the momentum taken goes to f_keep[j]."""
+    back at r_c, its velocity with the part towards j removed); the momentum taken goes to f_react[j]."""
     n = xjb / r
     vn = wp.dot(vi - v[j], n)
     if vn < 0.0:
         vi = vi - vn * n
-        wp.atomic_add(f_keep, j, (mass[i] * vn / dt) * n)
+        add_reaction(f_react, j, (mass[i] * vn / dt) * n, p)
     return (rc - r) * n, vi
 
 
@@ -415,33 +415,33 @@ def closer_than(j: int, xi: wp.vec3, rc: float, phase: wp.array[wp.int32], x: wp
 @wp.func
 def project_step(i: int, j: int, xi: wp.vec3, vi: wp.vec3, dx: wp.vec3, rc: float, dt: float,
                  phase: wp.array[wp.int32], mass: wp.array[float], x: wp.array[wp.vec3], v: wp.array[wp.vec3],
-                 f_keep: wp.array[wp.vec3]):
+                 f_react: wp.array2d[wp.int64], p: Params):
     """One candidate j of a projection of water particle i (first at xi): (the shifts so far, its
     velocity) after j, where j is a boundary particle closer than rc."""
     if closer_than(j, xi, rc, phase, x):
         xjb = xi - x[j]
-        shift, vi = project_from(i, j, xjb, wp.length(xjb), rc, vi, dt, mass, v, f_keep)
+        shift, vi = project_from(i, j, xjb, wp.length(xjb), rc, vi, dt, mass, v, f_react, p)
         dx += shift
     return dx, vi
 
 
 @wp.func
 def project_out(grid: wp.uint64, i: int, xi: wp.vec3, vi: wp.vec3, p: Params, dt: float, phase: wp.array[wp.int32],
-                mass: wp.array[float], x: wp.array[wp.vec3], v: wp.array[wp.vec3], f_keep: wp.array[wp.vec3]):
+                mass: wp.array[float], x: wp.array[wp.vec3], v: wp.array[wp.vec3], f_react: wp.array2d[wp.int64]):
     """(x, v) of water particle i moved back to r_c = 0.75 d from every boundary particle closer than
     that, its velocity towards each removed in turn (in the grid's order: each removal sees the
-    velocity the one before left); the momentum taken goes to f_keep of that boundary particle."""
+    velocity the one before left); the momentum taken goes to f_react of that boundary particle."""
     rc = 0.75 * p.d
     dx = wp.vec3(0.0)
     for j in wp.hash_grid_query(grid, xi, p.support_radius_m):
-        dx, vi = project_step(i, j, xi, vi, dx, rc, dt, phase, mass, x, v, f_keep)
+        dx, vi = project_step(i, j, xi, vi, dx, rc, dt, phase, mass, x, v, f_react, p)
     return xi + dx, vi
 
 
 @wp.func
 def project_out_cells(grid: wp.uint64, i: int, xi: wp.vec3, vi: wp.vec3, lo: wp.vec3i, nc: wp.vec3i, marked: int,
                       p: Params, dt: float, phase: wp.array[wp.int32], mass: wp.array[float], x: wp.array[wp.vec3],
-                      v: wp.array[wp.vec3], f_keep: wp.array[wp.vec3]):
+                      v: wp.array[wp.vec3], f_react: wp.array2d[wp.int64]):
     """project_out over only the cells of the query's box whose bit is set in `marked` (those that
     hold a boundary particle closer than r_c), in the query's cell order: the same projections in
     the same order, so the same (x, v) bit for bit, without walking the cells that hold none."""
@@ -451,7 +451,7 @@ def project_out_cells(grid: wp.uint64, i: int, xi: wp.vec3, vi: wp.vec3, lo: wp.
     for c in range(box_cells(nc)):
         if (marked >> c) & 1 != 0:
             for j in wp.hash_grid_query(grid, cell_point(lo, nc, c, h), 0.0):
-                dx, vi = project_step(i, j, xi, vi, dx, rc, dt, phase, mass, x, v, f_keep)
+                dx, vi = project_step(i, j, xi, vi, dx, rc, dt, phase, mass, x, v, f_react, p)
     return xi + dx, vi
 
 
@@ -483,7 +483,7 @@ ROW_MOVE_MAX_OVER_D = wp.constant(0.4)
 
 @wp.kernel
 def keep_out_of_boundaries(grid: wp.uint64, p: Params, dt: float, phase: wp.array[wp.int32], mass: wp.array[float],
-                           x: wp.array[wp.vec3], v: wp.array[wp.vec3], f_keep: wp.array[wp.vec3],
+                           x: wp.array[wp.vec3], v: wp.array[wp.vec3], f_react: wp.array2d[wp.int64],
                            nbr_ids: wp.array2d[wp.int32], nbr_count: wp.array[wp.int32],
                            water_ids: wp.array[wp.int32], counts: wp.array[wp.int32], blocks: int):
     """No-penetration: a water particle closer than r_c = 0.75 d to a boundary particle is moved
@@ -496,7 +496,7 @@ def keep_out_of_boundaries(grid: wp.uint64, p: Params, dt: float, phase: wp.arra
     The grid holds the positions from the start of the substep; boundary particles have not moved
     since (water has, by < 0.4 h, which the query radius h covers).
 
-    The momentum the projection takes from the water goes to the boundary particle (f_keep [N],
+    The momentum the projection takes from the water goes to the boundary particle (f_react,
     added to f_fluid in the next substep): without it the water leaning on a wall would push it
     with less than its weight (a tank's floor carried 0.86 of the water with dfsph).
 
@@ -540,7 +540,7 @@ def keep_out_of_boundaries(grid: wp.uint64, p: Params, dt: float, phase: wp.arra
         close = wp.tile_sum(wp.tile(mine))[0]  # (read by every lane: the read synchronises the block)
         if close == 1 and mine == 1:
             xjb = xi - x[jc]
-            shift, vo = project_from(i, jc, xjb, wp.length(xjb), rc, vi, dt, mass, v, f_keep)
+            shift, vo = project_from(i, jc, xjb, wp.length(xjb), rc, vi, dt, mass, v, f_react, p)
             x[i] = xi + shift
             v[i] = vo
         elif close > 1:
@@ -551,7 +551,7 @@ def keep_out_of_boundaries(grid: wp.uint64, p: Params, dt: float, phase: wp.arra
                 _m, _j, cells = close_in_cells(grid, xi, lo, nc, lane, rc, h, phase, x)
             marked = wp.tile_sum(wp.tile(cells))[0]
             if lane == 0:
-                xo, vo = project_out_cells(grid, i, xi, vi, lo, nc, marked, p, dt, phase, mass, x, v, f_keep)
+                xo, vo = project_out_cells(grid, i, xi, vi, lo, nc, marked, p, dt, phase, mass, x, v, f_react)
                 x[i] = xo
                 v[i] = vo
         k += blocks
@@ -604,14 +604,14 @@ def eval_density_pressure(model, state, grid: wp.HashGrid, rho: wp.array, pressu
 
 
 def eval_fluid_forces(model, state, grid: wp.HashGrid, rho: wp.array, pressure: wp.array, p_implicit: wp.array,
-                      lists: WaterLists, acc: wp.array, rho_sum: wp.array | None = None,
+                      lists: WaterLists, acc: wp.array, f_react: wp.array, rho_sum: wp.array | None = None,
                       with_tension: bool = False) -> None:
-    """Pressure and viscosity: the listed water's accelerations (acc) and its force on the listed
-    boundary particles (state.f_fluid; both cleared by the density pass). rho_sum: the summed
+    """Pressure and viscosity: the listed water's accelerations (acc, cleared by the density
+    pass) and its reactions on the boundary particles (f_react, fixed point: add_reaction). rho_sum: the summed
     densities where rho is the carried one. with_tension: Eq. 4 too, in the same pass."""
     lists.launch(fluid_forces, model.device, [
         grid.id, model.params, state.x, state.v, state.phase, model.mass, rho, rho if rho_sum is None else rho_sum,
-        pressure, p_implicit, model.water_friction, int(with_tension), acc, state.f_fluid, *lists.table])
+        pressure, p_implicit, model.water_friction, int(with_tension), acc, f_react, *lists.table])
 
 
 def eval_integrate_water(model, state, acc: wp.array, dt: float) -> None:
@@ -620,22 +620,25 @@ def eval_integrate_water(model, state, acc: wp.array, dt: float) -> None:
         model.params, dt, state.phase, acc, state.x, state.v], outputs=[state.x, state.v])
 
 
-def eval_keep_out_of_boundaries(model, state, grid: wp.HashGrid, dt: float, f_keep: wp.array,
+def eval_keep_out_of_boundaries(model, state, grid: wp.HashGrid, dt: float, f_react: wp.array,
                                 lists: WaterLists) -> None:
     """Project the listed water that came closer than the no-penetration distance to a boundary
-    particle; the momentum it took is added to f_keep [N] of the boundary particles (see
-    apply_keep_out_forces)."""
+    particle; the momentum it took is added to f_react of the boundary particles (see
+    apply_reactions)."""
     lists.launch(keep_out_of_boundaries, model.device, [
-        grid.id, model.params, dt, state.phase, model.mass, state.x, state.v, f_keep, *lists.table])
+        grid.id, model.params, dt, state.phase, model.mass, state.x, state.v, f_react, *lists.table])
 
 
 @wp.kernel
-def add_and_clear(f_keep: wp.array[wp.vec3], f_fluid: wp.array[wp.vec3]):
+def add_and_clear(p: Params, f_react: wp.array2d[wp.int64], f_fluid: wp.array[wp.vec3]):
     i = wp.tid()
-    f_fluid[i] = f_fluid[i] + f_keep[i]
-    f_keep[i] = wp.vec3(0.0)
+    f = wp.vec3(float(f_react[i, 0]), float(f_react[i, 1]), float(f_react[i, 2])) / p.force_fix
+    f_fluid[i] = f_fluid[i] + f
+    for k in range(3):
+        f_react[i, k] = wp.int64(0)
 
 
-def apply_keep_out_forces(model, state, f_keep: wp.array) -> None:
-    """Add the previous substep's projection reactions to the fluid force on boundaries, and clear."""
-    wp.launch(add_and_clear, dim=state.n_sim, device=model.device, inputs=[f_keep, state.f_fluid])
+def apply_reactions(model, state, f_react: wp.array) -> None:
+    """The water's reactions on boundary particles (this substep's pairs, the previous substep's
+    projections) into their fluid force, and clear."""
+    wp.launch(add_and_clear, dim=state.n_sim, device=model.device, inputs=[model.params, f_react, state.f_fluid])
