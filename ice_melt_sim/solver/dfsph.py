@@ -415,7 +415,7 @@ def push_on_boundary(j: int, xi: wp.vec3, mki: float, x: wp.array[wp.vec3], phas
                      f_react: wp.array2d[wp.int64]):
     """Where j is a boundary particle, what water particle i's pressure does to it [N],
     m_i m_b (1 + mirror) K_i grad W_ij (mki = m_i K_i, K summed over the substep's iterations), into
-    j's reactions (sph.add_reaction: several water particles share a boundary particle)."""
+    j's reactions (params.add_reaction: several water particles share a boundary particle)."""
     if is_boundary(phase[j]):
         add_reaction(f_react, j, mki * boundary_mass(p) * boundary_share(p) * grad_w(xi - x[j], p), p)
 
@@ -578,7 +578,7 @@ class PressureSolver:
 
     def eval_boundary_forces(self, state, grid, f_react: wp.array) -> None:
         """The water's pressure on the boundary particles within its reach (into f_react:
-        sph.add_reaction)."""
+        params.add_reaction)."""
         m = self.model
         self.lists.launch(pressure_on_boundaries, m.device, [
             grid.id, m.params, state.x, state.phase, m.mass, self.k_sum, f_react, *self.lists.table])

@@ -425,12 +425,11 @@ def artificial_viscosity_rate(p: P.Params, alpha: float) -> float:
     keep = r > 0
     r, cos = r[keep], offs[keep, 2] / r[keep]
     nu = alpha * h * p.sound_speed / p.rho0
-    k = 45.0 / (math.pi * h**6)
-    pair = p.rho0 * d**3 * nu * p.grad_norm * k * (h - r) ** 2 * r / (r * r + 0.01 * h * h)
+    pair = -p.rho0 * d**3 * nu * p.grad_norm * P.spiky_slope_np(r, h) * r / (r * r + 0.01 * h * h)
     return float(np.sum(pair * cos * cos))
 
 
-def substep_limits(scene: Scene, p: P.Params, mode, rk, rc, mass, phase, pin=None, friction=None) -> dict[str, float]:
+def substep_limits(scene: Scene, p: P.Params, mode, rk, rc, mass, phase, pin, friction) -> dict[str, float]:
     """Largest stable substep [s] for each process; the solver takes the smallest."""
     d = scene.voxel_size_m
     mat = scene.materials
@@ -475,8 +474,7 @@ def substep_limits(scene: Scene, p: P.Params, mode, rk, rc, mass, phase, pin=Non
         # water's speed need not, and an adaptive plan's long substeps (solver.adaptive_cfl) made it
         # overshoot: water melting against the heater's bunny at 1.5 mm voxels, 5 substeps of
         # 3.3 ms, was flung off at 45 m/s. One substep at most reverses no particle
-        rigid = phase == P.RIGID
-        walls = float(np.max(friction[rigid])) if friction is not None and np.any(rigid) else float(np.any(rigid))
+        walls = float(np.max(friction[phase == P.RIGID], initial=0.0))  # (rigid objects' water_friction)
         alpha = max(p.alpha_visc, p.alpha_wall * max(walls, 1.0 if has(P.ICE) else 0.0))
         if alpha > 0:
             out["artificial_viscosity"] = 1.0 / artificial_viscosity_rate(p, alpha)

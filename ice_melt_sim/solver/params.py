@@ -70,7 +70,7 @@ class Params:
     k_w: float  # Eq. 4 [N m]
     k_ice_w: float  # Eq. 4 [N m]
     r_min: float  # Eq. 4 distance floor [m]
-    force_fix: float  # fixed-point units of the water's reactions on boundaries per newton (sph.add_reaction)
+    force_fix: float  # fixed-point units of the water's reactions on boundaries per newton (add_reaction)
     gravity: wp.vec3
     domain_lo: wp.vec3
     domain_hi: wp.vec3
@@ -137,6 +137,11 @@ def poly6_np(r2, h):
     return np.where(r2 < h * h, 315.0 / (64.0 * math.pi * h**9) * np.clip(h * h - r2, 0, None) ** 3, 0.0)
 
 
+def spiky_slope_np(r, h):
+    """dW/dr of the spiky kernel (grad_spiky's size, negative) at distances r < h."""
+    return -45.0 / (math.pi * h**6) * (h - r) ** 2
+
+
 def lattice_offsets(d: float, radius: float) -> np.ndarray:
     """Offsets (m) of the cubic-lattice neighbours within `radius`, self included."""
     n = int(math.ceil(radius / d)) + 1
@@ -172,7 +177,7 @@ def spiky_gradient_lattice_moment(d: float, h: float) -> float:
     o = lattice_offsets(d, h)
     r = np.linalg.norm(o, axis=1)
     ok = (r > 0) & (r < h)
-    dw_dr = -45.0 / (math.pi * h**6) * (h - r[ok]) ** 2
+    dw_dr = spiky_slope_np(r[ok], h)
     gx = dw_dr * o[ok, 0] / r[ok]
     return float(-np.sum(o[ok, 0] * gx) * d**3)
 

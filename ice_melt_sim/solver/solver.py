@@ -39,7 +39,7 @@ class Solver:
         dim = P.hash_grid_dim(cap)  # (cells r_e wide)
         self.grid = wp.HashGrid(dim, dim, dim, device=dev)
         self.acc = wp.zeros(cap, dtype=wp.vec3, device=dev)  # water acceleration [m/s^2]
-        # the water's reactions on boundary particles, fixed point (sph.add_reaction)
+        # the water's reactions on boundary particles, fixed point (params.add_reaction)
         self.f_react = wp.zeros((cap, 3), dtype=wp.int64, device=dev)
         self.rho = wp.zeros(cap, dtype=float, device=dev)  # SPH density [kg/m^3]
         # tait, muller with density: continuity: rho is carried from substep to substep (0 where not
