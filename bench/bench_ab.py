@@ -15,6 +15,8 @@ Switches (each a solver attribute the graphs bake in):
   against every row searched again each build.
 - heat_row_width: heat's pair list with rows of heat.pair_slots (24 at r_c = 1.4 d) against rows
   of 16 (the width before 2026-12-24; a row that overflows queries the grid every cycle).
+- heat_search: the rows heat's pair list searches, by the lanes of a block (heat.search_heat_rows)
+  against one thread a row (build_heat_pairs, the build before 2026-12-24's twenty-sixth session).
 - lane_blocks: the water's listed passes over 16 (neighbour_lanes.BLOCKS_PER_SM), 32 and 64 blocks
   of one warp a multiprocessor (16 one-warp blocks are a quarter of an H100 SM's 64 warps: the
   grid walks of a block are dependent reads, and more warps in flight may hide them).
@@ -52,6 +54,10 @@ def _heat_row_width(sim, row: int | None) -> None:
     sim.solver._heat_pairs = lists[row]
 
 
+def _heat_search(sim, lanes: bool) -> None:
+    sim.solver.heat_pairs.search_by_lanes = lanes
+
+
 def _lane_blocks(sim, per_sm: int) -> None:
     """The water's listed passes (sph.WaterLists) launched over per_sm blocks of LANES threads per
     multiprocessor (neighbour_lanes.BLOCKS_PER_SM: 16), each block striding over the list."""
@@ -64,6 +70,8 @@ SWITCHES = {"heat_rows": (("rows kept", lambda sim: _heat_rows(sim, True)),
                           ("rows searched", lambda sim: _heat_rows(sim, False))),
             "heat_row_width": (("rows of pair_slots", lambda sim: _heat_row_width(sim, None)),
                                ("rows of 16", lambda sim: _heat_row_width(sim, 16))),
+            "heat_search": (("rows searched by lanes", lambda sim: _heat_search(sim, True)),
+                            ("a thread a row", lambda sim: _heat_search(sim, False))),
             "lane_blocks": tuple((f"{k} blocks a multiprocessor", lambda sim, k=k: _lane_blocks(sim, k))
                                  for k in (16, 32, 64))}
 

@@ -101,17 +101,36 @@ def kernel_times(sim) -> dict:
     how much of a step is work and how much launch gaps; the names say which passes do the work."""
     sim.graph = False
     sim.solver.profile = False
-    wp.timing_begin(cuda_filter=wp.TIMING_KERNEL | wp.TIMING_MEMCPY | wp.TIMING_MEMSET)
+    wp.timing_begin(cuda_filter=wp.TIMING_KERNEL | wp.TIMING_KERNEL_BUILTIN | wp.TIMING_MEMCPY | wp.TIMING_MEMSET)
     sim.step()
     results = wp.timing_end()
     by: dict = {}
     for r in results:
-        name = re.sub(r"_[0-9a-f]{6,}$", "", r.name.removeprefix("forward kernel ").split(" ")[0])
+        # (builtin kernels: the hash grid's own, its radix sort's)
+        name = re.sub(r"_[0-9a-f]{6,}$", "", r.name.removeprefix("forward kernel ").removeprefix("builtin kernel ").split(" ")[0])
         ms, count = by.get(name, (0.0, 0))
         by[name] = (ms + r.elapsed, count + 1)
     top = sorted(by.items(), key=lambda kv: -kv[1][0])
     return {"gpu_busy_ms": sum(ms for ms, _ in by.values()), "launches": sum(c for _, c in by.values()),
-            "kernels_ms": {k: [round(ms, 3), c] for k, (ms, c) in top[:16]}}
+            "kernels_ms": {k: [round(ms, 3), c] for k, (ms, c) in top[:24]}, "grid_build_ms": grid_build_ms(sim)}
+
+
+def grid_build_ms(sim, builds: int = 20, replays: int = 5) -> float:
+    """One rebuild of the substeps' hash grid over the step's positions (what each substep begins
+    with), timed as a captured graph of `builds` rebuilds replayed: median ms a rebuild."""
+    s, solver = sim.state, sim.solver
+    with wp.ScopedCapture(device=sim.device) as cap:
+        for _ in range(builds):
+            solver.build_grid(s.x, s.n_sim)
+    wp.capture_launch(cap.graph)
+    t = []
+    for _ in range(replays):
+        wp.synchronize_device(sim.device)
+        t0 = time.perf_counter()
+        wp.capture_launch(cap.graph)
+        wp.synchronize_device(sim.device)
+        t.append((time.perf_counter() - t0) * 1e3 / builds)
+    return round(statistics.median(t), 4)
 
 
 def main(argv=None) -> int:
@@ -174,7 +193,8 @@ def main(argv=None) -> int:
         if "kernels_ms" in r:
             top = ", ".join(f"{k} {ms:.2f} (x{c})" for k, (ms, c) in r["kernels_ms"].items())
             print(f"{r['scene']}: GPU busy {r['gpu_busy_ms']:.1f} ms in {r['launches']} launches, unsynchronised and "
-                  f"not replayed (a timed step: {r['ms_per_step']:.1f} ms); by kernel: {top}")
+                  f"not replayed (a timed step: {r['ms_per_step']:.1f} ms); a grid rebuild {r['grid_build_ms']:.3f} ms "
+                  f"(replayed); by kernel: {top}")
     if a.json:
         Path(a.json).write_text(json.dumps(rows, indent=1))
     return 0

@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+import warp as wp
 
 from ice_melt_sim.solver import Simulation
 from conftest import assert_same_runs
@@ -194,6 +195,38 @@ def test_heat_pair_list_is_the_pairs_within_r_c(device):
             checked += len(want)
     assert checked > 5 * 3 * n  # (most particles have several pairs: the test saw them)
     assert most == 18, most  # (the squeezed rows: more than the 16 a row used to hold)
+
+
+@pytest.mark.parametrize("row", [None, 2])
+def test_heat_pair_rows_searched_by_lanes_are_the_querys(device, row):
+    # A build searches its rows by the lanes of a block (heat.search_heat_rows: lane l walks a
+    # run of the query's cells, an exclusive scan of the lanes' counts places their pairs). Each
+    # row must be the one-thread query's (build_heat_pairs), entry for entry and in its order,
+    # with the same counts: the warm tank jittered off the lattice (pairs at every distance
+    # around r_c), every row searched. row=2: the rows overflow, and a lane whose pairs start past
+    # the row's end writes none. (On the CPU one lane walks every cell: the same walk as the
+    # query's; on a GPU this is the check of the scan's placement.)
+    from ice_melt_sim.solver import heat
+
+    sim = Simulation(warm_tank_with_ice(), device=device)
+    m, st, solver = sim.model, sim.state, sim.solver
+    n = st.n
+    rng = np.random.default_rng(11)
+    full = st.x.numpy()
+    full[:n] += rng.normal(0.0, 0.15 * D, (n, 3)).astype(np.float32)
+    st.x.assign(full)
+    solver.grid.build(st.x[:n], m.params.support_radius_m)
+    rows = {}
+    for lanes in (False, True):
+        pairs = heat.HeatPairs(m, row=row)
+        pairs.search_by_lanes = lanes
+        n_touch = wp.zeros_like(solver.n_touch)
+        pairs.build(m, st, solver.grid, n_touch)
+        rows[lanes] = _rows(pairs, n_touch, n)
+    assert rows[True] == rows[False]
+    assert sum(r[0] for r in rows[True]) > 5 * n  # (the rows hold pairs)
+    if row is not None:
+        assert max(r[0] for r in rows[True]) > row  # (and overflow)
 
 
 def _rows(pairs, n_touch, n):

@@ -33,6 +33,7 @@ import math
 
 import warp as wp
 
+from .neighbour_lanes import LANES, append, block_count, box_cells, cell_point, query_box_in
 from .params import (AREA_SURFACE_FIT, HEAT_PAPER, ICE, RIGID, THERMAL_CONDUCTING, THERMAL_FIXED, THERMAL_INSULATED, WATER,
                      Params, hash_grid_dim, lap_viscosity)
 from .phase_change import eval_phase_change, settle_phase, temperature_of
@@ -305,6 +306,7 @@ def stamp_moved(
     book: wp.array[wp.int32],
     x_last: wp.array[wp.vec3],  # positions at the last build, updated here
     cell_stamp: wp.array[wp.int32],
+    search_count: wp.array[wp.int32],  # (1,): the rows to search, emptied here for mark_heat_rows
 ):
     i = wp.tid()
     xi = x[i]
@@ -313,6 +315,7 @@ def stamp_moved(
         book[STAMP_NOW] = now
         book[REBUILD_ALL] = book[REBUILD_ASKED]
         book[REBUILD_ASKED] = 0
+        search_count[0] = 0
     c_new = cell_of(xi, w_inv)
     if i < n_last:
         xo = x_last[i]
@@ -366,6 +369,114 @@ def build_heat_pairs(
                     k += 1
     n_touch_out[i] = n_touch
     n_pairs_out[i] = k
+
+
+# The rows to search, searched by the lanes of a block (neighbour_lanes). Where water moves over
+# pinned ice, a few thousand rows of 450k are searched a build, and a kernel with one thread a row
+# lasts as long as its slowest walk of 27 cells, some 200 dependent loads: build_heat_pairs took
+# 88 us a launch on the wet icicle and 130 us on the wet heater at the paper's scale (NVIDIA H200,
+# 2026-12-24), more than a pass over every particle costs. So mark_heat_rows lists the rows to
+# search (no query), and search_heat_rows gives each listed row a block: lane l walks a run of
+# consecutive cells of the query's box, counts its pairs, and an exclusive scan of the counts over
+# the lanes says where its pairs go in the row. The lanes' runs, in lane order, are the query's
+# cells in its order, and a cell's particles come in grid order: the row is the query's, entry for
+# entry (on the CPU one lane walks every cell, as the query does).
+
+
+@wp.kernel
+def mark_heat_rows(
+    grid: wp.uint64,
+    x: wp.array[wp.vec3],
+    thermal_mode: wp.array[wp.int32],
+    n_pairs_out: wp.array[wp.int32],
+    n_touch_out: wp.array[wp.int32],
+    book: wp.array[wp.int32],  # (stamp_moved opened this build)
+    cell_stamp: wp.array[wp.int32],  # (stamp_moved)
+    w_inv: float,
+    dim: int,
+    search_ids: wp.array[wp.int32],  # the rows to search (stamp_moved emptied the list)
+    search_count: wp.array[wp.int32],
+):
+    """build_heat_pairs without its query: the rows it would search are listed instead."""
+    tid = wp.tid()
+    if tid == 0:
+        book[STAMP_LAST] = book[STAMP_NOW]
+    i = wp.hash_grid_point_id(grid, tid)
+    if thermal_mode[i] == THERMAL_INSULATED:
+        n_touch_out[i] = 0
+        n_pairs_out[i] = 0
+        return
+    xi = x[i]
+    if book[REBUILD_ALL] == 0 and wp.isfinite(xi):
+        if cell_stamp[table_slot(cell_of(xi, w_inv), dim)] != book[STAMP_NOW]:
+            return
+    append(search_ids, search_count, 0, i)
+
+
+@wp.func
+def pair_in_reach(i: int, j: int, xi: wp.vec3, x: wp.array[wp.vec3], rc: float) -> float:
+    """|x_j - x_i| where j (not i) lies within r_c of particle i, else -1."""
+    if j == i:
+        return -1.0
+    r = wp.length(x[j] - xi)
+    if r < rc:
+        return r
+    return -1.0
+
+
+@wp.kernel
+def search_heat_rows(
+    grid: wp.uint64,
+    p: Params,
+    x: wp.array[wp.vec3],
+    thermal_mode: wp.array[wp.int32],
+    search_ids: wp.array[wp.int32],
+    search_count: wp.array[wp.int32],
+    blocks: int,
+    n_pairs_out: wp.array[wp.int32],
+    pair_j: wp.array2d[wp.int32],
+    pair_s: wp.array2d[float],
+    n_touch_out: wp.array[wp.int32],
+):
+    """The listed rows, as build_heat_pairs' query finds them (see above)."""
+    b, lane = wp.tid()
+    h = p.support_radius_m
+    rc = p.r_contact
+    width = pair_j.shape[1]
+    q = b
+    while q < search_count[0]:
+        i = search_ids[q]
+        xi = x[i]
+        lo, nc = query_box_in(xi, rc, h)
+        cells = box_cells(nc)
+        per = (cells + wp.block_dim() - 1) / wp.block_dim()
+        c0 = lane * per
+        c1 = wp.min(c0 + per, cells)
+        n_touch = int(0)
+        n_pairs = int(0)
+        for c in range(c0, c1):
+            for j in wp.hash_grid_query(grid, cell_point(lo, nc, c, h), 0.0):
+                if pair_in_reach(i, j, xi, x, rc) >= 0.0:
+                    n_touch += 1
+                    if thermal_mode[j] != THERMAL_INSULATED:
+                        n_pairs += 1
+        first = wp.untile(wp.tile_scan_exclusive(wp.tile(n_pairs)))
+        total_pairs = wp.tile_sum(wp.tile(n_pairs))[0]
+        total_touch = wp.tile_sum(wp.tile(n_touch))[0]
+        if n_pairs > 0 and first < width:
+            k = first
+            for c in range(c0, c1):
+                for j in wp.hash_grid_query(grid, cell_point(lo, nc, c, h), 0.0):
+                    r = pair_in_reach(i, j, xi, x, rc)
+                    if r >= 0.0 and thermal_mode[j] != THERMAL_INSULATED:
+                        if k < width:
+                            pair_j[i, k] = j
+                            pair_s[i, k] = compact_weight(r, p)
+                        k += 1
+        if lane == 0:
+            n_touch_out[i] = total_touch
+            n_pairs_out[i] = total_pairs
+        q += blocks
 
 
 @wp.func
@@ -462,6 +573,12 @@ class HeatPairs:
         self.x_last = wp.zeros(capacity, dtype=wp.vec3, device=device)
         self.book = wp.array([0, 0, 1, 0], dtype=wp.int32, device=device)  # the first build rebuilds all
         self._n_last = 0
+        # the rows a build searches, by the lanes of a block (search_heat_rows); search_by_lanes=False:
+        # one thread a row, each querying the grid (build_heat_pairs; bench_ab.py compares the two)
+        self.search_by_lanes = True
+        self.search_ids = wp.zeros(capacity, dtype=wp.int32, device=device)
+        self.search_count = wp.zeros(1, dtype=wp.int32, device=device)
+        self.blocks = block_count(capacity, device)
 
     def invalidate(self) -> None:
         """Rebuild every row at the next build: n_touch was written by another pass (the direct
@@ -480,10 +597,18 @@ class HeatPairs:
         # with float32 rounding of the two cell coordinates to spare
         w_inv = 1.0 / (STAMP_CELL_OVER_RC * p.r_contact)
         wp.launch(stamp_moved, dim=n, device=dev, inputs=[state.x, self._n_last, w_inv, self.stamp_dim, self.book],
-                  outputs=[self.x_last, self.cell_stamp])
-        wp.launch(build_heat_pairs, dim=n, device=dev, inputs=[
-            grid.id, p, state.x, model.thermal_mode, self.n_pairs, self.pair_j, self.pair_s, n_touch, self.book,
-            self.cell_stamp, w_inv, self.stamp_dim])
+                  outputs=[self.x_last, self.cell_stamp, self.search_count])
+        if self.search_by_lanes:
+            wp.launch(mark_heat_rows, dim=n, device=dev, inputs=[
+                grid.id, state.x, model.thermal_mode, self.n_pairs, n_touch, self.book, self.cell_stamp, w_inv,
+                self.stamp_dim, self.search_ids, self.search_count])
+            wp.launch_tiled(search_heat_rows, dim=[self.blocks], block_dim=LANES, device=dev, inputs=[
+                grid.id, p, state.x, model.thermal_mode, self.search_ids, self.search_count, self.blocks,
+                self.n_pairs, self.pair_j, self.pair_s, n_touch])
+        else:
+            wp.launch(build_heat_pairs, dim=n, device=dev, inputs=[
+                grid.id, p, state.x, model.thermal_mode, self.n_pairs, self.pair_j, self.pair_s, n_touch, self.book,
+                self.cell_stamp, w_inv, self.stamp_dim])
         self._n_last = n
 
     def eval_heat_cycles(self, model, state, ambient: wp.array, grid: wp.HashGrid, dt: float, cycles: int,
