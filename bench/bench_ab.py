@@ -15,8 +15,9 @@ Switches (each a solver attribute the graphs bake in):
   against every row searched again each build.
 - heat_row_width: heat's pair list with rows of heat.pair_slots (24 at r_c = 1.4 d) against rows
   of 16 (the width before 2026-12-24; a row that overflows queries the grid every cycle).
-- heat_search: the rows heat's pair list searches, by the lanes of a block (heat.search_heat_rows)
-  against one thread a row (build_heat_pairs, the build before 2026-12-24's twenty-sixth session).
+- heat_search: the rows heat's pair list searches, always by one thread a row (the build before
+  2026-12-24's twenty-sixth session), always by the lanes of a block (heat.search_rows_by_lanes),
+  and by the lanes where there are at most 2, 4 or 8 a block (heat.HeatPairs.lane_rows).
 - lane_blocks: the water's listed passes over 16 (neighbour_lanes.BLOCKS_PER_SM), 32 and 64 blocks
   of one warp a multiprocessor (16 one-warp blocks are a quarter of an H100 SM's 64 warps: the
   grid walks of a block are dependent reads, and more warps in flight may hide them).
@@ -54,8 +55,10 @@ def _heat_row_width(sim, row: int | None) -> None:
     sim.solver._heat_pairs = lists[row]
 
 
-def _heat_search(sim, lanes: bool) -> None:
-    sim.solver.heat_pairs.search_by_lanes = lanes
+def _heat_search(sim, per_block: int | None) -> None:
+    """Rows searched by lanes where at most per_block a block (None: always; 0: never)."""
+    pairs = sim.solver.heat_pairs
+    pairs.lane_rows = sim.model.capacity if per_block is None else per_block * pairs.blocks - (per_block == 0)
 
 
 def _lane_blocks(sim, per_sm: int) -> None:
@@ -70,8 +73,9 @@ SWITCHES = {"heat_rows": (("rows kept", lambda sim: _heat_rows(sim, True)),
                           ("rows searched", lambda sim: _heat_rows(sim, False))),
             "heat_row_width": (("rows of pair_slots", lambda sim: _heat_row_width(sim, None)),
                                ("rows of 16", lambda sim: _heat_row_width(sim, 16))),
-            "heat_search": (("rows searched by lanes", lambda sim: _heat_search(sim, True)),
-                            ("a thread a row", lambda sim: _heat_search(sim, False))),
+            "heat_search": (("a thread a row", lambda sim: _heat_search(sim, 0)),
+                            ("lanes always", lambda sim: _heat_search(sim, None)),
+                            *((f"lanes to {k} a block", lambda sim, k=k: _heat_search(sim, k)) for k in (2, 4, 8))),
             "lane_blocks": tuple((f"{k} blocks a multiprocessor", lambda sim, k=k: _lane_blocks(sim, k))
                                  for k in (16, 32, 64))}
 
@@ -100,7 +104,10 @@ def bench_scene(name: str, device: str, switch: str, run_in: int, reps: int, ste
                 wp.synchronize_device(sim.device)
                 if sim.replayed:
                     times[label].append((time.perf_counter() - t0) * 1e3)
-    row = {"scene": name, "switch": switch, "substeps": sim.substeps, "ice": sim.last_stats.n_ice,
+    pairs = sim.solver.heat_pairs
+    row = {"scene": name, "switch": switch, "substeps": sim.substeps,
+           "heat_rows_searched_last": int(pairs.search_count.numpy()[0]) if pairs is not None else None,
+           "ice": sim.last_stats.n_ice,
            "water": sim.last_stats.n_water, "rigid": sim.last_stats.n_rigid,
            "ms_per_step": {k: (statistics.median(v) if v else None) for k, v in times.items()},
            "step_ms": {k: [round(x, 3) for x in v] for k, v in times.items()}}
@@ -135,7 +142,8 @@ def main(argv=None) -> int:
         rows.append(r)
         print(json.dumps(r), file=sys.stderr, flush=True)
         ms = ", ".join(f"{k} {v:.2f}" if v is not None else f"{k} (none replayed)" for k, v in r["ms_per_step"].items())
-        print(f"{name} ({r['substeps']} substeps; {r['ice']:,} / {r['water']:,} / {r['rigid']:,}): {ms} ms a step")
+        print(f"{name} ({r['substeps']} substeps; {r['ice']:,} / {r['water']:,} / {r['rigid']:,}; heat rows searched at "
+              f"the last build {r['heat_rows_searched_last']}): {ms} ms a step")
         for label, k in r.get("kernels", {}).items():
             top = ", ".join(f"{n} {t:.2f} (x{c})" for n, (t, c) in list(k["kernels_ms"].items())[:8])
             print(f"  {label}: GPU busy {k['gpu_busy_ms']:.1f} ms, {k['launches']} launches: {top}")

@@ -199,10 +199,11 @@ def test_heat_pair_list_is_the_pairs_within_r_c(device):
 
 @pytest.mark.parametrize("row", [None, 2])
 def test_heat_pair_rows_searched_by_lanes_are_the_querys(device, row):
-    # A build searches its rows by the lanes of a block (heat.search_heat_rows: lane l walks a
-    # run of the query's cells, an exclusive scan of the lanes' counts places their pairs). Each
-    # row must be the one-thread query's (build_heat_pairs), entry for entry and in its order,
-    # with the same counts: the warm tank jittered off the lattice (pairs at every distance
+    # A build searches its rows by the lanes of a block where few are searched
+    # (heat.search_rows_by_lanes: lane l walks a run of the query's cells, an exclusive scan of the
+    # lanes' counts places their pairs), else by one thread a row (search_rows_by_threads). Each
+    # row the lanes give must be the one-thread query's, entry for entry and in its order, with
+    # the same counts: the warm tank jittered off the lattice (pairs at every distance
     # around r_c), every row searched. row=2: the rows overflow, and a lane whose pairs start past
     # the row's end writes none. (On the CPU one lane walks every cell: the same walk as the
     # query's; on a GPU this is the check of the scan's placement.)
@@ -219,7 +220,7 @@ def test_heat_pair_rows_searched_by_lanes_are_the_querys(device, row):
     rows = {}
     for lanes in (False, True):
         pairs = heat.HeatPairs(m, row=row)
-        pairs.search_by_lanes = lanes
+        pairs.lane_rows = n if lanes else -1
         n_touch = wp.zeros_like(solver.n_touch)
         pairs.build(m, st, solver.grid, n_touch)
         rows[lanes] = _rows(pairs, n_touch, n)

@@ -221,7 +221,7 @@ def eval_heat_transfer(model, state, ambient: wp.array, grid: wp.HashGrid, dt: f
 # Heat is sub-cycled within a substep (simulation.substep_plan: explicit heat scaled by
 # thermal_time_scale may need ten times the water's substeps). Positions are those of the
 # substep's neighbour grid in every cycle, so the pairs within r_c and their compact weights are
-# the same each cycle: ``build_heat_pairs`` finds them once a substep, and each cycle then reads
+# the same each cycle: ``HeatPairs.build`` finds them once a substep, and each cycle then reads
 # its few pairs (six on the lattice) from a list instead of searching the grid's cells. The
 # conductances are still formed each cycle from the phases of that cycle, in the order the grid
 # query gives, so a cycle's result is bit for bit the direct kernel's (test_heat.py).
@@ -258,6 +258,7 @@ def pair_slots(contact_radius_factor: float) -> int:
 
 
 STAMP_CELL_OVER_RC = 1.05  # the stamp table's cells over r_c
+LANE_ROWS_PER_BLOCK = 4  # rows a build's blocks search at most each, else one thread a row (see mark_heat_rows)
 
 
 @wp.func
@@ -271,7 +272,7 @@ def table_slot(c: wp.vec3i, dim: int) -> int:
 @wp.func
 def cell_of(x: wp.vec3, w_inv: float) -> wp.vec3i:
     """The stamp table's cell holding x (a coordinate that is not finite maps to 0: it is still stamped
-    somewhere, and its own row is searched, see build_heat_pairs)."""
+    somewhere, and its own row is searched, see mark_heat_rows)."""
     c = wp.vec3i(0)
     for a in range(3):
         f = wp.floor(x[a] * w_inv)
@@ -292,7 +293,7 @@ def stamp_around(c: wp.vec3i, now: int, dim: int, cell_stamp: wp.array[wp.int32]
 # the pair list's book on the device (HeatPairs.book): [this build's stamp, 1 if this build searches
 # every row, a search of every row asked for (invalidate), the last build's stamp]. stamp_moved's
 # first thread opens a build (the stamp one past the last, the asked-for search taken) and
-# build_heat_pairs' closes it (its stamp the last one): each kernel's threads read only what no
+# mark_heat_rows' closes it (its stamp the last one): each kernel's threads read only what no
 # thread of the same launch writes, so the build needs no launch of its own to open it
 STAMP_NOW, REBUILD_ALL, REBUILD_ASKED, STAMP_LAST = 0, 1, 2, 3
 
@@ -328,59 +329,18 @@ def stamp_moved(
     x_last[i] = xi
 
 
-@wp.kernel
-def build_heat_pairs(
-    grid: wp.uint64,
-    p: Params,
-    x: wp.array[wp.vec3],
-    thermal_mode: wp.array[wp.int32],
-    n_pairs_out: wp.array[wp.int32],  # pairs found (may exceed the row: then the cycle queries the grid)
-    pair_j: wp.array2d[wp.int32],  # (capacity, row): a particle's first `row` pairs
-    pair_s: wp.array2d[float],  # their compact weights s
-    n_touch_out: wp.array[wp.int32],
-    book: wp.array[wp.int32],  # (stamp_moved opened this build)
-    cell_stamp: wp.array[wp.int32],  # (stamp_moved)
-    w_inv: float,
-    dim: int,
-):
-    tid = wp.tid()
-    if tid == 0:
-        book[STAMP_LAST] = book[STAMP_NOW]
-    i = wp.hash_grid_point_id(grid, tid)
-    if thermal_mode[i] == THERMAL_INSULATED:  # (as in heat_transfer: no pairs, no query)
-        n_touch_out[i] = 0
-        n_pairs_out[i] = 0
-        return
-    xi = x[i]
-    if book[REBUILD_ALL] == 0 and wp.isfinite(xi):
-        if cell_stamp[table_slot(cell_of(xi, w_inv), dim)] != book[STAMP_NOW]:
-            return  # nothing within r_c moved: the row, its count and n_touch are what the query gives
-    n_touch = int(0)
-    k = int(0)
-    for j in wp.hash_grid_query(grid, xi, p.r_contact):
-        if j != i:
-            r = wp.length(x[j] - xi)
-            if r < p.r_contact:
-                n_touch += 1
-                if thermal_mode[j] != THERMAL_INSULATED:
-                    if k < pair_j.shape[1]:
-                        pair_j[i, k] = j
-                        pair_s[i, k] = compact_weight(r, p)
-                    k += 1
-    n_touch_out[i] = n_touch
-    n_pairs_out[i] = k
-
-
-# The rows to search, searched by the lanes of a block (neighbour_lanes). Where water moves over
-# pinned ice, a few thousand rows of 450k are searched a build, and a kernel with one thread a row
-# lasts as long as its slowest walk of 27 cells, some 200 dependent loads: build_heat_pairs took
-# 88 us a launch on the wet icicle and 130 us on the wet heater at the paper's scale (NVIDIA H200,
-# 2026-12-24), more than a pass over every particle costs. So mark_heat_rows lists the rows to
-# search (no query), and search_heat_rows gives each listed row a block: lane l walks a run of
-# consecutive cells of the query's box, counts its pairs, and an exclusive scan of the counts over
-# the lanes says where its pairs go in the row. The lanes' runs, in lane order, are the query's
-# cells in its order, and a cell's particles come in grid order: the row is the query's, entry for
-# entry (on the CPU one lane walks every cell, as the query does).
+# The rows to search. mark_heat_rows lists them (no query; insulated rows are emptied, kept rows
+# left), and one of two kernels searches them, chosen on the device by how many there are
+# (HeatPairs.lane_rows): where water moves over pinned ice, a few thousand rows of 450k are
+# searched a build, and a kernel with one thread a row lasts as long as its slowest walk of 27
+# cells, some 200 dependent loads (on the wet spike at the paper's scale 134 us a launch, more than
+# a pass over every particle costs; NVIDIA H200, 2026-12-24). There search_rows_by_lanes gives each
+# row a block: lane l walks a run of consecutive cells of the query's box, counts its pairs, and an
+# exclusive scan of the counts over the lanes says where its pairs go in the row. Where many rows
+# are searched (the wet icicle's and heater's tens of thousands) the blocks take them a few at a
+# time and one thread a row is faster (search_rows_by_threads). Either way a row is the query's,
+# entry for entry: the lanes' runs, in lane order, are the query's cells in its order, and a cell's
+# particles come in grid order (on the CPU one lane walks every cell, as the query does).
 
 
 @wp.kernel
@@ -397,19 +357,18 @@ def mark_heat_rows(
     search_ids: wp.array[wp.int32],  # the rows to search (stamp_moved emptied the list)
     search_count: wp.array[wp.int32],
 ):
-    """build_heat_pairs without its query: the rows it would search are listed instead."""
     tid = wp.tid()
     if tid == 0:
         book[STAMP_LAST] = book[STAMP_NOW]
     i = wp.hash_grid_point_id(grid, tid)
-    if thermal_mode[i] == THERMAL_INSULATED:
+    if thermal_mode[i] == THERMAL_INSULATED:  # (as in heat_transfer: no pairs, no query)
         n_touch_out[i] = 0
         n_pairs_out[i] = 0
         return
     xi = x[i]
     if book[REBUILD_ALL] == 0 and wp.isfinite(xi):
         if cell_stamp[table_slot(cell_of(xi, w_inv), dim)] != book[STAMP_NOW]:
-            return
+            return  # nothing within r_c moved: the row, its count and n_touch are what the query gives
     append(search_ids, search_count, 0, i)
 
 
@@ -425,21 +384,57 @@ def pair_in_reach(i: int, j: int, xi: wp.vec3, x: wp.array[wp.vec3], rc: float) 
 
 
 @wp.kernel
-def search_heat_rows(
+def search_rows_by_threads(
     grid: wp.uint64,
     p: Params,
     x: wp.array[wp.vec3],
     thermal_mode: wp.array[wp.int32],
     search_ids: wp.array[wp.int32],
     search_count: wp.array[wp.int32],
+    lane_rows: int,  # (more listed rows than this: these threads search them)
+    n_pairs_out: wp.array[wp.int32],  # pairs found (may exceed the row: then the cycle queries the grid)
+    pair_j: wp.array2d[wp.int32],  # (capacity, row): a particle's first `row` pairs
+    pair_s: wp.array2d[float],  # their compact weights s
+    n_touch_out: wp.array[wp.int32],
+):
+    q = wp.tid()
+    if search_count[0] <= lane_rows or q >= search_count[0]:
+        return
+    i = search_ids[q]
+    xi = x[i]
+    n_touch = int(0)
+    k = int(0)
+    for j in wp.hash_grid_query(grid, xi, p.r_contact):
+        r = pair_in_reach(i, j, xi, x, p.r_contact)
+        if r >= 0.0:
+            n_touch += 1
+            if thermal_mode[j] != THERMAL_INSULATED:
+                if k < pair_j.shape[1]:
+                    pair_j[i, k] = j
+                    pair_s[i, k] = compact_weight(r, p)
+                k += 1
+    n_touch_out[i] = n_touch
+    n_pairs_out[i] = k
+
+
+@wp.kernel
+def search_rows_by_lanes(
+    grid: wp.uint64,
+    p: Params,
+    x: wp.array[wp.vec3],
+    thermal_mode: wp.array[wp.int32],
+    search_ids: wp.array[wp.int32],
+    search_count: wp.array[wp.int32],
+    lane_rows: int,  # (at most this many listed rows: these blocks search them)
     blocks: int,
     n_pairs_out: wp.array[wp.int32],
     pair_j: wp.array2d[wp.int32],
     pair_s: wp.array2d[float],
     n_touch_out: wp.array[wp.int32],
 ):
-    """The listed rows, as build_heat_pairs' query finds them (see above)."""
     b, lane = wp.tid()
+    if search_count[0] > lane_rows:
+        return
     h = p.support_radius_m
     rc = p.r_contact
     width = pair_j.shape[1]
@@ -573,12 +568,12 @@ class HeatPairs:
         self.x_last = wp.zeros(capacity, dtype=wp.vec3, device=device)
         self.book = wp.array([0, 0, 1, 0], dtype=wp.int32, device=device)  # the first build rebuilds all
         self._n_last = 0
-        # the rows a build searches, by the lanes of a block (search_heat_rows); search_by_lanes=False:
-        # one thread a row, each querying the grid (build_heat_pairs; bench_ab.py compares the two)
-        self.search_by_lanes = True
+        # the rows a build searches (mark_heat_rows), by the lanes of a block where there are at most
+        # lane_rows of them, else one thread a row (see above; bench_ab.py heat_search compares them)
+        self.blocks = block_count(capacity, device)
+        self.lane_rows = LANE_ROWS_PER_BLOCK * self.blocks
         self.search_ids = wp.zeros(capacity, dtype=wp.int32, device=device)
         self.search_count = wp.zeros(1, dtype=wp.int32, device=device)
-        self.blocks = block_count(capacity, device)
 
     def invalidate(self) -> None:
         """Rebuild every row at the next build: n_touch was written by another pass (the direct
@@ -598,17 +593,14 @@ class HeatPairs:
         w_inv = 1.0 / (STAMP_CELL_OVER_RC * p.r_contact)
         wp.launch(stamp_moved, dim=n, device=dev, inputs=[state.x, self._n_last, w_inv, self.stamp_dim, self.book],
                   outputs=[self.x_last, self.cell_stamp, self.search_count])
-        if self.search_by_lanes:
-            wp.launch(mark_heat_rows, dim=n, device=dev, inputs=[
-                grid.id, state.x, model.thermal_mode, self.n_pairs, n_touch, self.book, self.cell_stamp, w_inv,
-                self.stamp_dim, self.search_ids, self.search_count])
-            wp.launch_tiled(search_heat_rows, dim=[self.blocks], block_dim=LANES, device=dev, inputs=[
-                grid.id, p, state.x, model.thermal_mode, self.search_ids, self.search_count, self.blocks,
-                self.n_pairs, self.pair_j, self.pair_s, n_touch])
-        else:
-            wp.launch(build_heat_pairs, dim=n, device=dev, inputs=[
-                grid.id, p, state.x, model.thermal_mode, self.n_pairs, self.pair_j, self.pair_s, n_touch, self.book,
-                self.cell_stamp, w_inv, self.stamp_dim])
+        wp.launch(mark_heat_rows, dim=n, device=dev, inputs=[
+            grid.id, state.x, model.thermal_mode, self.n_pairs, n_touch, self.book, self.cell_stamp, w_inv,
+            self.stamp_dim, self.search_ids, self.search_count])
+        rows = [self.search_ids, self.search_count, self.lane_rows]
+        out = [self.n_pairs, self.pair_j, self.pair_s, n_touch]
+        wp.launch(search_rows_by_threads, dim=n, device=dev, inputs=[grid.id, p, state.x, model.thermal_mode, *rows, *out])
+        wp.launch_tiled(search_rows_by_lanes, dim=[self.blocks], block_dim=LANES, device=dev,
+                        inputs=[grid.id, p, state.x, model.thermal_mode, *rows, self.blocks, *out])
         self._n_last = n
 
     def eval_heat_cycles(self, model, state, ambient: wp.array, grid: wp.HashGrid, dt: float, cycles: int,
