@@ -8,4 +8,4 @@ export PYTHONPATH=/tmp/site:/tmp/site2:$PWD PYTHONUNBUFFERED=1
 NO_WARMUP=1 bash bench/gpu_session.sh pytest test/test_heat.py -k "pair or lanes" >"$OUT/s26c_tests.log" 2>&1
 tail -3 "$OUT/s26c_tests.log"
 pack
-RUN_IN=45 BENCH_TIMEOUT="${BENCH_TIMEOUT:-170}" ab s26c heat_search "${SCENES:-heater_behind_object,icicle,ice_spike}"
+RUN_IN=45 BENCH_TIMEOUT="${BENCH_TIMEOUT:-450}" ab s26c heat_search "${SCENES:-heater_behind_object,icicle,ice_spike}"
