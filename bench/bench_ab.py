@@ -17,7 +17,7 @@ Switches (each a solver attribute the graphs bake in):
   of 16 (the width before 2026-12-24; a row that overflows queries the grid every cycle).
 - heat_search: the rows heat's pair list searches, always by one thread a row (the build before
   2026-12-24's twenty-sixth session), always by the lanes of a block (heat.search_rows_by_lanes),
-  and by the lanes where there are at most 2, 4 or 8 a block (heat.HeatPairs.lane_rows).
+  and by the lanes where there are at most 4 or 8 a block (heat.HeatPairs.lane_rows).
 - lane_blocks: the water's listed passes over 16 (neighbour_lanes.BLOCKS_PER_SM), 32 and 64 blocks
   of one warp a multiprocessor (16 one-warp blocks are a quarter of an H100 SM's 64 warps: the
   grid walks of a block are dependent reads, and more warps in flight may hide them).
@@ -75,7 +75,7 @@ SWITCHES = {"heat_rows": (("rows kept", lambda sim: _heat_rows(sim, True)),
                                ("rows of 16", lambda sim: _heat_row_width(sim, 16))),
             "heat_search": (("a thread a row", lambda sim: _heat_search(sim, 0)),
                             ("lanes always", lambda sim: _heat_search(sim, None)),
-                            *((f"lanes to {k} a block", lambda sim, k=k: _heat_search(sim, k)) for k in (2, 4, 8))),
+                            *((f"lanes to {k} a block", lambda sim, k=k: _heat_search(sim, k)) for k in (4, 8))),
             "lane_blocks": tuple((f"{k} blocks a multiprocessor", lambda sim, k=k: _lane_blocks(sim, k))
                                  for k in (16, 32, 64))}
 

@@ -259,6 +259,10 @@ def pair_slots(contact_radius_factor: float) -> int:
 
 STAMP_CELL_OVER_RC = 1.05  # the stamp table's cells over r_c
 LANE_ROWS_PER_BLOCK = 4  # rows a build's blocks search at most each, else one thread a row (see mark_heat_rows)
+SEARCH_BLOCKS_PER_SM = 32  # one-warp blocks of search_rows_by_lanes a multiprocessor (Hopper holds 32)
+LANE_ROW = wp.constant(16)  # pairs a lane keeps from its walk (a cell r_e wide holds 8 on the lattice)
+LaneRow = wp.types.vector(length=16, dtype=wp.int32)
+LaneDist = wp.types.vector(length=16, dtype=float)
 
 
 @wp.func
@@ -449,16 +453,27 @@ def search_rows_by_lanes(
         c1 = wp.min(c0 + per, cells)
         n_touch = int(0)
         n_pairs = int(0)
+        found_j = LaneRow()  # (the lane's first LANE_ROW pairs, kept for the writes: no second walk)
+        found_r = LaneDist()
         for c in range(c0, c1):
             for j in wp.hash_grid_query(grid, cell_point(lo, nc, c, h), 0.0):
-                if pair_in_reach(i, j, xi, x, rc) >= 0.0:
+                r = pair_in_reach(i, j, xi, x, rc)
+                if r >= 0.0:
                     n_touch += 1
                     if thermal_mode[j] != THERMAL_INSULATED:
+                        if n_pairs < LANE_ROW:
+                            found_j[n_pairs] = j
+                            found_r[n_pairs] = r
                         n_pairs += 1
         first = wp.untile(wp.tile_scan_exclusive(wp.tile(n_pairs)))
         total_pairs = wp.tile_sum(wp.tile(n_pairs))[0]
         total_touch = wp.tile_sum(wp.tile(n_touch))[0]
-        if n_pairs > 0 and first < width:
+        if n_pairs <= LANE_ROW:
+            for m in range(wp.min(n_pairs, width - first)):
+                pair_j[i, first + m] = found_j[m]
+                pair_s[i, first + m] = compact_weight(found_r[m], p)
+        elif first < width:
+            # (more than the lane kept: the CPU's one lane, or a cell packed off the lattice) walked again
             k = first
             for c in range(c0, c1):
                 for j in wp.hash_grid_query(grid, cell_point(lo, nc, c, h), 0.0):
@@ -570,7 +585,7 @@ class HeatPairs:
         self._n_last = 0
         # the rows a build searches (mark_heat_rows), by the lanes of a block where there are at most
         # lane_rows of them, else one thread a row (see above; bench_ab.py heat_search compares them)
-        self.blocks = block_count(capacity, device)
+        self.blocks = block_count(capacity, device, SEARCH_BLOCKS_PER_SM)
         self.lane_rows = LANE_ROWS_PER_BLOCK * self.blocks
         self.search_ids = wp.zeros(capacity, dtype=wp.int32, device=device)
         self.search_count = wp.zeros(1, dtype=wp.int32, device=device)
