@@ -8,7 +8,8 @@ x real time at its 1/60 s steps, the split of a step (radiation / substeps: heat
 ... / relabel / stats) from one more step with a device synchronisation after each phase, the
 paper's time per step (GeForce GTX 470) and Warp's example_sph per substep at the same particle
 count, in the same process. Steps are timed after a short run-in (graph capture, the first
-melting), the median of --steps.
+melting), the median of --steps; beside it their mean, the steps a relabelling or a new substep
+count made launched or captured included (what a node stepping the scene sees over a run).
 """
 
 from __future__ import annotations
@@ -67,6 +68,10 @@ def bench_scene(name: str, device: str, steps: int, run_in: int, extra=(), heat_
         replayed.append(sim.replayed)
         captured.append(sim.graph_captures > n_captures)
     ms = statistics.median(t)
+    # the median is a replayed step's cost; the mean is what a node stepping the scene sees, the
+    # steps launched kernel by kernel or captured (after a relabelling that changes what a graph
+    # bakes in, a new substep count) included
+    mean = statistics.fmean(t)
     s = sim.last_stats
     # a step whose particles changed since the last (an emission) is not replayed: its substeps are
     # launched one by one from Python (Simulation._substeps), and the host may set the pace
@@ -74,7 +79,8 @@ def bench_scene(name: str, device: str, steps: int, run_in: int, extra=(), heat_
            "water": s.n_water, "rigid": s.n_rigid, "substeps": sim.substeps, "heat_cycles": getattr(sim, "heat_cycles", 1),
            "heat_every": getattr(sim, "heat_every", 1),
            "limits_s": {k: float(v) for k, v in sim.model.substep_limits_s.items()},
-           "ms_per_step": ms, "x_real_time": sim.scene.time_step_s * 1e3 / ms, "paper_ms_per_step": paper.paper_ms_per_step,
+           "ms_per_step": ms, "x_real_time": sim.scene.time_step_s * 1e3 / ms, "mean_ms_per_step": mean,
+           "x_real_time_mean": sim.scene.time_step_s * 1e3 / mean, "paper_ms_per_step": paper.paper_ms_per_step,
            "paper_particles": paper.particles, "graph_replayed": all(replayed),
            "step_ms": [round(x, 3) for x in t], "steps_replayed": replayed, "steps_captured": captured}
     # the split: one more step, graph off, every phase synchronised
@@ -186,8 +192,9 @@ def main(argv=None) -> int:
         print(f"| {r['scene']} (Fig. {r['figure']}){' ' + tag if tag else ''} | {r['ice']:,} / {r['water']:,} / {r['rigid']:,} | "
               f"{r['substeps']} (x{r.get('heat_cycles', 1)}"
               f"{' every ' + str(r['heat_every']) if r.get('heat_every', 1) > 1 else ''}) | "
-              f"{r['ms_per_step']:.1f}{'' if r.get('graph_replayed', True) else ' (launched, no graph)'} | "
-              f"{r['x_real_time']:.3f} | {split} | {r['paper_ms_per_step']} | "
+              f"{r['ms_per_step']:.1f}{'' if r.get('graph_replayed', True) else ' (launched, no graph)'} "
+              f"(mean {r['mean_ms_per_step']:.1f}) | {r['x_real_time']:.3f} (mean {r['x_real_time_mean']:.3f}) | "
+              f"{split} | {r['paper_ms_per_step']} | "
               f"{r['ms_per_step'] / r['substeps']:.2f} | {e.get('substep_ms', float('nan')):.2f} ({e.get('particles', 0):,}) |")
     for r in rows:
         if "kernels_ms" in r:

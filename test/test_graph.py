@@ -69,6 +69,37 @@ def test_graph_replay_matches_through_melting_and_splitting():
     assert b.last_stats.n_bodies == 2 and b.graph_captures >= 2
 
 
+def test_a_new_body_replays_the_graph_it_was_captured_in():
+    # The body count is a device value the graph reads (RigidBodies.count_d): the wire splits the
+    # pinned block while a loose cube keeps bodies moving, so nothing baked into the graph changes
+    # and the split (2 -> 3 bodies) is replayed, not launched and recaptured. Bitwise the launched
+    # run; and the fragment, integrated only if the graph reads the new count, falls to the floor.
+    q_y = (math.sin(math.pi / 4), 0.0, 0.0, math.cos(math.pi / 4))
+    s = scene([box("block", "ice", (0.05, 0.03, 0.03), (0.005, 0.005, 0.015), 263.15, pinned=True),
+               box("loose", "ice", (0.02, 0.02, 0.02), (-0.06, 0.005, 0.01), 263.15)],
+              colliders=[{"name": "wire", "shape": {"type": "capsule", "radius_m": 0.004, "height_m": 0.04},
+                          "pose": {"position_m": [0.005, 0.005, 0.045], "orientation_xyzw": list(q_y)},
+                          "thermal": {"mode": "fixed", "temperature_k": 500.0}}],
+              voxel_size_m=0.01, time_step_s=0.02, fluid_enabled=False, gravity_m_s2=[0, 0, -9.81],
+              thermal_time_scale=100.0)
+    seen = []
+
+    def between(sim, k):
+        if k % 5 == 0:
+            sim.set_collider_pose("wire", (0.005, 0.005, 0.045 - 0.01 * sim.time_s), stamp_s=sim.time_s)
+        if sim.graph:
+            seen.append((sim.last_stats.n_bodies, sim.graph_captures, sim.replayed))
+
+    b = same_run(lambda graph: Simulation(s, device=DEVICE, graph=graph), 200, between)
+    seen.append((b.last_stats.n_bodies, b.graph_captures, b.replayed))
+    split = [k for k in range(1, len(seen)) if seen[k][0] != seen[k - 1][0]]
+    assert len(split) == 1 and seen[split[0] - 1][0] == 2 and seen[split[0]][0] == 3, seen
+    k = split[0]  # (seen[k] is after step k - 1, the step whose relabelling split the block)
+    assert seen[k + 2][1] == seen[k - 1][1] and seen[k + 1][2] and seen[k + 2][2]  # no capture: replayed
+    fragment = [x for x in b.bodies() if not x.pinned and x.center_of_mass_m[0] > 0.03]
+    assert len(fragment) == 1 and fragment[0].center_of_mass_m[2] < -0.05, b.bodies()  # fell (it hung at 0.015 m)
+
+
 def test_pouring_replays_one_graph_through_emissions_and_parked_slots_change_nothing():
     # an emitter adds a disc of particles every few steps. The substeps advance the live particles
     # and slots parked ahead of the emitter (emitters.py), so a graph is captured once per chunk of

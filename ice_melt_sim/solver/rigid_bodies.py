@@ -218,11 +218,13 @@ def accumulate_forces(slot: wp.array[wp.int32], phase: wp.array[wp.int32], pinne
 
 
 @wp.kernel
-def integrate_bodies(dt: float, gravity: wp.vec3, m_b: wp.array[wp.float64], inertia_inv: wp.array[wp.mat33],
-                     pinned: wp.array[wp.int32], force: wp.array[wp.vec3d], torque: wp.array[wp.vec3d],
-                     com: wp.array[wp.vec3], vel: wp.array[wp.vec3], ang: wp.array[wp.vec3],
+def integrate_bodies(dt: float, gravity: wp.vec3, count: wp.array[wp.int32], m_b: wp.array[wp.float64],
+                     inertia_inv: wp.array[wp.mat33], pinned: wp.array[wp.int32], force: wp.array[wp.vec3d],
+                     torque: wp.array[wp.vec3d], com: wp.array[wp.vec3], vel: wp.array[wp.vec3], ang: wp.array[wp.vec3],
                      q: wp.array[wp.quat], omega: wp.array[wp.vec3]):
     b = wp.tid()
+    if b >= count[0]:  # (launched over the slots' capacity: the body count is read here, see RigidBodies.count_d)
+        return
     fd = wp.vec3d(0.0)
     td = wp.vec3d(0.0)
     for k in range(FORCE_LANES):
@@ -298,6 +300,10 @@ class RigidBodies:
         self.rest_gap = wp.zeros(cap, dtype=float, device=dev)
         self.rest_nearest = wp.zeros(cap, dtype=wp.int32, device=dev)
         self.count = 0
+        # the body count on the device, which integrate_bodies reads: a captured substep loop is
+        # launched over the slots' capacity, so a relabelling that only changes the count (a drop
+        # freezing apart, a block split in two) leaves the graph valid (simulation._graph_signature)
+        self.count_d = wp.zeros(1, dtype=wp.int32, device=self.device)
         self.ids = np.zeros(0, np.int32)  # id of each slot
         self.pinned_host = np.zeros(0, bool)
         self.next_id = 0
@@ -357,6 +363,7 @@ class RigidBodies:
         else:
             q_old = wp.clone(self.q)
         self.count = k
+        self.count_d.fill_(k)
         self.ids = new_id
         self.pinned_host = pinned
         if k == 0:
@@ -436,12 +443,11 @@ class RigidBodies:
             return
         dev = self.device
         n = state.n_sim
-        k = self.count
         wp.launch(accumulate_forces, dim=n, device=dev, inputs=[
             self.slot, state.phase, self.pinned, state.x, state.f_fluid, self.f_contact, self.com,
             int(self.skip_zero_forces), self.force, self.torque])
-        wp.launch(integrate_bodies, dim=k, device=dev, inputs=[
-            dt, gravity, self.m, self.inertia_inv, self.pinned, self.force, self.torque, self.com, self.vel,
+        wp.launch(integrate_bodies, dim=self.cap_b, device=dev, inputs=[
+            dt, gravity, self.count_d, self.m, self.inertia_inv, self.pinned, self.force, self.torque, self.com, self.vel,
             self.ang, self.q, self.omega])
         wp.launch(follow_bodies, dim=n, device=dev, inputs=[
             self.slot, state.phase, self.r_body, self.com, self.q, self.vel, self.omega], outputs=[state.x, state.v])

@@ -234,7 +234,7 @@ class Simulation:
 
         A graph bakes in every launch's arguments: the launch width (State.n_sim: an emitter pours
         into slots parked ahead of it, so pouring changes no width until a new chunk is parked),
-        the body count and arrays, the parameter structs (live settings), the substep. So it is
+        the body arrays (not the body count: a device value), the parameter structs (live settings), the substep. So it is
         captured only when those have not changed since the previous step and replayed while they
         stay the same (a new substep plan or launch width alone is captured at once). Times that change within a step are
         read on the device (colliders.t_now), and so are the ambient inputs (solver.ambient)."""
@@ -277,8 +277,11 @@ class Simulation:
                          for v in (getattr(struct, k) for k in struct._cls.vars))
         plan = (self.substeps, self.heat_cycles, self.heat_every, self.dt_sub, sv.dry_step)
         # (the launch width and the water's table of neighbours, which grows with the water, are
-        # new arrays a graph is captured for at once)
-        return (plan, (self.state.n_sim, sv.water_table_id()), r.count, id(r.m), id(r.slot), sv.bodies_move(),
+        # new arrays a graph is captured for at once. Of the bodies, only whether there are any:
+        # the body count is a device value the graph reads (rigid_bodies.RigidBodies.count_d), so a
+        # relabelling that adds or removes bodies, a drop freezing apart on the spike every few
+        # steps, replays the same graph instead of a step launched kernel by kernel and a capture)
+        return (plan, (self.state.n_sim, sv.water_table_id()), r.count > 0, id(r.m), id(r.slot), sv.bodies_move(),
                 values(p), values(c))  # (ambient inputs are device values the graph reads: not here)
 
     def run(self, duration_s: float, callback=None) -> S.Stats:
