@@ -18,6 +18,9 @@ Switches (each a solver attribute the graphs bake in):
 - heat_search: the rows heat's pair list searches, always by one thread a row (the build before
   2026-12-24's twenty-sixth session), always by the lanes of a block (heat.search_rows_by_lanes),
   and by the lanes where there are at most 4 or 8 a block (heat.HeatPairs.lane_rows).
+- contact_search: count_contacts (stiffness_scaling: body) by one thread a listed particle always,
+  by the lanes of a block always, and by the lanes where there are at most 4 a block (the default,
+  contact.ContactLists.lane_rows).
 - lane_blocks: the water's listed passes over 16 (neighbour_lanes.BLOCKS_PER_SM), 32 and 64 blocks
   of one warp a multiprocessor (16 one-warp blocks are a quarter of an H100 SM's 64 warps: the
   grid walks of a block are dependent reads, and more warps in flight may hide them).
@@ -61,6 +64,12 @@ def _heat_search(sim, per_block: int | None) -> None:
     pairs.lane_rows = sim.model.capacity if per_block is None else per_block * pairs.blocks - (per_block == 0)
 
 
+def _contact_search(sim, per_block: int | None) -> None:
+    """count_contacts by lanes where at most per_block rows a block (None: always; 0: never)."""
+    lists = sim.solver.touching
+    lists.lane_rows = lists.ids.shape[0] if per_block is None else per_block * lists.blocks - (per_block == 0)
+
+
 def _lane_blocks(sim, per_sm: int) -> None:
     """The water's listed passes (sph.WaterLists) launched over per_sm blocks of LANES threads per
     multiprocessor (neighbour_lanes.BLOCKS_PER_SM: 16), each block striding over the list."""
@@ -76,6 +85,9 @@ SWITCHES = {"heat_rows": (("rows kept", lambda sim: _heat_rows(sim, True)),
             "heat_search": (("a thread a row", lambda sim: _heat_search(sim, 0)),
                             ("lanes always", lambda sim: _heat_search(sim, None)),
                             *((f"lanes to {k} a block", lambda sim, k=k: _heat_search(sim, k)) for k in (4, 8))),
+            "contact_search": (("a thread a row", lambda sim: _contact_search(sim, 0)),
+                               ("lanes always", lambda sim: _contact_search(sim, None)),
+                               ("lanes to 4 a block", lambda sim: _contact_search(sim, 4))),
             "lane_blocks": tuple((f"{k} blocks a multiprocessor", lambda sim, k=k: _lane_blocks(sim, k))
                                  for k in (16, 32, 64))}
 
@@ -107,6 +119,7 @@ def bench_scene(name: str, device: str, switch: str, run_in: int, reps: int, ste
     pairs = sim.solver.heat_pairs
     row = {"scene": name, "switch": switch, "substeps": sim.substeps,
            "heat_rows_searched_last": int(pairs.search_count.numpy()[0]) if pairs is not None else None,
+           "contact_rows_last": int(sim.solver.touching.count.numpy()[0]),
            "ice": sim.last_stats.n_ice,
            "water": sim.last_stats.n_water, "rigid": sim.last_stats.n_rigid,
            "ms_per_step": {k: (statistics.median(v) if v else None) for k, v in times.items()},
@@ -143,7 +156,7 @@ def main(argv=None) -> int:
         print(json.dumps(r), file=sys.stderr, flush=True)
         ms = ", ".join(f"{k} {v:.2f}" if v is not None else f"{k} (none replayed)" for k, v in r["ms_per_step"].items())
         print(f"{name} ({r['substeps']} substeps; {r['ice']:,} / {r['water']:,} / {r['rigid']:,}; heat rows searched at "
-              f"the last build {r['heat_rows_searched_last']}): {ms} ms a step")
+              f"the last build {r['heat_rows_searched_last']}; contact rows {r['contact_rows_last']}): {ms} ms a step")
         for label, k in r.get("kernels", {}).items():
             top = ", ".join(f"{n} {t:.2f} (x{c})" for n, (t, c) in list(k["kernels_ms"].items())[:8])
             print(f"  {label}: GPU busy {k['gpu_busy_ms']:.1f} ms, {k['launches']} launches: {top}")

@@ -78,12 +78,18 @@ def list_contacts(sim, on: bool) -> None:
     sim.solver.list_contacts = on
 
 
+def contacts_by_lanes(sim, on: bool) -> None:
+    # count_contacts' rows by the lanes of a block always, or by one thread a listed particle always
+    # (contact.ContactLists.lane_rows: a GPU picks by the count; the CPU's one block, at most 4)
+    t = sim.solver.touching
+    t.lane_rows = t.ids.shape[0] if on else -1
+
+
 def list_no_contact(sim, on: bool) -> None:
     # rows of none: a particle touching anything queries the grid (the overflow path)
     if on:
-        st = sim.solver
-        st.touching = (wp.zeros_like(st.touching[0]), wp.zeros((st.touching[1].shape[0], 0), dtype=wp.int32,
-                                                               device=sim.device))
+        t = sim.solver.touching
+        t.rows = wp.zeros((t.rows.shape[0], 0), dtype=wp.int32, device=sim.device)
     else:
         sim.solver.list_contacts = False
 
@@ -111,7 +117,8 @@ def run_pair(make_scene, steps: int, check=None, switch=skip_interior):
 
 @pytest.mark.parametrize("scaling, switch", [("particle", skip_interior), ("body", skip_interior),
                                              ("particle", skip_zero_forces), ("body", skip_zero_forces),
-                                             ("body", list_contacts), ("body", list_no_contact)])
+                                             ("body", list_contacts), ("body", list_no_contact),
+                                             ("body", contacts_by_lanes)])
 def test_the_skip_changes_nothing_while_a_stack_lands_and_melts(scaling, switch):
     # a 5-voxel cube at 272.9 K on a table and a 3-voxel one at 240 K dropped 1 cm on to it, in air
     # warm enough that the base melts to its core within the run (thermal_time_scale 250): ice-ice
@@ -142,7 +149,7 @@ def test_the_skip_changes_nothing_while_a_stack_lands_and_melts(scaling, switch)
     run_pair(make, 210, check, switch)
 
 
-@pytest.mark.parametrize("switch", [skip_interior, list_contacts])
+@pytest.mark.parametrize("switch", [skip_interior, list_contacts, contacts_by_lanes])
 def test_the_skip_changes_nothing_when_a_gripper_squeezes_and_lifts_a_block(switch):
     # two kinematic fingers squeeze a 5-voxel block 0.1 d past touching and lift it 2 cm (the
     # scene of test_colliders.py's squeeze test, per-body springs): collider contacts and the
@@ -196,3 +203,43 @@ def test_the_bodies_force_sums_skip_exact_zeros_without_a_change_in_water():
     ice = sim.particles()["phase"] == 0
     zero = np.all(f[ice] == 0.0, axis=1)
     assert 0 < zero.sum() < ice.sum()  # the block's core feels no water (skipped), the rest does
+
+
+@pytest.mark.parametrize("skip", [True, False])
+def test_contact_rows_by_the_lanes_of_a_block_are_the_threads_rows(skip):
+    # count_contacts' two forms (contact.ContactLists.lane_rows picks one by the count) on one
+    # state: a 3-voxel cube landed on a 5-voxel one on a table. Each particle's candidates, their order in its
+    # row and each body's contacts are integers, the same entry for entry (on a GPU too: the lanes'
+    # scan places them in the query's order), with the interior skipped and without.
+    s = scene([box("table", "rigid", (0.08, 0.08, 0.02), (0, 0, -0.01), 273.15),
+               box("base", "ice", (5 * D,) * 3, (0, 0, 2.5 * D), 250.0),
+               box("top", "ice", (3 * D,) * 3, (0.005, 0.005, 0.065), 250.0)],
+              voxel_size_m=D, time_step_s=0.005, fluid_enabled=False,
+              ambient={"heat_transfer_coefficient_w_m2k": 0.0}, contact={"stiffness_scaling": "body"})
+    sim = Simulation(s, device=DEVICE)
+    if not skip:
+        skip_interior(sim, False)
+    for _ in range(40):
+        sim.step()
+    sv, st = sim.solver, sim.state
+    lists = sv.touching
+    sv.build_grid(st.x, st.n_sim)
+
+    def rows(lane_rows):
+        lists.lane_rows = lane_rows
+        lists.counts.fill_(-7)
+        lists.rows.fill_(-7)
+        contact.eval_count_contacts(sim.model, st, sv.grid, sv.contact, sv.rigid, sv.colliders,
+                                    sv._interior_for_contacts(), lists)
+        n = st.n_sim
+        listed = lists.ids.numpy()[:int(lists.count.numpy()[0])]
+        return (np.sort(listed), lists.counts.numpy()[:n], lists.rows.numpy()[:n], sv.rigid.contacts.numpy()[:2])
+
+    by_threads, by_lanes = rows(-1), rows(lists.ids.shape[0])
+    listed, counts, _, contacts = by_threads
+    phase = st.phase.numpy()[:st.n_sim]
+    assert len(listed) == (np.sum(phase == 0) - (0 if not skip else 28))  # every ice particle but the cores
+    # the top's 3 x 3 face on the base; the base's 5 x 5 on the table and the top's 9 on it
+    assert np.sum(counts[listed] > 0) > 9 and sorted(contacts) == [9, 34]
+    for a, b in zip(by_threads, by_lanes, strict=True):
+        np.testing.assert_array_equal(a, b)

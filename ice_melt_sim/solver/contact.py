@@ -42,6 +42,7 @@ import math
 import numpy as np
 import warp as wp
 
+from .neighbour_lanes import LANES, append, block_count, box_cells, cell_point, query_box_in
 from .params import ICE, RIGID, Params
 
 wp.set_module_options({"enable_backward": False})
@@ -499,11 +500,59 @@ ice_contacts = _ice_contacts_kernel(False)
 ice_contacts_listed = _ice_contacts_kernel(True)
 
 
+# count_contacts' rows. Few particles count contacts (the bodies' surfaces: interior ones skip,
+# contact.find_interior), and one thread a particle lasts as long as its slowest walk of the grid
+# (the wet spike at the paper's scale: 92 us a launch for ~22k ice, its largest kernel; NVIDIA H200,
+# 2026-12-24). So the particles that count are listed (list_contacting), and where there are at most
+# CONTACT_LANE_ROWS_PER_BLOCK a block, the lanes of a block share each one's cells as heat's rows do
+# (heat.search_rows_by_lanes): lane l walks a run of consecutive cells of the query's box, an
+# exclusive scan of the lanes' counts places their candidates in the row in the query's order,
+# and the contacts are summed over the lanes. Else one thread a listed particle (the dragon's
+# surface). Either way a row, its count and the body's contacts are the query's, entry for entry
+# (on the CPU one lane walks every cell).
+CONTACT_LANE_ROWS_PER_BLOCK = 4
+CONTACT_BLOCKS_PER_SM = 32  # one-warp blocks a multiprocessor (as heat's search)
+ContactRow = wp.types.vector(length=CONTACT_ROW, dtype=wp.int32)
+
+
+@wp.func
+def contact_candidate(i: int, j: int, xi: wp.vec3, s_i: int, d: float, x: wp.array[wp.vec3],
+                      phase: wp.array[wp.int32], slot: wp.array[wp.int32], face_normal: wp.array[wp.vec3],
+                      collider_of: wp.array[wp.int32], coll_rot_rel: wp.array[wp.quat]) -> wp.vec2i:
+    """(listed, counted) for candidate j of particle i: listed where ice_contacts may find a force
+    (a rigid j whose contact geometry is within d, an ice j of another body that touches), counted
+    where that contact is one of the body's (not a collider's: its springs stay one per pair)."""
+    out = wp.vec2i(0, 0)
+    if j == i:
+        return out
+    ph = phase[j]
+    if ph == RIGID:
+        cj = collider_of[j]
+        g = rigid_contact_geometry(xi - x[j], face_normal[j], lattice_rotation(cj, coll_rot_rel), d)
+        if g[3] < d:
+            out[0] = 1
+            if cj < 0:
+                out[1] = 1
+    elif ph == ICE and slot[j] != s_i:
+        if touches(wp.length(xi - x[j]), d):
+            out = wp.vec2i(1, 1)
+    return out
+
+
+@wp.kernel
+def list_contacting(grid: wp.uint64, phase: wp.array[wp.int32], slot: wp.array[wp.int32],
+                    interior_nbr: wp.array2d[wp.int32], ids: wp.array[wp.int32], count: wp.array[wp.int32]):
+    """The particles whose contacts count_contacts counts (ids[:count[0]], emptied before)."""
+    i = wp.hash_grid_point_id(grid, wp.tid())
+    if not skips_contacts(i, slot[i], phase, interior_nbr):
+        append(ids, count, 0, i)
+
+
 @wp.kernel
 def count_contacts(grid: wp.uint64, p: Params, c: ContactParams, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
                    slot: wp.array[wp.int32], face_normal: wp.array[wp.vec3], collider_of: wp.array[wp.int32],
-                   coll_rot_rel: wp.array[wp.quat], interior_nbr: wp.array2d[wp.int32],
-                   body_contacts: wp.array[wp.int32], n_touching: wp.array[wp.int32],
+                   coll_rot_rel: wp.array[wp.quat], ids: wp.array[wp.int32], count: wp.array[wp.int32],
+                   lane_rows: int, body_contacts: wp.array[wp.int32], n_touching: wp.array[wp.int32],
                    touching: wp.array2d[wp.int32]):
     """Contacts of each body this substep (stiffness_scaling: body): the pairs ice_contacts will
     find in touch and scale (static rigid faces and spheres, ice of other bodies, the domain box;
@@ -511,38 +560,104 @@ def count_contacts(grid: wp.uint64, p: Params, c: ContactParams, x: wp.array[wp.
     particle's touching candidates, colliders' particles too, in the query's order (n_touching:
     how many; more than a row: ice_contacts queries again), for ice_contacts to walk instead of
     the grid: the one query of both passes (a rigid j is listed where its contact geometry is
-    within d, the only case in which its force can be nonzero; an ice j where it touches)."""
-    tid = wp.tid()
-    i = wp.hash_grid_point_id(grid, tid)
-    s_i = slot[i]
-    if skips_contacts(i, s_i, phase, interior_nbr):
+    within d, the only case in which its force can be nonzero; an ice j where it touches).
+    One thread a listed particle, where more than lane_rows are listed (else count_contacts_by_lanes)."""
+    q = wp.tid()
+    if count[0] <= lane_rows or q >= count[0]:
         return
+    i = ids[q]
+    s_i = slot[i]
     xi = x[i]
     d = c.diameter
     n = wall_contact_count(xi, p.domain_lo, p.domain_hi, d)
     k = int(0)
     for j in wp.hash_grid_query(grid, xi, 1.5 * d):
-        if j != i:
-            ph = phase[j]
-            listed = bool(False)
-            if ph == RIGID:
-                cj = collider_of[j]
-                g = rigid_contact_geometry(xi - x[j], face_normal[j], lattice_rotation(cj, coll_rot_rel), d)
-                if g[3] < d:
-                    listed = True
-                    if cj < 0:
-                        n += 1
-            elif ph == ICE and slot[j] != s_i:
-                if touches(wp.length(xi - x[j]), d):
-                    listed = True
-                    n += 1
-            if listed:
-                if k < touching.shape[1]:
-                    touching[i, k] = j
-                k += 1
+        lc = contact_candidate(i, j, xi, s_i, d, x, phase, slot, face_normal, collider_of, coll_rot_rel)
+        n += lc[1]
+        if lc[0] != 0:
+            if k < touching.shape[1]:
+                touching[i, k] = j
+            k += 1
     n_touching[i] = k
     if n > 0:
         wp.atomic_add(body_contacts, s_i, n)
+
+
+@wp.kernel
+def count_contacts_by_lanes(grid: wp.uint64, p: Params, c: ContactParams, x: wp.array[wp.vec3],
+                            phase: wp.array[wp.int32], slot: wp.array[wp.int32], face_normal: wp.array[wp.vec3],
+                            collider_of: wp.array[wp.int32], coll_rot_rel: wp.array[wp.quat], ids: wp.array[wp.int32],
+                            count: wp.array[wp.int32], lane_rows: int, blocks: int, body_contacts: wp.array[wp.int32],
+                            n_touching: wp.array[wp.int32], touching: wp.array2d[wp.int32]):
+    """count_contacts with the lanes of a block sharing each listed particle's cells, where at
+    most lane_rows are listed."""
+    b, lane = wp.tid()
+    if count[0] > lane_rows:
+        return
+    d = c.diameter
+    h = p.support_radius_m  # (the grid's cell width: Solver.build_grid)
+    width = touching.shape[1]
+    q = b
+    while q < count[0]:
+        i = ids[q]
+        s_i = slot[i]
+        xi = x[i]
+        lo, nc = query_box_in(xi, 1.5 * d, h)
+        cells = box_cells(nc)
+        per = (cells + wp.block_dim() - 1) / wp.block_dim()
+        c0 = lane * per
+        c1 = wp.min(c0 + per, cells)
+        n = int(0)
+        k = int(0)
+        found = ContactRow()  # (a row holds CONTACT_ROW: no lane writes more, so no second walk)
+        for cc in range(c0, c1):
+            for j in wp.hash_grid_query(grid, cell_point(lo, nc, cc, h), 0.0):
+                lc = contact_candidate(i, j, xi, s_i, d, x, phase, slot, face_normal, collider_of, coll_rot_rel)
+                n += lc[1]
+                if lc[0] != 0:
+                    if k < CONTACT_ROW:
+                        found[k] = j
+                    k += 1
+        first = wp.untile(wp.tile_scan_exclusive(wp.tile(k)))
+        total_k = wp.tile_sum(wp.tile(k))[0]
+        total_n = wp.tile_sum(wp.tile(n))[0]
+        for m in range(wp.min(wp.min(k, CONTACT_ROW), width - first)):
+            touching[i, first + m] = found[m]
+        if lane == 0:
+            n_touching[i] = total_k
+            total_n += wall_contact_count(xi, p.domain_lo, p.domain_hi, d)
+            if total_n > 0:
+                wp.atomic_add(body_contacts, s_i, total_n)
+        q += blocks
+
+
+class ContactLists:
+    """count_contacts' outputs for ice_contacts (counts: candidates of each particle; rows: the
+    first CONTACT_ROW of them) and its list of the particles that count (ids[:count[0]])."""
+
+    def __init__(self, capacity: int, device, row: int = CONTACT_ROW):
+        self.counts = wp.zeros(capacity, dtype=wp.int32, device=device)
+        self.rows = wp.zeros((capacity, row), dtype=wp.int32, device=device)
+        self.ids = wp.zeros(capacity, dtype=wp.int32, device=device)
+        self.count = wp.zeros(1, dtype=wp.int32, device=device)
+        self.blocks = block_count(capacity, device, CONTACT_BLOCKS_PER_SM)
+        self.lane_rows = CONTACT_LANE_ROWS_PER_BLOCK * self.blocks  # (bench_ab.py contact_search sets others)
+
+
+def eval_count_contacts(model, state, grid: wp.HashGrid, c: ContactParams, bodies, colliders, interior_nbr: wp.array,
+                        lists: ContactLists) -> None:
+    """count_contacts over the particles that count (into bodies.contacts and lists' rows)."""
+    dev = model.device
+    bodies.contacts.zero_()
+    lists.count.zero_()
+    wp.launch(list_contacting, dim=state.n_sim, device=dev, inputs=[
+        grid.id, state.phase, bodies.slot, interior_nbr], outputs=[lists.ids, lists.count])
+    common = [grid.id, model.params, c, state.x, state.phase, bodies.slot, model.face_normal, model.collider_of,
+              colliders.rot_rel, lists.ids, lists.count, lists.lane_rows]
+    out = [bodies.contacts, lists.counts, lists.rows]
+    wp.launch(count_contacts, dim=state.n_sim, device=dev, inputs=common, outputs=out)
+    wp.launch_tiled(count_contacts_by_lanes, dim=[lists.blocks], block_dim=LANES, device=dev,
+                    inputs=[*common, lists.blocks], outputs=out)
 
 
 def rigid_face_normals(ijk: np.ndarray, object_id: np.ndarray, is_rigid: np.ndarray) -> np.ndarray:
@@ -590,23 +705,19 @@ def eval_interior(model, state, grid: wp.HashGrid, slot: wp.array, interior_nbr:
 
 def eval_ice_contacts(model, state, grid: wp.HashGrid, c: ContactParams, dt: float, bodies,
                       spring: wp.array, f_contact: wp.array, colliders, interior_nbr: wp.array,
-                      touching: tuple[wp.array, wp.array], listed: bool = True) -> None:
+                      lists: ContactLists, listed: bool = True) -> None:
     """DEM contacts of the ice particles of every body (with each other, rigid objects, colliders
     and the domain walls): forces into f_contact, reactions onto the colliders' sums. bodies:
     rigid_bodies.RigidBodies (slot of each particle; particles and contacts of each body);
-    interior_nbr: find_interior's (all -1 in column 0: no particle skipped). touching: (counts
-    (capacity,), candidates (capacity, CONTACT_ROW)) int32, into which count_contacts lists what
-    each particle touches (stiffness_scaling: body, which runs count_contacts; otherwise unused,
-    any size); listed: ice_contacts then walks those lists (False: it queries the grid, as it
-    does without body scaling)."""
+    interior_nbr: find_interior's (all -1 in column 0: no particle skipped). lists: into which
+    count_contacts lists what each particle touches (stiffness_scaling: body, which runs
+    count_contacts; otherwise unused, any size); listed: ice_contacts then walks those lists
+    (False: it queries the grid, as it does without body scaling)."""
     if c.per_body:
-        bodies.contacts.zero_()
-        wp.launch(count_contacts, dim=state.n_sim, device=model.device, inputs=[
-            grid.id, model.params, c, state.x, state.phase, bodies.slot, model.face_normal, model.collider_of,
-            colliders.rot_rel, interior_nbr, bodies.contacts], outputs=[touching[0], touching[1]])
+        eval_count_contacts(model, state, grid, c, bodies, colliders, interior_nbr, lists)
     kernel = ice_contacts_listed if listed and c.per_body else ice_contacts
     wp.launch(kernel, dim=state.n_sim, device=model.device, inputs=[
         grid.id, model.params, c, dt, state.x, state.v, state.phase, bodies.slot, model.face_normal,
         model.collider_of, colliders.pos, colliders.rot_rel, colliders.mu, colliders.eta, bodies.n_particles,
-        bodies.contacts, bodies.pinned, interior_nbr, touching[0], touching[1], spring, f_contact,
+        bodies.contacts, bodies.pinned, interior_nbr, lists.counts, lists.rows, spring, f_contact,
         colliders.force, colliders.torque, colliders.contacts])

@@ -103,9 +103,7 @@ class Solver:
         # with stiffness_scaling: body, count_contacts lists what each particle touches and
         # ice_contacts walks that list instead of querying again (list_contacts=False: it queries;
         # tests compare the two)
-        rows = cap if self.contact.per_body else 1
-        self.touching = (wp.zeros(rows, dtype=wp.int32, device=dev),
-                         wp.zeros((rows, contact.CONTACT_ROW), dtype=wp.int32, device=dev))
+        self.touching = contact.ContactLists(cap if self.contact.per_body else 1, dev)
         self.list_contacts = True
         self.colliders = ColliderRuntime(model, contact.critical_damping(model.scene))
         self._grid_n = -1  # particle count the grid was last built for
