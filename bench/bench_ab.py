@@ -19,7 +19,7 @@ Switches (each a solver attribute the graphs bake in):
   2026-12-24's twenty-sixth session), always by the lanes of a block (heat.search_rows_by_lanes),
   and by the lanes where there are at most 4 or 8 a block (heat.HeatPairs.lane_rows).
 - contact_search: count_contacts (stiffness_scaling: body) by one thread a listed particle always,
-  by the lanes of a block always, and by the lanes where there are at most 4 a block (the default,
+  by the lanes of a block always, and by the lanes where there are at most 4 or 8 a block (8: the default,
   contact.ContactLists.lane_rows).
 - lane_blocks: the water's listed passes over 16 (neighbour_lanes.BLOCKS_PER_SM), 32 and 64 blocks
   of one warp a multiprocessor (16 one-warp blocks are a quarter of an H100 SM's 64 warps: the
@@ -87,7 +87,8 @@ SWITCHES = {"heat_rows": (("rows kept", lambda sim: _heat_rows(sim, True)),
                             *((f"lanes to {k} a block", lambda sim, k=k: _heat_search(sim, k)) for k in (4, 8))),
             "contact_search": (("a thread a row", lambda sim: _contact_search(sim, 0)),
                                ("lanes always", lambda sim: _contact_search(sim, None)),
-                               ("lanes to 4 a block", lambda sim: _contact_search(sim, 4))),
+                               ("lanes to 4 a block", lambda sim: _contact_search(sim, 4)),
+                               ("lanes to 8 a block", lambda sim: _contact_search(sim, 8))),
             "lane_blocks": tuple((f"{k} blocks a multiprocessor", lambda sim, k=k: _lane_blocks(sim, k))
                                  for k in (16, 32, 64))}
 

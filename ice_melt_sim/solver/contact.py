@@ -507,10 +507,13 @@ ice_contacts_listed = _ice_contacts_kernel(True)
 # CONTACT_LANE_ROWS_PER_BLOCK a block, the lanes of a block share each one's cells as heat's rows do
 # (heat.search_rows_by_lanes): lane l walks a run of consecutive cells of the query's box, an
 # exclusive scan of the lanes' counts places their candidates in the row in the query's order,
-# and the contacts are summed over the lanes. Else one thread a listed particle (the dragon's
-# surface). Either way a row, its count and the body's contacts are the query's, entry for entry
+# and the contacts are summed over the lanes. Else one thread a listed particle (the 1M-particle
+# dragon's surface). Either way a row, its count and the body's contacts are the query's, entry for entry
 # (on the CPU one lane walks every cell).
-CONTACT_LANE_ROWS_PER_BLOCK = 4
+# (8: on an H200 on 2026-12-24 the lanes beat one thread a row at the wet spike's 4,351 listed, 1.0
+# a block, 3.77 -> 0.94 ms a step, and at large_melt's 23,861, 5.7 a block, 5.4 -> 2.8 ms; heat's
+# search, with more to do a row, lost to the threads at 48k rows, 11 a block)
+CONTACT_LANE_ROWS_PER_BLOCK = 8
 CONTACT_BLOCKS_PER_SM = 32  # one-warp blocks a multiprocessor (as heat's search)
 ContactRow = wp.types.vector(length=CONTACT_ROW, dtype=wp.int32)
 
