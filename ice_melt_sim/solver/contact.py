@@ -42,7 +42,7 @@ import math
 import numpy as np
 import warp as wp
 
-from .neighbour_lanes import LANES, append, block_count, box_cells, cell_point, query_box_in
+from .neighbour_lanes import LANES, append, block_count, cell_point, lane_run
 from .params import ICE, RIGID, Params
 
 wp.set_module_options({"enable_backward": False})
@@ -605,11 +605,7 @@ def count_contacts_by_lanes(grid: wp.uint64, p: Params, c: ContactParams, x: wp.
         i = ids[q]
         s_i = slot[i]
         xi = x[i]
-        lo, nc = query_box_in(xi, 1.5 * d, h)
-        cells = box_cells(nc)
-        per = (cells + wp.block_dim() - 1) / wp.block_dim()
-        c0 = lane * per
-        c1 = wp.min(c0 + per, cells)
+        lo, nc, c0, c1 = lane_run(xi, 1.5 * d, h, lane)
         n = int(0)
         k = int(0)
         found = ContactRow()  # (a row holds CONTACT_ROW: no lane writes more, so no second walk)

@@ -33,7 +33,7 @@ import math
 
 import warp as wp
 
-from .neighbour_lanes import LANES, append, block_count, box_cells, cell_point, query_box_in
+from .neighbour_lanes import LANES, append, block_count, cell_point, lane_run
 from .params import (AREA_SURFACE_FIT, HEAT_PAPER, ICE, RIGID, THERMAL_CONDUCTING, THERMAL_FIXED, THERMAL_INSULATED, WATER,
                      Params, hash_grid_dim, lap_viscosity)
 from .phase_change import eval_phase_change, settle_phase, temperature_of
@@ -446,11 +446,7 @@ def search_rows_by_lanes(
     while q < search_count[0]:
         i = search_ids[q]
         xi = x[i]
-        lo, nc = query_box_in(xi, rc, h)
-        cells = box_cells(nc)
-        per = (cells + wp.block_dim() - 1) / wp.block_dim()
-        c0 = lane * per
-        c1 = wp.min(c0 + per, cells)
+        lo, nc, c0, c1 = lane_run(xi, rc, h, lane)
         n_touch = int(0)
         n_pairs = int(0)
         found_j = LaneRow()  # (the lane's first LANE_ROW pairs, kept for the writes: no second walk)

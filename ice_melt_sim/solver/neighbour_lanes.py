@@ -66,6 +66,19 @@ def box_cells(nc: wp.vec3i) -> int:
 
 
 @wp.func
+def lane_run(xi: wp.vec3, r: float, cell: float, lane: int):
+    """(first cell, cells per axis) of the box wp.hash_grid_query(grid, xi, r) walks (query_box_in)
+    and lane's run [c0, c1) of its cells: consecutive runs in lane order, so what the lanes find,
+    in lane order, is what the query finds in its order (the rows searched by lanes: heat's pairs,
+    the contacts' candidates). On the CPU the one lane's run is every cell."""
+    lo, nc = query_box_in(xi, r, cell)
+    cells = box_cells(nc)
+    per = (cells + wp.block_dim() - 1) / wp.block_dim()
+    c0 = lane * per
+    return lo, nc, c0, wp.min(c0 + per, cells)
+
+
+@wp.func
 def append(lst: wp.array[wp.int32], counts: wp.array[wp.int32], slot: int, i: int):
     """i onto the list lst whose length is counts[slot]."""
     k = wp.atomic_add(counts, slot, 1)
