@@ -634,9 +634,10 @@ class ContactLists:
     """count_contacts' outputs for ice_contacts (counts: candidates of each particle; rows: the
     first CONTACT_ROW of them) and its list of the particles that count (ids[:count[0]])."""
 
-    def __init__(self, capacity: int, device, row: int = CONTACT_ROW):
+    def __init__(self, capacity: int, device):
         self.counts = wp.zeros(capacity, dtype=wp.int32, device=device)
-        self.rows = wp.zeros((capacity, row), dtype=wp.int32, device=device)
+        # (rows of CONTACT_ROW: a lane keeps that many; a test swaps in rows of none, the overflow path)
+        self.rows = wp.zeros((capacity, CONTACT_ROW), dtype=wp.int32, device=device)
         self.ids = wp.zeros(capacity, dtype=wp.int32, device=device)
         self.count = wp.zeros(1, dtype=wp.int32, device=device)
         self.blocks = block_count(capacity, device, CONTACT_BLOCKS_PER_SM)
