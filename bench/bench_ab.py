@@ -21,6 +21,9 @@ Switches (each a solver attribute the graphs bake in):
 - contact_search: count_contacts (stiffness_scaling: body) by one thread a listed particle always,
   by the lanes of a block always, and by the lanes where there are at most 4 or 8 a block (8: the default,
   contact.ContactLists.lane_rows).
+- graph_granularity: the substeps replayed from a substep's graphs, one launch a substep (the
+  default since 2026-12-24's twenty-seventh session), against one graph a step (its replays, not
+  its captures: bench_paper.py's mean shows those).
 - lane_blocks: the water's listed passes over 16 (neighbour_lanes.BLOCKS_PER_SM), 32 and 64 blocks
   of one warp a multiprocessor (16 one-warp blocks are a quarter of an H100 SM's 64 warps: the
   grid walks of a block are dependent reads, and more warps in flight may hide them).
@@ -70,6 +73,11 @@ def _contact_search(sim, per_block: int | None) -> None:
     lists.lane_rows = lists.ids.shape[0] if per_block is None else per_block * lists.blocks - (per_block == 0)
 
 
+def _graph_granularity(sim, granularity: str) -> None:
+    """The substeps replayed from a substep's graphs (the default) or from a whole step's."""
+    sim.graph_granularity = granularity
+
+
 def _lane_blocks(sim, per_sm: int) -> None:
     """The water's listed passes (sph.WaterLists) launched over per_sm blocks of LANES threads per
     multiprocessor (neighbour_lanes.BLOCKS_PER_SM: 16), each block striding over the list."""
@@ -89,6 +97,8 @@ SWITCHES = {"heat_rows": (("rows kept", lambda sim: _heat_rows(sim, True)),
                                ("lanes always", lambda sim: _contact_search(sim, None)),
                                ("lanes to 4 a block", lambda sim: _contact_search(sim, 4)),
                                ("lanes to 8 a block", lambda sim: _contact_search(sim, 8))),
+            "graph_granularity": (("substep graphs", lambda sim: _graph_granularity(sim, "substep")),
+                                  ("a step's graph", lambda sim: _graph_granularity(sim, "step"))),
             "lane_blocks": tuple((f"{k} blocks a multiprocessor", lambda sim, k=k: _lane_blocks(sim, k))
                                  for k in (16, 32, 64))}
 

@@ -43,12 +43,13 @@ def timed(obj, name: str, into: dict, key: str, device):
 
 
 def bench_scene(name: str, device: str, steps: int, run_in: int, extra=(), heat_direct: bool = False,
-                all_contacts: bool = False, separate_tension: bool = False, all_force_sums: bool = False) -> dict:
+                all_contacts: bool = False, separate_tension: bool = False, all_force_sums: bool = False,
+                graph: str = "substep") -> dict:
     from ice_melt_sim.scene.paper_scale import PAPER_SCALE, paper_overrides
     from ice_melt_sim.solver import Simulation
 
     paper = PAPER_SCALE[name]
-    sim = Simulation(name, overrides=[*paper_overrides(name), *extra], device=device)
+    sim = Simulation(name, overrides=[*paper_overrides(name), *extra], device=device, graph=graph)
     sim.solver.use_heat_pairs = not heat_direct
     sim.solver.skip_interior_contacts = not all_contacts
     sim.solver.fuse_interfacial_tension = not separate_tension
@@ -158,6 +159,9 @@ def main(argv=None) -> int:
                     "forces (the code before the fusion), for a before/after in one run")
     ap.add_argument("--all-force-sums", action="store_true", help="every body particle adds its force to its "
                     "body's sums, zeros included (the code before that skip), for a before/after in one run")
+    ap.add_argument("--graph", choices=("substep", "step"), default="substep", help="the substeps replayed from "
+                    "a substep's graphs (the default) or a whole step's (the code before 2026-12-24's twenty-seventh "
+                    "session), for a before/after in one run")
     ap.add_argument("--set", action="append", default=[], help="a scene override for every scene (KEY=VALUE), "
                     "after the paper-scale ones: e.g. solver.pressure_model=dfsph")
     ap.add_argument("--fast", action="store_true", help="the fast option set (scene/fast.py, the CLI's --fast) "
@@ -173,9 +177,9 @@ def main(argv=None) -> int:
     rows = []
     for name in [x for x in a.scenes.split(",") if x]:
         r = bench_scene(name, a.device, a.steps, a.run_in, a.set, a.heat_direct, a.all_contacts, a.separate_tension,
-                        a.all_force_sums)
+                        a.all_force_sums, a.graph)
         r.update(heat_direct=a.heat_direct, all_contacts=a.all_contacts, separate_tension=a.separate_tension,
-                 all_force_sums=a.all_force_sums)
+                 all_force_sums=a.all_force_sums, graph=a.graph)
         if not a.no_example_sph:
             r["example_sph"] = time_warp_example_sph(a.device, r["ice"] + r["water"] + r["rigid"], 40)
         rows.append(r)
@@ -185,7 +189,8 @@ def main(argv=None) -> int:
     print("|---|---|---|---|---|---|---|---|---|")
     tag = " ".join([*a.set, *(["heat direct"] if a.heat_direct else []), *(["all contacts"] if a.all_contacts else []),
                     *(["separate tension"] if a.separate_tension else []),
-                    *(["all force sums"] if a.all_force_sums else [])])
+                    *(["all force sums"] if a.all_force_sums else []),
+                    *(["a step's graph"] if a.graph == "step" else [])])
     for r in rows:
         split = ", ".join(f"{k} {v:.1f}" for k, v in sorted(r["split_ms"].items(), key=lambda kv: -kv[1]) if v >= 0.05)
         e = r.get("example_sph", {})

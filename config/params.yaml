@@ -13,7 +13,7 @@
     publish_clock: true
     real_time_factor: 0.0             # 0: as fast as possible; 1: paced to wall time
     paused: false
-    graph: true                       # replay each step's substeps as a captured graph (CUDA graph on a GPU)
+    graph: true                       # replay the substeps from captured graphs (CUDA graphs on a GPU)
     qos_depth: 10
     qos_reliability: reliable         # or best_effort (the particles topic)
     surfaces_rate_hz: 2.0             # ice and water iso-surfaces on `surfaces` (MarkerArray), simulation time; 0: off

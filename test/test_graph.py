@@ -150,6 +150,32 @@ def test_graph_replay_matches_with_heat_in_rkl1_stages():
     assert b.heat_cycles >= 40 and b.graph_captures >= 1
 
 
+def test_substep_graphs_replay_what_a_whole_steps_graph_and_the_launches_do():
+    # the default graphs are a substep's, one of each kind: with heat and without where heat runs
+    # every k-th substep (--fast's solver.heat_interval: cfl; the warm tank with ice, 8 substeps a
+    # step, heat in RKL1 stages at the first). Bitwise the launched run and the run with a whole
+    # step's graph (graph="step"), with the same count of captures (a plan's graphs count once)
+    from ice_melt_sim.scene.fast import fast_overrides
+    from test_heat import warm_tank_with_ice
+
+    def make(graph):
+        return Simulation(warm_tank_with_ice(), overrides=fast_overrides(), device=DEVICE, graph=graph)
+
+    b = same_run(make, 12)
+    assert b.heat_every > 1 and b.graph_granularity == "substep"
+    kinds = [len(g) for g in b._graphs.values()]
+    assert kinds and all(isinstance(g, dict) for g in b._graphs.values()) and 2 in kinds, b._graphs
+    c = make("step")
+    for _ in range(12):
+        c.step()
+    assert c.graph_captures == b.graph_captures and c.replayed and not isinstance(c._graphs[c._last_key[0]], dict)
+    pb, pc = b.particles(), c.particles()
+    for k in pb:
+        np.testing.assert_array_equal(pb[k], pc[k], err_msg=k)
+    np.testing.assert_array_equal(b.enthalpy(), c.enthalpy())
+    assert b.last_stats.n_water > 100  # (the water's passes ran too)
+
+
 def test_a_full_emitter_stops_with_one_warning_and_keeps_replaying():
     # solver.max_particles caps the emitters' room: the slots parked never pass it, the pour stops
     # at it with one warning, and the steps after it replay the graph captured at the last width

@@ -59,8 +59,8 @@ NODE_PARAMETERS = {
                     "contact springs per body, RKL1 heat; scene/fast.py), after paper_scale, before scene_overrides",
              True),
     "device": ("", "Warp device: cpu, cuda:0; empty: Warp's default", True),
-    "graph": (True, "replay each step's substeps as one captured graph (CUDA graph on a GPU); false: launch "
-                    "kernel by kernel", True),
+    "graph": (True, "replay the substeps from captured graphs, one a kind of substep (CUDA graphs on a GPU); "
+                    "false: launch kernel by kernel", True),
     "frame_id": ("world", "frame of every published pose and cloud", True),
     "publish_rate_hz": (0.0, "publish rate in simulation time [Hz]; 0: every step", False),
     "publish_rigid_particles": (False, "include rigid particles in the cloud", False),

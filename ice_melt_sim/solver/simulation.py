@@ -33,10 +33,12 @@ from .solver import Solver
 
 class Simulation:
     def __init__(self, scene: str | Path | dict | Scene, overrides=None, device=None, profile: bool = False,
-                 base_dir: Path | None = None, graph: bool | None = None, max_particles: int | None = None):
+                 base_dir: Path | None = None, graph: bool | str | None = None, max_particles: int | None = None):
         """scene: a file, built-in name, dict or Scene; overrides: --set style. max_particles:
         refuse (SceneError) a scene estimated above it; in any case one that would not fit in
-        the device's free memory is refused before anything is allocated (check_memory)."""
+        the device's free memory is refused before anything is allocated (check_memory). graph:
+        the substeps replayed as captured graphs, one a kind of substep ("substep", the default,
+        or True), one a whole step's ("step"), or launched kernel by kernel (False)."""
         if isinstance(scene, Scene):
             if overrides:
                 scene, base = load_scene(scene.model_dump(mode="json"), overrides)
@@ -49,10 +51,19 @@ class Simulation:
         self.device = wp.get_device(device)
         check_memory(scene, self.device, max_particles)
         self.profile = profile
-        # the substep loop replayed as one captured graph (a CUDA graph on a GPU; Warp records and
+        # the substep loop replayed as captured graphs (CUDA graphs on a GPU; Warp records and
         # replays on the CPU too): the same launches without Python's per-launch cost, bitwise the
-        # same results (test_graph.py). Off with graph=False, and when profiling phases.
-        self.graph = (True if graph is None else bool(graph)) and not profile
+        # same results (test_graph.py). Off with graph=False, and when profiling phases. By default
+        # a graph is a substep's (two kinds where heat runs every k-th substep: with heat and
+        # without), replayed substeps times: capturing one costs a substep's launches from Python
+        # (~40), where a whole step's graph ("step") costs all of them (the icicle's 101 substeps:
+        # ~3,600 launches, 336-481 ms a capture on an H200, each time the adaptive plan picks a new
+        # count; bench/RESULTS.md, 2026-12-24). A whole step's replays one launch a step instead of
+        # one a substep.
+        if graph not in (None, True, False, "step", "substep"):
+            raise ValueError(f"graph={graph!r}: one of True, False, 'step', 'substep'")
+        self.graph = (graph is not False) and not profile
+        self.graph_granularity = "step" if graph == "step" else "substep"
         self._build()
 
     # ------------------------------------------------------------------------------------------
@@ -71,7 +82,8 @@ class Simulation:
                 f"{self.model.substep_limits_s[worst]:.3g} s) > solver.max_substeps="
                 f"{self.scene.solver.max_substeps}; lower time_step_s or thermal_time_scale, "
                 "or raise max_substeps")
-        self._graphs = {}  # (substeps, heat cycles, dt) -> captured graph, all under _graph_key
+        # plan -> captured graph (a whole step's) or {with heat: graph} (a substep's), all under _graph_key
+        self._graphs = {}
         self._graph_key = None
         self._last_key = None
         self.graph_captures = 0
@@ -230,7 +242,8 @@ class Simulation:
         return self.substeps // self.heat_every * self.heat_cycles
 
     def _substeps(self) -> None:
-        """The step's substeps: launched one by one, or replayed as one captured graph.
+        """The step's substeps: launched one by one, or replayed from captured graphs (a
+        substep's of each kind, by default, or a whole step's: graph="step").
 
         A graph bakes in every launch's arguments: the launch width (State.n_sim: an emitter pours
         into slots parked ahead of it, so pouring changes no width until a new chunk is parked),
@@ -250,23 +263,43 @@ class Simulation:
         # new; else once the bodies and parameters have stayed the same for two steps (a
         # relabelling or a live change may be followed by another)
         if graph is None and key is not None and self._last_key is not None and key[2:] == self._last_key[2:]:
-            with wp.ScopedCapture(device=self.device) as cap:
-                self._loop()
-            graph = self._graphs[key[0]] = cap.graph
-            self.graph_captures += 1
-        if graph is not None:
+            if self.graph_granularity == "step":
+                with wp.ScopedCapture(device=self.device) as cap:
+                    self._loop()
+                graph = cap.graph
+            else:
+                graph = {}  # (the substeps' graphs, captured as the loop first meets each kind)
+            self._graphs[key[0]] = graph
+            self.graph_captures += 1  # (a plan's graphs, however many)
+        if isinstance(graph, dict):
+            self._loop(graph)
+        elif graph is not None:
             wp.capture_launch(graph)
         else:
             self._loop()
         self._last_key = key
         self.replayed = graph is not None  # (benchmarks report it: a step launched kernel by kernel is host-bound)
 
-    def _loop(self) -> None:
+    def _loop(self, graphs: dict | None = None) -> None:
+        """The step's substeps, launched, or (graphs: {with heat: graph} of this plan) each replayed
+        from the graph of its kind, captured where missing (a capture runs nothing: the substep's
+        launches are recorded, then replayed)."""
         k = self.heat_every
         for i in range(self.substeps):
             # heat (and the phase change) at the first substep of each interval of k, over it
             heat_dt = k * self.dt_sub if i % k == 0 else 0.0
-            self.solver.step(self.state, self.state, self.control, self.dt_sub, self.heat_cycles, heat_dt=heat_dt)
+            if graphs is None:
+                self._substep(heat_dt)
+                continue
+            g = graphs.get(heat_dt > 0.0)
+            if g is None:
+                with wp.ScopedCapture(device=self.device) as cap:
+                    self._substep(heat_dt)
+                g = graphs[heat_dt > 0.0] = cap.graph
+            wp.capture_launch(g)
+
+    def _substep(self, heat_dt: float) -> None:
+        self.solver.step(self.state, self.state, self.control, self.dt_sub, self.heat_cycles, heat_dt=heat_dt)
 
     def _graph_signature(self) -> tuple:
         sv, r = self.solver, self.solver.rigid
