@@ -42,13 +42,19 @@ def test_graph_replay_matches_with_colliders_contacts_and_live_changes():
         drivers[id(sim)] = drive_headless(sim)
         return sim
 
+    replayed = []
+
     def between(sim, k):
         drivers[id(sim)]()
         if k == 40:
             sim.set_live("gravity_m_s2", [0.0, 0.0, -5.0])
+        if sim.graph:
+            replayed.append(sim.replayed)  # (the step before k's)
 
     b = same_run(make, 70, between)
-    assert b.graph_captures == 2 and b.replayed  # (the last steps replay the graph captured after the change)
+    assert b.graph_captures == 2 and b.replayed  # (the last steps replay the graphs captured after the change)
+    # a substep's graphs are captured at once after the change: no step but the first is launched
+    assert not replayed[1] and all(replayed[2:]), replayed
 
 
 def test_graph_replay_matches_through_melting_and_splitting():

@@ -295,17 +295,19 @@ def stamp_around(c: wp.vec3i, now: int, dim: int, cell_stamp: wp.array[wp.int32]
 
 
 # the pair list's book on the device (HeatPairs.book): [this build's stamp, 1 if this build searches
-# every row, a search of every row asked for (invalidate), the last build's stamp]. stamp_moved's
-# first thread opens a build (the stamp one past the last, the asked-for search taken) and
-# mark_heat_rows' closes it (its stamp the last one): each kernel's threads read only what no
-# thread of the same launch writes, so the build needs no launch of its own to open it
-STAMP_NOW, REBUILD_ALL, REBUILD_ASKED, STAMP_LAST = 0, 1, 2, 3
+# every row, a search of every row asked for (invalidate), the last build's stamp, the particles at
+# the last build]. stamp_moved's first thread opens a build (the stamp one past the last, the
+# asked-for search taken, every row searched where particles vanished) and mark_heat_rows' closes
+# it (its stamp and count the last ones): each kernel's threads read only what no thread of the
+# same launch writes, so the build needs no launch of its own to open it. (On the device, not the
+# host, so that a captured substep's graph, replayed many times, reads the last build's count)
+STAMP_NOW, REBUILD_ALL, REBUILD_ASKED, STAMP_LAST, N_LAST = 0, 1, 2, 3, 4
 
 
 @wp.kernel
 def stamp_moved(
     x: wp.array[wp.vec3],
-    n_last: int,  # particles at the last build (those beyond are new: stamped where they are)
+    n: int,  # particles now (book[N_LAST]: at the last build; those beyond are new, stamped where they are)
     w_inv: float,
     dim: int,
     book: wp.array[wp.int32],
@@ -316,9 +318,12 @@ def stamp_moved(
     i = wp.tid()
     xi = x[i]
     now = book[STAMP_LAST] + 1
+    n_last = book[N_LAST]
     if i == 0:
         book[STAMP_NOW] = now
         book[REBUILD_ALL] = book[REBUILD_ASKED]
+        if n < n_last:
+            book[REBUILD_ALL] = 1  # (particles vanished: their rows' partners are gone)
         book[REBUILD_ASKED] = 0
         search_count[0] = 0
     c_new = cell_of(xi, w_inv)
@@ -360,10 +365,12 @@ def mark_heat_rows(
     dim: int,
     search_ids: wp.array[wp.int32],  # the rows to search (stamp_moved emptied the list)
     search_count: wp.array[wp.int32],
+    n: int,  # (the launch's width: the particles at this build, for the next)
 ):
     tid = wp.tid()
     if tid == 0:
         book[STAMP_LAST] = book[STAMP_NOW]
+        book[N_LAST] = n
     i = wp.hash_grid_point_id(grid, tid)
     if thermal_mode[i] == THERMAL_INSULATED:  # (as in heat_transfer: no pairs, no query)
         n_touch_out[i] = 0
@@ -577,8 +584,7 @@ class HeatPairs:
         self.stamp_dim = 1 << (hash_grid_dim(capacity) - 1).bit_length()  # (a power of two: table_slot masks)
         self.cell_stamp = wp.zeros(self.stamp_dim**3, dtype=wp.int32, device=device)
         self.x_last = wp.zeros(capacity, dtype=wp.vec3, device=device)
-        self.book = wp.array([0, 0, 1, 0], dtype=wp.int32, device=device)  # the first build rebuilds all
-        self._n_last = 0
+        self.book = wp.array([0, 0, 1, 0, 0], dtype=wp.int32, device=device)  # the first build rebuilds all
         # the rows a build searches (mark_heat_rows), by the lanes of a block where there are at most
         # lane_rows of them, else one thread a row (see above; bench_ab.py heat_search compares them)
         self.blocks = block_count(capacity, device, SEARCH_BLOCKS_PER_SM)
@@ -597,22 +603,21 @@ class HeatPairs:
         particles within r_c stood still since the last build are kept as they are, and so are
         their entries of n_touch: pass the same n_touch every build (the solver's)."""
         n, p, dev = state.n_sim, model.params, model.device
-        if n < self._n_last or not self.keep_unchanged_rows:
+        if not self.keep_unchanged_rows:
             self.invalidate()
         # cells 1.05 r_c wide: the ends of a pair within r_c then lie in the same or adjacent cells,
         # with float32 rounding of the two cell coordinates to spare
         w_inv = 1.0 / (STAMP_CELL_OVER_RC * p.r_contact)
-        wp.launch(stamp_moved, dim=n, device=dev, inputs=[state.x, self._n_last, w_inv, self.stamp_dim, self.book],
+        wp.launch(stamp_moved, dim=n, device=dev, inputs=[state.x, n, w_inv, self.stamp_dim, self.book],
                   outputs=[self.x_last, self.cell_stamp, self.search_count])
         wp.launch(mark_heat_rows, dim=n, device=dev, inputs=[
             grid.id, state.x, model.thermal_mode, self.n_pairs, n_touch, self.book, self.cell_stamp, w_inv,
-            self.stamp_dim, self.search_ids, self.search_count])
+            self.stamp_dim, self.search_ids, self.search_count, n])
         rows = [self.search_ids, self.search_count, self.lane_rows]
         out = [self.n_pairs, self.pair_j, self.pair_s, n_touch]
         wp.launch(search_rows_by_threads, dim=n, device=dev, inputs=[grid.id, p, state.x, model.thermal_mode, *rows, *out])
         wp.launch_tiled(search_rows_by_lanes, dim=[self.blocks], block_dim=LANES, device=dev,
                         inputs=[grid.id, p, state.x, model.thermal_mode, *rows, self.blocks, *out])
-        self._n_last = n
 
     def eval_heat_cycles(self, model, state, ambient: wp.array, grid: wp.HashGrid, dt: float, cycles: int,
                          n_touch: wp.array, area_fit: wp.array, n_changed: wp.array) -> None:

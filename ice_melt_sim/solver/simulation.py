@@ -258,11 +258,15 @@ class Simulation:
             # (solver.adaptive_cfl's counts change from step to step and come back)
             self._graphs, self._graph_key = {}, key[1:]
         graph = self._graphs.get(key[0]) if key is not None else None
-        # captured at once where only the substep plan (solver.adaptive_cfl picked a count: counts
-        # settle) or the launch width (an emitter parked a chunk of slots: it lasts many steps) is
-        # new; else once the bodies and parameters have stayed the same for two steps (a
-        # relabelling or a live change may be followed by another)
-        if graph is None and key is not None and self._last_key is not None and key[2:] == self._last_key[2:]:
+        # A whole step's graph is captured at once where only the substep plan (solver.adaptive_cfl
+        # picked a count: counts settle) or the launch width (an emitter parked a chunk of slots: it
+        # lasts many steps) is new; else once the bodies and parameters have stayed the same for two
+        # steps (a relabelling or a live change may be followed by another: a capture costs about a
+        # launched step). A substep's graphs cost a substep's launches, far less than a launched
+        # step: captured at once after any change, from the second step on (the first runs
+        # launched, so that what the host keeps between substeps is as it will stay)
+        settled = self._last_key is not None and (self.graph_granularity == "substep" or key[2:] == self._last_key[2:])
+        if graph is None and key is not None and settled:
             if self.graph_granularity == "step":
                 with wp.ScopedCapture(device=self.device) as cap:
                     self._loop()
