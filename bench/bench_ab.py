@@ -11,8 +11,10 @@ order reversed every other round: both settings see the same state, to within th
 median ms per step and, from one unsynchronised step each, the largest kernels.
 
 Switches (each a solver attribute the graphs bake in):
-- heat_rows: heat's pair list keeps the rows where nothing moved (heat.HeatPairs.keep_unchanged_rows)
-  against every row searched again each build.
+- heat_rows: heat's pair list keeps the rows where nothing moved (heat.HeatPairs.keep_unchanged_rows),
+  with its builds searching every row unstamped while everything moves (heat.HeatPairs.skip_stamps,
+  the default since 2026-12-24's twenty-seventh session) and stamping always, against every row
+  searched again each build.
 - heat_row_width: heat's pair list with rows of heat.pair_slots (24 at r_c = 1.4 d) against rows
   of 16 (the width before 2026-12-24; a row that overflows queries the grid every cycle).
 - heat_search: the rows heat's pair list searches, always by one thread a row (the build before
@@ -44,8 +46,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 
-def _heat_rows(sim, keep: bool) -> None:
-    sim.solver.heat_pairs.keep_unchanged_rows = keep
+def _heat_rows(sim, keep: bool, skip_stamps: bool = True) -> None:
+    pairs = sim.solver.heat_pairs
+    pairs.keep_unchanged_rows = keep
+    pairs.skip_stamps = skip_stamps
+    pairs.book[5:6].fill_(0)  # (heat.MOSTLY_MOVED: measured again under this setting)
 
 
 def _heat_row_width(sim, row: int | None) -> None:
@@ -87,6 +92,7 @@ def _lane_blocks(sim, per_sm: int) -> None:
 
 
 SWITCHES = {"heat_rows": (("rows kept", lambda sim: _heat_rows(sim, True)),
+                          ("rows kept, always stamped", lambda sim: _heat_rows(sim, True, False)),
                           ("rows searched", lambda sim: _heat_rows(sim, False))),
             "heat_row_width": (("rows of pair_slots", lambda sim: _heat_row_width(sim, None)),
                                ("rows of 16", lambda sim: _heat_row_width(sim, 16))),

@@ -5,7 +5,7 @@
 # bench_paper.py --fast with each (the means: captures included), 30 timed steps after 45.
 source bench/gpu_pack.sh
 export PYTHONPATH=/tmp/site:/tmp/site2:$PWD PYTHONUNBUFFERED=1
-NO_WARMUP=1 bash bench/gpu_session.sh pytest test/test_graph.py >"$OUT/s28_tests.log" 2>&1
+NO_WARMUP=1 bash bench/gpu_session.sh pytest test/test_graph.py test/test_heat.py test/test_contact_interior.py >"$OUT/s28_tests.log" 2>&1
 tail -3 "$OUT/s28_tests.log"
 pack
 RUN_IN=45 BENCH_TIMEOUT="${BENCH_TIMEOUT:-250}" ab s28 graph_granularity "${SCENES:-ice_spike,icicle}"
@@ -15,3 +15,5 @@ for g in substep step; do
     | grep -v "^|---" | tee "$OUT/s28_paper_$g.md"
   pack
 done
+# heat's builds without stamps while everything moves (heat.MOSTLY_MOVED) against stamping always
+RUN_IN=45 BENCH_TIMEOUT=200 ab s28 heat_rows large_melt

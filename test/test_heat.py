@@ -293,6 +293,61 @@ def test_heat_pair_rows_are_kept_only_where_nothing_moved(device):
     assert build(pairs) == fresh
 
 
+def test_heat_pair_builds_skip_the_stamps_while_everything_moves(device):
+    # Where the last build that stamped searched more than half the rows, the next builds search
+    # every row without stamping (heat.MOSTLY_MOVED), but for every STAMP_MEASURE_EVERY-th, which
+    # stamps again: when everything then stood still it keeps every row and the skip ends. The
+    # warm tank's rows, poisoned after each build (weights -1) so a kept row shows itself.
+    from ice_melt_sim.solver import heat
+
+    sim = Simulation(warm_tank_with_ice(), device=device)
+    m, st, solver = sim.model, sim.state, sim.solver
+    n, p = st.n, m.params
+    conducts = np.flatnonzero(m.thermal_mode.numpy()[:n] != heat.THERMAL_INSULATED)
+    pairs = heat.HeatPairs(m)
+    poisoned = np.full(pairs.pair_s.shape, -1.0, dtype=np.float32)
+
+    def build():
+        solver.grid.build(st.x[:n], p.support_radius_m)
+        pairs.build(m, st, solver.grid, solver.n_touch)
+        rows = _rows(pairs, solver.n_touch, n)
+        book = pairs.book.numpy()
+        pairs.pair_s.assign(poisoned)
+        kept = sum(1 for i in conducts if len(rows[i][2]) and all(w == -1.0 for w in rows[i][2]))
+        return rows, int(book[heat.STAMP_NOW]), int(book[heat.MOSTLY_MOVED]), kept
+
+    build()  # (the first: every row, asked for)
+    x = st.x.numpy().copy()  # (a copy: on the CPU numpy() is a view)
+    st.x.assign(x + np.float32(0.01 * D))  # every particle moves a little
+    rows, now, mostly, kept = build()
+    assert (now, mostly, kept) == (2, 1, 0)  # (stamped: every row searched, so the skip starts)
+    fresh = None
+    for now_want in range(3, heat.STAMP_MEASURE_EVERY):  # nothing moves; every row searched, no stamps
+        rows, now, mostly, kept = build()
+        fresh = fresh or _fresh_rows(sim, m, st, solver)
+        assert (now, mostly, kept) == (now_want, 1, 0) and rows == fresh
+    rows, now, mostly, kept = build()  # the 8th stamps: nothing moved since the 7th
+    assert (now, mostly, kept) == (heat.STAMP_MEASURE_EVERY, 0, len([i for i in conducts if fresh[i][2]]))
+    rows, now, mostly, kept = build()  # and keeps stamping
+    assert (now, mostly) == (heat.STAMP_MEASURE_EVERY + 1, 0) and kept == len([i for i in conducts if fresh[i][2]])
+    # skip_stamps off (bench_ab.py heat_rows): a build after everything moved stamps as ever
+    pairs.skip_stamps = False
+    st.x.assign(x)
+    rows, now, mostly, kept = build()
+    assert (mostly, kept) == (0, 0) and rows == _fresh_rows(sim, m, st, solver)
+    rows, now, mostly, kept = build()
+    assert kept == len([i for i in conducts if fresh[i][2]])
+
+
+def _fresh_rows(sim, m, st, solver):
+    from ice_melt_sim.solver import heat
+
+    other = heat.HeatPairs(m)
+    solver.grid.build(st.x[:st.n], m.params.support_radius_m)
+    other.build(m, st, solver.grid, solver.n_touch)
+    return _rows(other, solver.n_touch, st.n)
+
+
 def test_kept_heat_pair_rows_give_the_runs_of_rebuilt_ones(device):
     # End to end: the warm tank (water moving, ice melting, a static tank and plate) and the ice
     # spike (a pinned block, an emitter adding particles every step, drops freezing on the block)

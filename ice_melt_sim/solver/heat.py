@@ -300,8 +300,20 @@ def stamp_around(c: wp.vec3i, now: int, dim: int, cell_stamp: wp.array[wp.int32]
 # asked-for search taken, every row searched where particles vanished) and mark_heat_rows' closes
 # it (its stamp and count the last ones): each kernel's threads read only what no thread of the
 # same launch writes, so the build needs no launch of its own to open it. (On the device, not the
-# host, so that a captured substep's graph, replayed many times, reads the last build's count)
-STAMP_NOW, REBUILD_ALL, REBUILD_ASKED, STAMP_LAST, N_LAST = 0, 1, 2, 3, 4
+# host, so that a captured substep's graph, replayed many times, reads the last build's count.)
+# The last slot: 1 where the last build that stamped searched more than half the rows (everything
+# moves: large_melt's dragon on its contact springs, 235,735 of 235,735 rows at the paper's scale).
+# There the stamps buy nothing and cost 27 writes a mover (3.4 ms of a 31 ms step, H200,
+# 2026-12-24), so a build searches every row without stamping, but for every STAMP_MEASURE_EVERY-th,
+# which stamps to see whether that still holds. Either way a row is the query's.
+STAMP_NOW, REBUILD_ALL, REBUILD_ASKED, STAMP_LAST, N_LAST, MOSTLY_MOVED = 0, 1, 2, 3, 4, 5
+STAMP_MEASURE_EVERY = wp.constant(8)
+
+
+@wp.func
+def skips_stamps(now: int, book: wp.array[wp.int32]) -> bool:
+    """Whether the build `now` searches every row without stamping (see the book above)."""
+    return book[MOSTLY_MOVED] != 0 and now % STAMP_MEASURE_EVERY != 0
 
 
 @wp.kernel
@@ -319,13 +331,17 @@ def stamp_moved(
     xi = x[i]
     now = book[STAMP_LAST] + 1
     n_last = book[N_LAST]
+    skip = skips_stamps(now, book)
     if i == 0:
         book[STAMP_NOW] = now
         book[REBUILD_ALL] = book[REBUILD_ASKED]
-        if n < n_last:
-            book[REBUILD_ALL] = 1  # (particles vanished: their rows' partners are gone)
+        if n < n_last or skip:
+            book[REBUILD_ALL] = 1  # (particles vanished: their rows' partners are gone; or no stamps)
         book[REBUILD_ASKED] = 0
         search_count[0] = 0
+    if skip:
+        x_last[i] = xi  # (every row is searched: only the positions for the next build that stamps)
+        return
     c_new = cell_of(xi, w_inv)
     if i < n_last:
         xo = x_last[i]
@@ -403,12 +419,18 @@ def search_rows_by_threads(
     search_ids: wp.array[wp.int32],
     search_count: wp.array[wp.int32],
     lane_rows: int,  # (more listed rows than this: these threads search them)
+    book: wp.array[wp.int32],
+    skip_stamps: int,  # (0: builds always stamp; HeatPairs.skip_stamps)
     n_pairs_out: wp.array[wp.int32],  # pairs found (may exceed the row: then the cycle queries the grid)
     pair_j: wp.array2d[wp.int32],  # (capacity, row): a particle's first `row` pairs
     pair_s: wp.array2d[float],  # their compact weights s
     n_touch_out: wp.array[wp.int32],
 ):
     q = wp.tid()
+    if q == 0 and book[REBUILD_ALL] == 0 and skip_stamps != 0:
+        # (a build that stamped: did more than half the rows need searching? mark_heat_rows set the
+        # count of this build in N_LAST)
+        book[MOSTLY_MOVED] = int(2 * search_count[0] > book[N_LAST])
     if search_count[0] <= lane_rows or q >= search_count[0]:
         return
     i = search_ids[q]
@@ -581,10 +603,11 @@ class HeatPairs:
         # rows kept where nothing moved (see the rows kept above); keep_unchanged_rows=False rebuilds every
         # row every build (tests compare the two)
         self.keep_unchanged_rows = True
+        self.skip_stamps = True  # (while everything moves, see the book above; False: every build stamps)
         self.stamp_dim = 1 << (hash_grid_dim(capacity) - 1).bit_length()  # (a power of two: table_slot masks)
         self.cell_stamp = wp.zeros(self.stamp_dim**3, dtype=wp.int32, device=device)
         self.x_last = wp.zeros(capacity, dtype=wp.vec3, device=device)
-        self.book = wp.array([0, 0, 1, 0, 0], dtype=wp.int32, device=device)  # the first build rebuilds all
+        self.book = wp.array([0, 0, 1, 0, 0, 0], dtype=wp.int32, device=device)  # the first build rebuilds all
         # the rows a build searches (mark_heat_rows), by the lanes of a block where there are at most
         # lane_rows of them, else one thread a row (see above; bench_ab.py heat_search compares them)
         self.blocks = block_count(capacity, device, SEARCH_BLOCKS_PER_SM)
@@ -615,7 +638,8 @@ class HeatPairs:
             self.stamp_dim, self.search_ids, self.search_count, n])
         rows = [self.search_ids, self.search_count, self.lane_rows]
         out = [self.n_pairs, self.pair_j, self.pair_s, n_touch]
-        wp.launch(search_rows_by_threads, dim=n, device=dev, inputs=[grid.id, p, state.x, model.thermal_mode, *rows, *out])
+        wp.launch(search_rows_by_threads, dim=n, device=dev, inputs=[grid.id, p, state.x, model.thermal_mode, *rows,
+                                                                      self.book, int(self.skip_stamps), *out])
         wp.launch_tiled(search_rows_by_lanes, dim=[self.blocks], block_dim=LANES, device=dev,
                         inputs=[grid.id, p, state.x, model.thermal_mode, *rows, self.blocks, *out])
 
