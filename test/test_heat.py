@@ -294,7 +294,7 @@ def test_heat_pair_rows_are_kept_only_where_nothing_moved(device):
 
 
 def test_heat_pair_builds_skip_the_stamps_while_everything_moves(device):
-    # Where the last build that stamped searched more than half the rows, the next builds search
+    # Where the last build that stamped searched more than 7/8 of the rows, the next builds search
     # every row without stamping (heat.MOSTLY_MOVED), but for every STAMP_MEASURE_EVERY-th, which
     # stamps again: when everything then stood still it keeps every row and the skip ends. The
     # warm tank's rows, poisoned after each build (weights -1) so a kept row shows itself.

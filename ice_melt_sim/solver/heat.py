@@ -301,11 +301,13 @@ def stamp_around(c: wp.vec3i, now: int, dim: int, cell_stamp: wp.array[wp.int32]
 # it (its stamp and count the last ones): each kernel's threads read only what no thread of the
 # same launch writes, so the build needs no launch of its own to open it. (On the device, not the
 # host, so that a captured substep's graph, replayed many times, reads the last build's count.)
-# The last slot: 1 where the last build that stamped searched more than half the rows (everything
+# The last slot: 1 where the last build that stamped searched more than 7/8 of the rows (everything
 # moves: large_melt's dragon on its contact springs, 235,735 of 235,735 rows at the paper's scale).
-# There the stamps buy nothing and cost 27 writes a mover (3.4 ms of a 31 ms step, H200,
-# 2026-12-24), so a build searches every row without stamping, but for every STAMP_MEASURE_EVERY-th,
-# which stamps to see whether that still holds. Either way a row is the query's.
+# There the stamps buy nearly nothing and cost 27 writes a mover (3.4 ms of a 31 ms step, H200,
+# 2026-12-24, where the search of every row took 6.1: a row's search ~1.8 movers' stamps, so the
+# few rows a skip searches in vain cost less than the stamps it saves above ~2/3), so a build
+# searches every row without stamping, but for every STAMP_MEASURE_EVERY-th, which stamps to see
+# whether that still holds. Either way a row is the query's.
 STAMP_NOW, REBUILD_ALL, REBUILD_ASKED, STAMP_LAST, N_LAST, MOSTLY_MOVED = 0, 1, 2, 3, 4, 5
 STAMP_MEASURE_EVERY = wp.constant(8)
 
@@ -428,9 +430,9 @@ def search_rows_by_threads(
 ):
     q = wp.tid()
     if q == 0 and book[REBUILD_ALL] == 0 and skip_stamps != 0:
-        # (a build that stamped: did more than half the rows need searching? mark_heat_rows set the
-        # count of this build in N_LAST)
-        book[MOSTLY_MOVED] = int(2 * search_count[0] > book[N_LAST])
+        # (a build that stamped: did more than 7/8 of the rows need searching? mark_heat_rows set
+        # the count of this build in N_LAST)
+        book[MOSTLY_MOVED] = int(8 * search_count[0] > 7 * book[N_LAST])
     if search_count[0] <= lane_rows or q >= search_count[0]:
         return
     i = search_ids[q]
