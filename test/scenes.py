@@ -84,12 +84,29 @@ MARTIN_MOYCE_Z = (1.217, 1.474, 2.292, 2.995, 4.134)
 DAM_A_M = 0.05715  # the experiment's a: 2.25 in [m]
 
 
-def float_readings(sim, settle_steps, samples, every=3, d=FLOAT_D):
+def water_above_surface(sim, d=FLOAT_D):
+    """How far [d] the highest water particle beside floating_block's block sits above the
+    surface: the median over the tank's columns (d x d) of each column's highest water particle.
+    Water held on a wall above the surface reads as its height over that median."""
+    import numpy as np
+
+    p = sim.particles()
+    xw = p["position"][p["phase"] == 1]
+    w = xw[(np.abs(xw[:, 0]) > 0.025) | (np.abs(xw[:, 1]) > 0.025)]
+    col = np.floor(w[:, :2] / d).astype(np.int64)
+    key = (col[:, 0] + 1000) * 10000 + col[:, 1] + 1000
+    order = np.lexsort((w[:, 2], key))
+    last = np.r_[key[order][1:] != key[order][:-1], True]  # each column's highest, sorted by height
+    return (w[:, 2].max() - np.median(w[order][last][:, 2])) / d
+
+
+def float_readings(sim, settle_steps, samples, every=3, d=FLOAT_D, above=None):
     """Step a floating_block scene (or one like it at voxel size d) settle_steps, then read it
     every `every` steps, samples times: (submerged fractions by the visible surface, by the
     water's volume, tilts [deg]). By volume: the water (n d^3) and the block below the level fill
     the tank's 10 x 10 cm inside from its floor (z = 0), so level (A - a) = n d^3 - a bottom:
-    where the water's hydrostatic pressure extrapolates to zero, whatever its top layer does."""
+    where the water's hydrostatic pressure extrapolates to zero, whatever its top layer does.
+    above: a list that gets water_above_surface at each reading."""
     import numpy as np
 
     n_water = int((sim.particles()["phase"] == 1).sum())
@@ -104,6 +121,8 @@ def float_readings(sim, settle_steps, samples, every=3, d=FLOAT_D):
         by_volume.append((level - bottom) / (top - bottom))
         qx, qy, _, _ = sim.bodies()[0].orientation_xyzw
         tilt.append(np.degrees(2 * np.arcsin(min(1.0, np.hypot(qx, qy)))))  # the body's z axis off vertical
+        if above is not None:
+            above.append(water_above_surface(sim, d))
     return frac, by_volume, tilt
 
 

@@ -241,20 +241,31 @@ def test_ice_block_floats_upright_near_the_density_ratio():
     # (boundary_pressure: extrapolated): a 4-voxel ice cube dropped into a tank of water (Eq. 4
     # off: buoyancy alone), settled for 1.1 s, then read every 3 steps to 3 s. Archimedes: 0.917
     # of it under water, and a cube of that density is stable upright. Measured 2026-12-18 (CPU):
-    # 0.873 +- 0.006 below the visible surface, tilt at most 1.9 deg; with the walls Tait had
+    # 0.873 +- 0.006 below the visible surface, tilt at most 1.9 deg (2026-12-24, with the
+    # boundary step bounded everywhere, below: 0.870 +- 0.003, at most 1.4 deg); with the walls Tait had
     # before (mirrored: p_b = p_i, 1.40 rho g V on a submerged 4-voxel box) it rode at 0.64 and
     # rolled over, 13 deg at 1.2 s, 50 deg at 1.8 s, 76 deg at 3 s. The visible surface's top layer
     # carries no pressure (p clamped at 0) and sits lower than the level the water's volume
     # gives, so the block reads ~0.2-0.4 d shallower than it floats: 7 % at 4 voxels (0.25 of a
     # voxel of its height is 6 %). The level by the water's volume (test_dfsph.py) is no measure
     # with Tait: its water is compressed by ~1.5 %, which raises that level by ~0.1 d.
+    # No water hangs on the tank's walls above the surface. It did, until the boundary pressure's
+    # hydrostatic step was bounded everywhere (sph.boundary_pressure): a surface particle pressed
+    # into a wall's dimple counted as inside the water and the step of the wall particles above
+    # it held it there, 0.39 d above the median column's top from 1.5 s on (4 particles at
+    # z = 6.00 cm, the dimples' height; CPU, 2026-12-24). On an H200 enough of them sat there to
+    # be the top 1 % the visible surface is read at, which rose to their height by 3 s: this
+    # test's spread was 0.029 there. Bounded: at most 0.17 d, the surface's own ripple. Bound:
+    # 0.25 d, between the two.
     sim = Simulation(floating_block(), device=DEVICE)
-    frac, _, tilt = float_readings(sim, 55, 32)
+    above = []
+    frac, _, tilt = float_readings(sim, 55, 32, above=above)
     bottom, top = submerged_fraction(sim)[1:]
     assert bottom > 0.01 and top < 0.12  # neither on the tank floor (z = 0) nor thrown out
     assert np.mean(frac) == pytest.approx(0.917, rel=0.07), frac
     assert np.std(frac) < 0.02, frac  # settled, bobbing gently
     assert max(tilt) < 5.0, tilt  # upright to the end, 3 s
+    assert max(above) < 0.25, above
 
 
 def test_a_released_cube_rises_through_eq4s_skin_when_it_scales_as_d_squared():

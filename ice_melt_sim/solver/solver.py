@@ -318,7 +318,7 @@ class Solver:
         m = self.model
         with self._timer("sph"):
             sph.eval_fluid_forces(m, s, self.grid, self.rho, self.pressure, self.p_implicit, self.water_lists, self.acc,
-                                  self.f_react, self.rho_sum, with_tension=self.fuse_interfacial_tension)
+                                  self.f_react, with_tension=self.fuse_interfacial_tension)
         self._separate_interfacial_tension(s)
         with self._timer("integrate"):
             sph.eval_integrate_water(m, s, self.acc, dt)

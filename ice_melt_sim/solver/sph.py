@@ -26,8 +26,8 @@ Choices, and why:
   has just become water (melted, emitted) starts at max(summed, rho0). Not the default: drops
   and films on ice then carry the pressure of Eq. 4's pull, so a drop on an ice face drips more
   and drops landing on an ice spike bounce off before they freeze. Where a density says whether
-  a water particle is inside the water or short of neighbours (the boundary step's bound,
-  wetted contacts' level), that is the summed one.
+  a water particle is inside the water or short of neighbours (wetted contacts' level), that is
+  the summed one.
 * Boundaries: ice and rigid particles are voxels of solid, so each enters the water's density
   with its voxel volume d^3 (mass rho0 d^3), and pushes with mirrored pressure, p_b = p_i
   (``boundary_pressure: mirrored``, the default here), or that plus the hydrostatic step,
@@ -104,23 +104,25 @@ FULL_NEIGHBOURHOOD = wp.constant(0.97)  # rho / rho0 above which a water particl
 
 
 @wp.func
-def boundary_pressure(pr_i: float, p_implicit: wp.array[float], i: int, rho_i: float, x_i: wp.vec3, x_b: wp.vec3,
+def boundary_pressure(pr_i: float, p_implicit: wp.array[float], i: int, x_i: wp.vec3, x_b: wp.vec3,
                       p: Params) -> float:
     """The pressure [Pa] boundary particle b pushes water particle i with, beside i's own: pr_i
     mirrored (the equation of state's, 0 with dfsph; none with ``akinci``) plus, when extrapolated,
     the hydrostatic step rho0 g . (x_b - x_i).
-    Where i is short of neighbours (rho_i below FULL_NEIGHBOURHOOD rho0: a drop, a film, the
-    surface) the step is limited so that the pair's pressure, p_i + p_b (p_i: pr_i, or
-    p_implicit[i], dfsph's running mean), stays >= 0: a boundary above a drop never pulls it up
-    (no adhesion from the step; that is Eq. 4's). Inside the water the step is whole: dfsph's
-    pressure of one particle is too uneven to bound it there (a bound from it kicked a submerged
-    box, which then felt 1.18 rho g V). Without the step (the defaults) p_implicit is not read."""
+    The step is limited so that the pair's pressure, p_i + p_b (p_i: pr_i, or p_implicit[i],
+    dfsph's running mean), stays >= 0: a boundary above the water never pulls it up (no adhesion
+    from the step; that is Eq. 4's). The bound bites only within the step's height of a free
+    surface, where the extrapolation reaches into the air. It used to apply only to water short
+    of neighbours (summed rho_i below FULL_NEIGHBOURHOOD rho0), but a surface particle pressed into
+    a wall's dimple (0.75 d from the four wall particles around the gap between them) sums 0.976
+    rho0 with them, and the whole step of the two above it held it on the wall: water hung 0.39 d
+    above the surface beside a tank's walls, where the bound everywhere leaves at most 0.17 d
+    (test_rigid_bodies.py's floating block, 2026-12-24). Without the step (the defaults with
+    ``mirrored`` or ``akinci``) p_implicit is not read."""
     pb = p.boundary_mirror * pr_i
     if p.boundary_hydrostatic == 0.0:
         return pb
-    step = p.rho0 * wp.dot(p.gravity, x_b - x_i)
-    if rho_i < FULL_NEIGHBOURHOOD * p.rho0:
-        step = wp.max(step, -2.0 * (pr_i + p_implicit[i]))
+    step = wp.max(p.rho0 * wp.dot(p.gravity, x_b - x_i), -2.0 * (pr_i + p_implicit[i]))
     return pb + step
 
 
@@ -264,7 +266,7 @@ def pair_acceleration(xi: wp.vec3, vi: wp.vec3, rho_i: float, pr_i: float,
 @wp.func
 def water_pair_forces(i: int, j: int, xi: wp.vec3, vi: wp.vec3, ph_i: int, rho_i: float, pr_i: float,
                       x: wp.array[wp.vec3], v: wp.array[wp.vec3], phase: wp.array[wp.int32], mass: wp.array[float],
-                      rho: wp.array[float], rho_sum: wp.array[float], pressure: wp.array[float],
+                      rho: wp.array[float], pressure: wp.array[float],
                       p_implicit: wp.array[float], water_friction: wp.array[float], with_tension: int, h2: float,
                       mb: float, p: Params):
     """Neighbour j's part of water particle i's acceleration [m/s^2] and of its Eq. 4 force [N]."""
@@ -277,7 +279,7 @@ def water_pair_forces(i: int, j: int, xi: wp.vec3, vi: wp.vec3, ph_i: int, rho_i
         a = pair_acceleration(xi, vi, rho_i, pr_i, x[j], v[j], mass[j], rho[j], pressure[j], p.alpha_visc, p)
     elif is_boundary(ph_j):
         xj = x[j]
-        pb = boundary_pressure(pr_i, p_implicit, i, rho_sum[i], xi, xj, p)
+        pb = boundary_pressure(pr_i, p_implicit, i, xi, xj, p)
         a = pair_acceleration(xi, vi, rho_i, pr_i, xj, v[j], mb, p.rho0, pb, p.alpha_wall * water_friction[j], p)
     return a, ft
 
@@ -294,7 +296,7 @@ def react_on_boundary(j: int, phase: wp.array[wp.int32], f_on_water: wp.vec3, f_
 @wp.kernel
 def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[wp.vec3],
                  phase: wp.array[wp.int32], mass: wp.array[float],
-                 rho: wp.array[float], rho_sum: wp.array[float], pressure: wp.array[float],
+                 rho: wp.array[float], pressure: wp.array[float],
                  p_implicit: wp.array[float], water_friction: wp.array[float],
                  with_tension: int, acc: wp.array[wp.vec3], f_react: wp.array2d[wp.int64],
                  nbr_ids: wp.array2d[wp.int32], nbr_count: wp.array[wp.int32],
@@ -309,8 +311,7 @@ def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[w
     in the same loop: what the separate interfacial_tension kernel would add after this one, bit
     for bit in the water's acceleration (the tension summed apart and added last, as that kernel
     adds it; the reactions on the ice come in another order), for one neighbour pass fewer a substep.
-    rho: the density the forces use; rho_sum: the summed one, which says whether a particle is
-    short of neighbours (boundary_pressure; the same array unless the density is carried).
+    rho: the density the forces use.
     The wall viscosity of a pair is p.alpha_wall times the boundary particle's water_friction.
     p_implicit [Pa]: the running mean of the pressure dfsph's solve applied to each water particle
     (zeros with the weakly compressible models), which bounds the hydrostatic step.
@@ -336,7 +337,7 @@ def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[w
             t = lane
             while t < n:
                 j = nbr_ids[k, t]
-                aw, fw = water_pair_forces(i, j, xi, vi, ph_i, rho_i, pr_i, x, v, phase, mass, rho, rho_sum, pressure,
+                aw, fw = water_pair_forces(i, j, xi, vi, ph_i, rho_i, pr_i, x, v, phase, mass, rho, pressure,
                                            p_implicit, water_friction, with_tension, h2, mb, p)
                 react_on_boundary(j, phase, mi * aw + fw, f_react, p)
                 a += aw
@@ -349,8 +350,7 @@ def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[w
                 for j in wp.hash_grid_query(grid, cell_point(lo, nc, c, h), 0.0):
                     if j != i:
                         aw, fw = water_pair_forces(i, j, xi, vi, ph_i, rho_i, pr_i, x, v, phase, mass, rho,
-                                                   rho_sum, pressure, p_implicit, water_friction, with_tension,
-                                                   h2, mb, p)
+                                                   pressure, p_implicit, water_friction, with_tension, h2, mb, p)
                         react_on_boundary(j, phase, mi * aw + fw, f_react, p)
                         a += aw
                         ft += fw
@@ -604,14 +604,13 @@ def eval_density_pressure(model, state, grid: wp.HashGrid, rho: wp.array, pressu
 
 
 def eval_fluid_forces(model, state, grid: wp.HashGrid, rho: wp.array, pressure: wp.array, p_implicit: wp.array,
-                      lists: WaterLists, acc: wp.array, f_react: wp.array, rho_sum: wp.array | None = None,
-                      with_tension: bool = False) -> None:
+                      lists: WaterLists, acc: wp.array, f_react: wp.array, with_tension: bool = False) -> None:
     """Pressure and viscosity: the listed water's accelerations (acc, cleared by the density
-    pass) and its reactions on the boundary particles (f_react, fixed point: add_reaction). rho_sum: the summed
-    densities where rho is the carried one. with_tension: Eq. 4 too, in the same pass."""
+    pass) and its reactions on the boundary particles (f_react, fixed point: add_reaction). with_tension: Eq. 4
+    too, in the same pass."""
     lists.launch(fluid_forces, model.device, [
-        grid.id, model.params, state.x, state.v, state.phase, model.mass, rho, rho if rho_sum is None else rho_sum,
-        pressure, p_implicit, model.water_friction, int(with_tension), acc, f_react, *lists.table])
+        grid.id, model.params, state.x, state.v, state.phase, model.mass, rho, pressure, p_implicit, model.water_friction,
+        int(with_tension), acc, f_react, *lists.table])
 
 
 def eval_integrate_water(model, state, acc: wp.array, dt: float) -> None:
