@@ -242,7 +242,8 @@ def test_ice_block_floats_upright_near_the_density_ratio():
     # off: buoyancy alone), settled for 1.1 s, then read every 3 steps to 3 s. Archimedes: 0.917
     # of it under water, and a cube of that density is stable upright. Measured 2026-12-18 (CPU):
     # 0.873 +- 0.006 below the visible surface, tilt at most 1.9 deg (2026-12-24, with the
-    # boundary step bounded everywhere, below: 0.870 +- 0.003, at most 1.4 deg); with the walls Tait had
+    # boundary step bounded everywhere, below: 0.870 +- 0.003, at most 1.4 deg; and with the water
+    # held off the tank's voxel faces, sph.boundary_gap: 0.879 +- 0.003, 1.9 deg); with the walls Tait had
     # before (mirrored: p_b = p_i, 1.40 rho g V on a submerged 4-voxel box) it rode at 0.64 and
     # rolled over, 13 deg at 1.2 s, 50 deg at 1.8 s, 76 deg at 3 s. The visible surface's top layer
     # carries no pressure (p clamped at 0) and sits lower than the level the water's volume

@@ -5,8 +5,8 @@ import pytest
 import warp as wp
 
 from ice_melt_sim.solver import Simulation
-from ice_melt_sim.solver.params import WATER, Params
-from ice_melt_sim.solver.sph import project_out
+from ice_melt_sim.solver.params import RIGID, WATER, Params
+from ice_melt_sim.solver.sph import Faces, project_out
 from conftest import DEVICE, assert_same_runs
 from scenes import box, scene
 
@@ -222,17 +222,72 @@ def test_boundaries_far_from_water_skip_their_queries_exactly(pressure_model):
     assert np.any(np.linalg.norm(f[boundary & (near == 1)], axis=1) > 0.0)
 
 
+def holding(xi, xb, open_faces, d):
+    """How many boundary particles (at xb, open voxel faces `open_faces`, a static scene) hold
+    water at xi off (sph.boundary_gap below 0.75 d): a rigid one where xi is over one of its open
+    faces' cells (half-open) less than 0.75 d out from its centre, ice by the distance between
+    the centres."""
+    rel = xi - xb
+    held = np.zeros(len(xb), bool)
+    for f in range(6):
+        a, sign = f // 2, 1 - 2 * (f % 2)
+        s = sign * rel[:, a]
+        lat = np.delete(rel, a, axis=1)
+        in_cell = np.all((lat >= -0.5 * d) & (lat < 0.5 * d), axis=1)
+        held |= ((open_faces >> f) & 1).astype(bool) & in_cell & (s > 0) & (s < 0.75 * d)
+    r = np.linalg.norm(rel, axis=1)
+    return int((held | ((open_faces == 0) & (r < 0.75 * d) & (r > 1e-9))).sum())
+
+
 @wp.kernel
 def _project_each(grid: wp.uint64, p: Params, dt: float, phase: wp.array[wp.int32], mass: wp.array[float],
                   x: wp.array[wp.vec3], v: wp.array[wp.vec3], x_out: wp.array[wp.vec3], v_out: wp.array[wp.vec3],
-                  f_react: wp.array2d[wp.int64]):
+                  f_react: wp.array2d[wp.int64], faces: Faces):
     # the per-particle no-penetration pass the listed one replaced: each water particle's own
     # query, its projections in the query's order
     i = wp.hash_grid_point_id(grid, wp.tid())
     if phase[i] == WATER:
-        xo, vo = project_out(grid, i, x[i], v[i], p, dt, phase, mass, x, v, f_react)
+        xo, vo = project_out(grid, i, x[i], v[i], p, dt, phase, mass, x, v, f_react, faces)
         x_out[i] = xo
         v_out[i] = vo
+
+
+def test_no_penetration_holds_water_off_a_walls_face_not_in_the_gaps_between_its_particles():
+    # A water particle 0.25 d behind the face of tank_scene's +x wall (face x = 3 cm, its
+    # particles' centres at 3.5 cm), in the square gap between four of them (y = 1, z = 6 cm:
+    # 0.75 d from each), moving into the wall at 0.1 m/s. By the distance from each particle's
+    # centre (r_c = 0.75 d) nothing held it there: water sank into the gaps and was later shot
+    # out of them (a still tank's fastest particles, 0.4-0.6 m/s; README, Boundaries). Off the
+    # wall's open faces (sph.boundary_gap) it is put 0.75 d from the centre of the particle
+    # whose face cell it is over (half-open: y in [0.5, 1.5) cm, z in [5.5, 6.5) cm), 0.25 d in
+    # front of the face, and loses its velocity into the wall, which takes that momentum.
+    sim = Simulation(tank_scene(), device=DEVICE)
+    sim.step(1)
+    st, m, sv = sim.state, sim.model, sim.solver
+    n = st.n_sim
+    x = st.x.numpy()[:n].copy()
+    v = st.v.numpy()[:n].copy()
+    water = np.nonzero(st.phase.numpy()[:n] == 1)[0]
+    i = water[np.argmin(np.linalg.norm(x[water] - [0.025, 0.01, 0.06], axis=1))]  # water beside that wall
+    x[i] = [0.0325, 0.01, 0.06]
+    v[i] = [0.1, 0.02, 0.0]
+    wall = (np.linalg.norm(x - x[i], axis=1) < 0.75 * D + 1e-6) & (st.phase.numpy()[:n] == RIGID)
+    assert wall.sum() == 4  # the four around the gap
+    st.x.assign(np.concatenate([x, st.x.numpy()[n:]]))
+    st.v.assign(np.concatenate([v, st.v.numpy()[n:]]))
+    from ice_melt_sim.solver import sph
+    sv.build_grid(st.x, n)
+    sv._clear_near_water(n)
+    sph.eval_density_pressure(m, st, sv.grid, sv.rho, sv.pressure, sv.near_water, sv.water_lists, sv.acc)
+    sv.f_react.zero_()
+    sph.eval_keep_out_of_boundaries(m, st, sv.grid, sim.dt_sub, sv.f_react, sv.water_lists, sv.faces)
+    xo, vo = st.x.numpy()[i], st.v.numpy()[i]
+    np.testing.assert_allclose(xo, [0.0275, 0.01, 0.06], atol=1e-7)
+    np.testing.assert_allclose(vo, [0.0, 0.02, 0.0], atol=1e-7)
+    f = sv.f_react.numpy()[:n] / m.params.force_fix  # [N], fixed point
+    held = np.nonzero(np.abs(f).sum(1) > 0)[0]
+    assert len(held) == 1 and wall[held[0]], held  # one wall particle took it
+    assert f[held[0]] == pytest.approx([m.mass.numpy()[i] * 0.1 / sim.dt_sub, 0, 0], rel=1e-5, abs=1e-9)
 
 
 def test_no_penetration_over_the_water_list_is_the_per_particle_pass():
@@ -283,11 +338,12 @@ def test_no_penetration_over_the_water_list_is_the_per_particle_pass():
     x_each, v_each = wp.clone(st.x), wp.clone(st.v)
     f_each, f_list = wp.zeros_like(sv.f_react), wp.zeros_like(sv.f_react)
     wp.launch(_project_each, dim=n, device=sim.device, inputs=[
-        sv.grid.id, m.params, dt, st.phase, m.mass, st.x, st.v, x_each, v_each, f_each])
-    sph.eval_keep_out_of_boundaries(m, st, sv.grid, dt, f_list, sv.water_lists)
+        sv.grid.id, m.params, dt, st.phase, m.mass, st.x, st.v, x_each, v_each, f_each, sv.faces])
+    sph.eval_keep_out_of_boundaries(m, st, sv.grid, dt, f_list, sv.water_lists, sv.faces)
     for sel in (fast[water], ~fast[water]):  # (both walks saw none, one and several)
-        close = np.bincount([(np.linalg.norm(x[~water] - xi, axis=1) < 0.75 * d).sum() for xi in x[water][sel]])
-        assert len(close) >= 3 and close[0] and close[1] and close[2:].sum() >= 8, close
+        close = np.bincount([holding(xi, x[~water], m.open_faces.numpy()[:n][~water], d) for xi in x[water][sel]])
+        # (several: in the tank's edges and corners, where the faces of two or three walls meet)
+        assert len(close) >= 3 and close[0] and close[1] and close[2:].sum() >= 1, close
     if sim.device.is_cpu:
         np.testing.assert_array_equal(st.x.numpy()[:n], x_each.numpy()[:n])
         np.testing.assert_array_equal(st.v.numpy()[:n], v_each.numpy()[:n])

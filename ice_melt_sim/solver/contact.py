@@ -660,6 +660,45 @@ def eval_count_contacts(model, state, grid: wp.HashGrid, c: ContactParams, bodie
                     inputs=[*common, lists.blocks], outputs=out)
 
 
+def lattice_neighbours(ijk: np.ndarray, object_id: np.ndarray, idx: np.ndarray):
+    """occupied(delta): for the particles idx, whether their object holds a particle at lattice
+    offset delta (a 3-tuple of voxels) from each, among idx."""
+    o = ijk[idx].astype(np.int64) + (1 << 20)
+    obj = object_id[idx].astype(np.int64) << 63 - 8
+
+    def key(q):
+        return obj ^ ((q[:, 0] << 42) | (q[:, 1] << 21) | q[:, 2])
+
+    sk = np.sort(key(o))
+
+    def occupied(delta) -> np.ndarray:
+        qk = key(o + np.asarray(delta, np.int64))
+        pos = np.minimum(np.searchsorted(sk, qk), len(sk) - 1)
+        return sk[pos] == qk
+
+    return occupied
+
+
+def rigid_open_faces(ijk: np.ndarray, object_id: np.ndarray, is_rigid: np.ndarray) -> np.ndarray:
+    """A bit per voxel face of each rigid particle, set where the face is open (no particle of its
+    object beside it): bit 2a + 0 for +e_a, 2a + 1 for -e_a, in the lattice it was voxelised on;
+    zero for every other particle. The no-penetration pass holds water off these faces
+    (sph.boundary_gap)."""
+    out = np.zeros(len(ijk), np.int32)
+    idx = np.nonzero(is_rigid)[0]
+    if len(idx) == 0:
+        return out
+    occupied = lattice_neighbours(ijk, object_id, idx)
+    bits = np.zeros(len(idx), np.int32)
+    for a in range(3):
+        for side, sign in ((0, 1), (1, -1)):
+            delta = [0, 0, 0]
+            delta[a] = sign
+            bits[~occupied(delta)] |= 1 << (2 * a + side)
+    out[idx] = bits
+    return out
+
+
 def rigid_face_normals(ijk: np.ndarray, object_id: np.ndarray, is_rigid: np.ndarray) -> np.ndarray:
     """Outward unit normal along a lattice axis for rigid particles on a flat face of their object,
     zero elsewhere (inside, on edges and corners). From the voxel lattice: the normal points away
@@ -670,21 +709,14 @@ def rigid_face_normals(ijk: np.ndarray, object_id: np.ndarray, is_rigid: np.ndar
     idx = np.nonzero(is_rigid)[0]
     if len(idx) == 0:
         return out
-    o = ijk[idx].astype(np.int64) + (1 << 20)
-    keys = (object_id[idx].astype(np.int64) << 63 - 8) ^ ((o[:, 0] << 42) | (o[:, 1] << 21) | o[:, 2])
-    order = np.argsort(keys)
-    sk = keys[order]
+    occupied = lattice_neighbours(ijk, object_id, idx)
     acc = np.zeros((len(idx), 3))
     for dx in (-1, 0, 1):
         for dy in (-1, 0, 1):
             for dz in (-1, 0, 1):
                 if dx == dy == dz == 0:
                     continue
-                q = o + [dx, dy, dz]
-                qk = (object_id[idx].astype(np.int64) << 63 - 8) ^ ((q[:, 0] << 42) | (q[:, 1] << 21) | q[:, 2])
-                pos = np.searchsorted(sk, qk)
-                hit = (pos < len(sk)) & (sk[np.minimum(pos, len(sk) - 1)] == qk)
-                acc[hit] -= [dx, dy, dz]
+                acc[occupied((dx, dy, dz))] -= [dx, dy, dz]
     norm = np.linalg.norm(acc, axis=1)
     ok = norm > 1e-9
     unit = np.zeros_like(acc)

@@ -18,7 +18,7 @@ from ..scene.schema import (INTERFACIAL_K_ICE_REF, INTERFACIAL_K_WATER_REF, INTE
                              Scene)
 from . import params as P
 from .colliders import ColliderControl
-from .contact import contact_substep_limit, rigid_face_normals
+from .contact import contact_substep_limit, rigid_face_normals, rigid_open_faces
 from .phase_change import init_enthalpy
 from .voxelize import voxelize_colliders, voxelize_scene
 
@@ -57,6 +57,8 @@ class Model:
     """(capacity,) vec3i, initial lattice index; voxel centre = (ijk + 1/2) d [m]"""
     face_normal: wp.array
     """(capacity,) vec3, rigid particles on a flat face: outward lattice-axis normal (unit); else 0"""
+    open_faces: wp.array
+    """(capacity,) int32, rigid particles: a bit per open voxel face (contact.rigid_open_faces); else 0"""
     water_friction: wp.array
     """(capacity,) float32, a boundary particle's factor on the water's wall viscosity (its object's
     water_friction; 1 for ice and colliders)"""
@@ -341,6 +343,7 @@ def build_model(scene: Scene, base_dir: Path, device=None) -> tuple[Model, State
         body_group=dev(body_group, wp.int32, -1),
         pinned=dev(pin, wp.int32),
         voxel_ijk=dev(ijk, wp.vec3i), face_normal=dev(rigid_face_normals(ijk, obj, phase == P.RIGID), wp.vec3),
+        open_faces=dev(rigid_open_faces(ijk, obj, phase == P.RIGID), wp.int32),
         water_friction=dev(friction, float, 1.0),
         object_names=[o.name for o in scene.objects], object_counts=counts,
         collider_of=dev(col_of, wp.int32, -1), collider_offset=dev(col_off, wp.vec3), collider_first=n_obj,

@@ -106,6 +106,7 @@ class Solver:
         self.touching = contact.ContactLists(cap if self.contact.per_body else 1, dev)
         self.list_contacts = True
         self.colliders = ColliderRuntime(model, contact.critical_damping(model.scene))
+        self.faces = sph.faces_of(model, self.colliders.rot_rel)  # the no-penetration pass's voxel faces
         self._grid_n = -1  # particle count the grid was last built for
         # profile=True synchronises after each phase (for bench/ only: it costs throughput on a GPU);
         # timings_ms[phase] lists the phase's times [ms], one entry per substep it ran in
@@ -242,7 +243,7 @@ class Solver:
         if m.scene.fluid_enabled:
             with self._timer("integrate"):
                 self._if_water(sph.eval_keep_out_of_boundaries, model=m, state=s, grid=self.grid, dt=dt,
-                               f_react=self.f_react, lists=self.water_lists)
+                               f_react=self.f_react, lists=self.water_lists, faces=self.faces)
 
     def _if_water(self, passes, **kwargs) -> None:
         """passes(**kwargs) where this substep's listing found water (skip_dry_water), else always.

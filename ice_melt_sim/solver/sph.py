@@ -53,6 +53,7 @@ from __future__ import annotations
 
 import warp as wp
 
+from .contact import in_face_cell, lattice_rotation
 from .interfacial_tension import tension_term
 from .neighbour_lanes import LANES, block_count, box_cells, cell_point, query_box, vec6
 from .params import ICE, RIGID, WATER, Params, add_reaction, grad_spiky, lap_viscosity, w_poly6
@@ -390,58 +391,125 @@ def integrate_water(p: Params, dt: float, phase: wp.array[wp.int32], acc: wp.arr
     v_out[i] = v
 
 
+@wp.struct
+class Faces:
+    """The voxel faces of rigid objects, as the no-penetration pass sees them: open, a bit per
+    open face of each rigid particle (model.open_faces, contact.rigid_open_faces; 0 for every
+    other particle); collider_of, its collider (-1: none); rot_rel, each collider's rotation
+    since it was voxelised (colliders.rot_rel)."""
+    open: wp.array[wp.int32]
+    collider_of: wp.array[wp.int32]
+    rot_rel: wp.array[wp.quat]
+
+
 @wp.func
-def project_from(i: int, j: int, xjb: wp.vec3, r: float, rc: float, vi: wp.vec3, dt: float, mass: wp.array[float],
+def face_direction(f: int) -> wp.vec3:
+    """The outward lattice-axis normal of voxel face f (2 a: +e_a, 2 a + 1: -e_a)."""
+    n = wp.vec3(0.0)
+    n[f // 2] = 1.0 - 2.0 * float(f % 2)
+    return n
+
+
+@wp.func
+def boundary_gap(xij: wp.vec3, open_faces: int, q: wp.quat, rc: float, d: float) -> wp.vec4:
+    """(the unit normal from boundary particle j to water particle i, their gap along it) for
+    xij = x_i - x_j; a gap of rc or more: j does not hold i off. A rigid particle (open_faces:
+    its open voxel faces, in the lattice turned by q) holds off only the water over one of its
+    open faces' cells (contact.in_face_cell, half-open, so one particle of a flat face for any
+    point over it), along that face's normal (from j's centre out: past it, the face the water
+    is least deep behind): to the water a rigid object is its voxels grown by r_c - d/2, with
+    flat sides. Held off by the distance from each particle instead, water sank into the square
+    gaps between four particles of a wall (0.75 d from each, 0.25 d behind its face) and was
+    shot out of them: the fastest particles of a still tank, 0.4 and 0.6 m/s (2026-12-24).
+    Ice (which melts and moves) by the distance between the centres."""
+    if open_faces != 0:
+        xl = wp.quat_rotate_inv(q, xij)
+        best = float(-1.0)
+        n_lat = wp.vec3(0.0)
+        for f in range(6):
+            if (open_faces >> f) & 1 != 0:
+                nf = face_direction(f)
+                s = wp.dot(xl, nf)
+                if s > best and s > 0.0 and s < rc and in_face_cell(xl - s * nf, nf, d):
+                    best = s
+                    n_lat = nf
+        if best < 0.0:
+            return wp.vec4(0.0, 0.0, 0.0, rc)
+        n = wp.quat_rotate(q, n_lat)
+        return wp.vec4(n[0], n[1], n[2], best)
+    r = wp.length(xij)
+    if r < 1.0e-9:
+        return wp.vec4(0.0, 0.0, 0.0, rc)  # (at it: no direction)
+    return wp.vec4(xij[0] / r, xij[1] / r, xij[2] / r, r)
+
+
+@wp.func
+def gap_to(j: int, xi: wp.vec3, rc: float, phase: wp.array[wp.int32], x: wp.array[wp.vec3], faces: Faces,
+           p: Params) -> wp.vec4:
+    """boundary_gap of water at xi from particle j; rc (none) where j is not a boundary particle."""
+    if is_boundary(phase[j]):
+        return boundary_gap(xi - x[j], faces.open[j], lattice_rotation(faces.collider_of[j], faces.rot_rel), rc, p.d)
+    return wp.vec4(0.0, 0.0, 0.0, rc)
+
+
+@wp.func
+def project_from(i: int, j: int, g: wp.vec4, rc: float, vi: wp.vec3, dt: float, mass: wp.array[float],
                  v: wp.array[wp.vec3], f_react: wp.array2d[wp.int64], p: Params):
-    """Water particle i at xjb (|xjb| = r < r_c) from boundary particle j: (the shift that puts it
-    back at r_c, its velocity with the part towards j removed); the momentum taken goes to f_react[j]."""
-    n = xjb / r
+    """Water particle i at gap g[3] < r_c from boundary particle j along g's normal: (the shift that
+    puts it back at r_c, its velocity with the part towards j removed); the momentum taken goes to
+    f_react[j]."""
+    n = wp.vec3(g[0], g[1], g[2])
     vn = wp.dot(vi - v[j], n)
     if vn < 0.0:
         vi = vi - vn * n
         add_reaction(f_react, j, (mass[i] * vn / dt) * n, p)
-    return (rc - r) * n, vi
+    return (rc - g[3]) * n, vi
 
 
 @wp.func
-def closer_than(j: int, xi: wp.vec3, rc: float, phase: wp.array[wp.int32], x: wp.array[wp.vec3]) -> bool:
-    """Whether j is a boundary particle closer than rc to xi (and not at it)."""
-    if is_boundary(phase[j]):
-        r = wp.length(xi - x[j])
-        return r < rc and r > 1.0e-9
-    return False
+def closer_than(j: int, xi: wp.vec3, rc: float, phase: wp.array[wp.int32], x: wp.array[wp.vec3], faces: Faces,
+                p: Params) -> bool:
+    """Whether j is a boundary particle that holds water at xi off (its gap below rc)."""
+    return gap_to(j, xi, rc, phase, x, faces, p)[3] < rc
 
 
 @wp.func
 def project_step(i: int, j: int, xi: wp.vec3, vi: wp.vec3, dx: wp.vec3, rc: float, dt: float,
                  phase: wp.array[wp.int32], mass: wp.array[float], x: wp.array[wp.vec3], v: wp.array[wp.vec3],
-                 f_react: wp.array2d[wp.int64], p: Params):
+                 f_react: wp.array2d[wp.int64], faces: Faces, p: Params):
     """One candidate j of a projection of water particle i (first at xi): (the shifts so far, its
-    velocity) after j, where j is a boundary particle closer than rc."""
-    if closer_than(j, xi, rc, phase, x):
-        xjb = xi - x[j]
-        shift, vi = project_from(i, j, xjb, wp.length(xjb), rc, vi, dt, mass, v, f_react, p)
-        dx += shift
+    velocity) after j, where j is a boundary particle closer than rc (boundary_gap) at xi, and
+    still is where the shifts so far have put it (xi + dx): each projection starts where the one
+    before left the particle, so two that hold it off along one normal (a point on the border of
+    two face cells, which rounding can give to both) move it once, not twice. (Candidates are
+    those close at xi, as the listed pass marks them.)"""
+    if gap_to(j, xi, rc, phase, x, faces, p)[3] < rc:
+        g = gap_to(j, xi + dx, rc, phase, x, faces, p)
+        if g[3] < rc:
+            shift, vi = project_from(i, j, g, rc, vi, dt, mass, v, f_react, p)
+            dx += shift
     return dx, vi
 
 
 @wp.func
 def project_out(grid: wp.uint64, i: int, xi: wp.vec3, vi: wp.vec3, p: Params, dt: float, phase: wp.array[wp.int32],
-                mass: wp.array[float], x: wp.array[wp.vec3], v: wp.array[wp.vec3], f_react: wp.array2d[wp.int64]):
-    """(x, v) of water particle i moved back to r_c = 0.75 d from every boundary particle closer than
-    that, its velocity towards each removed in turn (in the grid's order: each removal sees the
-    velocity the one before left); the momentum taken goes to f_react of that boundary particle."""
+                mass: wp.array[float], x: wp.array[wp.vec3], v: wp.array[wp.vec3], f_react: wp.array2d[wp.int64],
+                faces: Faces):
+    """(x, v) of water particle i moved back to r_c = 0.75 d (boundary_gap) from every boundary
+    particle closer than that, its velocity towards each removed in turn (in the grid's order: each
+    projection sees the position and velocity the one before left); the momentum taken goes to
+    f_react of that boundary particle."""
     rc = 0.75 * p.d
     dx = wp.vec3(0.0)
     for j in wp.hash_grid_query(grid, xi, p.support_radius_m):
-        dx, vi = project_step(i, j, xi, vi, dx, rc, dt, phase, mass, x, v, f_react, p)
+        dx, vi = project_step(i, j, xi, vi, dx, rc, dt, phase, mass, x, v, f_react, faces, p)
     return xi + dx, vi
 
 
 @wp.func
 def project_out_cells(grid: wp.uint64, i: int, xi: wp.vec3, vi: wp.vec3, lo: wp.vec3i, nc: wp.vec3i, marked: int,
                       p: Params, dt: float, phase: wp.array[wp.int32], mass: wp.array[float], x: wp.array[wp.vec3],
-                      v: wp.array[wp.vec3], f_react: wp.array2d[wp.int64]):
+                      v: wp.array[wp.vec3], f_react: wp.array2d[wp.int64], faces: Faces):
     """project_out over only the cells of the query's box whose bit is set in `marked` (those that
     hold a boundary particle closer than r_c), in the query's cell order: the same projections in
     the same order, so the same (x, v) bit for bit, without walking the cells that hold none."""
@@ -451,13 +519,13 @@ def project_out_cells(grid: wp.uint64, i: int, xi: wp.vec3, vi: wp.vec3, lo: wp.
     for c in range(box_cells(nc)):
         if (marked >> c) & 1 != 0:
             for j in wp.hash_grid_query(grid, cell_point(lo, nc, c, h), 0.0):
-                dx, vi = project_step(i, j, xi, vi, dx, rc, dt, phase, mass, x, v, f_react, p)
+                dx, vi = project_step(i, j, xi, vi, dx, rc, dt, phase, mass, x, v, f_react, faces, p)
     return xi + dx, vi
 
 
 @wp.func
 def close_in_cells(grid: wp.uint64, xi: wp.vec3, lo: wp.vec3i, nc: wp.vec3i, lane: int, rc: float, h: float,
-                   phase: wp.array[wp.int32], x: wp.array[wp.vec3]):
+                   phase: wp.array[wp.int32], x: wp.array[wp.vec3], faces: Faces, p: Params):
     """This lane's share of the boundary particles closer than rc to xi, over its cells of the
     query's box: (how many, the last one, a bit per cell that holds one)."""
     mine = int(0)
@@ -466,7 +534,7 @@ def close_in_cells(grid: wp.uint64, xi: wp.vec3, lo: wp.vec3i, nc: wp.vec3i, lan
     c = lane
     while c < box_cells(nc):
         for j in wp.hash_grid_query(grid, cell_point(lo, nc, c, h), 0.0):
-            if closer_than(j, xi, rc, phase, x):
+            if closer_than(j, xi, rc, phase, x, faces, p):
                 mine += 1
                 jc = j
                 cells = cells | (1 << c)
@@ -483,7 +551,7 @@ ROW_MOVE_MAX_OVER_D = wp.constant(0.4)
 
 @wp.kernel
 def keep_out_of_boundaries(grid: wp.uint64, p: Params, dt: float, phase: wp.array[wp.int32], mass: wp.array[float],
-                           x: wp.array[wp.vec3], v: wp.array[wp.vec3], f_react: wp.array2d[wp.int64],
+                           x: wp.array[wp.vec3], v: wp.array[wp.vec3], f_react: wp.array2d[wp.int64], faces: Faces,
                            nbr_ids: wp.array2d[wp.int32], nbr_count: wp.array[wp.int32],
                            water_ids: wp.array[wp.int32], counts: wp.array[wp.int32], blocks: int):
     """No-penetration: a water particle closer than r_c = 0.75 d to a boundary particle is moved
@@ -531,16 +599,16 @@ def keep_out_of_boundaries(grid: wp.uint64, p: Params, dt: float, phase: wp.arra
             t = lane
             while t < n:
                 j = nbr_ids[k, t]
-                if closer_than(j, xi, rc, phase, x):
+                if closer_than(j, xi, rc, phase, x, faces, p):
                     mine += 1
                     jc = j
                 t += wp.block_dim()
         else:
-            mine, jc, cells = close_in_cells(grid, xi, lo, nc, lane, rc, h, phase, x)
+            mine, jc, cells = close_in_cells(grid, xi, lo, nc, lane, rc, h, phase, x, faces, p)
         close = wp.tile_sum(wp.tile(mine))[0]  # (read by every lane: the read synchronises the block)
         if close == 1 and mine == 1:
-            xjb = xi - x[jc]
-            shift, vo = project_from(i, jc, xjb, wp.length(xjb), rc, vi, dt, mass, v, f_react, p)
+            g = gap_to(jc, xi, rc, phase, x, faces, p)
+            shift, vo = project_from(i, jc, g, rc, vi, dt, mass, v, f_react, p)
             x[i] = xi + shift
             v[i] = vo
         elif close > 1:
@@ -548,10 +616,11 @@ def keep_out_of_boundaries(grid: wp.uint64, p: Params, dt: float, phase: wp.arra
             # the box (the row does not say which cell of the grid holds a particle); the lanes'
             # cells are disjoint, so the sum of their bits is the union
             if by_row:
-                _m, _j, cells = close_in_cells(grid, xi, lo, nc, lane, rc, h, phase, x)
+                _m, _j, cells = close_in_cells(grid, xi, lo, nc, lane, rc, h, phase, x, faces, p)
             marked = wp.tile_sum(wp.tile(cells))[0]
             if lane == 0:
-                xo, vo = project_out_cells(grid, i, xi, vi, lo, nc, marked, p, dt, phase, mass, x, v, f_react)
+                xo, vo = project_out_cells(grid, i, xi, vi, lo, nc, marked, p, dt, phase, mass, x, v, f_react,
+                                           faces)
                 x[i] = xo
                 v[i] = vo
         k += blocks
@@ -619,13 +688,21 @@ def eval_integrate_water(model, state, acc: wp.array, dt: float) -> None:
         model.params, dt, state.phase, acc, state.x, state.v], outputs=[state.x, state.v])
 
 
+def faces_of(model, rot_rel: wp.array) -> Faces:
+    """The rigid objects' voxel faces (Faces) for the no-penetration pass: rot_rel, the colliders'
+    rotations since voxelised (colliders.rot_rel: at least one entry)."""
+    f = Faces()
+    f.open, f.collider_of, f.rot_rel = model.open_faces, model.collider_of, rot_rel
+    return f
+
+
 def eval_keep_out_of_boundaries(model, state, grid: wp.HashGrid, dt: float, f_react: wp.array,
-                                lists: WaterLists) -> None:
+                                lists: WaterLists, faces: Faces) -> None:
     """Project the listed water that came closer than the no-penetration distance to a boundary
-    particle; the momentum it took is added to f_react of the boundary particles (see
-    apply_reactions)."""
+    particle (boundary_gap: off a rigid particle's open voxel faces, along their normals); the momentum
+    it took is added to f_react of the boundary particles (see apply_reactions)."""
     lists.launch(keep_out_of_boundaries, model.device, [
-        grid.id, model.params, dt, state.phase, model.mass, state.x, state.v, f_react, *lists.table])
+        grid.id, model.params, dt, state.phase, model.mass, state.x, state.v, f_react, faces, *lists.table])
 
 
 @wp.kernel
