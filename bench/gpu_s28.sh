@@ -5,7 +5,11 @@
 # bench_paper.py --fast with each (the means: captures included), 30 timed steps after 45.
 source bench/gpu_pack.sh
 export PYTHONPATH=/tmp/site:/tmp/site2:$PWD PYTHONUNBUFFERED=1
-NO_WARMUP=1 bash bench/gpu_session.sh pytest test/test_graph.py test/test_heat.py test/test_contact_interior.py >"$OUT/s28_tests.log" 2>&1
+# (the twenty-eighth session: the water held off the walls' voxel faces and the boundary step
+# bounded everywhere, test_sph.py and the floating block, which failed on the H200 before)
+NO_WARMUP=1 bash bench/gpu_session.sh pytest test/test_graph.py test/test_heat.py test/test_contact_interior.py \
+  test/test_sph.py "test/test_rigid_bodies.py::test_ice_block_floats_upright_near_the_density_ratio" \
+  >"$OUT/s28_tests.log" 2>&1
 tail -3 "$OUT/s28_tests.log"
 pack
 RUN_IN=45 BENCH_TIMEOUT="${BENCH_TIMEOUT:-250}" ab s28 graph_granularity "${SCENES:-ice_spike,icicle}"

@@ -336,6 +336,23 @@ def test_dam_break_front_against_martin_and_moyce(device):
     assert np.abs(err).max() < 0.09, err
 
 
+def test_dam_break_front_with_the_default_pressure_within_five_percent_at_twenty_voxels(device):
+    # Issue 11, item 5, with Tait (the default) at a/d = 20, free-slip side walls as above.
+    # Measured 2026-12-24 (CPU), T = 0.83 ... 3.35: +4.5, +4.7, -0.9, -2.7, -4.1 %; at a/d = 10
+    # +1.5, +0.6, -2.4, -6.0, -9.2 % and at 40 +6.9, +7.6, +2.5, -0.0, -2.5 % (bench/RESULTS.md):
+    # the late front converges on the data and the early one runs ahead, by more the finer, so
+    # the issue's bar is met at 20 and missed at 40. Before this session's two changes to the
+    # boundaries the late front lagged and did not converge (-7.4 % at T = 3.35 at 20, -8.2 % at
+    # 40); with the hydrostatic step bounded everywhere (sph.boundary_pressure) -6.6 % at 20, and
+    # with the water held off the walls' voxel faces as well (sph.boundary_gap, no water sunk into
+    # the gaps between the floor's particles: a quarter-voxel roughness under the surge) -4.1 %.
+    # Bound: the issue's 5 % at every point.
+    sim = Simulation(dam_break(20, side_wall_friction=0.0, time_step_s=0.002), device=device)
+    assert sim.scene.solver.pressure_model == "tait"
+    err = dam_break_fronts(sim) / np.array(MARTIN_MOYCE_Z) - 1
+    assert np.abs(err).max() < 0.05, err
+
+
 def test_warm_start_needs_fewer_iterations_and_keeps_the_tank_incompressible(device):
     # solver.pressure_warm_start: the density solve begins from half the last substep's pressure.
     # In the tank after 0.5 s it stops after ~2 iterations where a cold start takes ~9 (measured
