@@ -94,7 +94,9 @@ def test_still_water_comes_to_rest_incompressible_and_hydrostatic(device):
     # This run is one realisation of the lattice's settling: with the water's start jittered by
     # 1 um the most after 1 s was 0.39-0.62 % on the CPU (3 of 8 above the bar) and 0.36-0.56 %
     # on an H100 (3 of 8), whatever the solves' tolerances (bench/RESULTS.md, 2026-12-23): the bar
-    # is met here, not in every realisation (issue 11 stays open on it).
+    # is met here, not in every realisation (issue 11 stays open on it). Since the water is held
+    # off the walls' voxel faces (sph.boundary_gap, 2026-12-24): at most 0.36-0.45 % after 1 s
+    # over five realisations (before 0.40-0.55 %), this run 0.39 % at 1 s and 0.45 % at most.
     assert rms[100:].max() < 0.005, rms[100:].max()
     assert rms[150:].mean() < 0.004, rms[150:].mean()
     # density within 1 % of rest everywhere (the issue's bar; measured 1000.6 kg/m^3 at most: the
@@ -215,7 +217,9 @@ def test_extrapolated_walls_give_a_submerged_probe_rho_g_v(device, model):
     # afford both; akinci: 0.82 and 0.62); Tait 1.020 (2 voxels: 1.056). The probe's faces each
     # carry 0.93-0.99 of rho g h A where akinci's carried 0.65. Issue 11's 3 % holds; 4 %: the
     # water is not quite still (the probe's sideways force reaches 0.1 rho g V), so a one-second
-    # mean is noisy by about 1 %.
+    # mean is noisy by about 1 %. 2026-12-24, the boundary step bounded everywhere and the water
+    # held off the walls' voxel faces: dfsph 1.029, Tait 1.021 (the probe is a collider: its faces
+    # hold the water off too).
     ratio = probe_in_tank(device, 4, pressure_model=model, boundary_pressure="extrapolated")
     assert ratio == pytest.approx(1.0, abs=0.04), ratio
 
@@ -225,7 +229,9 @@ def test_extrapolated_walls_float_a_block_upright(device):
     # (+1.6 %; 0.925 at 6 voxels, a script), by the visible surface 0.879 +- 0.003 (0.871 at 6,
     # 0.943 at 8: the top water layer's ~0.3 d settling, see the default's test), tilt 1.2 deg (at
     # 6 voxels 1.2 deg, where akinci's walls tip it 12 deg). Bounds: 3 % by volume (the issue's 2 %
-    # is asked at 6 voxels, too slow here), 7 % visible, upright within 5 deg.
+    # is asked at 6 voxels, too slow here), 7 % visible, upright within 5 deg. 2026-12-24 (the
+    # boundary step bounded everywhere, the water held off the tank's voxel faces): 0.934 by
+    # volume, 0.866 visible, 3.2 deg.
     frac, by_volume, tilt = float_block(device, boundary_pressure="extrapolated")
     assert np.mean(by_volume) == pytest.approx(0.917, rel=0.03), by_volume
     assert np.mean(frac) == pytest.approx(0.917, rel=0.07), frac
