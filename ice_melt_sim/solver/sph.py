@@ -423,6 +423,8 @@ def boundary_gap(xij: wp.vec3, open_faces: int, q: wp.quat, rc: float, d: float)
     shot out of them: the fastest particles of a still tank, 0.4 and 0.6 m/s (2026-12-24).
     Ice (which melts and moves) by the distance between the centres."""
     if open_faces != 0:
+        if wp.dot(xij, xij) >= rc * rc + 0.5 * d * d:
+            return wp.vec4(0.0, 0.0, 0.0, rc)  # (beyond any face cell's reach: most pairs, no rotation)
         xl = wp.quat_rotate_inv(q, xij)
         best = float(-1.0)
         n_lat = wp.vec3(0.0)
