@@ -61,6 +61,15 @@ def released_cube(z0, **kw):
                  ambient={"heat_transfer_coefficient_w_m2k": 0.0}, **kw)
 
 
+def water_beside_block(sim):
+    """Positions [m] of floating_block's water beside its 4 cm block (outside the block's column)."""
+    import numpy as np
+
+    p = sim.particles()
+    xw = p["position"][p["phase"] == 1]
+    return xw[(np.abs(xw[:, 0]) > 0.025) | (np.abs(xw[:, 1]) > 0.025)]
+
+
 def submerged_fraction(sim, d=FLOAT_D):
     """(fraction of the floating block's height below the water level beside it, its bottom [m],
     its top [m]); the level is the top of the top layer of water voxels away from the block
@@ -69,9 +78,7 @@ def submerged_fraction(sim, d=FLOAT_D):
 
     p = sim.particles()
     ice_z = p["position"][p["phase"] == 0][:, 2]
-    xw = p["position"][p["phase"] == 1]
-    far = (np.abs(xw[:, 0]) > 0.025) | (np.abs(xw[:, 1]) > 0.025)  # water beside the block
-    level = np.percentile(xw[far][:, 2], 99) + d / 2
+    level = np.percentile(water_beside_block(sim)[:, 2], 99) + d / 2
     bottom, top = ice_z.min() - d / 2, ice_z.max() + d / 2
     return (level - bottom) / (top - bottom), bottom, top
 
@@ -90,9 +97,7 @@ def water_above_surface(sim, d=FLOAT_D):
     Water held on a wall above the surface reads as its height over that median."""
     import numpy as np
 
-    p = sim.particles()
-    xw = p["position"][p["phase"] == 1]
-    w = xw[(np.abs(xw[:, 0]) > 0.025) | (np.abs(xw[:, 1]) > 0.025)]
+    w = water_beside_block(sim)
     col = np.floor(w[:, :2] / d).astype(np.int64)
     key = (col[:, 0] + 1000) * 10000 + col[:, 1] + 1000
     order = np.lexsort((w[:, 2], key))

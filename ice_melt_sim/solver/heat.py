@@ -412,6 +412,14 @@ def pair_in_reach(i: int, j: int, xi: wp.vec3, x: wp.array[wp.vec3], rc: float) 
     return -1.0
 
 
+@wp.func
+def keep_pair(pair_j: wp.array2d[wp.int32], pair_s: wp.array2d[float], i: int, k: int, j: int, r: float, p: Params):
+    """Pair k of row i (j at distance r) into the row, where the row has room for it."""
+    if k < pair_j.shape[1]:
+        pair_j[i, k] = j
+        pair_s[i, k] = compact_weight(r, p)
+
+
 @wp.kernel
 def search_rows_by_threads(
     grid: wp.uint64,
@@ -444,9 +452,7 @@ def search_rows_by_threads(
         if r >= 0.0:
             n_touch += 1
             if thermal_mode[j] != THERMAL_INSULATED:
-                if k < pair_j.shape[1]:
-                    pair_j[i, k] = j
-                    pair_s[i, k] = compact_weight(r, p)
+                keep_pair(pair_j, pair_s, i, k, j, r, p)
                 k += 1
     n_touch_out[i] = n_touch
     n_pairs_out[i] = k
@@ -506,9 +512,7 @@ def search_rows_by_lanes(
                 for j in wp.hash_grid_query(grid, cell_point(lo, nc, c, h), 0.0):
                     r = pair_in_reach(i, j, xi, x, rc)
                     if r >= 0.0 and thermal_mode[j] != THERMAL_INSULATED:
-                        if k < width:
-                            pair_j[i, k] = j
-                            pair_s[i, k] = compact_weight(r, p)
+                        keep_pair(pair_j, pair_s, i, k, j, r, p)
                         k += 1
         if lane == 0:
             n_touch_out[i] = total_touch

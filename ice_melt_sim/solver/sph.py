@@ -485,8 +485,10 @@ def project_step(i: int, j: int, xi: wp.vec3, vi: wp.vec3, dx: wp.vec3, rc: floa
     before left the particle, so two that hold it off along one normal (a point on the border of
     two face cells, which rounding can give to both) move it once, not twice. (Candidates are
     those close at xi, as the listed pass marks them.)"""
-    if gap_to(j, xi, rc, phase, x, faces, p)[3] < rc:
-        g = gap_to(j, xi + dx, rc, phase, x, faces, p)
+    g = gap_to(j, xi, rc, phase, x, faces, p)
+    if g[3] < rc:
+        if wp.length_sq(dx) > 0.0:  # (moved by a projection before: the gap where it is now)
+            g = gap_to(j, xi + dx, rc, phase, x, faces, p)
         if g[3] < rc:
             shift, vi = project_from(i, j, g, rc, vi, dt, mass, v, f_react, p)
             dx += shift
