@@ -5,11 +5,14 @@ ice or water then moves more than 0.4 r_e, as between two substeps where the CFL
 The books stay exact; the melt matches heat every substep; where the CFL (or a collider) sets the
 substep, heat runs every substep as before."""
 
+import math
+
 import pytest
 
 from conftest import DEVICE
 from ice_melt_sim.scene.fast import fast_overrides
 from ice_melt_sim.solver import Simulation
+from ice_melt_sim.solver.simulation import pair_motion_interval
 from scenes import box, scene
 
 D = 0.01
@@ -79,3 +82,60 @@ def test_heat_runs_every_substep_where_the_cfl_or_a_collider_sets_it():
     p = grip.model.params
     limit = grip.model.substep_limits_s["colliders"]
     assert grip.heat_every * grip.dt_sub <= 2.0 * p.support_radius_m / p.d * limit * (1 + 1e-9)
+
+
+def test_pair_motion_interval_is_the_time_to_separate_by_the_reach():
+    # speed t + accel t^2 / 2 = reach, for each term alone and both
+    assert pair_motion_interval(2.0, 0.0, 0.001) == pytest.approx(0.0005)
+    assert pair_motion_interval(0.0, 9.81, 0.001) == pytest.approx(math.sqrt(2 * 0.001 / 9.81))
+    t = pair_motion_interval(0.3, 9.81, 0.002)
+    assert 0.3 * t + 0.5 * 9.81 * t * t == pytest.approx(0.002)
+    assert pair_motion_interval(0.0, 0.0, 0.001) == math.inf
+
+
+def falling_drop(interval):
+    # a 3-voxel cube of water falling 1.4 m through the air: the CFL of its growing speed sets the
+    # substep (dfsph, adaptive_cfl), while its own pairs move together
+    return scene([box("drop", "water", (3 * D,) * 3, (0, 0, 1.5), 300.0)], voxel_size_m=D, time_step_s=1 / 60,
+                 thermal_time_scale=100.0, ambient={"temperature_k": 250.0, "heat_transfer_coefficient_w_m2k": 20.0},
+                 domain={"min_m": [-0.2, -0.2, 0.0], "max_m": [0.2, 0.2, 1.7]}, solver=fast_solver(interval))
+
+
+def test_heat_over_the_pairs_motion_runs_once_a_step_for_a_falling_drop():
+    sim = Simulation(falling_drop("contacts"), device=DEVICE)
+    ref = Simulation(falling_drop("cfl"), device=DEVICE)
+    s0 = sim.last_stats
+    for _ in range(30):
+        sim.step()
+        ref.step()
+    # the drop fell ~1.2 m at up to ~5 m/s: the CFL split the step into many substeps, and the cfl
+    # interval (the water's own CFL) runs heat every one of them; over the pairs' motion (a drop's
+    # pairs move together) heat runs once over the whole step
+    assert ref.substeps >= 8 and ref.heat_every == 1, (ref.substeps, ref.heat_every)
+    assert sim.substeps == ref.substeps and sim.heat_every == sim.substeps, (sim.substeps, sim.heat_every)
+    assert books(sim, s0) < 1e-9
+
+
+def test_heat_over_the_pairs_motion_freezes_the_spikes_drops_as_heat_every_substep():
+    # Fig. 10 as shipped (d = 5 mm) with --fast's options: drops land on the -40 degC block and freeze. Heat over
+    # the pairs' motion runs on intervals of several substeps (the drops' fall no longer sets
+    # them) and freezes the same ice. Measured 2026-12-24 (CPU, 240 steps): frozen mass +0.15 %
+    # against heat every substep (the cfl interval is every substep here: the CFL sets it).
+    # The air's heat differs by -3.4 %: a new contact (a drop landing) is seen at the next
+    # evaluation, and water's exposed area by the face count changes as a fresh drop packs
+    runs = {}
+    for interval in ("cfl", "contacts"):
+        sim = Simulation("ice_spike", overrides=fast_overrides() + [f"solver.heat_interval={interval}"], device=DEVICE)
+        s0 = sim.last_stats
+        everies = []
+        for _ in range(240):
+            sim.step()
+            everies.append(sim.heat_every)
+        assert books(sim, s0) < 1e-9
+        runs[interval] = (s0, sim.last_stats, everies)
+    (a0, a, ev_a), (b0, b, ev_b) = runs["cfl"], runs["contacts"]
+    assert max(ev_a) == 1 and max(ev_b) > 1
+    frozen_a, frozen_b = a.ice_mass_kg - a0.ice_mass_kg, b.ice_mass_kg - b0.ice_mass_kg
+    assert frozen_a > 0.005  # the spike grew (12 g)
+    assert frozen_b == pytest.approx(frozen_a, rel=0.01), (frozen_a, frozen_b)
+    assert b.n_bodies == 1

@@ -396,12 +396,15 @@ class SolverSettings(_Strict):
         "cycles: as many explicit steps as the limit needs (monotone); rkl1: Runge-Kutta-Legendre "
         "super-time-stepping (Meyer et al. 2014), s stages for s (s + 1) / 2 cycles, where s is at most half "
         "the cycles (stable, first order, not monotone: the sharpest modes change sign)")
-    heat_interval: Literal["substep", "cfl"] = Field(
+    heat_interval: Literal["substep", "cfl", "contacts"] = Field(
         "substep", description="how often heat (Eq. 1, Newton cooling) and the phase change run: substep: "
         "every substep; cfl: once per whole number of substeps that fits in the water's CFL limit "
         "(dfsph; with adaptive_cfl from the fastest ice or water at the step's start), over that interval, "
         "where contact springs set a shorter substep: nothing moves more than the CFL's 0.4 r_e between "
-        "two heat evaluations, as where the CFL sets the substep itself")
+        "two heat evaluations, as where the CFL sets the substep itself; contacts (adaptive_cfl): over the "
+        "longest interval in which no pair heat conducts through moves apart or together by more than "
+        "0.4 r_e (its relative speed at the step's start, x 1.25, plus g), up to the whole step: a drop "
+        "falling through the air, whose own pairs move together, no longer sets it. See README, Heat interval")
     exposed_area: Literal["surface_fit", "face_count"] = Field(
         "surface_fit", description="area of an ice particle in the air (Newton cooling): surface_fit: its "
         "exposed voxel faces, each weighted by the slope of the surface fitted through the exposed faces "

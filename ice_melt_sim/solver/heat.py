@@ -33,7 +33,7 @@ import math
 
 import warp as wp
 
-from .neighbour_lanes import LANES, append, block_count, cell_point, lane_run
+from .neighbour_lanes import LANES, append, block_count, cell_point, lane_run, tiled_blocks
 from .params import (AREA_SURFACE_FIT, HEAT_PAPER, ICE, RIGID, THERMAL_CONDUCTING, THERMAL_FIXED, THERMAL_INSULATED, WATER,
                      Params, hash_grid_dim, lap_viscosity)
 from .phase_change import eval_phase_change, settle_phase, temperature_of
@@ -591,6 +591,28 @@ def heat_cycle_pairs(
     temp_out[i] = t
 
 
+@wp.kernel
+def fastest_pair_speed(v: wp.array[wp.vec3], n_pairs: wp.array[wp.int32], pair_j: wp.array2d[wp.int32], n: int,
+                       out: wp.array[float], slot: int):
+    """The largest relative speed |v_i - v_j| [m/s] over the pairs the last build listed (heat's
+    pairs: what conducts), into out[slot] (zeroed by the caller): each block's largest, then one
+    atomic a block (a maximum is exact in any order). solver.heat_interval: contacts."""
+    b, lane = wp.tid()
+    i = b * wp.block_dim() + lane
+    s = float(0.0)
+    if i < n:
+        vi = v[i]
+        m = wp.min(n_pairs[i], pair_j.shape[1])
+        for k in range(m):
+            s = wp.max(s, wp.length(vi - v[pair_j[i, k]]))
+    top = wp.tile_max(wp.tile(s))
+    if lane == 0:
+        wp.atomic_max(out, slot, top[0])
+
+
+PAIR_SPEED_BLOCK = 256  # threads a block of fastest_pair_speed takes the largest of
+
+
 class HeatPairs:
     """The substep's conducting pairs within r_c (default operator only), for the heat sub-cycles,
     and a second buffer of phases and temperatures (a cycle reads one and writes the other)."""
@@ -648,6 +670,15 @@ class HeatPairs:
                                                                       self.book, int(self.skip_stamps), *out])
         wp.launch_tiled(search_rows_by_lanes, dim=[self.blocks], block_dim=LANES, device=dev,
                         inputs=[grid.id, p, state.x, model.thermal_mode, *rows, self.blocks, *out])
+
+    def eval_fastest_pair_speed(self, state, out: wp.array, slot: int) -> None:
+        """out[slot] = the largest relative speed over the listed pairs [m/s] (0 before a first
+        build); out[slot] is zeroed here."""
+        out[slot:slot + 1].zero_()
+        n = state.n
+        wp.launch_tiled(fastest_pair_speed, dim=[tiled_blocks(n, PAIR_SPEED_BLOCK, state.x.device)],
+                        device=state.x.device, inputs=[state.v, self.n_pairs, self.pair_j, n, out, slot],
+                        block_dim=PAIR_SPEED_BLOCK)
 
     def eval_heat_cycles(self, model, state, ambient: wp.array, grid: wp.HashGrid, dt: float, cycles: int,
                          n_touch: wp.array, area_fit: wp.array, n_changed: wp.array) -> None:

@@ -88,7 +88,8 @@ class Simulation:
         self._last_key = None
         self.graph_captures = 0
         self.replayed = False  # the last step's substeps were a replayed graph
-        self._speed_buf = None  # (1,) float, solver.adaptive_cfl's fastest speed
+        self._speed_buf = None  # (2,) float, solver.adaptive_cfl's fastest speed, heat's fastest pair (contacts)
+        self._heat_motion_s = None  # solver.heat_interval: contacts: the interval the pairs' motion allows [s]
         self._adaptive_n = None  # solver.adaptive_cfl's count of the last step
         self._stats_buf = wp.zeros(S.N_SLOTS, dtype=wp.float64, device=self.device)
         self._surface_builder = None
@@ -187,12 +188,21 @@ class Simulation:
         if "cfl" not in limits or st.n == 0:
             return
         if self._speed_buf is None:
-            self._speed_buf = wp.zeros(1, dtype=float, device=self.device)
+            self._speed_buf = wp.zeros(2, dtype=float, device=self.device)
         eval_fastest_speed(st, self._speed_buf, self.device)
+        pairs = self.solver.heat_pairs
+        by_pairs = self.scene.solver.heat_interval == "contacts" and pairs is not None
+        if by_pairs:
+            pairs.eval_fastest_pair_speed(st, self._speed_buf, 1)
+        speeds = self._speed_buf.numpy()  # (the one read: both speeds)
         g = float(np.linalg.norm(self.scene.gravity_m_s2))
-        v = max(1.25 * float(self._speed_buf.numpy()[0]) + g * dt, 0.1)
+        v = max(1.25 * float(speeds[0]) + g * dt, 0.1)
         h = self.model.params.support_radius_m
         limits["cfl"] = max(limits["cfl"], self.scene.solver.cfl_number * h / v)
+        # solver.heat_interval: contacts: the longest interval over which no listed pair of heat's
+        # moves apart or together by more than the CFL's 0.4 r_e (its speed 1.25 x now's, plus g)
+        self._heat_motion_s = (pair_motion_interval(1.25 * float(speeds[1]), g, self.scene.solver.cfl_number * h)
+                               if by_pairs else None)
         if "contact" in limits and self._all_bodies_pinned():
             # contact springs move only free bodies (a pinned one ignores its forces): with none
             # there, their limit guards nothing this step (the ice spike: drops freeze onto the
@@ -225,7 +235,16 @@ class Simulation:
         collider either (its own limit, 0.2 d a substep, scaled to 0.4 r_e)."""
         dt_sub = self.scene.time_step_s / n
         every = 1
-        if self.scene.solver.heat_interval == "cfl" and "cfl" in limits:
+        motion = getattr(self, "_heat_motion_s", None)
+        if self.scene.solver.heat_interval == "contacts" and motion is not None:
+            interval = motion
+            if "colliders" in limits:
+                p = self.model.params
+                interval = min(interval, 2.0 * p.support_radius_m / p.d * limits["colliders"])
+            # as few intervals as fit, of equal length (the last may be shorter: Simulation._loop)
+            parts = max(1, math.ceil(n * dt_sub / interval - 1e-9))
+            every = math.ceil(n / parts)
+        elif self.scene.solver.heat_interval in ("cfl", "contacts") and "cfl" in limits:
             interval = limits["cfl"]
             if "colliders" in limits:
                 # a collider moves at most 0.2 d a colliders-limit: 0.4 r_e in 2 r_e / d of them
@@ -239,7 +258,7 @@ class Simulation:
     @property
     def heat_evaluations(self) -> int:
         """Heat cycles a step of the current plan runs (what solver.max_substeps bounds)."""
-        return self.substeps // self.heat_every * self.heat_cycles
+        return -(-self.substeps // self.heat_every) * self.heat_cycles
 
     def _substeps(self) -> None:
         """The step's substeps: launched one by one, or replayed from captured graphs (a
@@ -288,18 +307,20 @@ class Simulation:
         """The step's substeps, launched, or (graphs: {with heat: graph} of this plan) each replayed
         from the graph of its kind, captured where missing (a capture runs nothing: the substep's
         launches are recorded, then replayed)."""
-        k = self.heat_every
-        for i in range(self.substeps):
-            # heat (and the phase change) at the first substep of each interval of k, over it
-            heat_dt = k * self.dt_sub if i % k == 0 else 0.0
+        k, n = self.heat_every, self.substeps
+        for i in range(n):
+            # heat (and the phase change) at the first substep of each interval of k, over it (the
+            # last interval may be shorter where k does not divide n: solver.heat_interval: contacts)
+            heat_dt = min(k, n - i) * self.dt_sub if i % k == 0 else 0.0
             if graphs is None:
                 self._substep(heat_dt)
                 continue
-            g = graphs.get(heat_dt > 0.0)
+            kind = 0 if heat_dt == 0.0 else min(k, n - i)  # (a graph per interval length)
+            g = graphs.get(kind)
             if g is None:
                 with wp.ScopedCapture(device=self.device) as cap:
                     self._substep(heat_dt)
-                g = graphs[heat_dt > 0.0] = cap.graph
+                g = graphs[kind] = cap.graph
             wp.capture_launch(g)
 
     def _substep(self, heat_dt: float) -> None:
@@ -579,6 +600,15 @@ def substep_plan(time_step_s: float, limits_s: dict[str, float]) -> tuple[int, i
         return substeps_for(time_step_s, limits_s), 1
     n = substeps_for(time_step_s, others)
     return n, heat_cycles_for(time_step_s / n, limits_s)
+
+
+def pair_motion_interval(speed: float, accel: float, reach: float) -> float:
+    """The longest time [s] in which two particles moving apart at `speed` [m/s] and accelerating
+    apart by at most `accel` [m/s^2] separate by `reach` [m]: speed t + accel t^2 / 2 = reach
+    (solver.heat_interval: contacts)."""
+    if speed <= 0.0 and accel <= 0.0:
+        return math.inf
+    return 2.0 * reach / (speed + math.sqrt(speed * speed + 2.0 * accel * reach))
 
 
 def heat_cycles_for(substep_s: float, limits_s: dict[str, float]) -> int:

@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# The thirtieth session's GPU calls (after a first call that copied .devwarp/a to /tmp/devwarp/a):
+#   bash bench/gpu_s30.sh ab SCENES   unpack (once a machine); for each scene, bench_paper.py --fast (heat on the
+#                                     CFL's interval, solver.heat_interval=cfl) and --fast with heat_interval=contacts,
+#                                     one after the other in this call: STEPS (15) timed steps after RUN_IN (45)
+#   bash bench/gpu_s30.sh tests       the heat-interval and graph tests on the card
+source bench/gpu_pack.sh
+mode=${1:-ab}
+export PYTHONPATH=/tmp/site:/tmp/site2:$PWD PYTHONUNBUFFERED=1
+mkdir -p /tmp/site && [ -d /tmp/site/warp ] || { cat /tmp/devwarp/a .devwarp/b | xz -dc | tar -C /tmp/site -xf - && \
+  pip install -q --no-index --no-deps --target /tmp/site2 .devwheels/*.whl >/dev/null 2>&1; }
+nvidia-smi --query-gpu=name,driver_version --format=csv,noheader | tee "$OUT/gpu.txt"
+if [ "$mode" = ab ]; then
+  for s in ${2//,/ }; do
+    for v in cfl contacts; do
+      x=(); [ "$v" = cfl ] || x=(--no-example-sph)
+      timeout "${BENCH_TIMEOUT:-200}" python3 bench/bench_paper.py --device cuda:0 --fast --steps "${STEPS:-15}" \
+        --run-in "${RUN_IN:-45}" "${x[@]}" --scenes "$s" --set "solver.heat_interval=$v" \
+        --json "$OUT/s30_${s}_$v.json" 2>"$OUT/s30_${s}_${v}_err.log" | grep -v "^|---" | tee "$OUT/s30_${s}_$v.md"
+      pack
+    done
+  done
+else
+  ICE_MELT_TEST_DEVICE=cuda:0 timeout 300 python3 -m pytest -q -x test/test_heat_interval.py test/test_graph.py -p no:cacheprovider \
+    >"$OUT/s30_tests.log" 2>&1
+  tail -3 "$OUT/s30_tests.log"
+  pack
+fi
