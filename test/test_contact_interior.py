@@ -135,7 +135,7 @@ def test_the_skip_changes_nothing_while_a_stack_lands_and_melts(scaling, switch)
         st = sim.last_stats
         assert n_interior0 == 27 + 1  # the base's 3 x 3 x 3 core and the top's centre
         assert st.n_water > 20  # melted during the run: the skip's phase check was exercised
-        assert interior_count(sim) < n_interior0 - 5  # the melt reached the cores
+        assert interior_count(sim) < n_interior0 - 3  # the melt reached the cores
         # the top cube at rest on the base (its centre 1.5 d above the base's top face, 0.065 m
         # less the sag before the melt; both have lost particles since): contacts held it
         tops = [b for b in sim.bodies() if b.center_of_mass_m[2] > 0.045]
@@ -146,7 +146,12 @@ def test_the_skip_changes_nothing_while_a_stack_lands_and_melts(scaling, switch)
     # (the same for the bodies' force sums skipping particles whose force is exactly zero,
     # rigid_bodies.accumulate_forces: most of a body's particles, inside it; and for the listed
     # contacts, with rows of CONTACT_ROW and of none, where every touching particle overflows)
-    run_pair(make, 210, check, switch)
+    # 200 steps: from ~210 on the base's top layer melts through under the top cube, which then
+    # drops (2026-12-24: from step 210 with the water's area in the air by exposed_area.water_area,
+    # 230 with the face count alone, which found the top cube's melt water off the base's lattice
+    # covered on every side), so "at rest" is read before that; 4 of the 28 interior particles
+    # have melted by then
+    run_pair(make, 200, check, switch)
 
 
 @pytest.mark.parametrize("switch", [skip_interior, list_contacts, contacts_by_lanes])

@@ -31,7 +31,7 @@ from __future__ import annotations
 import warp as wp
 
 from .neighbour_lanes import LANES, append, block_count, box_cells, cell_point, query_box_in
-from .params import ICE, Params, lattice_axis
+from .params import ICE, WATER, Params, lattice_axis, w_poly6
 
 wp.set_module_options({"enable_backward": False})
 
@@ -46,17 +46,110 @@ def body_rotation(slot: int, q: wp.array[wp.quat]) -> wp.quat:
     return wp.quat_identity()
 
 
+# below this fraction of a flat surface's colour gradient a water particle counts as inside the
+# water: the bulk's disorder alone reads 0.07 of it at the median, 0.26 at the 90th percentile
+# (a settled tank, Tait, d = 1 cm), its top layer 0.53-0.80
+WATER_SURFACE_MIN = wp.constant(0.2)
+WATER_PROBE_MAX = wp.constant(0.5)  # the colour a voxel out along the normal may read at a surface
+
+
+@wp.func
+def water_surface(grid: wp.uint64, i: int, xi: wp.vec3, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
+                  p: Params) -> wp.vec3:
+    """s n: the outward normal n of the water's surface at water particle i and its weight s =
+    |grad c| / |grad c|_flat, of the colour c = sum_j d^3 W_ij of every particle (water, ice, rigid:
+    each stands for a voxel); zero inside the water (s < WATER_SURFACE_MIN) and where the solid
+    fills the kernel (water against a wall or ice)."""
+    h = p.support_radius_m
+    k = -6.0 * 315.0 / (64.0 * wp.pi * wp.pow(h, 9.0)) * p.w_norm * p.d * p.d * p.d
+    g = wp.vec3(0.0)
+    for j in wp.hash_grid_query(grid, xi, h):
+        if j != i:
+            dx = xi - x[j]
+            r2 = wp.dot(dx, dx)
+            if r2 < h * h:
+                u = h * h - r2
+                g += (k * u * u) * dx
+    s = wp.length(g) / p.surface_gradient
+    if s < WATER_SURFACE_MIN:
+        return wp.vec3(0.0)
+    n = -wp.normalize(g)  # (grad c points into the water)
+    # a voxel out along n is the air where this is the surface: no solid particle within 0.6 d of it
+    # (ice resting on the water covers it; a wall or ice beside the surface, whose voxel faces hold
+    # the water off, does not), and the water's colour there 0.19 over a flat lattice surface, ~0.27 over a squeezed
+    # one, where under a squeezed top layer the second layer's gradient points up and a voxel below it
+    # is the water (~1). (The water's colour only: the wall beside fills part of the kernel.)
+    probe = xi + p.d * n
+    c = float(0.0)
+    for j in wp.hash_grid_query(grid, probe, h):
+        dx = probe - x[j]
+        r2 = wp.dot(dx, dx)
+        if phase[j] == WATER:
+            c += w_poly6(r2, h)
+        elif r2 < 0.36 * p.d * p.d:
+            return wp.vec3(0.0)
+    if c * p.w_norm * p.d * p.d * p.d >= WATER_PROBE_MAX:
+        return wp.vec3(0.0)
+    return s * n
+
+
+@wp.kernel
+def water_area(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
+               surface: wp.array[wp.vec3], area: wp.array[float]):
+    """A water particle's area in the air [m^2]: its weight s_i over the weights of the surface
+    particles around it facing the same way, spread over the surface's plane,
+    dA_i = d^2 s_i / max(1, sum_j s_j max(0, n_i . n_j) w2(|x_ij| across n_i)), w2 the 2D poly6
+    summing to 1 over a flat lattice layer: a partition of the surface among its particles, so a flat lattice
+    layer counts d^2 a particle, a squeezed surface layer (summed densities pack the top layer 1.4
+    to a d^2) or one two layers deep no more than its area, and a film on ice its top only.
+    Why not the face count (6 - n) d^2: water is not on a lattice, and a settled pool has 7-11
+    neighbours within 1.4 d everywhere, so the count finds it covered (no air at all). The heat pass
+    takes this where the count finds no open face, the count elsewhere (on the lattice it is exact,
+    and a lone drop, no gradient, keeps its six faces)."""
+    tid = wp.tid()
+    i = wp.hash_grid_point_id(grid, tid)
+    if phase[i] != WATER:
+        return
+    wi = surface[i]
+    si = wp.length(wi)
+    if si <= 0.0:
+        area[i] = 0.0
+        return
+    ni = wi / si
+    xi = x[i]
+    h = p.support_radius_m
+    sigma = float(0.0)
+    for j in wp.hash_grid_query(grid, xi, h):
+        if phase[j] == WATER:
+            wj = surface[j]
+            facing = wp.dot(ni, wj)  # s_j n_i . n_j
+            if facing > 0.0:
+                dx = x[j] - xi
+                across = dx - wp.dot(dx, ni) * ni
+                r2 = wp.dot(across, across)
+                if r2 < h * h:
+                    u = h * h - r2
+                    sigma += facing * p.surface_w2_norm * u * u * u
+    # (at most d^2 s_i: a lone surface particle, or one flagged by the bulk's disorder, is no
+    # patch of the kernel's width)
+    area[i] = p.d * p.d * si / wp.max(sigma, 1.0)
+
+
 @wp.kernel
 def exposed_faces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
                   slot: wp.array[wp.int32], q: wp.array[wp.quat], mask: wp.array[wp.int32],
-                  area: wp.array[float], surface_ids: wp.array[wp.int32], surface_count: wp.array[wp.int32]):
+                  area: wp.array[float], surface_ids: wp.array[wp.int32], surface_count: wp.array[wp.int32],
+                  water_n: wp.array[wp.vec3]):
     """Bit k of mask[i]: face k of ice particle i (in its body's lattice frame) is in the air.
-    Ice with a face in the air is listed for fitted_area; every particle's area is zeroed."""
+    Ice with a face in the air is listed for fitted_area; water gets its surface's weighted
+    normal (water_surface, for water_area); every particle's area is zeroed."""
     tid = wp.tid()
     i = wp.hash_grid_point_id(grid, tid)
     area[i] = 0.0
     if phase[i] != ICE:
         mask[i] = 0
+        if phase[i] == WATER:
+            water_n[i] = water_surface(grid, i, x[i], x, phase, p)
         return
     xi = x[i]
     rot = body_rotation(slot[i], q)
@@ -194,15 +287,20 @@ class SurfaceList:
         self.ids = wp.zeros(max(capacity, 1), dtype=wp.int32, device=device)
         self.count = wp.zeros(1, dtype=wp.int32, device=device)
         self.blocks = block_count(capacity, device)
+        self.water_n = wp.zeros(max(capacity, 1), dtype=wp.vec3, device=device)  # (water_surface's s n)
 
 
 def eval_exposed_area(model, state, grid: wp.HashGrid, rigid, mask: wp.array, area: wp.array,
                       surface: SurfaceList) -> None:
-    """area[i]: dA of every ice particle by the surface-fit rule [m^2] (0 elsewhere), this substep."""
+    """area[i]: dA of every ice particle by the surface-fit rule, of every water particle by the
+    surface's partition (water_area) [m^2], 0 elsewhere, this step."""
     p = model.params
     surface.count.zero_()
     wp.launch(exposed_faces, dim=state.n, device=model.device,
-              inputs=[grid.id, p, state.x, state.phase, rigid.slot, rigid.q, mask, area, surface.ids, surface.count])
+              inputs=[grid.id, p, state.x, state.phase, rigid.slot, rigid.q, mask, area, surface.ids, surface.count,
+                      surface.water_n])
     wp.launch_tiled(fitted_area, dim=[surface.blocks], block_dim=LANES, device=model.device,
                     inputs=[grid.id, p, state.x, state.phase, rigid.slot, rigid.r_body, mask, FIT_RADIUS_VOXELS,
                             surface.ids, surface.count, surface.blocks, area])
+    wp.launch(water_area, dim=state.n, device=model.device, inputs=[grid.id, p, state.x, state.phase, surface.water_n,
+                                                                    area])

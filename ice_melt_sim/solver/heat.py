@@ -116,8 +116,14 @@ def air_heat_rate(i: int, ph_i: int, ti: float, n_touch: int, t_air: float, air_
                   area_fit: wp.array[float]) -> wp.float64:
     """Newton cooling into conducting particle i [W]: h (T_air - T_i) dA, dA by the scene's rule."""
     d_a = exposed_area(n_touch, p)
-    if p.area_rule == AREA_SURFACE_FIT and ph_i == ICE:
-        d_a = area_fit[i]
+    if p.area_rule == AREA_SURFACE_FIT:
+        if ph_i == ICE:
+            d_a = area_fit[i]
+        elif ph_i == WATER and d_a == 0.0:
+            # (exposed_area.water_area: where the face count finds every face covered, as it does
+            # everywhere in a settled pool, the surface's partition; where it finds one open, on the
+            # lattice or in spray, the count)
+            d_a = area_fit[i]
     return wp.float64(air_htc_w_m2k * d_a) * (wp.float64(t_air) - wp.float64(ti))
 
 

@@ -65,6 +65,8 @@ class Params:
     density_diffusion: float  # delta of the continuity density's diffusion term (sph.density_pressure)
     density_relaxation: float  # fraction per substep toward the summed density inside the water (same)
     w_norm: float  # lattice calibration of poly6 (dimensionless)
+    surface_gradient: float  # |grad c| of the colour c = sum_j d^3 W_ij at a flat lattice surface's top layer [1/m]
+    surface_w2_norm: float  # 1 / sum of (h^2 - r^2)^3 over a plane of lattice neighbours [1/m^6] (exposed_area.water_area)
     grad_norm: float  # lattice calibration of the spiky gradient (dimensionless)
     cubic_norm: float  # lattice calibration of the cubic spline (dimensionless; dfsph)
     k_w: float  # Eq. 4 [N m]
@@ -164,6 +166,27 @@ def poly6_lattice_sum(d: float, h: float) -> float:
     full block of particles exactly at rest density (MCG03's kernel alone is off by several %)."""
     o = lattice_offsets(d, h)
     return float(np.sum(poly6_np(np.einsum("ij,ij->i", o, o), h)) * d**3)
+
+
+def poly6_surface_gradient(d: float, h: float) -> float:
+    """|grad c| [1/m] at the top layer of a flat half-space of lattice particles, c = sum_j d^3 W_ij
+    with W poly6 divided by its lattice sum (the colour a full block reads as 1): the water's
+    exposed area (exposed_area.water_area) counts d^2 there."""
+    o = lattice_offsets(d, h)
+    below = o[o[:, 2] < 0.0]
+    r2 = np.einsum("ij,ij->i", below, below)
+    k = 315.0 / (64.0 * math.pi * h**9)
+    g = np.sum(6.0 * k * (h * h - r2) ** 2 * (-below[:, 2])) * d**3
+    return float(g / poly6_lattice_sum(d, h))
+
+
+def plane_poly6_norm(d: float, h: float) -> float:
+    """1 / sum_j (h^2 - r_j^2)^3 over the lattice neighbours in a plane (self included): the surface
+    partition's 2D weight (exposed_area.water_area) sums to 1 over a flat lattice layer."""
+    o = lattice_offsets(d, h)
+    o = o[o[:, 2] == 0.0]
+    r2 = np.einsum("ij,ij->i", o, o)
+    return float(1.0 / np.sum((h * h - r2) ** 3))
 
 
 def cubic_np(r, h):
