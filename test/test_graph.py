@@ -199,3 +199,24 @@ def test_a_full_emitter_stops_with_one_warning_and_keeps_replaying():
     assert n0 < sim.state.n <= n0 + 12 and sim.state.n_sim == sim.model.capacity
     assert all(replayed[-10:]), replayed
     assert len(sim.particles()["position"]) == sim.state.n
+
+
+def test_heat_over_the_pairs_motion_replays_its_intervals_of_every_length():
+    # solver.heat_interval: contacts splits a step into intervals of k substeps that need not divide
+    # the step's n: the last is shorter, and has a graph of its own (Simulation._loop). Fig. 10 as
+    # shipped with --fast's options and contacts: plans of 7 substeps with heat every 2, 3 or 4
+    # (measured 2026-12-24). Bitwise the launched run
+    from ice_melt_sim.scene.fast import fast_overrides
+
+    plans = set()
+
+    def note(sim, k):
+        plans.add((sim.substeps, sim.heat_every))
+
+    def make(graph):
+        return Simulation("ice_spike", overrides=[*fast_overrides(), "solver.heat_interval=contacts"], device=DEVICE,
+                          graph=graph)
+
+    b = same_run(make, 90, between=note)
+    assert any(n % k for n, k in plans), plans
+    assert any(len(g) == 3 for g in b._graphs.values()), b._graphs  # none, k, and the remainder

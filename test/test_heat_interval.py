@@ -121,10 +121,10 @@ def test_heat_over_the_pairs_motion_freezes_the_spikes_drops_as_heat_every_subst
     # the pairs' motion runs on intervals of several substeps (the drops' fall no longer sets
     # them) and freezes the same ice. Measured 2026-12-24 (CPU, 240 steps): frozen mass -0.30 %
     # against heat every substep (the cfl interval is every substep here: the CFL sets it; before
-    # the water's area in the air, exposed_area.water_area, +0.15 %). The air's heat differs by
-    # -23 % (56 against 73 J, against 4.1 kJ of latent heat frozen out): a new contact (a drop
-    # landing) is seen at the next evaluation, and a fresh drop's touching neighbours, which say
-    # whether its area is the face count's or the surface's, are counted once a step, not as it packs
+    # the water's area in the air, exposed_area.water_area, +0.15 %). The air's net heat differs by
+    # -23 % (56 against 73 J, beside 4.1 kJ of latent heat frozen out), the difference of what the
+    # warmer air gives the block (367 against 372 J, -1.3 %) and what it takes from the drops (311
+    # against 299 J, +4 %): a new contact (a drop landing) is seen at the next evaluation
     runs = {}
     for interval in ("cfl", "contacts"):
         sim = Simulation("ice_spike", overrides=fast_overrides() + [f"solver.heat_interval={interval}"], device=DEVICE)
