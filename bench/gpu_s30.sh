@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # The thirtieth session's GPU calls (after a first call that copied .devwarp/a to /tmp/devwarp/a):
-#   bash bench/gpu_s30.sh ab SCENES   unpack (once a machine); for each scene, bench_paper.py --fast (heat on the
+#   bash bench/gpu_s30.sh ab S:R,...  unpack (once a machine); for each scene S, bench_paper.py --fast (heat on the
 #                                     CFL's interval, solver.heat_interval=cfl) and --fast with heat_interval=contacts,
-#                                     one after the other in this call: STEPS (15) timed steps after RUN_IN (45)
+#                                     one after the other in this call: STEPS (10) timed steps after R (RUN_IN, 45)
 #   bash bench/gpu_s30.sh tests       the heat-interval and graph tests on the card
 source bench/gpu_pack.sh
 mode=${1:-ab}
@@ -11,13 +11,17 @@ mkdir -p /tmp/site && [ -d /tmp/site/warp ] || { cat /tmp/devwarp/a .devwarp/b |
   pip install -q --no-index --no-deps --target /tmp/site2 .devwheels/*.whl >/dev/null 2>&1; }
 nvidia-smi --query-gpu=name,driver_version --format=csv,noheader | tee "$OUT/gpu.txt"
 if [ "$mode" = ab ]; then
-  for s in ${2//,/ }; do
+  # SCENE:RUN_IN,... ; the first run of a fresh machine compiles the kernels (FIRST_TIMEOUT)
+  t=${FIRST_TIMEOUT:-220}
+  for item in ${2//,/ }; do
+    s=${item%%:*}; r=${item#*:}; [ "$r" = "$item" ] && r=${RUN_IN:-45}
     for v in cfl contacts; do
-      x=(); [ "$v" = cfl ] || x=(--no-example-sph)
-      timeout "${BENCH_TIMEOUT:-200}" python3 bench/bench_paper.py --device cuda:0 --fast --steps "${STEPS:-15}" \
-        --run-in "${RUN_IN:-45}" "${x[@]}" --scenes "$s" --set "solver.heat_interval=$v" \
+      x=(--no-example-sph)
+      timeout "$t" python3 bench/bench_paper.py --device cuda:0 --fast --steps "${STEPS:-10}" \
+        --run-in "$r" "${x[@]}" --scenes "$s" --set "solver.heat_interval=$v" \
         --json "$OUT/s30_${s}_$v.json" 2>"$OUT/s30_${s}_${v}_err.log" | grep -v "^|---" | tee "$OUT/s30_${s}_$v.md"
       pack
+      t=${BENCH_TIMEOUT:-130}
     done
   done
 else
