@@ -15,7 +15,7 @@ def test_every_builtin_scene_takes_the_fast_options(name):
     scene, _ = load_scene(name, fast_overrides())
     assert scene.solver.pressure_model == "dfsph" and scene.solver.adaptive_cfl
     assert scene.contact.stiffness_scaling == "body" and scene.contact.sag_fraction == 0.02
-    assert scene.solver.heat_stepping == "rkl1" and scene.solver.heat_interval == "cfl"
+    assert scene.solver.heat_stepping == "rkl1" and scene.solver.heat_interval == "contacts"
     assert len(FAST_OVERRIDES) == 6
 
 

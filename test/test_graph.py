@@ -158,7 +158,7 @@ def test_graph_replay_matches_with_heat_in_rkl1_stages():
 
 def test_substep_graphs_replay_what_a_whole_steps_graph_and_the_launches_do():
     # the default graphs are a substep's, one of each kind: with heat and without where heat runs
-    # every k-th substep (--fast's solver.heat_interval: cfl; the warm tank with ice, 8 substeps a
+    # every k-th substep (--fast's solver.heat_interval: contacts, cfl until 2026-12-24; the warm tank with ice, 8 substeps a
     # step, heat in RKL1 stages at the first). Bitwise the launched run and the run with a whole
     # step's graph (graph="step"), with the same count of captures (a plan's graphs count once)
     from ice_melt_sim.scene.fast import fast_overrides

@@ -1,9 +1,10 @@
-"""solver.heat_interval: cfl (part of --fast): where contact springs set a shorter substep than the
+"""solver.heat_interval: cfl (part of --fast until 2026-12-24): where contact springs set a shorter substep than the
 water's CFL limit, heat (Eq. 1, Newton cooling) and the phase change run once per whole number of
 substeps that fits in that limit, over it (Simulation._set_plan). Between two heat evaluations no
 ice or water then moves more than 0.4 r_e, as between two substeps where the CFL sets the substep.
 The books stay exact; the melt matches heat every substep; where the CFL (or a collider) sets the
-substep, heat runs every substep as before."""
+substep, heat runs every substep as before. contacts (part of --fast since): over the longest
+interval in which no pair of heat's moves by more than 0.4 r_e against its partner, up to the step."""
 
 import math
 
@@ -119,9 +120,12 @@ def test_heat_over_the_pairs_motion_runs_once_a_step_for_a_falling_drop():
 def test_heat_over_the_pairs_motion_freezes_the_spikes_drops_as_heat_every_substep():
     # Fig. 10 as shipped (d = 5 mm) with --fast's options: drops land on the -40 degC block and freeze. Heat over
     # the pairs' motion runs on intervals of several substeps (the drops' fall no longer sets
-    # them) and freezes the same ice. Measured 2026-12-24 (CPU, 240 steps): frozen mass -0.30 %
-    # against heat every substep (the cfl interval is every substep here: the CFL sets it; before
-    # the water's area in the air, exposed_area.water_area, +0.15 %). The air's net heat differs by
+    # them) and freezes the same ice. Measured 2026-12-24 (240 steps): frozen mass -0.30 % against
+    # heat every substep (the cfl interval is every substep here: the CFL sets it; before the
+    # water's area in the air, exposed_area.water_area, +0.15 %), and -0.30 to +0.69 % over four
+    # realisations (the nozzle moved by 0-2 um: which drop lands where changes; heat every substep
+    # itself spreads by 0.2 %, heat over the pairs' motion by 0.85 %); on an NVIDIA H200 -1.19 %.
+    # Bound 2 %. The air's net heat differs by
     # -23 % (56 against 73 J, beside 4.1 kJ of latent heat frozen out), the difference of what the
     # warmer air gives the block (367 against 372 J, -1.3 %) and what it takes from the drops (311
     # against 299 J, +4 %): a new contact (a drop landing) is seen at the next evaluation
@@ -139,5 +143,5 @@ def test_heat_over_the_pairs_motion_freezes_the_spikes_drops_as_heat_every_subst
     assert max(ev_a) == 1 and max(ev_b) > 1
     frozen_a, frozen_b = a.ice_mass_kg - a0.ice_mass_kg, b.ice_mass_kg - b0.ice_mass_kg
     assert frozen_a > 0.005  # the spike grew (12 g)
-    assert frozen_b == pytest.approx(frozen_a, rel=0.01), (frozen_a, frozen_b)
+    assert frozen_b == pytest.approx(frozen_a, rel=0.02), (frozen_a, frozen_b)
     assert b.n_bodies == 1

@@ -14,9 +14,12 @@ What each option changes, and why none is the default (the README's items on eac
   a resting body sagging 2 % of a voxel; doubles the contact limit on the substep.
 - ``solver.heat_stepping=rkl1``: heat's sub-cycles as Runge-Kutta-Legendre stages where they are
   at most half the cycles; exact books, not monotone.
-- ``solver.heat_interval=cfl``: where contact springs set a shorter substep than the water's CFL
-  limit, heat runs once per CFL step, over it; exact books, and the melt water appears once per
-  interval.
+- ``solver.heat_interval=contacts`` (``cfl`` until 2026-12-24): heat runs over the longest
+  interval in which none of its pairs moves by more than 0.4 r_e relative to its partner, up to the
+  whole step, so neither the contact springs nor a falling drop's CFL set it; exact books; the melt
+  water appears once per interval, and a new contact is seen up to an interval late (NVIDIA H200,
+  2026-12-24: the icicle 43.3 -> 33.6 ms a step, large_melt after 45 steps 20.5 -> 17.1, the
+  heater 21.8 -> 18.6).
 """
 
 from __future__ import annotations
@@ -27,7 +30,7 @@ FAST_OVERRIDES = (
     "contact.stiffness_scaling=body",
     "contact.sag_fraction=0.02",
     "solver.heat_stepping=rkl1",
-    "solver.heat_interval=cfl",
+    "solver.heat_interval=contacts",
 )
 
 
