@@ -74,6 +74,7 @@ class Simulation:
         self.radiation = Radiation(self.model)
         self.cc = ConnectedComponents(self.model.capacity, self.device)
         dt = self.scene.time_step_s
+        self._heat_motion_s = None  # solver.heat_interval: contacts: the interval the pairs' motion allows [s]
         self._set_plan(substep_plan(dt, self.model.substep_limits_s)[0], self.model.substep_limits_s)
         if self.heat_evaluations > self.scene.solver.max_substeps:
             worst = min(self.model.substep_limits_s, key=self.model.substep_limits_s.get)
@@ -89,7 +90,6 @@ class Simulation:
         self.graph_captures = 0
         self.replayed = False  # the last step's substeps were a replayed graph
         self._speed_buf = None  # (2,) float, solver.adaptive_cfl's fastest speed, heat's fastest pair (contacts)
-        self._heat_motion_s = None  # solver.heat_interval: contacts: the interval the pairs' motion allows [s]
         self._adaptive_n = None  # solver.adaptive_cfl's count of the last step
         self._stats_buf = wp.zeros(S.N_SLOTS, dtype=wp.float64, device=self.device)
         self._surface_builder = None
@@ -235,7 +235,7 @@ class Simulation:
         collider either (its own limit, 0.2 d a substep, scaled to 0.4 r_e)."""
         dt_sub = self.scene.time_step_s / n
         every = 1
-        motion = getattr(self, "_heat_motion_s", None)
+        motion = self._heat_motion_s
         if self.scene.solver.heat_interval == "contacts" and motion is not None:
             interval = motion
             if "colliders" in limits:
