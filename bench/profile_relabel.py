@@ -3,10 +3,11 @@
     python bench/profile_relabel.py --device cuda:0 [--scene large_melt] [--run-in 45] [--steps 10] [--fast]
 
 Runs the scene (its paper-scale preset, --fast's options by default), then times, over --steps steps:
-the whole step as the node steps it; the same with the relabelling skipped (_label_bodies a no-op,
-so the bodies are stale: a timing, not a simulation); and the relabelling's parts, each with a
-device synchronisation (the grid build, the connected components, RigidBodies.relabel's device work
-and host reads, the interior list). Not a test.
+the whole step as the node steps it; then counts the relabellings of as many steps; then times the
+relabelling's parts, each with a device synchronisation (the grid build, the connected components,
+RigidBodies.relabel's device work and host reads, the interior list). (A step with the relabelling
+skipped is no measure of its cost: melted particles stay in the body and the steps after differ.)
+Not a test.
 """
 
 from __future__ import annotations
@@ -61,8 +62,6 @@ def main() -> None:
     sim._label_bodies = counting
     timed_steps(a.steps)
     n_relabels = len(relabels)
-    sim._label_bodies = lambda *args, **kw: sim.n_bodies
-    without = timed_steps(a.steps)
     sim._label_bodies = label
 
     # the parts, synchronised (only inside the relabelling: the substeps' graphs must not sync)
@@ -115,8 +114,7 @@ def main() -> None:
     s = sim.last_stats
     print(f"{a.scene} on {wp.get_device(dev).name}: ice {s.n_ice}, water {s.n_water}, rigid {s.n_rigid}, "
           f"bodies {s.n_bodies}, substeps {sim.substeps}")
-    print(f"step median {statistics.median(with_relabel):.2f} ms with the relabelling "
-          f"({n_relabels} of {a.steps} steps relabelled), {statistics.median(without):.2f} ms without")
+    print(f"step median {statistics.median(with_relabel):.2f} ms ({n_relabels} of the next {a.steps} steps relabelled)")
     for k, v in parts.items():
         print(f"  {k:32s} median {statistics.median(v):7.3f} ms over {len(v)} calls")
 
