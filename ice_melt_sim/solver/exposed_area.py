@@ -31,7 +31,7 @@ from __future__ import annotations
 import warp as wp
 
 from .neighbour_lanes import LANES, append, block_count, box_cells, cell_point, query_box_in
-from .params import ICE, WATER, Params, lattice_axis, w_poly6
+from .params import ICE, WATER, Params, grad_poly6, lattice_axis, w_poly6
 
 wp.set_module_options({"enable_backward": False})
 
@@ -61,15 +61,11 @@ def water_surface(grid: wp.uint64, i: int, xi: wp.vec3, x: wp.array[wp.vec3], ph
     each stands for a voxel); zero inside the water (s < WATER_SURFACE_MIN) and where the solid
     fills the kernel (water against a wall or ice)."""
     h = p.support_radius_m
-    k = -6.0 * 315.0 / (64.0 * wp.pi * wp.pow(h, 9.0)) * p.w_norm * p.d * p.d * p.d
     g = wp.vec3(0.0)
     for j in wp.hash_grid_query(grid, xi, h):
         if j != i:
-            dx = xi - x[j]
-            r2 = wp.dot(dx, dx)
-            if r2 < h * h:
-                u = h * h - r2
-                g += (k * u * u) * dx
+            g += grad_poly6(xi - x[j], h)
+    g = (p.w_norm * p.d * p.d * p.d) * g
     s = wp.length(g) / p.surface_gradient
     if s < WATER_SURFACE_MIN:
         return wp.vec3(0.0)

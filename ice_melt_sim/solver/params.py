@@ -98,6 +98,16 @@ def w_poly6(r2: float, h: float) -> float:
 
 
 @wp.func
+def grad_poly6(xij: wp.vec3, h: float) -> wp.vec3:
+    """The gradient of w_poly6 at xij = x_i - x_j (0 beyond h)."""
+    r2 = wp.dot(xij, xij)
+    if r2 >= h * h:
+        return wp.vec3(0.0)
+    u = h * h - r2
+    return (-6.0 * 315.0 / (64.0 * wp.pi * wp.pow(h, 9.0)) * u * u) * xij
+
+
+@wp.func
 def grad_spiky(rij: wp.vec3, r: float, h: float) -> wp.vec3:
     """Gradient w.r.t. x_i of the spiky kernel, rij = x_i - x_j (uncalibrated: see
     spiky_gradient_lattice_moment)."""

@@ -228,30 +228,34 @@ class Simulation:
         return bool(np.all(rb.pinned_host[: rb.count]))
 
     def _set_plan(self, n: int, limits: dict[str, float]) -> None:
-        """The step's plan: n substeps; heat every heat_every of them (solver.heat_interval: cfl,
-        else 1), in heat_cycles cycles over that interval. heat_every is the largest divisor of n
-        whose interval fits in limits' CFL limit: between two heat evaluations no ice or water
-        moves more than 0.4 r_e, as between two substeps where the CFL sets the substep, and no
-        collider either (its own limit, 0.2 d a substep, scaled to 0.4 r_e)."""
+        """The step's plan: n substeps; heat every heat_every of them (solver.heat_interval: cfl or
+        contacts, else 1), in heat_cycles cycles over that interval. With cfl, heat_every is the
+        largest divisor of n whose interval fits in limits' CFL limit: between two heat evaluations
+        no ice or water moves more than 0.4 r_e, as between two substeps where the CFL sets the
+        substep, and no collider either (its own limit, 0.2 d a substep, scaled to 0.4 r_e). With
+        contacts, the interval the pairs' motion allows (_plan_adaptive), bounded by the colliders'
+        the same way, split into as few near-equal parts as fit (the last may be shorter)."""
         dt_sub = self.scene.time_step_s / n
         every = 1
-        motion = self._heat_motion_s
-        if self.scene.solver.heat_interval == "contacts" and motion is not None:
-            interval = motion
-            if "colliders" in limits:
-                p = self.model.params
-                interval = min(interval, 2.0 * p.support_radius_m / p.d * limits["colliders"])
-            # as few intervals as fit, of equal length (the last may be shorter: Simulation._loop)
-            parts = max(1, math.ceil(n * dt_sub / interval - 1e-9))
-            every = math.ceil(n / parts)
-        elif self.scene.solver.heat_interval in ("cfl", "contacts") and "cfl" in limits:
+        mode = self.scene.solver.heat_interval
+        by_pairs = mode == "contacts" and self._heat_motion_s is not None
+        interval = None
+        if by_pairs:
+            interval = self._heat_motion_s
+        elif mode in ("cfl", "contacts") and "cfl" in limits:
             interval = limits["cfl"]
+        if interval is not None:
             if "colliders" in limits:
                 # a collider moves at most 0.2 d a colliders-limit: 0.4 r_e in 2 r_e / d of them
                 p = self.model.params
                 interval = min(interval, 2.0 * p.support_radius_m / p.d * limits["colliders"])
-            most = max(1, int(interval / dt_sub + 1e-9))
-            every = max(k for k in range(1, n + 1) if n % k == 0 and k <= most)
+            if by_pairs:
+                # as few intervals as fit, of equal length (the last may be shorter: Simulation._loop)
+                parts = max(1, math.ceil(n * dt_sub / interval - 1e-9))
+                every = math.ceil(n / parts)
+            else:
+                most = max(1, int(interval / dt_sub + 1e-9))
+                every = max(k for k in range(1, n + 1) if n % k == 0 and k <= most)
         self.substeps, self.heat_every, self.dt_sub = n, every, dt_sub
         self.heat_cycles = heat_cycles_for(every * dt_sub, limits)
 
@@ -304,23 +308,23 @@ class Simulation:
         self.replayed = graph is not None  # (benchmarks report it: a step launched kernel by kernel is host-bound)
 
     def _loop(self, graphs: dict | None = None) -> None:
-        """The step's substeps, launched, or (graphs: {with heat: graph} of this plan) each replayed
+        """The step's substeps, launched, or (graphs: {substeps heat covers, 0 for none: graph} of this plan) each replayed
         from the graph of its kind, captured where missing (a capture runs nothing: the substep's
         launches are recorded, then replayed)."""
         k, n = self.heat_every, self.substeps
         for i in range(n):
             # heat (and the phase change) at the first substep of each interval of k, over it (the
             # last interval may be shorter where k does not divide n: solver.heat_interval: contacts)
-            heat_dt = min(k, n - i) * self.dt_sub if i % k == 0 else 0.0
+            length = min(k, n - i) if i % k == 0 else 0  # (substeps heat covers from here; a graph per length)
+            heat_dt = length * self.dt_sub
             if graphs is None:
                 self._substep(heat_dt)
                 continue
-            kind = 0 if heat_dt == 0.0 else min(k, n - i)  # (a graph per interval length)
-            g = graphs.get(kind)
+            g = graphs.get(length)
             if g is None:
                 with wp.ScopedCapture(device=self.device) as cap:
                     self._substep(heat_dt)
-                g = graphs[kind] = cap.graph
+                g = graphs[length] = cap.graph
             wp.capture_launch(g)
 
     def _substep(self, heat_dt: float) -> None:
