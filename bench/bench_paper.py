@@ -44,7 +44,7 @@ def timed(obj, name: str, into: dict, key: str, device):
 
 def bench_scene(name: str, device: str, steps: int, run_in: int, extra=(), heat_direct: bool = False,
                 all_contacts: bool = False, separate_tension: bool = False, all_force_sums: bool = False,
-                graph: str = "substep") -> dict:
+                graph: str = "substep", switches: dict | None = None) -> dict:
     from ice_melt_sim.scene.paper_scale import PAPER_SCALE, paper_overrides
     from ice_melt_sim.solver import Simulation
 
@@ -54,6 +54,10 @@ def bench_scene(name: str, device: str, steps: int, run_in: int, extra=(), heat_
     sim.solver.skip_interior_contacts = not all_contacts
     sim.solver.fuse_interfacial_tension = not separate_tension
     sim.solver.rigid.skip_zero_forces = not all_force_sums
+    for k, v in (switches or {}).items():
+        if not hasattr(sim.solver, k):
+            raise SystemExit(f"--switch {k}: the Solver has no such switch")
+        setattr(sim.solver, k, v)
     for _ in range(run_in):
         sim.step()
     wp.synchronize_device(sim.device)
@@ -162,6 +166,8 @@ def main(argv=None) -> int:
     ap.add_argument("--graph", choices=("substep", "step"), default="substep", help="the substeps replayed from "
                     "a substep's graphs (the default) or a whole step's (the code before 2026-12-24's twenty-seventh "
                     "session), for a before/after in one run")
+    ap.add_argument("--switch", action="append", default=[], help="a Solver switch for a before/after in one run, "
+                    "NAME=0 or NAME=1 (e.g. keep_contact_lists=0: the contact candidates queried every substep)")
     ap.add_argument("--set", action="append", default=[], help="a scene override for every scene (KEY=VALUE), "
                     "after the paper-scale ones: e.g. solver.pressure_model=dfsph")
     ap.add_argument("--fast", action="store_true", help="the fast option set (scene/fast.py, the CLI's --fast) "
@@ -174,12 +180,13 @@ def main(argv=None) -> int:
     init_warp()
     from bench_solver import time_warp_example_sph
 
+    switches = {k: bool(int(v)) for k, v in (x.split("=", 1) for x in a.switch)}
     rows = []
     for name in [x for x in a.scenes.split(",") if x]:
         r = bench_scene(name, a.device, a.steps, a.run_in, a.set, a.heat_direct, a.all_contacts, a.separate_tension,
-                        a.all_force_sums, a.graph)
+                        a.all_force_sums, a.graph, switches)
         r.update(heat_direct=a.heat_direct, all_contacts=a.all_contacts, separate_tension=a.separate_tension,
-                 all_force_sums=a.all_force_sums, graph=a.graph)
+                 all_force_sums=a.all_force_sums, graph=a.graph, switches=switches)
         if not a.no_example_sph:
             r["example_sph"] = time_warp_example_sph(a.device, r["ice"] + r["water"] + r["rigid"], 40)
         rows.append(r)
@@ -190,7 +197,7 @@ def main(argv=None) -> int:
     tag = " ".join([*a.set, *(["heat direct"] if a.heat_direct else []), *(["all contacts"] if a.all_contacts else []),
                     *(["separate tension"] if a.separate_tension else []),
                     *(["all force sums"] if a.all_force_sums else []),
-                    *(["a step's graph"] if a.graph == "step" else [])])
+                    *(["a step's graph"] if a.graph == "step" else []), *a.switch])
     for r in rows:
         split = ", ".join(f"{k} {v:.1f}" for k, v in sorted(r["split_ms"].items(), key=lambda kv: -kv[1]) if v >= 0.05)
         e = r.get("example_sph", {})

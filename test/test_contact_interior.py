@@ -85,6 +85,20 @@ def contacts_by_lanes(sim, on: bool) -> None:
     t.lane_rows = t.ids.shape[0] if on else -1
 
 
+def keep_lists(sim, on: bool) -> None:
+    # count_contacts' candidates kept over substeps (contact.ContactLists), or queried every substep
+    sim.solver.keep_contact_lists = on
+
+
+def keep_no_candidate(sim, on: bool) -> None:
+    # kept rows of none: every listed particle overflows its kept row and queries the grid each substep
+    if on:
+        t = sim.solver.touching
+        t.kept_rows = wp.zeros((t.kept_rows.shape[0], 0), dtype=wp.int32, device=sim.device)
+    else:
+        sim.solver.keep_contact_lists = False
+
+
 def list_no_contact(sim, on: bool) -> None:
     # rows of none: a particle touching anything queries the grid (the overflow path)
     if on:
@@ -118,7 +132,8 @@ def run_pair(make_scene, steps: int, check=None, switch=skip_interior):
 @pytest.mark.parametrize("scaling, switch", [("particle", skip_interior), ("body", skip_interior),
                                              ("particle", skip_zero_forces), ("body", skip_zero_forces),
                                              ("body", list_contacts), ("body", list_no_contact),
-                                             ("body", contacts_by_lanes)])
+                                             ("body", contacts_by_lanes), ("body", keep_lists),
+                                             ("body", keep_no_candidate)])
 def test_the_skip_changes_nothing_while_a_stack_lands_and_melts(scaling, switch):
     # a 5-voxel cube at 272.9 K on a table and a 3-voxel one at 240 K dropped 1 cm on to it, in air
     # warm enough that the base melts to its core within the run (thermal_time_scale 250): ice-ice
@@ -248,3 +263,44 @@ def test_contact_rows_by_the_lanes_of_a_block_are_the_threads_rows(skip):
     assert np.sum(counts[listed] > 0) > 9 and sorted(contacts) == [9, 34]
     for a, b in zip(by_threads, by_lanes, strict=True):
         np.testing.assert_array_equal(a, b)
+
+
+def test_kept_contact_rows_list_once_a_step_at_rest_and_as_often_as_a_fall_needs():
+    # contact.ContactLists: a 5-voxel cube dropped 2 cm on to a table (cold, no heat exchange: no
+    # phase changes), with kept rows and with a query every substep. The runs agree bit for bit
+    # (each substep's rows are put in the query's order), and the kept rows are listed again
+    # only where they must be: while the cube falls (faster than half the skin, 0.125 d, every few
+    # substeps) and once a step (a step begins with them stale) once it rests
+    def make():
+        return scene([box("table", "rigid", (0.08, 0.08, 0.02), (0, 0, -0.01), 260.0),
+                      box("cube", "ice", (5 * D,) * 3, (0, 0, 0.045), 260.0)],
+                     voxel_size_m=D, time_step_s=0.005, fluid_enabled=False,
+                     ambient={"heat_transfer_coefficient_w_m2k": 0.0}, contact={"stiffness_scaling": "body"})
+
+    sims = [Simulation(make(), device=DEVICE) for _ in range(2)]
+    sims[1].solver.keep_contact_lists = False
+    a, b = sims
+    listings = a.solver.touching.listings
+
+    def run(steps):
+        before = int(listings.numpy()[0])
+        for _ in range(steps):
+            a.step()
+            b.step()
+            assert_same_runs([a.state.x.numpy(), a.solver.rigid.f_contact.numpy(), a.solver.rigid.contacts.numpy()],
+                             [b.state.x.numpy(), b.solver.rigid.f_contact.numpy(), b.solver.rigid.contacts.numpy()],
+                             DEVICE)
+        return int(listings.numpy()[0]) - before
+
+    n_sub = a.substeps
+    assert n_sub >= 4
+    falling = run(14)  # 2 cm fall: 64 ms, landed by step 13
+    # at least once a half skin fallen (2 cm / 1.25 mm: 16; 20 on the CPU, 2026-12-24), more than once a step
+    assert falling >= 0.02 / (0.5 * contact.CONTACT_SKIN * D)
+    run(66)  # settles
+    resting = run(20)
+    assert resting == 20  # once a step: the rows kept over the step's other substeps
+    cube = a.bodies()[0]
+    assert np.linalg.norm(cube.linear_velocity_m_s) < 1e-3
+    assert cube.center_of_mass_m[2] == pytest.approx(0.025, abs=0.001)  # on the table (its top at z = 0)
+    assert int(a.solver.rigid.contacts.numpy()[0]) == 25  # its 5 x 5 face on the table's faces

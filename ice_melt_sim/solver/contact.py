@@ -42,7 +42,7 @@ import math
 import numpy as np
 import warp as wp
 
-from .neighbour_lanes import LANES, append, block_count, cell_point, lane_run
+from .neighbour_lanes import LANES, append, block_count, cell_point, lane_run, query_box_in
 from .params import ICE, RIGID, Params
 
 wp.set_module_options({"enable_backward": False})
@@ -515,7 +515,8 @@ ice_contacts_listed = _ice_contacts_kernel(True)
 # search, with more to do a row, lost to the threads at 48k rows, 11 a block)
 CONTACT_LANE_ROWS_PER_BLOCK = 8
 CONTACT_BLOCKS_PER_SM = 32  # one-warp blocks a multiprocessor (as heat's search)
-ContactRow = wp.types.vector(length=CONTACT_ROW, dtype=wp.int32)
+KEPT_ROW = 16  # candidates ContactLists keeps per particle (kept_candidate); more: it queries each substep
+KeptRow = wp.types.vector(length=KEPT_ROW, dtype=wp.int32)
 
 
 @wp.func
@@ -542,6 +543,51 @@ def contact_candidate(i: int, j: int, xi: wp.vec3, s_i: int, d: float, x: wp.arr
     return out
 
 
+@wp.func
+def kept_candidate(i: int, j: int, xi: wp.vec3, s_i: int, d: float, skin: float, x: wp.array[wp.vec3],
+                   phase: wp.array[wp.int32], slot: wp.array[wp.int32], face_normal: wp.array[wp.vec3],
+                   collider_of: wp.array[wp.int32]) -> bool:
+    """Whether j may become one of i's contact_candidate pairs (listed) while neither moves more
+    than skin / 2 (ContactLists.keep): contact_candidate's region grown by skin, a superset. Ice of
+    another body (or of none) within d + skin; a static rigid face's slab and cell grown by skin on
+    every side (the face's test is per axis of its lattice, so a relative move of skin changes each
+    coordinate by at most that); a rigid sphere within d + skin; a collider's particle always (the
+    lists are kept only without colliders: they move and turn)."""
+    if j == i:
+        return False
+    ph = phase[j]
+    xij = xi - x[j]
+    if ph == RIGID:
+        if collider_of[j] >= 0:
+            return True
+        n_lat = face_normal[j]
+        if wp.dot(n_lat, n_lat) > 0.5:
+            s = wp.dot(xij, n_lat)
+            if s <= -skin or s >= d + skin:
+                return False
+            lat = xij - s * n_lat
+            for k in range(3):
+                if wp.abs(n_lat[k]) < 0.5 and wp.abs(lat[k]) >= 0.5 * d + skin:
+                    return False
+            return True
+        return wp.length(xij) < d + skin
+    if ph == ICE and slot[j] != s_i:
+        return wp.length(xij) < d + skin
+    return False
+
+
+@wp.func
+def candidate_pair(i: int, j: int, xi: wp.vec3, s_i: int, d: float, skin: float, x: wp.array[wp.vec3],
+                   phase: wp.array[wp.int32], slot: wp.array[wp.int32], face_normal: wp.array[wp.vec3],
+                   collider_of: wp.array[wp.int32], coll_rot_rel: wp.array[wp.quat]) -> wp.vec2i:
+    """contact_candidate (skin 0: this substep's pairs and counts), or with skin > 0 kept_candidate
+    as (listed, 0): the rows ContactLists keeps over several substeps, which count nothing."""
+    if skin > 0.0:
+        return wp.vec2i(wp.where(kept_candidate(i, j, xi, s_i, d, skin, x, phase, slot, face_normal, collider_of),
+                                 1, 0), 0)
+    return contact_candidate(i, j, xi, s_i, d, x, phase, slot, face_normal, collider_of, coll_rot_rel)
+
+
 @wp.kernel
 def list_contacting(grid: wp.uint64, phase: wp.array[wp.int32], slot: wp.array[wp.int32],
                     interior_nbr: wp.array2d[wp.int32], ids: wp.array[wp.int32], count: wp.array[wp.int32]):
@@ -551,11 +597,36 @@ def list_contacting(grid: wp.uint64, phase: wp.array[wp.int32], slot: wp.array[w
         append(ids, count, 0, i)
 
 
+@wp.func
+def query_contacts(i: int, grid: wp.uint64, p: Params, d: float, skin: float, x: wp.array[wp.vec3],
+                   phase: wp.array[wp.int32], slot: wp.array[wp.int32], face_normal: wp.array[wp.vec3],
+                   collider_of: wp.array[wp.int32], coll_rot_rel: wp.array[wp.quat], n_touching: wp.array[wp.int32],
+                   touching: wp.array2d[wp.int32]) -> int:
+    """Particle i's candidates (candidate_pair) by one query of the grid, into its row of touching
+    in the query's order (n_touching[i]: how many, more than the row holds where it overflows);
+    returns the contacts counted (the domain box's too; none with skin > 0)."""
+    s_i = slot[i]
+    xi = x[i]
+    n = int(0)
+    if skin == 0.0:
+        n = wall_contact_count(xi, p.domain_lo, p.domain_hi, d)
+    k = int(0)
+    for j in wp.hash_grid_query(grid, xi, 1.5 * d):
+        lc = candidate_pair(i, j, xi, s_i, d, skin, x, phase, slot, face_normal, collider_of, coll_rot_rel)
+        n += lc[1]
+        if lc[0] != 0:
+            if k < touching.shape[1]:
+                touching[i, k] = j
+            k += 1
+    n_touching[i] = k
+    return n
+
+
 @wp.kernel
 def count_contacts(grid: wp.uint64, p: Params, c: ContactParams, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
                    slot: wp.array[wp.int32], face_normal: wp.array[wp.vec3], collider_of: wp.array[wp.int32],
                    coll_rot_rel: wp.array[wp.quat], ids: wp.array[wp.int32], count: wp.array[wp.int32],
-                   lane_rows: int, body_contacts: wp.array[wp.int32], n_touching: wp.array[wp.int32],
+                   lane_rows: int, skin: float, body_contacts: wp.array[wp.int32], n_touching: wp.array[wp.int32],
                    touching: wp.array2d[wp.int32]):
     """Contacts of each body this substep (stiffness_scaling: body): the pairs ice_contacts will
     find in touch and scale (static rigid faces and spheres, ice of other bodies, the domain box;
@@ -564,34 +635,25 @@ def count_contacts(grid: wp.uint64, p: Params, c: ContactParams, x: wp.array[wp.
     how many; more than a row: ice_contacts queries again), for ice_contacts to walk instead of
     the grid: the one query of both passes (a rigid j is listed where its contact geometry is
     within d, the only case in which its force can be nonzero; an ice j where it touches).
+    With skin > 0 the rows ContactLists keeps instead (kept_candidate; nothing counted).
     One thread a listed particle, where more than lane_rows are listed (else count_contacts_by_lanes)."""
     q = wp.tid()
     if count[0] <= lane_rows or q >= count[0]:
         return
     i = ids[q]
-    s_i = slot[i]
-    xi = x[i]
-    d = c.diameter
-    n = wall_contact_count(xi, p.domain_lo, p.domain_hi, d)
-    k = int(0)
-    for j in wp.hash_grid_query(grid, xi, 1.5 * d):
-        lc = contact_candidate(i, j, xi, s_i, d, x, phase, slot, face_normal, collider_of, coll_rot_rel)
-        n += lc[1]
-        if lc[0] != 0:
-            if k < touching.shape[1]:
-                touching[i, k] = j
-            k += 1
-    n_touching[i] = k
+    n = query_contacts(i, grid, p, c.diameter, skin, x, phase, slot, face_normal, collider_of, coll_rot_rel,
+                       n_touching, touching)
     if n > 0:
-        wp.atomic_add(body_contacts, s_i, n)
+        wp.atomic_add(body_contacts, slot[i], n)
 
 
 @wp.kernel
 def count_contacts_by_lanes(grid: wp.uint64, p: Params, c: ContactParams, x: wp.array[wp.vec3],
                             phase: wp.array[wp.int32], slot: wp.array[wp.int32], face_normal: wp.array[wp.vec3],
                             collider_of: wp.array[wp.int32], coll_rot_rel: wp.array[wp.quat], ids: wp.array[wp.int32],
-                            count: wp.array[wp.int32], lane_rows: int, blocks: int, body_contacts: wp.array[wp.int32],
-                            n_touching: wp.array[wp.int32], touching: wp.array2d[wp.int32]):
+                            count: wp.array[wp.int32], lane_rows: int, skin: float, blocks: int,
+                            body_contacts: wp.array[wp.int32], n_touching: wp.array[wp.int32],
+                            touching: wp.array2d[wp.int32]):
     """count_contacts with the lanes of a block sharing each listed particle's cells, where at
     most lane_rows are listed."""
     b, lane = wp.tid()
@@ -608,31 +670,129 @@ def count_contacts_by_lanes(grid: wp.uint64, p: Params, c: ContactParams, x: wp.
         lo, nc, c0, c1 = lane_run(xi, 1.5 * d, h, lane)
         n = int(0)
         k = int(0)
-        found = ContactRow()  # (a row holds CONTACT_ROW: no lane writes more, so no second walk)
+        found = KeptRow()  # (a row holds at most KEPT_ROW: no lane writes more, so no second walk)
         for cc in range(c0, c1):
             for j in wp.hash_grid_query(grid, cell_point(lo, nc, cc, h), 0.0):
-                lc = contact_candidate(i, j, xi, s_i, d, x, phase, slot, face_normal, collider_of, coll_rot_rel)
+                lc = candidate_pair(i, j, xi, s_i, d, skin, x, phase, slot, face_normal, collider_of, coll_rot_rel)
                 n += lc[1]
                 if lc[0] != 0:
-                    if k < CONTACT_ROW:
+                    if k < KEPT_ROW:
                         found[k] = j
                     k += 1
         first = wp.untile(wp.tile_scan_exclusive(wp.tile(k)))
         total_k = wp.tile_sum(wp.tile(k))[0]
         total_n = wp.tile_sum(wp.tile(n))[0]
-        for m in range(wp.min(wp.min(k, CONTACT_ROW), width - first)):
+        for m in range(wp.min(wp.min(k, KEPT_ROW), width - first)):
             touching[i, first + m] = found[m]
         if lane == 0:
             n_touching[i] = total_k
-            total_n += wall_contact_count(xi, p.domain_lo, p.domain_hi, d)
+            if skin == 0.0:
+                total_n += wall_contact_count(xi, p.domain_lo, p.domain_hi, d)
             if total_n > 0:
                 wp.atomic_add(body_contacts, s_i, total_n)
         q += blocks
 
 
+@wp.func
+def query_order(lo: wp.vec3i, nc: wp.vec3i, xj: wp.vec3, inv: float, j: int) -> int:
+    """Where wp.hash_grid_query's walk of the box (lo, nc) meets j at xj: its cell's place in the
+    box (x fastest: neighbour_lanes.cell_point), then its index (a cell's points are in index
+    order: the grid's sort is stable), as one key (indices below 2^25: Model's capacity)."""
+    c = wp.vec3i(int(wp.floor(xj[0] * inv)), int(wp.floor(xj[1] * inv)), int(wp.floor(xj[2] * inv))) - lo
+    return (c[0] + nc[0] * (c[1] + nc[1] * c[2])) * 33554432 + j
+
+
+@wp.kernel
+def count_kept(grid: wp.uint64, p: Params, c: ContactParams, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
+               slot: wp.array[wp.int32], face_normal: wp.array[wp.vec3], collider_of: wp.array[wp.int32],
+               coll_rot_rel: wp.array[wp.quat], interior_nbr: wp.array2d[wp.int32], ids: wp.array[wp.int32],
+               count: wp.array[wp.int32], kept_counts: wp.array[wp.int32], kept_rows: wp.array2d[wp.int32],
+               body_contacts: wp.array[wp.int32], n_touching: wp.array[wp.int32], touching: wp.array2d[wp.int32]):
+    """count_contacts from the kept rows (ContactLists.keep) instead of the grid: each kept
+    candidate tested as count_contacts tests it (contact_candidate), the touching ones put in the
+    order this substep's query would meet them (query_order), so that the rows, their counts and
+    the bodies' contacts are count_contacts' own, entry for entry, and ice_contacts adds the same
+    terms in the same order. A particle whose kept row overflowed queries the grid; one that has
+    melted since the listing has no contacts (ice_contacts skips it, as list_contacting would)."""
+    q = wp.tid()
+    if q >= count[0]:
+        return
+    i = ids[q]
+    s_i = slot[i]
+    if skips_contacts(i, s_i, phase, interior_nbr):
+        n_touching[i] = 0
+        return
+    d = c.diameter
+    n = int(0)
+    m_kept = kept_counts[i]
+    if m_kept > kept_rows.shape[1]:
+        n = query_contacts(i, grid, p, d, 0.0, x, phase, slot, face_normal, collider_of, coll_rot_rel, n_touching,
+                           touching)
+    else:
+        xi = x[i]
+        n = wall_contact_count(xi, p.domain_lo, p.domain_hi, d)
+        h = p.support_radius_m  # (the grid's cell width: Solver.build_grid)
+        lo, nc = query_box_in(xi, 1.5 * d, h)
+        inv = 1.0 / h
+        keys = KeptRow()
+        found = KeptRow()
+        k = int(0)
+        for m in range(m_kept):
+            j = kept_rows[i, m]
+            lc = contact_candidate(i, j, xi, s_i, d, x, phase, slot, face_normal, collider_of, coll_rot_rel)
+            n += lc[1]
+            if lc[0] != 0:
+                key = query_order(lo, nc, x[j], inv, j)
+                at = k
+                while at > 0 and keys[at - 1] > key:  # (insertion: a row is a few entries)
+                    keys[at] = keys[at - 1]
+                    found[at] = found[at - 1]
+                    at -= 1
+                keys[at] = key
+                found[at] = j
+                k += 1
+        for m in range(wp.min(k, touching.shape[1])):
+            touching[i, m] = found[m]
+        n_touching[i] = k
+    if n > 0:
+        wp.atomic_add(body_contacts, s_i, n)
+
+
+@wp.kernel
+def check_kept(phase: wp.array[wp.int32], x: wp.array[wp.vec3], x_kept: wp.array[wp.vec3], half_skin: float,
+               n_changed: wp.array[wp.int32], changed_at: wp.array[wp.int32], stale: wp.array[wp.int32]):
+    """The kept rows go stale (stale[0] = 1) where an ice particle has moved more than half the
+    skin since they were listed (a pair then may have closed by more than the skin), or a phase
+    has changed since (a particle melted, exposing another, or froze: a new candidate)."""
+    i = wp.tid()
+    if i == 0 and n_changed[0] != changed_at[0]:
+        stale[0] = 1
+    if phase[i] == ICE and wp.length_sq(x[i] - x_kept[i]) > half_skin * half_skin:
+        stale[0] = 1
+
+
+@wp.kernel
+def kept_listed(n_changed: wp.array[wp.int32], changed_at: wp.array[wp.int32], stale: wp.array[wp.int32],
+                listings: wp.array[wp.int32]):
+    changed_at[0] = n_changed[0]
+    stale[0] = 0
+    listings[0] = listings[0] + 1
+
+
+CONTACT_SKIN = 0.25  # [d] how far the kept rows reach past a contact (kept_candidate; within the 1.5 d query)
+
+
 class ContactLists:
     """count_contacts' outputs for ice_contacts (counts: candidates of each particle; rows: the
-    first CONTACT_ROW of them) and its list of the particles that count (ids[:count[0]])."""
+    first CONTACT_ROW of them) and its list of the particles that count (ids[:count[0]]).
+
+    keep (stiffness_scaling: body, without colliders): the list, and each listed particle's
+    candidates within CONTACT_SKIN d past a contact (kept_candidate), found by one query and kept
+    over the substeps while no ice particle moves more than half the skin and no phase changes
+    (check_kept; a step begins with them stale: a relabelling changes bodies and the interior).
+    Each substep then tests only those (count_kept): the same rows and counts as count_contacts',
+    without the query, which was the largest pass of a resting dragon's substep (count_contacts_by_lanes,
+    2.7 of 17 ms a step: Fig. 5 on an NVIDIA H200, 2026-12-24)."""
 
     def __init__(self, capacity: int, device):
         self.counts = wp.zeros(capacity, dtype=wp.int32, device=device)
@@ -642,22 +802,62 @@ class ContactLists:
         self.count = wp.zeros(1, dtype=wp.int32, device=device)
         self.blocks = block_count(capacity, device, CONTACT_BLOCKS_PER_SM)
         self.lane_rows = CONTACT_LANE_ROWS_PER_BLOCK * self.blocks  # (bench_ab.py contact_search sets others)
+        self.kept_counts = wp.zeros(capacity, dtype=wp.int32, device=device)
+        self.kept_rows = wp.zeros((capacity, KEPT_ROW), dtype=wp.int32, device=device)
+        self.x_kept = wp.zeros(capacity, dtype=wp.vec3, device=device)  # positions at the listing [m]
+        self.changed_at = wp.zeros(1, dtype=wp.int32, device=device)  # Solver.n_changed at the listing
+        self.stale = wp.ones(1, dtype=wp.int32, device=device)  # 1: list again before the next use
+        self.listings = wp.zeros(1, dtype=wp.int32, device=device)  # listings made (tests, bench)
+
+    def invalidate(self) -> None:
+        """The kept rows list again at their next use (a host call outside any captured graph:
+        Simulation.step, before each step's substeps)."""
+        self.stale.fill_(1)
 
 
 def eval_count_contacts(model, state, grid: wp.HashGrid, c: ContactParams, bodies, colliders, interior_nbr: wp.array,
                         lists: ContactLists) -> None:
     """count_contacts over the particles that count (into bodies.contacts and lists' rows)."""
-    dev = model.device
     bodies.contacts.zero_()
+    _list_candidates(model, state, grid, c, bodies, colliders, interior_nbr, lists, 0.0,
+                     [bodies.contacts, lists.counts, lists.rows])
+
+
+def _list_candidates(model, state, grid, c, bodies, colliders, interior_nbr, lists, skin: float, out) -> None:
+    """list_contacting, then count_contacts (one thread a particle or by lanes) with skin into out."""
+    dev = model.device
     lists.count.zero_()
     wp.launch(list_contacting, dim=state.n_sim, device=dev, inputs=[
         grid.id, state.phase, bodies.slot, interior_nbr], outputs=[lists.ids, lists.count])
     common = [grid.id, model.params, c, state.x, state.phase, bodies.slot, model.face_normal, model.collider_of,
-              colliders.rot_rel, lists.ids, lists.count, lists.lane_rows]
-    out = [bodies.contacts, lists.counts, lists.rows]
+              colliders.rot_rel, lists.ids, lists.count, lists.lane_rows, skin]
     wp.launch(count_contacts, dim=state.n_sim, device=dev, inputs=common, outputs=out)
     wp.launch_tiled(count_contacts_by_lanes, dim=[lists.blocks], block_dim=LANES, device=dev,
                     inputs=[*common, lists.blocks], outputs=out)
+
+
+def eval_count_kept(model, state, grid: wp.HashGrid, c: ContactParams, bodies, colliders, interior_nbr: wp.array,
+                    lists: ContactLists, n_changed: wp.array) -> None:
+    """eval_count_contacts' results from the kept rows (ContactLists), listed again first where
+    they are stale (a conditional node in a captured graph: wp.capture_if)."""
+    dev = model.device
+    n = state.n_sim
+    wp.launch(check_kept, dim=n, device=dev, inputs=[
+        state.phase, state.x, lists.x_kept, 0.5 * CONTACT_SKIN * c.diameter, n_changed, lists.changed_at,
+        lists.stale])
+
+    def relist():
+        _list_candidates(model, state, grid, c, bodies, colliders, interior_nbr, lists, CONTACT_SKIN * c.diameter,
+                         [bodies.contacts, lists.kept_counts, lists.kept_rows])
+        wp.copy(lists.x_kept, state.x, count=n)
+        wp.launch(kept_listed, dim=1, device=dev, inputs=[n_changed, lists.changed_at, lists.stale, lists.listings])
+
+    wp.capture_if(lists.stale, on_true=relist)
+    bodies.contacts.zero_()
+    wp.launch(count_kept, dim=n, device=dev, inputs=[
+        grid.id, model.params, c, state.x, state.phase, bodies.slot, model.face_normal, model.collider_of,
+        colliders.rot_rel, interior_nbr, lists.ids, lists.count, lists.kept_counts, lists.kept_rows],
+        outputs=[bodies.contacts, lists.counts, lists.rows])
 
 
 def lattice_neighbours(ijk: np.ndarray, object_id: np.ndarray, idx: np.ndarray):
@@ -737,16 +937,22 @@ def eval_interior(model, state, grid: wp.HashGrid, slot: wp.array, interior_nbr:
 
 def eval_ice_contacts(model, state, grid: wp.HashGrid, c: ContactParams, dt: float, bodies,
                       spring: wp.array, f_contact: wp.array, colliders, interior_nbr: wp.array,
-                      lists: ContactLists, listed: bool = True) -> None:
+                      lists: ContactLists, listed: bool = True, keep: bool = False,
+                      n_changed: wp.array | None = None) -> None:
     """DEM contacts of the ice particles of every body (with each other, rigid objects, colliders
     and the domain walls): forces into f_contact, reactions onto the colliders' sums. bodies:
     rigid_bodies.RigidBodies (slot of each particle; particles and contacts of each body);
     interior_nbr: find_interior's (all -1 in column 0: no particle skipped). lists: into which
     count_contacts lists what each particle touches (stiffness_scaling: body, which runs
     count_contacts; otherwise unused, any size); listed: ice_contacts then walks those lists
-    (False: it queries the grid, as it does without body scaling)."""
+    (False: it queries the grid, as it does without body scaling); keep: count_contacts' rows from
+    the rows lists keeps over substeps (ContactLists; without colliders), with n_changed the phase
+    changes so far (Solver.n_changed: a change lists again)."""
     if c.per_body:
-        eval_count_contacts(model, state, grid, c, bodies, colliders, interior_nbr, lists)
+        if keep and colliders.count == 0:
+            eval_count_kept(model, state, grid, c, bodies, colliders, interior_nbr, lists, n_changed)
+        else:
+            eval_count_contacts(model, state, grid, c, bodies, colliders, interior_nbr, lists)
     kernel = ice_contacts_listed if listed and c.per_body else ice_contacts
     wp.launch(kernel, dim=state.n_sim, device=model.device, inputs=[
         grid.id, model.params, c, dt, state.x, state.v, state.phase, bodies.slot, model.face_normal,

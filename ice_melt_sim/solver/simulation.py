@@ -160,6 +160,7 @@ class Simulation:
             # radiation once per step (the paper's N photons per time step), where particles are now
             self.radiation.step(st, self.control.heat_sources, st.step)
             self.solver.n_changed.zero_()
+            self.solver.touching.invalidate()  # (bodies and their interiors change at a relabelling)
             self.solver.colliders.begin_step(self.control.colliders, st.time_s, self.substeps)
             self.solver.set_ambient(self.control)
             self.solver.update_exposed_area(st)

@@ -105,6 +105,10 @@ class Solver:
         # tests compare the two)
         self.touching = contact.ContactLists(cap if self.contact.per_body else 1, dev)
         self.list_contacts = True
+        # count_contacts' candidates kept over substeps while nothing moves past their skin
+        # (contact.ContactLists: the same rows and counts; keep_contact_lists=False queries every
+        # substep; tests compare the two)
+        self.keep_contact_lists = True
         self.colliders = ColliderRuntime(model, contact.critical_damping(model.scene))
         self.faces = sph.faces_of(model, self.colliders.rot_rel)  # the no-penetration pass's voxel faces
         self._grid_n = -1  # particle count the grid was last built for
@@ -225,7 +229,7 @@ class Solver:
             with self._timer("contacts"):
                 contact.eval_ice_contacts(m, s, self.grid, self.contact, dt, self.rigid, self.spring,
                                           self.rigid.f_contact, cols, self._interior_for_contacts(),
-                                          self.touching, self.list_contacts)
+                                          self.touching, self.list_contacts, self.keep_contact_lists, self.n_changed)
                 if m.scene.fluid_enabled and m.scene.contact.wetted_contacts:
                     # the water's pressure on faces resting on a solid under water (after the contacts:
                     # it adds; with no water it adds nothing: no head is found)
