@@ -41,7 +41,7 @@ import warp as wp
 from .params import ICE, WATER, Params, add_reaction, grad_cubic, w_cubic
 from .neighbour_lanes import box_cells, cell_point, query_box, tiled_blocks, vec8
 from .sph import WaterLists, boundary_mass, density_mass, is_boundary, mark_near_water, stop_at_domain
-from .water_neighbours import listed_count, record_neighbour
+from .water_neighbours import list_water_particle, listed_count, record_neighbour
 
 wp.set_module_options({"enable_backward": False})
 
@@ -88,19 +88,24 @@ def w_density(xij: wp.vec3, p: Params) -> float:
 
 
 @wp.kernel
-def clear_water_state(p: Params, phase: wp.array[wp.int32], rho: wp.array[float], alpha: wp.array[float],
-                      k: wp.array[float], k_sum: wp.array[float], k_warm: wp.array[float], acc: wp.array[wp.vec3],
-                      f_fluid: wp.array[wp.vec3]):
-    """Before the water is listed (sph.list_water, in grid order; this in index order): every
-    particle other than water at rest density with no factor, no stiffness and no warm start
-    (keep_warm leaves them none either: set here too, so that a substep with no water, whose
-    solves are skipped (Solver.skip_dry_water), leaves what a solve would); no pressure applied,
-    acceleration or fluid force yet."""
-    i = wp.tid()
+def list_water(grid: wp.uint64, p: Params, phase: wp.array[wp.int32], rho: wp.array[float], alpha: wp.array[float],
+               k: wp.array[float], k_sum: wp.array[float], k_warm: wp.array[float], acc: wp.array[wp.vec3],
+               f_fluid: wp.array[wp.vec3], nbr_count: wp.array[wp.int32], water_ids: wp.array[wp.int32],
+               counts: wp.array[wp.int32]):
+    """The water particles, in grid order, into the list the passes walk (neighbour_lanes), each
+    with an empty row of neighbours (water_neighbours); the
+    others at rest density with no factor, no stiffness and no warm start (keep_warm leaves them
+    none either: set here too, so that a substep with no water, whose solves are skipped
+    (Solver.skip_dry_water), leaves what a solve would); no pressure applied, acceleration or
+    fluid force yet."""
+    tid = wp.tid()
+    i = wp.hash_grid_point_id(grid, tid)
     k_sum[i] = 0.0
     acc[i] = wp.vec3(0.0)
     f_fluid[i] = wp.vec3(0.0)
-    if phase[i] != WATER:
+    if phase[i] == WATER:
+        list_water_particle(water_ids, counts, nbr_count, i)
+    else:
         rho[i] = p.rho0
         alpha[i] = 0.0
         k[i] = 0.0
@@ -452,35 +457,30 @@ def pressure_on_boundaries(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], pha
 
 
 @wp.kernel
-def advance_velocity(p: Params, dt: float, acc: wp.array[wp.vec3], v: wp.array[wp.vec3], err: wp.array[float],
-                     running: wp.array[wp.int32], water_ids: wp.array[wp.int32], counts: wp.array[wp.int32],
-                     threads: int):
-    """v* = v + dt (a_non-pressure + g) for the listed water; the first thread resets the solve
-    state for the density solve that follows (reset_solve)."""
-    q = wp.tid()
-    if q == 0:
+def advance_velocity(p: Params, dt: float, phase: wp.array[wp.int32], acc: wp.array[wp.vec3], v: wp.array[wp.vec3],
+                     err: wp.array[float], running: wp.array[wp.int32]):
+    """v* = v + dt (a_non-pressure + g) for the water; the first thread resets the solve state for
+    the density solve that follows (reset_solve)."""
+    i = wp.tid()
+    if i == 0:
         reset_solve(err, running)
-    while q < counts[0]:
-        i = water_ids[q]
+    if phase[i] == WATER:
         v[i] = v[i] + dt * (acc[i] + p.gravity)
-        q += threads
 
 
 @wp.kernel
-def advance_position(p: Params, dt: float, x: wp.array[wp.vec3], v: wp.array[wp.vec3], k_sum: wp.array[float],
-                     p_implicit: wp.array[float], water_ids: wp.array[wp.int32], counts: wp.array[wp.int32],
-                     threads: int):
-    """x += dt v for the listed water; the domain box stops particles (normal velocity removed).
-    The substep's applied pressure into p_implicit's running mean (implicit_pressure) in the same pass."""
-    q = wp.tid()
-    while q < counts[0]:
-        i = water_ids[q]
-        implicit_pressure(p, i, k_sum, p_implicit)
-        vi = v[i]
-        xi, vi = stop_at_domain(x[i] + dt * vi, vi, p)
-        x[i] = xi
-        v[i] = vi
-        q += threads
+def advance_position(p: Params, dt: float, phase: wp.array[wp.int32], x: wp.array[wp.vec3], v: wp.array[wp.vec3],
+                     k_sum: wp.array[float], p_implicit: wp.array[float]):
+    """x += dt v for the water; the domain box stops particles (normal velocity removed). The
+    substep's applied pressure into p_implicit's running mean (implicit_pressure) in the same pass."""
+    i = wp.tid()
+    if phase[i] != WATER:
+        return
+    implicit_pressure(p, i, k_sum, p_implicit)
+    vi = v[i]
+    xi, vi = stop_at_domain(x[i] + dt * vi, vi, p)
+    x[i] = xi
+    v[i] = vi
 
 
 class PressureSolver:
@@ -521,9 +521,10 @@ class PressureSolver:
         cleared."""
         m = self.model
         self.lists = lists
-        wp.launch(clear_water_state, dim=state.n_sim, device=m.device, inputs=[
-            m.params, state.phase, rho, self.alpha, self.k, self.k_sum, self.k_warm, acc, state.f_fluid])
-        lists.list_water(grid, state)
+        lists.counts.zero_()
+        wp.launch(list_water, dim=state.n_sim, device=m.device, inputs=[
+            grid.id, m.params, state.phase, rho, self.alpha, self.k, self.k_sum, self.k_warm, acc, state.f_fluid,
+            lists.table[1], lists.water_ids, lists.counts])
         lists.launch(density_alpha, m.device, [grid.id, m.params, state.x, state.phase, m.mass, rho, self.alpha,
                                                near_water, self.err, self.running, *lists.table])
 
@@ -585,12 +586,14 @@ class PressureSolver:
     def eval_advance_velocity(self, state, acc, dt: float) -> None:
         """v* for the water, and the density solve's state reset (its first thread)."""
         m = self.model
-        self.lists.launch_each(advance_velocity, m.device, [m.params, dt, acc, state.v, self.err, self.running])
+        wp.launch(advance_velocity, dim=state.n_sim, device=m.device, inputs=[
+            m.params, dt, state.phase, acc, state.v, self.err, self.running])
 
     def eval_advance_position(self, state, dt: float, p_implicit: wp.array) -> None:
         """Positions of the water, and each water particle's applied pressure [Pa] (p_implicit)."""
         m = self.model
-        self.lists.launch_each(advance_position, m.device, [m.params, dt, state.x, state.v, self.k_sum, p_implicit])
+        wp.launch(advance_position, dim=state.n_sim, device=m.device, inputs=[
+            m.params, dt, state.phase, state.x, state.v, self.k_sum, p_implicit])
 
 
 SPEED_BLOCK = 256  # threads a block of fastest_speed takes the largest of (one on the CPU)

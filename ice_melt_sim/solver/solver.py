@@ -304,7 +304,7 @@ class Solver:
                                   self.f_react, with_tension=self.fuse_interfacial_tension)
         self._separate_interfacial_tension(s)
         with self._timer("pressure"):
-            pr.eval_advance_velocity(s, self.acc, dt)  # (over the water the density pass listed)
+            pr.eval_advance_velocity(s, self.acc, dt)
             pr.eval_density_solve(s, self.grid, self.rho, dt)
             pr.eval_boundary_forces(s, self.grid, self.f_react)
         with self._timer("integrate"):
@@ -326,7 +326,7 @@ class Solver:
                                   self.f_react, with_tension=self.fuse_interfacial_tension)
         self._separate_interfacial_tension(s)
         with self._timer("integrate"):
-            sph.eval_integrate_water(m, s, self.acc, dt, self.water_lists)
+            sph.eval_integrate_water(m, s, self.acc, dt)
 
     def _separate_interfacial_tension(self, s: State) -> None:
         """Eq. 4 in its own pass, after the fluid forces, where it is not fused into them

@@ -161,29 +161,20 @@ def continuity_terms(xij: wp.vec3, v_ij: wp.vec3, ph_j: int, m_j: float, r_i: fl
 
 
 @wp.kernel
-def list_water(grid: wp.uint64, phase: wp.array[wp.int32], nbr_count: wp.array[wp.int32], water_ids: wp.array[wp.int32],
-               counts: wp.array[wp.int32]):
+def list_water(grid: wp.uint64, p: Params, carried: int, phase: wp.array[wp.int32], rho_sum: wp.array[float],
+               rho: wp.array[float], pressure: wp.array[float], acc: wp.array[wp.vec3], f_fluid: wp.array[wp.vec3],
+               nbr_count: wp.array[wp.int32], water_ids: wp.array[wp.int32], counts: wp.array[wp.int32]):
     """The water particles, in grid order, into the list the water's passes walk
-    (neighbour_lanes), each with an empty row of neighbours (water_neighbours). (What every
-    particle's state is cleared to is written in index order, by a pass of its own: in grid
-    order those writes scatter, and this pass over the paper's 447k-particle icicle took 26 us,
-    its largest elementwise pass; NVIDIA H200, 2026-12-24.)"""
-    i = wp.hash_grid_point_id(grid, wp.tid())
-    if phase[i] == WATER:
-        list_water_particle(water_ids, counts, nbr_count, i)
-
-
-@wp.kernel
-def clear_water_state(p: Params, carried: int, phase: wp.array[wp.int32], rho_sum: wp.array[float],
-                      rho: wp.array[float], pressure: wp.array[float], acc: wp.array[wp.vec3],
-                      f_fluid: wp.array[wp.vec3]):
-    """Before the water is listed: every particle other than water gets the density and pressure
-    the passes give it (rho0 summed, 0 carried: no history; no pressure); none has an acceleration
-    or a fluid force yet."""
-    i = wp.tid()
+    (neighbour_lanes), each with an empty row of neighbours (water_neighbours); every other
+    particle gets the density and pressure the passes give it (rho0 summed, 0 carried: no history;
+    no pressure); none has an acceleration or a fluid force yet."""
+    tid = wp.tid()
+    i = wp.hash_grid_point_id(grid, tid)
     acc[i] = wp.vec3(0.0)
     f_fluid[i] = wp.vec3(0.0)
-    if phase[i] != WATER:
+    if phase[i] == WATER:
+        list_water_particle(water_ids, counts, nbr_count, i)
+    else:
         rho_sum[i] = p.rho0
         if carried != 0:
             rho[i] = 0.0
@@ -386,18 +377,18 @@ def stop_at_domain(x: wp.vec3, v: wp.vec3, p: Params):
 
 
 @wp.kernel
-def integrate_water(p: Params, dt: float, acc: wp.array[wp.vec3], x: wp.array[wp.vec3], v: wp.array[wp.vec3],
-                    water_ids: wp.array[wp.int32], counts: wp.array[wp.int32], threads: int):
-    """Symplectic Euler for the listed water (in place); the domain box stops particles (normal
-    velocity removed)."""
-    q = wp.tid()
-    while q < counts[0]:
-        i = water_ids[q]
-        vi = v[i] + dt * (acc[i] + p.gravity)
-        xi, vi = stop_at_domain(x[i] + dt * vi, vi, p)
-        x[i] = xi
-        v[i] = vi
-        q += threads
+def integrate_water(p: Params, dt: float, phase: wp.array[wp.int32], acc: wp.array[wp.vec3],
+                    x_in: wp.array[wp.vec3], v_in: wp.array[wp.vec3],
+                    x_out: wp.array[wp.vec3], v_out: wp.array[wp.vec3]):
+    """Symplectic Euler for water; the domain box stops particles (normal velocity removed)."""
+    i = wp.tid()
+    x = x_in[i]
+    v = v_in[i]
+    if phase[i] == WATER:
+        v = v + dt * (acc[i] + p.gravity)
+        x, v = stop_at_domain(x + dt * v, v, p)
+    x_out[i] = x
+    v_out[i] = v
 
 
 @wp.struct
@@ -655,19 +646,6 @@ class WaterLists:
         wp.launch_tiled(kernel, dim=[self.blocks], device=device,
                         inputs=[*inputs, self.water_ids, self.counts, self.blocks], block_dim=LANES)
 
-    def launch_each(self, kernel, device, inputs) -> None:
-        """kernel(*inputs, water_ids, counts, threads): one thread per listed particle, striding
-        over the list (an elementwise pass of the water: over all particles, as it was, the others
-        cost a thread each to do nothing, 9-10 us a pass in the 447k-particle icicle on an H200)."""
-        threads = self.blocks * LANES
-        wp.launch(kernel, dim=threads, device=device, inputs=[*inputs, self.water_ids, self.counts, threads])
-
-    def list_water(self, grid: wp.HashGrid, state) -> None:
-        """The water, in grid order, into the list (emptied first): list_water."""
-        self.counts.zero_()
-        wp.launch(list_water, dim=state.n_sim, device=state.x.device, inputs=[
-            grid.id, state.phase, self.table[1], self.water_ids, self.counts])
-
 
 def eval_density_pressure(model, state, grid: wp.HashGrid, rho: wp.array, pressure: wp.array,
                           near_water: wp.array, lists: WaterLists, acc: wp.array, dt: float = 0.0,
@@ -681,9 +659,10 @@ def eval_density_pressure(model, state, grid: wp.HashGrid, rho: wp.array, pressu
     if carried:
         wp.copy(rho_prev, rho, count=state.n_sim)
     r_sum = rho_sum if carried else rho
-    wp.launch(clear_water_state, dim=state.n_sim, device=model.device, inputs=[
-        model.params, int(carried), state.phase, r_sum, rho, pressure, acc, state.f_fluid])
-    lists.list_water(grid, state)
+    lists.counts.zero_()
+    wp.launch(list_water, dim=state.n_sim, device=model.device, inputs=[
+        grid.id, model.params, int(carried), state.phase, r_sum, rho, pressure, acc, state.f_fluid,
+        lists.table[1], lists.water_ids, lists.counts])
     lists.launch(density_pressure, model.device, [
         grid.id, model.params, dt, int(carried), state.x, state.v, state.phase, model.mass,
         rho_prev if carried else rho, r_sum, rho, pressure, near_water, *lists.table])
@@ -699,9 +678,10 @@ def eval_fluid_forces(model, state, grid: wp.HashGrid, rho: wp.array, pressure: 
         int(with_tension), acc, f_react, *lists.table])
 
 
-def eval_integrate_water(model, state, acc: wp.array, dt: float, lists: WaterLists) -> None:
-    """Symplectic Euler for the listed water (gravity added here)."""
-    lists.launch_each(integrate_water, model.device, [model.params, dt, acc, state.x, state.v])
+def eval_integrate_water(model, state, acc: wp.array, dt: float) -> None:
+    """Symplectic Euler for the water particles (gravity added here)."""
+    wp.launch(integrate_water, dim=state.n_sim, device=model.device, inputs=[
+        model.params, dt, state.phase, acc, state.x, state.v], outputs=[state.x, state.v])
 
 
 def faces_of(model, rot_rel: wp.array) -> Faces:
