@@ -147,3 +147,35 @@ def test_a_collider_under_a_wetted_face_takes_the_films_reaction(device):
     film = 1000.0 * (head - 9.81 * 0.02) * 16 * D**2  # rho0 (phi + g . x_face) A, the face at z = 0.02
     assert film > 0.4, film
     assert abs(f_on - f_off) < film / 3, (f_on, f_off, film)
+
+
+@pytest.mark.parametrize("model", ["tait", "dfsph"])
+def test_surface_clear_of_solids_skips_its_query_and_changes_nothing(device, model):
+    # wetted_contacts.rests_on: with per-body contacts their kept rows are in use, and a surface
+    # particle whose last wide query found no foreign solid within CLEAR_REACH d skips the query
+    # until the rows are listed again. The shallow-puddle cube (4 voxels, its top 4 d above the
+    # floor's particles, its sides 4 d from the walls') with the skip and without, 25 steps: the
+    # same positions and contact forces bit for bit on the CPU, and some particles skipped
+    from conftest import assert_same_runs
+
+    def make():
+        s = tank_with(box("cube", "ice", (0.04, 0.04, 0.04), (0, 0, 0.02), 273.15), 2, pressure_model=model)
+        s["contact"]["stiffness_scaling"] = "body"
+        return s
+
+    sims = [Simulation(make(), device=device) for _ in range(2)]
+    sims[1].solver.skip_clear_films = False
+    for _ in range(25):
+        for sim in sims:
+            sim.step()
+        a, b = sims
+        assert_same_runs([a.state.x.numpy(), a.solver.rigid.f_contact.numpy()],
+                         [b.state.x.numpy(), b.solver.rigid.f_contact.numpy()], device)
+    rb = a.solver.rigid
+    assert rb.contact_head_weight.numpy()[0] > 0  # the puddle's head was read: the films ran
+    n = a.state.n
+    now = int(a.solver.touching.listings.numpy()[0])
+    clear = (rb.rest_listing.numpy()[:n] == now) & (rb.rest_clear.numpy()[:n] == 1)
+    ice = a.particles()["phase"] == 0
+    assert 4 <= int(clear.sum()) < int(ice.sum()) - 16  # the top's middle is clear; the base rests on the floor
+    assert float(a.bodies()[0].center_of_mass_m[2]) == pytest.approx(0.02, abs=0.05 * D)

@@ -299,6 +299,10 @@ class RigidBodies:
         self.rest_normal = wp.zeros(cap, dtype=wp.vec3, device=dev)
         self.rest_gap = wp.zeros(cap, dtype=float, device=dev)
         self.rest_nearest = wp.zeros(cap, dtype=wp.int32, device=dev)
+        # each surface particle's last wide query: no foreign solid within CLEAR_REACH (rest_clear 1),
+        # found while the contacts' kept rows had been listed rest_listing times (wetted_contacts)
+        self.rest_clear = wp.zeros(cap, dtype=wp.int32, device=dev)
+        self.rest_listing = wp.full(cap, -1, dtype=wp.int32, device=dev)
         self.count = 0
         # the body count on the device, which integrate_bodies reads: a captured substep loop is
         # launched over the slots' capacity, so a relabelling that only changes the count (a drop

@@ -109,6 +109,11 @@ class Solver:
         # (contact.ContactLists: the same rows and counts; keep_contact_lists=False queries every
         # substep; tests compare the two)
         self.keep_contact_lists = True
+        # the wetted contacts skip the wide query of surface particles clear of solids while the kept rows
+        # stay listed (wetted_contacts.rests_on: the same numbers; skip_clear_films=False queries them all;
+        # tests compare the two)
+        self.skip_clear_films = True
+        self._no_listing = wp.full(1, -1, dtype=wp.int32, device=dev)  # (rests_on: no kept rows)
         self.colliders = ColliderRuntime(model, contact.critical_damping(model.scene))
         self.faces = sph.faces_of(model, self.colliders.rot_rel)  # the no-penetration pass's voxel faces
         self._grid_n = -1  # particle count the grid was last built for
@@ -235,7 +240,8 @@ class Solver:
                     # it adds; with no water it adds nothing: no head is found)
                     self._if_water(wetted_contacts.eval_contact_films, model=m, state=s, grid=self.grid,
                                    bodies=self.rigid, near_water=self.near_water, rho=self.rho_sum, colliders=cols,
-                                   interior_nbr=self._interior_for_contacts(), listed=self._skip_interior)
+                                   interior_nbr=self._interior_for_contacts(), listed=self._skip_interior,
+                                   listing=self._kept_listing())
             with self._timer("rigid_bodies"):
                 self.rigid.step(s, dt, m.params.gravity)
         if cols.count:
@@ -248,6 +254,12 @@ class Solver:
             with self._timer("integrate"):
                 self._if_water(sph.eval_keep_out_of_boundaries, model=m, state=s, grid=self.grid, dt=dt,
                                f_react=self.f_react, lists=self.water_lists, faces=self.faces)
+
+    def _kept_listing(self) -> wp.array:
+        """The count of the contacts' kept listings where they are kept this substep (contact.ContactLists:
+        stiffness_scaling body, keep_contact_lists, no colliders), else an entry of -1."""
+        kept = self.contact.per_body and self.keep_contact_lists and self.colliders.count == 0
+        return self.touching.listings if kept and self.skip_clear_films else self._no_listing
 
     def _if_water(self, passes, **kwargs) -> None:
         """passes(**kwargs) where this substep's listing found water (skip_dry_water), else always.

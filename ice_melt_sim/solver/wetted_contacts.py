@@ -166,16 +166,33 @@ def first_of_min(mine: float, cell: int, j: int, lo_value: float):
     return best, found
 
 
+# [d] how far the wide query of resting_face looks for any foreign solid, to say a particle is clear
+# of them: a solid solid_term can count now lies within sqrt((1 + FILM_GAP)^2 + 1/2) = 3.08 d (a
+# flat face's slab and cell), and while the contacts' kept rows stay listed no ice particle moves
+# more than half their skin from where it was listed, so a pair closes by at most two skins
+# (0.5 d) from any substep of the listing to any later one
+CLEAR_REACH = wp.constant(3.6)
+
+
+@wp.func
+def foreign_solid(i: int, j: int, s_i: int, phase: wp.array[wp.int32], slot: wp.array[wp.int32]) -> bool:
+    """Whether j is a solid i may rest on (solid_term's kinds: not water, not i's own body)."""
+    ph = phase[j]
+    return j != i and ph != WATER and not (ph == ICE and slot[j] == s_i)
+
+
 @wp.func
 def resting_face(i: int, xi: wp.vec3, s_i: int, grid: wp.uint64, p: Params, x: wp.array[wp.vec3],
                  phase: wp.array[wp.int32], slot: wp.array[wp.int32], face_normal: wp.array[wp.vec3],
                  collider_of: wp.array[wp.int32], coll_rot_rel: wp.array[wp.quat], lane: int):
     """What surface particle i of body s_i rests on: (the weighted sum of the directions from the
     solids within FILM_GAP voxels of its faces toward it, the smallest gap between faces [m], the
-    nearest solid particle or -1 for a domain face), the query's cells shared out among the block's
-    lanes (neighbour_lanes). The domain's faces come first, then the solids in the query's order, a
-    strictly smaller gap taking the nearest: on the CPU (one lane) the walk itself; on a GPU the
-    direction is summed in another order."""
+    nearest solid particle or -1 for a domain face, whether no foreign solid lies within
+    CLEAR_REACH d), the query's cells shared out among the block's lanes (neighbour_lanes). The
+    domain's faces come first, then the solids in the query's order, a strictly smaller gap
+    taking the nearest: on the CPU (one lane) the walk itself; on a GPU the direction is summed in
+    another order. (The box reaches CLEAR_REACH d; its cells beyond the solids' reach hold no term,
+    and the cells keep their order in the wider box, so the terms come in the same order.)"""
     h = p.support_radius_m
     n_dom, g_dom = domain_faces(xi, p)
     part = wp.vec3(0.0)
@@ -184,7 +201,9 @@ def resting_face(i: int, xi: wp.vec3, s_i: int, grid: wp.uint64, p: Params, x: w
     best = float(1.0e30)
     best_c = int(-1)
     best_j = int(-1)
-    lo, nc = query_box_in(xi, (1.0 + FILM_GAP) * p.d, h)
+    near = int(0)
+    reach = CLEAR_REACH * p.d
+    lo, nc = query_box_in(xi, reach, h)
     c = lane
     while c < box_cells(nc):
         for j in wp.hash_grid_query(grid, cell_point(lo, nc, c, h), 0.0):
@@ -195,10 +214,38 @@ def resting_face(i: int, xi: wp.vec3, s_i: int, grid: wp.uint64, p: Params, x: w
                 best = g
                 best_c = c
                 best_j = j
+            if near == 0 and foreign_solid(i, j, s_i, phase, slot):
+                if wp.length(x[j] - xi) < reach:
+                    near = 1
         c += wp.block_dim()
     n_sum = wp.tile_sum(wp.tile(part, preserve_type=True))[0]
     g_min, nearest = first_of_min(best, best_c, best_j, g_dom)
-    return n_sum, wp.min(g_dom, g_min), nearest
+    clear = wp.tile_max(wp.tile(near))[0] == 0
+    return n_sum, wp.min(g_dom, g_min), nearest, clear
+
+
+@wp.func
+def rests_on(i: int, xi: wp.vec3, s_i: int, grid: wp.uint64, p: Params, x: wp.array[wp.vec3],
+             phase: wp.array[wp.int32], slot: wp.array[wp.int32], face_normal: wp.array[wp.vec3],
+             collider_of: wp.array[wp.int32], coll_rot_rel: wp.array[wp.quat], listing: wp.array[wp.int32],
+             rest_clear: wp.array[wp.int32], rest_listing: wp.array[wp.int32], lane: int):
+    """resting_face, or without its query where the last one found i clear of foreign solids and
+    the contacts' kept rows have not been listed again since (listing[0], contact.ContactLists:
+    nothing has moved half their skin, no phase has changed): then no solid can be within its
+    reach, and what resting_face would return is the domain's faces alone, the same numbers. Most
+    of a large body's surface is clear (the dragon of Fig. 5 in its puddle: ~24k surface particles,
+    the query 64-125 cells each, every substep). listing: a one-entry array of -1 where the kept
+    rows are not in use (colliders, or the particle scaling): every call queries."""
+    now = listing[0]
+    if now >= 0 and rest_listing[i] == now and rest_clear[i] != 0:
+        n_dom, g_dom = domain_faces(xi, p)
+        return n_dom, g_dom, int(-1)
+    n_sum, gap, nearest, clear = resting_face(i, xi, s_i, grid, p, x, phase, slot, face_normal, collider_of,
+                                              coll_rot_rel, lane)
+    if lane == 0:
+        rest_clear[i] = wp.where(clear, 1, 0)
+        rest_listing[i] = now
+    return n_sum, gap, nearest
 
 
 @wp.func
@@ -321,7 +368,8 @@ def list_surfaces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.ar
 def contact_heads(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
                   slot: wp.array[wp.int32], rho: wp.array[float], face_normal: wp.array[wp.vec3],
                   collider_of: wp.array[wp.int32], coll_rot_rel: wp.array[wp.quat], wet_ids: wp.array[wp.int32],
-                  counts: wp.array[wp.int32], blocks: int, head_sum: wp.array[wp.float64],
+                  counts: wp.array[wp.int32], blocks: int, listing: wp.array[wp.int32], rest_clear: wp.array[wp.int32],
+                  rest_listing: wp.array[wp.int32], head_sum: wp.array[wp.float64],
                   head_weight: wp.array[wp.float64], rest_normal: wp.array[wp.vec3], rest_gap: wp.array[float],
                   rest_nearest: wp.array[wp.int32]):
     """Step 1: the water's head at the edges of each body's contacts, summed per body; a block of
@@ -334,8 +382,8 @@ def contact_heads(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.ar
         i = wet_ids[k]
         xi = x[i]
         s = slot[i]
-        n_sum, gap, nearest = resting_face(i, xi, s, grid, p, x, phase, slot, face_normal, collider_of, coll_rot_rel,
-                                           lane)
+        n_sum, gap, nearest = rests_on(i, xi, s, grid, p, x, phase, slot, face_normal, collider_of, coll_rot_rel,
+                                       listing, rest_clear, rest_listing, lane)
         if lane == 0:
             rest_normal[i] = n_sum
             rest_gap[i] = gap
@@ -356,7 +404,8 @@ def contact_films(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.ar
                   slot: wp.array[wp.int32], face_normal: wp.array[wp.vec3], collider_of: wp.array[wp.int32],
                   coll_pos: wp.array[wp.vec3], coll_rot_rel: wp.array[wp.quat], near_water: wp.array[wp.int32],
                   rest_normal: wp.array[wp.vec3], rest_gap: wp.array[float], rest_nearest: wp.array[wp.int32],
-                  surface_ids: wp.array[wp.int32], counts: wp.array[wp.int32], blocks: int,
+                  surface_ids: wp.array[wp.int32], counts: wp.array[wp.int32], blocks: int, listing: wp.array[wp.int32],
+                  rest_clear: wp.array[wp.int32], rest_listing: wp.array[wp.int32],
                   head_sum: wp.array[wp.float64], head_weight: wp.array[wp.float64], f_contact: wp.array[wp.vec3],
                   coll_force: wp.array[wp.vec3d], coll_torque: wp.array[wp.vec3d]):
     """Step 2: the head's pressure on every face of a wet body that rests on a foreign solid,
@@ -377,8 +426,8 @@ def contact_films(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.ar
                 gap = rest_gap[i]
                 nearest = rest_nearest[i]
             else:
-                n_sum, gap, nearest = resting_face(i, xi, s, grid, p, x, phase, slot, face_normal, collider_of,
-                                                   coll_rot_rel, lane)
+                n_sum, gap, nearest = rests_on(i, xi, s, grid, p, x, phase, slot, face_normal, collider_of,
+                                               coll_rot_rel, listing, rest_clear, rest_listing, lane)
             if wp.length(n_sum) >= 1.0e-6:  # (else resting on nothing)
                 n = wp.normalize(n_sum)
                 # water under the face pushes it itself
@@ -397,11 +446,13 @@ def contact_films(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.ar
 
 
 def eval_contact_films(model, state, grid: wp.HashGrid, bodies, near_water: wp.array, rho: wp.array, colliders,
-                       interior_nbr: wp.array, listed: bool) -> None:
+                       interior_nbr: wp.array, listed: bool, listing: wp.array) -> None:
     """Add the water's pressure in wetted contacts to bodies.f_contact (after contact.eval_ice_contacts).
     rho: the water particles' SPH density this substep [kg/m^3]. interior_nbr, listed: the
     contacts' interior list (contact.find_interior), read for which particles are inside their body
-    where listed (the contacts skip the interior); else a query finds them.
+    where listed (the contacts skip the interior); else a query finds them. listing: the count
+    of the contacts' kept listings (contact.ContactLists.listings) where they are in use this
+    substep, else an entry of -1 (rests_on).
 
     Few particles query here (a body's surface, in water), each a wide query (FILM_GAP voxels
     beyond its faces) and a march up a column: one per thread, the slowest set the passes' length.
@@ -420,9 +471,10 @@ def eval_contact_films(model, state, grid: wp.HashGrid, bodies, near_water: wp.a
     blocks = bodies.surface_blocks
     wp.launch_tiled(contact_heads, dim=[blocks], device=model.device, block_dim=LANES, inputs=[
         grid.id, model.params, state.x, state.phase, bodies.slot, rho, model.face_normal, model.collider_of,
-        colliders.rot_rel, bodies.wet_ids, counts, blocks, head_sum, head_weight, bodies.rest_normal, bodies.rest_gap,
-        bodies.rest_nearest])
+        colliders.rot_rel, bodies.wet_ids, counts, blocks, listing, bodies.rest_clear, bodies.rest_listing, head_sum,
+        head_weight, bodies.rest_normal, bodies.rest_gap, bodies.rest_nearest])
     wp.launch_tiled(contact_films, dim=[blocks], device=model.device, block_dim=LANES, inputs=[
         grid.id, model.params, state.x, state.phase, bodies.slot, model.face_normal, model.collider_of, colliders.pos,
         colliders.rot_rel, near_water, bodies.rest_normal, bodies.rest_gap, bodies.rest_nearest, bodies.surface_ids,
-        counts, blocks, head_sum, head_weight, bodies.f_contact, colliders.force, colliders.torque])
+        counts, blocks, listing, bodies.rest_clear, bodies.rest_listing, head_sum, head_weight, bodies.f_contact,
+        colliders.force, colliders.torque])
