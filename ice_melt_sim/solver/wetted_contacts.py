@@ -184,15 +184,16 @@ def foreign_solid(i: int, j: int, s_i: int, phase: wp.array[wp.int32], slot: wp.
 @wp.func
 def resting_face(i: int, xi: wp.vec3, s_i: int, grid: wp.uint64, p: Params, x: wp.array[wp.vec3],
                  phase: wp.array[wp.int32], slot: wp.array[wp.int32], face_normal: wp.array[wp.vec3],
-                 collider_of: wp.array[wp.int32], coll_rot_rel: wp.array[wp.quat], lane: int):
+                 collider_of: wp.array[wp.int32], coll_rot_rel: wp.array[wp.quat], lane: int, look_clear: bool):
     """What surface particle i of body s_i rests on: (the weighted sum of the directions from the
     solids within FILM_GAP voxels of its faces toward it, the smallest gap between faces [m], the
-    nearest solid particle or -1 for a domain face, whether no foreign solid lies within
-    CLEAR_REACH d), the query's cells shared out among the block's lanes (neighbour_lanes). The
+    nearest solid particle or -1 for a domain face, with look_clear whether no foreign solid lies
+    within CLEAR_REACH d, else False), the query's cells shared out among the block's lanes (neighbour_lanes). The
     domain's faces come first, then the solids in the query's order, a strictly smaller gap
     taking the nearest: on the CPU (one lane) the walk itself; on a GPU the direction is summed in
-    another order. (The box reaches CLEAR_REACH d; its cells beyond the solids' reach hold no term,
-    and the cells keep their order in the wider box, so the terms come in the same order.)"""
+    another order. (With look_clear the box reaches CLEAR_REACH d, twice the cells of the films'
+    own 3 d: its cells beyond the solids' reach hold no term, and the cells keep their order in
+    the wider box, so the terms come in the same order.)"""
     h = p.support_radius_m
     n_dom, g_dom = domain_faces(xi, p)
     part = wp.vec3(0.0)
@@ -202,7 +203,9 @@ def resting_face(i: int, xi: wp.vec3, s_i: int, grid: wp.uint64, p: Params, x: w
     best_c = int(-1)
     best_j = int(-1)
     near = int(0)
-    reach = CLEAR_REACH * p.d
+    reach = (1.0 + FILM_GAP) * p.d
+    if look_clear:
+        reach = CLEAR_REACH * p.d
     lo, nc = query_box_in(xi, reach, h)
     c = lane
     while c < box_cells(nc):
@@ -214,13 +217,13 @@ def resting_face(i: int, xi: wp.vec3, s_i: int, grid: wp.uint64, p: Params, x: w
                 best = g
                 best_c = c
                 best_j = j
-            if near == 0 and foreign_solid(i, j, s_i, phase, slot):
+            if look_clear and near == 0 and foreign_solid(i, j, s_i, phase, slot):
                 if wp.length(x[j] - xi) < reach:
                     near = 1
         c += wp.block_dim()
     n_sum = wp.tile_sum(wp.tile(part, preserve_type=True))[0]
     g_min, nearest = first_of_min(best, best_c, best_j, g_dom)
-    clear = wp.tile_max(wp.tile(near))[0] == 0
+    clear = look_clear and wp.tile_max(wp.tile(near))[0] == 0
     return n_sum, wp.min(g_dom, g_min), nearest, clear
 
 
@@ -237,12 +240,16 @@ def rests_on(i: int, xi: wp.vec3, s_i: int, grid: wp.uint64, p: Params, x: wp.ar
     the query 64-125 cells each, every substep). listing: a one-entry array of -1 where the kept
     rows are not in use (colliders, or the particle scaling): every call queries."""
     now = listing[0]
-    if now >= 0 and rest_listing[i] == now and rest_clear[i] != 0:
+    known = now >= 0 and rest_listing[i] == now
+    if known and rest_clear[i] != 0:
         n_dom, g_dom = domain_faces(xi, p)
         return n_dom, g_dom, int(-1)
+    # (once a listing, the wider box says whether i is clear; a particle found near a solid then
+    # queries the films' own box until the next listing)
+    look = now >= 0 and not known
     n_sum, gap, nearest, clear = resting_face(i, xi, s_i, grid, p, x, phase, slot, face_normal, collider_of,
-                                              coll_rot_rel, lane)
-    if lane == 0:
+                                              coll_rot_rel, lane, look)
+    if lane == 0 and look:
         rest_clear[i] = wp.where(clear, 1, 0)
         rest_listing[i] = now
     return n_sum, gap, nearest
