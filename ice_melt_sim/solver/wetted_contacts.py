@@ -191,9 +191,8 @@ def resting_face(i: int, xi: wp.vec3, s_i: int, grid: wp.uint64, p: Params, x: w
     within CLEAR_REACH d, else False), the query's cells shared out among the block's lanes (neighbour_lanes). The
     domain's faces come first, then the solids in the query's order, a strictly smaller gap
     taking the nearest: on the CPU (one lane) the walk itself; on a GPU the direction is summed in
-    another order. (With look_clear the box reaches CLEAR_REACH d, twice the cells of the films'
-    own 3 d: its cells beyond the solids' reach hold no term, and the cells keep their order in
-    the wider box, so the terms come in the same order.)"""
+    another order. (look_clear walks a second box, CLEAR_REACH d wide, twice the cells, for that
+    alone: the terms keep the films' own box, and so their lanes and their order on a GPU too.)"""
     h = p.support_radius_m
     n_dom, g_dom = domain_faces(xi, p)
     part = wp.vec3(0.0)
@@ -202,11 +201,7 @@ def resting_face(i: int, xi: wp.vec3, s_i: int, grid: wp.uint64, p: Params, x: w
     best = float(1.0e30)
     best_c = int(-1)
     best_j = int(-1)
-    near = int(0)
-    reach = (1.0 + FILM_GAP) * p.d
-    if look_clear:
-        reach = CLEAR_REACH * p.d
-    lo, nc = query_box_in(xi, reach, h)
+    lo, nc = query_box_in(xi, (1.0 + FILM_GAP) * p.d, h)
     c = lane
     while c < box_cells(nc):
         for j in wp.hash_grid_query(grid, cell_point(lo, nc, c, h), 0.0):
@@ -217,12 +212,19 @@ def resting_face(i: int, xi: wp.vec3, s_i: int, grid: wp.uint64, p: Params, x: w
                 best = g
                 best_c = c
                 best_j = j
-            if look_clear and near == 0 and foreign_solid(i, j, s_i, phase, slot):
-                if wp.length(x[j] - xi) < reach:
-                    near = 1
         c += wp.block_dim()
     n_sum = wp.tile_sum(wp.tile(part, preserve_type=True))[0]
     g_min, nearest = first_of_min(best, best_c, best_j, g_dom)
+    near = int(0)
+    if look_clear:
+        reach = CLEAR_REACH * p.d
+        lo_c, nc_c = query_box_in(xi, reach, h)
+        c = lane
+        while c < box_cells(nc_c) and near == 0:
+            for j in wp.hash_grid_query(grid, cell_point(lo_c, nc_c, c, h), 0.0):
+                if foreign_solid(i, j, s_i, phase, slot) and wp.length(x[j] - xi) < reach:
+                    near = 1
+            c += wp.block_dim()
     clear = look_clear and wp.tile_max(wp.tile(near))[0] == 0
     return n_sum, wp.min(g_dom, g_min), nearest, clear
 
