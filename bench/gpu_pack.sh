@@ -48,3 +48,10 @@ trees() {  # TAG RUN_IN DEFAULT_SCENES TREE...: bench_paper.py --fast (no exampl
     pack
   done
 }
+
+unpack() {  # Warp (the two parts of .devwarp/a, the first copied to /tmp/devwarp/a by a first call) into
+  # /tmp/site and the wheels into /tmp/site2, once a machine; then the card's name into $OUT/gpu.txt
+  mkdir -p /tmp/site && [ -d /tmp/site/warp ] || { cat /tmp/devwarp/a .devwarp/b | xz -dc | tar -C /tmp/site -xf - && \
+    pip install -q --no-index --no-deps --target /tmp/site2 .devwheels/*.whl >/dev/null 2>&1; }
+  nvidia-smi --query-gpu=name,driver_version --format=csv,noheader | tee "$OUT/gpu.txt"
+}

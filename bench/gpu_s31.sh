@@ -8,9 +8,7 @@
 source bench/gpu_pack.sh
 mode=${1:-ab}
 export PYTHONPATH=/tmp/site:/tmp/site2:$PWD PYTHONUNBUFFERED=1
-mkdir -p /tmp/site && [ -d /tmp/site/warp ] || { cat /tmp/devwarp/a .devwarp/b | xz -dc | tar -C /tmp/site -xf - && \
-  pip install -q --no-index --no-deps --target /tmp/site2 .devwheels/*.whl >/dev/null 2>&1; }
-nvidia-smi --query-gpu=name,driver_version --format=csv,noheader | tee "$OUT/gpu.txt"
+unpack
 if [ "$mode" = ab ]; then
   # SCENE:RUN_IN,... ; the first run of a fresh machine compiles the kernels (FIRST_TIMEOUT)
   t=${FIRST_TIMEOUT:-220}

@@ -5,9 +5,7 @@
 #                                 10 timed steps after 10; then the contact, graph and dry-substep tests
 source bench/gpu_pack.sh
 export PYTHONPATH=/tmp/site:/tmp/site2:$PWD PYTHONUNBUFFERED=1
-mkdir -p /tmp/site && [ -d /tmp/site/warp ] || { cat /tmp/devwarp/a .devwarp/b | xz -dc | tar -C /tmp/site -xf - && \
-  pip install -q --no-index --no-deps --target /tmp/site2 .devwheels/*.whl >/dev/null 2>&1; }
-nvidia-smi --query-gpu=name,driver_version --format=csv,noheader | tee "$OUT/gpu.txt"
+unpack
 run() {  # TAG TIMEOUT ARGS...
   local tag=$1 t=$2; shift 2
   timeout "$t" python3 bench/bench_paper.py --device cuda:0 --fast --no-example-sph "$@" --json "$OUT/s31c_$tag.json" \

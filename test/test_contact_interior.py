@@ -90,22 +90,24 @@ def keep_lists(sim, on: bool) -> None:
     sim.solver.keep_contact_lists = on
 
 
-def keep_no_candidate(sim, on: bool) -> None:
-    # kept rows of none: every listed particle overflows its kept row and queries the grid each substep
-    if on:
+def rows_of_none(rows: str, switch: str):
+    """A switch: on, the solver's touching lists get `rows` of no entries (every particle with any
+    overflows and queries the grid); off, the solver's `switch` is off (no such rows used)."""
+
+    def set_rows(sim, on: bool) -> None:
         t = sim.solver.touching
-        t.kept_rows = wp.zeros((t.kept_rows.shape[0], 0), dtype=wp.int32, device=sim.device)
-    else:
-        sim.solver.keep_contact_lists = False
+        if on:
+            setattr(t, rows, wp.zeros((getattr(t, rows).shape[0], 0), dtype=wp.int32, device=sim.device))
+        else:
+            setattr(sim.solver, switch, False)
+
+    return set_rows
 
 
-def list_no_contact(sim, on: bool) -> None:
-    # rows of none: a particle touching anything queries the grid (the overflow path)
-    if on:
-        t = sim.solver.touching
-        t.rows = wp.zeros((t.rows.shape[0], 0), dtype=wp.int32, device=sim.device)
-    else:
-        sim.solver.list_contacts = False
+# kept rows of none: every listed particle overflows its kept row and queries the grid each substep
+keep_no_candidate = rows_of_none("kept_rows", "keep_contact_lists")
+# rows of none: a particle touching anything queries the grid (the overflow path)
+list_no_contact = rows_of_none("rows", "list_contacts")
 
 
 def run_pair(make_scene, steps: int, check=None, switch=skip_interior):
