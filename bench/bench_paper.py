@@ -64,6 +64,7 @@ def bench_scene(name: str, device: str, steps: int, run_in: int, extra=(), heat_
     t = []
     replayed = []
     captured = []
+    listings0 = int(sim.solver.touching.listings.numpy()[0])
     for _ in range(steps):
         n_captures = sim.graph_captures
         t0 = time.perf_counter()
@@ -87,7 +88,9 @@ def bench_scene(name: str, device: str, steps: int, run_in: int, extra=(), heat_
            "ms_per_step": ms, "x_real_time": sim.scene.time_step_s * 1e3 / ms, "mean_ms_per_step": mean,
            "x_real_time_mean": sim.scene.time_step_s * 1e3 / mean, "paper_ms_per_step": paper.paper_ms_per_step,
            "paper_particles": paper.particles, "graph_replayed": all(replayed),
-           "step_ms": [round(x, 3) for x in t], "steps_replayed": replayed, "steps_captured": captured}
+           "step_ms": [round(x, 3) for x in t], "steps_replayed": replayed, "steps_captured": captured,
+           # the kept contact candidates' listings a timed step (contact.ContactLists; 0 where not kept)
+           "contact_listings_per_step": (int(sim.solver.touching.listings.numpy()[0]) - listings0) / max(steps, 1)}
     # the split: one more step, graph off, every phase synchronised
     split: dict = {}
     sim.graph = False
