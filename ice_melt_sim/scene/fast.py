@@ -11,7 +11,9 @@ What each option changes, and why none is the default (the README's items on eac
 - ``solver.adaptive_cfl=true``: each step's substeps from the fastest ice or water there is (one
   device read a step) instead of the fastest the scene may reach.
 - ``contact.stiffness_scaling=body`` with ``contact.sag_fraction=0.02``: contact springs per body,
-  a resting body sagging 2 % of a voxel; doubles the contact limit on the substep.
+  a resting body sagging 2 % of a voxel; doubles the contact limit on the substep. Its count of
+  each body's contacts keeps its candidates over substeps (contact.ContactLists, without colliders;
+  the same results: NVIDIA H200, 2026-12-24, large_melt after 45 steps 18.1 -> 14.9 ms a step).
 - ``solver.heat_stepping=rkl1``: heat's sub-cycles as Runge-Kutta-Legendre stages where they are
   at most half the cycles; exact books, not monotone.
 - ``solver.heat_interval=contacts`` (``cfl`` until 2026-12-24): heat runs over the longest
