@@ -774,6 +774,7 @@ def check_kept(phase: wp.array[wp.int32], x: wp.array[wp.vec3], x_kept: wp.array
 @wp.kernel
 def kept_listed(n_changed: wp.array[wp.int32], changed_at: wp.array[wp.int32], stale: wp.array[wp.int32],
                 listings: wp.array[wp.int32]):
+    """After a listing: the phase changes it saw, the rows fresh, one listing more."""
     changed_at[0] = n_changed[0]
     stale[0] = 0
     listings[0] = listings[0] + 1
@@ -834,6 +835,12 @@ def _list_candidates(model, state, grid, c, bodies, colliders, interior_nbr, lis
     wp.launch(count_contacts, dim=state.n_sim, device=dev, inputs=common, outputs=out)
     wp.launch_tiled(count_contacts_by_lanes, dim=[lists.blocks], block_dim=LANES, device=dev,
                     inputs=[*common, lists.blocks], outputs=out)
+
+
+def keeps_lists(c: ContactParams, keep: bool, colliders) -> bool:
+    """Whether count_contacts' candidates are kept over the substeps (ContactLists): with springs
+    per body (count_contacts runs), keep asked, and no collider (colliders move and turn)."""
+    return bool(c.per_body) and keep and colliders.count == 0
 
 
 def eval_count_kept(model, state, grid: wp.HashGrid, c: ContactParams, bodies, colliders, interior_nbr: wp.array,
@@ -948,11 +955,10 @@ def eval_ice_contacts(model, state, grid: wp.HashGrid, c: ContactParams, dt: flo
     (False: it queries the grid, as it does without body scaling); keep: count_contacts' rows from
     the rows lists keeps over substeps (ContactLists; without colliders), with n_changed the phase
     changes so far (Solver.n_changed: a change lists again)."""
-    if c.per_body:
-        if keep and colliders.count == 0:
-            eval_count_kept(model, state, grid, c, bodies, colliders, interior_nbr, lists, n_changed)
-        else:
-            eval_count_contacts(model, state, grid, c, bodies, colliders, interior_nbr, lists)
+    if keeps_lists(c, keep, colliders):
+        eval_count_kept(model, state, grid, c, bodies, colliders, interior_nbr, lists, n_changed)
+    elif c.per_body:
+        eval_count_contacts(model, state, grid, c, bodies, colliders, interior_nbr, lists)
     kernel = ice_contacts_listed if listed and c.per_body else ice_contacts
     wp.launch(kernel, dim=state.n_sim, device=model.device, inputs=[
         grid.id, model.params, c, dt, state.x, state.v, state.phase, bodies.slot, model.face_normal,

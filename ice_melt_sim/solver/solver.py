@@ -256,9 +256,9 @@ class Solver:
                                f_react=self.f_react, lists=self.water_lists, faces=self.faces)
 
     def _kept_listing(self) -> wp.array:
-        """The count of the contacts' kept listings where they are kept this substep (contact.ContactLists:
-        stiffness_scaling body, keep_contact_lists, no colliders), else an entry of -1."""
-        kept = self.contact.per_body and self.keep_contact_lists and self.colliders.count == 0
+        """The count of the contacts' kept listings where they are kept this substep (contact.keeps_lists)
+        and the films may skip (skip_clear_films), else an entry of -1."""
+        kept = contact.keeps_lists(self.contact, self.keep_contact_lists, self.colliders)
         return self.touching.listings if kept and self.skip_clear_films else self._no_listing
 
     def _if_water(self, passes, **kwargs) -> None:

@@ -118,6 +118,13 @@ def domain_faces(xi: wp.vec3, p: Params):
 
 
 @wp.func
+def foreign_solid(i: int, j: int, s_i: int, phase: wp.array[wp.int32], slot: wp.array[wp.int32]) -> bool:
+    """Whether j is a solid i may rest on: not water, not i's own body (solid_term, the clear test)."""
+    ph = phase[j]
+    return j != i and ph != WATER and not (ph == ICE and slot[j] == s_i)
+
+
+@wp.func
 def solid_term(i: int, j: int, xi: wp.vec3, s_i: int, p: Params, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
                slot: wp.array[wp.int32], face_normal: wp.array[wp.vec3], collider_of: wp.array[wp.int32],
                coll_rot_rel: wp.array[wp.quat]):
@@ -128,9 +135,9 @@ def solid_term(i: int, j: int, xi: wp.vec3, s_i: int, p: Params, x: wp.array[wp.
     and one a gap away counts 0. Water and i's own body are no solids to it."""
     d = p.d
     reach = (1.0 + FILM_GAP) * d
-    ph = phase[j]
-    if j == i or ph == WATER or (ph == ICE and slot[j] == s_i):
+    if not foreign_solid(i, j, s_i, phase, slot):
         return wp.vec3(0.0), float(1.0e30), False
+    ph = phase[j]
     xij = xi - x[j]
     n_lat = face_normal[j]
     if ph == RIGID and wp.dot(n_lat, n_lat) > 0.5:
@@ -166,19 +173,12 @@ def first_of_min(mine: float, cell: int, j: int, lo_value: float):
     return best, found
 
 
-# [d] how far the wide query of resting_face looks for any foreign solid, to say a particle is clear
+# [d] how far resting_face's clear test (look_clear) looks for any foreign solid, to say a particle is clear
 # of them: a solid solid_term can count now lies within sqrt((1 + FILM_GAP)^2 + 1/2) = 3.08 d (a
 # flat face's slab and cell), and while the contacts' kept rows stay listed no ice particle moves
 # more than half their skin from where it was listed, so a pair closes by at most two skins
 # (0.5 d) from any substep of the listing to any later one
 CLEAR_REACH = wp.constant(3.6)
-
-
-@wp.func
-def foreign_solid(i: int, j: int, s_i: int, phase: wp.array[wp.int32], slot: wp.array[wp.int32]) -> bool:
-    """Whether j is a solid i may rest on (solid_term's kinds: not water, not i's own body)."""
-    ph = phase[j]
-    return j != i and ph != WATER and not (ph == ICE and slot[j] == s_i)
 
 
 @wp.func
@@ -239,7 +239,7 @@ def rests_on(i: int, xi: wp.vec3, s_i: int, grid: wp.uint64, p: Params, x: wp.ar
     nothing has moved half their skin, no phase has changed): then no solid can be within its
     reach, and what resting_face would return is the domain's faces alone, the same numbers. Most
     of a large body's surface is clear (the dragon of Fig. 5 in its puddle: ~24k surface particles,
-    the query 64-125 cells each, every substep). listing: a one-entry array of -1 where the kept
+    the query 64 cells each, every substep). listing: a one-entry array of -1 where the kept
     rows are not in use (colliders, or the particle scaling): every call queries."""
     now = listing[0]
     known = now >= 0 and rest_listing[i] == now
