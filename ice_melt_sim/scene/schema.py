@@ -475,6 +475,10 @@ class SolverSettings(_Strict):
         "instead of the fastest the scene may reach (a fall through the domain's height), so slow water "
         "takes fewer, longer substeps; never more than without it")
     max_substeps: int = Field(4000, ge=1, le=1_000_000, description="cap on substeps per time step")
+    hollow_rigid_objects: bool = Field(
+        True, description="rigid objects that do not conduct heat (thermal.mode insulated or fixed) keep only "
+        "their voxels within reach of their outside (5 voxels deep by default: model.shell_depth_voxels); no "
+        "process reads deeper into a solid, so results are the same with fewer particles. Off: every voxel")
     max_particles: int | None = Field(
         None, ge=1, le=100_000_000, description="capacity for emitted water (default: what the emitters "
         "pour over duration_s)")

@@ -20,7 +20,7 @@ from . import params as P
 from .colliders import ColliderControl
 from .contact import contact_substep_limit, rigid_face_normals, rigid_open_faces
 from .phase_change import init_enthalpy
-from .voxelize import voxelize_colliders, voxelize_scene
+from .voxelize import shell_mask, voxelize_colliders, voxelize_scene
 
 
 # Scene fields that may change while a simulation runs (the ROS node's live parameters).
@@ -210,6 +210,41 @@ def disc_offsets(e, scene) -> np.ndarray:
     return pts[:, :1] * u + pts[:, 1:] * w
 
 
+def shell_depth_voxels(scene: Scene) -> int:
+    """How deep [voxels] a hollowed rigid object keeps its voxels (solver.hollow_rigid_objects):
+    one more than the farthest any process reaches into a solid from a particle outside it, over
+    d. The reaches: the SPH kernel (r_e, and the water's table of neighbours 1 % past it), heat's
+    and the contacts' radii (r_contact; d plus the kept candidates' skin), the wetted films'
+    solids (sqrt((1 + FILM_GAP)^2 + 1/2) = 3.08 d: wetted_contacts.solid_term) and the
+    iso-surfaces' smoothing radius. A test only for whether a solid is near (the films' clear
+    surface) needs none of it: the nearest voxel of a solid to a point outside it is on its outside."""
+    from .wetted_contacts import FILM_GAP
+
+    sv = scene.solver
+    reach = max(1.01 * sv.smoothing_factor, sv.contact_radius_factor, 1.25,
+                math.sqrt((1.0 + float(FILM_GAP)) ** 2 + 0.5), scene.surfaces.smoothing_radius_voxels)
+    return int(math.ceil(reach)) + 1
+
+
+def hollow_mask(scene: Scene, object_voxels: list[np.ndarray], n: int) -> np.ndarray:
+    """(n,) bool over the particles in voxelisation order (the objects', then the colliders'):
+    False for the interior of a rigid object that neither conducts heat nor moves (insulated or
+    fixed: solver.hollow_rigid_objects), deeper than shell_depth_voxels below its outside. No
+    particle outside an object reaches its interior (shell_depth_voxels), so nothing there is ever
+    read: the same results with fewer particles (an icicle's 12 mm roof at 0.5 mm voxels keeps
+    10 of its 24 layers). A conducting object keeps every voxel: heat flows through its inside."""
+    keep = np.ones(n, bool)
+    if not scene.solver.hollow_rigid_objects:
+        return keep
+    depth = shell_depth_voxels(scene)
+    start = 0
+    for o, ijk in zip(scene.objects, object_voxels):
+        if o.material == "rigid" and o.thermal.mode != "conducting":
+            keep[start:start + len(ijk)] = shell_mask(ijk, depth)
+        start += len(ijk)
+    return keep
+
+
 def build_model(scene: Scene, base_dir: Path, device=None) -> tuple[Model, State, Control]:
     device = wp.get_device(device)
     d = scene.voxel_size_m
@@ -221,9 +256,6 @@ def build_model(scene: Scene, base_dir: Path, device=None) -> tuple[Model, State
     col_counts = [len(v) for v in col_voxels]
     voxels = voxels + col_voxels
     n0 = n_obj + sum(col_counts)
-    capacity = n0 + emitter_capacity(scene)
-    if scene.solver.max_particles is not None:
-        capacity = max(n0, min(capacity, scene.solver.max_particles)) if scene.emitters else n0
 
     ijk = np.concatenate(voxels).astype(np.int32)
     pos = (ijk.astype(np.float64) + 0.5) * d
@@ -276,6 +308,21 @@ def build_model(scene: Scene, base_dir: Path, device=None) -> tuple[Model, State
                        "fixed": P.THERMAL_FIXED}[th.mode]
             rc[s], rk[s] = th.specific_heat_j_kgk, th.conductivity_w_mk
             friction[s] = o.water_friction
+
+    # the faces of the rigid voxels from every voxel, then the hollowed objects' interiors dropped
+    normals = rigid_face_normals(ijk, obj, phase == P.RIGID)
+    open_faces = rigid_open_faces(ijk, obj, phase == P.RIGID)
+    keep = hollow_mask(scene, voxels[:len(scene.objects)], n0)
+    if not keep.all():
+        ijk, pos, vel, phase, mass, temp, mode, rc, rk, obj, pin, friction, col_of, col_off, normals, open_faces = (
+            a[keep] for a in (ijk, pos, vel, phase, mass, temp, mode, rc, rk, obj, pin, friction, col_of, col_off,
+                              normals, open_faces))
+        kept = np.add.reduceat(keep[:n_obj].astype(np.int64), np.cumsum([0] + counts[:-1])) if counts else []
+        counts = [int(c) for c in kept]
+        n_obj, n0 = sum(counts), int(keep.sum())
+    capacity = n0 + emitter_capacity(scene)
+    if scene.solver.max_particles is not None:
+        capacity = max(n0, min(capacity, scene.solver.max_particles)) if scene.emitters else n0
 
     tm, L = mat.ice.melting_point_k, mat.ice.latent_heat_j_kg
 
@@ -344,8 +391,7 @@ def build_model(scene: Scene, base_dir: Path, device=None) -> tuple[Model, State
         rigid_k=dev(rk, float), object_id=dev(obj, wp.int32, -1),
         body_group=dev(body_group, wp.int32, -1),
         pinned=dev(pin, wp.int32),
-        voxel_ijk=dev(ijk, wp.vec3i), face_normal=dev(rigid_face_normals(ijk, obj, phase == P.RIGID), wp.vec3),
-        open_faces=dev(rigid_open_faces(ijk, obj, phase == P.RIGID), wp.int32),
+        voxel_ijk=dev(ijk, wp.vec3i), face_normal=dev(normals, wp.vec3), open_faces=dev(open_faces, wp.int32),
         water_friction=dev(friction, float, 1.0),
         object_names=[o.name for o in scene.objects], object_counts=counts,
         collider_of=dev(col_of, wp.int32, -1), collider_offset=dev(col_off, wp.vec3), collider_first=n_obj,

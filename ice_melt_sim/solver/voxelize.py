@@ -307,6 +307,36 @@ def voxelize_colliders(colliders, object_voxels: list[np.ndarray], objects, d: f
     return out
 
 
+def shell_mask(ijk: np.ndarray, depth: int, max_cells: int = 200_000_000) -> np.ndarray:
+    """Which of one object's voxels (n, 3 lattice indices) lie within `depth` voxels of its
+    outside: True where some voxel not of the object is at Chebyshev distance <= depth. The rest
+    are its interior, which no particle outside the object reaches when depth exceeds every reach
+    into a solid over d (model.shell_depth_voxels). An object whose bounding box holds more than
+    max_cells voxels keeps all of them (the dense grid this takes would not be worth it)."""
+    n = len(ijk)
+    if n == 0 or depth <= 0:
+        return np.ones(n, bool)
+    lo = ijk.min(axis=0) - (depth + 1)
+    dims = ijk.max(axis=0) - lo + depth + 2
+    if int(np.prod(dims.astype(np.int64))) > max_cells:
+        return np.ones(n, bool)
+    rel = ijk - lo
+    empty = np.ones(tuple(int(v) for v in dims), bool)
+    empty[rel[:, 0], rel[:, 1], rel[:, 2]] = False
+    # within `depth` of an empty voxel, axis by axis (a cube's window is separable): the empty
+    # voxels in a window 2 depth + 1 wide along each axis in turn, from running sums
+    near = empty
+    for a in range(3):
+        size = near.shape[a]
+        c = np.concatenate([np.zeros_like(np.take(near, [0], axis=a), dtype=np.int32),
+                            np.cumsum(near, axis=a, dtype=np.int32)], axis=a)
+        k = np.arange(size)
+        hi = np.take(c, np.minimum(k + depth + 1, size), axis=a)
+        lo_ = np.take(c, np.maximum(k - depth, 0), axis=a)
+        near = hi > lo_
+    return near[rel[:, 0], rel[:, 1], rel[:, 2]]
+
+
 def _keys(ijk: np.ndarray) -> np.ndarray:
     o = ijk.astype(np.int64) + (1 << 20)
     return (o[:, 0] << 42) | (o[:, 1] << 21) | o[:, 2]
