@@ -49,6 +49,24 @@ trees() {  # TAG RUN_IN DEFAULT_SCENES TREE...: bench_paper.py --fast (no exampl
   done
 }
 
+ab_scenes() {  # TAG OPTION VALUES S:R,...: for each scene S, bench_paper.py --fast with OPTION (a Solver switch,
+  # NAME, or a scene setting, set:KEY) at each of VALUES (comma-separated) in turn, one after the other in
+  # this call: STEPS (10) timed steps after R (RUN_IN, 45), into $OUT/TAG_S_VALUE.{json,md}, packed after
+  # each; the first run of a fresh machine compiles the kernels (FIRST_TIMEOUT, then BENCH_TIMEOUT)
+  local tag=$1 opt=$2 values=$3 item s r v t=${FIRST_TIMEOUT:-220} arg
+  for item in ${4//,/ }; do
+    s=${item%%:*}; r=${item#*:}; [ "$r" = "$item" ] && r=${RUN_IN:-45}
+    for v in ${values//,/ }; do
+      if [ "${opt#set:}" != "$opt" ]; then arg=(--set "${opt#set:}=$v"); else arg=(--switch "$opt=$v"); fi
+      timeout "$t" python3 bench/bench_paper.py --device cuda:0 --fast --steps "${STEPS:-10}" \
+        --run-in "$r" --no-example-sph --scenes "$s" "${arg[@]}" ${EXTRA:-} \
+        --json "$OUT/${tag}_${s}_$v.json" 2>"$OUT/${tag}_${s}_${v}_err.log" | grep -v "^|---" | tee "$OUT/${tag}_${s}_$v.md"
+      pack
+      t=${BENCH_TIMEOUT:-130}
+    done
+  done
+}
+
 unpack() {  # Warp (the two parts of .devwarp/a, the first copied to /tmp/devwarp/a by a first call) into
   # /tmp/site and the wheels into /tmp/site2, once a machine; then the card's name into $OUT/gpu.txt
   mkdir -p /tmp/site && [ -d /tmp/site/warp ] || { cat /tmp/devwarp/a .devwarp/b | xz -dc | tar -C /tmp/site -xf - && \

@@ -7,23 +7,9 @@
 source bench/gpu_pack.sh
 mode=${1:-ab}
 export PYTHONPATH=/tmp/site:/tmp/site2:$PWD PYTHONUNBUFFERED=1
-mkdir -p /tmp/site && [ -d /tmp/site/warp ] || { cat /tmp/devwarp/a .devwarp/b | xz -dc | tar -C /tmp/site -xf - && \
-  pip install -q --no-index --no-deps --target /tmp/site2 .devwheels/*.whl >/dev/null 2>&1; }
-nvidia-smi --query-gpu=name,driver_version --format=csv,noheader | tee "$OUT/gpu.txt"
+unpack
 if [ "$mode" = ab ]; then
-  # SCENE:RUN_IN,... ; the first run of a fresh machine compiles the kernels (FIRST_TIMEOUT)
-  t=${FIRST_TIMEOUT:-220}
-  for item in ${2//,/ }; do
-    s=${item%%:*}; r=${item#*:}; [ "$r" = "$item" ] && r=${RUN_IN:-45}
-    for v in cfl contacts; do
-      x=(--no-example-sph)
-      timeout "$t" python3 bench/bench_paper.py --device cuda:0 --fast --steps "${STEPS:-10}" \
-        --run-in "$r" "${x[@]}" --scenes "$s" --set "solver.heat_interval=$v" \
-        --json "$OUT/s30_${s}_$v.json" 2>"$OUT/s30_${s}_${v}_err.log" | grep -v "^|---" | tee "$OUT/s30_${s}_$v.md"
-      pack
-      t=${BENCH_TIMEOUT:-130}
-    done
-  done
+  ab_scenes s30 set:solver.heat_interval cfl,contacts "$2"
 else
   ICE_MELT_TEST_DEVICE=cuda:0 timeout 300 python3 -m pytest -q -x test/test_heat_interval.py test/test_graph.py -p no:cacheprovider \
     >"$OUT/s30_tests.log" 2>&1

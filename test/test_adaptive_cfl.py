@@ -100,13 +100,15 @@ def test_refused_with_the_weakly_compressible_models(model):
 def test_changing_counts_replay_their_graphs_and_match_launching(device):
     # The icicle at its shipped (CI) size with dfsph, 900 steps of 1/60 s (15 s): drops form and
     # fall, so the count the adaptive plan needs changes all the time (measured 2026-12-24, CPU:
-    # 5-13 substeps, seven counts, against 13 static; 3-13 and nine counts before the artificial
-    # viscosity's limit, 3.6 ms here). Each count's graph is captured once and replayed whenever
+    # 5-10 substeps, five counts, against 13 static, since its drops leave through the open floor
+    # 2.6 cm below the tip; 5-13 and seven counts when they fell 10 cm onto a closed one; 3-13 and
+    # nine before the artificial viscosity's limit, 3.6 ms here). Each count's graph is captured once and replayed whenever
     # the count comes back (8 captures with the dry first steps' own graph; before the per-count
     # cache, 86), and
     # the replayed run is the launched one, bit for bit on the CPU. The melt matches the static
-    # plan's: water 10.457 g against 10.448 g (bound 1 %: heat is sub-cycled to its own limit in
-    # both; only the step lengths differ).
+    # plan's: water and drained water 10.473 g against 10.475 g, 9.860 g of it drained in each
+    # (10.457 against 10.448 g with the closed floor; bound 1 %: heat is sub-cycled to its own
+    # limit in both; only the step lengths differ).
     ov = {"solver.pressure_model": "dfsph", "solver.adaptive_cfl": True}
     replayed = Simulation("icicle", overrides=ov, device=device)
     launched = Simulation("icicle", overrides=ov, device=device, graph=False)
@@ -127,8 +129,10 @@ def test_changing_counts_replay_their_graphs_and_match_launching(device):
     pr, pl = replayed.particles(), launched.particles()
     assert_same_runs([pr["position"], pr["velocity"], replayed.enthalpy()],
                      [pl["position"], pl["velocity"], launched.enthalpy()], device)
-    assert s_static.water_mass_kg > 0.005
-    assert s.water_mass_kg == pytest.approx(s_static.water_mass_kg, rel=0.01)
+    # (the melt: the water there is and what left through the icicle's open floor, drains.py)
+    melted, melted_static = s.water_mass_kg + s.drained_mass_kg, s_static.water_mass_kg + s_static.drained_mass_kg
+    assert melted_static > 0.005
+    assert melted == pytest.approx(melted_static, rel=0.01)
 
 
 @pytest.mark.parametrize("n", [1, 255, 257, 1000])

@@ -16,7 +16,8 @@ def test_icicle_drips_from_its_tip():
     for _ in range(20):
         st = sim.step(5)
         p = sim.particles()
-        fallen = np.sum((p["phase"] == 1) & (p["position"][:, 2] < tip - 0.02))
+        # (or left through the domain's open floor, 2.6 cm below the tip: drains.py)
+        fallen = np.sum((p["phase"] == 1) & (p["position"][:, 2] < tip - 0.02)) + st.n_drained
         if fallen > 0 and st.n_ice > 0:
             dripped_while_ice_left = True
             break

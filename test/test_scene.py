@@ -37,6 +37,8 @@ def write(tmp_path, data, name="s.yaml"):
     (lambda d: d.update(gravity_m_s2=[0, 0, float("nan")]), "gravity_m_s2", "finite"),
     (lambda d: d["solver"].update(heat_operator="magic") if "solver" in d else d.update(solver={"heat_operator": "magic"}),
      "solver.heat_operator", "brookshaw"),
+    (lambda d: d.update(domain={"open_faces": ["-q"]}), "domain.open_faces", "-z"),
+    (lambda d: d.update(domain={"open_faces": ["-z", "-z"]}), "domain", "each face once"),
 ])
 def test_bad_scene_fails_at_load_naming_file_and_field(tmp_path, mutate, field, words):
     data = yaml.safe_load(yaml.safe_dump(GOOD))

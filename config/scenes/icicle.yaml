@@ -9,6 +9,13 @@ thermal_time_scale: 500.0
 ambient:
   temperature_k: 288.15
   heat_transfer_coefficient_w_m2k: 15.0
+# the drops fall 2.6 cm below the tip (z 0.106 m) and leave through the open floor of the domain
+# (drains.py); a closed floor there would catch them on an invisible plane, and one 10 cm down
+# (the default margin) let them fall to 1.4 m/s, whose CFL limit set the substeps
+domain:
+  min_m: [-0.13, -0.13, 0.08]
+  max_m: [0.13, 0.13, 0.31]
+  open_faces: ["-z"]
 objects:
   - name: roof
     material: rigid

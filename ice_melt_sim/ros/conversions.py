@@ -113,6 +113,7 @@ def stats_msg(s: Stats, sim_time_s: float, frame_id: str, ambient_k: float) -> M
                      melt_rate_kg_s=s.melt_rate_kg_s, total_energy_j=s.total_energy_j,
                      energy_in_air_j=s.energy_in_air_j, energy_in_sources_j=s.energy_in_sources_j,
                      energy_in_fixed_j=s.energy_in_fixed_j, energy_in_emitters_j=s.energy_in_emitters_j,
+                     energy_in_drains_j=s.energy_in_drains_j, n_drained=s.n_drained, drained_mass_kg=s.drained_mass_kg,
                      n_bodies=s.n_bodies, wall_ms_per_step=s.wall_ms_per_step, ambient_temperature_k=ambient_k)
 
 
@@ -275,7 +276,8 @@ def stats_from_msg(m: MeltStats) -> Stats:
                  energy_in_fixed_j=m.energy_in_fixed_j, energy_in_emitters_j=m.energy_in_emitters_j,
                  radiation_emitted_j=nan, radiation_lost_j=nan, radiation_blocked_j=nan, kinetic_energy_water_j=nan,
                  n_bodies=m.n_bodies, melt_rate_kg_s=m.melt_rate_kg_s, wall_ms_per_step=m.wall_ms_per_step,
-                 ice_label_mass_kg=m.ice_label_mass_kg, water_label_mass_kg=m.water_label_mass_kg)
+                 ice_label_mass_kg=m.ice_label_mass_kg, water_label_mass_kg=m.water_label_mass_kg,
+                 n_drained=m.n_drained, drained_mass_kg=m.drained_mass_kg, energy_in_drains_j=m.energy_in_drains_j)
 
 
 def stamp_ns(sim_time_s: float) -> int:

@@ -365,12 +365,19 @@ class Ambient(_Strict):
         10.0, ge=0.0, le=1.0e5, description="Newton cooling coefficient h [W/(m^2 K)]; 0 turns the air off")
 
 
+DOMAIN_FACES = ("-x", "+x", "-y", "+y", "-z", "+z")
+
+
 class Domain(_Strict):
-    """An axis-aligned box nothing may leave (its faces stop particles). Default: the scene's
-    bounding box grown by `margin_m`."""
+    """An axis-aligned box: its faces stop ice and water, except the faces listed in `open_faces`,
+    which water leaves through (drains.py). Default: the scene's bounding box grown by `margin_m`."""
     min_m: Vec3 | None = None
     max_m: Vec3 | None = None
     margin_m: float = Field(0.1, ge=0.0, le=100.0)
+    open_faces: list[Literal["-x", "+x", "-y", "+y", "-z", "+z"]] = Field(
+        default_factory=list, max_length=6, description="faces of the box that water leaves through (a drain, "
+        "the edge of a table): a water particle past one is taken out of the simulation, its mass and "
+        "enthalpy booked as drained (stats drained_mass_kg, energy_in_drains_j); ice is held at every face")
 
     @model_validator(mode="after")
     def _order(self):
@@ -378,6 +385,8 @@ class Domain(_Strict):
             raise ValueError("give both min_m and max_m, or neither")
         if self.min_m is not None and any(a >= b for a, b in zip(self.min_m, self.max_m)):
             raise ValueError("min_m must be below max_m on every axis")
+        if len(set(self.open_faces)) != len(self.open_faces):
+            raise ValueError(f"open_faces: each face once (got {self.open_faces})")
         return self
 
 

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import warp as wp
 
-from ..scene.schema import (INTERFACIAL_K_ICE_REF, INTERFACIAL_K_WATER_REF, INTERFACIAL_REFERENCE_VOXEL_M,
+from ..scene.schema import (DOMAIN_FACES, INTERFACIAL_K_ICE_REF, INTERFACIAL_K_WATER_REF, INTERFACIAL_REFERENCE_VOXEL_M,
                              Scene)
 from . import params as P
 from .colliders import ColliderControl
@@ -142,6 +142,9 @@ class State:
     """(capacity,) float64, cumulative radiant heat absorbed [J]"""
     e_emitted: wp.array
     """(1,) float64, cumulative enthalpy brought in by emitted water [J]"""
+    drained: wp.array
+    """(3,) float64, the water drained through the domain's open faces (drains.py), cumulative:
+    particles, mass [kg], enthalpy [J]"""
     time_s: float = 0.0  # simulation time [s]
     step: int = 0  # whole steps taken
     n_sim: int = -1
@@ -156,7 +159,7 @@ class State:
 
     def assign(self, other: "State") -> None:
         for name in ("x", "v", "enthalpy_j", "temperature", "phase", "body_id", "f_fluid", "e_air", "e_fixed",
-                     "e_sources", "e_emitted"):
+                     "e_sources", "e_emitted", "drained"):
             wp.copy(getattr(self, name), getattr(other, name))
         self.n, self.n_sim, self.time_s, self.step = other.n, other.n_sim, other.time_s, other.step
 
@@ -373,6 +376,7 @@ def build_model(scene: Scene, base_dir: Path, device=None) -> tuple[Model, State
     p.force_fix = 2.0**32 / (p.rho0 * d**3 * 9.81)
     p.gravity = wp.vec3(*scene.gravity_m_s2)
     p.domain_lo, p.domain_hi = wp.vec3(*lo), wp.vec3(*hi)
+    p.open_faces = sum(1 << DOMAIN_FACES.index(f) for f in scene.domain.open_faces)
 
     limits = substep_limits(scene, p, mode, rk, rc, mass, phase, pin, friction)
     can_move = scene.rigid_bodies_enabled and bodies_can_move(scene)
@@ -403,7 +407,7 @@ def build_model(scene: Scene, base_dir: Path, device=None) -> tuple[Model, State
         temperature=dev(temp, float), phase=dev(phase, wp.int32), body_id=dev(np.full(n0, -1, np.int32), wp.int32, -1),
         f_fluid=dev(np.zeros((n0, 3), np.float32), wp.vec3), e_air=dev(zeros64, wp.float64),
         e_fixed=dev(zeros64, wp.float64), e_sources=dev(zeros64, wp.float64),
-        e_emitted=wp.zeros(1, dtype=wp.float64, device=device))
+        e_emitted=wp.zeros(1, dtype=wp.float64, device=device), drained=wp.zeros(3, dtype=wp.float64, device=device))
     # enthalpy relative to ice at T_m, by the same function the solver inverts
     wp.launch(init_enthalpy, dim=n0, device=device,
               inputs=[p, state.phase, state.temperature, model.mass, model.rigid_c, state.enthalpy_j])

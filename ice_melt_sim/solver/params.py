@@ -76,6 +76,7 @@ class Params:
     gravity: wp.vec3
     domain_lo: wp.vec3
     domain_hi: wp.vec3
+    open_faces: int  # the domain's faces water leaves through (drains.py): bit 2 k its low face on axis k, 2 k + 1 its high
 
 
 @wp.func

@@ -23,6 +23,7 @@ from ..scene.loader import SceneError, load_scene
 from ..scene.schema import HeatSource, Scene, position_error
 from . import stats as S
 from .connected_components import ConnectedComponents
+from .drains import DRAINED_COUNT, DRAINED_ENTHALPY, DRAINED_MASS, DRAINED_OBJECT, eval_gather
 from .emitters import EmitterRuntime
 from . import params as P
 from .frame import ROLE_HEATER, ROLE_PLAIN, BodyState, ColliderReadout, Frame, empty_particles
@@ -91,7 +92,7 @@ class Simulation:
         self.replayed = False  # the last step's substeps were a replayed graph
         self._speed_buf = None  # (2,) float, solver.adaptive_cfl's fastest speed, heat's fastest pair (contacts)
         self._adaptive_n = None  # solver.adaptive_cfl's count of the last step
-        self._stats_buf = wp.zeros(S.N_SLOTS, dtype=wp.float64, device=self.device)
+        self._stats_buf = wp.zeros(S.BUFFER_SLOTS, dtype=wp.float64, device=self.device)
         self._surface_builder = None
         self.roles = self._particle_roles()
         self.warnings: list[str] = self._thin_features()
@@ -140,7 +141,21 @@ class Simulation:
     def surfaces(self, phases=("ice", "water"), iso_levels=None) -> dict:
         """Iso-surfaces of the live particles of `phases` (solver/surfaces.py), as host meshes,
         built on the device with the scene's ``surfaces`` settings."""
-        return self.surface_builder().build(self.state.x, self.state.phase, self.state.n, phases, iso_levels)
+        x, phase, n = self.state.x, self.state.phase, self.state.n
+        keep = self.readout_mask()
+        if keep is not None:  # (the drained water's slots left out: they lie far outside the domain)
+            x, phase, n = eval_gather(np.flatnonzero(keep), x, phase, self.device)
+        return self.surface_builder().build(x, phase, n, phases, iso_levels)
+
+    def readout_mask(self) -> np.ndarray | None:
+        """None where every live slot holds a particle of the scene; else (n,) bool, False at the
+        slots of water drained through the domain's open faces (drains.py), which the read-outs
+        (frame, particles, surfaces) leave out. A device read only where the scene drains."""
+        if not self.solver.drains.active or self.state.n == 0:
+            return None
+        if int(self.state.drained.numpy()[DRAINED_COUNT]) == 0:
+            return None
+        return _host(self.model.object_id, self.state.n) != DRAINED_OBJECT
 
     def reset(self) -> None:
         """Back to the scene's initial state (recompiles nothing)."""
@@ -378,13 +393,18 @@ class Simulation:
         particles into arrays the frame owns (particles=False: none), the bodies, colliders, heat
         sources and statistics; with surfaces, the ice and water iso-surfaces (built on the device)."""
         parts = None
+        roles = self.roles[:self.state.n]
         if particles:
             parts = empty_particles(self.state.n)
             self.particles_view(out=parts)
+            keep = self.readout_mask()
+            if keep is not None:
+                parts = {k: v[keep] for k, v in parts.items()}
+                roles = roles[keep]
         return Frame(time_s=self.time_s, step=self.state.step, stats=self.last_stats, bodies=self.bodies(),
                      colliders=self.colliders(), heat_sources=list(self.control.heat_sources), particles=parts,
                      ambient_temperature_k=float(self.control.ambient_temperature_k),
-                     surfaces=self.surfaces() if surfaces else None, roles=self.roles[:self.state.n],
+                     surfaces=self.surfaces() if surfaces else None, roles=roles,
                      melting_point_k=self.scene.materials.ice.melting_point_k)
 
     def _stats(self, wall_ms: float) -> S.Stats:
@@ -394,7 +414,9 @@ class Simulation:
         if st.n:
             S.eval_reduce_stats(st, m, buf)
         wp.copy(buf, st.e_emitted, dest_offset=S.S_E_EMITTED, count=1)
+        wp.copy(buf, st.drained, dest_offset=S.S_DRAINED, count=3)
         b = buf.numpy()
+        n_drained = int(b[S.S_DRAINED + DRAINED_COUNT])
         r_emitted, r_lost, r_blocked = self.radiation.books()
         ice_mass = float(b[S.S_M_ICE])
         dt = self.scene.time_step_s
@@ -402,13 +424,15 @@ class Simulation:
         self._last_ice_mass = ice_mass
         return S.Stats(
             time_s=st.time_s, step=st.step, n_ice=int(b[S.S_N_ICE]), n_water=int(b[S.S_N_WATER]),
-            n_rigid=int(b[S.S_N_RIGID]), ice_mass_kg=ice_mass, water_mass_kg=float(b[S.S_M_WATER]),
+            n_rigid=int(b[S.S_N_RIGID]) - n_drained, ice_mass_kg=ice_mass, water_mass_kg=float(b[S.S_M_WATER]),
             total_energy_j=float(b[S.S_E_TOTAL]), energy_in_air_j=float(b[S.S_E_AIR]),
             energy_in_sources_j=float(b[S.S_E_SOURCES]), energy_in_fixed_j=float(b[S.S_E_FIXED]),
             energy_in_emitters_j=float(b[S.S_E_EMITTED]), radiation_emitted_j=r_emitted,
             radiation_lost_j=r_lost, radiation_blocked_j=r_blocked, kinetic_energy_water_j=float(b[S.S_KE_WATER]),
             n_bodies=self.n_bodies, melt_rate_kg_s=rate, wall_ms_per_step=wall_ms,
-            ice_label_mass_kg=float(b[S.S_M_ICE_LABEL]), water_label_mass_kg=float(b[S.S_M_WATER_LABEL]))
+            ice_label_mass_kg=float(b[S.S_M_ICE_LABEL]), water_label_mass_kg=float(b[S.S_M_WATER_LABEL]),
+            n_drained=n_drained, drained_mass_kg=float(b[S.S_DRAINED + DRAINED_MASS]),
+            energy_in_drains_j=-float(b[S.S_DRAINED + DRAINED_ENTHALPY]))
 
     # ------------------------------------------------------------------------------------------
     def _particle_arrays(self) -> dict[str, wp.array]:
@@ -419,6 +443,9 @@ class Simulation:
     def particles(self, include_rigid: bool = True) -> dict[str, np.ndarray]:
         """The live particles as numpy arrays, copies that later steps do not change."""
         out = {k: v.copy() for k, v in self.particles_view().items()}
+        keep = self.readout_mask()
+        if keep is not None:  # (the slots of drained water: drains.py)
+            out = {k: v[keep] for k, v in out.items()}
         if not include_rigid:
             keep = out["phase"] != 2
             out = {k: v[keep] for k, v in out.items()}
@@ -428,7 +455,8 @@ class Simulation:
         """The live particles copied once (one device-to-host copy per array) into `out` (host
         arrays of frame.PARTICLE_FIELDS, n long; returned), or, without `out`, into host buffers
         that are reused (pinned memory on a GPU) and returned as numpy views into them: valid
-        until the next call. Use particles() or frame() for arrays to keep."""
+        until the next call. Use particles() or frame() for arrays to keep. Every live slot, the
+        drained water's included (readout_mask: particles() and frame() leave them out)."""
         n = self.state.n
         src = self._particle_arrays()
         if out is not None:

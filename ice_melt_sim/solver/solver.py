@@ -8,6 +8,7 @@ import warp as wp
 from . import contact, dfsph, exposed_area, heat, interfacial_tension, phase_change, sph, wetted_contacts
 from . import params as P
 from .colliders import ColliderRuntime
+from .drains import Drains
 from .model import Control, Model, State
 from .rigid_bodies import RigidBodies
 
@@ -116,6 +117,7 @@ class Solver:
         self._no_listing = wp.full(1, -1, dtype=wp.int32, device=dev)  # (rests_on: no kept rows)
         self.colliders = ColliderRuntime(model, contact.critical_damping(model.scene))
         self.faces = sph.faces_of(model, self.colliders.rot_rel)  # the no-penetration pass's voxel faces
+        self.drains = Drains(model)  # the water past the domain's open faces, taken out each substep
         self._grid_n = -1  # particle count the grid was last built for
         # profile=True synchronises after each phase (for bench/ only: it costs throughput on a GPU);
         # timings_ms[phase] lists the phase's times [ms], one entry per substep it ran in
@@ -254,6 +256,7 @@ class Solver:
             with self._timer("integrate"):
                 self._if_water(sph.eval_keep_out_of_boundaries, model=m, state=s, grid=self.grid, dt=dt,
                                f_react=self.f_react, lists=self.water_lists, faces=self.faces)
+                self.drains.eval(s)
 
     def _kept_listing(self) -> wp.array:
         """The count of the contacts' kept listings where they are kept this substep (contact.keeps_lists)

@@ -365,12 +365,13 @@ def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[w
 @wp.func
 def stop_at_domain(x: wp.vec3, v: wp.vec3, p: Params):
     """(x, v) of a water particle held inside the domain box: on a face it stays there and loses
-    its velocity out of the box."""
+    its velocity out of the box. An open face (domain.open_faces) lets it through: the substep's
+    drain (drains.py) takes it out of the simulation."""
     for k in range(3):
-        if x[k] < p.domain_lo[k]:
+        if x[k] < p.domain_lo[k] and (p.open_faces >> (2 * k)) & 1 == 0:
             x[k] = p.domain_lo[k]
             v[k] = wp.max(v[k], 0.0)
-        if x[k] > p.domain_hi[k]:
+        if x[k] > p.domain_hi[k] and (p.open_faces >> (2 * k + 1)) & 1 == 0:
             x[k] = p.domain_hi[k]
             v[k] = wp.min(v[k], 0.0)
     return x, v

@@ -14,6 +14,10 @@ wp.set_module_options({"enable_backward": False})
 N_SLOTS = 13
 (S_N_ICE, S_N_WATER, S_N_RIGID, S_M_ICE, S_M_WATER, S_E_TOTAL, S_E_AIR, S_E_FIXED, S_E_SOURCES,
  S_KE_WATER, S_E_EMITTED, S_M_ICE_LABEL, S_M_WATER_LABEL) = range(N_SLOTS)
+# the buffer the host reads: the reduction's slots, then the drained water's books copied from
+# State.drained (drains.py: particles, kg, J; not a sum over particles)
+S_DRAINED = N_SLOTS
+BUFFER_SLOTS = N_SLOTS + 3
 
 
 @wp.func
@@ -111,7 +115,7 @@ class Stats:
     step: int
     n_ice: int  # particles labelled ice (moving with the ice bodies)
     n_water: int  # particles labelled water (moving as SPH fluid)
-    n_rigid: int
+    n_rigid: int  # rigid particles of the scene's objects and colliders (not the drained water's slots)
     ice_mass_kg: float  # by liquid fraction: sum of (1 - f) m over ice and water particles
     water_mass_kg: float  # by liquid fraction: sum of f m (a half-melted ice particle counts half)
     total_energy_j: float  # sum of enthalpies (sensible + latent), reference: ice at T_m
@@ -128,16 +132,22 @@ class Stats:
     wall_ms_per_step: float
     ice_label_mass_kg: float  # mass of the particles labelled ice
     water_label_mass_kg: float  # mass of the particles labelled water
+    n_drained: int = 0  # water particles drained through the domain's open faces, cumulative (drains.py)
+    drained_mass_kg: float = 0.0  # their mass, cumulative
+    energy_in_drains_j: float = 0.0  # minus the enthalpy they took out, cumulative (<= 0 once a warm drop left)
 
     def as_dict(self) -> dict:
         return asdict(self)
 
     @property
     def energy_in_total_j(self) -> float:
-        return self.energy_in_air_j + self.energy_in_sources_j + self.energy_in_fixed_j + self.energy_in_emitters_j
+        """Everything that entered the scene since the start [J]: total_energy_j minus its value at the
+        start, exactly (the energy books)."""
+        return (self.energy_in_air_j + self.energy_in_sources_j + self.energy_in_fixed_j + self.energy_in_emitters_j
+                + self.energy_in_drains_j)
 
 
 CSV_COLUMNS = ["time_s", "step", "n_ice", "n_water", "ice_mass_kg", "water_mass_kg", "total_energy_j",
                "energy_in_air_j", "energy_in_sources_j", "energy_in_fixed_j", "energy_in_emitters_j",
                "radiation_emitted_j", "radiation_lost_j", "radiation_blocked_j", "n_bodies", "melt_rate_kg_s", "wall_ms_per_step",
-               "ice_label_mass_kg", "water_label_mass_kg"]
+               "ice_label_mass_kg", "water_label_mass_kg", "n_drained", "drained_mass_kg", "energy_in_drains_j"]

@@ -259,9 +259,11 @@ def scene_drawables(sim, rigid_iso_level: float = 0.3) -> tuple[list[Drawable], 
     from .colors import HEATER_ORANGE, PICTURE_RGBA, RIGID_GREY
 
     out = [Drawable.of_mesh(m, PICTURE_RGBA[k]) for k, m in sim.surfaces(("ice", "water")).items()]
-    p = sim.particles_view()
+    p = sim.particles()  # (without the slots of drained water: readout_mask)
+    keep = sim.readout_mask()
+    roles = sim.roles[:sim.state.n] if keep is None else sim.roles[:sim.state.n][keep]
     rigid = p["phase"] == 2
-    heater = rigid & (sim.roles[:len(rigid)] == ROLE_HEATER)
+    heater = rigid & (roles == ROLE_HEATER)
     builder = sim.surface_builder()
     for sel, rgb, alpha in ((rigid & ~heater, RIGID_GREY, PICTURE_RGBA["rigid"][3]), (heater, HEATER_ORANGE, 255)):
         if sel.any():

@@ -14,6 +14,9 @@ float64 energy_in_air_j
 float64 energy_in_sources_j
 float64 energy_in_fixed_j          # from fixed-temperature rigid objects and colliders
 float64 energy_in_emitters_j
+float64 energy_in_drains_j         # minus the enthalpy of the water drained through the domain's open faces
+uint32 n_drained                   # water particles drained through the domain's open faces, cumulative
+float64 drained_mass_kg            # their mass, cumulative
 uint32 n_bodies
 float64 wall_ms_per_step
 float64 ambient_temperature_k
