@@ -63,3 +63,21 @@ def test_source_message_round_trip():
                      pose={"position_m": (1, 2, 3), "orientation_xyzw": (0, 0, 1, 0)})
     back = HeatSource.model_validate(cv.source_from_msg(cv.source_to_msg(src)))
     assert back == src
+
+
+def test_melt_stats_carry_the_drained_water_both_ways():
+    # the drained water's books (drains.py) go out on melt_stats and come back from a recording, so
+    # that a subscriber's energy books close: total_energy_j - its start = energy_in_total_j
+    from ice_melt_sim.solver.stats import Stats
+
+    s = Stats(time_s=1.5, step=90, n_ice=10, n_water=20, n_rigid=30, ice_mass_kg=0.01, water_mass_kg=0.02,
+              total_energy_j=100.0, energy_in_air_j=1.0, energy_in_sources_j=2.0, energy_in_fixed_j=3.0,
+              energy_in_emitters_j=4.0, radiation_emitted_j=5.0, radiation_lost_j=0.5, radiation_blocked_j=0.25,
+              kinetic_energy_water_j=0.1, n_bodies=1, melt_rate_kg_s=0.001, wall_ms_per_step=12.0,
+              ice_label_mass_kg=0.011, water_label_mass_kg=0.019, n_drained=7, drained_mass_kg=0.007,
+              energy_in_drains_j=-2500.0)
+    m = cv.stats_msg(s, 1.5, "world", 293.15)
+    assert (m.n_drained, m.drained_mass_kg, m.energy_in_drains_j) == (7, 0.007, -2500.0)
+    back = cv.stats_from_msg(m)
+    assert (back.n_drained, back.drained_mass_kg, back.energy_in_drains_j) == (7, 0.007, -2500.0)
+    assert back.energy_in_total_j == pytest.approx(1.0 + 2.0 + 3.0 + 4.0 - 2500.0)
