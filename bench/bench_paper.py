@@ -55,9 +55,11 @@ def bench_scene(name: str, device: str, steps: int, run_in: int, extra=(), heat_
     sim.solver.fuse_interfacial_tension = not separate_tension
     sim.solver.rigid.skip_zero_forces = not all_force_sums
     for k, v in (switches or {}).items():
-        if not hasattr(sim.solver, k):
-            raise SystemExit(f"--switch {k}: the Solver has no such switch")
-        setattr(sim.solver, k, v)
+        # (sim.NAME: a switch of the Simulation's, relabel_in_place; else the Solver's)
+        target, name = (sim, k[4:]) if k.startswith("sim.") else (sim.solver, k)
+        if not hasattr(target, name):
+            raise SystemExit(f"--switch {k}: the {type(target).__name__} has no such switch")
+        setattr(target, name, v)
     for _ in range(run_in):
         sim.step()
     wp.synchronize_device(sim.device)
@@ -170,7 +172,8 @@ def main(argv=None) -> int:
                     "a substep's graphs (the default) or a whole step's (the code before 2026-12-24's twenty-seventh "
                     "session), for a before/after in one run")
     ap.add_argument("--switch", action="append", default=[], help="a Solver switch for a before/after in one run, "
-                    "NAME=0 or NAME=1 (e.g. keep_contact_lists=0: the contact candidates queried every substep)")
+                    "NAME=0 or NAME=1 (e.g. keep_contact_lists=0: the contact candidates queried every substep), "
+                    "or the Simulation's, sim.NAME (sim.relabel_in_place=0: the full relabelling every time)")
     ap.add_argument("--set", action="append", default=[], help="a scene override for every scene (KEY=VALUE), "
                     "after the paper-scale ones: e.g. solver.pressure_model=dfsph")
     ap.add_argument("--fast", action="store_true", help="the fast option set (scene/fast.py, the CLI's --fast) "

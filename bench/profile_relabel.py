@@ -5,7 +5,9 @@
 Runs the scene (its paper-scale preset, --fast's options by default), then times, over --steps steps:
 the whole step as the node steps it; then counts the relabellings of as many steps; then times the
 relabelling's parts, each with a device synchronisation (the grid build, the connected components,
-RigidBodies.relabel's device work and host reads, the interior list). (A step with the relabelling
+RigidBodies.relabel's device work and host reads, and within it each launch, copy and new array,
+each timed alone, and the sort, the run-length encoding, the scan and the host's decisions; the
+interior list). (A step with the relabelling
 skipped is no measure of its cost: melted particles stay in the body and the steps after differ.)
 Not a test.
 """
@@ -83,8 +85,27 @@ def main() -> None:
 
     rigid = sim.solver.rigid
     originals = {k: getattr(wp.utils, k) for k in ("radix_sort_pairs", "runlength_encode", "array_scan")}
+    import ice_melt_sim.solver.rigid_bodies as rb_mod
 
-    def label_timed(first=False):
+    class TimedWarp:
+        """rigid_bodies' `wp`, with each launch, copy, fill and new array inside RigidBodies.relabel
+        timed by a synchronisation after it (each launch under its kernel's name)."""
+
+        def __getattr__(self, name):
+            f = getattr(wp, name)
+            if name in ("launch", "launch_tiled"):
+                def timed_launch(kernel, *args, **kw):
+                    wp.synchronize_device(dev)
+                    t0 = time.perf_counter()
+                    f(kernel, *args, **kw)
+                    add("    launch " + kernel.key, t0)
+                return timed_launch
+            if name in ("array", "clone", "copy", "zeros"):
+                return wrapped(f, "    wp." + name)
+            return f
+    real_wp = rb_mod.wp
+
+    def label_timed(first=False, in_place=False):
         st = sim.state
         if st.n == 0:
             return 0
@@ -99,8 +120,16 @@ def main() -> None:
         group = sim.model.body_group if first else rigid.slot
         labels = sim.cc.label(sim.solver.grid, st.x, st.phase, group, st.n, sim.model.params.r_contact)
         t0 = add("connected components", t0)
-        rigid.relabel(st, labels, first)
-        t0 = add("RigidBodies.relabel", t0)
+        rb_mod.wp = TimedWarp()
+        try:
+            if in_place and not first:  # (Simulation._label_bodies' two ways; the in-place one's outcome is read after)
+                rigid.relabel_in_place(st, labels)
+                sim._pending_labels = labels
+            else:
+                rigid.relabel(st, labels, first)
+        finally:
+            rb_mod.wp = real_wp
+        t0 = add("RigidBodies.relabel_in_place" if in_place else "RigidBodies.relabel", t0)
         sim.solver.update_interior(st)
         add("interior list", t0)
         add("relabelling, whole", t_all)
@@ -111,6 +140,8 @@ def main() -> None:
     sim._label_bodies = label_timed
     for _ in range(a.steps):
         sim.step()
+    print(f"relabellings in place: {sim.relabels_in_place}, of which not held (then the full one): "
+          f"{sim.relabels_in_place_missed}")
     s = sim.last_stats
     print(f"{a.scene} on {wp.get_device(dev).name}: ice {s.n_ice}, water {s.n_water}, rigid {s.n_rigid}, "
           f"bodies {s.n_bodies}, substeps {sim.substeps}")

@@ -66,6 +66,70 @@ def inherit_orientation(inherit: wp.array[wp.int32], q_old: wp.array[wp.quat], q
     q_new[b] = wp.where(s >= 0, q_old[wp.max(s, 0)], wp.quat_identity())
 
 
+# The relabelling in place (RigidBodies.relabel_in_place): where the components are the bodies
+# there were, less what melted and plus ice that froze onto them, and in the same order, every
+# table the full relabelling would build is the one there is, and only the particles' slots and
+# the bodies' sums need doing, all on the device. These kernels decide that (held[0] = 1: yes)
+# from each component's old slots and each old slot's components (their least and largest).
+UNSET = wp.constant(2147483647)
+
+
+@wp.kernel
+def gather_slots(label: wp.array[wp.int32], slot: wp.array[wp.int32], slot_lo: wp.array[wp.int32],
+                 slot_hi: wp.array[wp.int32], comp_lo: wp.array[wp.int32], comp_hi: wp.array[wp.int32]):
+    """For each ice particle that was in a body: its component's old slots, its old slot's components."""
+    i = wp.tid()
+    c = label[i]
+    s = slot[i]
+    if c >= 0 and s >= 0:
+        wp.atomic_min(slot_lo, c, s)
+        wp.atomic_max(slot_hi, c, s)
+        wp.atomic_min(comp_lo, s, c)
+        wp.atomic_max(comp_hi, s, c)
+
+
+@wp.kernel
+def check_roots(label: wp.array[wp.int32], rank: wp.array[wp.int32], flag: wp.array[wp.int32],
+                slot_lo: wp.array[wp.int32], slot_hi: wp.array[wp.int32], comp_lo: wp.array[wp.int32],
+                comp_hi: wp.array[wp.int32], held: wp.array[wp.float64]):
+    """At each component's root: one old slot, holding no other component, and the slot the full
+    relabelling would give it (its root's rank among the roots: the components' order); else not held."""
+    r = wp.tid()
+    if label[r] != r:
+        return
+    lo = slot_lo[r]
+    if lo == UNSET or lo != slot_hi[r]:
+        held[0] = wp.float64(0.0)  # (ice of no body, new; or two bodies joined)
+        return
+    if comp_lo[lo] != r or comp_hi[lo] != r or rank[r] - flag[r] != lo:
+        held[0] = wp.float64(0.0)  # (a body split, or the components' order changed)
+
+
+@wp.kernel
+def check_slots(comp_hi: wp.array[wp.int32], held: wp.array[wp.float64]):
+    """Every old slot still has a component (no body melted away)."""
+    s = wp.tid()
+    if comp_hi[s] < 0:
+        held[0] = wp.float64(0.0)
+
+
+@wp.kernel
+def assign_in_place(held: wp.array[wp.float64], label: wp.array[wp.int32], slot_lo: wp.array[wp.int32],
+                    ids: wp.array[wp.int32], slot: wp.array[wp.int32], body_id: wp.array[wp.int32]):
+    """assign_bodies' result where held (each component keeps its body's slot and id); else nothing."""
+    if held[0] == wp.float64(0.0):
+        return
+    i = wp.tid()
+    c = label[i]
+    if c >= 0:
+        s = slot_lo[c]
+        slot[i] = s
+        body_id[i] = ids[s]
+    else:
+        slot[i] = -1
+        body_id[i] = -1
+
+
 # The relabelling's sums per body (mass, momentum, inertia, angular momentum) are taken a block of
 # BODY_BLOCK particles at a time: a block whose particles (those in a body) are all in one body adds
 # its tile sum once, a block that straddles bodies adds particle by particle. One atomic add per
@@ -289,6 +353,10 @@ class RigidBodies:
         self._vals = wp.zeros(2 * cap, dtype=wp.int32, device=dev)
         self._run_vals = wp.zeros(cap, dtype=wp.int32, device=dev)
         self._run_lens = wp.zeros(cap, dtype=wp.int32, device=dev)
+        self._slot_lo = wp.zeros(cap, dtype=wp.int32, device=dev)  # (relabel_in_place: each component's old slots)
+        self._slot_hi = wp.zeros(cap, dtype=wp.int32, device=dev)
+        self.held = wp.zeros(1, dtype=wp.float64, device=dev)  # 1: the last relabel_in_place held
+        self.ids_d = wp.zeros(1, dtype=wp.int32, device=dev)  # the slots' ids on the device (the last full relabelling's)
         # wetted_contacts: the free bodies' surface particles and those near water, listed this
         # substep (counts: their lengths), the blocks of lanes that walk them, and what contact_heads
         # found each near-water one resting on (direction sum, gap, nearest solid), read again by contact_films
@@ -337,13 +405,14 @@ class RigidBodies:
         # the water's head at the edges of each body's wetted contacts: sum of w phi, sum of w (wetted_contacts.py)
         self.contact_head_sum = wp.zeros(cap_b, dtype=wp.float64, device=dev)
         self.contact_head_weight = wp.zeros(cap_b, dtype=wp.float64, device=dev)
+        self._comp_lo = wp.zeros(cap_b, dtype=wp.int32, device=dev)  # (relabel_in_place: each old slot's components)
+        self._comp_hi = wp.zeros(cap_b, dtype=wp.int32, device=dev)
 
     # ------------------------------------------------------------------------------------------
     def relabel(self, state, labels: wp.array, first: bool) -> None:
         """Turn component labels (max particle index per component, -1 off ice) into bodies."""
         dev = self.device
         n = state.n
-        m = self.model
         wp.launch(root_flags, dim=n, inputs=[labels, self._flag], device=dev)
         wp.utils.array_scan(self._flag[:n], self._rank[:n], inclusive=True)
         k = int(self._rank[n - 1: n].numpy()[0]) if n else 0
@@ -374,11 +443,51 @@ class RigidBodies:
             wp.launch(assign_bodies, dim=n, device=dev, inputs=[self._comp, wp.zeros(1, dtype=wp.int32, device=dev),
                                                                self.slot, state.body_id])
             return
-        ids_d = wp.array(new_id, dtype=wp.int32, device=dev)
-        wp.launch(assign_bodies, dim=n, device=dev, inputs=[self._comp, ids_d, self.slot, state.body_id])
+        self.ids_d = wp.array(new_id, dtype=wp.int32, device=dev)
+        wp.launch(assign_bodies, dim=n, device=dev, inputs=[self._comp, self.ids_d, self.slot, state.body_id])
         wp.launch(inherit_orientation, dim=k, device=dev,
                   inputs=[wp.array(inherit, dtype=wp.int32, device=dev), q_old, self.q])
         wp.copy(self.pinned, wp.array(pinned.astype(np.int32), dtype=wp.int32, device=dev), count=k)
+        self._body_frames(state)
+
+    def relabel_in_place(self, state, labels: wp.array) -> None:
+        """The relabelling where the components are the bodies there were (less what melted, plus
+        ice frozen onto one of them, none joined, split or gone) and in the order they were: then
+        relabel() would keep every body's slot, id, orientation and pin, so only the particles'
+        slots and ids and the bodies' sums are done, on the device, with no host read and no
+        sort. Whether that held is decided on the device too (held[0]: 1 it held, 0 it did not,
+        and nothing was changed but the bodies' sums, which relabel() then does again). The
+        caller reads held with the step's statistics and calls relabel() where it did not: the
+        same result either way (test_rigid_bodies.py compares them bit for bit). With no body
+        yet, held is 0 at once."""
+        dev = self.device
+        n = state.n
+        k = self.count
+        self.held.fill_(1.0 if k > 0 else 0.0)
+        if k == 0 or n == 0:
+            return
+        self._slot_lo.fill_(int(UNSET))
+        self._slot_hi.fill_(-1)
+        self._comp_lo.fill_(int(UNSET))
+        self._comp_hi.fill_(-1)
+        wp.launch(gather_slots, dim=n, device=dev, inputs=[labels, self.slot, self._slot_lo, self._slot_hi,
+                                                           self._comp_lo, self._comp_hi])
+        wp.launch(root_flags, dim=n, inputs=[labels, self._flag], device=dev)
+        wp.utils.array_scan(self._flag[:n], self._rank[:n], inclusive=True)
+        wp.launch(check_roots, dim=n, device=dev, inputs=[labels, self._rank, self._flag, self._slot_lo,
+                                                          self._slot_hi, self._comp_lo, self._comp_hi, self.held])
+        wp.launch(check_slots, dim=k, device=dev, inputs=[self._comp_hi, self.held])
+        wp.launch(assign_in_place, dim=n, device=dev, inputs=[self.held, labels, self._slot_lo, self.ids_d, self.slot,
+                                                              state.body_id])
+        self._body_frames(state)
+
+    def _body_frames(self, state) -> None:
+        """Each body's mass, centre, velocity, inertia and angular momentum from its particles now,
+        and the particles' offsets in its frame (after the slots are assigned)."""
+        dev = self.device
+        n = state.n
+        k = self.count
+        m = self.model
         for a in (self.m, self._mx, self._mv, self.n_particles, self._inertia, self._angd):
             a.zero_()
         blocks = [tiled_blocks(n, BODY_BLOCK, dev)]

@@ -96,9 +96,14 @@ class Simulation:
         self._surface_builder = None
         self.roles = self._particle_roles()
         self.warnings: list[str] = self._thin_features()
+        # a step's relabelling in place (RigidBodies.relabel_in_place), its labels kept until the
+        # step's statistics say whether it held (False: the full relabelling every time; tests)
+        self.relabel_in_place = True
+        self._pending_labels = None
+        self.relabels_in_place = self.relabels_in_place_missed = 0  # (counts: tests, benchmarks)
         self.n_bodies = self._label_bodies(first=True)
         self._last_ice_mass = None
-        self.last_stats = self._stats(wall_ms=0.0)
+        self.last_stats = self._stats()
         self._last_ice_mass = self.last_stats.ice_mass_kg
 
     def _thin_features(self) -> list[str]:
@@ -184,8 +189,8 @@ class Simulation:
             st.time_s = st.step * self.scene.time_step_s
             self.solver.colliders.end_step(st)
             if int(self.solver.n_changed.numpy()[0]) > 0:
-                self.n_bodies = self._label_bodies()
-            self.last_stats = self._stats(wall_ms=(time.perf_counter() - t_wall) * 1e3)
+                self.n_bodies = self._label_bodies(in_place=self.relabel_in_place)
+            self.last_stats = self._stats(t_wall=t_wall)
         return self.last_stats
 
     def _plan_adaptive(self, st) -> None:
@@ -371,8 +376,10 @@ class Simulation:
         return self.last_stats
 
     # ------------------------------------------------------------------------------------------
-    def _label_bodies(self, first: bool = False) -> int:
-        """Connected components of the ice -> bodies with stable ids (rigid_bodies.py)."""
+    def _label_bodies(self, first: bool = False, in_place: bool = False) -> int:
+        """Connected components of the ice -> bodies with stable ids (rigid_bodies.py). in_place:
+        RigidBodies.relabel_in_place, all on the device, whose outcome the step's statistics read
+        (_finish_relabel: the full relabelling where it did not hold)."""
         st = self.state
         if st.n == 0:
             return 0
@@ -380,9 +387,25 @@ class Simulation:
         # initially each scene object (or object group) is its own body, even where they touch
         group = self.model.body_group if first else self.solver.rigid.slot
         labels = self.cc.label(self.solver.grid, st.x, st.phase, group, st.n, self.model.params.r_contact)
-        self.solver.rigid.relabel(st, labels, first)
+        if in_place and not first:
+            self.solver.rigid.relabel_in_place(st, labels)
+            self._pending_labels = labels
+        else:
+            self.solver.rigid.relabel(st, labels, first)
         self.solver.update_interior(st)
         return self.solver.rigid.count
+
+    def _finish_relabel(self, held: float) -> None:
+        """After a relabelling in place: where it did not hold (a body split, joined, melted away,
+        ice froze apart, the bodies' order changed), the full relabelling from the same labels,
+        on the same grid; either way the bodies come out the same."""
+        labels, self._pending_labels = self._pending_labels, None
+        if labels is None or held != 0.0:
+            return
+        self.relabels_in_place_missed += 1
+        self.solver.rigid.relabel(self.state, labels, False)
+        self.solver.update_interior(self.state)
+        self.n_bodies = self.solver.rigid.count
 
     def bodies(self) -> list[BodyState]:
         """The ice bodies now (small copies)."""
@@ -407,7 +430,9 @@ class Simulation:
                      surfaces=self.surfaces() if surfaces else None, roles=roles,
                      melting_point_k=self.scene.materials.ice.melting_point_k)
 
-    def _stats(self, wall_ms: float) -> S.Stats:
+    def _stats(self, t_wall: float | None = None) -> S.Stats:
+        """The step's statistics (one device read, which also says whether a relabelling in place
+        held: _finish_relabel); wall_ms_per_step from t_wall to after them."""
         st, m = self.state, self.model
         buf = self._stats_buf
         buf.zero_()
@@ -415,7 +440,12 @@ class Simulation:
             S.eval_reduce_stats(st, m, buf)
         wp.copy(buf, st.e_emitted, dest_offset=S.S_E_EMITTED, count=1)
         wp.copy(buf, st.drained, dest_offset=S.S_DRAINED, count=3)
+        wp.copy(buf, self.solver.rigid.held, dest_offset=S.S_RELABEL_HELD, count=1)
         b = buf.numpy()
+        if self._pending_labels is not None:
+            self.relabels_in_place += 1
+            self._finish_relabel(float(b[S.S_RELABEL_HELD]))
+        wall_ms = 0.0 if t_wall is None else (time.perf_counter() - t_wall) * 1e3
         n_drained = int(b[S.S_DRAINED + DRAINED_COUNT])
         r_emitted, r_lost, r_blocked = self.radiation.books()
         ice_mass = float(b[S.S_M_ICE])

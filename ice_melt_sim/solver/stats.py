@@ -15,9 +15,10 @@ N_SLOTS = 13
 (S_N_ICE, S_N_WATER, S_N_RIGID, S_M_ICE, S_M_WATER, S_E_TOTAL, S_E_AIR, S_E_FIXED, S_E_SOURCES,
  S_KE_WATER, S_E_EMITTED, S_M_ICE_LABEL, S_M_WATER_LABEL) = range(N_SLOTS)
 # the buffer the host reads: the reduction's slots, then the drained water's books copied from
-# State.drained (drains.py: particles, kg, J; not a sum over particles)
+# State.drained (drains.py: particles, kg, J; not a sum over particles), then a flag
 S_DRAINED = N_SLOTS
-BUFFER_SLOTS = N_SLOTS + 3
+S_RELABEL_HELD = N_SLOTS + 3  # (whether the step's relabelling in place held: RigidBodies.relabel_in_place)
+BUFFER_SLOTS = N_SLOTS + 4
 
 
 @wp.func
