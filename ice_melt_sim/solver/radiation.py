@@ -282,9 +282,10 @@ class Radiation:
                         block_dim=RADIATION_BLOCK, inputs=[
             state.n, self.absorbed, m.thermal_mode, state.enthalpy_j, state.e_sources, self.acc[1:2]])
 
-    def books(self) -> tuple[float, float, float]:
-        """(emitted, lost, blocked) cumulative [J]."""
-        lost, blocked = self.acc.numpy()
+    def books(self, acc_host=None) -> tuple[float, float, float]:
+        """(emitted, lost, blocked) cumulative [J]; acc_host: acc already copied to the host
+        (the step's statistics copy it into their buffer: one read a step), else read here."""
+        lost, blocked = self.acc.numpy() if acc_host is None else acc_host
         return self.emitted_j, float(lost), float(blocked)
 
 

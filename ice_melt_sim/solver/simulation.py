@@ -441,13 +441,14 @@ class Simulation:
         wp.copy(buf, st.e_emitted, dest_offset=S.S_E_EMITTED, count=1)
         wp.copy(buf, st.drained, dest_offset=S.S_DRAINED, count=3)
         wp.copy(buf, self.solver.rigid.held, dest_offset=S.S_RELABEL_HELD, count=1)
+        wp.copy(buf, self.radiation.acc, dest_offset=S.S_RADIATION, count=2)
         b = buf.numpy()
         if self._pending_labels is not None:
             self.relabels_in_place += 1
             self._finish_relabel(float(b[S.S_RELABEL_HELD]))
         wall_ms = 0.0 if t_wall is None else (time.perf_counter() - t_wall) * 1e3
         n_drained = int(b[S.S_DRAINED + DRAINED_COUNT])
-        r_emitted, r_lost, r_blocked = self.radiation.books()
+        r_emitted, r_lost, r_blocked = self.radiation.books(b[S.S_RADIATION:S.S_RADIATION + 2])
         ice_mass = float(b[S.S_M_ICE])
         dt = self.scene.time_step_s
         rate = 0.0 if self._last_ice_mass is None else (self._last_ice_mass - ice_mass) / dt

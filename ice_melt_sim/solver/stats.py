@@ -18,7 +18,8 @@ N_SLOTS = 13
 # State.drained (drains.py: particles, kg, J; not a sum over particles), then a flag
 S_DRAINED = N_SLOTS
 S_RELABEL_HELD = N_SLOTS + 3  # (whether the step's relabelling in place held: RigidBodies.relabel_in_place)
-BUFFER_SLOTS = N_SLOTS + 4
+S_RADIATION = N_SLOTS + 4  # the photons' books (Radiation.acc: lost, blocked [J]), read with the rest
+BUFFER_SLOTS = N_SLOTS + 6
 
 
 @wp.func
