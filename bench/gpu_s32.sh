@@ -6,7 +6,8 @@
 #   bash bench/gpu_s32.sh icicle                         the icicle as it was (its domain's floor 10 cm below
 #        the tip, closed; every voxel of its roof) and as it ships now (a floor 2.6 cm below the tip,
 #        open: drains.py; the roof hollowed), one after the other: STEPS (10) after RUN_IN (45)
-#   bash bench/gpu_s32.sh table S:R,...                 bench_paper.py --fast on each scene (no example_sph)
+#   bash bench/gpu_s32.sh table S:R,...                 bench_paper.py --fast on each scene (no example_sph):
+#        STEPS (10) after R, into $OUT/s32_TAG_S.{json,md} (TAG: table)
 source bench/gpu_pack.sh
 mode=${1:-ab}
 export PYTHONPATH=/tmp/site:/tmp/site2:$PWD PYTHONUNBUFFERED=1
@@ -27,8 +28,8 @@ elif [ "$mode" = table ]; then
   for item in ${2//,/ }; do
     s=${item%%:*}; r=${item#*:}
     timeout "${BENCH_TIMEOUT:-200}" python3 bench/bench_paper.py --device cuda:0 --fast --steps "${STEPS:-10}" \
-      --run-in "$r" --no-example-sph --scenes "$s" ${EXTRA:-} --json "$OUT/s32_table_$s.json" \
-      2>"$OUT/s32_table_${s}_err.log" | grep -v "^|---" | tee "$OUT/s32_table_$s.md"
+      --run-in "$r" --no-example-sph --scenes "$s" ${EXTRA:-} --json "$OUT/s32_${TAG:-table}_$s.json" \
+      2>"$OUT/s32_${TAG:-table}_${s}_err.log" | grep -v "^|---" | tee "$OUT/s32_${TAG:-table}_$s.md"
     pack
   done
 else

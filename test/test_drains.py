@@ -68,3 +68,26 @@ def test_a_closed_floor_still_stops_the_water():
     # after it may move by rounding)
     assert st.n_water == 144 and p["position"][p["phase"] == 1][:, 2].min() > -1e-4
     assert sim.readout_mask() is None
+
+
+def test_an_emitters_jet_drains_and_its_slots_are_not_reused():
+    # a nozzle pours 50 degC water straight down through the open floor: the emitter fills its own
+    # parked slots past the live ones, the drain parks the slots it takes out among the live ones,
+    # and neither touches the other's: the water there is and the water drained are what was
+    # poured, the energy books close
+    post = box("post", "rigid", (0.02, 0.02, 0.02), (0.08, 0.08, 0.01), 290.0)
+    nozzle = {"name": "nozzle", "position_m": [0.0, 0.0, 0.1], "direction": [0.0, 0.0, -1.0], "speed_m_s": 0.5,
+              "flow_rate_kg_s": 0.05, "temperature_k": 323.15}
+    sc = scene([post], voxel_size_m=D, time_step_s=1 / 60, emitters=[nozzle],
+               ambient={"temperature_k": 290.0, "heat_transfer_coefficient_w_m2k": 10.0},
+               domain={"min_m": [-0.1, -0.1, 0.0], "max_m": [0.1, 0.1, 0.2], "open_faces": ["-z"]})
+    sim = Simulation(sc, device=DEVICE)
+    s0, n0 = sim.last_stats, sim.state.n
+    for _ in range(40):
+        st = sim.step()
+    poured = sim.state.n - n0
+    m = 1000.0 * D**3
+    assert st.n_drained > 20 and st.n_water > 0 and st.n_water + st.n_drained == poured
+    assert st.water_mass_kg + st.drained_mass_kg == pytest.approx(poured * m, rel=1e-6)
+    assert st.total_energy_j - s0.total_energy_j == pytest.approx(st.energy_in_total_j, rel=1e-9)
+    assert len(sim.particles()["phase"]) == sim.state.n - st.n_drained
