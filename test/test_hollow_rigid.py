@@ -29,12 +29,12 @@ def test_the_shell_is_every_voxel_within_its_depth_of_the_outside():
 
 
 def _thick_floor_scene(**kw):
-    """A floor 12 voxels thick (insulated), a hot block 12 voxels wide on it (fixed at 330 K) with
-    water between them and a wall, an ice cube dropped into the water and a lamp on the floor:
+    """A floor 12 voxels thick (insulated), a hot cube 12 voxels wide beside the water on it (fixed
+    at 330 K), an ice cube dropped into the water and a lamp on the floor:
     water, ice, the contacts, heat from a fixed solid, the photons and the wetted films all meet a
     thick solid."""
     floor = box("floor", "rigid", (0.16, 0.16, 0.12), (0, 0, -0.06), 293.15)
-    hot = box("hot", "rigid", (0.12, 0.04, 0.12), (0, 0.06, 0.06), 330.0, thermal={"mode": "fixed"})
+    hot = box("hot", "rigid", (0.12, 0.12, 0.12), (0, 0.10, 0.06), 330.0, thermal={"mode": "fixed"})
     water = box("water", "water", (0.08, 0.06, 0.03), (0, 0.01, 0.015), 290.0)
     ice = box("ice", "ice", (0.03, 0.03, 0.03), (0.0, 0.0, 0.06), 265.0)
     lamp = {"name": "lamp", "pose": {"position_m": [0.05, -0.05, 0.15], "orientation_xyzw": DOWN},
@@ -70,9 +70,10 @@ def test_a_scene_runs_the_same_without_the_insides_of_its_thick_solids(model):
     depth = shell_depth_voxels(whole.scene)
     assert depth == 5  # (the default settings: the wetted films' 3.08 d, rounded up, plus one)
     # the floor, 16 x 16 x 12: its top 5 and bottom 5 layers and a rim 5 wide in the 2 between;
-    # the hot block, 12 x 4 x 12, is no more than 10 voxels from its outside anywhere: whole
+    # the hot block (fixed at 330 K), 12 x 12 x 12: all but its middle 2 x 2 x 2
     assert counts["floor"] == 16 * 16 * 12 and kept["floor"] == 16 * 16 * 10 + (16 * 16 - 6 * 6) * 2
-    assert kept["hot"] == counts["hot"] and kept["water"] == counts["water"] and kept["ice"] == counts["ice"]
+    assert counts["hot"] == 12**3 and kept["hot"] == 12**3 - 2**3
+    assert kept["water"] == counts["water"] and kept["ice"] == counts["ice"]
     # something happened: the cube fell into the water, heat came from the hot block and the lamp
     s = hollow.last_stats
     assert s.energy_in_fixed_j > 1.0 and s.radiation_emitted_j > 0.0
