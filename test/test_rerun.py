@@ -68,6 +68,27 @@ def test_live_logging_reads_back_with_rerun(tmp_path):
         assert plot in e and "sim_time" in e[plot][2]
 
 
+def test_drained_water_is_plotted_and_not_drawn(tmp_path):
+    # water falling out through the domain's open floor (drains.py): its mass and energy get plots,
+    # and its slots leave the particles drawn
+    sc = {"name": "drain", "voxel_size_m": 0.01, "time_step_s": 1 / 60,
+          "objects": [{"name": "water", "material": "water", "temperature_k": 300.0,
+                       "shape": {"type": "box", "size_m": [0.03, 0.03, 0.03]}, "pose": {"position_m": [0, 0, 0.05]}}],
+          "domain": {"min_m": [-0.05, -0.05, 0.0], "max_m": [0.05, 0.05, 0.1], "open_faces": ["-z"]}}
+    sim = Simulation(sc, device=DEVICE)
+    path = tmp_path / "drain.rrd"
+    log = RerunLogger(save=str(path), rate_hz=1000.0, voxel_size_m=0.01)
+    for _ in range(20):  # (a 3.5 cm fall takes 0.085 s)
+        sim.step()
+        log.log_simulation(sim)
+    log.close()
+    assert sim.last_stats.n_drained == 27
+    e = read_rrd(path)
+    assert "/plots/mass/drained" in e and "/plots/energy_in/drains" in e
+    drawn = e["/world/particles"][3]  # (points a logged frame: all 27 until they reach the floor, none after)
+    assert len(drawn) == 20 and drawn[0] == 27 and drawn[-1] == 0 and sorted(drawn, reverse=True) == drawn
+
+
 def test_colour_map_is_blue_white_red():
     c = temperature_colors(np.array([200.0, 253.15, 273.15, 293.15, 400.0]), 253.15, 293.15)
     assert c[0].tolist() == [0, 0, 255] and c[1].tolist() == [0, 0, 255]

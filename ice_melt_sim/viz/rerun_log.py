@@ -161,6 +161,9 @@ class RerunLogger:
             rr.log("plots/melt_rate", rr.Scalars(st.melt_rate_kg_s), recording=rec)
             rr.log("plots/energy_in/air", rr.Scalars(st.energy_in_air_j), recording=rec)
             rr.log("plots/energy_in/sources", rr.Scalars(st.energy_in_sources_j), recording=rec)
+            if st.n_drained:  # (water left through the domain's open faces: its plots from the first drop on)
+                rr.log("plots/mass/drained", rr.Scalars(st.drained_mass_kg), recording=rec)
+                rr.log("plots/energy_in/drains", rr.Scalars(st.energy_in_drains_j), recording=rec)
         self.frames += 1
         return True
 
