@@ -763,7 +763,7 @@ def heat_stage_pairs(
 ):
     """One RKL1 stage: Eq. 1 and Newton cooling at the last stage's temperatures.
 
-    An insulated particle (a rigid object's default; the icicle's roof, 345,600 of its 447,091
+    An insulated particle (a rigid object's default; the icicle's roof, 176,200 of its 277,692
     particles) is skipped: no pair lists it and its rate is zero, so every stage's combination
     leaves its enthalpy, books and temperature what they were in all three buffers (h1 + nu (h2 -
     h1) with h1 = h2), and the last stage writes the state's, which already holds them. Nothing reads
