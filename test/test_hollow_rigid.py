@@ -90,3 +90,9 @@ def test_a_conducting_solid_keeps_its_inside():
     sc["objects"][0]["thermal"] = {"mode": "conducting"}
     sim = Simulation(sc, device=DEVICE)
     assert sim.model.object_counts[0] == 16 * 16 * 12
+
+
+def test_an_object_too_large_for_the_dense_grid_keeps_every_voxel():
+    ijk = np.argwhere(np.ones((12, 12, 12), bool))
+    assert shell_mask(ijk, 5).sum() == 12**3 - 2**3
+    assert shell_mask(ijk, 5, max_cells=1000).all()  # (its padded box: 24^3 cells)

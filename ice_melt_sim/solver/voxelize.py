@@ -307,12 +307,12 @@ def voxelize_colliders(colliders, object_voxels: list[np.ndarray], objects, d: f
     return out
 
 
-def shell_mask(ijk: np.ndarray, depth: int, max_cells: int = 200_000_000) -> np.ndarray:
+def shell_mask(ijk: np.ndarray, depth: int, max_cells: int = 50_000_000) -> np.ndarray:
     """Which of one object's voxels (n, 3 lattice indices) lie within `depth` voxels of its
     outside: True where some voxel not of the object is at Chebyshev distance <= depth. The rest
     are its interior, which no particle outside the object reaches when depth exceeds every reach
     into a solid over d (model.shell_depth_voxels). An object whose bounding box holds more than
-    max_cells voxels keeps all of them (the dense grid this takes would not be worth it)."""
+    max_cells voxels keeps all of them (the dense grid and its running sums take ~5 bytes a cell)."""
     n = len(ijk)
     if n == 0 or depth <= 0:
         return np.ones(n, bool)
