@@ -26,8 +26,8 @@ from __future__ import annotations
 import numpy as np
 import warp as wp
 
-from .emitters import PARK_GAP_M, PARK_SPACING
-from .params import RIGID, THERMAL_INSULATED, WATER, Params
+from .emitters import PARK_GAP_M, PARK_SPACING, park, park_per_row
+from .params import WATER, Params, face_open
 
 wp.set_module_options({"enable_backward": False})
 
@@ -40,9 +40,9 @@ def past_open_face(x: wp.vec3, p: Params) -> bool:
     """Whether x lies beyond an open face of the domain box."""
     out = False
     for k in range(3):
-        if x[k] < p.domain_lo[k] and (p.open_faces >> (2 * k)) & 1 != 0:
+        if x[k] < p.domain_lo[k] and face_open(p, k, 0):
             out = True
-        if x[k] > p.domain_hi[k] and (p.open_faces >> (2 * k + 1)) & 1 != 0:
+        if x[k] > p.domain_hi[k] and face_open(p, k, 1):
             out = True
     return out
 
@@ -59,17 +59,9 @@ def drain_water(p: Params, corner: wp.vec3, spacing: float, per_row: int, phase:
     wp.atomic_add(drained, DRAINED_COUNT, wp.float64(1.0))
     wp.atomic_add(drained, DRAINED_MASS, wp.float64(mass[i]))
     wp.atomic_add(drained, DRAINED_ENTHALPY, h[i])
-    # parked (emitters.park_slots' lattice, below the low corner and by particle index: no two
-    # within another's reach, none within reach of the scene)
-    x[i] = corner - spacing * wp.vec3(float(i % per_row), float((i / per_row) % per_row), float(i / (per_row * per_row)))
-    v[i] = wp.vec3(0.0)
-    h[i] = wp.float64(0.0)
-    temp[i] = 0.0
-    phase[i] = RIGID
-    body[i] = -1
-    f_fluid[i] = wp.vec3(0.0)
-    mode[i] = THERMAL_INSULATED
-    obj[i] = DRAINED_OBJECT
+    # parked as an emitter's slot is, on a lattice going down from below the low corner, by particle
+    # index: no two within another's reach, none within reach of the scene
+    park(i, i, corner, -spacing, per_row, DRAINED_OBJECT, x, v, h, temp, phase, body, mode, obj, f_fluid)
 
 
 class Drains:
@@ -79,7 +71,7 @@ class Drains:
         self.model = model
         self.active = bool(model.scene.domain.open_faces) and model.scene.fluid_enabled
         self.corner = np.asarray(model.domain_lo, dtype=np.float64) - PARK_GAP_M
-        self.per_row = int(np.ceil(max(model.capacity, 1) ** (1.0 / 3.0))) + 1
+        self.per_row = park_per_row(model.capacity)
         self.spacing = PARK_SPACING * model.params.support_radius_m
 
     def eval(self, state) -> None:

@@ -62,25 +62,39 @@ PARK_GAP_M = 1.0  # parked slots start this far beyond the domain's upper corner
 PARK_SPACING = 3.0  # support radii between parked slots (none within another's reach either)
 
 
-@wp.kernel
-def park_slots(first: int, base: int, corner: wp.vec3, spacing: float, per_row: int, m: float, x: wp.array[wp.vec3],
-               v: wp.array[wp.vec3], h: wp.array[wp.float64], temp: wp.array[float], phase: wp.array[wp.int32],
-               body: wp.array[wp.int32], mass: wp.array[float], mode: wp.array[wp.int32],
-               obj: wp.array[wp.int32], f_fluid: wp.array[wp.vec3]):
-    i = first + wp.tid()
-    k = i - base  # (the slot's place in one lattice over all the emitters' room: chunks do not overlap)
-    # a lattice, not one point: the hash grid wraps far positions onto the domain's cells, and
-    # spread out they add at most a candidate or so to a query there (each rejected by distance)
+def park_per_row(count: int) -> int:
+    """Points a row of a parking lattice for `count` slots holds (a cube of them, with room)."""
+    return int(np.ceil(max(count, 1) ** (1.0 / 3.0))) + 1
+
+
+@wp.func
+def park(i: int, k: int, corner: wp.vec3, spacing: float, per_row: int, object_id: int, x: wp.array[wp.vec3],
+         v: wp.array[wp.vec3], h: wp.array[wp.float64], temp: wp.array[float], phase: wp.array[wp.int32],
+         body: wp.array[wp.int32], mode: wp.array[wp.int32], obj: wp.array[wp.int32], f_fluid: wp.array[wp.vec3]):
+    """Slot i as a parked slot: an insulated rigid particle at rest in no body, at point k of a
+    lattice from corner, spacing apart (negative: the other way). A lattice, not one point: the
+    hash grid wraps far positions onto the domain's cells, and spread out they add at most a
+    candidate or so to a query there (each rejected by distance). Its mass stays what it is."""
     x[i] = corner + spacing * wp.vec3(float(k % per_row), float((k / per_row) % per_row), float(k / (per_row * per_row)))
     v[i] = wp.vec3(0.0)
     h[i] = wp.float64(0.0)
     temp[i] = 0.0
     phase[i] = RIGID
     body[i] = -1
-    mass[i] = m  # (not zero: no pass divides by it, but a rigid particle always has mass)
     mode[i] = THERMAL_INSULATED
-    obj[i] = -1
+    obj[i] = object_id
     f_fluid[i] = wp.vec3(0.0)
+
+
+@wp.kernel
+def park_slots(first: int, base: int, corner: wp.vec3, spacing: float, per_row: int, m: float, x: wp.array[wp.vec3],
+               v: wp.array[wp.vec3], h: wp.array[wp.float64], temp: wp.array[float], phase: wp.array[wp.int32],
+               body: wp.array[wp.int32], mass: wp.array[float], mode: wp.array[wp.int32],
+               obj: wp.array[wp.int32], f_fluid: wp.array[wp.vec3]):
+    i = first + wp.tid()
+    # (the slot's place in one lattice over all the emitters' room: chunks do not overlap)
+    park(i, i - base, corner, spacing, per_row, -1, x, v, h, temp, phase, body, mode, obj, f_fluid)
+    mass[i] = m  # (not zero: no pass divides by it, but a rigid particle always has mass)
 
 
 class EmitterRuntime:
@@ -105,7 +119,7 @@ class EmitterRuntime:
         room = model.capacity - model.n_initial
         widest = max((em["count"] for em in self.emitters), default=0)
         self.park_chunk = max(4 * widest, (room + 7) // 8)
-        self.park_per_row = int(np.ceil(max(room, 1) ** (1.0 / 3.0))) + 1
+        self.park_per_row = park_per_row(room)
 
     def park(self, state: State, need: int) -> None:
         """Park slots up to at least `need` (state.n_sim grows; the new slots are inert until emitted)."""

@@ -76,7 +76,7 @@ class Params:
     gravity: wp.vec3
     domain_lo: wp.vec3
     domain_hi: wp.vec3
-    open_faces: int  # the domain's faces water leaves through (drains.py): bit 2 k its low face on axis k, 2 k + 1 its high
+    open_faces: int  # the domain's faces water leaves through (drains.py): bits read by face_open
 
 
 @wp.func
@@ -237,3 +237,10 @@ def add_reaction(f_react: wp.array2d[wp.int64], j: int, f: wp.vec3, p: Params):
     for k in range(3):
         q = wp.clamp(f[k] * p.force_fix, -REACTION_LIMIT, REACTION_LIMIT)
         wp.atomic_add(f_react, j, k, wp.int64(q))
+
+
+@wp.func
+def face_open(p: Params, axis: int, high: int) -> bool:
+    """Whether the domain's face on `axis` (its low face for high 0, its high face for 1) lets water
+    through (domain.open_faces: Params.open_faces bit 2 axis + high)."""
+    return (p.open_faces >> (2 * axis + high)) & 1 != 0

@@ -458,7 +458,7 @@ class RigidBodies:
         sort. Whether that held is decided on the device too (held[0]: 1 it held, 0 it did not,
         and nothing was changed but the bodies' sums, which relabel() then does again). The
         caller reads held with the step's statistics and calls relabel() where it did not: the
-        same result either way (test_rigid_bodies.py compares them bit for bit). With no body
+        same result either way (test_relabel_in_place.py compares them bit for bit). With no body
         yet, held is 0 at once."""
         dev = self.device
         n = state.n

@@ -146,8 +146,11 @@ class Simulation:
     def surfaces(self, phases=("ice", "water"), iso_levels=None) -> dict:
         """Iso-surfaces of the live particles of `phases` (solver/surfaces.py), as host meshes,
         built on the device with the scene's ``surfaces`` settings."""
+        return self._surfaces(self.readout_mask(), phases, iso_levels)
+
+    def _surfaces(self, keep: np.ndarray | None, phases=("ice", "water"), iso_levels=None) -> dict:
+        """surfaces() over the slots keep (readout_mask) holds."""
         x, phase, n = self.state.x, self.state.phase, self.state.n
-        keep = self.readout_mask()
         if keep is not None:  # (the drained water's slots left out: they lie far outside the domain)
             x, phase, n = eval_gather(np.flatnonzero(keep), x, phase, self.device)
         return self.surface_builder().build(x, phase, n, phases, iso_levels)
@@ -417,17 +420,17 @@ class Simulation:
         sources and statistics; with surfaces, the ice and water iso-surfaces (built on the device)."""
         parts = None
         roles = self.roles[:self.state.n]
+        keep = self.readout_mask() if particles or surfaces else None  # (one read for both)
         if particles:
             parts = empty_particles(self.state.n)
             self.particles_view(out=parts)
-            keep = self.readout_mask()
             if keep is not None:
                 parts = {k: v[keep] for k, v in parts.items()}
                 roles = roles[keep]
         return Frame(time_s=self.time_s, step=self.state.step, stats=self.last_stats, bodies=self.bodies(),
                      colliders=self.colliders(), heat_sources=list(self.control.heat_sources), particles=parts,
                      ambient_temperature_k=float(self.control.ambient_temperature_k),
-                     surfaces=self.surfaces() if surfaces else None, roles=roles,
+                     surfaces=self._surfaces(keep) if surfaces else None, roles=roles,
                      melting_point_k=self.scene.materials.ice.melting_point_k)
 
     def _stats(self, t_wall: float | None = None) -> S.Stats:

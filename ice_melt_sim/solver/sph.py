@@ -56,7 +56,7 @@ import warp as wp
 from .contact import in_face_cell, lattice_rotation
 from .interfacial_tension import tension_term
 from .neighbour_lanes import LANES, block_count, box_cells, cell_point, query_box, vec6
-from .params import ICE, RIGID, WATER, Params, add_reaction, grad_spiky, lap_viscosity, lattice_axis, w_poly6
+from .params import ICE, RIGID, WATER, Params, add_reaction, face_open, grad_spiky, lap_viscosity, lattice_axis, w_poly6
 from .water_neighbours import NEIGHBOUR_REACH2, WaterNeighbours, list_water_particle, listed_count, record_neighbour
 
 wp.set_module_options({"enable_backward": False})
@@ -368,10 +368,10 @@ def stop_at_domain(x: wp.vec3, v: wp.vec3, p: Params):
     its velocity out of the box. An open face (domain.open_faces) lets it through: the substep's
     drain (drains.py) takes it out of the simulation."""
     for k in range(3):
-        if x[k] < p.domain_lo[k] and (p.open_faces >> (2 * k)) & 1 == 0:
+        if x[k] < p.domain_lo[k] and not face_open(p, k, 0):
             x[k] = p.domain_lo[k]
             v[k] = wp.max(v[k], 0.0)
-        if x[k] > p.domain_hi[k] and (p.open_faces >> (2 * k + 1)) & 1 == 0:
+        if x[k] > p.domain_hi[k] and not face_open(p, k, 1):
             x[k] = p.domain_hi[k]
             v[k] = wp.min(v[k], 0.0)
     return x, v

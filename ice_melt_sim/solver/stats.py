@@ -14,8 +14,9 @@ wp.set_module_options({"enable_backward": False})
 N_SLOTS = 13
 (S_N_ICE, S_N_WATER, S_N_RIGID, S_M_ICE, S_M_WATER, S_E_TOTAL, S_E_AIR, S_E_FIXED, S_E_SOURCES,
  S_KE_WATER, S_E_EMITTED, S_M_ICE_LABEL, S_M_WATER_LABEL) = range(N_SLOTS)
-# the buffer the host reads: the reduction's slots, then the drained water's books copied from
-# State.drained (drains.py: particles, kg, J; not a sum over particles), then a flag
+# the buffer the host reads: the reduction's slots, then values copied in beside them (not sums over
+# particles): the drained water's books (State.drained, drains.py: particles, kg, J), whether the
+# step's relabelling in place held, the photons' books
 S_DRAINED = N_SLOTS
 S_RELABEL_HELD = N_SLOTS + 3  # (whether the step's relabelling in place held: RigidBodies.relabel_in_place)
 S_RADIATION = N_SLOTS + 4  # the photons' books (Radiation.acc: lost, blocked [J]), read with the rest

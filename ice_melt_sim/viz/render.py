@@ -259,11 +259,10 @@ def scene_drawables(sim, rigid_iso_level: float = 0.3) -> tuple[list[Drawable], 
     from .colors import HEATER_ORANGE, PICTURE_RGBA, RIGID_GREY
 
     out = [Drawable.of_mesh(m, PICTURE_RGBA[k]) for k, m in sim.surfaces(("ice", "water")).items()]
-    p = sim.particles()  # (without the slots of drained water: readout_mask)
-    keep = sim.readout_mask()
-    roles = sim.roles[:sim.state.n] if keep is None else sim.roles[:sim.state.n][keep]
+    fr = sim.frame()  # (its particles and roles without the slots of drained water: readout_mask)
+    p = fr.particles
     rigid = p["phase"] == 2
-    heater = rigid & (roles == ROLE_HEATER)
+    heater = rigid & (fr.roles == ROLE_HEATER)
     builder = sim.surface_builder()
     for sel, rgb, alpha in ((rigid & ~heater, RIGID_GREY, PICTURE_RGBA["rigid"][3]), (heater, HEATER_ORANGE, 255)):
         if sel.any():
