@@ -84,6 +84,11 @@ def table_off(nb):
     nb.enabled = False
 
 
+def terms_off(nb):
+    # dfsph's iterations compute each pair's gradient and mass again instead of reading them from the row
+    nb.keep_terms = False
+
+
 def narrow_rows(nb):
     # 4 slots: every water particle has more neighbours, so every row overflows
     nb.slots = 4
@@ -108,7 +113,8 @@ def test_the_table_changes_nothing_in_a_tank_with_a_floating_block(solver):
     fixed = FIXED_ITERATIONS if solver["pressure_model"] == "dfsph" else {}
     dfsph_on_gpu = solver["pressure_model"] == "dfsph"  # (where not ON_CPU: see the module)
     sims, water = runs(lambda: floating_block(solver={**solver, **fixed}), steps(12, 3),
-                       [table_on, table_off, narrow_rows], compared=lambda water: len(water) == 1 and not dfsph_on_gpu)
+                       [table_on, table_off, narrow_rows, terms_off],
+                       compared=lambda water: len(water) == 1 and not dfsph_on_gpu)
     on = sims[0]
     assert water[-1] == 600  # 10 x 10 x 6 voxels of water
     # a row lists exactly the neighbours within reach (r_e and 1 %): the density pass again at the
@@ -140,7 +146,7 @@ def test_the_table_changes_nothing_in_a_tank_with_a_floating_block(solver):
 @pytest.mark.parametrize("model", ["dfsph", "tait"])
 def test_water_listed_past_the_rows_walks_the_grid_until_more_are_reserved(model):
     # (on a GPU: compared through the step after the water first outgrew the 8 rows)
-    sims, water = runs(lambda: melting_block(model), 40, [table_on, table_off, few_rows],
+    sims, water = runs(lambda: melting_block(model), 40, [table_on, table_off, few_rows, terms_off],
                        compared=lambda water: sum(w > 8 for w in water) <= 2)
     assert water[0] < 8 < water[-1], water  # the melt water outgrew the 8 rows within the run
     small = sims[2].solver.water_lists.neighbours
@@ -180,17 +186,22 @@ def test_each_pass_over_the_table_sums_what_the_grid_walk_sums():
     water = s.phase.numpy()[: s.n] == 1
     push[: s.n][water] = np.random.default_rng(0).uniform(0.5, 1.5, water.sum()) * 1.0e3
 
-    def passes(enabled):
+    def passes(enabled, terms=True):
         nb.enabled = enabled
+        kept = nb.pair_terms() if terms else nb._off_terms
         wp.copy(s.v, v0)
         wp.launch(dfsph.begin_solve, dim=1, device=m.device, inputs=[pr.err, pr.running])
         lists.launch(dfsph.stiffness, m.device, [sv.grid.id, m.params, dt, 0, s.x, s.v, s.phase, m.mass, sv.rho,
-                                                 pr.alpha, pr.err, pr.k, *lists.table])
+                                                 pr.alpha, pr.err, pr.k, kept, *lists.table])
         k = pr.k.numpy()[: s.n].copy()
         err = pr.err.numpy()[[dfsph.ERR_SUM, dfsph.ERR_COUNT]].copy()
         pr.k.assign(push)
         pr.k_sum.zero_()
+        m_terms = nb.terms
+        if not terms:
+            nb.terms = nb._off_terms  # (what pair_terms() gives where none are kept)
         pr._apply(s, sv.grid, dt, 0, 0.0, 0)  # (no decision: K applied as it is)
+        nb.terms = m_terms
         dv = s.v.numpy()[: s.n] - v0.numpy()[: s.n]
         wp.copy(s.v, v0)
         sv.acc.zero_()
@@ -203,7 +214,11 @@ def test_each_pass_over_the_table_sums_what_the_grid_walk_sums():
         nb.enabled = True
         return out
 
-    on, off = passes(True), passes(False)
+    on, off, computed = passes(True), passes(False), passes(True, terms=False)
+    assert nb.keep_terms and nb.pair_terms().shape[0] > 0  # (dfsph keeps them by default)
+    if ON_CPU:
+        for name, a, b in zip(["stiffness", "error", "velocity change"], on, computed):
+            np.testing.assert_array_equal(a, b, err_msg=f"{name}: kept terms against computed")
     # a stiffness is K = (rho + dt D rho/Dt - rho0) alpha / dt^2: a difference of terms of rho0's size,
     # so a sum rounded in another order on a GPU moves it by a few float32 ulps of rho0 times
     # alpha / dt^2, however small K is (measured on an H200, 2026-12-24: one particle of 1380 off by

@@ -116,7 +116,7 @@ def list_water(grid: wp.uint64, p: Params, phase: wp.array[wp.int32], rho: wp.ar
 def density_alpha(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
                   mass: wp.array[float], rho: wp.array[float], alpha: wp.array[float],
                   near_water: wp.array[wp.int32], err: wp.array[float], running: wp.array[wp.int32],
-                  nbr_ids: wp.array2d[wp.int32], nbr_count: wp.array[wp.int32],
+                  terms: wp.array2d[wp.vec4], nbr_ids: wp.array2d[wp.int32], nbr_count: wp.array[wp.int32],
                   water_ids: wp.array[wp.int32], counts: wp.array[wp.int32],
                   blocks: int):
     """SPH density of the listed water (boundaries counted with their voxel volume) and the DFSPH
@@ -145,7 +145,9 @@ def density_alpha(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.ar
                 dx = xi - x[j]
                 mark_near_water(j, ph, dx, p, near_water)
                 s += mj * w_density(dx, p)
-                record_neighbour(nbr_ids, nbr_count, q, i, j, dx, h)
+                slot = record_neighbour(nbr_ids, nbr_count, q, i, j, dx, h)
+                if slot >= 0 and q < terms.shape[0]:
+                    terms[q, slot] = pair_term(ph, mj, dx, p)
                 if j != i and mj > 0.0:
                     g = mj * grad_w(dx, p)
                     if ph == WATER:
@@ -186,6 +188,40 @@ def begin_solve(err: wp.array[float], running: wp.array[wp.int32]):
 
 
 @wp.func
+def pair_term(ph: int, mj: float, dx: wp.vec3, p: Params) -> wp.vec4:
+    """What a pair contributes to the solves' iterations that stands while the positions do
+    (dx = x_i - x_j; mj = density_mass): grad W_ij, and in w the neighbour's mass in the rate,
+    negative for a boundary (whose push is m_b c K_i, without K_j), 0 for a particle that neither
+    weighs nor pushes. Kept in the table beside j (WaterNeighbours.terms), so that an iteration
+    reads it in the row's order instead of gathering x_j, its phase and mass and evaluating the
+    kernel's gradient again; rate_term_kept and push_term_kept give the same floats as
+    rate_term and push_term."""
+    g = grad_w(dx, p)
+    w = mj
+    if is_boundary(ph):
+        w = -mj
+    return wp.vec4(g[0], g[1], g[2], w)
+
+
+@wp.func
+def rate_term_kept(t: wp.vec4, vi: wp.vec3, vj: wp.vec3) -> float:
+    """rate_term from a kept pair term."""
+    return wp.abs(t[3]) * wp.dot(vi - vj, wp.vec3(t[0], t[1], t[2]))
+
+
+@wp.func
+def push_term_kept(j: int, t: wp.vec4, ki: float, dt: float, k: wp.array[float], p: Params) -> wp.vec3:
+    """push_term from a kept pair term (K_j read only for water)."""
+    w = t[3]
+    g = wp.vec3(t[0], t[1], t[2])
+    if w > 0.0:
+        return dt * w * (ki + k[j]) * g
+    if w < 0.0:
+        return dt * (-w) * boundary_share(p) * ki * g
+    return wp.vec3(0.0)
+
+
+@wp.func
 def rate_term(j: int, xi: wp.vec3, vi: wp.vec3, x: wp.array[wp.vec3], v: wp.array[wp.vec3],
               phase: wp.array[wp.int32], mass: wp.array[float], p: Params) -> float:
     """Neighbour j's part of D rho_i / Dt [kg/(m^3 s)]."""
@@ -195,8 +231,8 @@ def rate_term(j: int, xi: wp.vec3, vi: wp.vec3, x: wp.array[wp.vec3], v: wp.arra
 @wp.kernel
 def stiffness(grid: wp.uint64, p: Params, dt: float, divergence: int, x: wp.array[wp.vec3], v: wp.array[wp.vec3],
               phase: wp.array[wp.int32], mass: wp.array[float], rho: wp.array[float], alpha: wp.array[float],
-              err: wp.array[float], k: wp.array[float], nbr_ids: wp.array2d[wp.int32], nbr_count: wp.array[wp.int32],
-              water_ids: wp.array[wp.int32], counts: wp.array[wp.int32], blocks: int):
+              err: wp.array[float], k: wp.array[float], terms: wp.array2d[wp.vec4], nbr_ids: wp.array2d[wp.int32],
+              nbr_count: wp.array[wp.int32], water_ids: wp.array[wp.int32], counts: wp.array[wp.int32], blocks: int):
     """K_i of one Jacobi iteration from the current velocities, for the listed water, from
     D rho_i / Dt = sum_j m_j (v_i - v_j) . grad W_ij [kg/(m^3 s)] (boundaries at their velocity),
     over the particle's row of neighbours (or its cells where it has none); the error summed in err,
@@ -221,7 +257,12 @@ def stiffness(grid: wp.uint64, p: Params, dt: float, divergence: int, x: wp.arra
         vi = v[i]
         r = float(0.0)
         n = listed_count(nbr_ids, nbr_count, q)
-        if n >= 0:
+        if n >= 0 and q < terms.shape[0]:
+            s = lane
+            while s < n:
+                r += rate_term_kept(terms[q, s], vi, v[nbr_ids[q, s]])
+                s += wp.block_dim()
+        elif n >= 0:
             s = lane
             while s < n:
                 r += rate_term(nbr_ids[q, s], xi, vi, x, v, phase, mass, p)
@@ -334,8 +375,8 @@ def push_term(j: int, xi: wp.vec3, ki: float, dt: float, x: wp.array[wp.vec3], p
 def apply_stiffness(grid: wp.uint64, p: Params, dt: float, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
                     mass: wp.array[float], k: wp.array[float], err: wp.array[float], check: int, tolerance: float,
                     min_iterations: int, max_iterations: int, rho_cheb: float, running: wp.array[wp.int32],
-                    v: wp.array[wp.vec3], k_sum: wp.array[float], nbr_ids: wp.array2d[wp.int32],
-                    nbr_count: wp.array[wp.int32], water_ids: wp.array[wp.int32],
+                    v: wp.array[wp.vec3], k_sum: wp.array[float], terms: wp.array2d[wp.vec4],
+                    nbr_ids: wp.array2d[wp.int32], nbr_count: wp.array[wp.int32], water_ids: wp.array[wp.int32],
                     counts: wp.array[wp.int32], blocks: int):
     """v_i -= dt sum_j m_j (K_i + K_j) grad W_ij (boundaries: m_b (1 + mirror) K_i) for the listed
     water, over its row of neighbours (or its cells); K_i is added to k_sum (the boundary forces).
@@ -356,7 +397,12 @@ def apply_stiffness(grid: wp.uint64, p: Params, dt: float, x: wp.array[wp.vec3],
         ki = k[i]
         dv = wp.vec3(0.0)
         n = listed_count(nbr_ids, nbr_count, q)
-        if n >= 0:
+        if n >= 0 and q < terms.shape[0]:
+            s = lane
+            while s < n:
+                dv -= push_term_kept(nbr_ids[q, s], terms[q, s], ki, dt, k, p)
+                s += wp.block_dim()
+        elif n >= 0:
             s = lane
             while s < n:
                 dv -= push_term(nbr_ids[q, s], xi, ki, dt, x, phase, mass, k, p)
@@ -526,7 +572,8 @@ class PressureSolver:
             grid.id, m.params, state.phase, rho, self.alpha, self.k, self.k_sum, self.k_warm, acc, state.f_fluid,
             lists.table[1], lists.water_ids, lists.counts])
         lists.launch(density_alpha, m.device, [grid.id, m.params, state.x, state.phase, m.mass, rho, self.alpha,
-                                               near_water, self.err, self.running, *lists.table])
+                                               near_water, self.err, self.running, lists.neighbours.pair_terms(),
+                                               *lists.table])
 
     def _solve(self, state, grid, rho, dt, divergence: bool, tolerance: float, min_iterations: int) -> None:
         """Jacobi iterations until the tolerance or max_iterations, as a device-side loop
@@ -552,7 +599,8 @@ class PressureSolver:
         m = self.model
         self.lists.launch(apply_stiffness, m.device, [
             grid.id, m.params, dt, state.x, state.phase, m.mass, self.k, self.err, check, tolerance, min_iterations,
-            self.max_iterations, self.chebyshev_rho, self.running, state.v, self.k_sum, *self.lists.table])
+            self.max_iterations, self.chebyshev_rho, self.running, state.v, self.k_sum,
+            self.lists.neighbours.pair_terms(), *self.lists.table])
 
     def _iteration(self, state, grid, rho, dt, divergence, tolerance, min_iterations) -> None:
         """One Jacobi iteration: the stiffness pass (its error summed), [Chebyshev's step], the
@@ -560,7 +608,7 @@ class PressureSolver:
         m = self.model
         self.lists.launch(stiffness, m.device, [
             grid.id, m.params, dt, divergence, state.x, state.v, state.phase, m.mass, rho, self.alpha, self.err, self.k,
-            *self.lists.table])
+            self.lists.neighbours.pair_terms(), *self.lists.table])
         if self.k_eff is not None:
             wp.launch(accelerate, dim=state.n_sim, device=m.device, inputs=[
                 state.phase, self.err, tolerance, min_iterations, self.max_iterations, self.chebyshev_rho, self.k,

@@ -72,6 +72,10 @@ class Solver:
         # otherwise): bounds the hydrostatic step of the boundary pressure (sph.boundary_pressure)
         self.p_implicit = wp.zeros(cap, dtype=float, device=dev)
         self.dfsph = dfsph.PressureSolver(model) if model.scene.solver.pressure_model == "dfsph" else None
+        # dfsph's iterations read each pair's gradient and mass from the table (dfsph.pair_term)
+        # instead of the neighbour's position, phase and mass; keep_pair_terms=False computes
+        # them again each iteration (tests compare the two)
+        self.water_lists.neighbours.keep_terms = self.dfsph is not None
         self.n_touch = wp.zeros(cap, dtype=wp.int32, device=dev)  # touching neighbours (exposed area)
         # heat's sub-cycles over a pair list (heat.py), allocated up front (not inside a captured
         # graph: live thermal_time_scale can start sub-cycling later); use_heat_pairs=False keeps
@@ -180,6 +184,14 @@ class Solver:
         if v != self._ambient_host:
             self.ambient.assign(np.array(v, dtype=np.float32))
             self._ambient_host = v
+
+    @property
+    def keep_pair_terms(self) -> bool:
+        return self.water_lists.neighbours.keep_terms
+
+    @keep_pair_terms.setter
+    def keep_pair_terms(self, on: bool) -> None:
+        self.water_lists.neighbours.keep_terms = bool(on) and self.dfsph is not None
 
     def reserve_water(self, n_water: int) -> None:
         """Room in the water's table of neighbours (water_neighbours) for the water a step begins

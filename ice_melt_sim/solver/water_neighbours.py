@@ -46,11 +46,14 @@ SLOT_MARGIN = 1.5
 def record_neighbour(ids: wp.array2d[wp.int32], count: wp.array[wp.int32], q: int, i: int, j: int, dx: wp.vec3,
                      h: float):
     """j onto row q of particle i if j is another particle within reach (dx = x_i - x_j, h = r_e),
-    and if the table has that row; slots past the row's width are counted, not kept."""
+    and if the table has that row; slots past the row's width are counted, not kept. Returns the
+    slot j was kept in, or -1."""
     if j != i and wp.dot(dx, dx) < NEIGHBOUR_REACH2 * h * h and q < ids.shape[0]:
         s = wp.atomic_add(count, q, 1)
         if s < ids.shape[1]:
             ids[q, s] = j
+            return s
+    return -1
 
 
 @wp.func
@@ -81,17 +84,21 @@ def slots_for(smoothing_factor: float) -> int:
 class WaterNeighbours:
     """The table (ids: rows x slots int32, count: rows), reserved for 2-4 times the water there
     is; Simulation.step reserves before a step's substeps (a new table invalidates its graphs:
-    Simulation._graph_signature)."""
+    Simulation._graph_signature). With pair terms kept (keep_terms, dfsph's solves), each slot
+    also holds what its pair contributes that does not change while the positions stand
+    (``terms``: rows x slots vec4, dfsph.pair_term)."""
 
     def __init__(self, capacity: int, smoothing_factor: float, device):
         self.device = device
         self.capacity = max(int(capacity), 1)
         self.slots = slots_for(smoothing_factor)
         self.enabled = True  # False: every iteration walks the grid (tests compare the two)
-        self.ids = self.count = None
+        self.ids = self.count = self.terms = None
+        self._keep_terms = False
         # with the table off, no row at all
         self._off = wp.zeros((0, self.slots), dtype=wp.int32, device=device)
         self._off_count = wp.zeros(0, dtype=wp.int32, device=device)
+        self._off_terms = wp.zeros((0, self.slots), dtype=wp.vec4, device=device)
         # counts the tables allocated: what a captured graph was captured with (an id() of a freed
         # table could come back for the next one)
         self.generation = 0
@@ -101,6 +108,18 @@ class WaterNeighbours:
         self.generation += 1
         self.ids = wp.zeros((rows, self.slots), dtype=wp.int32, device=self.device)
         self.count = wp.zeros(rows, dtype=wp.int32, device=self.device)  # rows past `rows` are absent
+        self.terms = wp.zeros((rows, self.slots), dtype=wp.vec4, device=self.device) if self._keep_terms else None
+
+    @property
+    def keep_terms(self) -> bool:
+        return self._keep_terms
+
+    @keep_terms.setter
+    def keep_terms(self, on: bool) -> None:
+        """Keep each pair's terms beside its id (a new table: set it before the first step)."""
+        if bool(on) != self._keep_terms:
+            self._keep_terms = bool(on)
+            self._allocate(self.rows)
 
     @property
     def rows(self) -> int:
@@ -120,3 +139,8 @@ class WaterNeighbours:
     def arrays(self) -> tuple[wp.array, wp.array]:
         """(ids, count) the kernels take: empty ones with the table off, so that every row walks the grid."""
         return (self.ids, self.count) if self.enabled else (self._off, self._off_count)
+
+    def pair_terms(self) -> wp.array:
+        """The kept pair terms the kernels take: an empty array where none are kept (every row's
+        terms are then computed from the positions, as without a table)."""
+        return self.terms if self.enabled and self._keep_terms else self._off_terms
