@@ -16,7 +16,8 @@ def test_every_builtin_scene_takes_the_fast_options(name):
     assert scene.solver.pressure_model == "dfsph" and scene.solver.adaptive_cfl
     assert scene.contact.stiffness_scaling == "body" and scene.contact.sag_fraction == 0.02
     assert scene.solver.heat_stepping == "rkl1" and scene.solver.heat_interval == "contacts"
-    assert len(FAST_OVERRIDES) == 6
+    assert scene.solver.pressure_warm_start
+    assert len(FAST_OVERRIDES) == 7
 
 
 def cli(*args, timeout=600):

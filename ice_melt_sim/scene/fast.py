@@ -14,6 +14,14 @@ What each option changes, and why none is the default (the README's items on eac
   a resting body sagging 2 % of a voxel; doubles the contact limit on the substep. Its count of
   each body's contacts keeps its candidates over substeps (contact.ContactLists, without colliders;
   the same results: NVIDIA H200, 2026-12-24, large_melt after 45 steps 18.1 -> 14.9 ms a step).
+- ``solver.pressure_warm_start=true`` (since 2026-12-25): dfsph's density solve starts from half
+  the last substep's pressure, so deep water does not rebuild its hydrostatic pressure from
+  nothing every substep (NVIDIA H100, 2026-12-25: the statue 152 -> 102 ms a step, the pour 248
+  -> 187). In the 10 cm square tank it meets issue 11's rest bar as the cold start does (RMS
+  0.35 % of sqrt(g H) at 1 s, at most 0.46 % after; walls 0.983 and 0.985 of rho g H^2 / 2), but
+  its noise after 2 s is 0.43 % where the cold start's is 0.33 %, and with extrapolated walls
+  the tall slab rolls more slowly (39 degrees at 3 s, not past 45) and the cube rocks to 14
+  degrees: not the default.
 - ``solver.heat_stepping=rkl1``: heat's sub-cycles as Runge-Kutta-Legendre stages where they are
   at most half the cycles; exact books, not monotone.
 - ``solver.heat_interval=contacts`` (``cfl`` until 2026-12-24): heat runs over the longest
@@ -33,6 +41,7 @@ FAST_OVERRIDES = (
     "contact.sag_fraction=0.02",
     "solver.heat_stepping=rkl1",
     "solver.heat_interval=contacts",
+    "solver.pressure_warm_start=true",
 )
 
 
