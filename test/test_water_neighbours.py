@@ -194,7 +194,8 @@ def test_each_pass_over_the_table_sums_what_the_grid_walk_sums():
         lists.launch(dfsph.stiffness, m.device, [sv.grid.id, m.params, dt, 0, s.x, s.v, s.phase, m.mass, sv.rho,
                                                  pr.alpha, pr.err, pr.k, kept, *lists.table])
         k = pr.k.numpy()[: s.n].copy()
-        err = pr.err.numpy()[[dfsph.ERR_SUM, dfsph.ERR_COUNT]].copy()
+        e = pr.err.numpy()
+        err = np.array([e[dfsph.ERR_PART:dfsph.ERR_PART + dfsph.ERR_SPREAD].sum(), lists.counts.numpy()[0]])
         pr.k.assign(push)
         pr.k_sum.zero_()
         m_terms = nb.terms

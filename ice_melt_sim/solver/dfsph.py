@@ -45,17 +45,24 @@ from .water_neighbours import list_water_particle, listed_count, record_neighbou
 
 wp.set_module_options({"enable_backward": False})
 
-# the solve's state on the device: the error sum and count of an iteration, in one of two pairs
-# by the iteration's parity (ERR_SUM + 2 par, ERR_COUNT + 2 par: an iteration adds into one while
-# the other is cleared for the next), the iterations applied as this iteration's
-# passes read them and as its decision left them (the host reads the latter), the mean error of
-# the last decision, and the Chebyshev weight omega likewise (1 without the acceleration). The
-# decision (converged? the next omega) is taken by every thread of the passes after the stiffness
-# pass from slots no thread of that launch writes, and written by one thread into slots none of
-# them reads: no pass of one iteration reads what it writes, so no launch of its own is needed
-# (a one-thread check_converged launch per iteration was the most frequent node of a step)
-ERR_SUM, ERR_COUNT, ITERATIONS, ITERATIONS_NEXT, LAST_ERROR, OMEGA, OMEGA_NEXT = 0, 1, 4, 5, 6, 7, 8
-ERR_SLOTS = 9
+# the solve's state on the device: the iterations applied as this iteration's passes read them
+# and as its decision left them (the host reads the latter), the mean error of the last decision,
+# and the Chebyshev weight omega likewise (1 without the acceleration); then an iteration's error
+# sum in ERR_SPREAD partial sums, in one of two sets by the iteration's parity (an iteration adds
+# into one while the other is cleared for the next). The decision (converged? the next omega) is
+# taken by every thread of the passes after the stiffness pass from slots no thread of that
+# launch writes, and written by one thread into slots none of them reads: no pass of one
+# iteration reads what it writes, so no launch of its own is needed (a one-thread
+# check_converged launch per iteration was the most frequent node of a step)
+ITERATIONS, ITERATIONS_NEXT, LAST_ERROR, OMEGA, OMEGA_NEXT = 0, 1, 2, 3, 4
+# the stiffness pass's blocks add their error into ERR_SPREAD slots by block (b % ERR_SPREAD), not
+# one: some 2,000 blocks of one warp ending together on two addresses queued their atomic adds
+# (the pass cost 25 us a launch where the application, with none, cost 15: the heater, NVIDIA
+# H100, 2026-12-24). The water counted is the list's length (every listed particle adds one
+# error), so no count is summed
+ERR_SPREAD = wp.constant(32)
+ERR_PART = wp.constant(5)
+ERR_SLOTS = 5 + 2 * 32
 # Chebyshev's semi-iteration starts after this many plain iterations: a solve that needs only a
 # few (shallow water) stays plain Jacobi; starting at once, the 10 cm test tank never came to rest
 # (RMS 3 % of sqrt(g H) after 1 s at rho = 0.9)
@@ -174,7 +181,7 @@ def density_alpha(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.ar
 @wp.func
 def reset_solve(err: wp.array[float], running: wp.array[wp.int32]):
     """A solve's state at its start: no iterations, omega 1, the loop running."""
-    for k in range(ERR_SLOTS):
+    for k in range(ERR_PART + 2 * ERR_SPREAD):
         err[k] = 0.0
     err[OMEGA] = 1.0
     err[OMEGA_NEXT] = 1.0
@@ -241,15 +248,17 @@ def stiffness(grid: wp.uint64, p: Params, dt: float, divergence: int, x: wp.arra
     b, lane = wp.tid()
     h = p.support_radius_m
     par = int(err[ITERATIONS_NEXT]) % 2
-    if b == 0 and lane == 0:
-        # the last decision becomes what this iteration's passes read; the other pair is cleared
+    if b == 0:
+        # the last decision becomes what this iteration's passes read; the other set is cleared
         # for the next iteration (the last one read it)
-        err[ITERATIONS] = err[ITERATIONS_NEXT]
-        err[OMEGA] = err[OMEGA_NEXT]
-        err[ERR_SUM + 2 * (1 - par)] = 0.0
-        err[ERR_COUNT + 2 * (1 - par)] = 0.0
+        if lane == 0:
+            err[ITERATIONS] = err[ITERATIONS_NEXT]
+            err[OMEGA] = err[OMEGA_NEXT]
+        c = lane
+        while c < ERR_SPREAD:
+            err[ERR_PART + (1 - par) * ERR_SPREAD + c] = 0.0
+            c += wp.block_dim()
     e_sum = float(0.0)
-    n_sum = float(0.0)
     q = b
     while q < counts[0]:
         i = water_ids[q]
@@ -291,27 +300,38 @@ def stiffness(grid: wp.uint64, p: Params, dt: float, divergence: int, x: wp.arra
                 kk = e * alpha[i] / (dt * dt)
             k[i] = kk
             e_sum += e / p.rho0
-            n_sum += 1.0
         q += blocks
-    if lane == 0 and n_sum > 0.0:
-        wp.atomic_add(err, ERR_SUM + 2 * par, e_sum)
-        wp.atomic_add(err, ERR_COUNT + 2 * par, n_sum)
+    if lane == 0 and b < counts[0]:
+        wp.atomic_add(err, ERR_PART + par * ERR_SPREAD + b % ERR_SPREAD, e_sum)
 
 
 @wp.func
-def decide(err: wp.array[float], tolerance: float, min_iterations: int, max_iterations: int, rho_cheb: float):
-    """This iteration's decision from its stiffness pass's error (the slots no pass after it
-    writes): (converged, the mean error, the iterations applied after it, whether the loop stops,
-    omega). The error is that of the velocities before this iteration's correction: below the
-    tolerance (after the minimum number of corrections), the correction is not applied and the
-    solve ends; otherwise this iteration's correction is applied, and it is the last one at
-    max_iterations."""
-    it = int(err[ITERATIONS])
-    par = it % 2
-    n = err[ERR_COUNT + 2 * par]
+def error_sum_part(err: wp.array[float], lane: int, lanes: int) -> float:
+    """Lane's share of this iteration's error sum (its partial sums lane, lane + lanes, ...): the
+    shares of lanes 0 .. lanes - 1 add up to the whole (a tile_sum in a tiled pass; lane 0 of 1
+    takes all)."""
+    par = int(err[ITERATIONS]) % 2
     e = float(0.0)
-    if n > 0.0:
-        e = err[ERR_SUM + 2 * par] / n
+    c = lane
+    while c < ERR_SPREAD:
+        e += err[ERR_PART + par * ERR_SPREAD + c]
+        c += lanes
+    return e
+
+
+@wp.func
+def decide(err: wp.array[float], e_sum: float, n_water: int, tolerance: float, min_iterations: int,
+           max_iterations: int, rho_cheb: float):
+    """This iteration's decision from its stiffness pass's error (e_sum, summed from the slots no
+    pass after it writes: error_sum_part) over the n_water listed: (converged, the mean error, the
+    iterations applied after it, whether the loop stops, omega). The error is that of the velocities
+    before this iteration's correction: below the tolerance (after the minimum number of
+    corrections), the correction is not applied and the solve ends; otherwise this iteration's
+    correction is applied, and it is the last one at max_iterations."""
+    it = int(err[ITERATIONS])
+    e = float(0.0)
+    if n_water > 0:
+        e = e_sum / float(n_water)
     w = err[OMEGA]
     if it >= min_iterations and e <= tolerance:
         return True, e, it, True, w
@@ -342,16 +362,19 @@ def record_decision(err: wp.array[float], running: wp.array[wp.int32], e: float,
 
 
 @wp.kernel
-def accelerate(phase: wp.array[wp.int32], err: wp.array[float], tolerance: float, min_iterations: int,
-               max_iterations: int, rho_cheb: float, k: wp.array[float], k_eff: wp.array[float]):
+def accelerate(phase: wp.array[wp.int32], err: wp.array[float], counts: wp.array[wp.int32], tolerance: float,
+               min_iterations: int, max_iterations: int, rho_cheb: float, k: wp.array[float], k_eff: wp.array[float]):
     """Chebyshev's step on the stiffness: K~_k = omega K_k + (omega - 1) K~_{k-1}. The velocity
     update is linear in K with the positions fixed, so applying K~ is the semi-iteration
     v_{k+1} = omega (v_k + dv(K_k) - v_{k-1}) + v_{k-1} exactly, and k_sum, summed from K~, stays
     the momentum the water took from the boundaries. K~ >= 0 (omega >= 1 and K >= 0): it only
     pushes, as plain Jacobi does."""
     i = wp.tid()
-    done, e, it, stop, w = decide(err, tolerance, min_iterations, max_iterations, rho_cheb)
-    if done or phase[i] != WATER:
+    if phase[i] != WATER:
+        return
+    done, e, it, stop, w = decide(err, error_sum_part(err, 0, 1), counts[0], tolerance, min_iterations,
+                                  max_iterations, rho_cheb)
+    if done:
         return
     kt = w * k[i] + (w - 1.0) * k_eff[i]
     k[i] = kt
@@ -384,7 +407,8 @@ def apply_stiffness(grid: wp.uint64, p: Params, dt: float, x: wp.array[wp.vec3],
     first thread records it; 0 applies K without one (the warm start's application)."""
     b, lane = wp.tid()
     if check != 0:
-        done, e, it, stop, w = decide(err, tolerance, min_iterations, max_iterations, rho_cheb)
+        e_sum = wp.tile_sum(wp.tile(error_sum_part(err, lane, wp.block_dim())))[0]
+        done, e, it, stop, w = decide(err, e_sum, counts[0], tolerance, min_iterations, max_iterations, rho_cheb)
         if b == 0 and lane == 0:
             record_decision(err, running, e, it, stop, w)
         if done:
@@ -611,8 +635,8 @@ class PressureSolver:
             self.lists.neighbours.pair_terms(), *self.lists.table])
         if self.k_eff is not None:
             wp.launch(accelerate, dim=state.n_sim, device=m.device, inputs=[
-                state.phase, self.err, tolerance, min_iterations, self.max_iterations, self.chebyshev_rho, self.k,
-                self.k_eff])
+                state.phase, self.err, self.lists.counts, tolerance, min_iterations, self.max_iterations,
+                self.chebyshev_rho, self.k, self.k_eff])
         self._apply(state, grid, dt, 1, tolerance, min_iterations)
 
     def eval_divergence_solve(self, state, grid, rho, dt: float) -> None:
