@@ -190,6 +190,7 @@ def test_each_pass_over_the_table_sums_what_the_grid_walk_sums():
         nb.enabled = enabled
         kept = nb.pair_terms() if terms else nb._off_terms
         wp.copy(s.v, v0)
+        pr.err.zero_()  # (the passes' count and partial sums too: the pass adds into set 0)
         wp.launch(dfsph.begin_solve, dim=1, device=m.device, inputs=[pr.err, pr.running])
         lists.launch(dfsph.stiffness, m.device, [sv.grid.id, m.params, dt, 0, s.x, s.v, s.phase, m.mass, sv.rho,
                                                  pr.alpha, pr.err, pr.k, kept, *lists.table])

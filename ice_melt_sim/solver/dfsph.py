@@ -47,22 +47,25 @@ wp.set_module_options({"enable_backward": False})
 
 # the solve's state on the device: the iterations applied as this iteration's passes read them
 # and as its decision left them (the host reads the latter), the mean error of the last decision,
-# and the Chebyshev weight omega likewise (1 without the acceleration); then an iteration's error
-# sum in ERR_SPREAD partial sums, in one of two sets by the iteration's parity (an iteration adds
-# into one while the other is cleared for the next). The decision (converged? the next omega) is
-# taken by every thread of the passes after the stiffness pass from slots no thread of that
-# launch writes, and written by one thread into slots none of them reads: no pass of one
-# iteration reads what it writes, so no launch of its own is needed (a one-thread
+# the Chebyshev weight omega likewise (1 without the acceleration), and the stiffness passes made
+# so far, over every solve (likewise; never reset), whose parity picks which of two sets of
+# partial sums a pass adds its error into: a pass adds into one set and clears the other for the
+# next pass, so each set is clean when its pass comes, in a solve's first iteration too, and no
+# solve's start clears them (one thread clearing them all in the pass before a solve made that
+# pass up to 0.25 ms slower a launch: the statue, NVIDIA H100, 2026-12-25). The decision
+# (converged? the next omega) is taken by every thread of the passes after the stiffness pass from
+# slots no thread of that launch writes, and written by one thread into slots none of them reads:
+# no pass of one iteration reads what it writes, so no launch of its own is needed (a one-thread
 # check_converged launch per iteration was the most frequent node of a step)
-ITERATIONS, ITERATIONS_NEXT, LAST_ERROR, OMEGA, OMEGA_NEXT = 0, 1, 2, 3, 4
-# the stiffness pass's blocks add their error into ERR_SPREAD slots by block (b % ERR_SPREAD), not
-# one: some 2,000 blocks of one warp ending together on two addresses queued their atomic adds
-# (the pass cost 25 us a launch where the application, with none, cost 15: the heater, NVIDIA
-# H100, 2026-12-24). The water counted is the list's length (every listed particle adds one
+ITERATIONS, ITERATIONS_NEXT, LAST_ERROR, OMEGA, OMEGA_NEXT, PASSES, PASSES_NEXT = 0, 1, 2, 3, 4, 5, 6
+# the stiffness pass's blocks add their error into ERR_SPREAD partial sums by block (b %
+# ERR_SPREAD), not one: some 2,000 blocks of one warp ending together on two addresses queued their
+# atomic adds (the pass cost 25 us a launch where the application, with none, cost 15: the heater,
+# NVIDIA H100, 2026-12-24). The water counted is the list's length (every listed particle adds one
 # error), so no count is summed
 ERR_SPREAD = wp.constant(32)
-ERR_PART = wp.constant(5)
-ERR_SLOTS = 5 + 2 * 32
+ERR_PART = wp.constant(7)
+ERR_SLOTS = 7 + 2 * 32
 # Chebyshev's semi-iteration starts after this many plain iterations: a solve that needs only a
 # few (shallow water) stays plain Jacobi; starting at once, the 10 cm test tank never came to rest
 # (RMS 3 % of sqrt(g H) after 1 s at rho = 0.9)
@@ -180,9 +183,11 @@ def density_alpha(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.ar
 
 @wp.func
 def reset_solve(err: wp.array[float], running: wp.array[wp.int32]):
-    """A solve's state at its start: no iterations, omega 1, the loop running."""
-    for k in range(ERR_PART + 2 * ERR_SPREAD):
-        err[k] = 0.0
+    """A solve's state at its start: no iterations, omega 1, the loop running (the passes' count
+    and the partial sums go on)."""
+    err[ITERATIONS] = 0.0
+    err[ITERATIONS_NEXT] = 0.0
+    err[LAST_ERROR] = 0.0
     err[OMEGA] = 1.0
     err[OMEGA_NEXT] = 1.0
     running[0] = 1
@@ -247,13 +252,14 @@ def stiffness(grid: wp.uint64, p: Params, dt: float, divergence: int, x: wp.arra
     particle, where 36k particles adding into one slot cost 0.1 ms an iteration on an H100)."""
     b, lane = wp.tid()
     h = p.support_radius_m
-    par = int(err[ITERATIONS_NEXT]) % 2
+    par = int(err[PASSES_NEXT]) % 2
     if b == 0:
         # the last decision becomes what this iteration's passes read; the other set is cleared
-        # for the next iteration (the last one read it)
+        # for the next pass (the last one read it)
         if lane == 0:
             err[ITERATIONS] = err[ITERATIONS_NEXT]
             err[OMEGA] = err[OMEGA_NEXT]
+            err[PASSES] = err[PASSES_NEXT]
         c = lane
         while c < ERR_SPREAD:
             err[ERR_PART + (1 - par) * ERR_SPREAD + c] = 0.0
@@ -310,7 +316,7 @@ def error_sum_part(err: wp.array[float], lane: int, lanes: int) -> float:
     """Lane's share of this iteration's error sum (its partial sums lane, lane + lanes, ...): the
     shares of lanes 0 .. lanes - 1 add up to the whole (a tile_sum in a tiled pass; lane 0 of 1
     takes all)."""
-    par = int(err[ITERATIONS]) % 2
+    par = int(err[PASSES]) % 2
     e = float(0.0)
     c = lane
     while c < ERR_SPREAD:
@@ -357,6 +363,7 @@ def record_decision(err: wp.array[float], running: wp.array[wp.int32], e: float,
     err[LAST_ERROR] = e
     err[ITERATIONS_NEXT] = float(it)
     err[OMEGA_NEXT] = w
+    err[PASSES_NEXT] = wp.float32(int(err[PASSES] + 1.0) % 2)
     if stop:
         running[0] = 0
 
