@@ -40,7 +40,8 @@ import warp as wp
 
 from .params import ICE, WATER, Params, add_reaction, grad_cubic, w_cubic
 from .neighbour_lanes import box_cells, cell_point, query_box, tiled_blocks, vec8
-from .sph import WaterLists, boundary_mass, density_mass, is_boundary, mark_near_water, stop_at_domain
+from .sph import (FULL_NEIGHBOURHOOD, WaterLists, boundary_mass, density_mass, is_boundary, mark_near_water,
+                  stop_at_domain)
 from .water_neighbours import list_water_particle, listed_count, record_neighbour
 
 wp.set_module_options({"enable_backward": False})
@@ -454,18 +455,22 @@ def apply_stiffness(grid: wp.uint64, p: Params, dt: float, x: wp.array[wp.vec3],
 
 
 @wp.kernel
-def warm_start(phase: wp.array[wp.int32], k_warm: wp.array[float], k_sum: wp.array[float], k_before: wp.array[float],
-               k: wp.array[float]):
+def warm_start(p: Params, phase: wp.array[wp.int32], rho: wp.array[float], k_warm: wp.array[float],
+               k_sum: wp.array[float], k_before: wp.array[float], k: wp.array[float]):
     """The density solve starts from half the pressure the previous substep's solve applied (warm
     start, Bender & Koschier 2017): water at rest needs the same hydrostatic impulse every substep,
     which Jacobi iterations would otherwise rebuild from nothing, a column's depth at a time. Half:
     the iterations only add pressure (compression is resisted, expansion is not), so a full warm
     start could never come down again (a tank blew up); with half, a pressure that is no longer
-    needed fades by half each substep, and one that is needed is topped up."""
+    needed fades by half each substep, and one that is needed is topped up. Only inside the
+    water (summed density at least FULL_NEIGHBOURHOOD rho0), where a column's weight is: a film,
+    a drop or a free surface starts cold, as its pressure is an impact's or a splash's, gone by
+    the next substep (warm there too, the heater's films, NVIDIA H100, 2026-12-25, ran faster and
+    took 40 substeps a step instead of 32)."""
     i = wp.tid()
     k_before[i] = k_sum[i]
     kk = float(0.0)
-    if phase[i] == WATER:
+    if phase[i] == WATER and rho[i] >= FULL_NEIGHBOURHOOD * p.rho0:
         kk = 0.5 * k_warm[i]
     k[i] = kk
 
@@ -619,7 +624,7 @@ class PressureSolver:
         warm = self.warm_start and not divergence
         if warm:
             wp.launch(warm_start, dim=state.n_sim, device=m.device, inputs=[
-                state.phase, self.k_warm, self.k_sum, self.k_before, self.k])
+                m.params, state.phase, rho, self.k_warm, self.k_sum, self.k_before, self.k])
             self._apply(state, grid, dt, 0, tolerance, min_iterations)
         wp.capture_while(self.running, self._iteration, state=state, grid=grid, rho=rho, dt=dt,
                          divergence=int(divergence), tolerance=tolerance, min_iterations=min_iterations)
