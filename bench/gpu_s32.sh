@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The thirty-second session's GPU calls (after a first call that copied .devwarp/a to /tmp/devwarp/a):
+# The thirty-second and thirty-third sessions' GPU calls (after a first call that copied .devwarp/a to /tmp/devwarp/a):
 #   bash bench/gpu_s32.sh ab TAG OPTION VALUES S:R,...   unpack (once a machine), then gpu_pack.sh's ab_scenes:
 #        each scene with OPTION (a Solver switch, or set:KEY for a scene setting) at each value in turn
 #   bash bench/gpu_s32.sh tests FILE...                  those test files on the card
@@ -8,6 +8,8 @@
 #        open: drains.py; the roof hollowed), one after the other: STEPS (10) after RUN_IN (45)
 #   bash bench/gpu_s32.sh table S:R,...                 bench_paper.py --fast on each scene (no example_sph):
 #        STEPS (10) after R, into $OUT/s32_TAG_S.{json,md} (TAG: table)
+#   bash bench/gpu_s32.sh trees TAG RUN_IN SCENES TREE...  gpu_pack.sh's trees: each scene from each tree in turn
+#        (before: the tree in .before, carried; after: this one)
 source bench/gpu_pack.sh
 mode=${1:-ab}
 export PYTHONPATH=/tmp/site:/tmp/site2:$PWD PYTHONUNBUFFERED=1
@@ -24,6 +26,8 @@ elif [ "$mode" = icicle ]; then
       2>"$OUT/s32_icicle_${v}_err.log" | grep -v "^|---" | tee "$OUT/s32_icicle_$v.md"
     pack
   done
+elif [ "$mode" = trees ]; then
+  SCENES=$4 trees "$2" "$3" "$4" "${@:5}"
 elif [ "$mode" = table ]; then
   for item in ${2//,/ }; do
     s=${item%%:*}; r=${item#*:}
