@@ -412,18 +412,45 @@ def test_dam_break_front_with_the_default_pressure_within_five_percent_at_twenty
 
 
 def test_warm_start_needs_fewer_iterations_and_keeps_the_tank_incompressible(device):
-    # solver.pressure_warm_start: the density solve begins from half the last substep's pressure.
+    # solver.pressure_warm_start: the density solve begins from half the last substep's pressure
+    # (here from the first substep on: pressure_warm_start_from_iterations 0).
     # In the tank after 0.5 s it stops after ~2 iterations where a cold start takes ~9 (measured
     # 2026-12-14), and the water stays within 1 % of rest density and slows down as it settles.
     its, rho_max, rms = {}, {}, {}
     for warm in (False, True):
         sc = tank("dfsph")
         sc["solver"]["pressure_warm_start"] = warm
+        sc["solver"]["pressure_warm_start_from_iterations"] = 0
         run = run_tank(Simulation(sc, device=device), 50)
         its[warm], rho_max[warm], rms[warm] = run["iterations"][25:].mean(), run["rho_max"][25:].max(), run["rms"][-1]
     assert its[True] < 0.5 * its[False], its
     assert rho_max[True] < 1.01 * 1000.0, rho_max
     assert rms[True] < 0.015, rms  # 0.5 s in: settling (the cold start: ~1 %)
+
+
+def test_warm_start_engages_where_the_density_solve_takes_many_iterations(device):
+    # pressure_warm_start_from_iterations (10 by default): a density solve starts warm once the
+    # last one took 10 iterations or more. Water 3 voxels deep never takes that many, so its run is
+    # the cold run's bit for bit (the warm start's pass applies nothing: 2.2 iterations a solve);
+    # 20 voxels deep a cold solve takes ~16, so it engages and stays on (at least 3 while warm),
+    # and the iterations fall (measured 2026-12-25, CPU, the last solve of each of the second ten
+    # steps: 16.1 cold, 7.8 warm; 10 voxels deep 7.5 and 7.1, warm only now and then).
+    runs = {}
+    for depth, warm in ((3, False), (3, True), (20, False), (20, True)):
+        sc = tank("dfsph", depth=depth)
+        sc["solver"]["pressure_warm_start"] = warm
+        sim = Simulation(sc, device=device)
+        runs[depth, warm] = (run_tank(sim, 20, depth=depth), sim)
+    shallow_cold, shallow_warm = runs[3, False][1], runs[3, True][1]
+    assert int(shallow_warm.solver.dfsph.warm_on.numpy()[0]) == 0
+    np.testing.assert_array_equal(shallow_warm.state.x.numpy(), shallow_cold.state.x.numpy())
+    np.testing.assert_array_equal(shallow_warm.state.v.numpy(), shallow_cold.state.v.numpy())
+    deep_cold, deep_warm = runs[20, False][0], runs[20, True][0]
+    assert int(runs[20, True][1].solver.dfsph.warm_on.numpy()[0]) == 1
+    assert np.mean(deep_cold["iterations"][10:]) >= 10, deep_cold["iterations"]
+    assert np.mean(deep_warm["iterations"][10:]) < 0.75 * np.mean(deep_cold["iterations"][10:]), (
+        deep_warm["iterations"], deep_cold["iterations"])
+    assert max(deep_warm["rho_max"][10:]) < 1.01 * 1000.0
 
 
 def test_chebyshev_needs_fewer_iterations_in_deep_water_and_keeps_it_at_rest(device):

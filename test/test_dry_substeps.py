@@ -23,7 +23,8 @@ def melting_block(model):
                   box("block", "ice", (4 * D,) * 3, (0, 0, 2 * D), 273.1)],
                  voxel_size_m=D, time_step_s=0.005, thermal_time_scale=2000.0,
                  ambient={"temperature_k": 330.0, "heat_transfer_coefficient_w_m2k": 500.0},
-                 solver={"pressure_model": model, "pressure_warm_start": model == "dfsph"})
+                 solver={"pressure_model": model, "pressure_warm_start": model == "dfsph",
+                         "pressure_warm_start_from_iterations": 0})
 
 
 def freezing_drop(model):
@@ -33,7 +34,8 @@ def freezing_drop(model):
                   box("drop", "water", (2 * D,) * 3, (0, 0, 3 * D), 273.2)],
                  voxel_size_m=D, time_step_s=0.005, thermal_time_scale=2000.0,
                  ambient={"temperature_k": 200.0, "heat_transfer_coefficient_w_m2k": 50.0},
-                 solver={"pressure_model": model, "pressure_warm_start": model == "dfsph"})
+                 solver={"pressure_model": model, "pressure_warm_start": model == "dfsph",
+                         "pressure_warm_start_from_iterations": 0})
 
 
 def run_both(make, steps):

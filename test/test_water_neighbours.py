@@ -107,7 +107,7 @@ def test_slots_cover_a_neighbourhood_at_rest_density():
 
 @pytest.mark.parametrize("solver", [{"pressure_model": "dfsph"},
                                     {"pressure_model": "dfsph", "pressure_warm_start": True,
-                                     "pressure_chebyshev_rho": 0.9},
+                                     "pressure_warm_start_from_iterations": 0, "pressure_chebyshev_rho": 0.9},
                                     {"pressure_model": "tait"}], ids=["dfsph", "dfsph_warm_chebyshev", "tait"])
 def test_the_table_changes_nothing_in_a_tank_with_a_floating_block(solver):
     fixed = FIXED_ITERATIONS if solver["pressure_model"] == "dfsph" else {}

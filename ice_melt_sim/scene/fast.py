@@ -15,9 +15,12 @@ What each option changes, and why none is the default (the README's items on eac
   each body's contacts keeps its candidates over substeps (contact.ContactLists, without colliders;
   the same results: NVIDIA H200, 2026-12-24, large_melt after 45 steps 18.1 -> 14.9 ms a step).
 - ``solver.pressure_warm_start=true`` (since 2026-12-25): dfsph's density solve starts from half
-  the last substep's pressure, so deep water does not rebuild its hydrostatic pressure from
-  nothing every substep (NVIDIA H100, 2026-12-25: the statue 152 -> 102 ms a step, the pour 248
-  -> 187). In the 10 cm square tank it meets issue 11's rest bar as the cold start does (RMS
+  the last substep's pressure inside the water, once a solve has taken 10 iterations or more
+  (``solver.pressure_warm_start_from_iterations``: deep water), so deep water does not rebuild
+  its hydrostatic pressure from nothing every substep (NVIDIA H100, 2026-12-25, warm from the
+  first substep: the statue 152 -> 102 ms a step, the pour 248 -> 187; shallow water, whose
+  solves take a few iterations, stays cold: warm, the heater's films ran faster and took 40
+  substeps a step instead of 32, NVIDIA H200). In the 10 cm square tank it meets issue 11's rest bar as the cold start does (RMS
   0.35 % of sqrt(g H) at 1 s, at most 0.46 % after; walls 0.983 and 0.985 of rho g H^2 / 2), but
   its noise after 2 s is 0.43 % where the cold start's is 0.33 %, and with extrapolated walls
   the tall slab rolls more slowly (39 degrees at 3 s, not past 45) and the cube rocks to 14

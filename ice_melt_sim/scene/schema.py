@@ -433,9 +433,14 @@ class SolverSettings(_Strict):
         "divergence solve stops at")
     divergence_solve: bool = Field(True, description="dfsph: make the velocity field divergence-free each substep")
     pressure_warm_start: bool = Field(
-        False, description="dfsph: start each density solve from half the previous substep's pressure (far "
-        "fewer iterations in deep water; the 10 cm test tank's side walls then read 0.96 of rho g H^2 / 2, "
-        "not 0.98)")
+        False, description="dfsph: start each density solve from half the previous substep's pressure inside "
+        "the water (far fewer iterations in deep water; in --fast). Not the default: the 10 cm square test "
+        "tank meets issue 11's bars with it, but its noise after 2 s is 0.43 % of sqrt(g H) (cold 0.33 %), and "
+        "with extrapolated walls a tall slab rolls more slowly and a cube rocks to 14 degrees")
+    pressure_warm_start_from_iterations: int = Field(
+        10, ge=0, le=1000, description="dfsph with pressure_warm_start: a density solve starts warm once the "
+        "last one took at least this many iterations, and stays warm while they are at least a quarter of it "
+        "(deep water; shallow water's few iterations need none, and its films ran faster warm); 0: always")
     pressure_chebyshev_rho: float = Field(
         0.0, ge=0.0, lt=1.0, description="dfsph: 0 for plain Jacobi iterations; above 0, Chebyshev's "
         "semi-iteration over them (dfsph.accelerate) with this estimate of the iteration's spectral radius")

@@ -455,8 +455,8 @@ def apply_stiffness(grid: wp.uint64, p: Params, dt: float, x: wp.array[wp.vec3],
 
 
 @wp.kernel
-def warm_start(p: Params, phase: wp.array[wp.int32], rho: wp.array[float], k_warm: wp.array[float],
-               k_sum: wp.array[float], k_before: wp.array[float], k: wp.array[float]):
+def warm_start(p: Params, phase: wp.array[wp.int32], rho: wp.array[float], warm_on: wp.array[wp.int32],
+               k_warm: wp.array[float], k_sum: wp.array[float], k_before: wp.array[float], k: wp.array[float]):
     """The density solve starts from half the pressure the previous substep's solve applied (warm
     start, Bender & Koschier 2017): water at rest needs the same hydrostatic impulse every substep,
     which Jacobi iterations would otherwise rebuild from nothing, a column's depth at a time. Half:
@@ -466,19 +466,31 @@ def warm_start(p: Params, phase: wp.array[wp.int32], rho: wp.array[float], k_war
     water (summed density at least FULL_NEIGHBOURHOOD rho0), where a column's weight is: a film,
     a drop or a free surface starts cold, as its pressure is an impact's or a splash's, gone by
     the next substep (warm there too, the heater's films, NVIDIA H100, 2026-12-25, ran faster and
-    took 40 substeps a step instead of 32)."""
+    took 40 substeps a step instead of 32). And only once the last density solve took at least
+    pressure_warm_start_from_iterations (warm_on, keep_warm): where water is shallow a cold solve
+    needs a few iterations anyway, and the warm start still sped the films up a little (the heater
+    warm inside the water only: 40 substeps, 18.3 ms a step; cold 32, 16.7; NVIDIA H200,
+    2026-12-25)."""
     i = wp.tid()
     k_before[i] = k_sum[i]
     kk = float(0.0)
-    if phase[i] == WATER and rho[i] >= FULL_NEIGHBOURHOOD * p.rho0:
+    if warm_on[0] != 0 and phase[i] == WATER and rho[i] >= FULL_NEIGHBOURHOOD * p.rho0:
         kk = 0.5 * k_warm[i]
     k[i] = kk
 
 
 @wp.kernel
-def keep_warm(k_sum: wp.array[float], k_before: wp.array[float], k_warm: wp.array[float]):
-    """What this substep's density solve applied in all (warm start and iterations), for the next."""
+def keep_warm(err: wp.array[float], from_iterations: int, k_sum: wp.array[float], k_before: wp.array[float],
+              k_warm: wp.array[float], warm_on: wp.array[wp.int32]):
+    """What this substep's density solve applied in all (warm start and iterations), for the next;
+    and whether the next starts warm: this one took at least from_iterations, or, started warm,
+    at least a quarter of that (a warm start in deep water takes from 3 to 20 iterations: with a
+    margin of half, the 20-voxel test tank went cold every few substeps)."""
     i = wp.tid()
+    if i == 0:
+        it = int(err[ITERATIONS_NEXT])
+        on = it >= from_iterations or (warm_on[0] != 0 and 4 * it >= from_iterations)
+        warm_on[0] = wp.where(on, 1, 0)
     k_warm[i] = k_sum[i] - k_before[i]
 
 
@@ -586,6 +598,9 @@ class PressureSolver:
         self.divergence_tolerance = sv.divergence_tolerance
         self.divergence = sv.divergence_solve
         self.warm_start = sv.pressure_warm_start
+        self.warm_from_iterations = sv.pressure_warm_start_from_iterations
+        # 1 while the density solve starts warm (keep_warm decides it from the last solve's iterations)
+        self.warm_on = wp.full(1, 1 if self.warm_from_iterations == 0 else 0, dtype=wp.int32, device=dev)
         self.chebyshev_rho = sv.pressure_chebyshev_rho  # 0: plain Jacobi
         self.k_eff = wp.zeros(cap, dtype=float, device=dev) if self.chebyshev_rho > 0.0 else None  # last K~
         self.lists: WaterLists | None = None  # this substep's (eval_density_alpha)
@@ -624,12 +639,13 @@ class PressureSolver:
         warm = self.warm_start and not divergence
         if warm:
             wp.launch(warm_start, dim=state.n_sim, device=m.device, inputs=[
-                m.params, state.phase, rho, self.k_warm, self.k_sum, self.k_before, self.k])
+                m.params, state.phase, rho, self.warm_on, self.k_warm, self.k_sum, self.k_before, self.k])
             self._apply(state, grid, dt, 0, tolerance, min_iterations)
         wp.capture_while(self.running, self._iteration, state=state, grid=grid, rho=rho, dt=dt,
                          divergence=int(divergence), tolerance=tolerance, min_iterations=min_iterations)
         if warm:
-            wp.launch(keep_warm, dim=state.n_sim, device=m.device, inputs=[self.k_sum, self.k_before, self.k_warm])
+            wp.launch(keep_warm, dim=state.n_sim, device=m.device, inputs=[
+                self.err, self.warm_from_iterations, self.k_sum, self.k_before, self.k_warm, self.warm_on])
 
     def _apply(self, state, grid, dt, check: int, tolerance: float, min_iterations: int) -> None:
         m = self.model
