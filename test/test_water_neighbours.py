@@ -202,6 +202,7 @@ def test_each_pass_over_the_table_sums_what_the_grid_walk_sums():
         m_terms = nb.terms
         if not terms:
             nb.terms = nb._off_terms  # (what pair_terms() gives where none are kept)
+        pr.warm_on.fill_(1)  # (the warm start's application, which applies nothing where it is off)
         pr._apply(s, sv.grid, dt, 0, 0.0, 0)  # (no decision: K applied as it is)
         nb.terms = m_terms
         dv = s.v.numpy()[: s.n] - v0.numpy()[: s.n]

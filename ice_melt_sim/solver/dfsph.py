@@ -406,14 +406,18 @@ def push_term(j: int, xi: wp.vec3, ki: float, dt: float, x: wp.array[wp.vec3], p
 def apply_stiffness(grid: wp.uint64, p: Params, dt: float, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
                     mass: wp.array[float], k: wp.array[float], err: wp.array[float], check: int, tolerance: float,
                     min_iterations: int, max_iterations: int, rho_cheb: float, running: wp.array[wp.int32],
-                    v: wp.array[wp.vec3], k_sum: wp.array[float], terms: wp.array2d[wp.vec4],
+                    v: wp.array[wp.vec3], k_sum: wp.array[float], warm_on: wp.array[wp.int32],
+                    terms: wp.array2d[wp.vec4],
                     nbr_ids: wp.array2d[wp.int32], nbr_count: wp.array[wp.int32], water_ids: wp.array[wp.int32],
                     counts: wp.array[wp.int32], blocks: int):
     """v_i -= dt sum_j m_j (K_i + K_j) grad W_ij (boundaries: m_b (1 + mirror) K_i) for the listed
     water, over its row of neighbours (or its cells); K_i is added to k_sum (the boundary forces).
     check: 1 in a solve's loop, where this iteration's decision (decide) is taken here and its
-    first thread records it; 0 applies K without one (the warm start's application)."""
+    first thread records it; 0 applies K without one (the warm start's application, which returns
+    at once where the solve starts cold: warm_on 0)."""
     b, lane = wp.tid()
+    if check == 0 and warm_on[0] == 0:
+        return
     if check != 0:
         e_sum = wp.tile_sum(wp.tile(error_sum_part(err, lane, wp.block_dim())))[0]
         done, e, it, stop, w = decide(err, e_sum, counts[0], tolerance, min_iterations, max_iterations, rho_cheb)
@@ -454,8 +458,8 @@ def apply_stiffness(grid: wp.uint64, p: Params, dt: float, x: wp.array[wp.vec3],
         q += blocks
 
 
-@wp.kernel
-def warm_start(p: Params, phase: wp.array[wp.int32], rho: wp.array[float], warm_on: wp.array[wp.int32],
+@wp.func
+def warm_start(i: int, p: Params, phase: wp.array[wp.int32], rho: wp.array[float], warm_on: wp.array[wp.int32],
                k_warm: wp.array[float], k_sum: wp.array[float], k_before: wp.array[float], k: wp.array[float]):
     """The density solve starts from half the pressure the previous substep's solve applied (warm
     start, Bender & Koschier 2017): water at rest needs the same hydrostatic impulse every substep,
@@ -471,7 +475,6 @@ def warm_start(p: Params, phase: wp.array[wp.int32], rho: wp.array[float], warm_
     needs a few iterations anyway, and the warm start still sped the films up a little (the heater
     warm inside the water only: 40 substeps, 18.3 ms a step; cold 32, 16.7; NVIDIA H200,
     2026-12-25)."""
-    i = wp.tid()
     k_before[i] = k_sum[i]
     kk = float(0.0)
     if warm_on[0] != 0 and phase[i] == WATER and rho[i] >= FULL_NEIGHBOURHOOD * p.rho0:
@@ -479,14 +482,13 @@ def warm_start(p: Params, phase: wp.array[wp.int32], rho: wp.array[float], warm_
     k[i] = kk
 
 
-@wp.kernel
-def keep_warm(err: wp.array[float], from_iterations: int, k_sum: wp.array[float], k_before: wp.array[float],
+@wp.func
+def keep_warm(i: int, err: wp.array[float], from_iterations: int, k_sum: wp.array[float], k_before: wp.array[float],
               k_warm: wp.array[float], warm_on: wp.array[wp.int32]):
     """What this substep's density solve applied in all (warm start and iterations), for the next;
     and whether the next starts warm: this one took at least from_iterations, or, started warm,
     at least a quarter of that (a warm start in deep water takes from 3 to 20 iterations: with a
     margin of half, the 20-voxel test tank went cold every few substeps)."""
-    i = wp.tid()
     if i == 0:
         it = int(err[ITERATIONS_NEXT])
         on = it >= from_iterations or (warm_on[0] != 0 and 4 * it >= from_iterations)
@@ -552,22 +554,32 @@ def pressure_on_boundaries(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], pha
 
 @wp.kernel
 def advance_velocity(p: Params, dt: float, phase: wp.array[wp.int32], acc: wp.array[wp.vec3], v: wp.array[wp.vec3],
-                     err: wp.array[float], running: wp.array[wp.int32]):
+                     err: wp.array[float], running: wp.array[wp.int32], warm: int, rho: wp.array[float],
+                     warm_on: wp.array[wp.int32], k_warm: wp.array[float], k_sum: wp.array[float],
+                     k_before: wp.array[float], k: wp.array[float]):
     """v* = v + dt (a_non-pressure + g) for the water; the first thread resets the solve state for
-    the density solve that follows (reset_solve)."""
+    the density solve that follows (reset_solve); with the warm start (warm), its stiffness
+    (warm_start: in this pass, not a launch of its own)."""
     i = wp.tid()
     if i == 0:
         reset_solve(err, running)
+    if warm != 0:
+        warm_start(i, p, phase, rho, warm_on, k_warm, k_sum, k_before, k)
     if phase[i] == WATER:
         v[i] = v[i] + dt * (acc[i] + p.gravity)
 
 
 @wp.kernel
 def advance_position(p: Params, dt: float, phase: wp.array[wp.int32], x: wp.array[wp.vec3], v: wp.array[wp.vec3],
-                     k_sum: wp.array[float], p_implicit: wp.array[float]):
+                     k_sum: wp.array[float], p_implicit: wp.array[float], warm: int, err: wp.array[float],
+                     from_iterations: int, k_before: wp.array[float], k_warm: wp.array[float],
+                     warm_on: wp.array[wp.int32]):
     """x += dt v for the water; the domain box stops particles (normal velocity removed). The
-    substep's applied pressure into p_implicit's running mean (implicit_pressure) in the same pass."""
+    substep's applied pressure into p_implicit's running mean (implicit_pressure) in the same pass,
+    and with the warm start (warm) what the density solve applied, for the next (keep_warm)."""
     i = wp.tid()
+    if warm != 0:
+        keep_warm(i, err, from_iterations, k_sum, k_before, k_warm, warm_on)
     if phase[i] != WATER:
         return
     implicit_pressure(p, i, k_sum, p_implicit)
@@ -633,25 +645,19 @@ class PressureSolver:
         cost more than the solve itself: every such launch still spans all particles. The pass
         before a solve has reset its state (reset_solve: density_alpha for the divergence solve,
         advance_velocity for the density solve)."""
-        m = self.model
         if self.k_eff is not None:
             self.k_eff.zero_()
-        warm = self.warm_start and not divergence
-        if warm:
-            wp.launch(warm_start, dim=state.n_sim, device=m.device, inputs=[
-                m.params, state.phase, rho, self.warm_on, self.k_warm, self.k_sum, self.k_before, self.k])
+        if self.warm_start and not divergence:
+            # (its stiffness set by advance_velocity; kept for the next by advance_position)
             self._apply(state, grid, dt, 0, tolerance, min_iterations)
         wp.capture_while(self.running, self._iteration, state=state, grid=grid, rho=rho, dt=dt,
                          divergence=int(divergence), tolerance=tolerance, min_iterations=min_iterations)
-        if warm:
-            wp.launch(keep_warm, dim=state.n_sim, device=m.device, inputs=[
-                self.err, self.warm_from_iterations, self.k_sum, self.k_before, self.k_warm, self.warm_on])
 
     def _apply(self, state, grid, dt, check: int, tolerance: float, min_iterations: int) -> None:
         m = self.model
         self.lists.launch(apply_stiffness, m.device, [
             grid.id, m.params, dt, state.x, state.phase, m.mass, self.k, self.err, check, tolerance, min_iterations,
-            self.max_iterations, self.chebyshev_rho, self.running, state.v, self.k_sum,
+            self.max_iterations, self.chebyshev_rho, self.running, state.v, self.k_sum, self.warm_on,
             self.lists.neighbours.pair_terms(), *self.lists.table])
 
     def _iteration(self, state, grid, rho, dt, divergence, tolerance, min_iterations) -> None:
@@ -683,17 +689,20 @@ class PressureSolver:
         self.lists.launch(pressure_on_boundaries, m.device, [
             grid.id, m.params, state.x, state.phase, m.mass, self.k_sum, f_react, *self.lists.table])
 
-    def eval_advance_velocity(self, state, acc, dt: float) -> None:
-        """v* for the water, and the density solve's state reset (its first thread)."""
+    def eval_advance_velocity(self, state, acc, dt: float, rho: wp.array) -> None:
+        """v* for the water, the density solve's state reset (its first thread) and its warm start."""
         m = self.model
         wp.launch(advance_velocity, dim=state.n_sim, device=m.device, inputs=[
-            m.params, dt, state.phase, acc, state.v, self.err, self.running])
+            m.params, dt, state.phase, acc, state.v, self.err, self.running, int(self.warm_start), rho,
+            self.warm_on, self.k_warm, self.k_sum, self.k_before, self.k])
 
     def eval_advance_position(self, state, dt: float, p_implicit: wp.array) -> None:
-        """Positions of the water, and each water particle's applied pressure [Pa] (p_implicit)."""
+        """Positions of the water, each water particle's applied pressure [Pa] (p_implicit), and the
+        pressure kept for the warm start."""
         m = self.model
         wp.launch(advance_position, dim=state.n_sim, device=m.device, inputs=[
-            m.params, dt, state.phase, state.x, state.v, self.k_sum, p_implicit])
+            m.params, dt, state.phase, state.x, state.v, self.k_sum, p_implicit, int(self.warm_start), self.err,
+            self.warm_from_iterations, self.k_before, self.k_warm, self.warm_on])
 
 
 SPEED_BLOCK = 256  # threads a block of fastest_speed takes the largest of (one on the CPU)

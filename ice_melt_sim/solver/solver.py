@@ -331,7 +331,7 @@ class Solver:
                                   self.f_react, with_tension=self.fuse_interfacial_tension)
         self._separate_interfacial_tension(s)
         with self._timer("pressure"):
-            pr.eval_advance_velocity(s, self.acc, dt)
+            pr.eval_advance_velocity(s, self.acc, dt, self.rho)
             pr.eval_density_solve(s, self.grid, self.rho, dt)
             pr.eval_boundary_forces(s, self.grid, self.f_react)
         with self._timer("integrate"):
