@@ -90,11 +90,11 @@ def test_where_another_limit_binds_nothing_changes(device):
 
 
 @pytest.mark.parametrize("model", ["tait", "muller"])
-def test_refused_with_the_weakly_compressible_models(model):
+def test_refused_with_the_weakly_compressible_models(model, device):
     sc = T.tank(model)
     sc["solver"]["adaptive_cfl"] = True
     with pytest.raises(SceneError, match="adaptive_cfl: only with pressure_model dfsph"):
-        Simulation(sc, device="cpu")
+        Simulation(sc, device=device)
 
 
 def test_changing_counts_replay_their_graphs_and_match_launching(device):

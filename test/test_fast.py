@@ -25,20 +25,21 @@ def cli(*args, timeout=600):
                           timeout=timeout)
 
 
-def test_cli_fast_runs_and_the_users_set_comes_after_it(tmp_path):
-    r = cli("ice_cube_in_tray", "--fast", "--device", "cpu", "--duration", "0.0334", "--set", "voxel_size_m=0.01",
+def test_cli_fast_runs_and_the_users_set_comes_after_it(tmp_path, device):
+    # the suite's device (ICE_MELT_TEST_DEVICE): a GPU machine has no CPU backend's compiler
+    r = cli("ice_cube_in_tray", "--fast", "--device", device, "--duration", "0.0334", "--set", "voxel_size_m=0.01",
             "--out", str(tmp_path / "a"), "--no-progress")
     assert r.returncode == 0, r.stderr
     assert "done: t=0.033 s" in r.stderr
     # a --set after --fast wins: Tait with the preset's adaptive CFL is refused, by name
-    r = cli("ice_cube_in_tray", "--fast", "--device", "cpu", "--set", "solver.pressure_model=tait",
+    r = cli("ice_cube_in_tray", "--fast", "--device", device, "--set", "solver.pressure_model=tait",
             "--out", str(tmp_path / "b"), "--no-progress", timeout=300)
     assert r.returncode == 2 and "adaptive_cfl: only with pressure_model dfsph" in r.stderr, r.stderr
 
 
-def test_node_fast_parameter_comes_before_its_scene_overrides():
+def test_node_fast_parameter_comes_before_its_scene_overrides(device):
     pytest.importorskip("rclpy")
-    r = subprocess.run([sys.executable, "-m", "ice_melt_sim.ros.node", "--ros-args", "-p", "device:=cpu",
+    r = subprocess.run([sys.executable, "-m", "ice_melt_sim.ros.node", "--ros-args", "-p", f"device:={device}",
                         "-p", "fast:=true", "-p", "scene_overrides:=['solver.pressure_model=tait']",
                         "-r", "__ns:=/fast"], capture_output=True, text=True, timeout=120)
     assert r.returncode != 0 and "adaptive_cfl: only with pressure_model dfsph" in r.stdout + r.stderr, r.stdout + r.stderr

@@ -27,11 +27,11 @@ def test_preset_makes_the_papers_counts(name):
         assert counts[what] == pytest.approx(n_paper, rel=0.15), (what, counts)
 
 
-def test_paper_scale_refuses_a_scene_the_paper_does_not_have(tmp_path):
+def test_paper_scale_refuses_a_scene_the_paper_does_not_have(tmp_path, device):
     with pytest.raises(ValueError, match="not one of the paper's scenes"):
         paper_overrides("ice_cube_in_tray")
     r = subprocess.run([sys.executable, "-m", "ice_melt_sim.cli", "run", "ice_cube_in_tray", "--paper-scale",
-                        "--device", "cpu", "--out", str(tmp_path)], capture_output=True, text=True, timeout=300)
+                        "--device", device, "--out", str(tmp_path)], capture_output=True, text=True, timeout=300)
     assert r.returncode == 2 and "paper's scenes" in r.stderr
     assert all((Path(__file__).parents[1] / "config" / "scenes" / f"{n}.yaml").exists() for n in PAPER_SCALE)
 

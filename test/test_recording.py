@@ -133,10 +133,10 @@ def test_node_killed_mid_run_leaves_a_complete_bag(ros, scene_file, tmp_path):
     assert len(set(len(v) for t, v in msgs.items() if t in OUTPUTS)) <= 2  # frames complete but the last
 
 
-def test_headless_run_records_a_bag(tmp_path, scene_file):
+def test_headless_run_records_a_bag(tmp_path, scene_file, device):
     bag = tmp_path / "bag"
     r = subprocess.run([sys.executable, "-m", "ice_melt_sim.cli", "run", str(scene_file), "--duration", "0.1",
-                        "--device", "cpu", "--bag", str(bag), "--out", str(tmp_path / "out"), "--no-progress"],
+                        "--device", device, "--bag", str(bag), "--out", str(tmp_path / "out"), "--no-progress"],
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     types, msgs = read_rosbags(bag)

@@ -96,7 +96,7 @@ def test_colour_map_is_blue_white_red():
 
 
 @pytest.mark.skipif(pytest.importorskip("rosbags") is None, reason="rosbags")
-def test_bag_replays_into_the_same_view_and_prints_the_melt_curve(tmp_path):
+def test_bag_replays_into_the_same_view_and_prints_the_melt_curve(tmp_path, device):
     import yaml
 
     sc = tmp_path / "rr.yaml"
@@ -104,7 +104,7 @@ def test_bag_replays_into_the_same_view_and_prints_the_melt_curve(tmp_path):
     env = dict(os.environ)
     bag = tmp_path / "bag"
     r = subprocess.run([sys.executable, "-m", "ice_melt_sim.cli", "run", str(sc), "--duration", "0.05", "--device",
-                        "cpu", "--bag", str(bag), "--rerun", str(tmp_path / "live.rrd"), "--rerun-rate", "0",
+                        device, "--bag", str(bag), "--rerun", str(tmp_path / "live.rrd"), "--rerun-rate", "0",
                         "--out", str(tmp_path / "o"), "--no-progress"], capture_output=True, text=True, env=env,
                        timeout=300)
     assert r.returncode == 0, r.stderr
@@ -217,8 +217,8 @@ def test_surfaces_and_legend_in_the_recording(tmp_path):
     assert legend is not None and "phase first" in legend
 
 
-def test_run_surfaces_needs_an_output(tmp_path):
-    r = subprocess.run([sys.executable, "-m", "ice_melt_sim.cli", "run", "ice_cube_in_tray", "--device", "cpu",
+def test_run_surfaces_needs_an_output(tmp_path, device):
+    r = subprocess.run([sys.executable, "-m", "ice_melt_sim.cli", "run", "ice_cube_in_tray", "--device", device,
                         "--duration", "0.02", "--surfaces", "--out", str(tmp_path / "o")],
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 2 and "--surfaces" in r.stderr

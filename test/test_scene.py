@@ -192,10 +192,10 @@ def test_a_jet_falls_freely_without_blowing_apart():
     assert gaps.min() > 0.5 * d, gaps.min()
 
 
-def test_cli_run_writes_stats_and_state(tmp_path):
+def test_cli_run_writes_stats_and_state(tmp_path, device):
     out = tmp_path / "out"
     r = subprocess.run([sys.executable, "-m", "ice_melt_sim.cli", "run", "ice_cube_in_tray", "--duration", "0.05",
-                        "--device", "cpu", "--set", "voxel_size_m=0.01", "--out", str(out), "--no-progress"],
+                        "--device", device, "--set", "voxel_size_m=0.01", "--out", str(out), "--no-progress"],
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     header = (out / "stats.csv").read_text().splitlines()[0].split(",")
