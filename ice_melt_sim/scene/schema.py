@@ -443,7 +443,12 @@ class SolverSettings(_Strict):
         "(deep water; shallow water's few iterations need none, and its films ran faster warm); 0: always")
     pressure_chebyshev_rho: float = Field(
         0.0, ge=0.0, lt=1.0, description="dfsph: 0 for plain Jacobi iterations; above 0, Chebyshev's "
-        "semi-iteration over them (dfsph.accelerate) with this estimate of the iteration's spectral radius")
+        "semi-iteration over them (dfsph.chebyshev_step) with this estimate of the iteration's spectral radius")
+    pressure_chebyshev_start_iteration: int = Field(
+        4, ge=0, le=1000, description="dfsph with pressure_chebyshev_rho: Chebyshev's weights count from this "
+        "iteration of a solve on (plain Jacobi before it), so a solve that needs only a few (shallow water) "
+        "stays plain Jacobi; starting at once, the 10 cm test tank never came to rest (RMS 3 % of sqrt(g H) "
+        "after 1 s at rho 0.9)")
     sound_speed_m_s: float = Field(
         8.0, gt=0.0, le=1.0e3, description="numerical speed of sound [m/s] (tait, muller; with dfsph it "
         "only scales the artificial viscosity)")

@@ -67,10 +67,6 @@ ITERATIONS, ITERATIONS_NEXT, LAST_ERROR, OMEGA, OMEGA_NEXT, PASSES, PASSES_NEXT 
 ERR_SPREAD = wp.constant(32)
 ERR_PART = wp.constant(7)
 ERR_SLOTS = 7 + 2 * 32
-# Chebyshev's semi-iteration starts after this many plain iterations: a solve that needs only a
-# few (shallow water) stays plain Jacobi; starting at once, the 10 cm test tank never came to rest
-# (RMS 3 % of sqrt(g H) after 1 s at rho = 0.9)
-CHEBYSHEV_START = wp.constant(4)
 IMPLICIT_PRESSURE_MEMORY = wp.constant(10.0)  # substeps over which p_implicit averages (pressure_on_boundaries)
 
 
@@ -244,16 +240,20 @@ def rate_term(j: int, xi: wp.vec3, vi: wp.vec3, x: wp.array[wp.vec3], v: wp.arra
 @wp.kernel
 def stiffness(grid: wp.uint64, p: Params, dt: float, divergence: int, x: wp.array[wp.vec3], v: wp.array[wp.vec3],
               phase: wp.array[wp.int32], mass: wp.array[float], rho: wp.array[float], alpha: wp.array[float],
-              err: wp.array[float], k: wp.array[float], terms: wp.array2d[wp.vec4], nbr_ids: wp.array2d[wp.int32],
-              nbr_count: wp.array[wp.int32], water_ids: wp.array[wp.int32], counts: wp.array[wp.int32], blocks: int):
+              err: wp.array[float], k: wp.array[float], rho_cheb: float, cheb_start: int, k_eff: wp.array[float],
+              terms: wp.array2d[wp.vec4], nbr_ids: wp.array2d[wp.int32], nbr_count: wp.array[wp.int32],
+              water_ids: wp.array[wp.int32], counts: wp.array[wp.int32], blocks: int):
     """K_i of one Jacobi iteration from the current velocities, for the listed water, from
     D rho_i / Dt = sum_j m_j (v_i - v_j) . grad W_ij [kg/(m^3 s)] (boundaries at their velocity),
     over the particle's row of neighbours (or its cells where it has none); the error summed in err,
     once a block (a block's sum in lane 0, in list order: one atomic add per block, not per
-    particle, where 36k particles adding into one slot cost 0.1 ms an iteration on an H100)."""
+    particle, where 36k particles adding into one slot cost 0.1 ms an iteration on an H100).
+    With rho_cheb > 0, K is Chebyshev's K~ (chebyshev_step; k_eff: the last K~)."""
     b, lane = wp.tid()
     h = p.support_radius_m
     par = int(err[PASSES_NEXT]) % 2
+    # this iteration's omega, from the last decision (the _NEXT slots: block 0 copies them below)
+    w = chebyshev_weight(int(err[ITERATIONS_NEXT]) + 1, err[OMEGA_NEXT], rho_cheb, cheb_start)
     if b == 0:
         # the last decision becomes what this iteration's passes read; the other set is cleared
         # for the next pass (the last one read it)
@@ -305,6 +305,8 @@ def stiffness(grid: wp.uint64, p: Params, dt: float, divergence: int, x: wp.arra
             else:
                 e = wp.max(rho[i] + dt * rate - p.rho0, 0.0)
                 kk = e * alpha[i] / (dt * dt)
+            if rho_cheb > 0.0:
+                kk = chebyshev_step(i, kk, w, k_eff)
             k[i] = kk
             e_sum += e / p.rho0
         q += blocks
@@ -327,8 +329,26 @@ def error_sum_part(err: wp.array[float], lane: int, lanes: int) -> float:
 
 
 @wp.func
+def chebyshev_weight(it: int, w_prev: float, rho_cheb: float, cheb_start: int) -> float:
+    """omega of the it-th iteration (w_prev: the one before's) of Chebyshev's semi-iteration
+    (Golub & Varga 1961; for position-based solvers Wang 2015): omega_1 = 1, omega_2 =
+    2 / (2 - rho^2), omega_{k+1} = 4 / (4 - rho^2 omega_k), counted from iteration cheb_start on
+    (solver.pressure_chebyshev_start_iteration): a solve that needs only a few (shallow water)
+    stays plain Jacobi. 1 with rho_cheb 0. A function of the iteration count alone, so the
+    stiffness pass applies it as it computes K (chebyshev_step) and decide records it."""
+    w = float(1.0)
+    if rho_cheb > 0.0:
+        n_it = it - cheb_start
+        if n_it == 2:
+            w = 2.0 / (2.0 - rho_cheb * rho_cheb)
+        elif n_it > 2:
+            w = 4.0 / (4.0 - rho_cheb * rho_cheb * w_prev)
+    return w
+
+
+@wp.func
 def decide(err: wp.array[float], e_sum: float, n_water: int, tolerance: float, min_iterations: int,
-           max_iterations: int, rho_cheb: float):
+           max_iterations: int, rho_cheb: float, cheb_start: int):
     """This iteration's decision from its stiffness pass's error (e_sum, summed from the slots no
     pass after it writes: error_sum_part) over the n_water listed: (converged, the mean error, the
     iterations applied after it, whether the loop stops, omega). The error is that of the velocities
@@ -344,17 +364,7 @@ def decide(err: wp.array[float], e_sum: float, n_water: int, tolerance: float, m
         return True, e, it, True, w
     it += 1
     if rho_cheb > 0.0:
-        # Chebyshev semi-iteration (Golub & Varga 1961; for position-based solvers Wang 2015):
-        # omega_1 = 1, omega_2 = 2 / (2 - rho^2), omega_{k+1} = 4 / (4 - rho^2 omega_k)
-        # from iteration CHEBYSHEV_START on: a solve that needs only a few (shallow water)
-        # stays plain Jacobi
-        n_it = it - CHEBYSHEV_START
-        w_prev = w
-        w = 1.0
-        if n_it == 2:
-            w = 2.0 / (2.0 - rho_cheb * rho_cheb)
-        elif n_it > 2:
-            w = 4.0 / (4.0 - rho_cheb * rho_cheb * w_prev)
+        w = chebyshev_weight(it, w, rho_cheb, cheb_start)
     return False, e, it, it >= max_iterations, w
 
 
@@ -369,24 +379,19 @@ def record_decision(err: wp.array[float], running: wp.array[wp.int32], e: float,
         running[0] = 0
 
 
-@wp.kernel
-def accelerate(phase: wp.array[wp.int32], err: wp.array[float], counts: wp.array[wp.int32], tolerance: float,
-               min_iterations: int, max_iterations: int, rho_cheb: float, k: wp.array[float], k_eff: wp.array[float]):
-    """Chebyshev's step on the stiffness: K~_k = omega K_k + (omega - 1) K~_{k-1}. The velocity
-    update is linear in K with the positions fixed, so applying K~ is the semi-iteration
+@wp.func
+def chebyshev_step(i: int, kk: float, w: float, k_eff: wp.array[float]) -> float:
+    """Chebyshev's step on the stiffness: K~_k = omega K_k + (omega - 1) K~_{k-1}, into k_eff. The
+    velocity update is linear in K with the positions fixed, so applying K~ is the semi-iteration
     v_{k+1} = omega (v_k + dv(K_k) - v_{k-1}) + v_{k-1} exactly, and k_sum, summed from K~, stays
     the momentum the water took from the boundaries. K~ >= 0 (omega >= 1 and K >= 0): it only
-    pushes, as plain Jacobi does."""
-    i = wp.tid()
-    if phase[i] != WATER:
-        return
-    done, e, it, stop, w = decide(err, error_sum_part(err, 0, 1), counts[0], tolerance, min_iterations,
-                                  max_iterations, rho_cheb)
-    if done:
-        return
-    kt = w * k[i] + (w - 1.0) * k_eff[i]
-    k[i] = kt
+    pushes, as plain Jacobi does. Taken in the stiffness pass as it sets K (a pass of its own
+    over every particle was one launch more an iteration, even where omega is still 1); where the
+    application then finds the solve converged, K and K~ are not applied, and the next solve
+    starts k_eff from zero."""
+    kt = w * kk + (w - 1.0) * k_eff[i]
     k_eff[i] = kt
+    return kt
 
 
 @wp.func
@@ -405,7 +410,8 @@ def push_term(j: int, xi: wp.vec3, ki: float, dt: float, x: wp.array[wp.vec3], p
 @wp.kernel
 def apply_stiffness(grid: wp.uint64, p: Params, dt: float, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
                     mass: wp.array[float], k: wp.array[float], err: wp.array[float], check: int, tolerance: float,
-                    min_iterations: int, max_iterations: int, rho_cheb: float, running: wp.array[wp.int32],
+                    min_iterations: int, max_iterations: int, rho_cheb: float, cheb_start: int,
+                    running: wp.array[wp.int32],
                     v: wp.array[wp.vec3], k_sum: wp.array[float], warm_on: wp.array[wp.int32],
                     terms: wp.array2d[wp.vec4],
                     nbr_ids: wp.array2d[wp.int32], nbr_count: wp.array[wp.int32], water_ids: wp.array[wp.int32],
@@ -420,7 +426,8 @@ def apply_stiffness(grid: wp.uint64, p: Params, dt: float, x: wp.array[wp.vec3],
         return
     if check != 0:
         e_sum = wp.tile_sum(wp.tile(error_sum_part(err, lane, wp.block_dim())))[0]
-        done, e, it, stop, w = decide(err, e_sum, counts[0], tolerance, min_iterations, max_iterations, rho_cheb)
+        done, e, it, stop, w = decide(err, e_sum, counts[0], tolerance, min_iterations, max_iterations, rho_cheb,
+                                      cheb_start)
         if b == 0 and lane == 0:
             record_decision(err, running, e, it, stop, w)
         if done:
@@ -614,7 +621,9 @@ class PressureSolver:
         # 1 while the density solve starts warm (keep_warm decides it from the last solve's iterations)
         self.warm_on = wp.full(1, 1 if self.warm_from_iterations == 0 else 0, dtype=wp.int32, device=dev)
         self.chebyshev_rho = sv.pressure_chebyshev_rho  # 0: plain Jacobi
-        self.k_eff = wp.zeros(cap, dtype=float, device=dev) if self.chebyshev_rho > 0.0 else None  # last K~
+        self.chebyshev_start = sv.pressure_chebyshev_start_iteration
+        # the last K~ (Chebyshev's; none without it)
+        self.k_eff = wp.zeros(cap if self.chebyshev_rho > 0.0 else 0, dtype=float, device=dev)
         self.lists: WaterLists | None = None  # this substep's (eval_density_alpha)
 
     def last_solve(self) -> tuple[int, float]:
@@ -645,7 +654,7 @@ class PressureSolver:
         cost more than the solve itself: every such launch still spans all particles. The pass
         before a solve has reset its state (reset_solve: density_alpha for the divergence solve,
         advance_velocity for the density solve)."""
-        if self.k_eff is not None:
+        if self.chebyshev_rho > 0.0:
             self.k_eff.zero_()
         if self.warm_start and not divergence:
             # (its stiffness set by advance_velocity; kept for the next by advance_position)
@@ -657,20 +666,16 @@ class PressureSolver:
         m = self.model
         self.lists.launch(apply_stiffness, m.device, [
             grid.id, m.params, dt, state.x, state.phase, m.mass, self.k, self.err, check, tolerance, min_iterations,
-            self.max_iterations, self.chebyshev_rho, self.running, state.v, self.k_sum, self.warm_on,
-            self.lists.neighbours.pair_terms(), *self.lists.table])
+            self.max_iterations, self.chebyshev_rho, self.chebyshev_start, self.running, state.v, self.k_sum,
+            self.warm_on, self.lists.neighbours.pair_terms(), *self.lists.table])
 
     def _iteration(self, state, grid, rho, dt, divergence, tolerance, min_iterations) -> None:
-        """One Jacobi iteration: the stiffness pass (its error summed), [Chebyshev's step], the
+        """One Jacobi iteration: the stiffness pass (its error summed; Chebyshev's step in it), the
         application, which decides on the error whether it applies and whether the loop goes on."""
         m = self.model
         self.lists.launch(stiffness, m.device, [
             grid.id, m.params, dt, divergence, state.x, state.v, state.phase, m.mass, rho, self.alpha, self.err, self.k,
-            self.lists.neighbours.pair_terms(), *self.lists.table])
-        if self.k_eff is not None:
-            wp.launch(accelerate, dim=state.n_sim, device=m.device, inputs=[
-                state.phase, self.err, self.lists.counts, tolerance, min_iterations, self.max_iterations,
-                self.chebyshev_rho, self.k, self.k_eff])
+            self.chebyshev_rho, self.chebyshev_start, self.k_eff, self.lists.neighbours.pair_terms(), *self.lists.table])
         self._apply(state, grid, dt, 1, tolerance, min_iterations)
 
     def eval_divergence_solve(self, state, grid, rho, dt: float) -> None:
