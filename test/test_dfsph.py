@@ -435,15 +435,29 @@ def test_warm_start_engages_where_the_density_solve_takes_many_iterations(device
     # pressure_warm_start_from_iterations (10 by default): a density solve starts warm once the
     # last one took 10 iterations or more. Water 3 voxels deep never takes that many, so its run is
     # the cold run's bit for bit (the warm start's pass applies nothing: 2.2 iterations a solve);
-    # 20 voxels deep a cold solve takes ~16, so it engages and stays on (at least 3 while warm),
-    # and the iterations fall (measured 2026-12-25, CPU, the last solve of each of the second ten
-    # steps: 16.1 cold, 7.8 warm; 10 voxels deep 7.5 and 7.1, warm only now and then).
-    runs = {}
-    for depth, warm in ((3, False), (3, True), (20, False), (20, True)):
+    # 20 voxels deep a cold solve takes ~16, so it engages and stays on (while a solve takes at
+    # least 2), and the iterations fall (measured 2026-12-25, CPU, the last solve of each of the
+    # second ten steps: 16.1 cold, 7.8 warm). 10 voxels deep a cold solve takes ~7 and now and
+    # then 10: warm, it engages in the first step and stays on, 3.7 iterations against 7.5. (Until
+    # it stayed on while a solve took at least a quarter of 10, 3, that tank went warm and cold
+    # in turn: 7.1 iterations, and a noisier tank than either.)
+    runs, on = {}, {}
+    for depth, warm in ((3, False), (3, True), (10, False), (10, True), (20, False), (20, True)):
         sc = tank("dfsph", depth=depth)
         sc["solver"]["pressure_warm_start"] = warm
         sim = Simulation(sc, device=device)
+        on[depth, warm] = []
+        step = sim.step
+
+        def stepped(n=1, step=step, sim=sim, seen=on[depth, warm]):
+            step(n)
+            seen.append(int(sim.solver.dfsph.warm_on.numpy()[0]))
+
+        sim.step = stepped
         runs[depth, warm] = (run_tank(sim, 20, depth=depth), sim)
+    assert on[10, True][1:] == [1] * 19, on[10, True]
+    assert np.mean(runs[10, True][0]["iterations"][10:]) < 0.6 * np.mean(runs[10, False][0]["iterations"][10:]), (
+        runs[10, True][0]["iterations"], runs[10, False][0]["iterations"])
     shallow_cold, shallow_warm = runs[3, False][1], runs[3, True][1]
     assert int(shallow_warm.solver.dfsph.warm_on.numpy()[0]) == 0
     np.testing.assert_array_equal(shallow_warm.state.x.numpy(), shallow_cold.state.x.numpy())

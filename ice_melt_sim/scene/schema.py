@@ -439,8 +439,8 @@ class SolverSettings(_Strict):
         "with extrapolated walls a tall slab rolls more slowly and a cube rocks to 14 degrees")
     pressure_warm_start_from_iterations: int = Field(
         10, ge=0, le=1000, description="dfsph with pressure_warm_start: a density solve starts warm once the "
-        "last one took at least this many iterations, and stays warm while they are at least a quarter of it "
-        "(deep water; shallow water's few iterations need none, and its films ran faster warm); 0: always")
+        "last one took at least this many iterations, and stays warm while they are at least 2 (deep water; "
+        "shallow water's few iterations need none, and its films ran faster warm); 0: always")
     pressure_chebyshev_rho: float = Field(
         0.0, ge=0.0, lt=1.0, description="dfsph: 0 for plain Jacobi iterations; above 0, Chebyshev's "
         "semi-iteration over them (dfsph.chebyshev_step) with this estimate of the iteration's spectral radius")

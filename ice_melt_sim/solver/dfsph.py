@@ -67,6 +67,7 @@ ITERATIONS, ITERATIONS_NEXT, LAST_ERROR, OMEGA, OMEGA_NEXT, PASSES, PASSES_NEXT 
 ERR_SPREAD = wp.constant(32)
 ERR_PART = wp.constant(7)
 ERR_SLOTS = 7 + 2 * 32
+WARM_STAYS_FROM = wp.constant(2)  # a warm density solve of this many iterations keeps the next warm (keep_warm)
 IMPLICIT_PRESSURE_MEMORY = wp.constant(10.0)  # substeps over which p_implicit averages (pressure_on_boundaries)
 
 
@@ -494,11 +495,16 @@ def keep_warm(i: int, err: wp.array[float], from_iterations: int, k_sum: wp.arra
               k_warm: wp.array[float], warm_on: wp.array[wp.int32]):
     """What this substep's density solve applied in all (warm start and iterations), for the next;
     and whether the next starts warm: this one took at least from_iterations, or, started warm,
-    at least a quarter of that (a warm start in deep water takes from 3 to 20 iterations: with a
-    margin of half, the 20-voxel test tank went cold every few substeps)."""
+    at least WARM_STAYS_FROM (2). The warm start itself lowers the count it is judged by, so the
+    margin to go cold is wide: with a quarter of from_iterations (3), the 10 x 10 x 10 test tank,
+    whose cold solves take ~7 and now and then 10 or more, went warm and cold in turn, took as many
+    iterations as cold (140 a step) and was noisier than either (RMS at most 0.56 % of sqrt(g H)
+    after 1 s; cold 0.45 %, warm throughout 0.46 %; CPU, 2026-12-25); with a half (5), the 20-voxel
+    tank went cold every few substeps. A solve that ends at its first iteration is shallow water
+    again (a drained pool, films), where the warm start sped the films up."""
     if i == 0:
         it = int(err[ITERATIONS_NEXT])
-        on = it >= from_iterations or (warm_on[0] != 0 and 4 * it >= from_iterations)
+        on = it >= from_iterations or (warm_on[0] != 0 and it >= WARM_STAYS_FROM)
         warm_on[0] = wp.where(on, 1, 0)
     k_warm[i] = k_sum[i] - k_before[i]
 
