@@ -388,8 +388,9 @@ def chebyshev_step(i: int, kk: float, w: float, k_eff: wp.array[float]) -> float
     the momentum the water took from the boundaries. K~ >= 0 (omega >= 1 and K >= 0): it only
     pushes, as plain Jacobi does. Taken in the stiffness pass as it sets K (a pass of its own
     over every particle was one launch more an iteration, even where omega is still 1); where the
-    application then finds the solve converged, K and K~ are not applied, and the next solve
-    starts k_eff from zero."""
+    application then finds the solve converged, K and K~ are not applied. A solve's first
+    iterations have omega 1 (chebyshev_weight), where K~ is K whatever k_eff held (finite: 0 times
+    it adds nothing), so no solve clears k_eff first."""
     kt = w * kk + (w - 1.0) * k_eff[i]
     k_eff[i] = kt
     return kt
@@ -660,8 +661,6 @@ class PressureSolver:
         cost more than the solve itself: every such launch still spans all particles. The pass
         before a solve has reset its state (reset_solve: density_alpha for the divergence solve,
         advance_velocity for the density solve)."""
-        if self.chebyshev_rho > 0.0:
-            self.k_eff.zero_()
         if self.warm_start and not divergence:
             # (its stiffness set by advance_velocity; kept for the next by advance_position)
             self._apply(state, grid, dt, 0, tolerance, min_iterations)
