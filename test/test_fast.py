@@ -17,7 +17,8 @@ def test_every_builtin_scene_takes_the_fast_options(name):
     assert scene.contact.stiffness_scaling == "body" and scene.contact.sag_fraction == 0.02
     assert scene.solver.heat_stepping == "rkl1" and scene.solver.heat_interval == "contacts"
     assert scene.solver.pressure_warm_start
-    assert len(FAST_OVERRIDES) == 7
+    assert scene.solver.pressure_chebyshev_rho == 0.9 and scene.solver.pressure_chebyshev_start_iteration == 10
+    assert len(FAST_OVERRIDES) == 9
 
 
 def cli(*args, timeout=600):

@@ -24,7 +24,21 @@ What each option changes, and why none is the default (the README's items on eac
   0.35 % of sqrt(g H) at 1 s, at most 0.46 % after; walls 0.983 and 0.985 of rho g H^2 / 2), but
   its noise after 2 s is 0.43 % where the cold start's is 0.33 %, and with extrapolated walls
   the tall slab rolls more slowly (39 degrees at 3 s, not past 45) and the cube rocks to 14
-  degrees: not the default.
+  degrees: not the default. It stays on while a solve takes 2 iterations or more (the warm
+  start lowers the count: at a quarter of 10, the 10 cm tank went warm and cold in turn and was
+  noisier than either).
+- ``solver.pressure_chebyshev_rho=0.9`` with ``solver.pressure_chebyshev_start_iteration=10``
+  (since 2026-12-25): Chebyshev's semi-iteration over the density solve's Jacobi iterations from
+  its tenth on, so only deep water's long solves are accelerated and shallow water's stay plain
+  Jacobi, bit for bit. On the CPU, warm: the CI-size statue 503 -> 330 iterations a step, a tank
+  30 voxels deep 208 -> 179 (RMS at most 0.29 % of sqrt(g H) after 1 s, against 0.34 %), the
+  10 cm square tank unchanged (no solve there reaches 10 once warm). From the fourth iteration
+  on (the option's default) the statue took 271, but the square tank's RMS rose to 0.59 % at
+  1 s, past issue 11's 0.5 %; from the seventh, 301 and 0.50 %. Its step is taken in the
+  stiffness pass (no launch of its own), so where it never engages it costs nothing. Not yet
+  timed on a GPU in this form (an NVIDIA H200, 2026-12-23, with the warm start and from the
+  fourth iteration, a launch of its own: the statue 110.7 -> 69.1 ms a step). Not the default:
+  the warm start it builds on is not.
 - ``solver.heat_stepping=rkl1``: heat's sub-cycles as Runge-Kutta-Legendre stages where they are
   at most half the cycles; exact books, not monotone.
 - ``solver.heat_interval=contacts`` (``cfl`` until 2026-12-24): heat runs over the longest
@@ -45,6 +59,8 @@ FAST_OVERRIDES = (
     "solver.heat_stepping=rkl1",
     "solver.heat_interval=contacts",
     "solver.pressure_warm_start=true",
+    "solver.pressure_chebyshev_rho=0.9",
+    "solver.pressure_chebyshev_start_iteration=10",
 )
 
 
