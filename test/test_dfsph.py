@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 
 from ice_melt_sim.solver import Simulation
+from conftest import assert_same_runs
 from scenes import MARTIN_MOYCE_Z, box, dam_break, dam_break_fronts, float_readings, floating_block, scene
 
 D = 0.01
@@ -512,3 +513,38 @@ def test_chebyshev_needs_fewer_iterations_in_deep_water_and_keeps_it_at_rest(dev
         # (f_fluid is the force of a substep: with the last substep's keep-out reactions, added in
         # the next, the sums agree to ~1e-4 of the weight's impulse)
         assert abs(net - dp) < 2e-3 * weight_impulse, (rho, net, dp, weight_impulse)
+
+
+def test_chebyshev_from_the_tenth_iteration_leaves_shallow_solves_alone(device):
+    # --fast's Chebyshev (rho 0.9 from a solve's tenth iteration, with the warm start): water 10
+    # voxels deep, whose warm solves take 2-6 iterations, runs as without it, bit for bit on the
+    # CPU; 30 voxels deep (warm solves ~12) it takes fewer iterations and the tank stays as still.
+    # Measured 2026-12-25 (CPU): 1,720 iterations in either run of the shallow tank; 6,164 -> 5,361
+    # (0.87) in the deep one's 30 steps, the densest particle 1002.9 -> 1002.6 kg/m^3, the RMS at
+    # 0.3 s 1.21 % -> 1.23 % of sqrt(g H). Bounds: 0.93 of the iterations (a GPU's sums in another
+    # order move the counts by a few per cent), density within 1 % (issue 11), RMS within 20 %.
+    runs = {}
+    for depth, steps in ((10, 20), (30, 30)):
+        for rho in (0.0, 0.9):
+            sc = tank("dfsph", depth=depth)
+            sc["solver"].update(pressure_warm_start=True, pressure_chebyshev_rho=rho,
+                                pressure_chebyshev_start_iteration=10)
+            sim = Simulation(sc, device=device, graph=False)
+            count, iteration = [0], sim.solver.dfsph._iteration
+
+            def counted(*args, iteration=iteration, count=count, **kwargs):
+                count[0] += 1
+                return iteration(*args, **kwargs)
+
+            sim.solver.dfsph._iteration = counted
+            runs[depth, rho] = (run_tank(sim, steps, depth=depth), sim, count[0])
+    shallow, shallow_cheb = runs[10, 0.0], runs[10, 0.9]
+    # (on a GPU two runs of the same code differ in their sums' last bits, and so by a few iterations)
+    assert abs(shallow_cheb[2] - shallow[2]) <= (0 if str(device).startswith("cpu") else 0.05 * shallow[2]), (
+        shallow_cheb[2], shallow[2])
+    assert_same_runs([shallow_cheb[1].state.x.numpy(), shallow_cheb[1].state.v.numpy()],
+                     [shallow[1].state.x.numpy(), shallow[1].state.v.numpy()], device)
+    deep, deep_cheb = runs[30, 0.0], runs[30, 0.9]
+    assert deep_cheb[2] < 0.93 * deep[2], (deep_cheb[2], deep[2])
+    assert deep_cheb[0]["rho_max"].max() < 1.01 * 1000.0, deep_cheb[0]["rho_max"].max()
+    assert deep_cheb[0]["rms"][-1] < 1.2 * deep[0]["rms"][-1], (deep_cheb[0]["rms"][-1], deep[0]["rms"][-1])
