@@ -473,7 +473,8 @@ def test_warm_start_engages_where_the_density_solve_takes_many_iterations(device
 
 def test_chebyshev_needs_fewer_iterations_in_deep_water_and_keeps_it_at_rest(device):
     # solver.pressure_chebyshev_rho: Chebyshev's semi-iteration over the solves' Jacobi iterations
-    # (dfsph.chebyshev_step), from the fifth on (here only the density solve gets that far). A tank 20 voxels deep, 0.5 s: measured
+    # (dfsph.chebyshev_step), from the fifth on (here only the density solve gets that far). A tank
+    # 20 voxels deep, 0.5 s: measured
     # 2026-12-21 (CPU, 1.5 s) 16.1 -> 9.3 iterations a solve at rho = 0.9, RMS 0.37 % of sqrt(g H)
     # at 1 s against 0.24 % plain, at most 0.41 % after 1 s against 0.60 %. (rho = 0.95 diverged;
     # in the 10-voxel tank 7.4 -> 5.4 iterations but 0.52 % at most after 1 s, above issue 11's bar:
