@@ -364,8 +364,7 @@ def decide(err: wp.array[float], e_sum: float, n_water: int, tolerance: float, m
     if it >= min_iterations and e <= tolerance:
         return True, e, it, True, w
     it += 1
-    if rho_cheb > 0.0:
-        w = chebyshev_weight(it, w, rho_cheb, cheb_start)
+    w = chebyshev_weight(it, w, rho_cheb, cheb_start)
     return False, e, it, it >= max_iterations, w
 
 
