@@ -1,0 +1,242 @@
+"""How dfsph's Jacobi iteration should walk the water's table of neighbours on a GPU: a micro-benchmark.
+
+The solver's water passes (dfsph.stiffness, dfsph.apply_stiffness) give each listed particle a
+block of 32 lanes (one warp, neighbour_lanes), which share its row and add their sums with a
+tile_sum; the blocks (16 a multiprocessor) stride over the list. That was built for the grid walk
+(27 cells a particle). With the row and its pair terms kept (water_neighbours), a row is ~35
+slots: this times, on one synthetic block of water at rest spacing, one iteration (the stiffness
+pass, then the application) done three ways:
+
+    lanes        the solver's way: a warp a particle, rows row-major (ids[q, s])
+    thread_row   a thread a particle over its row, row-major
+    thread_slot  a thread a particle, the table slot-major (ids[s, q]: a warp's 32 particles read
+                 slot s in one transaction)
+
+Each variant's sums are checked against the others (the same floats up to summation order), then
+its iterations are captured in a graph and replayed. Not a test; GPU only in earnest (the CPU runs
+it for a check of the sums).
+
+    python3 bench/bench_water_rows.py --device cuda:0 --n 36000 [--shuffle]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import numpy as np
+import warp as wp
+
+wp.set_module_options({"enable_backward": False})
+
+LANES = 32
+
+
+@wp.func
+def rate(t: wp.vec4, vi: wp.vec3, vj: wp.vec3) -> float:
+    return t[3] * wp.dot(vi - vj, wp.vec3(t[0], t[1], t[2]))
+
+
+@wp.func
+def push(t: wp.vec4, ki: float, kj: float, dt: float) -> wp.vec3:
+    return dt * t[3] * (ki + kj) * wp.vec3(t[0], t[1], t[2])
+
+
+@wp.kernel
+def lanes_stiffness(v: wp.array[wp.vec3], terms: wp.array2d[wp.vec4], ids: wp.array2d[wp.int32],
+                    count: wp.array[wp.int32], order: wp.array[wp.int32], n: int, blocks: int, dt: float,
+                    k: wp.array[float], err: wp.array[float]):
+    b, lane = wp.tid()
+    e = float(0.0)
+    q = b
+    while q < n:
+        i = order[q]
+        vi = v[i]
+        r = float(0.0)
+        s = lane
+        while s < count[q]:
+            r += rate(terms[q, s], vi, v[ids[q, s]])
+            s += wp.block_dim()
+        tot = wp.tile_sum(wp.tile(r))[0]
+        if lane == 0:
+            k[i] = wp.max(tot, 0.0) * dt
+            e += wp.abs(tot)
+        q += blocks
+    if lane == 0:
+        wp.atomic_add(err, b % 32, e)
+
+
+@wp.kernel
+def lanes_apply(k: wp.array[float], terms: wp.array2d[wp.vec4], ids: wp.array2d[wp.int32], count: wp.array[wp.int32],
+                order: wp.array[wp.int32], n: int, blocks: int, dt: float, v: wp.array[wp.vec3]):
+    b, lane = wp.tid()
+    q = b
+    while q < n:
+        i = order[q]
+        ki = k[i]
+        dv = wp.vec3(0.0)
+        s = lane
+        while s < count[q]:
+            dv -= push(terms[q, s], ki, k[ids[q, s]], dt)
+            s += wp.block_dim()
+        tot = wp.tile_sum(wp.tile(dv, preserve_type=True))[0]
+        if lane == 0:
+            v[i] = v[i] + tot
+        q += blocks
+
+
+@wp.func
+def cell(q: int, s: int, slot_major: int, terms: wp.array2d[wp.vec4], ids: wp.array2d[wp.int32]):
+    if slot_major != 0:
+        return terms[s, q], ids[s, q]
+    return terms[q, s], ids[q, s]
+
+
+@wp.kernel
+def thread_stiffness(v: wp.array[wp.vec3], terms: wp.array2d[wp.vec4], ids: wp.array2d[wp.int32],
+                     count: wp.array[wp.int32], order: wp.array[wp.int32], n: int, slot_major: int, dt: float,
+                     k: wp.array[float], err: wp.array[float]):
+    b, lane = wp.tid()
+    q = b * wp.block_dim() + lane
+    e = float(0.0)
+    if q < n:
+        i = order[q]
+        vi = v[i]
+        r = float(0.0)
+        for s in range(count[q]):
+            t, j = cell(q, s, slot_major, terms, ids)
+            r += rate(t, vi, v[j])
+        k[i] = wp.max(r, 0.0) * dt
+        e = wp.abs(r)
+    tot = wp.tile_sum(wp.tile(e))[0]
+    if lane == 0:
+        wp.atomic_add(err, b % 32, tot)
+
+
+@wp.kernel
+def thread_apply(k: wp.array[float], terms: wp.array2d[wp.vec4], ids: wp.array2d[wp.int32], count: wp.array[wp.int32],
+                 order: wp.array[wp.int32], n: int, slot_major: int, dt: float, v: wp.array[wp.vec3]):
+    b, lane = wp.tid()
+    q = b * wp.block_dim() + lane
+    if q < n:
+        i = order[q]
+        ki = k[i]
+        dv = wp.vec3(0.0)
+        for s in range(count[q]):
+            t, j = cell(q, s, slot_major, terms, ids)
+            dv -= push(t, ki, k[j], dt)
+        v[i] = v[i] + dv
+
+
+def water_block(n: int, seed: int = 0):
+    """Positions on a jittered lattice of spacing 1 (about n of them), neighbours within 2 (a
+    row of up to 56 slots, as the solver's at r_e = 2 d), and each pair's grad W-like term."""
+    side = int(round(n ** (1.0 / 3.0)))
+    g = np.stack(np.meshgrid(*[np.arange(side)] * 3, indexing="ij"), -1).reshape(-1, 3).astype(np.float32)
+    rng = np.random.default_rng(seed)
+    x = g + rng.uniform(-0.05, 0.05, g.shape).astype(np.float32)
+    slots = 56
+    ids = np.zeros((len(x), slots), np.int32)
+    count = np.zeros(len(x), np.int32)
+    terms = np.zeros((len(x), slots, 4), np.float32)
+    cells = {}
+    for i, c in enumerate(np.floor(x / 2.0).astype(int)):
+        cells.setdefault(tuple(c), []).append(i)
+    for i, xi in enumerate(x):
+        c = np.floor(xi / 2.0).astype(int)
+        cand = [j for dx in (-1, 0, 1) for dy in (-1, 0, 1) for dz in (-1, 0, 1)
+                for j in cells.get((c[0] + dx, c[1] + dy, c[2] + dz), ())]
+        cand = np.array(cand)
+        d = xi - x[cand]
+        r2 = (d * d).sum(1)
+        keep = (r2 < 4.0) & (cand != i)
+        j, d, r = cand[keep][:slots], d[keep][:slots], np.sqrt(r2[keep][:slots])
+        count[i] = len(j)
+        ids[i, :len(j)] = j
+        terms[i, :len(j), :3] = -d * ((1.0 - r / 2.0) ** 2 / np.maximum(r, 1e-6))[:, None]
+        terms[i, :len(j), 3] = 1.0
+    v = rng.normal(0.0, 1e-2, x.shape).astype(np.float32)
+    return v, ids, count, terms
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--device", default="cpu")
+    ap.add_argument("--n", type=int, default=36000, help="water particles (about; a cube of them)")
+    ap.add_argument("--iterations", type=int, default=50, help="iterations a captured graph holds")
+    ap.add_argument("--replays", type=int, default=5)
+    ap.add_argument("--block", type=int, default=128, help="threads a block of the thread variants")
+    ap.add_argument("--shuffle", action="store_true", help="the list in random order (as atomics may list it)")
+    ap.add_argument("--json", default=None)
+    a = ap.parse_args()
+    wp.init()
+    dev = wp.get_device(a.device)
+    v0, ids, count, terms = water_block(a.n)
+    n = len(v0)
+    order = np.arange(n, dtype=np.int32)
+    if a.shuffle:
+        order = np.random.default_rng(1).permutation(n).astype(np.int32)
+    # row q belongs to particle order[q]
+    ids, count, terms = ids[order], count[order], terms[order]
+    d_rows = (wp.array(ids, dtype=wp.int32, device=dev), wp.array(terms, dtype=wp.vec4, device=dev))
+    d_slots = (wp.array(np.ascontiguousarray(ids.T), dtype=wp.int32, device=dev),
+               wp.array(np.ascontiguousarray(terms.transpose(1, 0, 2)), dtype=wp.vec4, device=dev))
+    d_count = wp.array(count, dtype=wp.int32, device=dev)
+    d_order = wp.array(order, dtype=wp.int32, device=dev)
+    dt = 1e-3
+    blocks_lanes = max(1, dev.sm_count * 16) if dev.is_cuda else 1
+    blocks_thread = (n + a.block - 1) // a.block if dev.is_cuda else n
+    bd = a.block if dev.is_cuda else 1
+
+    def variant(name, v, k, err):
+        if name == "lanes":
+            wp.launch_tiled(lanes_stiffness, dim=[blocks_lanes], block_dim=LANES, device=dev,
+                            inputs=[v, d_rows[1], d_rows[0], d_count, d_order, n, blocks_lanes, dt, k, err])
+            wp.launch_tiled(lanes_apply, dim=[blocks_lanes], block_dim=LANES, device=dev,
+                            inputs=[k, d_rows[1], d_rows[0], d_count, d_order, n, blocks_lanes, dt, v])
+        else:
+            ids_, terms_ = d_slots if name == "thread_slot" else d_rows
+            sm = int(name == "thread_slot")
+            wp.launch_tiled(thread_stiffness, dim=[blocks_thread], block_dim=bd, device=dev,
+                            inputs=[v, terms_, ids_, d_count, d_order, n, sm, dt, k, err])
+            wp.launch_tiled(thread_apply, dim=[blocks_thread], block_dim=bd, device=dev,
+                            inputs=[k, terms_, ids_, d_count, d_order, n, sm, dt, v])
+
+    out = {"device": dev.name, "n": n, "mean_neighbours": float(count.mean()), "shuffle": a.shuffle,
+           "block": a.block, "variants": {}}
+    ref = None
+    for name in ("lanes", "thread_row", "thread_slot"):
+        v = wp.array(v0, dtype=wp.vec3, device=dev)
+        k = wp.zeros(n, dtype=float, device=dev)
+        err = wp.zeros(32, dtype=float, device=dev)
+        for _ in range(3):
+            variant(name, v, k, err)
+        got = v.numpy()
+        if ref is None:
+            ref = got
+        dev_ = float(np.abs(got - ref).max() / max(np.abs(ref).max(), 1e-30))
+        row = {"max_rel_diff_vs_lanes": dev_}
+        if dev.is_cuda:
+            with wp.ScopedCapture(device=dev) as cap:
+                for _ in range(a.iterations):
+                    variant(name, v, k, err)
+            wp.capture_launch(cap.graph)
+            wp.synchronize_device(dev)
+            times = []
+            for _ in range(a.replays):
+                t0 = time.perf_counter()
+                wp.capture_launch(cap.graph)
+                wp.synchronize_device(dev)
+                times.append((time.perf_counter() - t0) / a.iterations * 1e6)
+            row["us_per_iteration_median"] = float(np.median(times))
+        out["variants"][name] = row
+        print(name, row, flush=True)
+    if a.json:
+        with open(a.json, "w") as f:
+            json.dump(out, f, indent=1)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
