@@ -16,7 +16,7 @@ Each variant's sums are checked against the others (the same floats up to summat
 its iterations are captured in a graph and replayed. Not a test; GPU only in earnest (the CPU runs
 it for a check of the sums).
 
-    python3 bench/bench_water_rows.py --device cuda:0 --n 36000 [--shuffle]
+    python3 bench/bench_water_rows.py --device cuda:0 --n 1500,6000,36000 [--shuffle]
 """
 
 from __future__ import annotations
@@ -43,10 +43,17 @@ def push(t: wp.vec4, ki: float, kj: float, dt: float) -> wp.vec3:
     return dt * t[3] * (ki + kj) * wp.vec3(t[0], t[1], t[2])
 
 
+@wp.func
+def cell(q: int, s: int, slot_major: int, terms: wp.array2d[wp.vec4], ids: wp.array2d[wp.int32]):
+    if slot_major != 0:
+        return terms[s, q], ids[s, q]
+    return terms[q, s], ids[q, s]
+
+
 @wp.kernel
 def lanes_stiffness(v: wp.array[wp.vec3], terms: wp.array2d[wp.vec4], ids: wp.array2d[wp.int32],
-                    count: wp.array[wp.int32], order: wp.array[wp.int32], n: int, blocks: int, dt: float,
-                    k: wp.array[float], err: wp.array[float]):
+                    count: wp.array[wp.int32], order: wp.array[wp.int32], n: int, blocks: int, slot_major: int,
+                    dt: float, k: wp.array[float], err: wp.array[float]):
     b, lane = wp.tid()
     e = float(0.0)
     q = b
@@ -56,7 +63,8 @@ def lanes_stiffness(v: wp.array[wp.vec3], terms: wp.array2d[wp.vec4], ids: wp.ar
         r = float(0.0)
         s = lane
         while s < count[q]:
-            r += rate(terms[q, s], vi, v[ids[q, s]])
+            t, j = cell(q, s, slot_major, terms, ids)
+            r += rate(t, vi, v[j])
             s += wp.block_dim()
         tot = wp.tile_sum(wp.tile(r))[0]
         if lane == 0:
@@ -69,7 +77,7 @@ def lanes_stiffness(v: wp.array[wp.vec3], terms: wp.array2d[wp.vec4], ids: wp.ar
 
 @wp.kernel
 def lanes_apply(k: wp.array[float], terms: wp.array2d[wp.vec4], ids: wp.array2d[wp.int32], count: wp.array[wp.int32],
-                order: wp.array[wp.int32], n: int, blocks: int, dt: float, v: wp.array[wp.vec3]):
+                order: wp.array[wp.int32], n: int, blocks: int, slot_major: int, dt: float, v: wp.array[wp.vec3]):
     b, lane = wp.tid()
     q = b
     while q < n:
@@ -78,7 +86,8 @@ def lanes_apply(k: wp.array[float], terms: wp.array2d[wp.vec4], ids: wp.array2d[
         dv = wp.vec3(0.0)
         s = lane
         while s < count[q]:
-            dv -= push(terms[q, s], ki, k[ids[q, s]], dt)
+            t, j = cell(q, s, slot_major, terms, ids)
+            dv -= push(t, ki, k[j], dt)
             s += wp.block_dim()
         tot = wp.tile_sum(wp.tile(dv, preserve_type=True))[0]
         if lane == 0:
@@ -86,21 +95,14 @@ def lanes_apply(k: wp.array[float], terms: wp.array2d[wp.vec4], ids: wp.array2d[
         q += blocks
 
 
-@wp.func
-def cell(q: int, s: int, slot_major: int, terms: wp.array2d[wp.vec4], ids: wp.array2d[wp.int32]):
-    if slot_major != 0:
-        return terms[s, q], ids[s, q]
-    return terms[q, s], ids[q, s]
-
-
 @wp.kernel
 def thread_stiffness(v: wp.array[wp.vec3], terms: wp.array2d[wp.vec4], ids: wp.array2d[wp.int32],
-                     count: wp.array[wp.int32], order: wp.array[wp.int32], n: int, slot_major: int, dt: float,
-                     k: wp.array[float], err: wp.array[float]):
+                     count: wp.array[wp.int32], order: wp.array[wp.int32], n: int, blocks: int, slot_major: int,
+                     dt: float, k: wp.array[float], err: wp.array[float]):
     b, lane = wp.tid()
     q = b * wp.block_dim() + lane
     e = float(0.0)
-    if q < n:
+    while q < n:
         i = order[q]
         vi = v[i]
         r = float(0.0)
@@ -108,7 +110,8 @@ def thread_stiffness(v: wp.array[wp.vec3], terms: wp.array2d[wp.vec4], ids: wp.a
             t, j = cell(q, s, slot_major, terms, ids)
             r += rate(t, vi, v[j])
         k[i] = wp.max(r, 0.0) * dt
-        e = wp.abs(r)
+        e += wp.abs(r)
+        q += blocks * wp.block_dim()
     tot = wp.tile_sum(wp.tile(e))[0]
     if lane == 0:
         wp.atomic_add(err, b % 32, tot)
@@ -116,10 +119,10 @@ def thread_stiffness(v: wp.array[wp.vec3], terms: wp.array2d[wp.vec4], ids: wp.a
 
 @wp.kernel
 def thread_apply(k: wp.array[float], terms: wp.array2d[wp.vec4], ids: wp.array2d[wp.int32], count: wp.array[wp.int32],
-                 order: wp.array[wp.int32], n: int, slot_major: int, dt: float, v: wp.array[wp.vec3]):
+                 order: wp.array[wp.int32], n: int, blocks: int, slot_major: int, dt: float, v: wp.array[wp.vec3]):
     b, lane = wp.tid()
     q = b * wp.block_dim() + lane
-    if q < n:
+    while q < n:
         i = order[q]
         ki = k[i]
         dv = wp.vec3(0.0)
@@ -127,6 +130,7 @@ def thread_apply(k: wp.array[float], terms: wp.array2d[wp.vec4], ids: wp.array2d
             t, j = cell(q, s, slot_major, terms, ids)
             dv -= push(t, ki, k[j], dt)
         v[i] = v[i] + dv
+        q += blocks * wp.block_dim()
 
 
 def water_block(n: int, seed: int = 0):
@@ -160,19 +164,9 @@ def water_block(n: int, seed: int = 0):
     return v, ids, count, terms
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--device", default="cpu")
-    ap.add_argument("--n", type=int, default=36000, help="water particles (about; a cube of them)")
-    ap.add_argument("--iterations", type=int, default=50, help="iterations a captured graph holds")
-    ap.add_argument("--replays", type=int, default=5)
-    ap.add_argument("--block", type=int, default=128, help="threads a block of the thread variants")
-    ap.add_argument("--shuffle", action="store_true", help="the list in random order (as atomics may list it)")
-    ap.add_argument("--json", default=None)
-    a = ap.parse_args()
-    wp.init()
-    dev = wp.get_device(a.device)
-    v0, ids, count, terms = water_block(a.n)
+def one_size(n_about: int, a, dev) -> dict:
+    """Every variant on a block of about n_about particles."""
+    v0, ids, count, terms = water_block(n_about)
     n = len(v0)
     order = np.arange(n, dtype=np.int32)
     if a.shuffle:
@@ -190,23 +184,29 @@ def main() -> int:
     bd = a.block if dev.is_cuda else 1
 
     def variant(name, v, k, err):
-        if name == "lanes":
+        if name.startswith("lanes"):
+            sm = int(name == "lanes_slot")
+            ids_, terms_ = d_slots if sm else d_rows
             wp.launch_tiled(lanes_stiffness, dim=[blocks_lanes], block_dim=LANES, device=dev,
-                            inputs=[v, d_rows[1], d_rows[0], d_count, d_order, n, blocks_lanes, dt, k, err])
+                            inputs=[v, terms_, ids_, d_count, d_order, n, blocks_lanes, sm, dt, k, err])
             wp.launch_tiled(lanes_apply, dim=[blocks_lanes], block_dim=LANES, device=dev,
-                            inputs=[k, d_rows[1], d_rows[0], d_count, d_order, n, blocks_lanes, dt, v])
+                            inputs=[k, terms_, ids_, d_count, d_order, n, blocks_lanes, sm, dt, v])
         else:
-            ids_, terms_ = d_slots if name == "thread_slot" else d_rows
-            sm = int(name == "thread_slot")
-            wp.launch_tiled(thread_stiffness, dim=[blocks_thread], block_dim=bd, device=dev,
-                            inputs=[v, terms_, ids_, d_count, d_order, n, sm, dt, k, err])
-            wp.launch_tiled(thread_apply, dim=[blocks_thread], block_dim=bd, device=dev,
-                            inputs=[k, terms_, ids_, d_count, d_order, n, sm, dt, v])
+            sm = int(name.startswith("thread_slot"))
+            ids_, terms_ = d_slots if sm else d_rows
+            # thread_slot_32: one-warp blocks, as many as the lanes' (SMs x 16), striding over the list
+            b_, bd_ = blocks_thread, bd
+            if name == "thread_slot_32":
+                b_, bd_ = blocks_lanes, (LANES if dev.is_cuda else 1)
+            wp.launch_tiled(thread_stiffness, dim=[b_], block_dim=bd_, device=dev,
+                            inputs=[v, terms_, ids_, d_count, d_order, n, b_, sm, dt, k, err])
+            wp.launch_tiled(thread_apply, dim=[b_], block_dim=bd_, device=dev,
+                            inputs=[k, terms_, ids_, d_count, d_order, n, b_, sm, dt, v])
 
     out = {"device": dev.name, "n": n, "mean_neighbours": float(count.mean()), "shuffle": a.shuffle,
            "block": a.block, "variants": {}}
     ref = None
-    for name in ("lanes", "thread_row", "thread_slot"):
+    for name in ("lanes", "lanes_slot", "thread_row", "thread_slot", "thread_slot_32"):
         v = wp.array(v0, dtype=wp.vec3, device=dev)
         k = wp.zeros(n, dtype=float, device=dev)
         err = wp.zeros(32, dtype=float, device=dev)
@@ -231,10 +231,26 @@ def main() -> int:
                 times.append((time.perf_counter() - t0) / a.iterations * 1e6)
             row["us_per_iteration_median"] = float(np.median(times))
         out["variants"][name] = row
-        print(name, row, flush=True)
+        print(n, name, row, flush=True)
+    return out
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--device", default="cpu")
+    ap.add_argument("--n", default="36000", help="water particles (about; a cube of them), comma-separated sizes")
+    ap.add_argument("--iterations", type=int, default=50, help="iterations a captured graph holds")
+    ap.add_argument("--replays", type=int, default=5)
+    ap.add_argument("--block", type=int, default=128, help="threads a block of the thread variants")
+    ap.add_argument("--shuffle", action="store_true", help="the list in random order (as atomics may list it)")
+    ap.add_argument("--json", default=None)
+    a = ap.parse_args()
+    wp.init()
+    dev = wp.get_device(a.device)
+    results = [one_size(int(n), a, dev) for n in a.n.split(",")]
     if a.json:
         with open(a.json, "w") as f:
-            json.dump(out, f, indent=1)
+            json.dump({"device": dev.name, "sizes": results}, f, indent=1)
     return 0
 
 
