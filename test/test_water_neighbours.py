@@ -194,7 +194,7 @@ def test_each_pass_over_the_table_sums_what_the_grid_walk_sums():
         wp.launch(dfsph.begin_solve, dim=1, device=m.device, inputs=[pr.err, pr.running])
         lists.launch(dfsph.stiffness, m.device, [sv.grid.id, m.params, dt, 0, s.x, s.v, s.phase, m.mass, sv.rho,
                                                  pr.alpha, pr.err, pr.k, pr.chebyshev_rho, pr.chebyshev_start,
-                                                 pr.k_eff, kept, *lists.table])
+                                                 pr.k_eff, pr.threads_from, kept, *lists.table])
         k = pr.k.numpy()[: s.n].copy()
         e = pr.err.numpy()
         err = np.array([e[dfsph.ERR_PART:dfsph.ERR_PART + dfsph.ERR_SPREAD].sum(), lists.counts.numpy()[0]])

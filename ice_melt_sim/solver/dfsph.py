@@ -39,7 +39,7 @@ from __future__ import annotations
 import warp as wp
 
 from .params import ICE, WATER, Params, add_reaction, grad_cubic, w_cubic
-from .neighbour_lanes import box_cells, cell_point, query_box, tiled_blocks, vec8
+from .neighbour_lanes import THREADS_FROM, box_cells, cell_point, list_walk, query_box, row_walk, tiled_blocks, vec8
 from .sph import (FULL_NEIGHBOURHOOD, WaterLists, boundary_mass, density_mass, is_boundary, mark_near_water,
                   stop_at_domain)
 from .water_neighbours import list_water_particle, listed_count, record_neighbour
@@ -154,8 +154,8 @@ def density_alpha(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.ar
                 mark_near_water(j, ph, dx, p, near_water)
                 s += mj * w_density(dx, p)
                 slot = record_neighbour(nbr_ids, nbr_count, q, i, j, dx, h)
-                if slot >= 0 and q < terms.shape[0]:
-                    terms[q, slot] = pair_term(ph, mj, dx, p)
+                if slot >= 0 and q < terms.shape[1]:
+                    terms[slot, q] = pair_term(ph, mj, dx, p)
                 if j != i and mj > 0.0:
                     g = mj * grad_w(dx, p)
                     if ph == WATER:
@@ -242,14 +242,16 @@ def rate_term(j: int, xi: wp.vec3, vi: wp.vec3, x: wp.array[wp.vec3], v: wp.arra
 def stiffness(grid: wp.uint64, p: Params, dt: float, divergence: int, x: wp.array[wp.vec3], v: wp.array[wp.vec3],
               phase: wp.array[wp.int32], mass: wp.array[float], rho: wp.array[float], alpha: wp.array[float],
               err: wp.array[float], k: wp.array[float], rho_cheb: float, cheb_start: int, k_eff: wp.array[float],
-              terms: wp.array2d[wp.vec4], nbr_ids: wp.array2d[wp.int32], nbr_count: wp.array[wp.int32],
-              water_ids: wp.array[wp.int32], counts: wp.array[wp.int32], blocks: int):
+              threads_from: int, terms: wp.array2d[wp.vec4], nbr_ids: wp.array2d[wp.int32],
+              nbr_count: wp.array[wp.int32], water_ids: wp.array[wp.int32], counts: wp.array[wp.int32], blocks: int):
     """K_i of one Jacobi iteration from the current velocities, for the listed water, from
     D rho_i / Dt = sum_j m_j (v_i - v_j) . grad W_ij [kg/(m^3 s)] (boundaries at their velocity),
     over the particle's row of neighbours (or its cells where it has none); the error summed in err,
-    once a block (a block's sum in lane 0, in list order: one atomic add per block, not per
-    particle, where 36k particles adding into one slot cost 0.1 ms an iteration on an H100).
-    With rho_cheb > 0, K is Chebyshev's K~ (chebyshev_step; k_eff: the last K~)."""
+    once a block (a block's sum, in list order: one atomic add per block, not per particle, where
+    36k particles adding into one slot cost 0.1 ms an iteration on an H100). A warp a particle
+    while the list is shorter than threads_from, a thread a particle from there on
+    (neighbour_lanes.list_walk). With rho_cheb > 0, K is Chebyshev's K~ (chebyshev_step; k_eff:
+    the last K~)."""
     b, lane = wp.tid()
     h = p.support_radius_m
     par = int(err[PASSES_NEXT]) % 2
@@ -266,34 +268,40 @@ def stiffness(grid: wp.uint64, p: Params, dt: float, divergence: int, x: wp.arra
         while c < ERR_SPREAD:
             err[ERR_PART + (1 - par) * ERR_SPREAD + c] = 0.0
             c += wp.block_dim()
+    n_listed = counts[0]
+    by_threads = int(n_listed >= threads_from)
+    q, q_step = list_walk(b, lane, blocks, by_threads)
+    first = q - lane * by_threads  # (the block's first entry)
+    s0, s_step = row_walk(lane, by_threads)
     e_sum = float(0.0)
-    q = b
-    while q < counts[0]:
+    while q < n_listed:
         i = water_ids[q]
         xi = x[i]
         vi = v[i]
         r = float(0.0)
         n = listed_count(nbr_ids, nbr_count, q)
-        if n >= 0 and q < terms.shape[0]:
-            s = lane
+        if n >= 0 and q < terms.shape[1]:
+            s = s0
             while s < n:
-                r += rate_term_kept(terms[q, s], vi, v[nbr_ids[q, s]])
-                s += wp.block_dim()
+                r += rate_term_kept(terms[s, q], vi, v[nbr_ids[s, q]])
+                s += s_step
         elif n >= 0:
-            s = lane
+            s = s0
             while s < n:
-                r += rate_term(nbr_ids[q, s], xi, vi, x, v, phase, mass, p)
-                s += wp.block_dim()
+                r += rate_term(nbr_ids[s, q], xi, vi, x, v, phase, mass, p)
+                s += s_step
         else:
             lo, nc = query_box(xi, h)
-            c = lane
+            c = s0
             while c < box_cells(nc):
                 for j in wp.hash_grid_query(grid, cell_point(lo, nc, c, h), 0.0):
                     if j != i:
                         r += rate_term(j, xi, vi, x, v, phase, mass, p)
-                c += wp.block_dim()
-        rate = wp.tile_sum(wp.tile(r))[0]
-        if lane == 0:
+                c += s_step
+        rate = r
+        if by_threads == 0:
+            rate = wp.tile_sum(wp.tile(r))[0]
+        if by_threads != 0 or lane == 0:
             kk = float(0.0)
             e = float(0.0)
             if divergence != 0:
@@ -310,8 +318,10 @@ def stiffness(grid: wp.uint64, p: Params, dt: float, divergence: int, x: wp.arra
                 kk = chebyshev_step(i, kk, w, k_eff)
             k[i] = kk
             e_sum += e / p.rho0
-        q += blocks
-    if lane == 0 and b < counts[0]:
+        q += q_step
+    if by_threads != 0:
+        e_sum = wp.tile_sum(wp.tile(e_sum))[0]
+    if lane == 0 and first < n_listed:
         wp.atomic_add(err, ERR_PART + par * ERR_SPREAD + b % ERR_SPREAD, e_sum)
 
 
@@ -413,7 +423,7 @@ def apply_stiffness(grid: wp.uint64, p: Params, dt: float, x: wp.array[wp.vec3],
                     mass: wp.array[float], k: wp.array[float], err: wp.array[float], check: int, tolerance: float,
                     min_iterations: int, max_iterations: int, rho_cheb: float, cheb_start: int,
                     running: wp.array[wp.int32],
-                    v: wp.array[wp.vec3], k_sum: wp.array[float], warm_on: wp.array[wp.int32],
+                    v: wp.array[wp.vec3], k_sum: wp.array[float], warm_on: wp.array[wp.int32], threads_from: int,
                     terms: wp.array2d[wp.vec4],
                     nbr_ids: wp.array2d[wp.int32], nbr_count: wp.array[wp.int32], water_ids: wp.array[wp.int32],
                     counts: wp.array[wp.int32], blocks: int):
@@ -421,7 +431,7 @@ def apply_stiffness(grid: wp.uint64, p: Params, dt: float, x: wp.array[wp.vec3],
     water, over its row of neighbours (or its cells); K_i is added to k_sum (the boundary forces).
     check: 1 in a solve's loop, where this iteration's decision (decide) is taken here and its
     first thread records it; 0 applies K without one (the warm start's application, which returns
-    at once where the solve starts cold: warm_on 0)."""
+    at once where the solve starts cold: warm_on 0). A warp or a thread a particle as in stiffness."""
     b, lane = wp.tid()
     if check == 0 and warm_on[0] == 0:
         return
@@ -434,36 +444,41 @@ def apply_stiffness(grid: wp.uint64, p: Params, dt: float, x: wp.array[wp.vec3],
         if done:
             return
     h = p.support_radius_m
-    q = b
-    while q < counts[0]:
+    n_listed = counts[0]
+    by_threads = int(n_listed >= threads_from)
+    q, q_step = list_walk(b, lane, blocks, by_threads)
+    s0, s_step = row_walk(lane, by_threads)
+    while q < n_listed:
         i = water_ids[q]
         xi = x[i]
         ki = k[i]
         dv = wp.vec3(0.0)
         n = listed_count(nbr_ids, nbr_count, q)
-        if n >= 0 and q < terms.shape[0]:
-            s = lane
+        if n >= 0 and q < terms.shape[1]:
+            s = s0
             while s < n:
-                dv -= push_term_kept(nbr_ids[q, s], terms[q, s], ki, dt, k, p)
-                s += wp.block_dim()
+                dv -= push_term_kept(nbr_ids[s, q], terms[s, q], ki, dt, k, p)
+                s += s_step
         elif n >= 0:
-            s = lane
+            s = s0
             while s < n:
-                dv -= push_term(nbr_ids[q, s], xi, ki, dt, x, phase, mass, k, p)
-                s += wp.block_dim()
+                dv -= push_term(nbr_ids[s, q], xi, ki, dt, x, phase, mass, k, p)
+                s += s_step
         else:
             lo, nc = query_box(xi, h)
-            c = lane
+            c = s0
             while c < box_cells(nc):
                 for j in wp.hash_grid_query(grid, cell_point(lo, nc, c, h), 0.0):
                     if j != i:
                         dv -= push_term(j, xi, ki, dt, x, phase, mass, k, p)
-                c += wp.block_dim()
-        tot = wp.tile_sum(wp.tile(dv, preserve_type=True))[0]
-        if lane == 0:
+                c += s_step
+        tot = dv
+        if by_threads == 0:
+            tot = wp.tile_sum(wp.tile(dv, preserve_type=True))[0]
+        if by_threads != 0 or lane == 0:
             k_sum[i] = k_sum[i] + ki
             v[i] = v[i] + tot
-        q += blocks
+        q += q_step
 
 
 @wp.func
@@ -552,7 +567,7 @@ def pressure_on_boundaries(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], pha
             if n >= 0:
                 s = lane
                 while s < n:
-                    push_on_boundary(nbr_ids[q, s], xi, mki, x, phase, p, f_react)
+                    push_on_boundary(nbr_ids[s, q], xi, mki, x, phase, p, f_react)
                     s += wp.block_dim()
             else:
                 lo, nc = query_box(xi, h)
@@ -631,6 +646,9 @@ class PressureSolver:
         # the last K~ (Chebyshev's; none without it)
         self.k_eff = wp.zeros(cap if self.chebyshev_rho > 0.0 else 0, dtype=float, device=dev)
         self.lists: WaterLists | None = None  # this substep's (eval_density_alpha)
+        # the list's length from which an iteration takes a thread a particle (neighbour_lanes.list_walk;
+        # Solver.iterate_by_threads False: never)
+        self.threads_from = THREADS_FROM
 
     def last_solve(self) -> tuple[int, float]:
         """(iterations applied, mean error at the end) of the last solve: a host copy, for
@@ -671,7 +689,7 @@ class PressureSolver:
         self.lists.launch(apply_stiffness, m.device, [
             grid.id, m.params, dt, state.x, state.phase, m.mass, self.k, self.err, check, tolerance, min_iterations,
             self.max_iterations, self.chebyshev_rho, self.chebyshev_start, self.running, state.v, self.k_sum,
-            self.warm_on, self.lists.neighbours.pair_terms(), *self.lists.table])
+            self.warm_on, self.threads_from, self.lists.neighbours.pair_terms(), *self.lists.table])
 
     def _iteration(self, state, grid, rho, dt, divergence, tolerance, min_iterations) -> None:
         """One Jacobi iteration: the stiffness pass (its error summed; Chebyshev's step in it), the
@@ -679,7 +697,8 @@ class PressureSolver:
         m = self.model
         self.lists.launch(stiffness, m.device, [
             grid.id, m.params, dt, divergence, state.x, state.v, state.phase, m.mass, rho, self.alpha, self.err, self.k,
-            self.chebyshev_rho, self.chebyshev_start, self.k_eff, self.lists.neighbours.pair_terms(), *self.lists.table])
+            self.chebyshev_rho, self.chebyshev_start, self.k_eff, self.threads_from, self.lists.neighbours.pair_terms(),
+            *self.lists.table])
         self._apply(state, grid, dt, 1, tolerance, min_iterations)
 
     def eval_divergence_solve(self, state, grid, rho, dt: float) -> None:

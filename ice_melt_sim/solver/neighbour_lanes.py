@@ -28,6 +28,9 @@ wp.set_module_options({"enable_backward": False})
 
 LANES = 32  # threads per block: one warp, so the lanes' sum needs no block-wide barrier beyond it
 BLOCKS_PER_SM = 16  # blocks in flight per multiprocessor (the list is strided over SMs x this)
+# from this many listed particles on, dfsph's iterations take a thread a particle (list_walk); below,
+# a warp a particle, whose 32 lanes share a row, keeps more lanes busy than there are particles
+THREADS_FROM = 8192
 
 vec6 = wp.types.vector(length=6, dtype=float)  # the lanes' partial sums, added in one tile_sum
 vec8 = wp.types.vector(length=8, dtype=float)
@@ -76,6 +79,28 @@ def lane_run(xi: wp.vec3, r: float, cell: float, lane: int):
     per = (cells + wp.block_dim() - 1) / wp.block_dim()
     c0 = lane * per
     return lo, nc, c0, wp.min(c0 + per, cells)
+
+
+@wp.func
+def list_walk(b: int, lane: int, blocks: int, by_threads: int):
+    """(first entry, stride) of block b's lane over a list (the water's: WaterLists): with
+    by_threads 0 the block's lanes share entry b, b + blocks, ... (a warp a particle, as above);
+    otherwise each lane takes its own, b * LANES + lane, striding over every lane of the launch
+    (a thread a particle: dfsph's iterations over deep water's long list, where a warp taking some
+    17 particles in turn is a chain of loads 17 long; see water_neighbours). On the CPU (one lane,
+    one block) either walks the whole list in order."""
+    if by_threads != 0:
+        return b * wp.block_dim() + lane, blocks * wp.block_dim()
+    return b, blocks
+
+
+@wp.func
+def row_walk(lane: int, by_threads: int):
+    """(first, stride) of lane's share of one particle's row or cells: every one in turn where a
+    thread takes a particle (by_threads), else lane, lane + LANES, ... (list_walk)."""
+    if by_threads != 0:
+        return 0, 1
+    return lane, wp.block_dim()
 
 
 @wp.func

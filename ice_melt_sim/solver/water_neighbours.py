@@ -12,9 +12,13 @@ step 566.7 -> 311.0 ms).
 
 Row q of the table belongs to entry q of the water list (WaterLists.water_ids). The density pass
 (dfsph's, or the weakly compressible one's) appends each neighbour j != i within reach (r_e, 1 %
-more: NEIGHBOUR_REACH2) to row q; its count is count[q]. Rows are contiguous (ids[q, 0..slots)),
-so the lanes of a block that share one particle (neighbour_lanes) read its row in one or two
-transactions. On the CPU one lane appends in the grid query's order and walks the row in that
+more: NEIGHBOUR_REACH2) to row q; its count is count[q]. The table is stored slot-major: slot s
+of row q is ids[s, q] (and terms[s, q]), so that where a thread takes a particle (dfsph's
+iterations over a long list, neighbour_lanes.list_walk) the 32 particles of a warp read their
+slot s in one transaction: an iteration over 36k water (bench/bench_water_rows.py, NVIDIA H200,
+2026-12-25) cost 22 us so, 53 us a thread a particle over row-major rows, and 44 us the lanes of
+a block sharing one particle at a time over row-major rows (in one or two transactions a row),
+the way every pass walked the table before. On the CPU one lane appends in the grid query's order and walks the row in that
 order, so every sum comes out bit for bit as the query's (test_water_neighbours.py).
 
 A row that overflows (count > slots: a squeezed neighbourhood), and water listed beyond the rows
@@ -46,12 +50,12 @@ SLOT_MARGIN = 1.5
 def record_neighbour(ids: wp.array2d[wp.int32], count: wp.array[wp.int32], q: int, i: int, j: int, dx: wp.vec3,
                      h: float):
     """j onto row q of particle i if j is another particle within reach (dx = x_i - x_j, h = r_e),
-    and if the table has that row; slots past the row's width are counted, not kept. Returns the
-    slot j was kept in, or -1."""
-    if j != i and wp.dot(dx, dx) < NEIGHBOUR_REACH2 * h * h and q < ids.shape[0]:
+    and if the table has that row (ids: slots x rows); slots past the row's width are counted, not
+    kept. Returns the slot j was kept in, or -1."""
+    if j != i and wp.dot(dx, dx) < NEIGHBOUR_REACH2 * h * h and q < ids.shape[1]:
         s = wp.atomic_add(count, q, 1)
-        if s < ids.shape[1]:
-            ids[q, s] = j
+        if s < ids.shape[0]:
+            ids[s, q] = j
             return s
     return -1
 
@@ -59,9 +63,9 @@ def record_neighbour(ids: wp.array2d[wp.int32], count: wp.array[wp.int32], q: in
 @wp.func
 def listed_count(ids: wp.array2d[wp.int32], count: wp.array[wp.int32], q: int) -> int:
     """The neighbours row q lists, or -1 where the grid must be walked (no row, or it overflowed)."""
-    if q < ids.shape[0]:
+    if q < ids.shape[1]:
         n = count[q]
-        if n <= ids.shape[1]:
+        if n <= ids.shape[0]:
             return n
     return -1
 
@@ -82,11 +86,11 @@ def slots_for(smoothing_factor: float) -> int:
 
 
 class WaterNeighbours:
-    """The table (ids: rows x slots int32, count: rows), reserved for 2-4 times the water there
-    is; Simulation.step reserves before a step's substeps (a new table invalidates its graphs:
-    Simulation._graph_signature). With pair terms kept (keep_terms, dfsph's solves), each slot
-    also holds what its pair contributes that does not change while the positions stand
-    (``terms``: rows x slots vec4, dfsph.pair_term)."""
+    """The table (ids: slots x rows int32, slot-major, see the module; count: rows), reserved for
+    2-4 times the water there is; Simulation.step reserves before a step's substeps (a new table
+    invalidates its graphs: Simulation._graph_signature). With pair terms kept (keep_terms,
+    dfsph's solves), each slot also holds what its pair contributes that does not change while
+    the positions stand (``terms``: slots x rows vec4, dfsph.pair_term)."""
 
     def __init__(self, capacity: int, smoothing_factor: float, device):
         self.device = device
@@ -96,9 +100,9 @@ class WaterNeighbours:
         self.ids = self.count = self.terms = None
         self._keep_terms = False
         # with the table off, no row at all
-        self._off = wp.zeros((0, self.slots), dtype=wp.int32, device=device)
+        self._off = wp.zeros((self.slots, 0), dtype=wp.int32, device=device)
         self._off_count = wp.zeros(0, dtype=wp.int32, device=device)
-        self._off_terms = wp.zeros((0, self.slots), dtype=wp.vec4, device=device)
+        self._off_terms = wp.zeros((self.slots, 0), dtype=wp.vec4, device=device)
         # counts the tables allocated: what a captured graph was captured with (an id() of a freed
         # table could come back for the next one)
         self.generation = 0
@@ -106,9 +110,9 @@ class WaterNeighbours:
 
     def _allocate(self, rows: int) -> None:
         self.generation += 1
-        self.ids = wp.zeros((rows, self.slots), dtype=wp.int32, device=self.device)
+        self.ids = wp.zeros((self.slots, rows), dtype=wp.int32, device=self.device)
         self.count = wp.zeros(rows, dtype=wp.int32, device=self.device)  # rows past `rows` are absent
-        self.terms = wp.zeros((rows, self.slots), dtype=wp.vec4, device=self.device) if self._keep_terms else None
+        self.terms = wp.zeros((self.slots, rows), dtype=wp.vec4, device=self.device) if self._keep_terms else None
 
     @property
     def keep_terms(self) -> bool:
@@ -123,7 +127,7 @@ class WaterNeighbours:
 
     @property
     def rows(self) -> int:
-        return self.ids.shape[0]
+        return self.ids.shape[1]
 
     def reserve(self, n_water: int) -> bool:
         """Room for 4 x n_water (up to the capacity) once n_water passes half the rows; True if
