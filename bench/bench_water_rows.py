@@ -133,6 +133,101 @@ def thread_apply(k: wp.array[float], terms: wp.array2d[wp.vec4], ids: wp.array2d
         q += blocks * wp.block_dim()
 
 
+@wp.kernel
+def while_stiffness(v: wp.array[wp.vec3], terms: wp.array2d[wp.vec4], ids: wp.array2d[wp.int32],
+                    count: wp.array[wp.int32], order: wp.array[wp.int32], n: int, blocks: int, s0: int, s_step: int,
+                    dt: float, k: wp.array[float], err: wp.array[float]):
+    """thread_stiffness, slot-major, its row walked by a while loop of a stride known only at run
+    time (what a kernel that takes a warp or a thread a particle, as one code, walks)."""
+    b, lane = wp.tid()
+    q = b * wp.block_dim() + lane
+    e = float(0.0)
+    while q < n:
+        i = order[q]
+        vi = v[i]
+        r = float(0.0)
+        s = s0
+        while s < count[q]:
+            r += rate(terms[s, q], vi, v[ids[s, q]])
+            s += s_step
+        k[i] = wp.max(r, 0.0) * dt
+        e += wp.abs(r)
+        q += blocks * wp.block_dim()
+    tot = wp.tile_sum(wp.tile(e))[0]
+    if lane == 0:
+        wp.atomic_add(err, b % 32, tot)
+
+
+@wp.kernel
+def while_apply(k: wp.array[float], terms: wp.array2d[wp.vec4], ids: wp.array2d[wp.int32], count: wp.array[wp.int32],
+                order: wp.array[wp.int32], n: int, blocks: int, s0: int, s_step: int, dt: float, v: wp.array[wp.vec3]):
+    b, lane = wp.tid()
+    q = b * wp.block_dim() + lane
+    while q < n:
+        i = order[q]
+        ki = k[i]
+        dv = wp.vec3(0.0)
+        s = s0
+        while s < count[q]:
+            dv -= push(terms[s, q], ki, k[ids[s, q]], dt)
+            s += s_step
+        v[i] = v[i] + dv
+        q += blocks * wp.block_dim()
+
+
+@wp.kernel
+def unrolled_stiffness(v: wp.array[wp.vec3], terms: wp.array2d[wp.vec4], ids: wp.array2d[wp.int32],
+                       count: wp.array[wp.int32], order: wp.array[wp.int32], n: int, blocks: int,
+                       dt: float, k: wp.array[float], err: wp.array[float]):
+    """thread_stiffness, slot-major, four slots an iteration (their loads independent, in flight together)."""
+    b, lane = wp.tid()
+    q = b * wp.block_dim() + lane
+    e = float(0.0)
+    while q < n:
+        i = order[q]
+        vi = v[i]
+        m = count[q]
+        r0 = float(0.0)
+        r1 = float(0.0)
+        r2 = float(0.0)
+        r3 = float(0.0)
+        for s in range(0, m, 4):
+            r0 += rate(terms[s, q], vi, v[ids[s, q]])
+            if s + 1 < m:
+                r1 += rate(terms[s + 1, q], vi, v[ids[s + 1, q]])
+            if s + 2 < m:
+                r2 += rate(terms[s + 2, q], vi, v[ids[s + 2, q]])
+            if s + 3 < m:
+                r3 += rate(terms[s + 3, q], vi, v[ids[s + 3, q]])
+        r = (r0 + r1) + (r2 + r3)
+        k[i] = wp.max(r, 0.0) * dt
+        e += wp.abs(r)
+        q += blocks * wp.block_dim()
+    tot = wp.tile_sum(wp.tile(e))[0]
+    if lane == 0:
+        wp.atomic_add(err, b % 32, tot)
+
+
+@wp.kernel
+def unrolled_apply(k: wp.array[float], terms: wp.array2d[wp.vec4], ids: wp.array2d[wp.int32],
+                   count: wp.array[wp.int32], order: wp.array[wp.int32], n: int, blocks: int, dt: float,
+                   v: wp.array[wp.vec3]):
+    b, lane = wp.tid()
+    q = b * wp.block_dim() + lane
+    while q < n:
+        i = order[q]
+        ki = k[i]
+        m = count[q]
+        d0 = wp.vec3(0.0)
+        d1 = wp.vec3(0.0)
+        for s in range(0, m, 2):
+            d0 -= push(terms[s, q], ki, k[ids[s, q]], dt)
+            if s + 1 < m:
+                d1 -= push(terms[s + 1, q], ki, k[ids[s + 1, q]], dt)
+        v[i] = v[i] + (d0 + d1)
+        q += blocks * wp.block_dim()
+
+
 def water_block(n: int, seed: int = 0):
     """Positions on a jittered lattice of spacing 1 (about n of them), neighbours within 2 (a
     row of up to 56 slots, as the solver's at r_e = 2 d), and each pair's grad W-like term."""
@@ -191,6 +286,18 @@ def one_size(n_about: int, a, dev) -> dict:
                             inputs=[v, terms_, ids_, d_count, d_order, n, blocks_lanes, sm, dt, k, err])
             wp.launch_tiled(lanes_apply, dim=[blocks_lanes], block_dim=LANES, device=dev,
                             inputs=[k, terms_, ids_, d_count, d_order, n, blocks_lanes, sm, dt, v])
+        elif name == "while_slot":
+            b_, bd_ = blocks_lanes, (LANES if dev.is_cuda else 1)
+            wp.launch_tiled(while_stiffness, dim=[b_], block_dim=bd_, device=dev,
+                            inputs=[v, d_slots[1], d_slots[0], d_count, d_order, n, b_, 0, 1, dt, k, err])
+            wp.launch_tiled(while_apply, dim=[b_], block_dim=bd_, device=dev,
+                            inputs=[k, d_slots[1], d_slots[0], d_count, d_order, n, b_, 0, 1, dt, v])
+        elif name == "unrolled_slot":
+            b_, bd_ = blocks_lanes, (LANES if dev.is_cuda else 1)
+            wp.launch_tiled(unrolled_stiffness, dim=[b_], block_dim=bd_, device=dev,
+                            inputs=[v, d_slots[1], d_slots[0], d_count, d_order, n, b_, dt, k, err])
+            wp.launch_tiled(unrolled_apply, dim=[b_], block_dim=bd_, device=dev,
+                            inputs=[k, d_slots[1], d_slots[0], d_count, d_order, n, b_, dt, v])
         else:
             sm = int(name.startswith("thread_slot"))
             ids_, terms_ = d_slots if sm else d_rows
@@ -206,7 +313,7 @@ def one_size(n_about: int, a, dev) -> dict:
     out = {"device": dev.name, "n": n, "mean_neighbours": float(count.mean()), "shuffle": a.shuffle,
            "block": a.block, "variants": {}}
     ref = None
-    for name in ("lanes", "lanes_slot", "thread_row", "thread_slot", "thread_slot_32"):
+    for name in a.variants.split(","):
         v = wp.array(v0, dtype=wp.vec3, device=dev)
         k = wp.zeros(n, dtype=float, device=dev)
         err = wp.zeros(32, dtype=float, device=dev)
@@ -243,6 +350,8 @@ def main() -> int:
     ap.add_argument("--replays", type=int, default=5)
     ap.add_argument("--block", type=int, default=128, help="threads a block of the thread variants")
     ap.add_argument("--shuffle", action="store_true", help="the list in random order (as atomics may list it)")
+    ap.add_argument("--variants", default="lanes,lanes_slot,thread_row,thread_slot,thread_slot_32,while_slot,unrolled_slot",
+                    help="which to time (the first is the reference of the sums)")
     ap.add_argument("--json", default=None)
     a = ap.parse_args()
     wp.init()

@@ -25,6 +25,7 @@ import pytest
 
 from conftest import DEVICE, assert_same_runs
 from ice_melt_sim.solver import Simulation, sph
+from ice_melt_sim.solver.neighbour_lanes import THREADS_FROM
 from ice_melt_sim.solver.water_neighbours import MIN_ROWS, slots_for
 from scenes import box, floating_block, scene
 
@@ -186,6 +187,18 @@ def test_each_pass_over_the_table_sums_what_the_grid_walk_sums():
     water = s.phase.numpy()[: s.n] == 1
     push[: s.n][water] = np.random.default_rng(0).uniform(0.5, 1.5, water.sum()) * 1.0e3
 
+    def density_pass():
+        sv._clear_near_water(s.n_sim)
+        pr.eval_density_alpha(s, sv.grid, sv.rho, sv.near_water, lists, sv.acc)
+        # (by particle: on a GPU the water is listed in whatever order its atomic adds come)
+        w_ids = lists.water_ids.numpy()[:n_w]
+        order = np.argsort(w_ids)
+        count = nb.count.numpy()[:n_w][order]
+        ids = nb.ids.numpy()
+        rows = np.concatenate([np.sort(ids[: count[k], q]) for k, q in enumerate(order)])
+        w = w_ids[order]
+        return [sv.rho.numpy()[w], pr.alpha.numpy()[w], sv.near_water.numpy()[: s.n].copy(), count, rows]
+
     def passes(enabled, terms=True):
         nb.enabled = enabled
         kept = nb.pair_terms() if terms else nb._off_terms
@@ -219,6 +232,22 @@ def test_each_pass_over_the_table_sums_what_the_grid_walk_sums():
         return out
 
     on, off, computed = passes(True), passes(False), passes(True, terms=False)
+    # a thread a particle (neighbour_lanes.list_walk; the solver's from THREADS_FROM listed on,
+    # here for any list): the density pass lists the same neighbours, each row in the grid's order
+    # (where the lanes append in whatever order their atomic adds come on a GPU), and the passes
+    # sum the same (bit for bit on the CPU, where both are one lane in order)
+    lanes_density = density_pass()
+    pr.threads_from = 0
+    threads_density = density_pass()
+    threads = passes(True)
+    pr.threads_from = THREADS_FROM
+    for name, a, b in zip(["density", "alpha", "near water", "row counts", "rows"], lanes_density, threads_density,
+                          strict=True):
+        if ON_CPU or name in ("near water", "row counts", "rows"):
+            np.testing.assert_array_equal(a, b, err_msg=f"{name}: threads against lanes")
+        else:
+            np.testing.assert_allclose(a, b, rtol=1e-6, atol=0.0, err_msg=f"{name}: threads against lanes")
+    pr.eval_density_alpha(s, sv.grid, sv.rho, sv.near_water, lists, sv.acc)  # (the lanes' table again)
     assert nb.keep_terms and nb.pair_terms().shape[0] > 0  # (dfsph keeps them by default)
     if ON_CPU:
         for name, a, b in zip(["stiffness", "error", "velocity change"], on, computed):
@@ -230,10 +259,12 @@ def test_each_pass_over_the_table_sums_what_the_grid_walk_sums():
     # value for the rest
     k_round = 8.0 * float(np.spacing(np.float32(m.scene.materials.water.density_kg_m3))) * float(
         pr.alpha.numpy()[: s.n].max()) / dt**2
-    for name, a, b in zip(["stiffness", "error", "velocity change", "acceleration", "fluid force"], on, off, strict=True):
-        assert np.abs(b).max() > 0.0, name  # (something to compare)
-        if ON_CPU:
-            np.testing.assert_array_equal(a, b, err_msg=name)
-        else:
-            atol = 1e-5 * float(np.abs(b).max()) + (k_round if name == "stiffness" else 0.0)
-            np.testing.assert_allclose(a, b, rtol=0.0, atol=atol, err_msg=name)
+    for ref, other, what in ((on, off, "the grid walk"), (on, threads, "a thread a particle")):
+        for name, a, b in zip(["stiffness", "error", "velocity change", "acceleration", "fluid force"], ref, other,
+                              strict=True):
+            assert np.abs(b).max() > 0.0, name  # (something to compare)
+            if ON_CPU:
+                np.testing.assert_array_equal(a, b, err_msg=f"{name}: {what}")
+            else:
+                atol = 1e-5 * float(np.abs(b).max()) + (k_round if name == "stiffness" else 0.0)
+                np.testing.assert_allclose(a, b, rtol=0.0, atol=atol, err_msg=f"{name}: {what}")

@@ -42,7 +42,7 @@ from .params import ICE, WATER, Params, add_reaction, grad_cubic, w_cubic
 from .neighbour_lanes import THREADS_FROM, box_cells, cell_point, list_walk, query_box, row_walk, tiled_blocks, vec8
 from .sph import (FULL_NEIGHBOURHOOD, WaterLists, boundary_mass, density_mass, is_boundary, mark_near_water,
                   stop_at_domain)
-from .water_neighbours import list_water_particle, listed_count, record_neighbour
+from .water_neighbours import list_water_particle, listed_count, record_neighbour, record_own_neighbour
 
 wp.set_module_options({"enable_backward": False})
 
@@ -124,19 +124,25 @@ def list_water(grid: wp.uint64, p: Params, phase: wp.array[wp.int32], rho: wp.ar
 def density_alpha(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
                   mass: wp.array[float], rho: wp.array[float], alpha: wp.array[float],
                   near_water: wp.array[wp.int32], err: wp.array[float], running: wp.array[wp.int32],
-                  terms: wp.array2d[wp.vec4], nbr_ids: wp.array2d[wp.int32], nbr_count: wp.array[wp.int32],
-                  water_ids: wp.array[wp.int32], counts: wp.array[wp.int32],
+                  threads_from: int, terms: wp.array2d[wp.vec4], nbr_ids: wp.array2d[wp.int32],
+                  nbr_count: wp.array[wp.int32], water_ids: wp.array[wp.int32], counts: wp.array[wp.int32],
                   blocks: int):
     """SPH density of the listed water (boundaries counted with their voxel volume) and the DFSPH
-    factor; the lanes of a block share one particle's cells (neighbour_lanes). Each neighbour
-    within reach goes into the particle's row of the table (water_neighbours). Its first thread
-    resets the solve state for the divergence solve (reset_solve: a launch of its own saved)."""
+    factor; the lanes of a block share one particle's cells (neighbour_lanes), or from threads_from
+    listed particles on a thread takes one (list_walk, as the iterations do: the pour's 59k water
+    had a warp take ~28 particles in turn). Each neighbour within reach goes into the particle's
+    row of the table (water_neighbours): a thread that owns its row counts its slots itself,
+    without the atomic adds lanes sharing a row need. Its first thread resets the solve state for
+    the divergence solve (reset_solve: a launch of its own saved)."""
     b, lane = wp.tid()
     if b == 0 and lane == 0:
         reset_solve(err, running)
     h = p.support_radius_m
-    q = b
-    while q < counts[0]:
+    n_listed = counts[0]
+    by_threads = int(n_listed >= threads_from)
+    q, q_step = list_walk(b, lane, blocks, by_threads)
+    c0, c_step = row_walk(lane, by_threads)
+    while q < n_listed:
         i = water_ids[q]
         xi = x[i]
         mi = mass[i]
@@ -144,8 +150,9 @@ def density_alpha(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.ar
         g_w = wp.vec3(0.0)
         g_b = wp.vec3(0.0)
         g2 = float(0.0)
+        listed = int(0)  # (a thread's own count of its row)
         lo, nc = query_box(xi, h)
-        c = lane
+        c = c0
         while c < box_cells(nc):
             for j in wp.hash_grid_query(grid, cell_point(lo, nc, c, h), 0.0):
                 ph = phase[j]
@@ -153,7 +160,11 @@ def density_alpha(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.ar
                 dx = xi - x[j]
                 mark_near_water(j, ph, dx, p, near_water)
                 s += mj * w_density(dx, p)
-                slot = record_neighbour(nbr_ids, nbr_count, q, i, j, dx, h)
+                slot = int(-1)
+                if by_threads != 0:
+                    slot, listed = record_own_neighbour(nbr_ids, q, i, j, dx, h, listed)
+                else:
+                    slot = record_neighbour(nbr_ids, nbr_count, q, i, j, dx, h)
                 if slot >= 0 and q < terms.shape[1]:
                     terms[slot, q] = pair_term(ph, mj, dx, p)
                 if j != i and mj > 0.0:
@@ -163,9 +174,14 @@ def density_alpha(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.ar
                         g2 += mi / mj * wp.dot(g, g)
                     else:
                         g_b += g
-            c += wp.block_dim()
-        tot = wp.tile_sum(wp.tile(vec8(s, g_w[0], g_w[1], g_w[2], g_b[0], g_b[1], g_b[2], g2), preserve_type=True))[0]
-        if lane == 0:
+            c += c_step
+        tot = vec8(s, g_w[0], g_w[1], g_w[2], g_b[0], g_b[1], g_b[2], g2)
+        if by_threads != 0:
+            if q < nbr_count.shape[0]:
+                nbr_count[q] = listed
+        else:
+            tot = wp.tile_sum(wp.tile(tot, preserve_type=True))[0]
+        if by_threads != 0 or lane == 0:
             rho[i] = tot[0]
             gw = wp.vec3(tot[1], tot[2], tot[3])
             gb = wp.vec3(tot[4], tot[5], tot[6])
@@ -176,7 +192,7 @@ def density_alpha(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.ar
             if den > 1.0e-12 * mi * mi / (p.d * p.d * p.d * p.d * p.d * p.d * p.d * p.d):
                 a = 1.0 / den
             alpha[i] = a
-        q += blocks
+        q += q_step
 
 
 @wp.func
@@ -224,8 +240,11 @@ def push_term_kept(j: int, t: wp.vec4, ki: float, dt: float, k: wp.array[float],
     """push_term from a kept pair term (K_j read only for water)."""
     w = t[3]
     g = wp.vec3(t[0], t[1], t[2])
+    # K_j loaded before the branch (a boundary's or an inert particle's is 0 and not used), so
+    # that its load is in flight with the row's next ones rather than issued after the test
+    kj = k[j]
     if w > 0.0:
-        return dt * w * (ki + k[j]) * g
+        return dt * w * (ki + kj) * g
     if w < 0.0:
         return dt * (-w) * boundary_share(p) * ki * g
     return wp.vec3(0.0)
@@ -280,7 +299,12 @@ def stiffness(grid: wp.uint64, p: Params, dt: float, divergence: int, x: wp.arra
         vi = v[i]
         r = float(0.0)
         n = listed_count(nbr_ids, nbr_count, q)
-        if n >= 0 and q < terms.shape[1]:
+        if n >= 0 and q < terms.shape[1] and by_threads != 0:
+            # (a loop of stride 1 the compiler sees, not row_walk's stride known only at run time:
+            # bench_water_rows.py's thread_slot against while_slot)
+            for s in range(n):
+                r += rate_term_kept(terms[s, q], vi, v[nbr_ids[s, q]])
+        elif n >= 0 and q < terms.shape[1]:
             s = s0
             while s < n:
                 r += rate_term_kept(terms[s, q], vi, v[nbr_ids[s, q]])
@@ -454,7 +478,10 @@ def apply_stiffness(grid: wp.uint64, p: Params, dt: float, x: wp.array[wp.vec3],
         ki = k[i]
         dv = wp.vec3(0.0)
         n = listed_count(nbr_ids, nbr_count, q)
-        if n >= 0 and q < terms.shape[1]:
+        if n >= 0 and q < terms.shape[1] and by_threads != 0:
+            for s in range(n):  # (as in stiffness)
+                dv -= push_term_kept(nbr_ids[s, q], terms[s, q], ki, dt, k, p)
+        elif n >= 0 and q < terms.shape[1]:
             s = s0
             while s < n:
                 dv -= push_term_kept(nbr_ids[s, q], terms[s, q], ki, dt, k, p)
@@ -668,8 +695,8 @@ class PressureSolver:
             grid.id, m.params, state.phase, rho, self.alpha, self.k, self.k_sum, self.k_warm, acc, state.f_fluid,
             lists.table[1], lists.water_ids, lists.counts])
         lists.launch(density_alpha, m.device, [grid.id, m.params, state.x, state.phase, m.mass, rho, self.alpha,
-                                               near_water, self.err, self.running, lists.neighbours.pair_terms(),
-                                               *lists.table])
+                                               near_water, self.err, self.running, self.threads_from,
+                                               lists.neighbours.pair_terms(), *lists.table])
 
     def _solve(self, state, grid, rho, dt, divergence: bool, tolerance: float, min_iterations: int) -> None:
         """Jacobi iterations until the tolerance or max_iterations, as a device-side loop

@@ -61,6 +61,20 @@ def record_neighbour(ids: wp.array2d[wp.int32], count: wp.array[wp.int32], q: in
 
 
 @wp.func
+def record_own_neighbour(ids: wp.array2d[wp.int32], q: int, i: int, j: int, dx: wp.vec3, h: float, listed: int):
+    """record_neighbour for a thread that owns row q (counted in listed, written to the row's count
+    by the caller): (the slot j was kept in or -1, listed after j). The same slots in the same
+    order as record_neighbour's appends from one thread."""
+    if j != i and wp.dot(dx, dx) < NEIGHBOUR_REACH2 * h * h and q < ids.shape[1]:
+        s = listed
+        if s < ids.shape[0]:
+            ids[s, q] = j
+            return s, listed + 1
+        return -1, listed + 1
+    return -1, listed
+
+
+@wp.func
 def listed_count(ids: wp.array2d[wp.int32], count: wp.array[wp.int32], q: int) -> int:
     """The neighbours row q lists, or -1 where the grid must be walked (no row, or it overflowed)."""
     if q < ids.shape[1]:
