@@ -240,14 +240,14 @@ def push_term_kept(j: int, t: wp.vec4, ki: float, dt: float, k: wp.array[float],
     """push_term from a kept pair term (K_j read only for water)."""
     w = t[3]
     g = wp.vec3(t[0], t[1], t[2])
-    # K_j loaded before the branch (a boundary's or an inert particle's is 0 and not used), so
-    # that its load is in flight with the row's next ones rather than issued after the test
-    kj = k[j]
-    if w > 0.0:
-        return dt * w * (ki + kj) * g
-    if w < 0.0:
-        return dt * (-w) * boundary_share(p) * ki * g
-    return wp.vec3(0.0)
+    # both coefficients, then a select: no branch, so the lanes of a warp whose slot s holds water
+    # for some and a boundary for others do not take both paths in turn, and K_j (a boundary's or
+    # an inert particle's is 0 and unused) is loaded unconditionally, in flight with the row's
+    # next loads; the same floats as the branches (each product evaluated as before, then times g;
+    # an inert neighbour's exactly 0)
+    c_water = dt * w * (ki + k[j])
+    c_boundary = dt * (-w) * boundary_share(p) * ki
+    return wp.where(w != 0.0, wp.where(w > 0.0, c_water, c_boundary) * g, wp.vec3(0.0))
 
 
 @wp.func
@@ -295,7 +295,6 @@ def stiffness(grid: wp.uint64, p: Params, dt: float, divergence: int, x: wp.arra
     e_sum = float(0.0)
     while q < n_listed:
         i = water_ids[q]
-        xi = x[i]
         vi = v[i]
         r = float(0.0)
         n = listed_count(nbr_ids, nbr_count, q)
@@ -310,11 +309,13 @@ def stiffness(grid: wp.uint64, p: Params, dt: float, divergence: int, x: wp.arra
                 r += rate_term_kept(terms[s, q], vi, v[nbr_ids[s, q]])
                 s += s_step
         elif n >= 0:
+            xi = x[i]  # (loaded only where the terms are computed again)
             s = s0
             while s < n:
                 r += rate_term(nbr_ids[s, q], xi, vi, x, v, phase, mass, p)
                 s += s_step
         else:
+            xi = x[i]
             lo, nc = query_box(xi, h)
             c = s0
             while c < box_cells(nc):
@@ -474,7 +475,6 @@ def apply_stiffness(grid: wp.uint64, p: Params, dt: float, x: wp.array[wp.vec3],
     s0, s_step = row_walk(lane, by_threads)
     while q < n_listed:
         i = water_ids[q]
-        xi = x[i]
         ki = k[i]
         dv = wp.vec3(0.0)
         n = listed_count(nbr_ids, nbr_count, q)
@@ -487,11 +487,13 @@ def apply_stiffness(grid: wp.uint64, p: Params, dt: float, x: wp.array[wp.vec3],
                 dv -= push_term_kept(nbr_ids[s, q], terms[s, q], ki, dt, k, p)
                 s += s_step
         elif n >= 0:
+            xi = x[i]  # (as in stiffness)
             s = s0
             while s < n:
                 dv -= push_term(nbr_ids[s, q], xi, ki, dt, x, phase, mass, k, p)
                 s += s_step
         else:
+            xi = x[i]
             lo, nc = query_box(xi, h)
             c = s0
             while c < box_cells(nc):
