@@ -25,7 +25,7 @@ import pytest
 
 from conftest import DEVICE, assert_same_runs
 from ice_melt_sim.solver import Simulation, sph
-from ice_melt_sim.solver.neighbour_lanes import THREADS_FROM
+from ice_melt_sim.solver.neighbour_lanes import DENSITY_THREADS_FROM, THREADS_FROM
 from ice_melt_sim.solver.water_neighbours import MIN_ROWS, slots_for
 from scenes import box, floating_block, scene
 
@@ -232,15 +232,16 @@ def test_each_pass_over_the_table_sums_what_the_grid_walk_sums():
         return out
 
     on, off, computed = passes(True), passes(False), passes(True, terms=False)
-    # a thread a particle (neighbour_lanes.list_walk; the solver's from THREADS_FROM listed on,
-    # here for any list): the density pass lists the same neighbours, each row in the grid's order
+    # a thread a particle (neighbour_lanes.list_walk; the solver's from THREADS_FROM listed on, its
+    # density pass from DENSITY_THREADS_FROM, here for any list): the density pass lists the same
+    # neighbours, each row in the grid's order
     # (where the lanes append in whatever order their atomic adds come on a GPU), and the passes
     # sum the same (bit for bit on the CPU, where both are one lane in order)
     lanes_density = density_pass()
-    pr.threads_from = 0
+    pr.threads_from = pr.density_threads_from = 0
     threads_density = density_pass()
     threads = passes(True)
-    pr.threads_from = THREADS_FROM
+    pr.threads_from, pr.density_threads_from = THREADS_FROM, DENSITY_THREADS_FROM
     for name, a, b in zip(["density", "alpha", "near water", "row counts", "rows"], lanes_density, threads_density,
                           strict=True):
         if ON_CPU or name in ("near water", "row counts", "rows"):

@@ -39,7 +39,8 @@ from __future__ import annotations
 import warp as wp
 
 from .params import ICE, WATER, Params, add_reaction, grad_cubic, w_cubic
-from .neighbour_lanes import THREADS_FROM, box_cells, cell_point, list_walk, query_box, row_walk, tiled_blocks, vec8
+from .neighbour_lanes import (DENSITY_THREADS_FROM, THREADS_FROM, box_cells, cell_point, list_walk, query_box, row_walk,
+                              tiled_blocks, vec8)
 from .sph import (FULL_NEIGHBOURHOOD, WaterLists, boundary_mass, density_mass, is_boundary, mark_near_water,
                   stop_at_domain)
 from .water_neighbours import list_water_particle, listed_count, record_neighbour, record_own_neighbour
@@ -129,11 +130,12 @@ def density_alpha(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.ar
                   blocks: int):
     """SPH density of the listed water (boundaries counted with their voxel volume) and the DFSPH
     factor; the lanes of a block share one particle's cells (neighbour_lanes), or from threads_from
-    listed particles on a thread takes one (list_walk, as the iterations do: the pour's 59k water
-    had a warp take ~28 particles in turn). Each neighbour within reach goes into the particle's
-    row of the table (water_neighbours): a thread that owns its row counts its slots itself,
-    without the atomic adds lanes sharing a row need. Its first thread resets the solve state for
-    the divergence solve (reset_solve: a launch of its own saved)."""
+    listed particles on (PressureSolver.density_threads_from) a thread takes one (list_walk, as the
+    iterations do: the pour's 59k water had a warp take ~28 particles in turn). Each neighbour
+    within reach goes into the particle's row of the table (water_neighbours): a thread that owns
+    its row counts its slots itself, without the atomic adds lanes sharing a row need. Its first
+    thread resets the solve state for the divergence solve (reset_solve: a launch of its own
+    saved)."""
     b, lane = wp.tid()
     if b == 0 and lane == 0:
         reset_solve(err, running)
@@ -678,6 +680,7 @@ class PressureSolver:
         # the list's length from which an iteration takes a thread a particle (neighbour_lanes.list_walk;
         # Solver.iterate_by_threads False: never)
         self.threads_from = THREADS_FROM
+        self.density_threads_from = DENSITY_THREADS_FROM  # (the density pass's)
 
     def last_solve(self) -> tuple[int, float]:
         """(iterations applied, mean error at the end) of the last solve: a host copy, for
@@ -697,7 +700,7 @@ class PressureSolver:
             grid.id, m.params, state.phase, rho, self.alpha, self.k, self.k_sum, self.k_warm, acc, state.f_fluid,
             lists.table[1], lists.water_ids, lists.counts])
         lists.launch(density_alpha, m.device, [grid.id, m.params, state.x, state.phase, m.mass, rho, self.alpha,
-                                               near_water, self.err, self.running, self.threads_from,
+                                               near_water, self.err, self.running, self.density_threads_from,
                                                lists.neighbours.pair_terms(), *lists.table])
 
     def _solve(self, state, grid, rho, dt, divergence: bool, tolerance: float, min_iterations: int) -> None:

@@ -31,6 +31,10 @@ BLOCKS_PER_SM = 16  # blocks in flight per multiprocessor (the list is strided o
 # from this many listed particles on, dfsph's iterations take a thread a particle (list_walk); below,
 # a warp a particle, whose 32 lanes share a row, keeps more lanes busy than there are particles
 THREADS_FROM = 8192
+# dfsph's density pass likewise (it walks 27 cells a particle, not a row): a thread a particle took
+# the statue's (36.7k water) 7.1 -> 9.1 ms a step and the pour's (58.8k) 35.1 -> 29.5 (NVIDIA H200,
+# 2026-12-25), so it takes one only over longer lists
+DENSITY_THREADS_FROM = 49152
 
 vec6 = wp.types.vector(length=6, dtype=float)  # the lanes' partial sums, added in one tile_sum
 vec8 = wp.types.vector(length=8, dtype=float)
