@@ -228,6 +228,70 @@ def unrolled_apply(k: wp.array[float], terms: wp.array2d[wp.vec4], ids: wp.array
         q += blocks * wp.block_dim()
 
 
+def group_kernels(lanes_per: int):
+    """A stiffness pass and an application where lanes_per lanes share a particle (32 / lanes_per
+    particles a warp at a time), their sums added by a segmented scan over the block's tile
+    (what a code that also runs on the CPU's one-lane blocks can use; tile_reshape's shapes are
+    fixed at compile time)."""
+    per = LANES // lanes_per
+
+    @wp.kernel(module="unique")
+    def g_stiffness(v: wp.array[wp.vec3], terms: wp.array2d[wp.vec4], ids: wp.array2d[wp.int32],
+                    count: wp.array[wp.int32], order: wp.array[wp.int32], n: int, blocks: int, dt: float,
+                    k: wp.array[float], err: wp.array[float]):
+        b, lane = wp.tid()
+        g = lane // lanes_per
+        l_ = lane - g * lanes_per
+        e = float(0.0)
+        base = b * per
+        while base < n:
+            q = base + g
+            r = float(0.0)
+            i = int(-1)
+            if q < n:
+                i = order[q]
+                vi = v[i]
+                for s in range(l_, count[q], lanes_per):
+                    r += rate(terms[s, q], vi, v[ids[s, q]])
+            sc = wp.tile_scan_inclusive(wp.tile(r))
+            last = g * lanes_per + lanes_per - 1
+            tot = sc[last]
+            if g > 0:
+                tot = tot - sc[g * lanes_per - 1]
+            if l_ == 0 and q < n:
+                k[i] = wp.max(tot, 0.0) * dt
+                e += wp.abs(tot)
+            base += blocks * per
+        t = wp.tile_sum(wp.tile(e))[0]
+        if lane == 0:
+            wp.atomic_add(err, b % 32, t)
+
+    @wp.kernel(module="unique")
+    def g_apply(k: wp.array[float], terms: wp.array2d[wp.vec4], ids: wp.array2d[wp.int32],
+                count: wp.array[wp.int32], order: wp.array[wp.int32], n: int, blocks: int, dt: float,
+                v: wp.array[wp.vec3]):
+        b, lane = wp.tid()
+        g = lane // lanes_per
+        l_ = lane - g * lanes_per
+        base = b * per
+        while base < n:
+            q = base + g
+            dv = wp.vec3(0.0)
+            i = int(-1)
+            if q < n:
+                i = order[q]
+                ki = k[i]
+                for s in range(l_, count[q], lanes_per):
+                    dv -= push(terms[s, q], ki, k[ids[s, q]], dt)
+            t = wp.tile_reshape(wp.tile(dv, preserve_type=True), shape=(per, lanes_per))
+            sums = wp.tile_sum(t, axis=1)
+            if l_ == 0 and q < n:
+                v[i] = v[i] + sums[g]
+            base += blocks * per
+
+    return g_stiffness, g_apply
+
+
 def water_block(n: int, seed: int = 0):
     """Positions on a jittered lattice of spacing 1 (about n of them), neighbours within 2 (a
     row of up to 56 slots, as the solver's at r_e = 2 d), and each pair's grad W-like term."""
@@ -278,6 +342,8 @@ def one_size(n_about: int, a, dev) -> dict:
     blocks_thread = (n + a.block - 1) // a.block if dev.is_cuda else n
     bd = a.block if dev.is_cuda else 1
 
+    groups = {}  # (groupL: L lanes a particle, GPU only)
+
     def variant(name, v, k, err):
         if name.startswith("lanes"):
             sm = int(name == "lanes_slot")
@@ -286,6 +352,14 @@ def one_size(n_about: int, a, dev) -> dict:
                             inputs=[v, terms_, ids_, d_count, d_order, n, blocks_lanes, sm, dt, k, err])
             wp.launch_tiled(lanes_apply, dim=[blocks_lanes], block_dim=LANES, device=dev,
                             inputs=[k, terms_, ids_, d_count, d_order, n, blocks_lanes, sm, dt, v])
+        elif name.startswith("group"):
+            if name not in groups:
+                groups[name] = group_kernels(int(name[5:]))
+            gs, ga = groups[name]
+            wp.launch_tiled(gs, dim=[blocks_lanes], block_dim=LANES, device=dev,
+                            inputs=[v, d_slots[1], d_slots[0], d_count, d_order, n, blocks_lanes, dt, k, err])
+            wp.launch_tiled(ga, dim=[blocks_lanes], block_dim=LANES, device=dev,
+                            inputs=[k, d_slots[1], d_slots[0], d_count, d_order, n, blocks_lanes, dt, v])
         elif name == "while_slot":
             b_, bd_ = blocks_lanes, (LANES if dev.is_cuda else 1)
             wp.launch_tiled(while_stiffness, dim=[b_], block_dim=bd_, device=dev,
