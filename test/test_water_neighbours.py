@@ -100,6 +100,25 @@ def few_rows(nb):
     nb._allocate(8)
 
 
+def test_the_table_is_stored_slot_major_from_deep_water_on_with_hysteresis():
+    # WaterNeighbours.arrange, at a step's start: slot-major (for dfsph's iterations a thread a
+    # particle) from THREADS_FROM water on, row-major again below three quarters of it; each
+    # switch a new table (its graphs captured again), the same rows x slots to the kernels
+    from ice_melt_sim.solver.water_neighbours import WaterNeighbours
+
+    nb = WaterNeighbours(4 * THREADS_FROM, 2.0, DEVICE)
+    g = nb.generation
+    assert not nb.arrange(THREADS_FROM - 1) and not nb.slot_major
+    assert nb.ids.shape == (nb.rows, nb.slots) and nb.ids.strides == (4 * nb.slots, 4)
+    assert nb.arrange(THREADS_FROM) and nb.slot_major and nb.generation == g + 1
+    assert nb.ids.shape == (nb.rows, nb.slots) and nb.ids.strides == (4, 4 * nb.rows)
+    assert not nb.arrange(int(0.75 * THREADS_FROM)) and nb.slot_major  # (within the hysteresis)
+    assert nb.arrange(int(0.75 * THREADS_FROM) - 1) and not nb.slot_major and nb.generation == g + 2
+    nb.keep_terms = True
+    nb.slot_major_from = 0
+    assert nb.arrange(0) and nb.terms.shape == (nb.rows, nb.slots) and nb.terms.strides == (16, 16 * nb.rows)
+
+
 def test_slots_cover_a_neighbourhood_at_rest_density():
     # (4/3) pi 2^3 = 33.5 neighbours on average at r_e = 2 d, times 1.5, to a multiple of 8
     assert slots_for(2.0) == 56
@@ -195,7 +214,7 @@ def test_each_pass_over_the_table_sums_what_the_grid_walk_sums():
         order = np.argsort(w_ids)
         count = nb.count.numpy()[:n_w][order]
         ids = nb.ids.numpy()
-        rows = np.concatenate([np.sort(ids[: count[k], q]) for k, q in enumerate(order)])
+        rows = np.concatenate([np.sort(ids[q, : count[k]]) for k, q in enumerate(order)])
         w = w_ids[order]
         return [sv.rho.numpy()[w], pr.alpha.numpy()[w], sv.near_water.numpy()[: s.n].copy(), count, rows]
 
@@ -232,16 +251,21 @@ def test_each_pass_over_the_table_sums_what_the_grid_walk_sums():
         return out
 
     on, off, computed = passes(True), passes(False), passes(True, terms=False)
-    # a thread a particle (neighbour_lanes.list_walk; the solver's from THREADS_FROM listed on, its
-    # density pass from DENSITY_THREADS_FROM, here for any list): the density pass lists the same
-    # neighbours, each row in the grid's order
-    # (where the lanes append in whatever order their atomic adds come on a GPU), and the passes
-    # sum the same (bit for bit on the CPU, where both are one lane in order)
+    # a thread a particle over a slot-major table (neighbour_lanes.list_walk; the solver's from
+    # THREADS_FROM listed on, its density pass from DENSITY_THREADS_FROM, here for any list),
+    # against the lanes over a row-major one: the density pass lists the same neighbours, each row
+    # in the grid's order (where the lanes append in whatever order their atomic adds come on a
+    # GPU), and the passes sum the same (bit for bit on the CPU, where both are one lane in order)
     lanes_density = density_pass()
+    # (a thread a particle reads a slot-major table, which the solver stores from THREADS_FROM water on)
+    nb.slot_major_from = 0
+    assert nb.arrange(n_w) and nb.slot_major and nb.ids.strides == (4, 4 * nb.rows)
     pr.threads_from = pr.density_threads_from = 0
     threads_density = density_pass()
     threads = passes(True)
     pr.threads_from, pr.density_threads_from = THREADS_FROM, DENSITY_THREADS_FROM
+    nb.slot_major_from = THREADS_FROM
+    assert nb.arrange(n_w) and not nb.slot_major
     for name, a, b in zip(["density", "alpha", "near water", "row counts", "rows"], lanes_density, threads_density,
                           strict=True):
         if ON_CPU or name in ("near water", "row counts", "rows"):

@@ -167,8 +167,8 @@ def density_alpha(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.ar
                     slot, listed = record_own_neighbour(nbr_ids, q, i, j, dx, h, listed)
                 else:
                     slot = record_neighbour(nbr_ids, nbr_count, q, i, j, dx, h)
-                if slot >= 0 and q < terms.shape[1]:
-                    terms[slot, q] = pair_term(ph, mj, dx, p)
+                if slot >= 0 and q < terms.shape[0]:
+                    terms[q, slot] = pair_term(ph, mj, dx, p)
                 if j != i and mj > 0.0:
                     g = mj * grad_w(dx, p)
                     if ph == WATER:
@@ -300,21 +300,21 @@ def stiffness(grid: wp.uint64, p: Params, dt: float, divergence: int, x: wp.arra
         vi = v[i]
         r = float(0.0)
         n = listed_count(nbr_ids, nbr_count, q)
-        if n >= 0 and q < terms.shape[1] and by_threads != 0:
+        if n >= 0 and q < terms.shape[0] and by_threads != 0:
             # (a loop of stride 1 the compiler sees, not row_walk's stride known only at run time:
             # bench_water_rows.py's thread_slot against while_slot)
             for s in range(n):
-                r += rate_term_kept(terms[s, q], vi, v[nbr_ids[s, q]])
-        elif n >= 0 and q < terms.shape[1]:
+                r += rate_term_kept(terms[q, s], vi, v[nbr_ids[q, s]])
+        elif n >= 0 and q < terms.shape[0]:
             s = s0
             while s < n:
-                r += rate_term_kept(terms[s, q], vi, v[nbr_ids[s, q]])
+                r += rate_term_kept(terms[q, s], vi, v[nbr_ids[q, s]])
                 s += s_step
         elif n >= 0:
             xi = x[i]  # (loaded only where the terms are computed again)
             s = s0
             while s < n:
-                r += rate_term(nbr_ids[s, q], xi, vi, x, v, phase, mass, p)
+                r += rate_term(nbr_ids[q, s], xi, vi, x, v, phase, mass, p)
                 s += s_step
         else:
             xi = x[i]
@@ -480,19 +480,19 @@ def apply_stiffness(grid: wp.uint64, p: Params, dt: float, x: wp.array[wp.vec3],
         ki = k[i]
         dv = wp.vec3(0.0)
         n = listed_count(nbr_ids, nbr_count, q)
-        if n >= 0 and q < terms.shape[1] and by_threads != 0:
+        if n >= 0 and q < terms.shape[0] and by_threads != 0:
             for s in range(n):  # (as in stiffness)
-                dv -= push_term_kept(nbr_ids[s, q], terms[s, q], ki, dt, k, p)
-        elif n >= 0 and q < terms.shape[1]:
+                dv -= push_term_kept(nbr_ids[q, s], terms[q, s], ki, dt, k, p)
+        elif n >= 0 and q < terms.shape[0]:
             s = s0
             while s < n:
-                dv -= push_term_kept(nbr_ids[s, q], terms[s, q], ki, dt, k, p)
+                dv -= push_term_kept(nbr_ids[q, s], terms[q, s], ki, dt, k, p)
                 s += s_step
         elif n >= 0:
             xi = x[i]  # (as in stiffness)
             s = s0
             while s < n:
-                dv -= push_term(nbr_ids[s, q], xi, ki, dt, x, phase, mass, k, p)
+                dv -= push_term(nbr_ids[q, s], xi, ki, dt, x, phase, mass, k, p)
                 s += s_step
         else:
             xi = x[i]
@@ -598,7 +598,7 @@ def pressure_on_boundaries(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], pha
             if n >= 0:
                 s = lane
                 while s < n:
-                    push_on_boundary(nbr_ids[s, q], xi, mki, x, phase, p, f_react)
+                    push_on_boundary(nbr_ids[q, s], xi, mki, x, phase, p, f_react)
                     s += wp.block_dim()
             else:
                 lo, nc = query_box(xi, h)
@@ -682,6 +682,12 @@ class PressureSolver:
         self.threads_from = THREADS_FROM
         self.density_threads_from = DENSITY_THREADS_FROM  # (the density pass's)
 
+    def _by_threads_from(self, threads_from: int) -> int:
+        """The list length from which a pass takes a thread a particle: threads_from where the
+        table is stored slot-major (water_neighbours.arrange), never where it is row-major (a
+        thread a particle reading row-major rows was slower than the lanes: bench_water_rows)."""
+        return threads_from if self.lists.neighbours.slot_major else 2**31 - 1
+
     def last_solve(self) -> tuple[int, float]:
         """(iterations applied, mean error at the end) of the last solve: a host copy, for
         diagnostics and tests."""
@@ -700,7 +706,8 @@ class PressureSolver:
             grid.id, m.params, state.phase, rho, self.alpha, self.k, self.k_sum, self.k_warm, acc, state.f_fluid,
             lists.table[1], lists.water_ids, lists.counts])
         lists.launch(density_alpha, m.device, [grid.id, m.params, state.x, state.phase, m.mass, rho, self.alpha,
-                                               near_water, self.err, self.running, self.density_threads_from,
+                                               near_water, self.err, self.running,
+                                               self._by_threads_from(self.density_threads_from),
                                                lists.neighbours.pair_terms(), *lists.table])
 
     def _solve(self, state, grid, rho, dt, divergence: bool, tolerance: float, min_iterations: int) -> None:
@@ -721,7 +728,8 @@ class PressureSolver:
         self.lists.launch(apply_stiffness, m.device, [
             grid.id, m.params, dt, state.x, state.phase, m.mass, self.k, self.err, check, tolerance, min_iterations,
             self.max_iterations, self.chebyshev_rho, self.chebyshev_start, self.running, state.v, self.k_sum,
-            self.warm_on, self.threads_from, self.lists.neighbours.pair_terms(), *self.lists.table])
+            self.warm_on, self._by_threads_from(self.threads_from), self.lists.neighbours.pair_terms(),
+            *self.lists.table])
 
     def _iteration(self, state, grid, rho, dt, divergence, tolerance, min_iterations) -> None:
         """One Jacobi iteration: the stiffness pass (its error summed; Chebyshev's step in it), the
@@ -729,8 +737,8 @@ class PressureSolver:
         m = self.model
         self.lists.launch(stiffness, m.device, [
             grid.id, m.params, dt, divergence, state.x, state.v, state.phase, m.mass, rho, self.alpha, self.err, self.k,
-            self.chebyshev_rho, self.chebyshev_start, self.k_eff, self.threads_from, self.lists.neighbours.pair_terms(),
-            *self.lists.table])
+            self.chebyshev_rho, self.chebyshev_start, self.k_eff, self._by_threads_from(self.threads_from),
+            self.lists.neighbours.pair_terms(), *self.lists.table])
         self._apply(state, grid, dt, 1, tolerance, min_iterations)
 
     def eval_divergence_solve(self, state, grid, rho, dt: float) -> None:

@@ -207,11 +207,14 @@ class Solver:
         if self.dfsph is not None:
             self.dfsph.threads_from = THREADS_FROM if on else 2**31 - 1
             self.dfsph.density_threads_from = DENSITY_THREADS_FROM if on else 2**31 - 1
+            self.water_lists.neighbours.slot_major_from = THREADS_FROM if on else 2**31 - 1
 
     def reserve_water(self, n_water: int) -> None:
         """Room in the water's table of neighbours (water_neighbours) for the water a step begins
         with, and more; a host call before the substeps (never inside a captured graph)."""
         self.water_lists.neighbours.reserve(n_water)
+        if self.dfsph is not None:  # (only dfsph's iterations take a thread a particle)
+            self.water_lists.neighbours.arrange(n_water)
 
     def water_table_id(self) -> tuple[int, bool]:
         """Which table of neighbours the kernels read (a captured graph holds it)."""

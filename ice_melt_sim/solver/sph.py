@@ -337,7 +337,7 @@ def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[w
         if n >= 0:
             t = lane
             while t < n:
-                j = nbr_ids[t, k]
+                j = nbr_ids[k, t]
                 aw, fw = water_pair_forces(i, j, xi, vi, ph_i, rho_i, pr_i, x, v, phase, mass, rho, pressure,
                                            p_implicit, water_friction, with_tension, h2, mb, p)
                 react_on_boundary(j, phase, mi * aw + fw, f_react, p)
@@ -595,7 +595,7 @@ def keep_out_of_boundaries(grid: wp.uint64, p: Params, dt: float, phase: wp.arra
         if by_row:
             t = lane
             while t < n:
-                j = nbr_ids[t, k]
+                j = nbr_ids[k, t]
                 if closer_than(j, xi, rc, phase, x, faces, p):
                     mine += 1
                     jc = j

@@ -12,14 +12,18 @@ step 566.7 -> 311.0 ms).
 
 Row q of the table belongs to entry q of the water list (WaterLists.water_ids). The density pass
 (dfsph's, or the weakly compressible one's) appends each neighbour j != i within reach (r_e, 1 %
-more: NEIGHBOUR_REACH2) to row q; its count is count[q]. The table is stored slot-major: slot s
-of row q is ids[s, q] (and terms[s, q]), so that where a thread takes a particle (dfsph's
-iterations over a long list, neighbour_lanes.list_walk) the 32 particles of a warp read their
-slot s in one transaction: an iteration over 36k water (bench/bench_water_rows.py, NVIDIA H200,
-2026-12-25) cost 22 us so, 53 us a thread a particle over row-major rows, and 44 us the lanes of
-a block sharing one particle at a time over row-major rows (in one or two transactions a row),
-the way every pass walked the table before. On the CPU one lane appends in the grid query's order and walks the row in that
-order, so every sum comes out bit for bit as the query's (test_water_neighbours.py).
+more: NEIGHBOUR_REACH2) to row q; its count is count[q]; kernels read slot s of row q as
+ids[q, s]. Where the water is deep (THREADS_FROM listed or more at a step's start, with
+hysteresis: arrange) the table is stored slot-major, ids a transposed view of a slots x rows
+array, so that where a thread takes a particle (dfsph's iterations, neighbour_lanes.list_walk)
+the 32 particles of a warp read their slot s in one transaction; elsewhere row-major, so that
+the lanes of a block that share one particle read its row in one or two. An iteration over 36k
+water (bench/bench_water_rows.py, NVIDIA H200, 2026-12-25) cost 22 us a thread a particle over a
+slot-major table, 53 us over a row-major one, and 44 us by the lanes over a row-major one; by
+the lanes over a slot-major one it cost 7 % more than row-major at 1.3k water, 30 % at 5.8k.
+A strided view costs a kernel nothing (every index goes through the array's strides). On the
+CPU one lane appends in the grid query's order and walks the row in that order, so every sum
+comes out bit for bit as the query's (test_water_neighbours.py), in either layout.
 
 A row that overflows (count > slots: a squeezed neighbourhood), and water listed beyond the rows
 reserved (water that melted or poured within the step, past what reserve() made room for), are
@@ -32,6 +36,8 @@ from __future__ import annotations
 import math
 
 import warp as wp
+
+from .neighbour_lanes import THREADS_FROM
 
 wp.set_module_options({"enable_backward": False})
 
@@ -50,12 +56,12 @@ SLOT_MARGIN = 1.5
 def record_neighbour(ids: wp.array2d[wp.int32], count: wp.array[wp.int32], q: int, i: int, j: int, dx: wp.vec3,
                      h: float):
     """j onto row q of particle i if j is another particle within reach (dx = x_i - x_j, h = r_e),
-    and if the table has that row (ids: slots x rows); slots past the row's width are counted, not
+    and if the table has that row (ids: rows x slots); slots past the row's width are counted, not
     kept. Returns the slot j was kept in, or -1."""
-    if j != i and wp.dot(dx, dx) < NEIGHBOUR_REACH2 * h * h and q < ids.shape[1]:
+    if j != i and wp.dot(dx, dx) < NEIGHBOUR_REACH2 * h * h and q < ids.shape[0]:
         s = wp.atomic_add(count, q, 1)
-        if s < ids.shape[0]:
-            ids[s, q] = j
+        if s < ids.shape[1]:
+            ids[q, s] = j
             return s
     return -1
 
@@ -65,10 +71,10 @@ def record_own_neighbour(ids: wp.array2d[wp.int32], q: int, i: int, j: int, dx: 
     """record_neighbour for a thread that owns row q (counted in listed, written to the row's count
     by the caller): (the slot j was kept in or -1, listed after j). The same slots in the same
     order as record_neighbour's appends from one thread."""
-    if j != i and wp.dot(dx, dx) < NEIGHBOUR_REACH2 * h * h and q < ids.shape[1]:
+    if j != i and wp.dot(dx, dx) < NEIGHBOUR_REACH2 * h * h and q < ids.shape[0]:
         s = listed
-        if s < ids.shape[0]:
-            ids[s, q] = j
+        if s < ids.shape[1]:
+            ids[q, s] = j
             return s, listed + 1
         return -1, listed + 1
     return -1, listed
@@ -77,9 +83,9 @@ def record_own_neighbour(ids: wp.array2d[wp.int32], q: int, i: int, j: int, dx: 
 @wp.func
 def listed_count(ids: wp.array2d[wp.int32], count: wp.array[wp.int32], q: int) -> int:
     """The neighbours row q lists, or -1 where the grid must be walked (no row, or it overflowed)."""
-    if q < ids.shape[1]:
+    if q < ids.shape[0]:
         n = count[q]
-        if n <= ids.shape[0]:
+        if n <= ids.shape[1]:
             return n
     return -1
 
@@ -100,11 +106,11 @@ def slots_for(smoothing_factor: float) -> int:
 
 
 class WaterNeighbours:
-    """The table (ids: slots x rows int32, slot-major, see the module; count: rows), reserved for
-    2-4 times the water there is; Simulation.step reserves before a step's substeps (a new table
-    invalidates its graphs: Simulation._graph_signature). With pair terms kept (keep_terms,
-    dfsph's solves), each slot also holds what its pair contributes that does not change while
-    the positions stand (``terms``: slots x rows vec4, dfsph.pair_term)."""
+    """The table (ids: rows x slots int32, stored row- or slot-major: arrange; count: rows),
+    reserved for 2-4 times the water there is; Simulation.step reserves and arranges before a
+    step's substeps (a new table invalidates its graphs: Simulation._graph_signature). With pair
+    terms kept (keep_terms, dfsph's solves), each slot also holds what its pair contributes that
+    does not change while the positions stand (``terms``: rows x slots vec4, dfsph.pair_term)."""
 
     def __init__(self, capacity: int, smoothing_factor: float, device):
         self.device = device
@@ -114,9 +120,13 @@ class WaterNeighbours:
         self.ids = self.count = self.terms = None
         self._keep_terms = False
         # with the table off, no row at all
-        self._off = wp.zeros((self.slots, 0), dtype=wp.int32, device=device)
+        self._off = wp.zeros((0, self.slots), dtype=wp.int32, device=device)
         self._off_count = wp.zeros(0, dtype=wp.int32, device=device)
-        self._off_terms = wp.zeros((self.slots, 0), dtype=wp.vec4, device=device)
+        self._off_terms = wp.zeros((0, self.slots), dtype=wp.vec4, device=device)
+        # stored slot-major (deep water: arrange); slot_major_from: the water a step starts with
+        # from which it is (THREADS_FROM; Solver.iterate_by_threads False: never)
+        self.slot_major = False
+        self.slot_major_from = THREADS_FROM
         # counts the tables allocated: what a captured graph was captured with (an id() of a freed
         # table could come back for the next one)
         self.generation = 0
@@ -124,9 +134,28 @@ class WaterNeighbours:
 
     def _allocate(self, rows: int) -> None:
         self.generation += 1
-        self.ids = wp.zeros((self.slots, rows), dtype=wp.int32, device=self.device)
+        self.ids = self._stored(rows, wp.int32)
         self.count = wp.zeros(rows, dtype=wp.int32, device=self.device)  # rows past `rows` are absent
-        self.terms = wp.zeros((self.slots, rows), dtype=wp.vec4, device=self.device) if self._keep_terms else None
+        self.terms = self._stored(rows, wp.vec4) if self._keep_terms else None
+
+    def _stored(self, rows: int, dtype) -> wp.array:
+        """A rows x slots array, stored slot-major (a transposed view of slots x rows, which it
+        keeps alive) or row-major."""
+        if self.slot_major:
+            return wp.zeros((self.slots, rows), dtype=dtype, device=self.device).transpose()
+        return wp.zeros((rows, self.slots), dtype=dtype, device=self.device)
+
+    def arrange(self, n_water: int) -> bool:
+        """The table slot-major once a step starts with slot_major_from water or more, row-major
+        again below three quarters of that (so that water near the count does not switch every
+        step: each switch is a new table, its graphs captured again); True if it was stored
+        again. The rows are filled anew every substep, so nothing is copied."""
+        on = n_water >= (0.75 if self.slot_major else 1.0) * self.slot_major_from
+        if on == self.slot_major:
+            return False
+        self.slot_major = on
+        self._allocate(self.rows)
+        return True
 
     @property
     def keep_terms(self) -> bool:
@@ -141,7 +170,7 @@ class WaterNeighbours:
 
     @property
     def rows(self) -> int:
-        return self.ids.shape[1]
+        return self.ids.shape[0]
 
     def reserve(self, n_water: int) -> bool:
         """Room for 4 x n_water (up to the capacity) once n_water passes half the rows; True if
