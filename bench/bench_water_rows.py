@@ -5,18 +5,24 @@ block of 32 lanes (one warp, neighbour_lanes), which share its row and add their
 tile_sum; the blocks (16 a multiprocessor) stride over the list. That was built for the grid walk
 (27 cells a particle). With the row and its pair terms kept (water_neighbours), a row is ~35
 slots: this times, on one synthetic block of water at rest spacing, one iteration (the stiffness
-pass, then the application) done three ways:
+pass, then the application) done these ways:
 
-    lanes        the solver's way: a warp a particle, rows row-major (ids[q, s])
-    thread_row   a thread a particle over its row, row-major
-    thread_slot  a thread a particle, the table slot-major (ids[s, q]: a warp's 32 particles read
-                 slot s in one transaction)
+    lanes           a warp a particle (the solver's below THREADS_FROM), rows row-major (ids[q, s])
+    lanes_slot      the same over a slot-major table (ids[s, q])
+    thread_row      a thread a particle over its row, row-major
+    thread_slot     a thread a particle, the table slot-major (a warp's 32 particles read slot s in
+                    one transaction), blocks of --block threads, one a particle
+    thread_slot_32  the same in one-warp blocks striding over the list (the solver's from THREADS_FROM)
+    while_slot      thread_slot_32 with its row walked by a while loop of a stride known at run time
+    unrolled_slot   thread_slot_32 with 4 slots an iteration (guarded)
+    groupL          L lanes a particle (2, 4, 8: GPU only), their sums by a segmented scan or a
+                    reshaped tile
 
 Each variant's sums are checked against the others (the same floats up to summation order), then
 its iterations are captured in a graph and replayed. Not a test; GPU only in earnest (the CPU runs
 it for a check of the sums).
 
-    python3 bench/bench_water_rows.py --device cuda:0 --n 1500,6000,36000 [--shuffle]
+    python3 bench/bench_water_rows.py --device cuda:0 --n 1500,6000,36000 [--shuffle] [--variants lanes,thread_slot_32]
 """
 
 from __future__ import annotations
