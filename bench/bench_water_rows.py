@@ -1,9 +1,10 @@
 """How dfsph's Jacobi iteration should walk the water's table of neighbours on a GPU: a micro-benchmark.
 
-The solver's water passes (dfsph.stiffness, dfsph.apply_stiffness) give each listed particle a
-block of 32 lanes (one warp, neighbour_lanes), which share its row and add their sums with a
-tile_sum; the blocks (16 a multiprocessor) stride over the list. That was built for the grid walk
-(27 cells a particle). With the row and its pair terms kept (water_neighbours), a row is ~35
+The solver's water passes gave each listed particle a block of 32 lanes (one warp,
+neighbour_lanes), which share its row and add their sums with a tile_sum; the blocks (16 a
+multiprocessor) stride over the list. That was built for the grid walk (27 cells a particle);
+since 2026-12-25 dfsph's iterations (dfsph.stiffness, dfsph.apply_stiffness) take a thread a
+particle over deep water instead, as this measured. With the row and its pair terms kept (water_neighbours), a row is ~35
 slots: this times, on one synthetic block of water at rest spacing, one iteration (the stiffness
 pass, then the application) done these ways:
 
