@@ -293,3 +293,31 @@ def test_each_pass_over_the_table_sums_what_the_grid_walk_sums():
             else:
                 atol = 1e-5 * float(np.abs(b).max()) + (k_round if name == "stiffness" else 0.0)
                 np.testing.assert_allclose(a, b, rtol=0.0, atol=atol, err_msg=f"{name}: {what}")
+
+
+def test_deep_water_iterates_a_thread_a_particle_with_the_same_results():
+    # The CI-size statue with --fast (10.9k water: past THREADS_FROM) stores its table slot-major
+    # and takes a thread a particle in dfsph's iterations (neighbour_lanes.list_walk); with
+    # Solver.iterate_by_threads off, row-major and a warp a particle. On the CPU a block is one
+    # lane either way, so the runs are the same bit for bit: the path the GPU takes for deep water
+    # is the arithmetic the CPU tests. (On a GPU dfsph's runs are not compared state by state: see
+    # the module; each pass is, in test_each_pass_over_the_table_sums_what_the_grid_walk_sums.)
+    from ice_melt_sim.scene.fast import FAST_OVERRIDES
+
+    sims = []
+    for threads in (True, False):
+        sim = Simulation("statue_in_hot_water", overrides=list(FAST_OVERRIDES), device=DEVICE)
+        sim.solver.iterate_by_threads = threads
+        sim.step(2)
+        sims.append(sim)
+    deep, shallow = (s.solver.water_lists.neighbours for s in sims)
+    assert sims[0].last_stats.n_water >= THREADS_FROM
+    assert deep.slot_major and not shallow.slot_major
+    assert sims[0].solver.iterate_by_threads and not sims[1].solver.iterate_by_threads
+    if ON_CPU:
+        assert_same_runs([sims[0].state.x.numpy(), sims[0].state.v.numpy(), sims[0].enthalpy()],
+                         [sims[1].state.x.numpy(), sims[1].state.v.numpy(), sims[1].enthalpy()], DEVICE)
+    else:
+        # the same water, moved alike (its mean height to a tenth of a voxel)
+        z = [s.state.x.numpy()[: s.state.n][s.state.phase.numpy()[: s.state.n] == 1, 2].mean() for s in sims]
+        assert abs(z[0] - z[1]) < 0.1 * sims[0].model.params.d
