@@ -35,10 +35,10 @@ What each option changes, and why none is the default (the README's items on eac
   10 cm square tank unchanged (no solve there reaches 10 once warm). From the fourth iteration
   on (the option's default) the statue took 271, but the square tank's RMS rose to 0.59 % at
   1 s, past issue 11's 0.5 %; from the seventh, 301 and 0.50 %. Its step is taken in the
-  stiffness pass (no launch of its own), so where it never engages it costs nothing. Not yet
-  timed on a GPU in this form (an NVIDIA H200, 2026-12-23, with the warm start and from the
-  fourth iteration, a launch of its own: the statue 110.7 -> 69.1 ms a step). Not the default:
-  the warm start it builds on is not.
+  stiffness pass (no launch of its own), so where it never engages it costs nothing. On an
+  NVIDIA H200, 2026-12-25, rho 0 then 0.9 with the rest of these options: the statue 95.0 ->
+  65.4 ms a step, the pour 181.8 -> 176.6, the heater and the icicle the same launches either
+  way. Not the default: the warm start it builds on is not.
 - ``solver.heat_stepping=rkl1``: heat's sub-cycles as Runge-Kutta-Legendre stages where they are
   at most half the cycles; exact books, not monotone.
 - ``solver.heat_interval=contacts`` (``cfl`` until 2026-12-24): heat runs over the longest

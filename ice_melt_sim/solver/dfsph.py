@@ -39,7 +39,7 @@ from __future__ import annotations
 import warp as wp
 
 from .params import ICE, WATER, Params, add_reaction, grad_cubic, w_cubic
-from .neighbour_lanes import (DENSITY_THREADS_FROM, THREADS_FROM, box_cells, cell_point, list_walk, query_box, row_walk,
+from .neighbour_lanes import (DENSITY_THREADS_FROM, NEVER, THREADS_FROM, box_cells, cell_point, list_walk, query_box, row_walk,
                               tiled_blocks, vec8)
 from .sph import (FULL_NEIGHBOURHOOD, WaterLists, boundary_mass, density_mass, is_boundary, mark_near_water,
                   stop_at_domain)
@@ -67,7 +67,7 @@ ITERATIONS, ITERATIONS_NEXT, LAST_ERROR, OMEGA, OMEGA_NEXT, PASSES, PASSES_NEXT 
 # error), so no count is summed
 ERR_SPREAD = wp.constant(32)
 ERR_PART = wp.constant(7)
-ERR_SLOTS = 7 + 2 * 32
+ERR_SLOTS = ERR_PART + 2 * ERR_SPREAD
 WARM_STAYS_FROM = wp.constant(2)  # a warm density solve of this many iterations keeps the next warm (keep_warm)
 IMPLICIT_PRESSURE_MEMORY = wp.constant(10.0)  # substeps over which p_implicit averages (pressure_on_boundaries)
 
@@ -677,8 +677,8 @@ class PressureSolver:
         # the last K~ (Chebyshev's; none without it)
         self.k_eff = wp.zeros(cap if self.chebyshev_rho > 0.0 else 0, dtype=float, device=dev)
         self.lists: WaterLists | None = None  # this substep's (eval_density_alpha)
-        # the list's length from which an iteration takes a thread a particle (neighbour_lanes.list_walk;
-        # Solver.iterate_by_threads False: never)
+        # the list's length from which an iteration takes a thread a particle (neighbour_lanes.list_walk),
+        # over a slot-major table only (_by_threads_from)
         self.threads_from = THREADS_FROM
         self.density_threads_from = DENSITY_THREADS_FROM  # (the density pass's)
 
@@ -686,7 +686,7 @@ class PressureSolver:
         """The list length from which a pass takes a thread a particle: threads_from where the
         table is stored slot-major (water_neighbours.arrange), never where it is row-major (a
         thread a particle reading row-major rows was slower than the lanes: bench_water_rows)."""
-        return threads_from if self.lists.neighbours.slot_major else 2**31 - 1
+        return threads_from if self.lists.neighbours.slot_major else NEVER
 
     def last_solve(self) -> tuple[int, float]:
         """(iterations applied, mean error at the end) of the last solve: a host copy, for

@@ -11,7 +11,7 @@ from .colliders import ColliderRuntime
 from .drains import Drains
 from .model import Control, Model, State
 from .rigid_bodies import RigidBodies
-from .neighbour_lanes import DENSITY_THREADS_FROM, THREADS_FROM
+from .neighbour_lanes import NEVER, THREADS_FROM
 
 PHASES = ("neighbours", "heat", "phase_change", "sph", "interfacial_tension", "pressure", "contacts", "rigid_bodies",
           "colliders", "integrate")
@@ -197,17 +197,16 @@ class Solver:
     @property
     def iterate_by_threads(self) -> bool:
         """dfsph's iterations take a thread a particle over a list of neighbour_lanes.THREADS_FROM
-        or more (list_walk), its density pass over DENSITY_THREADS_FROM or more; False: a warp a
+        or more (list_walk), its density pass over DENSITY_THREADS_FROM or more, both only over a
+        slot-major table (WaterNeighbours.arrange); False: the table stays row-major, so a warp a
         particle however long the list (bench/ compares the two; the CPU's results are the same
         either way)."""
-        return self.dfsph is not None and self.dfsph.threads_from < 2**31 - 1
+        return self.dfsph is not None and self.water_lists.neighbours.slot_major_from < NEVER
 
     @iterate_by_threads.setter
     def iterate_by_threads(self, on: bool) -> None:
         if self.dfsph is not None:
-            self.dfsph.threads_from = THREADS_FROM if on else 2**31 - 1
-            self.dfsph.density_threads_from = DENSITY_THREADS_FROM if on else 2**31 - 1
-            self.water_lists.neighbours.slot_major_from = THREADS_FROM if on else 2**31 - 1
+            self.water_lists.neighbours.slot_major_from = THREADS_FROM if on else NEVER
 
     def reserve_water(self, n_water: int) -> None:
         """Room in the water's table of neighbours (water_neighbours) for the water a step begins
