@@ -39,11 +39,11 @@ from __future__ import annotations
 import warp as wp
 
 from .params import ICE, WATER, Params, add_reaction, grad_cubic, w_cubic
-from .neighbour_lanes import (DENSITY_THREADS_FROM, NEVER, THREADS_FROM, box_cells, cell_point, list_walk, query_box, row_walk,
+from .neighbour_lanes import (DENSITY_THREADS_FROM, THREADS_FROM, box_cells, cell_point, list_walk, query_box, row_walk,
                               tiled_blocks, vec8)
 from .sph import (FULL_NEIGHBOURHOOD, WaterLists, boundary_mass, density_mass, is_boundary, mark_near_water,
                   stop_at_domain)
-from .water_neighbours import list_water_particle, listed_count, record_neighbour, record_own_neighbour
+from .water_neighbours import NEIGHBOUR_REACH2, list_water_particle, listed_count, record_neighbour, record_own_neighbour
 
 wp.set_module_options({"enable_backward": False})
 
@@ -157,25 +157,30 @@ def density_alpha(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.ar
         c = c0
         while c < box_cells(nc):
             for j in wp.hash_grid_query(grid, cell_point(lo, nc, c, h), 0.0):
-                ph = phase[j]
-                mj = density_mass(ph, mass[j], p)
                 dx = xi - x[j]
-                mark_near_water(j, ph, dx, p, near_water)
-                s += mj * w_density(dx, p)
-                slot = int(-1)
-                if by_threads != 0:
-                    slot, listed = record_own_neighbour(nbr_ids, q, i, j, dx, h, listed)
-                else:
-                    slot = record_neighbour(nbr_ids, nbr_count, q, i, j, dx, h)
-                if slot >= 0 and q < terms.shape[0]:
-                    terms[q, slot] = pair_term(ph, mj, dx, p)
-                if j != i and mj > 0.0:
-                    g = mj * grad_w(dx, p)
-                    if ph == WATER:
-                        g_w += g
-                        g2 += mi / mj * wp.dot(g, g)
+                # ~6 in 7 of the 27 cells' candidates lie beyond reach, where every term below is
+                # exactly zero (w and grad W vanish from r_e on, and nothing is marked or listed
+                # past NEIGHBOUR_REACH2): their phase and mass are not loaded (the same sums, bit
+                # for bit)
+                if wp.dot(dx, dx) < NEIGHBOUR_REACH2 * h * h:
+                    ph = phase[j]
+                    mj = density_mass(ph, mass[j], p)
+                    mark_near_water(j, ph, dx, p, near_water)
+                    s += mj * w_density(dx, p)
+                    slot = int(-1)
+                    if by_threads != 0:
+                        slot, listed = record_own_neighbour(nbr_ids, q, i, j, dx, h, listed)
                     else:
-                        g_b += g
+                        slot = record_neighbour(nbr_ids, nbr_count, q, i, j, dx, h)
+                    if slot >= 0 and q < terms.shape[0]:
+                        terms[q, slot] = pair_term(ph, mj, dx, p)
+                    if j != i and mj > 0.0:
+                        g = mj * grad_w(dx, p)
+                        if ph == WATER:
+                            g_w += g
+                            g2 += mi / mj * wp.dot(g, g)
+                        else:
+                            g_b += g
             c += c_step
         tot = vec8(s, g_w[0], g_w[1], g_w[2], g_b[0], g_b[1], g_b[2], g2)
         if by_threads != 0:
@@ -578,37 +583,42 @@ def push_on_boundary(j: int, xi: wp.vec3, mki: float, x: wp.array[wp.vec3], phas
 @wp.kernel
 def pressure_on_boundaries(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], phase: wp.array[wp.int32],
                            mass: wp.array[float], k_sum: wp.array[float], f_react: wp.array2d[wp.int64],
-                           nbr_ids: wp.array2d[wp.int32], nbr_count: wp.array[wp.int32],
+                           threads_from: int, nbr_ids: wp.array2d[wp.int32], nbr_count: wp.array[wp.int32],
                            water_ids: wp.array[wp.int32],
                            counts: wp.array[wp.int32], blocks: int):
     """f_b += sum_i m_i m_b (1 + mirror) K_i grad W_ib: what the pressure of the water does to the
     boundary particles [N] (minus the momentum per second the boundary gave the water), from each
     listed water particle's row of neighbours (or its cells), the reaction of the push its velocity
     took (push_term). The boundary list was walked for it, a grid query of 27 cells per boundary
-    particle: the same pairs, now in another order (on the CPU the water list's)."""
+    particle: the same pairs, now in another order (on the CPU the water list's). A warp a
+    particle, or a thread a particle from threads_from listed on (WaterLists.threads_from); the
+    reactions are fixed point, so their sums do not depend on the order either way."""
     b, lane = wp.tid()
     h = p.support_radius_m
-    q = b
-    while q < counts[0]:
+    n_listed = counts[0]
+    by_threads = int(n_listed >= threads_from)
+    q, q_step = list_walk(b, lane, blocks, by_threads)
+    s0, s_step = row_walk(lane, by_threads)
+    while q < n_listed:
         i = water_ids[q]
         mki = mass[i] * k_sum[i]
         if mki != 0.0:
             xi = x[i]
             n = listed_count(nbr_ids, nbr_count, q)
             if n >= 0:
-                s = lane
+                s = s0
                 while s < n:
                     push_on_boundary(nbr_ids[q, s], xi, mki, x, phase, p, f_react)
-                    s += wp.block_dim()
+                    s += s_step
             else:
                 lo, nc = query_box(xi, h)
-                c = lane
+                c = s0
                 while c < box_cells(nc):
                     for j in wp.hash_grid_query(grid, cell_point(lo, nc, c, h), 0.0):
                         if j != i:
                             push_on_boundary(j, xi, mki, x, phase, p, f_react)
-                    c += wp.block_dim()
-        q += blocks
+                    c += s_step
+        q += q_step
 
 
 @wp.kernel
@@ -683,10 +693,8 @@ class PressureSolver:
         self.density_threads_from = DENSITY_THREADS_FROM  # (the density pass's)
 
     def _by_threads_from(self, threads_from: int) -> int:
-        """The list length from which a pass takes a thread a particle: threads_from where the
-        table is stored slot-major (water_neighbours.arrange), never where it is row-major (a
-        thread a particle reading row-major rows was slower than the lanes: bench_water_rows)."""
-        return threads_from if self.lists.neighbours.slot_major else NEVER
+        """The list length from which a pass takes a thread a particle (WaterLists.threads_from)."""
+        return self.lists.threads_from(threads_from)
 
     def last_solve(self) -> tuple[int, float]:
         """(iterations applied, mean error at the end) of the last solve: a host copy, for
@@ -755,7 +763,8 @@ class PressureSolver:
         params.add_reaction)."""
         m = self.model
         self.lists.launch(pressure_on_boundaries, m.device, [
-            grid.id, m.params, state.x, state.phase, m.mass, self.k_sum, f_react, *self.lists.table])
+            grid.id, m.params, state.x, state.phase, m.mass, self.k_sum, f_react, self.lists.threads_from(),
+            *self.lists.table])
 
     def eval_advance_velocity(self, state, acc, dt: float, rho: wp.array) -> None:
         """v* for the water, the density solve's state reset (its first thread) and its warm start."""

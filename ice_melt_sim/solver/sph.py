@@ -55,7 +55,7 @@ import warp as wp
 
 from .contact import in_face_cell, lattice_rotation
 from .interfacial_tension import tension_term
-from .neighbour_lanes import LANES, block_count, box_cells, cell_point, query_box, vec6
+from .neighbour_lanes import LANES, NEVER, THREADS_FROM, block_count, box_cells, cell_point, list_walk, query_box, row_walk, vec6
 from .params import ICE, RIGID, WATER, Params, add_reaction, face_open, grad_spiky, lap_viscosity, lattice_axis, w_poly6
 from .water_neighbours import NEIGHBOUR_REACH2, WaterNeighbours, list_water_particle, listed_count, record_neighbour
 
@@ -300,7 +300,7 @@ def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[w
                  rho: wp.array[float], pressure: wp.array[float],
                  p_implicit: wp.array[float], water_friction: wp.array[float],
                  with_tension: int, acc: wp.array[wp.vec3], f_react: wp.array2d[wp.int64],
-                 nbr_ids: wp.array2d[wp.int32], nbr_count: wp.array[wp.int32],
+                 threads_from: int, nbr_ids: wp.array2d[wp.int32], nbr_count: wp.array[wp.int32],
                  water_ids: wp.array[wp.int32], counts: wp.array[wp.int32],
                  blocks: int):
     """acc [m/s^2] of the listed water particles, and the force [N] the water exerts on the boundary
@@ -317,13 +317,17 @@ def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[w
     p_implicit [Pa]: the running mean of the pressure dfsph's solve applied to each water particle
     (zeros with the weakly compressible models), which bounds the hydrostatic step.
     A water particle walks its row of neighbours where the density pass made one (water_neighbours),
-    else its cells."""
+    else its cells; a warp a particle, or a thread a particle from threads_from listed on
+    (WaterLists.threads_from: over deep water's slot-major table, as dfsph's iterations)."""
     b, lane = wp.tid()
     h = p.support_radius_m
     h2 = h * h
     mb = boundary_mass(p)
-    k = b
-    while k < counts[0]:
+    n_listed = counts[0]
+    by_threads = int(n_listed >= threads_from)
+    k, k_step = list_walk(b, lane, blocks, by_threads)
+    t0, t_step = row_walk(lane, by_threads)
+    while k < n_listed:
         i = water_ids[k]
         ph_i = phase[i]
         xi = x[i]
@@ -335,7 +339,7 @@ def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[w
         ft = wp.vec3(0.0)  # Eq. 4 [N]
         n = listed_count(nbr_ids, nbr_count, k)
         if n >= 0:
-            t = lane
+            t = t0
             while t < n:
                 j = nbr_ids[k, t]
                 aw, fw = water_pair_forces(i, j, xi, vi, ph_i, rho_i, pr_i, x, v, phase, mass, rho, pressure,
@@ -343,10 +347,10 @@ def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[w
                 react_on_boundary(j, phase, mi * aw + fw, f_react, p)
                 a += aw
                 ft += fw
-                t += wp.block_dim()
+                t += t_step
         else:
             lo, nc = query_box(xi, h)
-            c = lane
+            c = t0
             while c < box_cells(nc):
                 for j in wp.hash_grid_query(grid, cell_point(lo, nc, c, h), 0.0):
                     if j != i:
@@ -355,11 +359,13 @@ def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[w
                         react_on_boundary(j, phase, mi * aw + fw, f_react, p)
                         a += aw
                         ft += fw
-                c += wp.block_dim()
-        tot = wp.tile_sum(wp.tile(vec6(a[0], a[1], a[2], ft[0], ft[1], ft[2]), preserve_type=True))[0]
-        if lane == 0:
+                c += t_step
+        tot = vec6(a[0], a[1], a[2], ft[0], ft[1], ft[2])
+        if by_threads == 0:
+            tot = wp.tile_sum(wp.tile(tot, preserve_type=True))[0]
+        if by_threads != 0 or lane == 0:
             acc[i] = wp.vec3(tot[0], tot[1], tot[2]) + wp.vec3(tot[3], tot[4], tot[5]) / mi
-        k += blocks
+        k += k_step
 
 
 @wp.func
@@ -521,21 +527,22 @@ def project_out_cells(grid: wp.uint64, i: int, xi: wp.vec3, vi: wp.vec3, lo: wp.
 
 
 @wp.func
-def close_in_cells(grid: wp.uint64, xi: wp.vec3, lo: wp.vec3i, nc: wp.vec3i, lane: int, rc: float, h: float,
-                   phase: wp.array[wp.int32], x: wp.array[wp.vec3], faces: Faces, p: Params):
-    """This lane's share of the boundary particles closer than rc to xi, over its cells of the
-    query's box: (how many, the last one, a bit per cell that holds one)."""
+def close_in_cells(grid: wp.uint64, xi: wp.vec3, lo: wp.vec3i, nc: wp.vec3i, c0: int, c_step: int, rc: float,
+                   h: float, phase: wp.array[wp.int32], x: wp.array[wp.vec3], faces: Faces, p: Params):
+    """This lane's share (cells c0, c0 + c_step, ...: neighbour_lanes.row_walk) of the boundary
+    particles closer than rc to xi, over the query's box: (how many, the last one, a bit per cell
+    that holds one)."""
     mine = int(0)
     jc = int(-1)
     cells = int(0)  # bit c: cell c of the box holds one (a box has at most 27 cells)
-    c = lane
+    c = c0
     while c < box_cells(nc):
         for j in wp.hash_grid_query(grid, cell_point(lo, nc, c, h), 0.0):
             if closer_than(j, xi, rc, phase, x, faces, p):
                 mine += 1
                 jc = j
                 cells = cells | (1 << c)
-        c += wp.block_dim()
+        c += c_step
     return mine, jc, cells
 
 
@@ -549,7 +556,7 @@ ROW_MOVE_MAX_OVER_D = wp.constant(0.4)
 @wp.kernel
 def keep_out_of_boundaries(grid: wp.uint64, p: Params, dt: float, phase: wp.array[wp.int32], mass: wp.array[float],
                            x: wp.array[wp.vec3], v: wp.array[wp.vec3], f_react: wp.array2d[wp.int64], faces: Faces,
-                           nbr_ids: wp.array2d[wp.int32], nbr_count: wp.array[wp.int32],
+                           threads_from: int, nbr_ids: wp.array2d[wp.int32], nbr_count: wp.array[wp.int32],
                            water_ids: wp.array[wp.int32], counts: wp.array[wp.int32], blocks: int):
     """No-penetration: a water particle closer than r_c = 0.75 d to a boundary particle is moved
     back to r_c and loses its velocity towards it (relative to the boundary particle's).
@@ -575,14 +582,18 @@ def keep_out_of_boundaries(grid: wp.uint64, p: Params, dt: float, phase: wp.arra
     the pass's cost, 50-150 us a launch on an H200/H100 wherever water rests on ice); the same
     result bit for bit in all three cases. Counting over the row (35-40 neighbours) instead of the
     27 cells (some 200 candidates) is the same count: the row holds every boundary particle that can
-    be that close. (In place: x and v are only read at boundary particles, which this pass does not
-    move.)"""
+    be that close. From threads_from listed on (WaterLists.threads_from: deep water) a thread
+    takes a particle, counts, marks and projects alone, in the same order: the same result. (In
+    place: x and v are only read at boundary particles, which this pass does not move.)"""
     b, lane = wp.tid()
     rc = 0.75 * p.d
     h = p.support_radius_m
     lim = ROW_MOVE_MAX_OVER_D * p.d
-    k = b
-    while k < counts[0]:
+    n_listed = counts[0]
+    by_threads = int(n_listed >= threads_from)
+    k, k_step = list_walk(b, lane, blocks, by_threads)
+    t0, t_step = row_walk(lane, by_threads)
+    while k < n_listed:
         i = water_ids[k]
         xi = x[i]
         vi = v[i]
@@ -593,16 +604,18 @@ def keep_out_of_boundaries(grid: wp.uint64, p: Params, dt: float, phase: wp.arra
         jc = int(-1)
         cells = int(0)
         if by_row:
-            t = lane
+            t = t0
             while t < n:
                 j = nbr_ids[k, t]
                 if closer_than(j, xi, rc, phase, x, faces, p):
                     mine += 1
                     jc = j
-                t += wp.block_dim()
+                t += t_step
         else:
-            mine, jc, cells = close_in_cells(grid, xi, lo, nc, lane, rc, h, phase, x, faces, p)
-        close = wp.tile_sum(wp.tile(mine))[0]  # (read by every lane: the read synchronises the block)
+            mine, jc, cells = close_in_cells(grid, xi, lo, nc, t0, t_step, rc, h, phase, x, faces, p)
+        close = mine
+        if by_threads == 0:
+            close = wp.tile_sum(wp.tile(mine))[0]  # (read by every lane: the read synchronises the block)
         if close == 1 and mine == 1:
             g = gap_to(jc, xi, rc, phase, x, faces, p)
             shift, vo = project_from(i, jc, g, rc, vi, dt, mass, v, f_react, p)
@@ -613,14 +626,16 @@ def keep_out_of_boundaries(grid: wp.uint64, p: Params, dt: float, phase: wp.arra
             # the box (the row does not say which cell of the grid holds a particle); the lanes'
             # cells are disjoint, so the sum of their bits is the union
             if by_row:
-                _m, _j, cells = close_in_cells(grid, xi, lo, nc, lane, rc, h, phase, x, faces, p)
-            marked = wp.tile_sum(wp.tile(cells))[0]
-            if lane == 0:
+                _m, _j, cells = close_in_cells(grid, xi, lo, nc, t0, t_step, rc, h, phase, x, faces, p)
+            marked = cells
+            if by_threads == 0:
+                marked = wp.tile_sum(wp.tile(cells))[0]
+            if by_threads != 0 or lane == 0:
                 xo, vo = project_out_cells(grid, i, xi, vi, lo, nc, marked, p, dt, phase, mass, x, v, f_react,
                                            faces)
                 x[i] = xo
                 v[i] = vo
-        k += blocks
+        k += k_step
 
 
 class WaterLists:
@@ -641,6 +656,13 @@ class WaterLists:
     @property
     def table(self) -> tuple[wp.array, wp.array]:
         return self.neighbours.arrays()
+
+    def threads_from(self, n: int = THREADS_FROM) -> int:
+        """The list length from which a listed pass takes a thread a particle (list_walk): n where
+        the table is stored slot-major (water_neighbours.arrange: deep water, dfsph), never where
+        it is row-major (a thread a particle reading row-major rows was slower than the lanes:
+        bench/bench_water_rows.py)."""
+        return n if self.neighbours.slot_major else NEVER
 
     def launch(self, kernel, device, inputs) -> None:
         """kernel(*inputs, water_ids, counts, blocks): LANES threads per listed particle."""
@@ -676,7 +698,7 @@ def eval_fluid_forces(model, state, grid: wp.HashGrid, rho: wp.array, pressure: 
     too, in the same pass."""
     lists.launch(fluid_forces, model.device, [
         grid.id, model.params, state.x, state.v, state.phase, model.mass, rho, pressure, p_implicit, model.water_friction,
-        int(with_tension), acc, f_react, *lists.table])
+        int(with_tension), acc, f_react, lists.threads_from(), *lists.table])
 
 
 def eval_integrate_water(model, state, acc: wp.array, dt: float) -> None:
@@ -699,7 +721,8 @@ def eval_keep_out_of_boundaries(model, state, grid: wp.HashGrid, dt: float, f_re
     particle (boundary_gap: off a rigid particle's open voxel faces, along their normals); the momentum
     it took is added to f_react of the boundary particles (see apply_reactions)."""
     lists.launch(keep_out_of_boundaries, model.device, [
-        grid.id, model.params, dt, state.phase, model.mass, state.x, state.v, f_react, faces, *lists.table])
+        grid.id, model.params, dt, state.phase, model.mass, state.x, state.v, f_react, faces, lists.threads_from(),
+        *lists.table])
 
 
 @wp.kernel
