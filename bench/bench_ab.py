@@ -29,6 +29,9 @@ Switches (each a solver attribute the graphs bake in):
 - lane_blocks: the water's listed passes over 16 (neighbour_lanes.BLOCKS_PER_SM), 32 and 64 blocks
   of one warp a multiprocessor (16 one-warp blocks are a quarter of an H100 SM's 64 warps: the
   grid walks of a block are dependent reads, and more warps in flight may hide them).
+- density_blocks: the same for dfsph's density pass alone (its 27 cells a particle).
+- water_threads: the fluid forces a thread a particle over deep water's slot-major table from
+  8,192 or 49,152 listed water particles on, or by the lanes always.
 """
 
 from __future__ import annotations
@@ -88,7 +91,22 @@ def _lane_blocks(sim, per_sm: int) -> None:
     multiprocessor (neighbour_lanes.BLOCKS_PER_SM: 16), each block striding over the list."""
     from ice_melt_sim.solver.neighbour_lanes import block_count
 
-    sim.solver.water_lists.blocks = block_count(sim.model.capacity, sim.device, per_sm)
+    lists = sim.solver.water_lists
+    lists.blocks = lists.density_blocks = block_count(sim.model.capacity, sim.device, per_sm)
+
+
+def _density_blocks(sim, per_sm: int) -> None:
+    """dfsph's density pass alone (sph.WaterLists.density_blocks) over per_sm one-warp blocks a
+    multiprocessor."""
+    from ice_melt_sim.solver.neighbour_lanes import block_count
+
+    sim.solver.water_lists.density_blocks = block_count(sim.model.capacity, sim.device, per_sm)
+
+
+def _water_threads(sim, threads_from: int) -> None:
+    """The fluid forces (sph.fluid_forces) a thread a particle from threads_from listed water on,
+    over a slot-major table (sph.WaterLists.forces_threads_from)."""
+    sim.solver.water_lists.forces_threads_from = threads_from
 
 
 SWITCHES = {"heat_rows": (("rows kept", lambda sim: _heat_rows(sim, True)),
@@ -106,7 +124,12 @@ SWITCHES = {"heat_rows": (("rows kept", lambda sim: _heat_rows(sim, True)),
             "graph_granularity": (("substep graphs", lambda sim: _graph_granularity(sim, "substep")),
                                   ("a step's graph", lambda sim: _graph_granularity(sim, "step"))),
             "lane_blocks": tuple((f"{k} blocks a multiprocessor", lambda sim, k=k: _lane_blocks(sim, k))
-                                 for k in (16, 32, 64))}
+                                 for k in (16, 32, 64)),
+            "density_blocks": tuple((f"{k} blocks a multiprocessor", lambda sim, k=k: _density_blocks(sim, k))
+                                    for k in (16, 32, 64)),
+            "water_threads": tuple((label, lambda sim, k=k: _water_threads(sim, k))
+                                   for label, k in (("fluid forces a thread a particle from 8192", 8192),
+                                                    ("from 49152", 49152), ("lanes", 2**31 - 1)))}
 
 
 def bench_scene(name: str, device: str, switch: str, run_in: int, reps: int, steps: int, extra) -> dict:

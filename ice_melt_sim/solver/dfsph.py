@@ -716,7 +716,8 @@ class PressureSolver:
         lists.launch(density_alpha, m.device, [grid.id, m.params, state.x, state.phase, m.mass, rho, self.alpha,
                                                near_water, self.err, self.running,
                                                self._by_threads_from(self.density_threads_from),
-                                               lists.neighbours.pair_terms(), *lists.table])
+                                               lists.neighbours.pair_terms(), *lists.table],
+                    blocks=lists.density_blocks)
 
     def _solve(self, state, grid, rho, dt, divergence: bool, tolerance: float, min_iterations: int) -> None:
         """Jacobi iterations until the tolerance or max_iterations, as a device-side loop
@@ -763,8 +764,8 @@ class PressureSolver:
         params.add_reaction)."""
         m = self.model
         self.lists.launch(pressure_on_boundaries, m.device, [
-            grid.id, m.params, state.x, state.phase, m.mass, self.k_sum, f_react, self.lists.threads_from(),
-            *self.lists.table])
+            grid.id, m.params, state.x, state.phase, m.mass, self.k_sum, f_react,
+            self._by_threads_from(self.threads_from), *self.lists.table])
 
     def eval_advance_velocity(self, state, acc, dt: float, rho: wp.array) -> None:
         """v* for the water, the density solve's state reset (its first thread) and its warm start."""

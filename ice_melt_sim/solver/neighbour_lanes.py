@@ -35,6 +35,10 @@ THREADS_FROM = 8192
 # the statue's (36.7k water) 7.1 -> 9.1 ms a step and the pour's (58.8k) 35.1 -> 29.5 (NVIDIA H200,
 # 2026-12-25), so it takes one only over longer lists
 DENSITY_THREADS_FROM = 49152
+# the fluid forces (sph.fluid_forces: heavier pairs, more registers) likewise: a thread a particle cost
+# the statue's (36.9k water) 2.10 -> 2.31 ms a step and saved the pour's (120k) 16.9 -> 14.0 (NVIDIA
+# H200, 2026-12-25, bench_ab.py --switch water_threads)
+FORCES_THREADS_FROM = 49152
 NEVER = 2**31 - 1  # a list length no list reaches (a *_FROM threshold switched off)
 
 vec6 = wp.types.vector(length=6, dtype=float)  # the lanes' partial sums, added in one tile_sum

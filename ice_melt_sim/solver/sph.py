@@ -55,7 +55,8 @@ import warp as wp
 
 from .contact import in_face_cell, lattice_rotation
 from .interfacial_tension import tension_term
-from .neighbour_lanes import LANES, NEVER, THREADS_FROM, block_count, box_cells, cell_point, list_walk, query_box, row_walk, vec6
+from .neighbour_lanes import (FORCES_THREADS_FROM, LANES, NEVER, THREADS_FROM, block_count, box_cells, cell_point,
+                              list_walk, query_box, row_walk, vec6)
 from .params import ICE, RIGID, WATER, Params, add_reaction, face_open, grad_spiky, lap_viscosity, lattice_axis, w_poly6
 from .water_neighbours import NEIGHBOUR_REACH2, WaterNeighbours, list_water_particle, listed_count, record_neighbour
 
@@ -338,7 +339,16 @@ def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[w
         a = wp.vec3(0.0)
         ft = wp.vec3(0.0)  # Eq. 4 [N]
         n = listed_count(nbr_ids, nbr_count, k)
-        if n >= 0:
+        if n >= 0 and by_threads != 0:
+            # (a loop of stride 1 the compiler sees: dfsph.stiffness)
+            for t in range(n):
+                j = nbr_ids[k, t]
+                aw, fw = water_pair_forces(i, j, xi, vi, ph_i, rho_i, pr_i, x, v, phase, mass, rho, pressure,
+                                           p_implicit, water_friction, with_tension, h2, mb, p)
+                react_on_boundary(j, phase, mi * aw + fw, f_react, p)
+                a += aw
+                ft += fw
+        elif n >= 0:
             t = t0
             while t < n:
                 j = nbr_ids[k, t]
@@ -527,22 +537,21 @@ def project_out_cells(grid: wp.uint64, i: int, xi: wp.vec3, vi: wp.vec3, lo: wp.
 
 
 @wp.func
-def close_in_cells(grid: wp.uint64, xi: wp.vec3, lo: wp.vec3i, nc: wp.vec3i, c0: int, c_step: int, rc: float,
-                   h: float, phase: wp.array[wp.int32], x: wp.array[wp.vec3], faces: Faces, p: Params):
-    """This lane's share (cells c0, c0 + c_step, ...: neighbour_lanes.row_walk) of the boundary
-    particles closer than rc to xi, over the query's box: (how many, the last one, a bit per cell
-    that holds one)."""
+def close_in_cells(grid: wp.uint64, xi: wp.vec3, lo: wp.vec3i, nc: wp.vec3i, lane: int, rc: float, h: float,
+                   phase: wp.array[wp.int32], x: wp.array[wp.vec3], faces: Faces, p: Params):
+    """This lane's share of the boundary particles closer than rc to xi, over its cells of the
+    query's box: (how many, the last one, a bit per cell that holds one)."""
     mine = int(0)
     jc = int(-1)
     cells = int(0)  # bit c: cell c of the box holds one (a box has at most 27 cells)
-    c = c0
+    c = lane
     while c < box_cells(nc):
         for j in wp.hash_grid_query(grid, cell_point(lo, nc, c, h), 0.0):
             if closer_than(j, xi, rc, phase, x, faces, p):
                 mine += 1
                 jc = j
                 cells = cells | (1 << c)
-        c += c_step
+        c += wp.block_dim()
     return mine, jc, cells
 
 
@@ -556,7 +565,7 @@ ROW_MOVE_MAX_OVER_D = wp.constant(0.4)
 @wp.kernel
 def keep_out_of_boundaries(grid: wp.uint64, p: Params, dt: float, phase: wp.array[wp.int32], mass: wp.array[float],
                            x: wp.array[wp.vec3], v: wp.array[wp.vec3], f_react: wp.array2d[wp.int64], faces: Faces,
-                           threads_from: int, nbr_ids: wp.array2d[wp.int32], nbr_count: wp.array[wp.int32],
+                           nbr_ids: wp.array2d[wp.int32], nbr_count: wp.array[wp.int32],
                            water_ids: wp.array[wp.int32], counts: wp.array[wp.int32], blocks: int):
     """No-penetration: a water particle closer than r_c = 0.75 d to a boundary particle is moved
     back to r_c and loses its velocity towards it (relative to the boundary particle's).
@@ -582,18 +591,14 @@ def keep_out_of_boundaries(grid: wp.uint64, p: Params, dt: float, phase: wp.arra
     the pass's cost, 50-150 us a launch on an H200/H100 wherever water rests on ice); the same
     result bit for bit in all three cases. Counting over the row (35-40 neighbours) instead of the
     27 cells (some 200 candidates) is the same count: the row holds every boundary particle that can
-    be that close. From threads_from listed on (WaterLists.threads_from: deep water) a thread
-    takes a particle, counts, marks and projects alone, in the same order: the same result. (In
-    place: x and v are only read at boundary particles, which this pass does not move.)"""
+    be that close. (In place: x and v are only read at boundary particles, which this pass does not
+    move.)"""
     b, lane = wp.tid()
     rc = 0.75 * p.d
     h = p.support_radius_m
     lim = ROW_MOVE_MAX_OVER_D * p.d
-    n_listed = counts[0]
-    by_threads = int(n_listed >= threads_from)
-    k, k_step = list_walk(b, lane, blocks, by_threads)
-    t0, t_step = row_walk(lane, by_threads)
-    while k < n_listed:
+    k = b
+    while k < counts[0]:
         i = water_ids[k]
         xi = x[i]
         vi = v[i]
@@ -604,18 +609,16 @@ def keep_out_of_boundaries(grid: wp.uint64, p: Params, dt: float, phase: wp.arra
         jc = int(-1)
         cells = int(0)
         if by_row:
-            t = t0
+            t = lane
             while t < n:
                 j = nbr_ids[k, t]
                 if closer_than(j, xi, rc, phase, x, faces, p):
                     mine += 1
                     jc = j
-                t += t_step
+                t += wp.block_dim()
         else:
-            mine, jc, cells = close_in_cells(grid, xi, lo, nc, t0, t_step, rc, h, phase, x, faces, p)
-        close = mine
-        if by_threads == 0:
-            close = wp.tile_sum(wp.tile(mine))[0]  # (read by every lane: the read synchronises the block)
+            mine, jc, cells = close_in_cells(grid, xi, lo, nc, lane, rc, h, phase, x, faces, p)
+        close = wp.tile_sum(wp.tile(mine))[0]  # (read by every lane: the read synchronises the block)
         if close == 1 and mine == 1:
             g = gap_to(jc, xi, rc, phase, x, faces, p)
             shift, vo = project_from(i, jc, g, rc, vi, dt, mass, v, f_react, p)
@@ -626,16 +629,14 @@ def keep_out_of_boundaries(grid: wp.uint64, p: Params, dt: float, phase: wp.arra
             # the box (the row does not say which cell of the grid holds a particle); the lanes'
             # cells are disjoint, so the sum of their bits is the union
             if by_row:
-                _m, _j, cells = close_in_cells(grid, xi, lo, nc, t0, t_step, rc, h, phase, x, faces, p)
-            marked = cells
-            if by_threads == 0:
-                marked = wp.tile_sum(wp.tile(cells))[0]
-            if by_threads != 0 or lane == 0:
+                _m, _j, cells = close_in_cells(grid, xi, lo, nc, lane, rc, h, phase, x, faces, p)
+            marked = wp.tile_sum(wp.tile(cells))[0]
+            if lane == 0:
                 xo, vo = project_out_cells(grid, i, xi, vi, lo, nc, marked, p, dt, phase, mass, x, v, f_react,
                                            faces)
                 x[i] = xo
                 v[i] = vo
-        k += k_step
+        k += blocks
 
 
 class WaterLists:
@@ -652,6 +653,11 @@ class WaterLists:
         self.water_ids = wp.zeros(max(capacity, 1), dtype=wp.int32, device=device)
         self.counts = wp.zeros(1, dtype=wp.int32, device=device)
         self.blocks = block_count(capacity, device)
+        # blocks of the density pass (dfsph.density_alpha: 27 cells a particle, its lanes' reads
+        # dependent; bench_ab.py's density_blocks), and the list length from which the fluid
+        # forces take a thread a particle (threads_from; bench_ab.py's water_threads)
+        self.density_blocks = self.blocks
+        self.forces_threads_from = FORCES_THREADS_FROM
 
     @property
     def table(self) -> tuple[wp.array, wp.array]:
@@ -664,10 +670,12 @@ class WaterLists:
         bench/bench_water_rows.py)."""
         return n if self.neighbours.slot_major else NEVER
 
-    def launch(self, kernel, device, inputs) -> None:
-        """kernel(*inputs, water_ids, counts, blocks): LANES threads per listed particle."""
-        wp.launch_tiled(kernel, dim=[self.blocks], device=device,
-                        inputs=[*inputs, self.water_ids, self.counts, self.blocks], block_dim=LANES)
+    def launch(self, kernel, device, inputs, blocks: int | None = None) -> None:
+        """kernel(*inputs, water_ids, counts, blocks) over blocks of LANES threads (self.blocks
+        unless given), which stride over the list."""
+        blocks = self.blocks if blocks is None else blocks
+        wp.launch_tiled(kernel, dim=[blocks], device=device,
+                        inputs=[*inputs, self.water_ids, self.counts, blocks], block_dim=LANES)
 
 
 def eval_density_pressure(model, state, grid: wp.HashGrid, rho: wp.array, pressure: wp.array,
@@ -698,7 +706,7 @@ def eval_fluid_forces(model, state, grid: wp.HashGrid, rho: wp.array, pressure: 
     too, in the same pass."""
     lists.launch(fluid_forces, model.device, [
         grid.id, model.params, state.x, state.v, state.phase, model.mass, rho, pressure, p_implicit, model.water_friction,
-        int(with_tension), acc, f_react, lists.threads_from(), *lists.table])
+        int(with_tension), acc, f_react, lists.threads_from(lists.forces_threads_from), *lists.table])
 
 
 def eval_integrate_water(model, state, acc: wp.array, dt: float) -> None:
@@ -721,8 +729,7 @@ def eval_keep_out_of_boundaries(model, state, grid: wp.HashGrid, dt: float, f_re
     particle (boundary_gap: off a rigid particle's open voxel faces, along their normals); the momentum
     it took is added to f_react of the boundary particles (see apply_reactions)."""
     lists.launch(keep_out_of_boundaries, model.device, [
-        grid.id, model.params, dt, state.phase, model.mass, state.x, state.v, f_react, faces, lists.threads_from(),
-        *lists.table])
+        grid.id, model.params, dt, state.phase, model.mass, state.x, state.v, f_react, faces, *lists.table])
 
 
 @wp.kernel
