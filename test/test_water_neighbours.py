@@ -25,7 +25,7 @@ import pytest
 
 from conftest import DEVICE, assert_same_runs
 from ice_melt_sim.solver import Simulation, sph
-from ice_melt_sim.solver.neighbour_lanes import DENSITY_THREADS_FROM, THREADS_FROM
+from ice_melt_sim.solver.neighbour_lanes import DENSITY_THREADS_FROM, FORCES_THREADS_FROM, THREADS_FROM
 from ice_melt_sim.solver.water_neighbours import MIN_ROWS, slots_for
 from scenes import box, floating_block, scene
 
@@ -183,8 +183,9 @@ def test_water_listed_past_the_rows_walks_the_grid_until_more_are_reserved(model
 def test_each_pass_over_the_table_sums_what_the_grid_walk_sums():
     # From one state of the tank with the floating block (3 steps in: water and block moving),
     # dfsph's density pass fills the table; then a stiffness pass (density mode), an application
-    # of the same stiffness and the fluid forces each run twice from the same inputs, over the
-    # rows and over the grid. On the CPU bit for bit; on a GPU to rounding (see the module).
+    # of the same stiffness, the pressure it puts on the boundaries and the fluid forces each run
+    # twice from the same inputs, over the rows and over the grid. On the CPU bit for bit; on a
+    # GPU to rounding (see the module).
     import warp as wp
 
     from ice_melt_sim.solver import dfsph
@@ -239,6 +240,12 @@ def test_each_pass_over_the_table_sums_what_the_grid_walk_sums():
         pr._apply(s, sv.grid, dt, 0, 0.0, 0)  # (no decision: K applied as it is)
         nb.terms = m_terms
         dv = s.v.numpy()[: s.n] - v0.numpy()[: s.n]
+        # the pressure those stiffnesses put on the boundaries (from k_sum, as the application added it)
+        s.f_fluid.zero_()
+        sv.f_react.zero_()
+        pr.eval_boundary_forces(s, sv.grid, sv.f_react)
+        sph.apply_reactions(m, s, sv.f_react)
+        f_push = s.f_fluid.numpy()[: s.n].copy()
         wp.copy(s.v, v0)
         sv.acc.zero_()
         s.f_fluid.zero_()
@@ -246,7 +253,7 @@ def test_each_pass_over_the_table_sums_what_the_grid_walk_sums():
         sph.eval_fluid_forces(m, s, sv.grid, sv.rho, sv.pressure, sv.p_implicit, lists, sv.acc, sv.f_react,
                               with_tension=True)
         sph.apply_reactions(m, s, sv.f_react)
-        out = [k, err, dv, sv.acc.numpy()[: s.n].copy(), s.f_fluid.numpy()[: s.n].copy()]
+        out = [k, err, dv, f_push, sv.acc.numpy()[: s.n].copy(), s.f_fluid.numpy()[: s.n].copy()]
         nb.enabled = True
         return out
 
@@ -260,10 +267,11 @@ def test_each_pass_over_the_table_sums_what_the_grid_walk_sums():
     # (a thread a particle reads a slot-major table, which the solver stores from THREADS_FROM water on)
     nb.slot_major_from = 0
     assert nb.arrange(n_w) and nb.slot_major and nb.ids.strides == (4, 4 * nb.rows)
-    pr.threads_from = pr.density_threads_from = 0
+    pr.threads_from = pr.density_threads_from = lists.forces_threads_from = 0
     threads_density = density_pass()
     threads = passes(True)
     pr.threads_from, pr.density_threads_from = THREADS_FROM, DENSITY_THREADS_FROM
+    lists.forces_threads_from = FORCES_THREADS_FROM
     nb.slot_major_from = THREADS_FROM
     assert nb.arrange(n_w) and not nb.slot_major
     for name, a, b in zip(["density", "alpha", "near water", "row counts", "rows"], lanes_density, threads_density,
@@ -275,7 +283,7 @@ def test_each_pass_over_the_table_sums_what_the_grid_walk_sums():
     pr.eval_density_alpha(s, sv.grid, sv.rho, sv.near_water, lists, sv.acc)  # (the lanes' table again)
     assert nb.keep_terms and nb.pair_terms().shape[0] > 0  # (dfsph keeps them by default)
     if ON_CPU:
-        for name, a, b in zip(["stiffness", "error", "velocity change"], on, computed):
+        for name, a, b in zip(["stiffness", "error", "velocity change", "boundary push"], on, computed):
             np.testing.assert_array_equal(a, b, err_msg=f"{name}: kept terms against computed")
     # a stiffness is K = (rho + dt D rho/Dt - rho0) alpha / dt^2: a difference of terms of rho0's size,
     # so a sum rounded in another order on a GPU moves it by a few float32 ulps of rho0 times
@@ -285,8 +293,8 @@ def test_each_pass_over_the_table_sums_what_the_grid_walk_sums():
     k_round = 8.0 * float(np.spacing(np.float32(m.scene.materials.water.density_kg_m3))) * float(
         pr.alpha.numpy()[: s.n].max()) / dt**2
     for ref, other, what in ((on, off, "the grid walk"), (on, threads, "a thread a particle")):
-        for name, a, b in zip(["stiffness", "error", "velocity change", "acceleration", "fluid force"], ref, other,
-                              strict=True):
+        for name, a, b in zip(["stiffness", "error", "velocity change", "boundary push", "acceleration",
+                               "fluid force"], ref, other, strict=True):
             assert np.abs(b).max() > 0.0, name  # (something to compare)
             if ON_CPU:
                 np.testing.assert_array_equal(a, b, err_msg=f"{name}: {what}")
