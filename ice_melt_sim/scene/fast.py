@@ -38,7 +38,10 @@ What each option changes, and why none is the default (the README's items on eac
   stiffness pass (no launch of its own), so where it never engages it costs nothing. On an
   NVIDIA H200, 2026-12-25, rho 0 then 0.9 with the rest of these options: the statue 95.0 ->
   65.4 ms a step, the pour 181.8 -> 176.6, the heater and the icicle the same launches either
-  way. Not the default: the warm start it builds on is not.
+  way. Not the default: the warm start it builds on is not. A larger rho was tried (CPU,
+  2026-12-25): at 0.95 the paper-scale statue's solves took 19.6 iterations against 24.0, but a
+  tank 20 voxels deep was twice as noisy at rest after 1 s (0.74 % of sqrt(g H) against 0.35 %);
+  at 0.98 15.9, and the statue's fastest water nearly doubled.
 - ``solver.heat_stepping=rkl1``: heat's sub-cycles as Runge-Kutta-Legendre stages where they are
   at most half the cycles; exact books, not monotone.
 - ``solver.heat_interval=contacts`` (``cfl`` until 2026-12-24): heat runs over the longest
