@@ -30,6 +30,8 @@ Switches (each a solver attribute the graphs bake in):
   of one warp a multiprocessor (16 one-warp blocks are a quarter of an H100 SM's 64 warps: the
   grid walks of a block are dependent reads, and more warps in flight may hide them).
 - density_blocks: the same for dfsph's density pass alone (its 27 cells a particle).
+- density_threads: dfsph's density pass a thread a particle from 8,192 or from 49,152 (the
+  default) listed water particles on.
 - water_threads: the fluid forces a thread a particle over deep water's slot-major table from
   8,192 or 49,152 listed water particles on, or by the lanes always.
 """
@@ -103,6 +105,12 @@ def _density_blocks(sim, per_sm: int) -> None:
     sim.solver.water_lists.density_blocks = block_count(sim.model.capacity, sim.device, per_sm)
 
 
+def _density_threads(sim, threads_from: int) -> None:
+    """dfsph's density pass a thread a particle from threads_from listed water on, over a
+    slot-major table (dfsph.PressureSolver.density_threads_from)."""
+    sim.solver.dfsph.density_threads_from = threads_from
+
+
 def _water_threads(sim, threads_from: int) -> None:
     """The fluid forces (sph.fluid_forces) a thread a particle from threads_from listed water on,
     over a slot-major table (sph.WaterLists.forces_threads_from)."""
@@ -127,6 +135,9 @@ SWITCHES = {"heat_rows": (("rows kept", lambda sim: _heat_rows(sim, True)),
                                  for k in (16, 32, 64)),
             "density_blocks": tuple((f"{k} blocks a multiprocessor", lambda sim, k=k: _density_blocks(sim, k))
                                     for k in (16, 32, 64)),
+            "density_threads": tuple((label, lambda sim, k=k: _density_threads(sim, k))
+                                     for label, k in (("density pass a thread a particle from 8192", 8192),
+                                                      ("from 49152", 49152))),
             "water_threads": tuple((label, lambda sim, k=k: _water_threads(sim, k))
                                    for label, k in (("fluid forces a thread a particle from 8192", 8192),
                                                     ("from 49152", 49152), ("lanes", 2**31 - 1)))}
