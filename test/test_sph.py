@@ -159,18 +159,58 @@ def test_interfacial_tension_in_the_fluid_force_pass_is_the_separate_pass(pressu
     # default) against its own kernel after that pass: the same pairs in the same order, the
     # tension summed apart and added last to the water's acceleration. The reactions on the ice
     # are added pair by pair into its fluid force, with each pair's other forces when fused and
-    # after all of them apart: float32 sums in another order. So one step (a floating block with
-    # Eq. 4 at its defaults: the water pulls on the ice, and the reaction moves the body) agrees
-    # to float32 rounding, 1e-5 of the largest value on the CPU (a missed pair or a reaction left
-    # out is far larger: over this step Eq. 4 changes a water particle's velocity by 0.007 m/s,
+    # after all of them apart: float32 sums in another order.
+    # First one pass from one state (a floating block with Eq. 4 at its defaults, one step in):
+    # the water's accelerations bit for bit on the CPU (the tension is added last either way) and
+    # to float32 rounding on a GPU (the lanes add in another order: 9e-8 of the largest on an
+    # H200, 2026-12-25), so 1e-6 there; the reactions (fixed point) to 1e-5 of the largest on
+    # either (measured 1.2e-7 on the CPU, 1.5e-7 on the H200). A missed pair or a reaction left
+    # out is far larger: over a step Eq. 4 changes a water particle's velocity by 0.007 m/s,
     # median, with Tait and 0.011 with dfsph, 0.003-0.005 at the 10th percentile, against largest
-    # speeds of 0.14-0.16 m/s, so one of a particle's ~20 pairs is ~2e-3 of the largest; CPU,
-    # 2026-12-24); over more steps the water's particles would drift apart from that rounding. On
-    # a GPU the lanes' partial sums and the float atomics add in another order again, and dfsph's
-    # Jacobi iterations carry the difference on: on an H200 (2026-12-24) the largest difference
-    # was 1.6e-5 of the largest value with Tait and 2.9e-5 with dfsph (in 6 and 97 of 4,140
-    # values), so there 1e-4, still ~20 times below one pair.
+    # speeds of 0.14-0.16 m/s, so one of a particle's ~20 pairs is ~2e-3 of the largest (CPU,
+    # 2026-12-24).
+    # Then, on the CPU, one whole step agrees to 1e-5 of the largest value. Not on a GPU: the
+    # block's plunge amplifies a difference ~3x a substep in the second step (CPU, dfsph: 1e-8 to
+    # 4e-2 of the largest velocity within 12 substeps: bench/probe_fused_tension.py), and
+    # a GPU's first differences are ~1e-7, so one step of dfsph there ended 3.6e-2 apart on an
+    # H200 (2026-12-25; 2.9e-5 on 2026-12-24, the same rounding grown less by the state then):
+    # the chaos of a splash, not a difference of the passes.
     from scenes import floating_block
+
+    from ice_melt_sim.solver import interfacial_tension, sph
+
+    def one_pass():
+        s = floating_block(solver={"pressure_model": pressure_model})
+        s["materials"] = {}  # Eq. 4 at its defaults
+        sim = Simulation(s, device=DEVICE, graph=False)
+        sim.step(1)
+        sv, st, m = sim.solver, sim.state, sim.model
+        sv.build_grid(st.x, st.n_sim)
+        sv._clear_near_water(st.n_sim)
+        if pressure_model == "dfsph":
+            sv.dfsph.eval_density_alpha(st, sv.grid, sv.rho, sv.near_water, sv.water_lists, sv.acc)
+        else:
+            sph.eval_density_pressure(m, st, sv.grid, sv.rho, sv.pressure, sv.near_water, sv.water_lists, sv.acc)
+        out = {}
+        for fused in (True, False):
+            sv.acc.zero_()
+            sv.f_react.zero_()
+            sph.eval_fluid_forces(m, st, sv.grid, sv.rho, sv.pressure, sv.p_implicit, sv.water_lists, sv.acc,
+                                  sv.f_react, with_tension=fused)
+            alone = sv.acc.numpy()[: st.n].copy()
+            if not fused:
+                interfacial_tension.eval_interfacial_tension(m, st, sv.grid, sv.water_lists, sv.acc, sv.f_react)
+            out[fused] = (sv.acc.numpy()[: st.n].copy(), sv.f_react.numpy()[: st.n].astype(np.float64), alone)
+        return out
+
+    out = one_pass()
+    (acc_f, react_f, _), (acc_s, react_s, acc_alone) = out[True], out[False]
+    assert np.abs(acc_s - acc_alone).max() > 0.1 * np.abs(acc_s).max()  # (Eq. 4 is in it)
+    if DEVICE == "cpu":
+        np.testing.assert_array_equal(acc_f, acc_s)
+    else:
+        np.testing.assert_allclose(acc_f, acc_s, rtol=0.0, atol=1e-6 * float(np.abs(acc_s).max()))
+    np.testing.assert_allclose(react_f, react_s, rtol=0.0, atol=1e-5 * float(np.abs(react_s).max()))
 
     def run(fused):
         s = floating_block(solver={"pressure_model": pressure_model})
@@ -183,10 +223,11 @@ def test_interfacial_tension_in_the_fluid_force_pass_is_the_separate_pass(pressu
         return (st.x.numpy()[:n].copy(), st.v.numpy()[:n].copy(), st.f_fluid.numpy()[:n].copy(),
                 sim.solver.rigid.com.numpy().copy())
 
-    fused, separate = run(True), run(False)
-    tol = 1e-5 if DEVICE == "cpu" else 1e-4
-    for a, b in zip(fused, separate, strict=True):
-        np.testing.assert_allclose(a, b, rtol=tol, atol=tol * float(np.max(np.abs(b))))
+    fused = run(True)
+    if DEVICE == "cpu":
+        separate = run(False)
+        for a, b in zip(fused, separate, strict=True):
+            np.testing.assert_allclose(a, b, rtol=1e-5, atol=1e-5 * float(np.max(np.abs(b))))
     # and Eq. 4 acted: without it the block's water force differs by far more than that
     s = floating_block(solver={"pressure_model": pressure_model})
     sim = Simulation(s, device=DEVICE)  # the scene's own Eq. 4 off (materials k = 0)
