@@ -295,6 +295,20 @@ def react_on_boundary(j: int, phase: wp.array[wp.int32], f_on_water: wp.vec3, f_
         add_reaction(f_react, j, -f_on_water, p)
 
 
+@wp.func
+def add_pair_forces(i: int, j: int, xi: wp.vec3, vi: wp.vec3, ph_i: int, rho_i: float, pr_i: float, mi: float,
+                    x: wp.array[wp.vec3], v: wp.array[wp.vec3], phase: wp.array[wp.int32], mass: wp.array[float],
+                    rho: wp.array[float], pressure: wp.array[float], p_implicit: wp.array[float],
+                    water_friction: wp.array[float], with_tension: int, h2: float, mb: float, p: Params,
+                    f_react: wp.array2d[wp.int64], a: wp.vec3, ft: wp.vec3):
+    """(a, ft) with neighbour j's pair added (water_pair_forces), its reaction onto a boundary
+    particle j (react_on_boundary): one pair of fluid_forces' walk."""
+    aw, fw = water_pair_forces(i, j, xi, vi, ph_i, rho_i, pr_i, x, v, phase, mass, rho, pressure, p_implicit,
+                               water_friction, with_tension, h2, mb, p)
+    react_on_boundary(j, phase, mi * aw + fw, f_react, p)
+    return a + aw, ft + fw
+
+
 @wp.kernel
 def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[wp.vec3],
                  phase: wp.array[wp.int32], mass: wp.array[float],
@@ -342,21 +356,13 @@ def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[w
         if n >= 0 and by_threads != 0:
             # (a loop of stride 1 the compiler sees: dfsph.stiffness)
             for t in range(n):
-                j = nbr_ids[k, t]
-                aw, fw = water_pair_forces(i, j, xi, vi, ph_i, rho_i, pr_i, x, v, phase, mass, rho, pressure,
-                                           p_implicit, water_friction, with_tension, h2, mb, p)
-                react_on_boundary(j, phase, mi * aw + fw, f_react, p)
-                a += aw
-                ft += fw
+                a, ft = add_pair_forces(i, nbr_ids[k, t], xi, vi, ph_i, rho_i, pr_i, mi, x, v, phase, mass, rho,
+                                        pressure, p_implicit, water_friction, with_tension, h2, mb, p, f_react, a, ft)
         elif n >= 0:
             t = t0
             while t < n:
-                j = nbr_ids[k, t]
-                aw, fw = water_pair_forces(i, j, xi, vi, ph_i, rho_i, pr_i, x, v, phase, mass, rho, pressure,
-                                           p_implicit, water_friction, with_tension, h2, mb, p)
-                react_on_boundary(j, phase, mi * aw + fw, f_react, p)
-                a += aw
-                ft += fw
+                a, ft = add_pair_forces(i, nbr_ids[k, t], xi, vi, ph_i, rho_i, pr_i, mi, x, v, phase, mass, rho,
+                                        pressure, p_implicit, water_friction, with_tension, h2, mb, p, f_react, a, ft)
                 t += t_step
         else:
             lo, nc = query_box(xi, h)
@@ -364,11 +370,8 @@ def fluid_forces(grid: wp.uint64, p: Params, x: wp.array[wp.vec3], v: wp.array[w
             while c < box_cells(nc):
                 for j in wp.hash_grid_query(grid, cell_point(lo, nc, c, h), 0.0):
                     if j != i:
-                        aw, fw = water_pair_forces(i, j, xi, vi, ph_i, rho_i, pr_i, x, v, phase, mass, rho,
-                                                   pressure, p_implicit, water_friction, with_tension, h2, mb, p)
-                        react_on_boundary(j, phase, mi * aw + fw, f_react, p)
-                        a += aw
-                        ft += fw
+                        a, ft = add_pair_forces(i, j, xi, vi, ph_i, rho_i, pr_i, mi, x, v, phase, mass, rho, pressure,
+                                                p_implicit, water_friction, with_tension, h2, mb, p, f_react, a, ft)
                 c += t_step
         tot = vec6(a[0], a[1], a[2], ft[0], ft[1], ft[2])
         if by_threads == 0:
