@@ -270,9 +270,10 @@ def nearest_water(i: int, xi: wp.vec3, grid: wp.uint64, p: Params, x: wp.array[w
     c = lane
     while c < box_cells(nc):
         for j in wp.hash_grid_query(grid, cell_point(lo, nc, c, h), 0.0):
-            if phase[j] == WATER:
-                r = wp.length(x[j] - xi)
-                if r < best:
+            # (the distance first: most candidates are beyond reach, and then their phase is not read)
+            r = wp.length(x[j] - xi)
+            if r < best:
+                if phase[j] == WATER:
                     best = r
                     best_c = c
                     best_j = j
@@ -294,10 +295,10 @@ def water_in_gap(xi: wp.vec3, n: wp.vec3, gap: float, grid: wp.uint64, p: Params
     c = lane
     while c < box_cells(nc):
         for j in wp.hash_grid_query(grid, cell_point(lo, nc, c, h), 0.0):
-            if phase[j] == WATER:
-                r = x[j] - xi
-                a = -wp.dot(r, n)
-                if a > 0.0 and a < gap + d and wp.length(r + a * n) < 0.5 * d:
+            r = x[j] - xi
+            a = -wp.dot(r, n)
+            if a > 0.0 and a < gap + d and wp.length(r + a * n) < 0.5 * d:
+                if phase[j] == WATER:
                     wet = 1
         c += wp.block_dim()
     return wp.tile_max(wp.tile(wet))[0] > 0
@@ -335,10 +336,13 @@ def water_level(x0: wp.vec3, up: wp.vec3, grid: wp.uint64, p: Params, x: wp.arra
         inside = bool(False)
         if steps + lane < MAX_LEVEL_STEPS:
             for j in wp.hash_grid_query(grid, probe, 0.75 * d):
-                if phase[j] == WATER and wp.length(x[j] - probe) < 0.75 * d:
-                    mine = wp.max(mine, wp.dot(x[j], up))
-                    if rho[j] >= FULL_NEIGHBOURHOOD * p.rho0:
-                        inside = True
+                xj = x[j]
+                # (the distance first: a probe's few cells hold ~40 candidates, one or two near it)
+                if wp.length(xj - probe) < 0.75 * d:
+                    if phase[j] == WATER:
+                        mine = wp.max(mine, wp.dot(xj, up))
+                        if rho[j] >= FULL_NEIGHBOURHOOD * p.rho0:
+                            inside = True
         fail = lanes
         if not inside:
             fail = lane
