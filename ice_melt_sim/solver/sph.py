@@ -55,8 +55,8 @@ import warp as wp
 
 from .contact import in_face_cell, lattice_rotation
 from .interfacial_tension import tension_term
-from .neighbour_lanes import (FORCES_THREADS_FROM, LANES, NEVER, THREADS_FROM, block_count, box_cells, cell_point,
-                              list_walk, query_box, row_walk, vec6)
+from .neighbour_lanes import (DENSITY_BLOCKS_PER_SM, FORCES_THREADS_FROM, LANES, NEVER, THREADS_FROM, block_count,
+                              box_cells, cell_point, list_walk, query_box, row_walk, vec6)
 from .params import ICE, RIGID, WATER, Params, add_reaction, face_open, grad_spiky, lap_viscosity, lattice_axis, w_poly6
 from .water_neighbours import NEIGHBOUR_REACH2, WaterNeighbours, list_water_particle, listed_count, record_neighbour
 
@@ -656,10 +656,10 @@ class WaterLists:
         self.water_ids = wp.zeros(max(capacity, 1), dtype=wp.int32, device=device)
         self.counts = wp.zeros(1, dtype=wp.int32, device=device)
         self.blocks = block_count(capacity, device)
-        # blocks of the density pass (dfsph.density_alpha: 27 cells a particle, its lanes' reads
-        # dependent; bench_ab.py's density_blocks), and the list length from which the fluid
-        # forces take a thread a particle (threads_from; bench_ab.py's water_threads)
-        self.density_blocks = self.blocks
+        # blocks of dfsph's density pass (DENSITY_BLOCKS_PER_SM; bench_ab.py's density_blocks), and
+        # the list length from which the fluid forces take a thread a particle (threads_from;
+        # bench_ab.py's water_threads)
+        self.density_blocks = block_count(capacity, device, DENSITY_BLOCKS_PER_SM)
         self.forces_threads_from = FORCES_THREADS_FROM
 
     @property
