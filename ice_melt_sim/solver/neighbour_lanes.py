@@ -30,9 +30,10 @@ LANES = 32  # threads per block: one warp, so the lanes' sum needs no block-wide
 BLOCKS_PER_SM = 16  # blocks in flight per multiprocessor (the list is strided over SMs x this)
 # dfsph's density pass: 16 one-warp blocks on an H100's or H200's 132 multiprocessors are 67.6k
 # threads, two particles a thread once the water passes that (the pour at the paper's scale from
-# about its 37th step) where it takes a thread a particle; at 32 each thread has one: the pour's pass at 120k water 53.8 ->
-# 48.1 ms a step (64: 48.2), the statue's lanes 7.06 -> 6.99 (NVIDIA H200, 2026-12-25, bench_ab.py
-# --switch density_blocks). The iterations gained nothing from more blocks at 120k (64 us a launch either way)
+# about its 37th step) where the pass takes a thread a particle; at 32 each thread has one: the
+# pour's pass at 120k water 53.8 -> 48.1 ms a step (64: 48.2), the statue's lanes 7.06 -> 6.99
+# (NVIDIA H200, 2026-12-25, bench_ab.py --switch density_blocks). The iterations gained nothing
+# from more blocks at 120k (64 us a launch at 16, 32 and 64), so they keep BLOCKS_PER_SM
 DENSITY_BLOCKS_PER_SM = 32
 # from this many listed particles on, dfsph's iterations take a thread a particle (list_walk); below,
 # a warp a particle, whose 32 lanes share a row, keeps more lanes busy than there are particles
