@@ -483,8 +483,16 @@ def project_from(i: int, j: int, g: wp.vec4, rc: float, vi: wp.vec3, dt: float, 
 @wp.func
 def closer_than(j: int, xi: wp.vec3, rc: float, phase: wp.array[wp.int32], x: wp.array[wp.vec3], faces: Faces,
                 p: Params) -> bool:
-    """Whether j is a boundary particle that holds water at xi off (its gap below rc)."""
-    return gap_to(j, xi, rc, phase, x, faces, p)[3] < rc
+    """Whether j is a boundary particle that holds water at xi off (its gap below rc). A pair
+    beyond any face cell's reach (boundary_gap's first test; for ice, far past rc) holds off
+    nothing: tested first, so that most candidates' faces, collider and rotation are not read
+    (the same answer)."""
+    if not is_boundary(phase[j]):
+        return False
+    xij = xi - x[j]
+    if wp.dot(xij, xij) >= rc * rc + 0.5 * p.d * p.d:
+        return False
+    return boundary_gap(xij, faces.open[j], lattice_rotation(faces.collider_of[j], faces.rot_rel), rc, p.d)[3] < rc
 
 
 @wp.func
