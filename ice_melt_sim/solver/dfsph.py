@@ -687,14 +687,10 @@ class PressureSolver:
         # the last K~ (Chebyshev's; none without it)
         self.k_eff = wp.zeros(cap if self.chebyshev_rho > 0.0 else 0, dtype=float, device=dev)
         self.lists: WaterLists | None = None  # this substep's (eval_density_alpha)
-        # the list's length from which an iteration takes a thread a particle (neighbour_lanes.list_walk),
-        # over a slot-major table only (_by_threads_from)
+        # the list's length from which an iteration and the pressure on the boundaries take a thread
+        # a particle (neighbour_lanes.list_walk), over a slot-major table only (WaterLists.threads_from)
         self.threads_from = THREADS_FROM
         self.density_threads_from = DENSITY_THREADS_FROM  # (the density pass's)
-
-    def _by_threads_from(self, threads_from: int) -> int:
-        """The list length from which a pass takes a thread a particle (WaterLists.threads_from)."""
-        return self.lists.threads_from(threads_from)
 
     def last_solve(self) -> tuple[int, float]:
         """(iterations applied, mean error at the end) of the last solve: a host copy, for
@@ -715,7 +711,7 @@ class PressureSolver:
             lists.table[1], lists.water_ids, lists.counts])
         lists.launch(density_alpha, m.device, [grid.id, m.params, state.x, state.phase, m.mass, rho, self.alpha,
                                                near_water, self.err, self.running,
-                                               self._by_threads_from(self.density_threads_from),
+                                               lists.threads_from(self.density_threads_from),
                                                lists.neighbours.pair_terms(), *lists.table],
                     blocks=lists.density_blocks)
 
@@ -737,7 +733,7 @@ class PressureSolver:
         self.lists.launch(apply_stiffness, m.device, [
             grid.id, m.params, dt, state.x, state.phase, m.mass, self.k, self.err, check, tolerance, min_iterations,
             self.max_iterations, self.chebyshev_rho, self.chebyshev_start, self.running, state.v, self.k_sum,
-            self.warm_on, self._by_threads_from(self.threads_from), self.lists.neighbours.pair_terms(),
+            self.warm_on, self.lists.threads_from(self.threads_from), self.lists.neighbours.pair_terms(),
             *self.lists.table])
 
     def _iteration(self, state, grid, rho, dt, divergence, tolerance, min_iterations) -> None:
@@ -746,7 +742,7 @@ class PressureSolver:
         m = self.model
         self.lists.launch(stiffness, m.device, [
             grid.id, m.params, dt, divergence, state.x, state.v, state.phase, m.mass, rho, self.alpha, self.err, self.k,
-            self.chebyshev_rho, self.chebyshev_start, self.k_eff, self._by_threads_from(self.threads_from),
+            self.chebyshev_rho, self.chebyshev_start, self.k_eff, self.lists.threads_from(self.threads_from),
             self.lists.neighbours.pair_terms(), *self.lists.table])
         self._apply(state, grid, dt, 1, tolerance, min_iterations)
 
@@ -765,7 +761,7 @@ class PressureSolver:
         m = self.model
         self.lists.launch(pressure_on_boundaries, m.device, [
             grid.id, m.params, state.x, state.phase, m.mass, self.k_sum, f_react,
-            self._by_threads_from(self.threads_from), *self.lists.table])
+            self.lists.threads_from(self.threads_from), *self.lists.table])
 
     def eval_advance_velocity(self, state, acc, dt: float, rho: wp.array) -> None:
         """v* for the water, the density solve's state reset (its first thread) and its warm start."""

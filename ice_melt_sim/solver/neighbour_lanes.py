@@ -102,7 +102,7 @@ def list_walk(b: int, lane: int, blocks: int, by_threads: int):
     """(first entry, stride) of block b's lane over a list (the water's: WaterLists): with
     by_threads 0 the block's lanes share entry b, b + blocks, ... (a warp a particle, as above);
     otherwise each lane takes its own, b * LANES + lane, striding over every lane of the launch
-    (a thread a particle: dfsph's iterations over deep water's long list, where a warp taking some
+    (a thread a particle: dfsph's passes over deep water's long list, where a warp taking some
     17 particles in turn is a chain of loads 17 long; see water_neighbours). On the CPU (one lane,
     one block) either walks the whole list in order."""
     if by_threads != 0:

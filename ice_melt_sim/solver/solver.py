@@ -196,11 +196,11 @@ class Solver:
 
     @property
     def iterate_by_threads(self) -> bool:
-        """dfsph's iterations take a thread a particle over a list of neighbour_lanes.THREADS_FROM
-        or more (list_walk), its density pass over DENSITY_THREADS_FROM or more, both only over a
-        slot-major table (WaterNeighbours.arrange); False: the table stays row-major, so a warp a
-        particle however long the list (bench/ compares the two; the CPU's results are the same
-        either way)."""
+        """dfsph's iterations and its pressure on the boundaries take a thread a particle over a list
+        of neighbour_lanes.THREADS_FROM or more (list_walk), its density pass and the fluid forces
+        over DENSITY_THREADS_FROM and FORCES_THREADS_FROM or more, all only over a slot-major
+        table (WaterNeighbours.arrange); False: the table stays row-major, so a warp a particle
+        however long the list (bench/ compares the two; the CPU's results are the same either way)."""
         return self.dfsph is not None and self.water_lists.neighbours.slot_major_from < NEVER
 
     @iterate_by_threads.setter
@@ -212,7 +212,7 @@ class Solver:
         """Room in the water's table of neighbours (water_neighbours) for the water a step begins
         with, and more; a host call before the substeps (never inside a captured graph)."""
         self.water_lists.neighbours.reserve(n_water)
-        if self.dfsph is not None:  # (only dfsph's iterations take a thread a particle)
+        if self.dfsph is not None:  # (only with dfsph do the water's passes take a thread a particle)
             self.water_lists.neighbours.arrange(n_water)
 
     def water_table_id(self) -> tuple[int, bool]:

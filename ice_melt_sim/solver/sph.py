@@ -55,7 +55,7 @@ import warp as wp
 
 from .contact import in_face_cell, lattice_rotation
 from .interfacial_tension import tension_term
-from .neighbour_lanes import (DENSITY_BLOCKS_PER_SM, FORCES_THREADS_FROM, LANES, NEVER, THREADS_FROM, block_count,
+from .neighbour_lanes import (DENSITY_BLOCKS_PER_SM, FORCES_THREADS_FROM, LANES, NEVER, block_count,
                               box_cells, cell_point, list_walk, query_box, row_walk, vec6)
 from .params import ICE, RIGID, WATER, Params, add_reaction, face_open, grad_spiky, lap_viscosity, lattice_axis, w_poly6
 from .water_neighbours import NEIGHBOUR_REACH2, WaterNeighbours, list_water_particle, listed_count, record_neighbour
@@ -460,9 +460,14 @@ def boundary_gap(xij: wp.vec3, open_faces: int, q: wp.quat, rc: float, d: float)
 @wp.func
 def gap_to(j: int, xi: wp.vec3, rc: float, phase: wp.array[wp.int32], x: wp.array[wp.vec3], faces: Faces,
            p: Params) -> wp.vec4:
-    """boundary_gap of water at xi from particle j; rc (none) where j is not a boundary particle."""
+    """boundary_gap of water at xi from particle j; rc (none) where j is not a boundary particle,
+    or lies beyond any face cell's reach (boundary_gap's own first test; for ice far past rc, and
+    no caller reads a gap of rc or more): tested first, so that most candidates' faces, collider
+    and rotation are not read."""
     if is_boundary(phase[j]):
-        return boundary_gap(xi - x[j], faces.open[j], lattice_rotation(faces.collider_of[j], faces.rot_rel), rc, p.d)
+        xij = xi - x[j]
+        if wp.dot(xij, xij) < rc * rc + 0.5 * p.d * p.d:
+            return boundary_gap(xij, faces.open[j], lattice_rotation(faces.collider_of[j], faces.rot_rel), rc, p.d)
     return wp.vec4(0.0, 0.0, 0.0, rc)
 
 
@@ -483,16 +488,8 @@ def project_from(i: int, j: int, g: wp.vec4, rc: float, vi: wp.vec3, dt: float, 
 @wp.func
 def closer_than(j: int, xi: wp.vec3, rc: float, phase: wp.array[wp.int32], x: wp.array[wp.vec3], faces: Faces,
                 p: Params) -> bool:
-    """Whether j is a boundary particle that holds water at xi off (its gap below rc). A pair
-    beyond any face cell's reach (boundary_gap's first test; for ice, far past rc) holds off
-    nothing: tested first, so that most candidates' faces, collider and rotation are not read
-    (the same answer)."""
-    if not is_boundary(phase[j]):
-        return False
-    xij = xi - x[j]
-    if wp.dot(xij, xij) >= rc * rc + 0.5 * p.d * p.d:
-        return False
-    return boundary_gap(xij, faces.open[j], lattice_rotation(faces.collider_of[j], faces.rot_rel), rc, p.d)[3] < rc
+    """Whether j is a boundary particle that holds water at xi off (its gap below rc)."""
+    return gap_to(j, xi, rc, phase, x, faces, p)[3] < rc
 
 
 @wp.func
@@ -674,7 +671,7 @@ class WaterLists:
     def table(self) -> tuple[wp.array, wp.array]:
         return self.neighbours.arrays()
 
-    def threads_from(self, n: int = THREADS_FROM) -> int:
+    def threads_from(self, n: int) -> int:
         """The list length from which a listed pass takes a thread a particle (list_walk): n where
         the table is stored slot-major (water_neighbours.arrange: deep water, dfsph), never where
         it is row-major (a thread a particle reading row-major rows was slower than the lanes:

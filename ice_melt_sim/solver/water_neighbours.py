@@ -15,7 +15,7 @@ Row q of the table belongs to entry q of the water list (WaterLists.water_ids). 
 more: NEIGHBOUR_REACH2) to row q; its count is count[q]; kernels read slot s of row q as
 ids[q, s]. Where the water is deep (THREADS_FROM listed or more at a step's start, with
 hysteresis: arrange) the table is stored slot-major, ids a transposed view of a slots x rows
-array, so that where a thread takes a particle (dfsph's iterations, neighbour_lanes.list_walk)
+array, so that where a thread takes a particle (dfsph's passes, neighbour_lanes.list_walk)
 the 32 particles of a warp read their slot s in one transaction; elsewhere row-major, so that
 the lanes of a block that share one particle read its row in one or two. An iteration over 36k
 water (bench/bench_water_rows.py, NVIDIA H200, 2026-12-25) cost 22 us a thread a particle over a
