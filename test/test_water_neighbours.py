@@ -259,7 +259,8 @@ def test_each_pass_over_the_table_sums_what_the_grid_walk_sums():
 
     on, off, computed = passes(True), passes(False), passes(True, terms=False)
     # a thread a particle over a slot-major table (neighbour_lanes.list_walk; the solver's from
-    # THREADS_FROM listed on, its density pass from DENSITY_THREADS_FROM, here for any list),
+    # THREADS_FROM listed on, its density pass and the fluid forces from DENSITY_THREADS_FROM and
+    # FORCES_THREADS_FROM, here for any list),
     # against the lanes over a row-major one: the density pass lists the same neighbours, each row
     # in the grid's order (where the lanes append in whatever order their atomic adds come on a
     # GPU), and the passes sum the same (bit for bit on the CPU, where both are one lane in order)
