@@ -13,12 +13,12 @@ from ice_melt_sim.scene.loader import builtin_scenes, load_scene
 @pytest.mark.parametrize("name", sorted(builtin_scenes()))
 def test_every_builtin_scene_takes_the_fast_options(name):
     scene, _ = load_scene(name, fast_overrides())
-    assert scene.solver.pressure_model == "dfsph" and scene.solver.adaptive_cfl
+    assert scene.solver.pressure_model == "dfsph" and scene.solver.adaptive_cfl and scene.solver.cfl_speed == "meeting"
     assert scene.contact.stiffness_scaling == "body" and scene.contact.sag_fraction == 0.02
     assert scene.solver.heat_stepping == "rkl1" and scene.solver.heat_interval == "contacts"
     assert scene.solver.pressure_warm_start
     assert scene.solver.pressure_chebyshev_rho == 0.9 and scene.solver.pressure_chebyshev_start_iteration == 10
-    assert len(FAST_OVERRIDES) == 9
+    assert len(FAST_OVERRIDES) == 10
 
 
 def cli(*args, timeout=600):

@@ -10,6 +10,14 @@ What each option changes, and why none is the default (the README's items on eac
   than rho g V, and deep water costs many Jacobi iterations (Fig. 9).
 - ``solver.adaptive_cfl=true``: each step's substeps from the fastest ice or water there is (one
   device read a step) instead of the fastest the scene may reach.
+- ``solver.cfl_speed=meeting`` (since 2026-12-25): that speed is a particle's speed relative to
+  what can come within reach of it within the step (solver/cfl.py), so a drop falling free past
+  nothing (the icicle's, beside and below the cone) sets no one's substep; never more substeps
+  than the fastest particle's speed would set. On the CPU, the icicle at the paper's scale took
+  40 substeps a step where it took 80 (steps 45-58, its drops at up to 1.4 m/s). A free drop's
+  path is integrated with the longer substep: symplectic Euler runs ahead of free fall by
+  g dt t / 2 (the icicle's drops, 0.4 ms substeps over a 0.13 s fall: 0.26 mm, half a voxel);
+  every approach to something within reach is stepped as before (test_cfl.py).
 - ``contact.stiffness_scaling=body`` with ``contact.sag_fraction=0.02``: contact springs per body,
   a resting body sagging 2 % of a voxel; doubles the contact limit on the substep. Its count of
   each body's contacts keeps its candidates over substeps (contact.ContactLists, without colliders;
@@ -57,6 +65,7 @@ from __future__ import annotations
 FAST_OVERRIDES = (
     "solver.pressure_model=dfsph",
     "solver.adaptive_cfl=true",
+    "solver.cfl_speed=meeting",
     "contact.stiffness_scaling=body",
     "contact.sag_fraction=0.02",
     "solver.heat_stepping=rkl1",

@@ -493,6 +493,12 @@ class SolverSettings(_Strict):
         "(one device read a step: 1.25 x that speed plus what gravity adds over the step, at least 0.1 m/s) "
         "instead of the fastest the scene may reach (a fall through the domain's height), so slow water "
         "takes fewer, longer substeps; never more than without it")
+    cfl_speed: Literal["absolute", "meeting"] = Field(
+        "absolute", description="with adaptive_cfl, the speed its CFL limit counts (solver/cfl.py): absolute, the "
+        "fastest ice or water particle; meeting, the largest speed of a particle relative to what can come within "
+        "reach of it within the step (its path over 1.25 steps against a coarse grid of every particle's position "
+        "and velocity; a closed face of the domain counts as a wall), so a drop falling free past nothing sets no "
+        "one's substep; never above absolute")
     max_substeps: int = Field(4000, ge=1, le=1_000_000, description="cap on substeps per time step")
     hollow_rigid_objects: bool = Field(
         True, description="rigid objects that do not conduct heat (thermal.mode insulated or fixed) keep only "

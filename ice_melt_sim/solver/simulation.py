@@ -90,8 +90,10 @@ class Simulation:
         self._last_key = None
         self.graph_captures = 0
         self.replayed = False  # the last step's substeps were a replayed graph
-        self._speed_buf = None  # (2,) float, solver.adaptive_cfl's fastest speed, heat's fastest pair (contacts)
+        self._speed_buf = None  # (3,) float, solver.adaptive_cfl's fastest speed, heat's fastest pair (contacts), meeting speed
         self._adaptive_n = None  # solver.adaptive_cfl's count of the last step
+        self._meeting = None  # solver.cfl_speed: meeting's coarse grid (cfl.MeetingSpeed), made at its first plan
+        self.cfl_speed_m_s = None  # [m/s] the speed the last adaptive plan counted (solver.cfl_speed)
         self._stats_buf = wp.zeros(S.BUFFER_SLOTS, dtype=wp.float64, device=self.device)
         self._surface_builder = None
         self.roles = self._particle_roles()
@@ -212,15 +214,25 @@ class Simulation:
         if "cfl" not in limits or st.n == 0:
             return
         if self._speed_buf is None:
-            self._speed_buf = wp.zeros(2, dtype=float, device=self.device)
+            self._speed_buf = wp.zeros(3, dtype=float, device=self.device)
         eval_fastest_speed(st, self._speed_buf, self.device)
         pairs = self.solver.heat_pairs
         by_pairs = self.scene.solver.heat_interval == "contacts" and pairs is not None
         if by_pairs:
             pairs.eval_fastest_pair_speed(st, self._speed_buf, 1)
-        speeds = self._speed_buf.numpy()  # (the one read: both speeds)
+        meeting = self.scene.solver.cfl_speed == "meeting"
+        if meeting:
+            if self._meeting is None:
+                from .cfl import MeetingSpeed
+
+                self._meeting = MeetingSpeed(self.model)
+            self._meeting.eval(st, dt, self._speed_buf, 2)  # (solver.cfl_speed: what can meet within the step)
+        speeds = self._speed_buf.numpy()  # (the one read: every speed)
+        # the meeting speed never above the fastest (two streams meeting head on count their own speeds, as the
+        # absolute rule does): never more substeps than it
+        self.cfl_speed_m_s = min(float(speeds[2]), float(speeds[0])) if meeting else float(speeds[0])
         g = float(np.linalg.norm(self.scene.gravity_m_s2))
-        v = max(1.25 * float(speeds[0]) + g * dt, 0.1)
+        v = max(1.25 * self.cfl_speed_m_s + g * dt, 0.1)
         h = self.model.params.support_radius_m
         limits["cfl"] = max(limits["cfl"], self.scene.solver.cfl_number * h / v)
         # solver.heat_interval: contacts: the longest interval over which no listed pair of heat's

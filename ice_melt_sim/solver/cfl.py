@@ -1,0 +1,289 @@
+"""The speed an adaptive substep plan's CFL condition counts (``solver.adaptive_cfl`` with
+``solver.cfl_speed: meeting``): the relative speed of what can come within reach of each other
+within the step, instead of the fastest particle there is.
+
+Why: the CFL condition (dfsph.py's substep, 0.4 r_e a substep) keeps what a particle's neighbours
+see from changing by more than a fraction of the support radius between two evaluations. That is
+a matter of the motion of interacting particles relative to each other. A drop falling free, with
+nothing within reach of its path over the step, interacts only with its own drop, so its speed
+need not set every particle's substep: the icicle's drops (Fig. 6) fall 2.6-9 cm at up to
+1.4 m/s beside and below the cone, and set 80 substeps a step at the paper's scale, while the
+meltwater running on the ice moves at a few cm/s.
+
+How, once a step (Simulation._plan_adaptive, before the substeps): ``bin_cells`` puts every
+particle inside the domain into a coarse grid (cells at least 2 r_e wide), keeping each cell's
+bounding box of positions and its box of velocities (per-component minima and maxima, atomics:
+exact in any order), and lists the cells holding anything faster than ``SLOW_M_S``. Then
+``meeting_speed`` takes each ice or water particle:
+
+- at most ``SLOW_M_S``: its own speed counts (as the absolute rule would count it);
+- faster: its path over 1.25 steps (the plan's margin on speed) is tested against every listed
+  fast cell and every other cell near the path (those within the reach plus what a slow cell can
+  move). A cell threatens the particle where some time in the horizon brings the particle within
+  the reach r of the cell's box of positions, the cell moving with any velocity in its box,
+  widened by what gravity alone can add to a relative velocity over the horizon (one of the two
+  falling, the other held). Exact for linear motion, per axis (so the reach is a cube: more
+  cells threaten than a sphere would let). Each threatening cell counts the largest speed of the
+  particle relative to its velocity box; a closed face of the domain (sph.stop_at_domain: a wall)
+  within reach of the path counts the particle's whole speed.
+
+The particle's own cell always threatens it (it lies in its box): a drop counts the spread of its
+own velocities, water on ice its whole speed. More than ``MAX_FAST_CELLS`` fast cells (a whole
+pool in motion) and every particle counts its whole speed (the absolute rule): the pairs' test
+would cost more than it can save. The largest count goes into one slot, the step's one device
+read with the rest (a maximum is exact in any order).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import warp as wp
+
+from .neighbour_lanes import tiled_blocks
+from .params import ICE, WATER, Params
+from .sph import face_open
+
+SLOW_M_S = 0.1  # [m/s] at most this fast, a particle counts its own speed and its cell is a slow one
+MAX_FAST_CELLS = 1024  # beyond this many cells holding something faster, the absolute rule
+MAX_CELLS = 1 << 20  # the coarse grid's cells at most (52 bytes a cell)
+EMPTY = 1.0e30  # a box's bounds before anything is binned (lo = EMPTY > hi = -EMPTY: empty)
+HORIZON_STEPS = 1.25  # the horizon, in steps: the plan's margin on the speed (1.25 x)
+SWEEP_BLOCK = 128  # threads a block of meeting_speed takes the largest of (one on the CPU)
+
+
+@wp.struct
+class CoarseGrid:
+    origin: wp.vec3  # [m] the low corner of cell (0, 0, 0)
+    cell: float  # [m] a cell's width
+    dims: wp.vec3i
+
+
+@wp.func
+def cell_coords(g: CoarseGrid, x: wp.vec3) -> wp.vec3i:
+    q = (x - g.origin) / g.cell
+    return wp.vec3i(int(wp.floor(q[0])), int(wp.floor(q[1])), int(wp.floor(q[2])))
+
+
+@wp.func
+def inside(g: CoarseGrid, c: wp.vec3i) -> bool:
+    return c[0] >= 0 and c[1] >= 0 and c[2] >= 0 and c[0] < g.dims[0] and c[1] < g.dims[1] and c[2] < g.dims[2]
+
+
+@wp.func
+def flat(g: CoarseGrid, c: wp.vec3i) -> int:
+    return (c[2] * g.dims[1] + c[1]) * g.dims[0] + c[0]
+
+
+@wp.kernel
+def bin_cells(g: CoarseGrid, x: wp.array[wp.vec3], v: wp.array[wp.vec3], n: int, pos_lo: wp.array[wp.vec3],
+              pos_hi: wp.array[wp.vec3], vel_lo: wp.array[wp.vec3], vel_hi: wp.array[wp.vec3],
+              fast: wp.array[wp.int32], fast_cells: wp.array[wp.int32], n_fast: wp.array[wp.int32]):
+    """Every particle inside the grid (parked, reserve and drained particles lie outside) into
+    its cell's boxes; a cell listed once when the first particle faster than SLOW_M_S enters it."""
+    i = wp.tid()
+    if i >= n:
+        return
+    xi = x[i]
+    c = cell_coords(g, xi)
+    if not inside(g, c):
+        return
+    k = flat(g, c)
+    vi = v[i]
+    wp.atomic_min(pos_lo, k, xi)
+    wp.atomic_max(pos_hi, k, xi)
+    wp.atomic_min(vel_lo, k, vi)
+    wp.atomic_max(vel_hi, k, vi)
+    if wp.length(vi) > SLOW_M_S:
+        if wp.atomic_add(fast, k, 1) == 0:
+            slot = wp.atomic_add(n_fast, 0, 1)
+            if slot < fast_cells.shape[0]:
+                fast_cells[slot] = k
+
+
+@wp.func
+def later_than(a: float, b: float, r: float, t0: float, t1: float) -> wp.vec2:
+    """[t0, t1] cut to the times t at which a + b t <= r (t1 < t0: none)."""
+    lo = t0
+    hi = t1
+    if b > 0.0:
+        hi = wp.min(hi, (r - a) / b)
+    elif b < 0.0:
+        lo = wp.max(lo, (r - a) / b)
+    elif a > r:
+        hi = lo - 1.0  # (never)
+    return wp.vec2(lo, hi)
+
+
+@wp.func
+def could_meet(xi: wp.vec3, vi: wp.vec3, plo: wp.vec3, phi: wp.vec3, wlo: wp.vec3, whi: wp.vec3, widen: wp.vec3,
+               r: float, horizon: float) -> bool:
+    """Whether a particle at xi moving at vi comes within r (per axis) of some point of the box
+    [plo, phi] moving at some velocity of [wlo - widen, whi + widen], at a time in [0, horizon]:
+    per axis, the gap's interval [xi - phi + (vi - whi - widen) t, xi - plo + (vi - wlo + widen) t]
+    meets [-r, r] over an interval of t; the three intervals and [0, horizon] must overlap."""
+    t = wp.vec2(0.0, horizon)
+    for k in range(3):
+        t = later_than(xi[k] - phi[k], vi[k] - whi[k] - widen[k], r, t[0], t[1])
+        t = later_than(plo[k] - xi[k], wlo[k] - widen[k] - vi[k], r, t[0], t[1])
+    return t[0] <= t[1]
+
+
+@wp.func
+def relative_speed(vi: wp.vec3, wlo: wp.vec3, whi: wp.vec3) -> float:
+    """The largest |vi - w| over the velocity box [wlo, whi]."""
+    s = float(0.0)
+    for k in range(3):
+        e = wp.max(wp.abs(vi[k] - wlo[k]), wp.abs(vi[k] - whi[k]))
+        s += e * e
+    return wp.sqrt(s)
+
+
+@wp.func
+def threat(xi: wp.vec3, vi: wp.vec3, k: int, pos_lo: wp.array[wp.vec3], pos_hi: wp.array[wp.vec3],
+           vel_lo: wp.array[wp.vec3], vel_hi: wp.array[wp.vec3], widen: wp.vec3, r: float, horizon: float) -> float:
+    """Cell k's count for the particle: its largest speed relative to the cell's velocities where
+    the two can come within reach in the horizon, else 0 (an empty cell: 0)."""
+    plo = pos_lo[k]
+    if plo[0] > 0.5 * EMPTY:
+        return 0.0
+    phi = pos_hi[k]
+    wlo = vel_lo[k]
+    whi = vel_hi[k]
+    if could_meet(xi, vi, plo, phi, wlo, whi, widen, r, horizon):
+        return relative_speed(vi, wlo, whi)
+    return 0.0
+
+
+@wp.func
+def near_closed_face(p: Params, xi: wp.vec3, vi: wp.vec3, widen: wp.vec3, r: float, horizon: float) -> bool:
+    """Whether the path comes within r of a closed face of the domain box in the horizon (the
+    faces are walls: sph.stop_at_domain)."""
+    near = False
+    for k in range(3):
+        lo = xi[k] + wp.min(0.0, (vi[k] - widen[k]) * horizon)
+        hi = xi[k] + wp.max(0.0, (vi[k] + widen[k]) * horizon)
+        if lo <= p.domain_lo[k] + r and not face_open(p, k, 0):
+            near = True
+        if hi >= p.domain_hi[k] - r and not face_open(p, k, 1):
+            near = True
+    return near
+
+
+@wp.func
+def path_count(p: Params, g: CoarseGrid, xi: wp.vec3, vi: wp.vec3, pos_lo: wp.array[wp.vec3],
+               pos_hi: wp.array[wp.vec3], vel_lo: wp.array[wp.vec3], vel_hi: wp.array[wp.vec3],
+               fast_cells: wp.array[wp.int32], n_fast: int, widen: wp.vec3, r: float, horizon: float) -> float:
+    """A fast particle's count: the largest of its threats (module docstring)."""
+    s = wp.length(vi)
+    if near_closed_face(p, xi, vi, widen, r, horizon):
+        return s
+    best = float(0.0)
+    for m in range(n_fast):
+        best = wp.max(best, threat(xi, vi, fast_cells[m], pos_lo, pos_hi, vel_lo, vel_hi, widen, r, horizon))
+    # the slow cells near the path: the path in pieces no longer than a cell, each piece's box
+    # grown by what can reach it (r, and a slow cell's motion over the horizon)
+    reach = r + (SLOW_M_S + wp.length(widen)) * horizon
+    pieces = int(wp.ceil(s * horizon / g.cell)) + 1
+    dt = horizon / float(pieces)
+    for q in range(pieces):
+        a = xi + vi * (float(q) * dt)
+        b = xi + vi * (float(q + 1) * dt)
+        lo = cell_coords(g, wp.min(a, b) - wp.vec3(reach))
+        hi = cell_coords(g, wp.max(a, b) + wp.vec3(reach))
+        for cz in range(wp.max(lo[2], 0), wp.min(hi[2], g.dims[2] - 1) + 1):
+            for cy in range(wp.max(lo[1], 0), wp.min(hi[1], g.dims[1] - 1) + 1):
+                for cx in range(wp.max(lo[0], 0), wp.min(hi[0], g.dims[0] - 1) + 1):
+                    k = flat(g, wp.vec3i(cx, cy, cz))
+                    best = wp.max(best, threat(xi, vi, k, pos_lo, pos_hi, vel_lo, vel_hi, widen, r, horizon))
+    return best
+
+
+@wp.kernel
+def meeting_speed(p: Params, g: CoarseGrid, x: wp.array[wp.vec3], v: wp.array[wp.vec3], phase: wp.array[wp.int32],
+                  n: int, pos_lo: wp.array[wp.vec3], pos_hi: wp.array[wp.vec3], vel_lo: wp.array[wp.vec3],
+                  vel_hi: wp.array[wp.vec3], fast_cells: wp.array[wp.int32], n_fast: wp.array[wp.int32],
+                  widen: wp.vec3, r: float, horizon: float, out: wp.array[float], slot: int):
+    """out[slot] = the largest count of the ice and water (module docstring): each block's
+    largest (wp.tile_max), then one atomic a block."""
+    b, lane = wp.tid()
+    i = b * wp.block_dim() + lane
+    s = float(0.0)
+    if i < n:
+        ph = phase[i]
+        if ph == WATER or ph == ICE:
+            vi = v[i]
+            s = wp.length(vi)
+            xi = x[i]
+            listed = n_fast[0]
+            if s > SLOW_M_S and listed <= fast_cells.shape[0] and inside(g, cell_coords(g, xi)):
+                s = path_count(p, g, xi, vi, pos_lo, pos_hi, vel_lo, vel_hi, fast_cells, listed, widen, r, horizon)
+    top = wp.tile_max(wp.tile(s))
+    if lane == 0:
+        wp.atomic_max(out, slot, top[0])
+
+
+def grid_for(lo: np.ndarray, hi: np.ndarray, reach_m: float) -> CoarseGrid:
+    """The coarse grid over the box [lo, hi] (the domain): cells at least 2 r_e wide, at most
+    MAX_CELLS of them, with one cell of margin on every side."""
+    ext = np.maximum(np.asarray(hi, dtype=np.float64) - np.asarray(lo, dtype=np.float64), reach_m)
+    cell = max(2.0 * reach_m, (float(np.prod(ext + 4.0 * reach_m)) / MAX_CELLS) ** (1.0 / 3.0))
+    dims = np.ceil(ext / cell).astype(int) + 2
+    while int(np.prod(dims)) > MAX_CELLS:  # (the margin's cells: grow the cell until they fit)
+        cell *= 1.05
+        dims = np.ceil(ext / cell).astype(int) + 2
+    g = CoarseGrid()
+    g.origin = wp.vec3(*(np.asarray(lo, dtype=np.float64) - cell))
+    g.cell = float(cell)
+    g.dims = wp.vec3i(*(int(k) for k in dims))
+    return g
+
+
+class MeetingSpeed:
+    """The coarse grid and its boxes for a model's domain (allocated once), and the launches that
+    put the step's meeting speed into a slot of a device array."""
+
+    def __init__(self, model, max_fast_cells: int = MAX_FAST_CELLS):
+        p = model.params
+        dev = model.device
+        self.device = dev
+        self.params = p
+        self.reach_m = max(1.01 * p.support_radius_m, p.r_contact)  # the water's neighbours (water_neighbours), contacts
+        self.grid = grid_for(model.domain_lo, model.domain_hi, self.reach_m)
+        n_cells = int(self.grid.dims[0]) * int(self.grid.dims[1]) * int(self.grid.dims[2])
+        self.n_cells = n_cells
+        self.pos_lo = wp.empty(n_cells, dtype=wp.vec3, device=dev)
+        self.pos_hi = wp.empty(n_cells, dtype=wp.vec3, device=dev)
+        self.vel_lo = wp.empty(n_cells, dtype=wp.vec3, device=dev)
+        self.vel_hi = wp.empty(n_cells, dtype=wp.vec3, device=dev)
+        self.fast = wp.zeros(n_cells, dtype=wp.int32, device=dev)
+        self.fast_cells = wp.zeros(max_fast_cells, dtype=wp.int32, device=dev)
+        self.n_fast = wp.zeros(1, dtype=wp.int32, device=dev)
+
+    def eval(self, state, step_s: float, out: wp.array, slot: int) -> None:
+        """out[slot] = max(out[slot], the step's meeting speed [m/s]) for a step of step_s seconds."""
+        dev = self.device
+        for a, v in ((self.pos_lo, EMPTY), (self.pos_hi, -EMPTY), (self.vel_lo, EMPTY), (self.vel_hi, -EMPTY)):
+            a.fill_(wp.vec3(v))
+        self.fast.zero_()
+        self.n_fast.zero_()
+        n = state.n
+        wp.launch(bin_cells, dim=n, device=dev, inputs=[
+            self.grid, state.x, state.v, n, self.pos_lo, self.pos_hi, self.vel_lo, self.vel_hi, self.fast,
+            self.fast_cells, self.n_fast])
+        horizon = HORIZON_STEPS * step_s
+        g = np.abs(np.asarray(self.params.gravity, dtype=np.float64))
+        # one of a pair falling and the other held: their relative velocity changes by up to g t,
+        # and g t^2 / 2 <= (g T / 2) t over the horizon T: a velocity box widened by g T / 2
+        widen = wp.vec3(*(0.5 * g * horizon))
+        wp.launch_tiled(meeting_speed, dim=[tiled_blocks(n, SWEEP_BLOCK, dev)], device=dev, inputs=[
+            self.params, self.grid, state.x, state.v, state.phase, n, self.pos_lo, self.pos_hi, self.vel_lo,
+            self.vel_hi, self.fast_cells, self.n_fast, widen, float(self.reach_m), float(horizon), out, slot],
+            block_dim=SWEEP_BLOCK)
+
+
+def cell_count(lo, hi, reach_m: float) -> int:
+    """The coarse grid's cells for a domain (a test's and the docs' figure)."""
+    g = grid_for(np.asarray(lo), np.asarray(hi), reach_m)
+    return int(g.dims[0]) * int(g.dims[1]) * int(g.dims[2])
+
+
