@@ -15,6 +15,7 @@ import warp as wp
 
 from ice_melt_sim.solver import Simulation
 from ice_melt_sim.solver import cfl
+from ice_melt_sim.solver.dfsph import eval_fastest_speed
 from ice_melt_sim.solver.params import RIGID, WATER
 
 D = 0.01  # voxel [m]: support radius 2 cm, reach 2.02 cm
@@ -51,10 +52,14 @@ def place(sim, moves):
     st.v.assign(v)
 
 
-def meeting(sim, max_fast_cells=cfl.MAX_FAST_CELLS):
+def meeting(sim, raw=False, **lists):
+    """The speed the plan counts (Simulation._plan_adaptive): the smaller of the meeting speed and
+    the fastest (where a list overflows, the meeting speed is cfl.OVERFLOW); raw: the meeting speed."""
     out = wp.zeros(3, dtype=float, device=sim.device)
-    cfl.MeetingSpeed(sim.model, max_fast_cells).eval(sim.state, STEP_S, out, 2)
-    return float(out.numpy()[2])
+    eval_fastest_speed(sim.state, out, sim.device)
+    cfl.MeetingSpeed(sim.model, **lists).eval(sim.state, STEP_S, out, 2)
+    speeds = out.numpy()
+    return float(speeds[2]) if raw else min(float(speeds[2]), float(speeds[0]))
 
 
 def water_ids(sim):
@@ -120,13 +125,15 @@ def test_a_drop_falling_past_a_wall_counts_only_within_reach_of_it(sim):
 
 def test_two_drops_head_on_count_their_relative_speed(sim):
     # 0.5 m/s each toward the other, level (gravity widens only z): they come within r iff their
-    # gap G <= r + 1.0 m/s x T; both are fast cells (the listed cells' path)
+    # gap G <= r + 1.0 m/s x T; both are fast cells (the listed cells' path). The plan counts
+    # the smaller of that and the fastest speed (0.5 m/s: the absolute rule's count)
     a, b = water_ids(sim)[:2]
     horizon = cfl.HORIZON_STEPS * STEP_S
     g_star = reach(sim) + 1.0 * horizon
     for gap, want in ((g_star - 0.002, 1.0), (g_star + 0.002, 0.0)):
         place(sim, {a: ((-0.5 * gap, 0.0, 0.2), (0.5, 0.0, 0.0)), b: ((0.5 * gap, 0.0, 0.2), (-0.5, 0.0, 0.0))})
-        assert meeting(sim) == pytest.approx(want, rel=1e-6), gap
+        assert meeting(sim, raw=True) == pytest.approx(want, rel=1e-6), gap
+        assert meeting(sim) == pytest.approx(min(want, 0.5), rel=1e-6), gap
     # side by side at the same velocity: nothing to meet (their relative speed is 0)
     place(sim, {a: ((0.0, 0.0, 0.2), (0.7, 0.0, 0.0)), b: ((0.0, 0.5 * D, 0.2), (0.7, 0.0, 0.0))})
     assert meeting(sim) == 0.0
@@ -138,12 +145,25 @@ def test_slow_particles_count_their_own_speed(sim):
     assert meeting(sim) == pytest.approx(0.06, rel=1e-6)
 
 
-def test_too_many_fast_cells_give_the_absolute_rule(sim):
-    # two drops far apart (each free), one listed cell allowed: both count their whole speed
+@pytest.mark.parametrize("lists", [{"max_fast_cells": 1}, {"max_fast_particles": 1}])
+def test_too_many_fast_cells_or_particles_give_the_absolute_rule(sim, lists):
+    # two drops far apart (each free), one listed cell or particle allowed: the fastest counts
     a, b = water_ids(sim)[:2]
     place(sim, {a: ((-0.1, 0.0, 0.2), (0.0, 0.0, -0.8)), b: ((0.1, 0.0, 0.2), (0.0, 0.0, -0.5))})
     assert meeting(sim) == 0.0
-    assert meeting(sim, max_fast_cells=1) == pytest.approx(0.8, rel=1e-6)
+    assert meeting(sim, **lists) == pytest.approx(0.8, rel=1e-6)
+
+
+def test_the_grid_is_left_empty_after_a_step(sim):
+    # the cells a step filled are cleared (clear_cells): a second evaluation sees only its own
+    a = water_ids(sim)[0]
+    ms = cfl.MeetingSpeed(sim.model)
+    out = wp.zeros(3, dtype=float, device=sim.device)
+    place(sim, {a: ((0.0, 0.0, 0.2), (0.0, 0.0, -0.8))})
+    ms.eval(sim.state, STEP_S, out, 2)
+    for arr, empty in ((ms.pos_lo, cfl.EMPTY), (ms.pos_hi, -cfl.EMPTY), (ms.vel_lo, cfl.EMPTY), (ms.vel_hi, -cfl.EMPTY)):
+        assert np.all(arr.numpy() == np.float32(empty))
+    assert not ms.fast.numpy().any()
 
 
 @pytest.mark.parametrize("open_floor", [False, True])

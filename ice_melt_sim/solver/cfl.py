@@ -39,7 +39,7 @@ from __future__ import annotations
 import numpy as np
 import warp as wp
 
-from .neighbour_lanes import tiled_blocks
+from .neighbour_lanes import LANES, block_count, tiled_blocks
 from .params import ICE, WATER, Params
 from .sph import face_open
 
@@ -48,7 +48,9 @@ MAX_FAST_CELLS = 1024  # beyond this many cells holding something faster, the ab
 MAX_CELLS = 1 << 20  # the coarse grid's cells at most (52 bytes a cell)
 EMPTY = 1.0e30  # a box's bounds before anything is binned (lo = EMPTY > hi = -EMPTY: empty)
 HORIZON_STEPS = 1.25  # the horizon, in steps: the plan's margin on the speed (1.25 x)
-SWEEP_BLOCK = 128  # threads a block of meeting_speed takes the largest of (one on the CPU)
+BIN_BLOCK = 256  # threads a block of bin_cells takes the largest slow speed of (one on the CPU)
+MAX_FAST_PARTICLES = 65536  # beyond this many fast ice and water particles, the absolute rule
+OVERFLOW = 1.0e30  # [m/s] a list overflowed: the plan's smaller of this and the fastest speed is the fastest
 
 
 @wp.struct
@@ -75,29 +77,62 @@ def flat(g: CoarseGrid, c: wp.vec3i) -> int:
 
 
 @wp.kernel
-def bin_cells(g: CoarseGrid, x: wp.array[wp.vec3], v: wp.array[wp.vec3], n: int, pos_lo: wp.array[wp.vec3],
-              pos_hi: wp.array[wp.vec3], vel_lo: wp.array[wp.vec3], vel_hi: wp.array[wp.vec3],
-              fast: wp.array[wp.int32], fast_cells: wp.array[wp.int32], n_fast: wp.array[wp.int32]):
+def bin_cells(g: CoarseGrid, x: wp.array[wp.vec3], v: wp.array[wp.vec3], phase: wp.array[wp.int32], n: int,
+              pos_lo: wp.array[wp.vec3], pos_hi: wp.array[wp.vec3], vel_lo: wp.array[wp.vec3],
+              vel_hi: wp.array[wp.vec3], fast: wp.array[wp.int32], fast_cells: wp.array[wp.int32],
+              n_fast: wp.array[wp.int32], fast_ids: wp.array[wp.int32], out: wp.array[float], slot: int):
     """Every particle inside the grid (parked, reserve and drained particles lie outside) into
-    its cell's boxes; a cell listed once when the first particle faster than SLOW_M_S enters it."""
+    its cell's boxes; a cell listed once (n_fast[0]) when the first particle faster than SLOW_M_S
+    enters it, and such a particle of ice or water listed (n_fast[1]); the slow ice and water
+    count their own speed (each block's largest, wp.tile_max, then one atomic a block)."""
+    b, lane = wp.tid()
+    i = b * wp.block_dim() + lane
+    s = float(0.0)
+    if i < n:
+        xi = x[i]
+        c = cell_coords(g, xi)
+        if inside(g, c):
+            k = flat(g, c)
+            vi = v[i]
+            wp.atomic_min(pos_lo, k, xi)
+            wp.atomic_max(pos_hi, k, xi)
+            wp.atomic_min(vel_lo, k, vi)
+            wp.atomic_max(vel_hi, k, vi)
+            speed = wp.length(vi)
+            ph = phase[i]
+            moves = ph == WATER or ph == ICE
+            if speed > SLOW_M_S:
+                if wp.atomic_add(fast, k, 1) == 0:
+                    m = wp.atomic_add(n_fast, 0, 1)
+                    if m < fast_cells.shape[0]:
+                        fast_cells[m] = k
+                if moves:
+                    m = wp.atomic_add(n_fast, 1, 1)
+                    if m < fast_ids.shape[0]:
+                        fast_ids[m] = i
+            elif moves:
+                s = speed
+    top = wp.tile_max(wp.tile(s))
+    if lane == 0:
+        wp.atomic_max(out, slot, top[0])
+
+
+@wp.kernel
+def clear_cells(g: CoarseGrid, x: wp.array[wp.vec3], n: int, pos_lo: wp.array[wp.vec3], pos_hi: wp.array[wp.vec3],
+                vel_lo: wp.array[wp.vec3], vel_hi: wp.array[wp.vec3], fast: wp.array[wp.int32]):
+    """The cells bin_cells filled back to empty (every particle's cell, the same positions: the
+    grid is filled once, at allocation, and only what a step touched is cleared)."""
     i = wp.tid()
     if i >= n:
         return
-    xi = x[i]
-    c = cell_coords(g, xi)
-    if not inside(g, c):
-        return
-    k = flat(g, c)
-    vi = v[i]
-    wp.atomic_min(pos_lo, k, xi)
-    wp.atomic_max(pos_hi, k, xi)
-    wp.atomic_min(vel_lo, k, vi)
-    wp.atomic_max(vel_hi, k, vi)
-    if wp.length(vi) > SLOW_M_S:
-        if wp.atomic_add(fast, k, 1) == 0:
-            slot = wp.atomic_add(n_fast, 0, 1)
-            if slot < fast_cells.shape[0]:
-                fast_cells[slot] = k
+    c = cell_coords(g, x[i])
+    if inside(g, c):
+        k = flat(g, c)
+        pos_lo[k] = wp.vec3(EMPTY)
+        pos_hi[k] = wp.vec3(-EMPTY)
+        vel_lo[k] = wp.vec3(EMPTY)
+        vel_hi[k] = wp.vec3(-EMPTY)
+        fast[k] = 0
 
 
 @wp.func
@@ -172,14 +207,19 @@ def near_closed_face(p: Params, xi: wp.vec3, vi: wp.vec3, widen: wp.vec3, r: flo
 @wp.func
 def path_count(p: Params, g: CoarseGrid, xi: wp.vec3, vi: wp.vec3, pos_lo: wp.array[wp.vec3],
                pos_hi: wp.array[wp.vec3], vel_lo: wp.array[wp.vec3], vel_hi: wp.array[wp.vec3],
-               fast_cells: wp.array[wp.int32], n_fast: int, widen: wp.vec3, r: float, horizon: float) -> float:
-    """A fast particle's count: the largest of its threats (module docstring)."""
+               fast_cells: wp.array[wp.int32], n_fast: int, widen: wp.vec3, r: float, horizon: float,
+               lane: int) -> float:
+    """A fast particle's count, lane's share of it (every block_dim-th cell tested; module
+    docstring): the largest of its threats."""
     s = wp.length(vi)
     if near_closed_face(p, xi, vi, widen, r, horizon):
         return s
+    lanes = wp.block_dim()
     best = float(0.0)
-    for m in range(n_fast):
+    m = lane
+    while m < n_fast:
         best = wp.max(best, threat(xi, vi, fast_cells[m], pos_lo, pos_hi, vel_lo, vel_hi, widen, r, horizon))
+        m += lanes
     # the slow cells near the path: the path in pieces no longer than a cell, each piece's box
     # grown by what can reach it (r, and a slow cell's motion over the horizon)
     reach = r + (SLOW_M_S + wp.length(widen)) * horizon
@@ -188,38 +228,42 @@ def path_count(p: Params, g: CoarseGrid, xi: wp.vec3, vi: wp.vec3, pos_lo: wp.ar
     for q in range(pieces):
         a = xi + vi * (float(q) * dt)
         b = xi + vi * (float(q + 1) * dt)
-        lo = cell_coords(g, wp.min(a, b) - wp.vec3(reach))
-        hi = cell_coords(g, wp.max(a, b) + wp.vec3(reach))
-        for cz in range(wp.max(lo[2], 0), wp.min(hi[2], g.dims[2] - 1) + 1):
-            for cy in range(wp.max(lo[1], 0), wp.min(hi[1], g.dims[1] - 1) + 1):
-                for cx in range(wp.max(lo[0], 0), wp.min(hi[0], g.dims[0] - 1) + 1):
-                    k = flat(g, wp.vec3i(cx, cy, cz))
-                    best = wp.max(best, threat(xi, vi, k, pos_lo, pos_hi, vel_lo, vel_hi, widen, r, horizon))
+        lo = wp.max(cell_coords(g, wp.min(a, b) - wp.vec3(reach)), wp.vec3i(0, 0, 0))
+        hi = wp.min(cell_coords(g, wp.max(a, b) + wp.vec3(reach)), g.dims - wp.vec3i(1, 1, 1))
+        nc = hi - lo + wp.vec3i(1, 1, 1)
+        if nc[0] > 0 and nc[1] > 0 and nc[2] > 0:
+            c = lane
+            while c < nc[0] * nc[1] * nc[2]:
+                cc = lo + wp.vec3i(c % nc[0], (c / nc[0]) % nc[1], c / (nc[0] * nc[1]))
+                best = wp.max(best, threat(xi, vi, flat(g, cc), pos_lo, pos_hi, vel_lo, vel_hi, widen, r, horizon))
+                c += lanes
     return best
 
 
 @wp.kernel
-def meeting_speed(p: Params, g: CoarseGrid, x: wp.array[wp.vec3], v: wp.array[wp.vec3], phase: wp.array[wp.int32],
-                  n: int, pos_lo: wp.array[wp.vec3], pos_hi: wp.array[wp.vec3], vel_lo: wp.array[wp.vec3],
-                  vel_hi: wp.array[wp.vec3], fast_cells: wp.array[wp.int32], n_fast: wp.array[wp.int32],
-                  widen: wp.vec3, r: float, horizon: float, out: wp.array[float], slot: int):
-    """out[slot] = the largest count of the ice and water (module docstring): each block's
-    largest (wp.tile_max), then one atomic a block."""
+def meeting_speed(p: Params, g: CoarseGrid, x: wp.array[wp.vec3], v: wp.array[wp.vec3], pos_lo: wp.array[wp.vec3],
+                  pos_hi: wp.array[wp.vec3], vel_lo: wp.array[wp.vec3], vel_hi: wp.array[wp.vec3],
+                  fast_cells: wp.array[wp.int32], n_fast: wp.array[wp.int32], fast_ids: wp.array[wp.int32],
+                  widen: wp.vec3, r: float, horizon: float, blocks: int, out: wp.array[float], slot: int):
+    """out[slot] = max(out[slot], the listed fast particles' counts): a block takes one listed
+    particle at a time, its lanes share the cells (neighbour_lanes' pattern: a few fast drops
+    among many particles), and the lanes' largest (wp.tile_max) goes in with one atomic. Either
+    list overflowed: OVERFLOW (the caller takes the smaller of it and the fastest speed)."""
     b, lane = wp.tid()
-    i = b * wp.block_dim() + lane
-    s = float(0.0)
-    if i < n:
-        ph = phase[i]
-        if ph == WATER or ph == ICE:
-            vi = v[i]
-            s = wp.length(vi)
-            xi = x[i]
-            listed = n_fast[0]
-            if s > SLOW_M_S and listed <= fast_cells.shape[0] and inside(g, cell_coords(g, xi)):
-                s = path_count(p, g, xi, vi, pos_lo, pos_hi, vel_lo, vel_hi, fast_cells, listed, widen, r, horizon)
-    top = wp.tile_max(wp.tile(s))
-    if lane == 0:
-        wp.atomic_max(out, slot, top[0])
+    cells = n_fast[0]
+    listed = n_fast[1]
+    if cells > fast_cells.shape[0] or listed > fast_ids.shape[0]:
+        if b == 0 and lane == 0:
+            wp.atomic_max(out, slot, OVERFLOW)
+        return
+    q = b
+    while q < listed:
+        i = fast_ids[q]
+        s = path_count(p, g, x[i], v[i], pos_lo, pos_hi, vel_lo, vel_hi, fast_cells, cells, widen, r, horizon, lane)
+        top = wp.tile_max(wp.tile(s))
+        if lane == 0:
+            wp.atomic_max(out, slot, top[0])
+        q += blocks
 
 
 def grid_for(lo: np.ndarray, hi: np.ndarray, reach_m: float) -> CoarseGrid:
@@ -239,46 +283,46 @@ def grid_for(lo: np.ndarray, hi: np.ndarray, reach_m: float) -> CoarseGrid:
 
 
 class MeetingSpeed:
-    """The coarse grid and its boxes for a model's domain (allocated once), and the launches that
-    put the step's meeting speed into a slot of a device array."""
+    """The coarse grid and its boxes for a model's domain (allocated once, empty between steps),
+    and the launches that put the step's meeting speed into a slot of a device array."""
 
-    def __init__(self, model, max_fast_cells: int = MAX_FAST_CELLS):
+    def __init__(self, model, max_fast_cells: int = MAX_FAST_CELLS, max_fast_particles: int = MAX_FAST_PARTICLES):
         p = model.params
         dev = model.device
         self.device = dev
         self.params = p
         self.reach_m = max(1.01 * p.support_radius_m, p.r_contact)  # the water's neighbours (water_neighbours), contacts
         self.grid = grid_for(model.domain_lo, model.domain_hi, self.reach_m)
-        n_cells = int(self.grid.dims[0]) * int(self.grid.dims[1]) * int(self.grid.dims[2])
-        self.n_cells = n_cells
-        self.pos_lo = wp.empty(n_cells, dtype=wp.vec3, device=dev)
-        self.pos_hi = wp.empty(n_cells, dtype=wp.vec3, device=dev)
-        self.vel_lo = wp.empty(n_cells, dtype=wp.vec3, device=dev)
-        self.vel_hi = wp.empty(n_cells, dtype=wp.vec3, device=dev)
+        self.n_cells = n_cells = int(self.grid.dims[0]) * int(self.grid.dims[1]) * int(self.grid.dims[2])
+        self.pos_lo = wp.full(n_cells, wp.vec3(EMPTY), dtype=wp.vec3, device=dev)
+        self.pos_hi = wp.full(n_cells, wp.vec3(-EMPTY), dtype=wp.vec3, device=dev)
+        self.vel_lo = wp.full(n_cells, wp.vec3(EMPTY), dtype=wp.vec3, device=dev)
+        self.vel_hi = wp.full(n_cells, wp.vec3(-EMPTY), dtype=wp.vec3, device=dev)
         self.fast = wp.zeros(n_cells, dtype=wp.int32, device=dev)
         self.fast_cells = wp.zeros(max_fast_cells, dtype=wp.int32, device=dev)
-        self.n_fast = wp.zeros(1, dtype=wp.int32, device=dev)
+        self.fast_ids = wp.zeros(max_fast_particles, dtype=wp.int32, device=dev)
+        self.n_fast = wp.zeros(2, dtype=wp.int32, device=dev)  # (fast cells, fast ice and water particles)
+        self.blocks = block_count(max_fast_particles, dev)
 
     def eval(self, state, step_s: float, out: wp.array, slot: int) -> None:
-        """out[slot] = max(out[slot], the step's meeting speed [m/s]) for a step of step_s seconds."""
+        """out[slot] = max(out[slot], the step's meeting speed [m/s]) for a step of step_s seconds,
+        or OVERFLOW where a list overflowed (the caller takes the smaller of it and the fastest)."""
         dev = self.device
-        for a, v in ((self.pos_lo, EMPTY), (self.pos_hi, -EMPTY), (self.vel_lo, EMPTY), (self.vel_hi, -EMPTY)):
-            a.fill_(wp.vec3(v))
-        self.fast.zero_()
-        self.n_fast.zero_()
         n = state.n
-        wp.launch(bin_cells, dim=n, device=dev, inputs=[
-            self.grid, state.x, state.v, n, self.pos_lo, self.pos_hi, self.vel_lo, self.vel_hi, self.fast,
-            self.fast_cells, self.n_fast])
+        self.n_fast.zero_()
+        cells = [self.pos_lo, self.pos_hi, self.vel_lo, self.vel_hi, self.fast]
+        wp.launch_tiled(bin_cells, dim=[tiled_blocks(n, BIN_BLOCK, dev)], device=dev, inputs=[
+            self.grid, state.x, state.v, state.phase, n, *cells, self.fast_cells, self.n_fast, self.fast_ids, out,
+            slot], block_dim=BIN_BLOCK)
         horizon = HORIZON_STEPS * step_s
         g = np.abs(np.asarray(self.params.gravity, dtype=np.float64))
         # one of a pair falling and the other held: their relative velocity changes by up to g t,
         # and g t^2 / 2 <= (g T / 2) t over the horizon T: a velocity box widened by g T / 2
         widen = wp.vec3(*(0.5 * g * horizon))
-        wp.launch_tiled(meeting_speed, dim=[tiled_blocks(n, SWEEP_BLOCK, dev)], device=dev, inputs=[
-            self.params, self.grid, state.x, state.v, state.phase, n, self.pos_lo, self.pos_hi, self.vel_lo,
-            self.vel_hi, self.fast_cells, self.n_fast, widen, float(self.reach_m), float(horizon), out, slot],
-            block_dim=SWEEP_BLOCK)
+        wp.launch_tiled(meeting_speed, dim=[self.blocks], device=dev, inputs=[
+            self.params, self.grid, state.x, state.v, *cells[:4], self.fast_cells, self.n_fast, self.fast_ids,
+            widen, float(self.reach_m), float(horizon), self.blocks, out, slot], block_dim=LANES)
+        wp.launch(clear_cells, dim=n, device=dev, inputs=[self.grid, state.x, n, *cells])
 
 
 def cell_count(lo, hi, reach_m: float) -> int:
