@@ -244,7 +244,8 @@ def path_count(p: Params, g: CoarseGrid, xi: wp.vec3, vi: wp.vec3, pos_lo: wp.ar
 def meeting_speed(p: Params, g: CoarseGrid, x: wp.array[wp.vec3], v: wp.array[wp.vec3], pos_lo: wp.array[wp.vec3],
                   pos_hi: wp.array[wp.vec3], vel_lo: wp.array[wp.vec3], vel_hi: wp.array[wp.vec3],
                   fast_cells: wp.array[wp.int32], n_fast: wp.array[wp.int32], fast_ids: wp.array[wp.int32],
-                  widen: wp.vec3, r: float, horizon: float, blocks: int, out: wp.array[float], slot: int):
+                  widen: wp.vec3, r: float, horizon: float, blocks: int, out: wp.array[float], slot: int,
+                  counts: wp.array[float]):
     """out[slot] = max(out[slot], the listed fast particles' counts): a block takes one listed
     particle at a time, its lanes share the cells (neighbour_lanes' pattern: a few fast drops
     among many particles), and the lanes' largest (wp.tile_max) goes in with one atomic. Either
@@ -263,6 +264,7 @@ def meeting_speed(p: Params, g: CoarseGrid, x: wp.array[wp.vec3], v: wp.array[wp
         top = wp.tile_max(wp.tile(s))
         if lane == 0:
             wp.atomic_max(out, slot, top[0])
+            counts[q] = top[0]  # (what each listed particle counted: MeetingSpeed.fast_counts)
         q += blocks
 
 
@@ -302,6 +304,7 @@ class MeetingSpeed:
         self.fast_cells = wp.zeros(max_fast_cells, dtype=wp.int32, device=dev)
         self.fast_ids = wp.zeros(max_fast_particles, dtype=wp.int32, device=dev)
         self.n_fast = wp.zeros(2, dtype=wp.int32, device=dev)  # (fast cells, fast ice and water particles)
+        self.counts = wp.zeros(max_fast_particles, dtype=float, device=dev)  # [m/s] each listed particle's count
         self.blocks = block_count(max_fast_particles, dev)
 
     def eval(self, state, step_s: float, out: wp.array, slot: int) -> None:
@@ -321,8 +324,15 @@ class MeetingSpeed:
         widen = wp.vec3(*(0.5 * g * horizon))
         wp.launch_tiled(meeting_speed, dim=[self.blocks], device=dev, inputs=[
             self.params, self.grid, state.x, state.v, *cells[:4], self.fast_cells, self.n_fast, self.fast_ids,
-            widen, float(self.reach_m), float(horizon), self.blocks, out, slot], block_dim=LANES)
+            widen, float(self.reach_m), float(horizon), self.blocks, out, slot, self.counts], block_dim=LANES)
         wp.launch(clear_cells, dim=n, device=dev, inputs=[self.grid, state.x, n, *cells])
+
+
+    def fast_counts(self) -> tuple[np.ndarray, np.ndarray]:
+        """(particle ids, counts [m/s]) of the fast particles the last evaluation listed: which
+        of them set the plan (a diagnostic: host copies)."""
+        n = min(int(self.n_fast.numpy()[1]), self.fast_ids.shape[0])
+        return self.fast_ids.numpy()[:n], self.counts.numpy()[:n]
 
 
 def cell_count(lo, hi, reach_m: float) -> int:
