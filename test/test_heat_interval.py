@@ -120,7 +120,9 @@ def test_heat_over_the_pairs_motion_runs_once_a_step_for_a_falling_drop():
 def test_heat_over_the_pairs_motion_freezes_the_spikes_drops_as_heat_every_substep():
     # Fig. 10 as shipped (d = 5 mm) with --fast's options: drops land on the -40 degC block and freeze. Heat over
     # the pairs' motion runs on intervals of several substeps (the drops' fall no longer sets
-    # them) and freezes the same ice. Measured 2026-12-24 (240 steps): frozen mass -0.30 % against
+    # them) and freezes the same ice. Measured 2026-12-25 (240 steps, --fast with its meeting
+    # speed): frozen mass +0.33 % against heat every substep (-0.30 % with the absolute rule,
+    # whose plans it shares but for a few early steps). Measured 2026-12-24: frozen mass -0.30 % against
     # heat every substep (the cfl interval is every substep here: the CFL sets it; before the
     # water's area in the air, exposed_area.water_area, +0.15 %), and -0.30 to +0.69 % over four
     # realisations (the nozzle moved by 0-2 um: which drop lands where changes; heat every substep
@@ -129,9 +131,14 @@ def test_heat_over_the_pairs_motion_freezes_the_spikes_drops_as_heat_every_subst
     # -23 % (56 against 73 J, beside 4.1 kJ of latent heat frozen out), the difference of what the
     # warmer air gives the block (367 against 372 J, -1.3 %) and what it takes from the drops (311
     # against 299 J, +4 %): a new contact (a drop landing) is seen at the next evaluation
+    # (the reference counts the fastest drop's speed, solver.cfl_speed: absolute, so that its CFL
+    # sets the substep and heat runs every one; with --fast's meeting speed a drop falling free
+    # past nothing sets no substep, and the cfl interval spans several)
     runs = {}
     for interval in ("cfl", "contacts"):
-        sim = Simulation("ice_spike", overrides=fast_overrides() + [f"solver.heat_interval={interval}"], device=DEVICE)
+        rule = ["solver.cfl_speed=absolute"] if interval == "cfl" else []
+        sim = Simulation("ice_spike", overrides=fast_overrides() + [f"solver.heat_interval={interval}", *rule],
+                         device=DEVICE)
         s0 = sim.last_stats
         everies = []
         for _ in range(240):
