@@ -29,9 +29,10 @@ exact in any order), and lists the cells holding anything faster than ``SLOW_M_S
 
 The particle's own cell always threatens it (it lies in its box): a drop counts the spread of its
 own velocities, water on ice its whole speed. More than ``MAX_FAST_CELLS`` fast cells (a whole
-pool in motion) and every particle counts its whole speed (the absolute rule): the pairs' test
-would cost more than it can save. The largest count goes into one slot, the step's one device
-read with the rest (a maximum is exact in any order).
+pool in motion), more than ``MAX_FAST_PARTICLES`` fast particles or more than ``MAX_TESTS``
+tests of the one against the other, and every particle counts its whole speed (the absolute
+rule): the pairs' tests would cost more than they can save. The largest count goes into one
+slot, the step's one device read with the rest (a maximum is exact in any order).
 """
 
 from __future__ import annotations
@@ -44,7 +45,12 @@ from .params import ICE, WATER, Params
 from .sph import face_open
 
 SLOW_M_S = 0.1  # [m/s] at most this fast, a particle counts its own speed and its cell is a slow one
-MAX_FAST_CELLS = 1024  # beyond this many cells holding something faster, the absolute rule
+MAX_FAST_CELLS = 4096  # beyond this many cells holding something faster, the absolute rule
+# beyond this many tests of a fast particle against a fast cell (their counts' product), the absolute
+# rule: the pour's 58.8k water, most of it fast, cost 0.93 ms a step at 1,024 cells (NVIDIA H100,
+# 2026-12-25) and gained nothing; the icicle's drops at 2.5 s, ~3k fast particles in ~930 cells
+# (1,230 with 2 mm cells), take 2.9-3.8M
+MAX_TESTS = 1 << 24
 MAX_CELLS = 1 << 20  # the coarse grid's cells at most (52 bytes a cell)
 EMPTY = 1.0e30  # a box's bounds before anything is binned (lo = EMPTY > hi = -EMPTY: empty)
 HORIZON_STEPS = 1.25  # the horizon, in steps: the plan's margin on the speed (1.25 x)
@@ -244,16 +250,17 @@ def path_count(p: Params, g: CoarseGrid, xi: wp.vec3, vi: wp.vec3, pos_lo: wp.ar
 def meeting_speed(p: Params, g: CoarseGrid, x: wp.array[wp.vec3], v: wp.array[wp.vec3], pos_lo: wp.array[wp.vec3],
                   pos_hi: wp.array[wp.vec3], vel_lo: wp.array[wp.vec3], vel_hi: wp.array[wp.vec3],
                   fast_cells: wp.array[wp.int32], n_fast: wp.array[wp.int32], fast_ids: wp.array[wp.int32],
-                  widen: wp.vec3, r: float, horizon: float, blocks: int, out: wp.array[float], slot: int,
-                  counts: wp.array[float]):
+                  widen: wp.vec3, r: float, horizon: float, blocks: int, max_tests: int, out: wp.array[float],
+                  slot: int, counts: wp.array[float]):
     """out[slot] = max(out[slot], the listed fast particles' counts): a block takes one listed
     particle at a time, its lanes share the cells (neighbour_lanes' pattern: a few fast drops
     among many particles), and the lanes' largest (wp.tile_max) goes in with one atomic. Either
-    list overflowed: OVERFLOW (the caller takes the smaller of it and the fastest speed)."""
+    list overflowed, or their tests would pass max_tests (MAX_TESTS): OVERFLOW (the caller takes the smaller
+    of it and the fastest speed)."""
     b, lane = wp.tid()
     cells = n_fast[0]
     listed = n_fast[1]
-    if cells > fast_cells.shape[0] or listed > fast_ids.shape[0]:
+    if cells > fast_cells.shape[0] or listed > fast_ids.shape[0] or cells * listed > max_tests:
         if b == 0 and lane == 0:
             wp.atomic_max(out, slot, OVERFLOW)
         return
@@ -288,7 +295,8 @@ class MeetingSpeed:
     """The coarse grid and its boxes for a model's domain (allocated once, empty between steps),
     and the launches that put the step's meeting speed into a slot of a device array."""
 
-    def __init__(self, model, max_fast_cells: int = MAX_FAST_CELLS, max_fast_particles: int = MAX_FAST_PARTICLES):
+    def __init__(self, model, max_fast_cells: int = MAX_FAST_CELLS, max_fast_particles: int = MAX_FAST_PARTICLES,
+                 max_tests: int = MAX_TESTS):
         p = model.params
         dev = model.device
         self.device = dev
@@ -306,6 +314,7 @@ class MeetingSpeed:
         self.n_fast = wp.zeros(2, dtype=wp.int32, device=dev)  # (fast cells, fast ice and water particles)
         self.counts = wp.zeros(max_fast_particles, dtype=float, device=dev)  # [m/s] each listed particle's count
         self.blocks = block_count(max_fast_particles, dev)
+        self.max_tests = int(max_tests)
 
     def eval(self, state, step_s: float, out: wp.array, slot: int) -> None:
         """out[slot] = max(out[slot], the step's meeting speed [m/s]) for a step of step_s seconds,
@@ -324,7 +333,8 @@ class MeetingSpeed:
         widen = wp.vec3(*(0.5 * g * horizon))
         wp.launch_tiled(meeting_speed, dim=[self.blocks], device=dev, inputs=[
             self.params, self.grid, state.x, state.v, *cells[:4], self.fast_cells, self.n_fast, self.fast_ids,
-            widen, float(self.reach_m), float(horizon), self.blocks, out, slot, self.counts], block_dim=LANES)
+            widen, float(self.reach_m), float(horizon), self.blocks, self.max_tests, out, slot, self.counts],
+            block_dim=LANES)
         wp.launch(clear_cells, dim=n, device=dev, inputs=[self.grid, state.x, n, *cells])
 
 
