@@ -139,6 +139,26 @@ def test_two_drops_head_on_count_their_relative_speed(sim):
     assert meeting(sim) == 0.0
 
 
+def test_a_drop_beside_ice_in_one_cell_counts_only_within_reach(device):
+    # one ice-like obstacle (a rigid particle at rest) and a drop moving past it at 1 m/s, in the
+    # same coarse cell (4.04 cm wide here), 2.4 cm apart across the motion: beyond the reach (2.02
+    # cm) nothing counts, their boxes being kept apart (cfl.slow_box); 1.6 cm apart, the drop's
+    # whole speed
+    s = probe_sim(device)
+    ms = cfl.MeetingSpeed(s.model)
+    g = ms.grid
+    corner = np.array(g.origin) + g.cell * np.array([5, 5, 8])  # (a cell well inside the grid)
+    x = s.state.x.numpy()
+    x[:] = FAR
+    s.state.x.assign(x)
+    rid = int(np.flatnonzero(s.state.phase.numpy()[: s.state.n] == RIGID)[0])
+    a = water_ids(s)[0]
+    for gap, want in ((0.024, 0.0), (0.016, 1.0)):
+        place(s, {rid: (corner + (0.005, 0.02, 0.02), (0.0, 0.0, 0.0)),
+                  a: (corner + (0.005 + gap, 0.02, 0.02), (0.0, 1.0, 0.0))})
+        assert meeting(s) == pytest.approx(want, rel=1e-6), gap
+
+
 def test_slow_particles_count_their_own_speed(sim):
     i = water_ids(sim)[0]
     place(sim, {i: ((0.0, 0.0, 0.2), (0.0, 0.06, 0.0))})

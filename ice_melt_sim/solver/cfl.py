@@ -11,24 +11,25 @@ need not set every particle's substep: the icicle's drops (Fig. 6) fall 2.6-9 cm
 meltwater running on the ice moves at a few cm/s.
 
 How, once a step (Simulation._plan_adaptive, before the substeps): ``bin_cells`` puts every
-particle inside the domain into a coarse grid (cells at least 2 r_e wide), keeping each cell's
-bounding box of positions and its box of velocities (per-component minima and maxima, atomics:
-exact in any order), and lists the cells holding anything faster than ``SLOW_M_S``. Then
+particle inside the domain into a coarse grid (cells at least 2 r_e wide), keeping two boxes a
+cell, one of its particles at most ``SLOW_M_S`` fast and one of the faster ones (``slow_box``):
+each a bounding box of positions and a box of velocities (per-component minima and maxima,
+atomics: exact in any order). It lists the cells holding anything faster. Then
 ``meeting_speed`` takes each ice or water particle:
 
 - at most ``SLOW_M_S``: its own speed counts (as the absolute rule would count it);
 - faster: its path over 1.25 steps (the plan's margin on speed) is tested against every listed
-  fast cell and every other cell near the path (those within the reach plus what a slow cell can
-  move). A cell threatens the particle where some time in the horizon brings the particle within
-  the reach r of the cell's box of positions, the cell moving with any velocity in its box,
-  widened by what gravity alone can add to a relative velocity over the horizon (one of the two
-  falling, the other held). Exact for linear motion, per axis (so the reach is a cube: more
-  cells threaten than a sphere would let). Each threatening cell counts the largest speed of the
-  particle relative to its velocity box; a closed face of the domain (sph.stop_at_domain: a wall)
-  within reach of the path counts the particle's whole speed.
+  cell's fast box and the slow box of every cell near the path (within the reach plus what a
+  slow particle can move). A box threatens the particle where some time in the horizon brings
+  the particle within the reach r of the box of positions, moving with any velocity of its
+  velocity box widened by what gravity alone can add to a relative velocity over the horizon
+  (one of the two falling, the other held). Exact for linear motion, per axis (so the reach is a
+  cube: more boxes threaten than a sphere would let). Each threatening box counts the largest
+  speed of the particle relative to its velocities; a closed face of the domain
+  (sph.stop_at_domain: a wall) within reach of the path counts the particle's whole speed.
 
-The particle's own cell always threatens it (it lies in its box): a drop counts the spread of its
-own velocities, water on ice its whole speed. More than ``MAX_FAST_CELLS`` fast cells (a whole
+The particle's own fast box always threatens it (it lies in it): a drop counts the spread of its
+own velocities; water on ice (within reach of the cell's slow box) its whole speed. More than ``MAX_FAST_CELLS`` fast cells (a whole
 pool in motion), more than ``MAX_FAST_PARTICLES`` fast particles or more than ``MAX_TESTS``
 tests of the one against the other, and every particle counts its whole speed (the absolute
 rule): the pairs' tests would cost more than they can save. The largest count goes into one
@@ -51,7 +52,7 @@ MAX_FAST_CELLS = 4096  # beyond this many cells holding something faster, the ab
 # 2026-12-25) and gained nothing; the icicle's drops at 2.5 s, ~3k fast particles in ~930 cells
 # (1,230 with 2 mm cells), take 2.9-3.8M
 MAX_TESTS = 1 << 24
-MAX_CELLS = 1 << 20  # the coarse grid's cells at most (52 bytes a cell)
+MAX_CELLS = 1 << 20  # the coarse grid's cells at most (100 bytes a cell)
 EMPTY = 1.0e30  # a box's bounds before anything is binned (lo = EMPTY > hi = -EMPTY: empty)
 HORIZON_STEPS = 1.25  # the horizon, in steps: the plan's margin on the speed (1.25 x)
 BIN_BLOCK = 256  # threads a block of bin_cells takes the largest slow speed of (one on the CPU)
@@ -82,6 +83,14 @@ def flat(g: CoarseGrid, c: wp.vec3i) -> int:
     return (c[2] * g.dims[1] + c[1]) * g.dims[0] + c[0]
 
 
+@wp.func
+def slow_box(k: int) -> int:
+    """Cell k's box of its particles at most SLOW_M_S fast; its box of the faster ones follows it.
+    Kept apart, a fast drop passing a cell of ice is tested against where the ice is, not against
+    a box that spans the drop as well (which would count its whole speed wherever it passed)."""
+    return 2 * k
+
+
 @wp.kernel
 def bin_cells(g: CoarseGrid, x: wp.array[wp.vec3], v: wp.array[wp.vec3], phase: wp.array[wp.int32], n: int,
               pos_lo: wp.array[wp.vec3], pos_hi: wp.array[wp.vec3], vel_lo: wp.array[wp.vec3],
@@ -100,18 +109,20 @@ def bin_cells(g: CoarseGrid, x: wp.array[wp.vec3], v: wp.array[wp.vec3], phase: 
         if inside(g, c):
             k = flat(g, c)
             vi = v[i]
-            wp.atomic_min(pos_lo, k, xi)
-            wp.atomic_max(pos_hi, k, xi)
-            wp.atomic_min(vel_lo, k, vi)
-            wp.atomic_max(vel_hi, k, vi)
             speed = wp.length(vi)
+            fast_one = int(speed > SLOW_M_S)
+            box = slow_box(k) + fast_one  # (the cell's slow box, or its fast one)
+            wp.atomic_min(pos_lo, box, xi)
+            wp.atomic_max(pos_hi, box, xi)
+            wp.atomic_min(vel_lo, box, vi)
+            wp.atomic_max(vel_hi, box, vi)
             ph = phase[i]
             moves = ph == WATER or ph == ICE
-            if speed > SLOW_M_S:
+            if fast_one != 0:
                 if wp.atomic_add(fast, k, 1) == 0:
                     m = wp.atomic_add(n_fast, 0, 1)
                     if m < fast_cells.shape[0]:
-                        fast_cells[m] = k
+                        fast_cells[m] = box
                 if moves:
                     m = wp.atomic_add(n_fast, 1, 1)
                     if m < fast_ids.shape[0]:
@@ -134,10 +145,11 @@ def clear_cells(g: CoarseGrid, x: wp.array[wp.vec3], n: int, pos_lo: wp.array[wp
     c = cell_coords(g, x[i])
     if inside(g, c):
         k = flat(g, c)
-        pos_lo[k] = wp.vec3(EMPTY)
-        pos_hi[k] = wp.vec3(-EMPTY)
-        vel_lo[k] = wp.vec3(EMPTY)
-        vel_hi[k] = wp.vec3(-EMPTY)
+        for box in range(slow_box(k), slow_box(k) + 2):
+            pos_lo[box] = wp.vec3(EMPTY)
+            pos_hi[box] = wp.vec3(-EMPTY)
+            vel_lo[box] = wp.vec3(EMPTY)
+            vel_hi[box] = wp.vec3(-EMPTY)
         fast[k] = 0
 
 
@@ -241,7 +253,8 @@ def path_count(p: Params, g: CoarseGrid, xi: wp.vec3, vi: wp.vec3, pos_lo: wp.ar
             c = lane
             while c < nc[0] * nc[1] * nc[2]:
                 cc = lo + wp.vec3i(c % nc[0], (c / nc[0]) % nc[1], c / (nc[0] * nc[1]))
-                best = wp.max(best, threat(xi, vi, flat(g, cc), pos_lo, pos_hi, vel_lo, vel_hi, widen, r, horizon))
+                best = wp.max(best, threat(xi, vi, slow_box(flat(g, cc)), pos_lo, pos_hi, vel_lo, vel_hi, widen, r,
+                                           horizon))
                 c += lanes
     return best
 
@@ -304,10 +317,11 @@ class MeetingSpeed:
         self.reach_m = max(1.01 * p.support_radius_m, p.r_contact)  # the water's neighbours (water_neighbours), contacts
         self.grid = grid_for(model.domain_lo, model.domain_hi, self.reach_m)
         self.n_cells = n_cells = int(self.grid.dims[0]) * int(self.grid.dims[1]) * int(self.grid.dims[2])
-        self.pos_lo = wp.full(n_cells, wp.vec3(EMPTY), dtype=wp.vec3, device=dev)
-        self.pos_hi = wp.full(n_cells, wp.vec3(-EMPTY), dtype=wp.vec3, device=dev)
-        self.vel_lo = wp.full(n_cells, wp.vec3(EMPTY), dtype=wp.vec3, device=dev)
-        self.vel_hi = wp.full(n_cells, wp.vec3(-EMPTY), dtype=wp.vec3, device=dev)
+        # two boxes a cell (slow_box): its slow particles', then its fast ones'
+        self.pos_lo = wp.full(2 * n_cells, wp.vec3(EMPTY), dtype=wp.vec3, device=dev)
+        self.pos_hi = wp.full(2 * n_cells, wp.vec3(-EMPTY), dtype=wp.vec3, device=dev)
+        self.vel_lo = wp.full(2 * n_cells, wp.vec3(EMPTY), dtype=wp.vec3, device=dev)
+        self.vel_hi = wp.full(2 * n_cells, wp.vec3(-EMPTY), dtype=wp.vec3, device=dev)
         self.fast = wp.zeros(n_cells, dtype=wp.int32, device=dev)
         self.fast_cells = wp.zeros(max_fast_cells, dtype=wp.int32, device=dev)
         self.fast_ids = wp.zeros(max_fast_particles, dtype=wp.int32, device=dev)
