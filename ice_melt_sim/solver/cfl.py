@@ -29,11 +29,12 @@ atomics: exact in any order). It lists the cells holding anything faster. Then
   (sph.stop_at_domain: a wall) within reach of the path counts the particle's whole speed.
 
 The particle's own fast box always threatens it (it lies in it): a drop counts the spread of its
-own velocities; water on ice (within reach of the cell's slow box) its whole speed. More than ``MAX_FAST_CELLS`` fast cells (a whole
-pool in motion), more than ``MAX_FAST_PARTICLES`` fast particles or more than ``MAX_TESTS``
-tests of the one against the other, and every particle counts its whole speed (the absolute
-rule): the pairs' tests would cost more than they can save. The largest count goes into one
-slot, the step's one device read with the rest (a maximum is exact in any order).
+own velocities; water on ice (within reach of the cell's slow box) its whole speed. More than
+``MAX_FAST_CELLS`` fast cells (a whole pool in motion), more than ``MAX_FAST_PARTICLES`` fast
+particles or more than ``MAX_TESTS`` tests of the one against the other, and every particle
+counts its whole speed (the absolute rule): the pairs' tests would cost more than they can save.
+The largest count goes into one slot, the step's one device read with the rest (a maximum is
+exact in any order).
 """
 
 from __future__ import annotations
