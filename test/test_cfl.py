@@ -4,7 +4,7 @@ speed of a particle relative to what can come within reach of it within the step
 What it holds: the geometry of the test is exact where it is sharp (a drop falling onto a floor,
 past a wall, two drops head on, a closed face of the domain): on one side of each threshold the
 particle counts its relative speed, on the other nothing; slow particles count their own speed;
-too many fast cells give the absolute rule; and in a run, a drop falling free through an open
+too many fast boxes give the absolute rule; and in a run, a drop falling free through an open
 floor takes fewer substeps and follows the same path, while a drop falling onto a floor is met by
 the absolute rule's substeps before it lands.
 """
@@ -125,7 +125,7 @@ def test_a_drop_falling_past_a_wall_counts_only_within_reach_of_it(sim):
 
 def test_two_drops_head_on_count_their_relative_speed(sim):
     # 0.5 m/s each toward the other, level (gravity widens only z): they come within r iff their
-    # gap G <= r + 1.0 m/s x T; both are fast cells (the listed cells' path). The plan counts
+    # gap G <= r + 1.0 m/s x T; both are in fast boxes (the listed boxes' path). The plan counts
     # the smaller of that and the fastest speed (0.5 m/s: the absolute rule's count)
     a, b = water_ids(sim)[:2]
     horizon = cfl.HORIZON_STEPS * STEP_S
@@ -142,7 +142,7 @@ def test_two_drops_head_on_count_their_relative_speed(sim):
 def test_a_drop_beside_ice_in_one_cell_counts_only_within_reach(device):
     # one ice-like obstacle (a rigid particle at rest) and a drop moving past it at 1 m/s, in the
     # same coarse cell (4.04 cm wide here), 2.4 cm apart across the motion: beyond the reach (2.02
-    # cm) nothing counts, their boxes being kept apart (cfl.slow_box); 1.6 cm apart, the drop's
+    # cm) nothing counts, their boxes being kept apart (cfl.box_of); 1.6 cm apart, the drop's
     # whole speed
     s = probe_sim(device)
     ms = cfl.MeetingSpeed(s.model)
@@ -153,10 +153,12 @@ def test_a_drop_beside_ice_in_one_cell_counts_only_within_reach(device):
     s.state.x.assign(x)
     rid = int(np.flatnonzero(s.state.phase.numpy()[: s.state.n] == RIGID)[0])
     a = water_ids(s)[0]
-    for gap, want in ((0.024, 0.0), (0.016, 1.0)):
-        place(s, {rid: (corner + (0.005, 0.02, 0.02), (0.0, 0.0, 0.0)),
+    # the same beside slower water (0.2 m/s the same way: another speed band's box), whose
+    # relative speed is 0.8 m/s
+    for gap, other, want in ((0.024, 0.0, 0.0), (0.016, 0.0, 1.0), (0.024, 0.2, 0.0), (0.016, 0.2, 0.8)):
+        place(s, {rid: (corner + (0.005, 0.02, 0.02), (0.0, other, 0.0)),
                   a: (corner + (0.005 + gap, 0.02, 0.02), (0.0, 1.0, 0.0))})
-        assert meeting(s) == pytest.approx(want, rel=1e-6), gap
+        assert meeting(s) == pytest.approx(want, rel=1e-6), (gap, other)
 
 
 def test_slow_particles_count_their_own_speed(sim):

@@ -11,15 +11,15 @@ need not set every particle's substep: the icicle's drops (Fig. 6) fall 2.6-9 cm
 meltwater running on the ice moves at a few cm/s.
 
 How, once a step (Simulation._plan_adaptive, before the substeps): ``bin_cells`` puts every
-particle inside the domain into a coarse grid (cells at least 2 r_e wide), keeping two boxes a
-cell, one of its particles at most ``SLOW_M_S`` fast and one of the faster ones (``slow_box``):
-each a bounding box of positions and a box of velocities (per-component minima and maxima,
-atomics: exact in any order). It lists the cells holding anything faster. Then
+particle inside the domain into a coarse grid (cells at least 2 r_e wide), keeping four boxes a
+cell, one of its particles at most ``SLOW_M_S`` fast and one for each of three bands of the
+faster ones (``box_of``): each a bounding box of positions and a box of velocities
+(per-component minima and maxima, atomics: exact in any order). It lists the fast boxes. Then
 ``meeting_speed`` takes each ice or water particle:
 
 - at most ``SLOW_M_S``: its own speed counts (as the absolute rule would count it);
 - faster: its path over 1.25 steps (the plan's margin on speed) is tested against every listed
-  cell's fast box and the slow box of every cell near the path (within the reach plus what a
+  fast box and the slow box of every cell near the path (within the reach plus what a
   slow particle can move). A box threatens the particle where some time in the horizon brings
   the particle within the reach r of the box of positions, moving with any velocity of its
   velocity box widened by what gravity alone can add to a relative velocity over the horizon
@@ -30,7 +30,7 @@ atomics: exact in any order). It lists the cells holding anything faster. Then
 
 The particle's own fast box always threatens it (it lies in it): a drop counts the spread of its
 own velocities; water on ice (within reach of the cell's slow box) its whole speed. More than
-``MAX_FAST_CELLS`` fast cells (a whole pool in motion), more than ``MAX_FAST_PARTICLES`` fast
+``MAX_FAST_CELLS`` fast boxes (a whole pool in motion), more than ``MAX_FAST_PARTICLES`` fast
 particles or more than ``MAX_TESTS`` tests of the one against the other, and every particle
 counts its whole speed (the absolute rule): the pairs' tests would cost more than they can save.
 The largest count goes into one slot, the step's one device read with the rest (a maximum is
@@ -47,13 +47,13 @@ from .params import ICE, WATER, Params
 from .sph import face_open
 
 SLOW_M_S = 0.1  # [m/s] at most this fast, a particle counts its own speed and its cell is a slow one
-MAX_FAST_CELLS = 4096  # beyond this many cells holding something faster, the absolute rule
+MAX_FAST_CELLS = 4096  # beyond this many fast boxes (box_of) listed, the absolute rule
 # beyond this many tests of a fast particle against a fast cell (their counts' product), the absolute
 # rule: the pour's 58.8k water, most of it fast, cost 0.93 ms a step at 1,024 cells (NVIDIA H100,
 # 2026-12-25) and gained nothing; the icicle's drops at 2.5 s, ~3k fast particles in ~930 cells
 # (1,230 with 2 mm cells), take 2.9-3.8M
 MAX_TESTS = 1 << 24
-MAX_CELLS = 1 << 20  # the coarse grid's cells at most (100 bytes a cell)
+MAX_CELLS = 1 << 20  # the coarse grid's cells at most (208 bytes a cell)
 EMPTY = 1.0e30  # a box's bounds before anything is binned (lo = EMPTY > hi = -EMPTY: empty)
 HORIZON_STEPS = 1.25  # the horizon, in steps: the plan's margin on the speed (1.25 x)
 BIN_BLOCK = 256  # threads a block of bin_cells takes the largest slow speed of (one on the CPU)
@@ -84,12 +84,34 @@ def flat(g: CoarseGrid, c: wp.vec3i) -> int:
     return (c[2] * g.dims[1] + c[1]) * g.dims[0] + c[0]
 
 
+BOXES = wp.constant(4)  # boxes a cell (box_of)
+# the fast particles' speed bands [m/s] above SLOW_M_S. Kept apart, a fast drop passing a cell of
+# ice, or of slower water, is tested against where that is and how fast, not against one box
+# spanning the drop as well (which counts its whole speed wherever it passes): the paper-scale
+# icicle's drops after 100-150 steps (CPU states) count 0.52-0.60 m/s with these four boxes a
+# cell, 0.57-0.64 with two (slow, fast), 0.64-0.68 with one; per particle, exactly, 0.43
+BAND_1_M_S = 0.3
+BAND_2_M_S = 0.6
+
+
+@wp.func
+def box_of(k: int, speed: float) -> int:
+    """Cell k's box for a particle of this speed: the slow one (at most SLOW_M_S), then one for
+    each band up to BAND_1_M_S, up to BAND_2_M_S, and beyond."""
+    band = int(0)
+    if speed > SLOW_M_S:
+        band = 1
+    if speed > BAND_1_M_S:
+        band = 2
+    if speed > BAND_2_M_S:
+        band = 3
+    return BOXES * k + band
+
+
 @wp.func
 def slow_box(k: int) -> int:
-    """Cell k's box of its particles at most SLOW_M_S fast; its box of the faster ones follows it.
-    Kept apart, a fast drop passing a cell of ice is tested against where the ice is, not against
-    a box that spans the drop as well (which would count its whole speed wherever it passed)."""
-    return 2 * k
+    """Cell k's box of its particles at most SLOW_M_S fast (box_of)."""
+    return BOXES * k
 
 
 @wp.kernel
@@ -98,8 +120,8 @@ def bin_cells(g: CoarseGrid, x: wp.array[wp.vec3], v: wp.array[wp.vec3], phase: 
               vel_hi: wp.array[wp.vec3], fast: wp.array[wp.int32], fast_cells: wp.array[wp.int32],
               n_fast: wp.array[wp.int32], fast_ids: wp.array[wp.int32], out: wp.array[float], slot: int):
     """Every particle inside the grid (parked, reserve and drained particles lie outside) into
-    its cell's boxes; a cell listed once (n_fast[0]) when the first particle faster than SLOW_M_S
-    enters it, and such a particle of ice or water listed (n_fast[1]); the slow ice and water
+    its cell's box for its speed (box_of); a fast box listed once (n_fast[0]) when its first
+    particle enters it, and a fast particle of ice or water listed (n_fast[1]); the slow ice and water
     count their own speed (each block's largest, wp.tile_max, then one atomic a block)."""
     b, lane = wp.tid()
     i = b * wp.block_dim() + lane
@@ -111,16 +133,15 @@ def bin_cells(g: CoarseGrid, x: wp.array[wp.vec3], v: wp.array[wp.vec3], phase: 
             k = flat(g, c)
             vi = v[i]
             speed = wp.length(vi)
-            fast_one = int(speed > SLOW_M_S)
-            box = slow_box(k) + fast_one  # (the cell's slow box, or its fast one)
+            box = box_of(k, speed)
             wp.atomic_min(pos_lo, box, xi)
             wp.atomic_max(pos_hi, box, xi)
             wp.atomic_min(vel_lo, box, vi)
             wp.atomic_max(vel_hi, box, vi)
             ph = phase[i]
             moves = ph == WATER or ph == ICE
-            if fast_one != 0:
-                if wp.atomic_add(fast, k, 1) == 0:
+            if box != slow_box(k):
+                if wp.atomic_add(fast, box, 1) == 0:
                     m = wp.atomic_add(n_fast, 0, 1)
                     if m < fast_cells.shape[0]:
                         fast_cells[m] = box
@@ -146,12 +167,12 @@ def clear_cells(g: CoarseGrid, x: wp.array[wp.vec3], n: int, pos_lo: wp.array[wp
     c = cell_coords(g, x[i])
     if inside(g, c):
         k = flat(g, c)
-        for box in range(slow_box(k), slow_box(k) + 2):
+        for box in range(slow_box(k), slow_box(k) + BOXES):
             pos_lo[box] = wp.vec3(EMPTY)
             pos_hi[box] = wp.vec3(-EMPTY)
             vel_lo[box] = wp.vec3(EMPTY)
             vel_hi[box] = wp.vec3(-EMPTY)
-        fast[k] = 0
+            fast[box] = 0
 
 
 @wp.func
@@ -318,15 +339,15 @@ class MeetingSpeed:
         self.reach_m = max(1.01 * p.support_radius_m, p.r_contact)  # the water's neighbours (water_neighbours), contacts
         self.grid = grid_for(model.domain_lo, model.domain_hi, self.reach_m)
         self.n_cells = n_cells = int(self.grid.dims[0]) * int(self.grid.dims[1]) * int(self.grid.dims[2])
-        # two boxes a cell (slow_box): its slow particles', then its fast ones'
-        self.pos_lo = wp.full(2 * n_cells, wp.vec3(EMPTY), dtype=wp.vec3, device=dev)
-        self.pos_hi = wp.full(2 * n_cells, wp.vec3(-EMPTY), dtype=wp.vec3, device=dev)
-        self.vel_lo = wp.full(2 * n_cells, wp.vec3(EMPTY), dtype=wp.vec3, device=dev)
-        self.vel_hi = wp.full(2 * n_cells, wp.vec3(-EMPTY), dtype=wp.vec3, device=dev)
-        self.fast = wp.zeros(n_cells, dtype=wp.int32, device=dev)
+        # BOXES boxes a cell (box_of): its slow particles', then its fast ones' by speed band
+        self.pos_lo = wp.full(int(BOXES) * n_cells, wp.vec3(EMPTY), dtype=wp.vec3, device=dev)
+        self.pos_hi = wp.full(int(BOXES) * n_cells, wp.vec3(-EMPTY), dtype=wp.vec3, device=dev)
+        self.vel_lo = wp.full(int(BOXES) * n_cells, wp.vec3(EMPTY), dtype=wp.vec3, device=dev)
+        self.vel_hi = wp.full(int(BOXES) * n_cells, wp.vec3(-EMPTY), dtype=wp.vec3, device=dev)
+        self.fast = wp.zeros(int(BOXES) * n_cells, dtype=wp.int32, device=dev)
         self.fast_cells = wp.zeros(max_fast_cells, dtype=wp.int32, device=dev)
         self.fast_ids = wp.zeros(max_fast_particles, dtype=wp.int32, device=dev)
-        self.n_fast = wp.zeros(2, dtype=wp.int32, device=dev)  # (fast cells, fast ice and water particles)
+        self.n_fast = wp.zeros(2, dtype=wp.int32, device=dev)  # (fast boxes, fast ice and water particles)
         self.counts = wp.zeros(max_fast_particles, dtype=float, device=dev)  # [m/s] each listed particle's count
         self.blocks = block_count(max_fast_particles, dev)
         self.max_tests = int(max_tests)
