@@ -15,8 +15,9 @@ What each option changes, and why none is the default (the README's items on eac
   nothing (the icicle's, beside and below the cone) sets no one's substep; never more substeps
   than the fastest particle's speed would set. The icicle at the paper's scale: 80 -> 40
   substeps after 45 steps (its drops at up to 1.4 m/s), 23.8 -> 14.4 ms a step; after 150 steps
-  89 -> 56, 34.0 -> 30.9 ms (NVIDIA H100, 2026-12-25); the other paper scenes' fast water is
-  within reach of something, and their plans are the same. A free drop's
+  89 -> 56, 34.0 -> 30.9 ms (NVIDIA H100, 2026-12-25, the rule's first version; its final one
+  plans 48 there on the CPU, not timed on a GPU); the other paper scenes' fast water is within
+  reach of something, and their plans are the same. A free drop's
   path is integrated with the longer substep: symplectic Euler runs ahead of free fall by
   g dt t / 2 (the icicle's drops, 0.4 ms substeps over a 0.13 s fall: 0.26 mm, half a voxel);
   every approach to something within reach is stepped as before (test_cfl.py).
