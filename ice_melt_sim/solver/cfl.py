@@ -260,8 +260,8 @@ def path_count(p: Params, g: CoarseGrid, xi: wp.vec3, vi: wp.vec3, pos_lo: wp.ar
     while m < n_fast:
         best = wp.max(best, threat(xi, vi, fast_cells[m], pos_lo, pos_hi, vel_lo, vel_hi, widen, r, horizon))
         m += lanes
-    # the slow cells near the path: the path in pieces no longer than a cell, each piece's box
-    # grown by what can reach it (r, and a slow cell's motion over the horizon)
+    # the slow boxes near the path: the path in pieces no longer than a cell, each piece's box
+    # grown by what can reach it (r, and a slow particle's motion over the horizon)
     reach = r + (SLOW_M_S + wp.length(widen)) * horizon
     pieces = int(wp.ceil(s * horizon / g.cell)) + 1
     dt = horizon / float(pieces)
@@ -289,9 +289,10 @@ def meeting_speed(p: Params, g: CoarseGrid, x: wp.array[wp.vec3], v: wp.array[wp
                   slot: int, counts: wp.array[float]):
     """out[slot] = max(out[slot], the listed fast particles' counts): a block takes one listed
     particle at a time, its lanes share the cells (neighbour_lanes' pattern: a few fast drops
-    among many particles), and the lanes' largest (wp.tile_max) goes in with one atomic. Either
-    list overflowed, or their tests would pass max_tests (MAX_TESTS): OVERFLOW (the caller takes the smaller
-    of it and the fastest speed)."""
+    among many particles), and the lanes' largest (wp.tile_max) goes in with one atomic. Where
+    either list overflowed, or their tests would pass max_tests (MAX_TESTS): OVERFLOW (the caller
+    takes the smaller of it and the fastest speed). The cost of the slow boxes' visits, which
+    grows with each path's length, is not capped."""
     b, lane = wp.tid()
     cells = n_fast[0]
     listed = n_fast[1]
