@@ -167,9 +167,9 @@ def test_slow_particles_count_their_own_speed(sim):
     assert meeting(sim) == pytest.approx(0.06, rel=1e-6)
 
 
-@pytest.mark.parametrize("lists", [{"max_fast_cells": 1}, {"max_fast_particles": 1}, {"max_tests": 3}])
-def test_too_many_fast_cells_or_particles_give_the_absolute_rule(sim, lists):
-    # two drops far apart (each free), one listed cell or particle allowed, or fewer tests than
+@pytest.mark.parametrize("lists", [{"max_fast_boxes": 1}, {"max_fast_particles": 1}, {"max_tests": 3}])
+def test_too_many_fast_boxes_or_particles_give_the_absolute_rule(sim, lists):
+    # two drops far apart (each free), one listed box or particle allowed, or fewer tests than
     # their 2 x 2: the fastest counts
     a, b = water_ids(sim)[:2]
     place(sim, {a: ((-0.1, 0.0, 0.2), (0.0, 0.0, -0.8)), b: ((0.1, 0.0, 0.2), (0.0, 0.0, -0.5))})

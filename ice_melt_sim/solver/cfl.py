@@ -30,7 +30,7 @@ faster ones (``box_of``): each a bounding box of positions and a box of velociti
 
 The particle's own fast box always threatens it (it lies in it): a drop counts the spread of its
 own velocities; water on ice (within reach of the cell's slow box) its whole speed. More than
-``MAX_FAST_CELLS`` fast boxes (a whole pool in motion), more than ``MAX_FAST_PARTICLES`` fast
+``MAX_FAST_BOXES`` fast boxes (a whole pool in motion), more than ``MAX_FAST_PARTICLES`` fast
 particles or more than ``MAX_TESTS`` tests of the one against the other, and every particle
 counts its whole speed (the absolute rule): the pairs' tests would cost more than they can save.
 The largest count goes into one slot, the step's one device read with the rest (a maximum is
@@ -46,12 +46,12 @@ from .neighbour_lanes import LANES, block_count, tiled_blocks
 from .params import ICE, WATER, Params
 from .sph import face_open
 
-SLOW_M_S = 0.1  # [m/s] at most this fast, a particle counts its own speed and its cell is a slow one
-MAX_FAST_CELLS = 4096  # beyond this many fast boxes (box_of) listed, the absolute rule
-# beyond this many tests of a fast particle against a fast cell (their counts' product), the absolute
-# rule: the pour's 58.8k water, most of it fast, cost 0.93 ms a step at 1,024 cells (NVIDIA H100,
-# 2026-12-25) and gained nothing; the icicle's drops at 2.5 s, ~3k fast particles in ~930 cells
-# (1,230 with 2 mm cells), take 2.9-3.8M
+SLOW_M_S = 0.1  # [m/s] at most this fast, a particle counts its own speed and goes into its cell's slow box
+MAX_FAST_BOXES = 4096  # beyond this many fast boxes (box_of) listed, the absolute rule
+# beyond this many tests of a fast particle against a fast box (their counts' product), the absolute
+# rule: the pour's 58.8k water, most of it fast, cost 0.93 ms a step at 1,024 fast cells (one box a
+# cell then; NVIDIA H100, 2026-12-25) and gained nothing; the icicle's drops at 2.5 s, ~3k fast
+# particles in ~930 fast cells (1,230 with 2 mm cells), take 2.9-3.8M
 MAX_TESTS = 1 << 24
 MAX_CELLS = 1 << 20  # the coarse grid's cells at most (208 bytes a cell)
 EMPTY = 1.0e30  # a box's bounds before anything is binned (lo = EMPTY > hi = -EMPTY: empty)
@@ -117,7 +117,7 @@ def slow_box(k: int) -> int:
 @wp.kernel
 def bin_cells(g: CoarseGrid, x: wp.array[wp.vec3], v: wp.array[wp.vec3], phase: wp.array[wp.int32], n: int,
               pos_lo: wp.array[wp.vec3], pos_hi: wp.array[wp.vec3], vel_lo: wp.array[wp.vec3],
-              vel_hi: wp.array[wp.vec3], fast: wp.array[wp.int32], fast_cells: wp.array[wp.int32],
+              vel_hi: wp.array[wp.vec3], fast: wp.array[wp.int32], fast_boxes: wp.array[wp.int32],
               n_fast: wp.array[wp.int32], fast_ids: wp.array[wp.int32], out: wp.array[float], slot: int):
     """Every particle inside the grid (parked, reserve and drained particles lie outside) into
     its cell's box for its speed (box_of); a fast box listed once (n_fast[0]) when its first
@@ -143,8 +143,8 @@ def bin_cells(g: CoarseGrid, x: wp.array[wp.vec3], v: wp.array[wp.vec3], phase: 
             if box != slow_box(k):
                 if wp.atomic_add(fast, box, 1) == 0:
                     m = wp.atomic_add(n_fast, 0, 1)
-                    if m < fast_cells.shape[0]:
-                        fast_cells[m] = box
+                    if m < fast_boxes.shape[0]:
+                        fast_boxes[m] = box
                 if moves:
                     m = wp.atomic_add(n_fast, 1, 1)
                     if m < fast_ids.shape[0]:
@@ -157,22 +157,23 @@ def bin_cells(g: CoarseGrid, x: wp.array[wp.vec3], v: wp.array[wp.vec3], phase: 
 
 
 @wp.kernel
-def clear_cells(g: CoarseGrid, x: wp.array[wp.vec3], n: int, pos_lo: wp.array[wp.vec3], pos_hi: wp.array[wp.vec3],
-                vel_lo: wp.array[wp.vec3], vel_hi: wp.array[wp.vec3], fast: wp.array[wp.int32]):
-    """The cells bin_cells filled back to empty (every particle's cell, the same positions: the
-    grid is filled once, at allocation, and only what a step touched is cleared)."""
+def clear_cells(g: CoarseGrid, x: wp.array[wp.vec3], v: wp.array[wp.vec3], n: int, pos_lo: wp.array[wp.vec3],
+                pos_hi: wp.array[wp.vec3], vel_lo: wp.array[wp.vec3], vel_hi: wp.array[wp.vec3],
+                fast: wp.array[wp.int32]):
+    """The boxes bin_cells filled back to empty: each particle's own (the same positions and
+    velocities: the grid is filled once, at allocation, and only what a step touched is cleared)."""
     i = wp.tid()
     if i >= n:
         return
-    c = cell_coords(g, x[i])
+    xi = x[i]
+    c = cell_coords(g, xi)
     if inside(g, c):
-        k = flat(g, c)
-        for box in range(slow_box(k), slow_box(k) + BOXES):
-            pos_lo[box] = wp.vec3(EMPTY)
-            pos_hi[box] = wp.vec3(-EMPTY)
-            vel_lo[box] = wp.vec3(EMPTY)
-            vel_hi[box] = wp.vec3(-EMPTY)
-            fast[box] = 0
+        box = box_of(flat(g, c), wp.length(v[i]))
+        pos_lo[box] = wp.vec3(EMPTY)
+        pos_hi[box] = wp.vec3(-EMPTY)
+        vel_lo[box] = wp.vec3(EMPTY)
+        vel_hi[box] = wp.vec3(-EMPTY)
+        fast[box] = 0
 
 
 @wp.func
@@ -247,7 +248,7 @@ def near_closed_face(p: Params, xi: wp.vec3, vi: wp.vec3, widen: wp.vec3, r: flo
 @wp.func
 def path_count(p: Params, g: CoarseGrid, xi: wp.vec3, vi: wp.vec3, pos_lo: wp.array[wp.vec3],
                pos_hi: wp.array[wp.vec3], vel_lo: wp.array[wp.vec3], vel_hi: wp.array[wp.vec3],
-               fast_cells: wp.array[wp.int32], n_fast: int, widen: wp.vec3, r: float, horizon: float,
+               fast_boxes: wp.array[wp.int32], n_fast: int, widen: wp.vec3, r: float, horizon: float,
                lane: int) -> float:
     """A fast particle's count, lane's share of it (every block_dim-th cell tested; module
     docstring): the largest of its threats."""
@@ -258,7 +259,7 @@ def path_count(p: Params, g: CoarseGrid, xi: wp.vec3, vi: wp.vec3, pos_lo: wp.ar
     best = float(0.0)
     m = lane
     while m < n_fast:
-        best = wp.max(best, threat(xi, vi, fast_cells[m], pos_lo, pos_hi, vel_lo, vel_hi, widen, r, horizon))
+        best = wp.max(best, threat(xi, vi, fast_boxes[m], pos_lo, pos_hi, vel_lo, vel_hi, widen, r, horizon))
         m += lanes
     # the slow boxes near the path: the path in pieces no longer than a cell, each piece's box
     # grown by what can reach it (r, and a slow particle's motion over the horizon)
@@ -284,7 +285,7 @@ def path_count(p: Params, g: CoarseGrid, xi: wp.vec3, vi: wp.vec3, pos_lo: wp.ar
 @wp.kernel
 def meeting_speed(p: Params, g: CoarseGrid, x: wp.array[wp.vec3], v: wp.array[wp.vec3], pos_lo: wp.array[wp.vec3],
                   pos_hi: wp.array[wp.vec3], vel_lo: wp.array[wp.vec3], vel_hi: wp.array[wp.vec3],
-                  fast_cells: wp.array[wp.int32], n_fast: wp.array[wp.int32], fast_ids: wp.array[wp.int32],
+                  fast_boxes: wp.array[wp.int32], n_fast: wp.array[wp.int32], fast_ids: wp.array[wp.int32],
                   widen: wp.vec3, r: float, horizon: float, blocks: int, max_tests: int, out: wp.array[float],
                   slot: int, counts: wp.array[float]):
     """out[slot] = max(out[slot], the listed fast particles' counts): a block takes one listed
@@ -296,14 +297,14 @@ def meeting_speed(p: Params, g: CoarseGrid, x: wp.array[wp.vec3], v: wp.array[wp
     b, lane = wp.tid()
     cells = n_fast[0]
     listed = n_fast[1]
-    if cells > fast_cells.shape[0] or listed > fast_ids.shape[0] or cells * listed > max_tests:
+    if cells > fast_boxes.shape[0] or listed > fast_ids.shape[0] or cells * listed > max_tests:
         if b == 0 and lane == 0:
             wp.atomic_max(out, slot, OVERFLOW)
         return
     q = b
     while q < listed:
         i = fast_ids[q]
-        s = path_count(p, g, x[i], v[i], pos_lo, pos_hi, vel_lo, vel_hi, fast_cells, cells, widen, r, horizon, lane)
+        s = path_count(p, g, x[i], v[i], pos_lo, pos_hi, vel_lo, vel_hi, fast_boxes, cells, widen, r, horizon, lane)
         top = wp.tile_max(wp.tile(s))
         if lane == 0:
             wp.atomic_max(out, slot, top[0])
@@ -331,7 +332,7 @@ class MeetingSpeed:
     """The coarse grid and its boxes for a model's domain (allocated once, empty between steps),
     and the launches that put the step's meeting speed into a slot of a device array."""
 
-    def __init__(self, model, max_fast_cells: int = MAX_FAST_CELLS, max_fast_particles: int = MAX_FAST_PARTICLES,
+    def __init__(self, model, max_fast_boxes: int = MAX_FAST_BOXES, max_fast_particles: int = MAX_FAST_PARTICLES,
                  max_tests: int = MAX_TESTS):
         p = model.params
         dev = model.device
@@ -346,7 +347,7 @@ class MeetingSpeed:
         self.vel_lo = wp.full(int(BOXES) * n_cells, wp.vec3(EMPTY), dtype=wp.vec3, device=dev)
         self.vel_hi = wp.full(int(BOXES) * n_cells, wp.vec3(-EMPTY), dtype=wp.vec3, device=dev)
         self.fast = wp.zeros(int(BOXES) * n_cells, dtype=wp.int32, device=dev)
-        self.fast_cells = wp.zeros(max_fast_cells, dtype=wp.int32, device=dev)
+        self.fast_boxes = wp.zeros(max_fast_boxes, dtype=wp.int32, device=dev)
         self.fast_ids = wp.zeros(max_fast_particles, dtype=wp.int32, device=dev)
         self.n_fast = wp.zeros(2, dtype=wp.int32, device=dev)  # (fast boxes, fast ice and water particles)
         self.counts = wp.zeros(max_fast_particles, dtype=float, device=dev)  # [m/s] each listed particle's count
@@ -361,7 +362,7 @@ class MeetingSpeed:
         self.n_fast.zero_()
         cells = [self.pos_lo, self.pos_hi, self.vel_lo, self.vel_hi, self.fast]
         wp.launch_tiled(bin_cells, dim=[tiled_blocks(n, BIN_BLOCK, dev)], device=dev, inputs=[
-            self.grid, state.x, state.v, state.phase, n, *cells, self.fast_cells, self.n_fast, self.fast_ids, out,
+            self.grid, state.x, state.v, state.phase, n, *cells, self.fast_boxes, self.n_fast, self.fast_ids, out,
             slot], block_dim=BIN_BLOCK)
         horizon = HORIZON_STEPS * step_s
         g = np.abs(np.asarray(self.params.gravity, dtype=np.float64))
@@ -369,22 +370,14 @@ class MeetingSpeed:
         # and g t^2 / 2 <= (g T / 2) t over the horizon T: a velocity box widened by g T / 2
         widen = wp.vec3(*(0.5 * g * horizon))
         wp.launch_tiled(meeting_speed, dim=[self.blocks], device=dev, inputs=[
-            self.params, self.grid, state.x, state.v, *cells[:4], self.fast_cells, self.n_fast, self.fast_ids,
+            self.params, self.grid, state.x, state.v, *cells[:4], self.fast_boxes, self.n_fast, self.fast_ids,
             widen, float(self.reach_m), float(horizon), self.blocks, self.max_tests, out, slot, self.counts],
             block_dim=LANES)
-        wp.launch(clear_cells, dim=n, device=dev, inputs=[self.grid, state.x, n, *cells])
-
+        wp.launch(clear_cells, dim=n, device=dev, inputs=[self.grid, state.x, state.v, n, *cells])
 
     def fast_counts(self) -> tuple[np.ndarray, np.ndarray]:
         """(particle ids, counts [m/s]) of the fast particles the last evaluation listed: which
         of them set the plan (a diagnostic: host copies)."""
         n = min(int(self.n_fast.numpy()[1]), self.fast_ids.shape[0])
         return self.fast_ids.numpy()[:n], self.counts.numpy()[:n]
-
-
-def cell_count(lo, hi, reach_m: float) -> int:
-    """The coarse grid's cells for a domain (a test's and the docs' figure)."""
-    g = grid_for(np.asarray(lo), np.asarray(hi), reach_m)
-    return int(g.dims[0]) * int(g.dims[1]) * int(g.dims[2])
-
 
