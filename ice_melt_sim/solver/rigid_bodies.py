@@ -72,6 +72,7 @@ def inherit_orientation(inherit: wp.array[wp.int32], q_old: wp.array[wp.quat], q
 # the bodies' sums need doing, all on the device. These kernels decide that (held[0] = 1: yes)
 # from each component's old slots and each old slot's components (their least and largest).
 UNSET = wp.constant(2147483647)
+RELABEL_SKIPPED = 2.0  # RigidBodies.held where a step's captured relabelling found no phase changed
 
 
 @wp.kernel
@@ -355,7 +356,8 @@ class RigidBodies:
         self._run_lens = wp.zeros(cap, dtype=wp.int32, device=dev)
         self._slot_lo = wp.zeros(cap, dtype=wp.int32, device=dev)  # (relabel_in_place: each component's old slots)
         self._slot_hi = wp.zeros(cap, dtype=wp.int32, device=dev)
-        self.held = wp.zeros(1, dtype=wp.float64, device=dev)  # 1: the last relabel_in_place held
+        # 1: the last relabel_in_place held, 0: it did not, RELABEL_SKIPPED: none ran (Simulation._relabel)
+        self.held = wp.zeros(1, dtype=wp.float64, device=dev)
         self.ids_d = wp.zeros(1, dtype=wp.int32, device=dev)  # the slots' ids on the device (the last full relabelling's)
         # wetted_contacts: the free bodies' surface particles and those near water, listed this
         # substep (counts: their lengths), the blocks of lanes that walk them, and what contact_heads

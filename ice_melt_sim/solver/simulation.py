@@ -29,6 +29,7 @@ from . import params as P
 from .frame import ROLE_HEATER, ROLE_PLAIN, BodyState, ColliderReadout, Frame, empty_particles
 from .model import LIVE_FIELDS, build_model
 from .radiation import Radiation
+from .rigid_bodies import RELABEL_SKIPPED
 from .solver import Solver
 
 
@@ -103,6 +104,9 @@ class Simulation:
         self.relabel_in_place = True
         self._pending_labels = None
         self.relabels_in_place = self.relabels_in_place_missed = 0  # (counts: tests, benchmarks)
+        self._relabel_graph = None  # (a captured relabelling in place: _relabel)
+        self._relabel_key = None
+        self.relabel_captures = self.relabel_replays = 0  # (counts: tests, benchmarks)
         self.n_bodies = self._label_bodies(first=True)
         self._last_ice_mass = None
         self.last_stats = self._stats()
@@ -193,8 +197,7 @@ class Simulation:
             st.step += 1
             st.time_s = st.step * self.scene.time_step_s
             self.solver.colliders.end_step(st)
-            if int(self.solver.n_changed.numpy()[0]) > 0:
-                self.n_bodies = self._label_bodies(in_place=self.relabel_in_place)
+            self._relabel()
             self.last_stats = self._stats(t_wall=t_wall)
         return self.last_stats
 
@@ -391,6 +394,51 @@ class Simulation:
         return self.last_stats
 
     # ------------------------------------------------------------------------------------------
+    def _relabel(self) -> None:
+        """The step's relabelling where a phase changed (Solver.n_changed). Launched from Python it
+        costs ~30 launches after a read of n_changed, the wait for the substeps: the GPU stands idle
+        while the host launches them (the relabelling's kernels take ~0.5 ms of GPU time, its host
+        ~2 ms; bench/profile_step_host.py). So, with graphs on and a relabelling in place to do, it
+        is a captured graph: held set to RELABEL_SKIPPED, then a conditional node on n_changed
+        (wp.capture_if, decided on the device) over the relabelling in place. The step's statistics
+        read held as before (_finish_relabel: the full relabelling, launched, where it did not
+        hold; SKIPPED: nothing relabelled). A graph bakes in the launch widths (State.n, the body
+        count) and the body arrays, so it is captured once they stayed the same over a step, and
+        replayed while they stay so. The same launches in the same order as launched, so the same
+        results (test_graph.py). Without bodies (a full relabelling: host decisions), or with the
+        paper's label sweeps (host reads), it is launched."""
+        st, rb = self.state, self.solver.rigid
+        capturable = (self.graph and self.relabel_in_place and rb.count > 0 and st.n > 0
+                      and self.cc.method == "union_find")
+        if not capturable:
+            self._relabel_graph = None
+            if int(self.solver.n_changed.numpy()[0]) > 0:
+                self.n_bodies = self._label_bodies(in_place=self.relabel_in_place)
+            return
+        key = (self._graph_key, st.n, rb.count, id(rb.slot), id(rb.m))
+        settled = key == self._relabel_key
+        self._relabel_key = key
+        if not settled:
+            self._relabel_graph = None
+        if self._relabel_graph is None and settled:
+            with wp.ScopedCapture(device=self.device) as cap:
+                self._relabel_conditional()
+            self._relabel_graph = cap.graph
+            self.relabel_captures += 1
+        if self._relabel_graph is not None:
+            wp.capture_launch(self._relabel_graph)
+            self.relabel_replays += 1
+        else:
+            self._relabel_conditional()
+        self._pending_labels = self.cc.b  # (union_find's labels; read only where held says it ran and failed)
+        self.solver._grid_n = st.n  # (the relabelling may have built the grid over the live particles)
+
+    def _relabel_conditional(self) -> None:
+        """held = RELABEL_SKIPPED, then the relabelling in place where n_changed is nonzero (on the
+        device inside a captured graph, a host read outside one)."""
+        self.solver.rigid.held.fill_(RELABEL_SKIPPED)
+        wp.capture_if(self.solver.n_changed, on_true=self._label_bodies, in_place=True)
+
     def _label_bodies(self, first: bool = False, in_place: bool = False) -> int:
         """Connected components of the ice -> bodies with stable ids (rigid_bodies.py). in_place:
         RigidBodies.relabel_in_place, all on the device, whose outcome the step's statistics read
@@ -415,7 +463,7 @@ class Simulation:
         ice froze apart, the bodies' order changed), the full relabelling from the same labels,
         on the same grid; either way the bodies come out the same."""
         labels, self._pending_labels = self._pending_labels, None
-        if labels is None or held != 0.0:
+        if labels is None or held != 0.0:  # (held, or RELABEL_SKIPPED: nothing changed phase)
             return
         self.relabels_in_place_missed += 1
         self.solver.rigid.relabel(self.state, labels, False)
@@ -459,8 +507,9 @@ class Simulation:
         wp.copy(buf, self.radiation.acc, dest_offset=S.S_RADIATION, count=2)
         b = buf.numpy()
         if self._pending_labels is not None:
-            self.relabels_in_place += 1
-            self._finish_relabel(float(b[S.S_RELABEL_HELD]))
+            held = float(b[S.S_RELABEL_HELD])
+            self.relabels_in_place += held != RELABEL_SKIPPED
+            self._finish_relabel(held)
         wall_ms = 0.0 if t_wall is None else (time.perf_counter() - t_wall) * 1e3
         n_drained = int(b[S.S_DRAINED + DRAINED_COUNT])
         r_emitted, r_lost, r_blocked = self.radiation.books(b[S.S_RADIATION:S.S_RADIATION + 2])
