@@ -197,8 +197,8 @@ class Simulation:
             st.step += 1
             st.time_s = st.step * self.scene.time_step_s
             self.solver.colliders.end_step(st)
-            self._relabel()
-            self.last_stats = self._stats(t_wall=t_wall)
+            graphed = self._relabel()
+            self.last_stats = self._stats(t_wall=t_wall, launched=not graphed)
         return self.last_stats
 
     def _plan_adaptive(self, st) -> None:
@@ -394,7 +394,7 @@ class Simulation:
         return self.last_stats
 
     # ------------------------------------------------------------------------------------------
-    def _relabel(self) -> None:
+    def _relabel(self) -> bool:
         """The step's relabelling where a phase changed (Solver.n_changed). Launched from Python it
         costs ~30 launches after a read of n_changed, the wait for the substeps: the GPU stands idle
         while the host launches them (the relabelling's kernels take ~0.5 ms of GPU time, its host
@@ -402,7 +402,8 @@ class Simulation:
         is a captured graph: held set to RELABEL_SKIPPED, then a conditional node on n_changed
         (wp.capture_if, decided on the device) over the relabelling in place. The step's statistics
         read held as before (_finish_relabel: the full relabelling, launched, where it did not
-        hold; SKIPPED: nothing relabelled). A graph bakes in the launch widths (State.n, the body
+        hold; SKIPPED: nothing relabelled), whose device part (their reduction and copies) the
+        graph ends with. Returns whether it did (then _stats only reads). A graph bakes in the launch widths (State.n, the body
         count) and the body arrays, so it is captured once they stayed the same over a step, and
         replayed while they stay so. The same launches in the same order as launched, so the same
         results (test_graph.py). Without bodies (a full relabelling: host decisions), or with the
@@ -414,7 +415,7 @@ class Simulation:
             self._relabel_graph = None
             if int(self.solver.n_changed.numpy()[0]) > 0:
                 self.n_bodies = self._label_bodies(in_place=self.relabel_in_place)
-            return
+            return False
         key = (self._graph_key, st.n, rb.count, id(rb.slot), id(rb.m))
         settled = key == self._relabel_key
         self._relabel_key = key
@@ -423,15 +424,18 @@ class Simulation:
         if self._relabel_graph is None and settled:
             with wp.ScopedCapture(device=self.device) as cap:
                 self._relabel_conditional()
+                self._stats_device()
             self._relabel_graph = cap.graph
             self.relabel_captures += 1
-        if self._relabel_graph is not None:
+        graphed = self._relabel_graph is not None
+        if graphed:
             wp.capture_launch(self._relabel_graph)
             self.relabel_replays += 1
         else:
             self._relabel_conditional()
         self._pending_labels = self.cc.b  # (union_find's labels; read only where held says it ran and failed)
         self.solver._grid_n = st.n  # (the relabelling may have built the grid over the live particles)
+        return graphed
 
     def _relabel_conditional(self) -> None:
         """held = RELABEL_SKIPPED, then the relabelling in place where n_changed is nonzero (on the
@@ -493,19 +497,25 @@ class Simulation:
                      surfaces=self._surfaces(keep) if surfaces else None, roles=roles,
                      melting_point_k=self.scene.materials.ice.melting_point_k)
 
-    def _stats(self, t_wall: float | None = None) -> S.Stats:
-        """The step's statistics (one device read, which also says whether a relabelling in place
-        held: _finish_relabel); wall_ms_per_step from t_wall to after them."""
-        st, m = self.state, self.model
-        buf = self._stats_buf
+    def _stats_device(self) -> None:
+        """The statistics' device part: the reduction over the particles and the values copied beside it."""
+        st, buf = self.state, self._stats_buf
         buf.zero_()
         if st.n:
-            S.eval_reduce_stats(st, m, buf)
+            S.eval_reduce_stats(st, self.model, buf)
         wp.copy(buf, st.e_emitted, dest_offset=S.S_E_EMITTED, count=1)
         wp.copy(buf, st.drained, dest_offset=S.S_DRAINED, count=3)
         wp.copy(buf, self.solver.rigid.held, dest_offset=S.S_RELABEL_HELD, count=1)
         wp.copy(buf, self.radiation.acc, dest_offset=S.S_RADIATION, count=2)
-        b = buf.numpy()
+
+    def _stats(self, t_wall: float | None = None, launched: bool = True) -> S.Stats:
+        """The step's statistics (one device read, which also says whether a relabelling in place
+        held: _finish_relabel); wall_ms_per_step from t_wall to after them. launched=False: their
+        device part was replayed with the relabelling's graph (_relabel)."""
+        st = self.state
+        if launched:
+            self._stats_device()
+        b = self._stats_buf.numpy()
         if self._pending_labels is not None:
             held = float(b[S.S_RELABEL_HELD])
             self.relabels_in_place += held != RELABEL_SKIPPED
