@@ -90,11 +90,9 @@ def gather_slots(label: wp.array[wp.int32], slot: wp.array[wp.int32], slot_lo: w
 
 
 @wp.kernel
-def check_roots(label: wp.array[wp.int32], rank: wp.array[wp.int32], flag: wp.array[wp.int32],
-                slot_lo: wp.array[wp.int32], slot_hi: wp.array[wp.int32], comp_lo: wp.array[wp.int32],
-                comp_hi: wp.array[wp.int32], held: wp.array[wp.float64]):
-    """At each component's root: one old slot, holding no other component, and the slot the full
-    relabelling would give it (its root's rank among the roots: the components' order); else not held."""
+def check_roots(label: wp.array[wp.int32], slot_lo: wp.array[wp.int32], slot_hi: wp.array[wp.int32],
+                comp_lo: wp.array[wp.int32], comp_hi: wp.array[wp.int32], held: wp.array[wp.float64]):
+    """At each component's root: one old slot, holding no other component; else not held."""
     r = wp.tid()
     if label[r] != r:
         return
@@ -102,16 +100,23 @@ def check_roots(label: wp.array[wp.int32], rank: wp.array[wp.int32], flag: wp.ar
     if lo == UNSET or lo != slot_hi[r]:
         held[0] = wp.float64(0.0)  # (ice of no body, new; or two bodies joined)
         return
-    if comp_lo[lo] != r or comp_hi[lo] != r or rank[r] - flag[r] != lo:
-        held[0] = wp.float64(0.0)  # (a body split, or the components' order changed)
+    if comp_lo[lo] != r or comp_hi[lo] != r:
+        held[0] = wp.float64(0.0)  # (a body split)
 
 
 @wp.kernel
-def check_slots(comp_hi: wp.array[wp.int32], held: wp.array[wp.float64]):
-    """Every old slot still has a component (no body melted away)."""
+def check_slots(comp_lo: wp.array[wp.int32], comp_hi: wp.array[wp.int32], k: int, held: wp.array[wp.float64]):
+    """Every old slot still has a component (no body melted away), and the slots' components come
+    in the slots' order: the full relabelling gives the j-th root (by index) slot j. With
+    check_roots' one slot a component and one component a slot, that is a root's rank among the
+    roots being its slot, checked over the k slots (no scan over the particles: none in a captured
+    conditional node, where a scan's temporary allocation is not allowed)."""
     s = wp.tid()
     if comp_hi[s] < 0:
         held[0] = wp.float64(0.0)
+        return
+    if s + 1 < k and comp_lo[s] >= comp_lo[s + 1]:
+        held[0] = wp.float64(0.0)  # (the components' order changed)
 
 
 @wp.kernel
@@ -474,11 +479,9 @@ class RigidBodies:
         self._comp_hi.fill_(-1)
         wp.launch(gather_slots, dim=n, device=dev, inputs=[labels, self.slot, self._slot_lo, self._slot_hi,
                                                            self._comp_lo, self._comp_hi])
-        wp.launch(root_flags, dim=n, inputs=[labels, self._flag], device=dev)
-        wp.utils.array_scan(self._flag[:n], self._rank[:n], inclusive=True)
-        wp.launch(check_roots, dim=n, device=dev, inputs=[labels, self._rank, self._flag, self._slot_lo,
-                                                          self._slot_hi, self._comp_lo, self._comp_hi, self.held])
-        wp.launch(check_slots, dim=k, device=dev, inputs=[self._comp_hi, self.held])
+        wp.launch(check_roots, dim=n, device=dev, inputs=[labels, self._slot_lo, self._slot_hi, self._comp_lo,
+                                                          self._comp_hi, self.held])
+        wp.launch(check_slots, dim=k, device=dev, inputs=[self._comp_lo, self._comp_hi, k, self.held])
         wp.launch(assign_in_place, dim=n, device=dev, inputs=[self.held, labels, self._slot_lo, self.ids_d, self.slot,
                                                               state.body_id])
         self._body_frames(state)

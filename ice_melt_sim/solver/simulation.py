@@ -416,7 +416,9 @@ class Simulation:
             if int(self.solver.n_changed.numpy()[0]) > 0:
                 self.n_bodies = self._label_bodies(in_place=self.relabel_in_place)
             return False
-        key = (self._graph_key, st.n, rb.count, id(rb.slot), id(rb.m))
+        # (what the graph bakes in beyond the substeps' key: the live count, the body count, the
+        # per-body arrays (RigidBodies._alloc) and the ids a full relabelling uploads anew)
+        key = (self._graph_key, st.n, rb.count, rb.m.ptr, rb.ids_d.ptr)
         settled = key == self._relabel_key
         self._relabel_key = key
         if not settled:
