@@ -440,19 +440,28 @@ class Simulation:
         return graphed
 
     def _relabel_conditional(self) -> None:
-        """held = RELABEL_SKIPPED, then the relabelling in place where n_changed is nonzero (on the
-        device inside a captured graph, a host read outside one)."""
+        """held = RELABEL_SKIPPED and the grid over the live particles, then the relabelling in place
+        where n_changed is nonzero (on the device inside a captured graph, a host read outside one).
+        The grid is built outside the conditional node: its build uploads the grid's descriptor
+        from the host, and a conditional node's body may copy only device to device (CUDA: the
+        graph fails to instantiate, "invalid argument"). Built where nothing changed it changes
+        nothing: the next step builds it again before any pass reads it (update_exposed_area, the
+        substeps; where neither does, nothing moved and it is the same grid)."""
+        st = self.state
         self.solver.rigid.held.fill_(RELABEL_SKIPPED)
-        wp.capture_if(self.solver.n_changed, on_true=self._label_bodies, in_place=True)
+        self.solver.build_grid(st.x, st.n)
+        wp.capture_if(self.solver.n_changed, on_true=self._label_bodies, in_place=True, grid_built=True)
 
-    def _label_bodies(self, first: bool = False, in_place: bool = False) -> int:
+    def _label_bodies(self, first: bool = False, in_place: bool = False, grid_built: bool = False) -> int:
         """Connected components of the ice -> bodies with stable ids (rigid_bodies.py). in_place:
         RigidBodies.relabel_in_place, all on the device, whose outcome the step's statistics read
-        (_finish_relabel: the full relabelling where it did not hold)."""
+        (_finish_relabel: the full relabelling where it did not hold). grid_built: the grid is
+        already over the live particles at their positions now."""
         st = self.state
         if st.n == 0:
             return 0
-        self.solver.build_grid(st.x, st.n)
+        if not grid_built:
+            self.solver.build_grid(st.x, st.n)
         # initially each scene object (or object group) is its own body, even where they touch
         group = self.model.body_group if first else self.solver.rigid.slot
         labels = self.cc.label(self.solver.grid, st.x, st.phase, group, st.n, self.model.params.r_contact)
