@@ -126,6 +126,10 @@ def test_changing_counts_replay_their_graphs_and_match_launching(device):
     # a new count alone is captured at once: a step is launched kernel by kernel only where its
     # arrays or bodies changed (the first, a relabelling as drops form and fall)
     assert not_replayed and all(not_replayed), not_replayed
+    # the plan's speeds replayed from their graph (Simulation._plan_adaptive) every step but the
+    # first two (launched, then captured); the icicle's relabellings from theirs (_relabel)
+    assert replayed.speeds_replays >= 890 and launched.speeds_replays == 0, replayed.speeds_replays
+    assert replayed.relabel_replays > 800 and launched.relabel_replays == 0, replayed.relabel_replays
     pr, pl = replayed.particles(), launched.particles()
     assert_same_runs([pr["position"], pr["velocity"], replayed.enthalpy()],
                      [pl["position"], pl["velocity"], launched.enthalpy()], device)

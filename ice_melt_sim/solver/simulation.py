@@ -94,6 +94,8 @@ class Simulation:
         self._speed_buf = None  # (3,) float, solver.adaptive_cfl's fastest speed, heat's fastest pair (contacts), meeting speed
         self._adaptive_n = None  # solver.adaptive_cfl's count of the last step
         self._meeting = None  # solver.cfl_speed: meeting's coarse grid (cfl.MeetingSpeed), made at its first plan
+        self._speeds_graph = self._speeds_key = None  # (the plan's speeds as a captured graph: _plan_adaptive)
+        self.speeds_replays = 0  # (a count: tests)
         self.cfl_speed_m_s = None  # [m/s] the speed the last adaptive plan counted (solver.cfl_speed)
         self._stats_buf = wp.zeros(S.BUFFER_SLOTS, dtype=wp.float64, device=self.device)
         self._surface_builder = None
@@ -218,18 +220,36 @@ class Simulation:
             return
         if self._speed_buf is None:
             self._speed_buf = wp.zeros(3, dtype=float, device=self.device)
-        eval_fastest_speed(st, self._speed_buf, self.device)
         pairs = self.solver.heat_pairs
         by_pairs = self.scene.solver.heat_interval == "contacts" and pairs is not None
-        if by_pairs:
-            pairs.eval_fastest_pair_speed(st, self._speed_buf, 1)
         meeting = self.scene.solver.cfl_speed == "meeting"
-        if meeting:
-            if self._meeting is None:
-                from .cfl import MeetingSpeed
+        if meeting and self._meeting is None:
+            from .cfl import MeetingSpeed
 
-                self._meeting = MeetingSpeed(self.model)
-            self._meeting.eval(st, dt, self._speed_buf, 2)  # (solver.cfl_speed: what can meet within the step)
+            self._meeting = MeetingSpeed(self.model)
+
+        def launch_speeds():
+            eval_fastest_speed(st, self._speed_buf, self.device)
+            if by_pairs:
+                pairs.eval_fastest_pair_speed(st, self._speed_buf, 1)
+            if meeting:
+                self._meeting.eval(st, dt, self._speed_buf, 2)  # (solver.cfl_speed: what can meet within the step)
+        # With graphs on, the speeds' ~9 launches are a captured graph: launched from Python they
+        # cost ~1 ms of host time at the step's start, for ~0.3 ms of GPU work, and the GPU stands
+        # idle until the read (bench/profile_step_host.py). What the graph bakes in: the live count
+        # (the launch widths), the step, gravity (the meeting speed's widening) and the live
+        # parameters its kernels read; captured once they stayed the same over a step.
+        key = (st.n, dt, by_pairs, meeting, tuple(self.scene.gravity_m_s2), self.scene.thermal_time_scale)
+        if not self.graph or key != self._speeds_key:
+            self._speeds_key, self._speeds_graph = key, None
+            launch_speeds()
+        else:
+            if self._speeds_graph is None:
+                with wp.ScopedCapture(device=self.device) as cap:
+                    launch_speeds()
+                self._speeds_graph = cap.graph
+            wp.capture_launch(self._speeds_graph)
+            self.speeds_replays += 1
         speeds = self._speed_buf.numpy()  # (the one read: every speed)
         # the meeting speed never above the fastest (two streams meeting head on count their own speeds, as the
         # absolute rule does): never more substeps than it
