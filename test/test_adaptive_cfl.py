@@ -271,3 +271,28 @@ def test_long_substeps_do_not_fling_meltwater(device):
             fastest = max(fastest, float(np.linalg.norm(p["velocity"][water], axis=1).max()))
     assert sim.last_stats.n_water > 100
     assert fastest < 1.0
+
+
+def test_a_speeds_graph_that_fails_falls_back_to_launching(monkeypatch, device):
+    # should the CFL speeds' graph fail on a device (capture or instantiation), the plan launches
+    # them from then on, with a warning the runner logs, and the run goes on as launched
+    from ice_melt_sim.solver import simulation
+
+    ov = {"solver.pressure_model": "dfsph", "solver.adaptive_cfl": True, "solver.cfl_speed": "meeting"}
+    sim = Simulation("icicle", overrides=ov, device=device)
+    launch = simulation.wp.capture_launch
+
+    def failing(graph, *a, **k):
+        if graph is sim._speeds_graph:
+            raise RuntimeError("Graph creation error (a test's)")
+        return launch(graph, *a, **k)
+    monkeypatch.setattr(simulation.wp, "capture_launch", failing)
+    launched = Simulation("icicle", overrides=ov, device=device, graph=False)
+    for _ in range(12):
+        sim.step()
+        launched.step()
+    assert sim.speeds_replays == 0 and sim._speeds_graph is False
+    assert sum("the CFL speeds' graph failed" in w for w in sim.warnings) == 1, sim.warnings
+    assert sim.substeps == launched.substeps and sim.cfl_speed_m_s == launched.cfl_speed_m_s
+    p, q = sim.particles(), launched.particles()
+    assert_same_runs([p["position"], p["velocity"]], [q["position"], q["velocity"]], device)

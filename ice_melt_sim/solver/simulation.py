@@ -239,17 +239,26 @@ class Simulation:
         # idle until the read (bench/profile_step_host.py). What the graph bakes in: the live count
         # (the launch widths), the step, gravity (the meeting speed's widening) and the live
         # parameters its kernels read; captured once they stayed the same over a step.
+        # Not yet run on a GPU (none could be had after it was written): should a CUDA graph of it
+        # fail to capture or instantiate, as the relabelling's first one did (its conditional
+        # node's rules; this one has none), the speeds are launched from then on
         key = (st.n, dt, by_pairs, meeting, tuple(self.scene.gravity_m_s2), self.scene.thermal_time_scale)
-        if not self.graph or key != self._speeds_key:
-            self._speeds_key, self._speeds_graph = key, None
+        if not self.graph or self._speeds_graph is False or key != self._speeds_key:
+            if self._speeds_graph is not False:
+                self._speeds_key, self._speeds_graph = key, None
             launch_speeds()
         else:
-            if self._speeds_graph is None:
-                with wp.ScopedCapture(device=self.device) as cap:
-                    launch_speeds()
-                self._speeds_graph = cap.graph
-            wp.capture_launch(self._speeds_graph)
-            self.speeds_replays += 1
+            try:
+                if self._speeds_graph is None:
+                    with wp.ScopedCapture(device=self.device) as cap:
+                        launch_speeds()
+                    self._speeds_graph = cap.graph
+                wp.capture_launch(self._speeds_graph)
+                self.speeds_replays += 1
+            except RuntimeError as e:
+                self._speeds_graph = False
+                self.warnings.append(f"the CFL speeds' graph failed ({e}); launched from now on")
+                launch_speeds()
         speeds = self._speed_buf.numpy()  # (the one read: every speed)
         # the meeting speed never above the fastest (two streams meeting head on count their own speeds, as the
         # absolute rule does): never more substeps than it
