@@ -8,7 +8,8 @@ device twice (whether a phase changed; the statistics), so the host waits there 
 whose host time is far above its kernels' GPU time, after such a wait, is time the GPU stands
 idle: launch cost a captured graph would take away. Parts: plan (the adaptive CFL's speeds, one
 read), radiation, exposed area, the substeps (graph launches: the host runs ahead of the GPU), the
-changed-phase read (the wait for the substeps), the relabelling, the statistics (a read). Medians
+changed-phase read (the wait for the substeps; none where the relabelling is a captured graph),
+the relabelling, the statistics (a read). Medians
 over --steps steps, per part: host ms; then one more step with CUDA activity timing, the GPU ms of
 what each part launched. Not a test.
 """
@@ -45,7 +46,9 @@ def instrument(sim, times: dict, order: list):
     wrap(sim.radiation, "step", "radiation")
     wrap(sim.solver, "update_exposed_area", "exposed_area")
     wrap(sim, "_substeps", "substeps")
-    wrap(sim, "_label_bodies", "relabel")
+    # (the relabelling: Simulation._relabel, a captured graph's replay where it exists; before it,
+    # the launched _label_bodies)
+    wrap(sim, "_relabel" if hasattr(sim, "_relabel") else "_label_bodies", "relabel")
     wrap(sim, "_stats", "stats")
     n_changed = sim.solver.n_changed
 
@@ -67,7 +70,7 @@ def instrument(sim, times: dict, order: list):
 def gpu_by_part(sim) -> dict:
     """One more step with CUDA activity timing, each part under its own window (a sync before it):
     the GPU ms of the kernels, copies, fills and graphs it launched, and how many."""
-    parts = ("_plan_adaptive", "_substeps", "_label_bodies", "_stats")
+    parts = ("_plan_adaptive", "_substeps", "_relabel" if hasattr(sim, "_relabel") else "_label_bodies", "_stats")
     saved = {name: getattr(sim, name) for name in parts}
     out = {}
     for name, fn in saved.items():
