@@ -128,8 +128,8 @@ def test_changing_counts_replay_their_graphs_and_match_launching(device):
     assert not_replayed and all(not_replayed), not_replayed
     # the plan's speeds replayed from their graph (Simulation._plan_adaptive) every step but the
     # first two (launched, then captured); the icicle's relabellings from theirs (_relabel)
-    assert replayed.speeds_replays >= 890 and launched.speeds_replays == 0, replayed.speeds_replays
-    assert replayed.relabel_replays > 800 and launched.relabel_replays == 0, replayed.relabel_replays
+    assert replayed._speeds_graph.replays >= 890 and launched._speeds_graph.replays == 0, replayed._speeds_graph.replays
+    assert replayed._relabel_graph.replays > 800 and launched._relabel_graph.replays == 0, replayed._relabel_graph.replays
     pr, pl = replayed.particles(), launched.particles()
     assert_same_runs([pr["position"], pr["velocity"], replayed.enthalpy()],
                      [pl["position"], pl["velocity"], launched.enthalpy()], device)
@@ -283,7 +283,7 @@ def test_a_speeds_graph_that_fails_falls_back_to_launching(monkeypatch, device):
     launch = simulation.wp.capture_launch
 
     def failing(graph, *a, **k):
-        if graph is sim._speeds_graph:
+        if graph is sim._speeds_graph.graph:
             raise RuntimeError("Graph creation error (a test's)")
         return launch(graph, *a, **k)
     monkeypatch.setattr(simulation.wp, "capture_launch", failing)
@@ -291,7 +291,7 @@ def test_a_speeds_graph_that_fails_falls_back_to_launching(monkeypatch, device):
     for _ in range(12):
         sim.step()
         launched.step()
-    assert sim.speeds_replays == 0 and sim._speeds_graph is False
+    assert sim._speeds_graph.replays == 0 and sim._speeds_graph.disabled
     assert sum("the CFL speeds' graph failed" in w for w in sim.warnings) == 1, sim.warnings
     assert sim.substeps == launched.substeps and sim.cfl_speed_m_s == launched.cfl_speed_m_s
     p, q = sim.particles(), launched.particles()

@@ -75,8 +75,8 @@ def test_graph_replay_matches_through_melting_and_splitting():
     assert b.last_stats.n_bodies == 2 and b.graph_captures >= 2
     # the relabellings in place ran from a captured graph (Simulation._relabel), its conditional
     # node skipping the steps in which no phase changed, and the split itself launched in full
-    assert b.relabel_captures >= 2 and b.relabel_replays > 100 and b.relabels_in_place_missed >= 1
-    assert 0 < b.relabels_in_place < b.relabel_replays, (b.relabels_in_place, b.relabel_replays)
+    assert b._relabel_graph.captures >= 2 and b._relabel_graph.replays > 100 and b.relabels_in_place_missed >= 1
+    assert 0 < b.relabels_in_place < b._relabel_graph.replays, (b.relabels_in_place, b._relabel_graph.replays)
 
 
 def test_a_new_body_replays_the_graph_it_was_captured_in():

@@ -33,6 +33,40 @@ from .rigid_bodies import RELABEL_SKIPPED
 from .solver import Solver
 
 
+class SettledGraph:
+    """A captured graph of a callable's launches, for once-a-step work outside the substeps
+    (Simulation._relabel, _plan_adaptive): what it bakes in is summed up in a key; a step whose key
+    differs from the last step's launches (and drops the graph), the next with the same key
+    captures and replays, and the steps after replay while the key stays. disabled: launch always
+    (a caller's fallback)."""
+
+    def __init__(self, device):
+        self.device = device
+        self.key = None
+        self.graph = None
+        self.disabled = False
+        self.captures = self.replays = 0  # (counts: tests, benchmarks)
+
+    def drop(self) -> None:
+        """Forget the graph (the work ran another way this step); the key stays."""
+        self.graph = None
+
+    def run(self, key, launch) -> bool:
+        """launch()'s work, replayed from the graph where key is settled; whether it was replayed."""
+        if self.disabled or key != self.key:
+            self.key, self.graph = key, None
+            launch()
+            return False
+        if self.graph is None:
+            with wp.ScopedCapture(device=self.device) as cap:
+                launch()
+            self.graph = cap.graph
+            self.captures += 1
+        wp.capture_launch(self.graph)
+        self.replays += 1
+        return True
+
+
 class Simulation:
     def __init__(self, scene: str | Path | dict | Scene, overrides=None, device=None, profile: bool = False,
                  base_dir: Path | None = None, graph: bool | str | None = None, max_particles: int | None = None):
@@ -94,8 +128,7 @@ class Simulation:
         self._speed_buf = None  # (3,) float, solver.adaptive_cfl's fastest speed, heat's fastest pair (contacts), meeting speed
         self._adaptive_n = None  # solver.adaptive_cfl's count of the last step
         self._meeting = None  # solver.cfl_speed: meeting's coarse grid (cfl.MeetingSpeed), made at its first plan
-        self._speeds_graph = self._speeds_key = None  # (the plan's speeds as a captured graph: _plan_adaptive)
-        self.speeds_replays = 0  # (a count: tests)
+        self._speeds_graph = SettledGraph(self.device)  # (the plan's speeds as a captured graph: _plan_adaptive)
         self.cfl_speed_m_s = None  # [m/s] the speed the last adaptive plan counted (solver.cfl_speed)
         self._stats_buf = wp.zeros(S.BUFFER_SLOTS, dtype=wp.float64, device=self.device)
         self._surface_builder = None
@@ -106,9 +139,7 @@ class Simulation:
         self.relabel_in_place = True
         self._pending_labels = None
         self.relabels_in_place = self.relabels_in_place_missed = 0  # (counts: tests, benchmarks)
-        self._relabel_graph = None  # (a captured relabelling in place: _relabel)
-        self._relabel_key = None
-        self.relabel_captures = self.relabel_replays = 0  # (counts: tests, benchmarks)
+        self._relabel_graph = SettledGraph(self.device)  # (a captured relabelling in place: _relabel)
         self.n_bodies = self._label_bodies(first=True)
         self._last_ice_mass = None
         self.last_stats = self._stats()
@@ -199,8 +230,8 @@ class Simulation:
             st.step += 1
             st.time_s = st.step * self.scene.time_step_s
             self.solver.colliders.end_step(st)
-            graphed = self._relabel()
-            self.last_stats = self._stats(t_wall=t_wall, launched=not graphed)
+            stats_done = self._relabel()
+            self.last_stats = self._stats(t_wall=t_wall, launched=not stats_done)
         return self.last_stats
 
     def _plan_adaptive(self, st) -> None:
@@ -243,20 +274,13 @@ class Simulation:
         # fail to capture or instantiate, as the relabelling's first one did (its conditional
         # node's rules; this one has none), the speeds are launched from then on
         key = (st.n, dt, by_pairs, meeting, tuple(self.scene.gravity_m_s2), self.scene.thermal_time_scale)
-        if not self.graph or self._speeds_graph is False or key != self._speeds_key:
-            if self._speeds_graph is not False:
-                self._speeds_key, self._speeds_graph = key, None
+        if not self.graph:
             launch_speeds()
         else:
             try:
-                if self._speeds_graph is None:
-                    with wp.ScopedCapture(device=self.device) as cap:
-                        launch_speeds()
-                    self._speeds_graph = cap.graph
-                wp.capture_launch(self._speeds_graph)
-                self.speeds_replays += 1
+                self._speeds_graph.run(key, launch_speeds)
             except RuntimeError as e:
-                self._speeds_graph = False
+                self._speeds_graph.disabled = True
                 self.warnings.append(f"the CFL speeds' graph failed ({e}); launched from now on")
                 launch_speeds()
         speeds = self._speed_buf.numpy()  # (the one read: every speed)
@@ -432,41 +456,31 @@ class Simulation:
         (wp.capture_if, decided on the device) over the relabelling in place. The step's statistics
         read held as before (_finish_relabel: the full relabelling, launched, where it did not
         hold; SKIPPED: nothing relabelled), whose device part (their reduction and copies) the
-        graph ends with. Returns whether it did (then _stats only reads). A graph bakes in the launch widths (State.n, the body
-        count) and the body arrays, so it is captured once they stayed the same over a step, and
-        replayed while they stay so. The same launches in the same order as launched, so the same
+        graph ends with, launched or replayed. Returns whether it did (then _stats only reads). A
+        graph bakes in the launch widths (State.n, the body count) and the body arrays, so it is
+        captured once they stayed the same over a step, and replayed while they stay so
+        (SettledGraph). The same launches in the same order as launched, so the same
         results (test_graph.py). Without bodies (a full relabelling: host decisions), or with the
         paper's label sweeps (host reads), it is launched."""
         st, rb = self.state, self.solver.rigid
         capturable = (self.graph and self.relabel_in_place and rb.count > 0 and st.n > 0
                       and self.cc.method == "union_find")
         if not capturable:
-            self._relabel_graph = None
+            self._relabel_graph.drop()
             if int(self.solver.n_changed.numpy()[0]) > 0:
                 self.n_bodies = self._label_bodies(in_place=self.relabel_in_place)
             return False
         # (what the graph bakes in beyond the substeps' key: the live count, the body count, the
         # per-body arrays (RigidBodies._alloc) and the ids a full relabelling uploads anew)
         key = (self._graph_key, st.n, rb.count, rb.m.ptr, rb.ids_d.ptr)
-        settled = key == self._relabel_key
-        self._relabel_key = key
-        if not settled:
-            self._relabel_graph = None
-        if self._relabel_graph is None and settled:
-            with wp.ScopedCapture(device=self.device) as cap:
-                self._relabel_conditional()
-                self._stats_device()
-            self._relabel_graph = cap.graph
-            self.relabel_captures += 1
-        graphed = self._relabel_graph is not None
-        if graphed:
-            wp.capture_launch(self._relabel_graph)
-            self.relabel_replays += 1
-        else:
+
+        def launch():
             self._relabel_conditional()
+            self._stats_device()
+        self._relabel_graph.run(key, launch)
         self._pending_labels = self.cc.b  # (union_find's labels; read only where held says it ran and failed)
         self.solver._grid_n = st.n  # (the relabelling may have built the grid over the live particles)
-        return graphed
+        return True
 
     def _relabel_conditional(self) -> None:
         """held = RELABEL_SKIPPED and the grid over the live particles, then the relabelling in place
@@ -551,7 +565,7 @@ class Simulation:
     def _stats(self, t_wall: float | None = None, launched: bool = True) -> S.Stats:
         """The step's statistics (one device read, which also says whether a relabelling in place
         held: _finish_relabel); wall_ms_per_step from t_wall to after them. launched=False: their
-        device part was replayed with the relabelling's graph (_relabel)."""
+        device part ran with the relabelling (_relabel)."""
         st = self.state
         if launched:
             self._stats_device()
