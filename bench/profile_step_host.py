@@ -30,7 +30,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 RUN_IN = {"statue_in_hot_water": 20, "pour_into_glass": 30}
 
 
-def instrument(sim, times: dict, order: list):
+def instrument(sim, times: dict):
     """Wrap the step's parts so each call's host time is added to times[part] (no syncs)."""
     def wrap(obj, name, part):
         fn = getattr(obj, name)
@@ -39,7 +39,6 @@ def instrument(sim, times: dict, order: list):
             t0 = time.perf_counter()
             r = fn(*a, **k)
             times.setdefault(part, []).append((time.perf_counter() - t0) * 1e3)
-            order.append(part)
             return r
         setattr(obj, name, w)
     wrap(sim, "_plan_adaptive", "plan")
@@ -109,8 +108,7 @@ def main() -> None:
             sim.step()
         wp.synchronize_device(sim.device)
         times: dict = {}
-        order: list = []
-        instrument(sim, times, order)
+        instrument(sim, times)
         walls = []
         for _ in range(a.steps):
             t0 = time.perf_counter()

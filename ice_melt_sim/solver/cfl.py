@@ -217,8 +217,8 @@ def relative_speed(vi: wp.vec3, wlo: wp.vec3, whi: wp.vec3) -> float:
 @wp.func
 def threat(xi: wp.vec3, vi: wp.vec3, k: int, pos_lo: wp.array[wp.vec3], pos_hi: wp.array[wp.vec3],
            vel_lo: wp.array[wp.vec3], vel_hi: wp.array[wp.vec3], widen: wp.vec3, r: float, horizon: float) -> float:
-    """Cell k's count for the particle: its largest speed relative to the cell's velocities where
-    the two can come within reach in the horizon, else 0 (an empty cell: 0)."""
+    """Box k's count for the particle: its largest speed relative to the box's velocities where
+    the two can come within reach in the horizon, else 0 (an empty box: 0)."""
     plo = pos_lo[k]
     if plo[0] > 0.5 * EMPTY:
         return 0.0
