@@ -92,7 +92,13 @@ def bench_scene(name: str, device: str, steps: int, run_in: int, extra=(), heat_
            "paper_particles": paper.particles, "graph_replayed": all(replayed),
            "step_ms": [round(x, 3) for x in t], "steps_replayed": replayed, "steps_captured": captured,
            # the kept contact candidates' listings a timed step (contact.ContactLists; 0 where not kept)
-           "contact_listings_per_step": (int(sim.solver.touching.listings.numpy()[0]) - listings0) / max(steps, 1)}
+           "contact_listings_per_step": (int(sim.solver.touching.listings.numpy()[0]) - listings0) / max(steps, 1),
+           # the step's own captured graphs (the plan's speeds, the relabelling; SettledGraph) over the whole run,
+           # and what the simulation warned of (a graph that failed and fell back to launching)
+           "settled_graphs": {g: {"captures": sg.captures, "replays": sg.replays, "disabled": sg.disabled}
+                              for g, sg in (("speeds", getattr(sim, "_speeds_graph", None)),
+                                            ("relabel", getattr(sim, "_relabel_graph", None))) if sg is not None},
+           "warnings": [str(w) for w in getattr(sim, "warnings", [])]}
     # the split: one more step, graph off, every phase synchronised
     split: dict = {}
     sim.graph = False
