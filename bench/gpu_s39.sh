@@ -10,3 +10,7 @@ ICE_MELT_TEST_DEVICE=cuda:0 timeout 220 python3 -m pytest -q -p no:cacheprovider
 STEPS=10 BENCH_TIMEOUT=120 trees s39 45 icicle,heater_behind_object,large_melt,ice_spike before after
 STEPS=10 BENCH_TIMEOUT=150 SCENES=statue_in_hot_water trees s39_statue 20 x before after
 STEPS=10 BENCH_TIMEOUT=150 SCENES=pour_into_glass trees s39_pour 30 x after
+# every paper scene once more with Warp's example_sph at the same count (issue 12's per-substep bar)
+timeout 200 python3 bench/bench_paper.py --device cuda:0 --fast --steps 5 --run-in 45 \
+  --scenes icicle,heater_behind_object,large_melt,ice_spike,statue_in_hot_water,pour_into_glass \
+  --json "$OUT/s39_sph.json" 2>"$OUT/s39_sph_err.log" | grep -v "^|---" | tee "$OUT/s39_sph.md"; pack
