@@ -499,6 +499,19 @@ class SolverSettings(_Strict):
         "reach of it within the step (its path over 1.25 steps against a coarse grid of every particle's position "
         "and velocity; a closed face of the domain counts as a wall), so a drop falling free past nothing sets no "
         "one's substep; never above absolute")
+    contact_limit: Literal["always", "when_near"] = Field(
+        "always", description="with adaptive_cfl, where the contact springs' limit (model.substep_limits_s['contact']) "
+        "bounds a step's substeps: always (wherever a free body or water is there), or when_near: only in a step "
+        "in which some free ice body can come within contact of something (another body, loose ice, a rigid "
+        "object, a face of the domain) at the speeds and with the gravity of the step's start (contact.contact_threat; "
+        "scenes with colliders always). Elsewhere a free body in water is bounded by the body_coupling limit "
+        "instead (half the artificial viscosity's 1 / rate: both ends of a water-body pair move)")
+    coupling_relaxation: float = Field(
+        1.0, gt=0.0, le=1.0, description="fraction by which the water's force on an ice body's particle moves, each "
+        "substep, from what the body felt the substep before toward what the water gives now (rigid_bodies."
+        "relaxed_water_force). 1: as given (explicit coupling); below 1 a first-order filter over substeps, which "
+        "damps the substep-to-substep oscillation of a light body against the water (its added mass); the steady "
+        "force, buoyancy, is the same")
     max_substeps: int = Field(4000, ge=1, le=1_000_000, description="cap on substeps per time step")
     hollow_rigid_objects: bool = Field(
         True, description="rigid objects that do not conduct heat (thermal.mode insulated or fixed) keep only "

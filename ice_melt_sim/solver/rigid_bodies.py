@@ -22,7 +22,7 @@ import warp as wp
 
 from .frame import BodyState
 from .neighbour_lanes import block_count, tiled_blocks
-from .params import ICE
+from .params import ICE, RIGID
 
 wp.set_module_options({"enable_backward": False})
 
@@ -265,21 +265,39 @@ def finish_frame(inertia_b: wp.array[wp.mat33d], ang_b: wp.array[wp.vec3d], m_b:
 FORCE_LANES = wp.constant(64)
 
 
+@wp.func
+def relaxed_water_force(i: int, f_water: wp.vec3, relax: float, f_kept: wp.array[wp.vec3]) -> wp.vec3:
+    """solver.coupling_relaxation: the water's force on body particle i moved by relax of the way
+    from what the body felt last substep toward what the water gives now (a first-order filter
+    over substeps; relax 1: the force as given, f_kept untouched)."""
+    if relax >= 1.0:
+        return f_water
+    f = f_kept[i] + relax * (f_water - f_kept[i])
+    f_kept[i] = f
+    return f
+
+
 @wp.kernel
 def accumulate_forces(slot: wp.array[wp.int32], phase: wp.array[wp.int32], pinned: wp.array[wp.int32],
                       x: wp.array[wp.vec3], f_fluid: wp.array[wp.vec3], f_contact: wp.array[wp.vec3],
-                      com: wp.array[wp.vec3], skip_zero: int, force: wp.array[wp.vec3d], torque: wp.array[wp.vec3d]):
+                      com: wp.array[wp.vec3], skip_zero: int, relax: float, f_kept: wp.array[wp.vec3],
+                      force: wp.array[wp.vec3d], torque: wp.array[wp.vec3d]):
     """Each body particle's water and contact force, and its torque about the centre of mass, into
     the body's lanes. skip_zero = 1: a particle whose force is exactly zero (inside its body, away
     from water and contacts: most of a large body) adds nothing, which changes no sum (x + 0 = x
-    exactly, also for the -0 components of r x 0) and saves most of the atomics in a large body."""
+    exactly, also for the -0 components of r x 0) and saves most of the atomics in a large body.
+    relax < 1 (solver.coupling_relaxation): the water's part relaxed (relaxed_water_force); a
+    particle in no free body keeps nothing, so one that joins a body starts from zero."""
     i = wp.tid()
     s = slot[i]
-    if s < 0 or phase[i] != ICE:
-        return  # a particle that melted during this step has left its body already
-    if pinned[s] != 0:
-        return  # (a pinned body does not move: integrate_bodies ignores its force)
-    f = f_fluid[i] + f_contact[i]
+    if s < 0 or phase[i] != ICE or pinned[s] != 0:
+        # a particle that melted during this step has left its body already; a pinned body does
+        # not move (integrate_bodies ignores its force)
+        if relax < 1.0 and phase[i] != RIGID:
+            if f_kept[i][0] != 0.0 or f_kept[i][1] != 0.0 or f_kept[i][2] != 0.0:
+                f_kept[i] = wp.vec3(0.0)
+        return
+    f = relaxed_water_force(i, f_fluid[i], relax, f_kept) + f_contact[i]
     if skip_zero != 0 and f[0] == 0.0 and f[1] == 0.0 and f[2] == 0.0:
         return
     lane = s * FORCE_LANES + i % FORCE_LANES
@@ -352,6 +370,10 @@ class RigidBodies:
         self.slot = wp.full(cap, -1, dtype=wp.int32, device=dev)  # body slot of each particle
         self.r_body = wp.zeros(cap, dtype=wp.vec3, device=dev)
         self.f_contact = wp.zeros(cap, dtype=wp.vec3, device=dev)
+        # solver.coupling_relaxation: the water's force each body particle felt last substep
+        # (accumulate_forces); allocated only where the option is on
+        self.relax = float(model.scene.solver.coupling_relaxation)
+        self.f_kept = wp.zeros(cap if self.relax < 1.0 else 1, dtype=wp.vec3, device=dev)
         self._flag = wp.zeros(cap, dtype=wp.int32, device=dev)
         self._rank = wp.zeros(cap, dtype=wp.int32, device=dev)
         self._comp = wp.zeros(cap, dtype=wp.int32, device=dev)
@@ -563,7 +585,7 @@ class RigidBodies:
         n = state.n_sim
         wp.launch(accumulate_forces, dim=n, device=dev, inputs=[
             self.slot, state.phase, self.pinned, state.x, state.f_fluid, self.f_contact, self.com,
-            int(self.skip_zero_forces), self.force, self.torque])
+            int(self.skip_zero_forces), self.relax, self.f_kept, self.force, self.torque])
         wp.launch(integrate_bodies, dim=self.cap_b, device=dev, inputs=[
             dt, gravity, self.count_d, self.m, self.inertia_inv, self.pinned, self.force, self.torque, self.com, self.vel,
             self.ang, self.q, self.omega])

@@ -21,7 +21,9 @@ import warp as wp
 
 from ..scene.loader import SceneError, load_scene
 from ..scene.schema import HeatSource, Scene, position_error
+from . import contact
 from . import stats as S
+from .cfl import HORIZON_STEPS
 from .connected_components import ConnectedComponents
 from .drains import DRAINED_COUNT, DRAINED_ENTHALPY, DRAINED_MASS, DRAINED_OBJECT, eval_gather
 from .emitters import EmitterRuntime
@@ -250,7 +252,7 @@ class Simulation:
         if "cfl" not in limits or st.n == 0:
             return
         if self._speed_buf is None:
-            self._speed_buf = wp.zeros(3, dtype=float, device=self.device)
+            self._speed_buf = wp.zeros(4, dtype=float, device=self.device)
         pairs = self.solver.heat_pairs
         by_pairs = self.scene.solver.heat_interval == "contacts" and pairs is not None
         meeting = self.scene.solver.cfl_speed == "meeting"
@@ -259,12 +261,19 @@ class Simulation:
 
             self._meeting = MeetingSpeed(self.model)
 
+        near = self._contact_when_near(limits)
+        rb = self.solver.rigid
+
         def launch_speeds():
             eval_fastest_speed(st, self._speed_buf, self.device)
             if by_pairs:
                 pairs.eval_fastest_pair_speed(st, self._speed_buf, 1)
             if meeting:
                 self._meeting.eval(st, dt, self._speed_buf, 2)  # (solver.cfl_speed: what can meet within the step)
+            if near:  # (solver.contact_limit: when_near: whether a free body can touch anything this step)
+                self.solver.build_grid(st.x, st.n)
+                contact.eval_contact_threat(self.model, st, self.solver.grid, rb, HORIZON_STEPS * dt, self._speed_buf,
+                                            0, 3)
         # With graphs on, the speeds' ~9 launches are a captured graph: launched from Python they
         # cost ~1 ms of host time at the step's start, for ~0.3 ms of GPU work, and the GPU stands
         # idle until the read (bench/profile_step_host.py). What the graph bakes in: the live count
@@ -273,7 +282,8 @@ class Simulation:
         # Not yet run on a GPU (none could be had after it was written): should a CUDA graph of it
         # fail to capture or instantiate, as the relabelling's first one did (its conditional
         # node's rules; this one has none), the speeds are launched from then on
-        key = (st.n, dt, by_pairs, meeting, tuple(self.scene.gravity_m_s2), self.scene.thermal_time_scale)
+        key = (st.n, dt, by_pairs, meeting, tuple(self.scene.gravity_m_s2), self.scene.thermal_time_scale, near,
+               id(rb.slot), id(rb.pinned))
         if not self.graph:
             launch_speeds()
         else:
@@ -303,6 +313,16 @@ class Simulation:
             # then (no body yet), so a free body (a fragment breaking off, a drop freezing apart)
             # brings the limit back from the next step's plan on, before it first moves
             del limits["contact"]
+        elif near and float(speeds[3]) == 0.0:
+            # solver.contact_limit: when_near: no free body can touch anything this step (the
+            # statue floating clear of the tank, its parts apart). What bounds a free body in water
+            # instead: its boundary particles move with it, so against a water particle both ends
+            # of the pair move and the artificial viscosity's rate between them is up to twice the
+            # one-sided rate of the limit (model.artificial_viscosity_rate). Measured (bench/RESULTS.md):
+            # the paper-scale statue ran away at 0.91 / rate, calm at 0.46 / rate
+            del limits["contact"]
+            if "artificial_viscosity" in limits:
+                limits["body_coupling"] = 0.5 * limits["artificial_viscosity"]
         n_static = substep_plan(dt, self.model.substep_limits_s)[0]
         n, _ = substep_plan(dt, limits)
         n = min(nice_substeps(n), n_static)
@@ -312,6 +332,12 @@ class Simulation:
         self._set_plan(n, limits)
         if self.heat_evaluations > self.scene.solver.max_substeps:
             self._set_plan(n_static, self.model.substep_limits_s)  # (heat's rounding: keep the static plan)
+
+    def _contact_when_near(self, limits: dict) -> bool:
+        """solver.contact_limit: when_near applies this step: the contact limit is in the plan,
+        some body is free, and no collider moves (a collider's speed is its own: the limit stays)."""
+        return (self.scene.solver.contact_limit == "when_near" and "contact" in limits and not self.scene.colliders
+                and self.solver.rigid.count > 0 and not self._all_bodies_pinned())
 
     def _all_bodies_pinned(self) -> bool:
         """Whether every ice body is pinned (none can be moved by a contact); host-side flags
