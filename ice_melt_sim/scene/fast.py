@@ -53,6 +53,20 @@ What each option changes, and why none is the default (the README's items on eac
   2026-12-25): at 0.95 the paper-scale statue's solves took 19.6 iterations against 24.0, but a
   tank 20 voxels deep was twice as noisy at rest after 1 s (0.74 % of sqrt(g H) against 0.35 %);
   at 0.98 15.9, and the statue's fastest water nearly doubled.
+- ``solver.contact_limit=when_near`` with ``solver.coupling_relaxation=0.5`` (since 2026-12-25): the
+  contact springs' limit bounds a step only where some free body can touch something within it
+  (contact.contact_threat: its gap closing within 2.5 steps at the speeds now, plus gravity's fall
+  over the step); elsewhere a free body in water is bounded by half the artificial viscosity's
+  1 / rate (both ends of a water-body pair move). The water's force on a body's particles is
+  relaxed by half each substep (rigid_bodies.relaxed_water_force): as given, a light body's
+  velocity swings from substep to substep against the water it displaces (~1 cm/s in a 4 cm
+  cube at 1 cm voxels; relaxed, 20-100 times less, afloat at the same height: test_contact_limit.py).
+  The statue (Fig. 9), floating clear of its tank: 17 -> 8 substeps at its shipped 5 mm, 21 -> 12
+  at the paper's 3.4 mm, its water calmer than before (p99 0.02-0.05 m/s against 0.03-0.09 at
+  5 mm; CPU). Not the default: without the relaxation a free body at the longer steps swings
+  (the statue at 6 substeps, its sideways speed 4 cm/s), and the relaxation delays the water's
+  force on a body by about a substep, which the explicit coupling does not (its momentum
+  exchange is exact each substep, the relaxed one over time).
 - ``solver.heat_stepping=rkl1``: heat's sub-cycles as Runge-Kutta-Legendre stages where they are
   at most half the cycles; exact books, not monotone.
 - ``solver.heat_interval=contacts`` (``cfl`` until 2026-12-24): heat runs over the longest
@@ -76,6 +90,8 @@ FAST_OVERRIDES = (
     "solver.pressure_warm_start=true",
     "solver.pressure_chebyshev_rho=0.9",
     "solver.pressure_chebyshev_start_iteration=10",
+    "solver.contact_limit=when_near",
+    "solver.coupling_relaxation=0.5",
 )
 
 

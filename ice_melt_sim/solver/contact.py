@@ -83,20 +83,25 @@ def contact_substep_limit(scene) -> float:
 # body can touch anything needs none. contact_threat decides that once a step, on the device, at
 # the step's start, for every particle of a free body against every possible partner: rigid
 # particles (static: colliders keep the limit on the host's side), ice of another body or of none,
-# and the domain's faces. A pair can touch within the horizon T where its gap closes at the two
-# speeds it has now plus what gravity can add to each (g T^2 / 2 apiece): conservative, since a
-# body in water is held by the water and nothing else pushes a body faster toward a solid.
+# and the domain's faces. A pair is near where its gap closes within THREAT_SPEED_STEPS steps at
+# the two speeds it has now, plus what gravity can add to each over the step (g T^2 / 2 apiece,
+# T = 1.25 steps: the plan's margin): conservative, since a body in water is held by the water and
+# nothing else pushes a body faster toward a solid than its fall. Two steps at its speed, with the
+# plan's margin, so that the springs' substeps start in the step before the one in which it can
+# touch (with 1.25 steps a body that touches late in a step had them only from that step on).
+THREAT_SPEED_STEPS = 2.5
 THREAT_MAX_REACH_H = 4.0  # beyond this many support radii of reach, every pair counts as near (no query)
 
 
 @wp.kernel
 def contact_threat(grid: wp.uint64, x: wp.array[wp.vec3], v: wp.array[wp.vec3], phase: wp.array[wp.int32],
                    slot: wp.array[wp.int32], pinned: wp.array[wp.int32], n: int, diameter: float,
-                   horizon_s: float, g: float, lo: wp.vec3, hi: wp.vec3, max_reach: float,
-                   speeds: wp.array[float], fastest: int, out: int):
-    """speeds[out] = 1 where a particle of a free body can come within contact of something
-    within horizon_s (0 where none: zeroed before); speeds[fastest] bounds every ice particle's
-    speed (dfsph.fastest_speed, the same pass before)."""
+                   speed_horizon_s: float, fall_horizon_s: float, g: float, lo: wp.vec3, hi: wp.vec3,
+                   max_reach: float, speeds: wp.array[float], fastest: int, out: int):
+    """speeds[out] = 1 where a particle of a free body can come within contact of something: its
+    gap closing within speed_horizon_s at the speeds now, plus gravity's fall over fall_horizon_s
+    (0 where none: zeroed before); speeds[fastest] bounds every ice particle's speed
+    (dfsph.fastest_speed, the same pass before)."""
     i = wp.tid()
     if i >= n or speeds[out] > 0.0:
         return  # (one is enough: the step keeps the limit)
@@ -107,14 +112,14 @@ def contact_threat(grid: wp.uint64, x: wp.array[wp.vec3], v: wp.array[wp.vec3], 
         return
     xi = x[i]
     vi = wp.length(v[i])
-    fall = 0.5 * g * horizon_s * horizon_s
-    own = vi * horizon_s + fall
+    fall = 0.5 * g * fall_horizon_s * fall_horizon_s
+    own = vi * speed_horizon_s + fall
     # the domain's faces: a fixed particle half a diameter beyond each (wall_contact)
     for k in range(3):
         if xi[k] - lo[k] - 0.5 * diameter < own or hi[k] - xi[k] - 0.5 * diameter < own:
             speeds[out] = 1.0
             return
-    reach = diameter + horizon_s * (vi + speeds[fastest]) + 2.0 * fall
+    reach = diameter + speed_horizon_s * (vi + speeds[fastest]) + 2.0 * fall
     if reach > max_reach:
         speeds[out] = 1.0
         return
@@ -122,19 +127,20 @@ def contact_threat(grid: wp.uint64, x: wp.array[wp.vec3], v: wp.array[wp.vec3], 
         ph = phase[j]
         if ph == RIGID or (ph == ICE and slot[j] != s):
             gap = wp.length(xi - x[j]) - diameter
-            if gap < horizon_s * (vi + wp.length(v[j])) + 2.0 * fall:
+            if gap < speed_horizon_s * (vi + wp.length(v[j])) + 2.0 * fall:
                 speeds[out] = 1.0
                 return
 
 
-def eval_contact_threat(model, state, grid: wp.HashGrid, rigid, horizon_s: float, speeds: wp.array,
-                        fastest: int, out: int) -> None:
-    """contact_threat over the live particles (speeds[out] zeroed by the caller)."""
+def eval_contact_threat(model, state, grid: wp.HashGrid, rigid, step_s: float, fall_horizon_s: float,
+                        speeds: wp.array, fastest: int, out: int) -> None:
+    """contact_threat over the live particles for a step of step_s (speeds[out] zeroed by the caller)."""
     p = model.params
     g = float(np.linalg.norm(model.scene.gravity_m_s2))
     wp.launch(contact_threat, dim=state.n, device=model.device, inputs=[
         grid.id, state.x, state.v, state.phase, rigid.slot, rigid.pinned, state.n, float(model.scene.voxel_size_m),
-        float(horizon_s), g, p.domain_lo, p.domain_hi, THREAT_MAX_REACH_H * p.support_radius_m, speeds, fastest, out])
+        THREAT_SPEED_STEPS * step_s, float(fall_horizon_s), g, p.domain_lo, p.domain_hi,
+        THREAT_MAX_REACH_H * p.support_radius_m, speeds, fastest, out])
 
 
 @wp.struct

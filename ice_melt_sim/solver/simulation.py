@@ -272,8 +272,8 @@ class Simulation:
                 self._meeting.eval(st, dt, self._speed_buf, 2)  # (solver.cfl_speed: what can meet within the step)
             if near:  # (solver.contact_limit: when_near: whether a free body can touch anything this step)
                 self.solver.build_grid(st.x, st.n)
-                contact.eval_contact_threat(self.model, st, self.solver.grid, rb, HORIZON_STEPS * dt, self._speed_buf,
-                                            0, 3)
+                contact.eval_contact_threat(self.model, st, self.solver.grid, rb, dt, HORIZON_STEPS * dt,
+                                            self._speed_buf, 0, 3)
         # With graphs on, the speeds' ~9 launches are a captured graph: launched from Python they
         # cost ~1 ms of host time at the step's start, for ~0.3 ms of GPU work, and the GPU stands
         # idle until the read (bench/profile_step_host.py). What the graph bakes in: the live count
@@ -376,6 +376,7 @@ class Simulation:
                 every = max(k for k in range(1, n + 1) if n % k == 0 and k <= most)
         self.substeps, self.heat_every, self.dt_sub = n, every, dt_sub
         self.heat_cycles = heat_cycles_for(every * dt_sub, limits)
+        self.plan_limits_s = dict(limits)  # (what bounded this plan: model.substep_limits_s, less or more)
 
     @property
     def heat_evaluations(self) -> int:
