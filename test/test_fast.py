@@ -18,7 +18,8 @@ def test_every_builtin_scene_takes_the_fast_options(name):
     assert scene.solver.heat_stepping == "rkl1" and scene.solver.heat_interval == "contacts"
     assert scene.solver.pressure_warm_start
     assert scene.solver.pressure_chebyshev_rho == 0.9 and scene.solver.pressure_chebyshev_start_iteration == 10
-    assert len(FAST_OVERRIDES) == 10
+    assert scene.solver.contact_limit == "when_near" and scene.solver.coupling_relaxation == 0.5
+    assert len(FAST_OVERRIDES) == 12
 
 
 def cli(*args, timeout=600):
