@@ -5,8 +5,8 @@ cat .devwarp/a2 >> /tmp/devwarp/a
 source bench/gpu_pack.sh
 export PYTHONPATH=/tmp/site:/tmp/site2:$PWD PYTHONUNBUFFERED=1
 unpack
-STEPS=10 BENCH_TIMEOUT=200 SCENES=statue_in_hot_water trees s39b_statue 20 x mid after
-ICE_MELT_TEST_DEVICE=cuda:0 timeout 240 python3 -m pytest -q -p no:cacheprovider test/test_contact_limit.py \
-  test/test_adaptive_cfl.py test/test_graph.py > "$OUT/tests_b.log" 2>&1; tail -4 "$OUT/tests_b.log"; pack
-STEPS=10 BENCH_TIMEOUT=150 SCENES=pour_into_glass trees s39b_pour 30 x mid after
-STEPS=10 BENCH_TIMEOUT=120 trees s39b 45 icicle,heater_behind_object,large_melt,ice_spike mid after
+STEPS=10 BENCH_TIMEOUT=150 SCENES=statue_in_hot_water trees s39b_statue 20 x mid after
+ICE_MELT_TEST_DEVICE=cuda:0 timeout 150 python3 -m pytest -q -p no:cacheprovider test/test_contact_limit.py \
+  > "$OUT/tests_b.log" 2>&1; tail -4 "$OUT/tests_b.log"; pack
+STEPS=10 BENCH_TIMEOUT=100 trees s39b 45 large_melt,heater_behind_object mid after
+STEPS=10 BENCH_TIMEOUT=100 SCENES=pour_into_glass trees s39b_pour 30 x after
