@@ -87,6 +87,8 @@ def bench_scene(name: str, device: str, steps: int, run_in: int, extra=(), heat_
            "water": s.n_water, "rigid": s.n_rigid, "substeps": sim.substeps, "heat_cycles": getattr(sim, "heat_cycles", 1),
            "heat_every": getattr(sim, "heat_every", 1),
            "limits_s": {k: float(v) for k, v in sim.model.substep_limits_s.items()},
+           # (what bounded the last timed step's plan: the adaptive plan drops or adds limits)
+           "plan_limits_s": {k: float(v) for k, v in getattr(sim, "plan_limits_s", {}).items()},
            "ms_per_step": ms, "x_real_time": sim.scene.time_step_s * 1e3 / ms, "mean_ms_per_step": mean,
            "x_real_time_mean": sim.scene.time_step_s * 1e3 / mean, "paper_ms_per_step": paper.paper_ms_per_step,
            "paper_particles": paper.particles, "graph_replayed": all(replayed),
