@@ -65,7 +65,8 @@ What each option changes, and why none is the default (the README's items on eac
   at the paper's 3.4 mm, its water calmer than before (p99 0.02-0.05 m/s against 0.03-0.09 at
   5 mm; CPU). But its pressure solves take twice the iterations at the longer substeps (the
   paper-scale statue 511-556 a step before, 618-654 now), so its step costs the same on the CPU;
-  not timed on a GPU (none could be had), where a substep's other passes weigh more. Not the default: without the relaxation a free body at the longer steps swings
+  not timed on a GPU (none could be had), where a substep's other passes weigh more. Not the
+  default: without the relaxation a free body at the longer steps swings
   (the statue at 6 substeps, its sideways speed 4 cm/s), and the relaxation delays the water's
   force on a body by about a substep, which the explicit coupling does not (its momentum
   exchange is exact each substep, the relaxed one over time).

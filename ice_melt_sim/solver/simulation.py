@@ -279,9 +279,11 @@ class Simulation:
         # idle until the read (bench/profile_step_host.py). What the graph bakes in: the live count
         # (the launch widths), the step, gravity (the meeting speed's widening) and the live
         # parameters its kernels read; captured once they stayed the same over a step.
-        # Not yet run on a GPU (none could be had after it was written): should a CUDA graph of it
-        # fail to capture or instantiate, as the relabelling's first one did (its conditional
-        # node's rules; this one has none), the speeds are launched from then on
+        # On an NVIDIA H100 (2026-12-25) it captured once and replayed at every later step; the
+        # contact threat's pass in it (solver.contact_limit: when_near) came after and is not yet
+        # run on a GPU. Should a CUDA graph of it fail to capture or instantiate, as the
+        # relabelling's first one did (its conditional node's rules; this one has none), the
+        # speeds are launched from then on
         key = (st.n, dt, by_pairs, meeting, tuple(self.scene.gravity_m_s2), self.scene.thermal_time_scale, near,
                id(rb.slot), id(rb.pinned))
         if not self.graph:
