@@ -64,12 +64,12 @@ What each option changes, and why none is the default (the README's items on eac
   The statue (Fig. 9), floating clear of its tank: 17 -> 8 substeps at its shipped 5 mm, 21 -> 12
   at the paper's 3.4 mm, its water calmer than before (p99 0.02-0.05 m/s against 0.03-0.09 at
   5 mm; CPU). But its pressure solves take twice the iterations at the longer substeps (the
-  paper-scale statue 511-556 a step before, 618-654 now), so its step costs the same on the CPU;
-  not timed on a GPU (none could be had), where a substep's other passes weigh more. Not the
-  default: without the relaxation a free body at the longer steps swings
-  (the statue at 6 substeps, its sideways speed 4 cm/s), and the relaxation delays the water's
-  force on a body by about a substep, which the explicit coupling does not (its momentum
-  exchange is exact each substep, the relaxed one over time).
+  paper-scale statue 511-556 a step before, 618-654 now, over steps 15-23), so its step costs the
+  same on the CPU; not timed on a GPU (none could be had), where a substep's other passes weigh
+  more. The longer substeps need the relaxation (without it the statue at 6 substeps swung
+  sideways to 4 cm/s). Not the default: the relaxation delays the water's force on a body by
+  about a substep, which the explicit coupling does not (its momentum exchange is exact each
+  substep, the relaxed one over time).
 - ``solver.heat_stepping=rkl1``: heat's sub-cycles as Runge-Kutta-Legendre stages where they are
   at most half the cycles; exact books, not monotone.
 - ``solver.heat_interval=contacts`` (``cfl`` until 2026-12-24): heat runs over the longest
