@@ -122,3 +122,60 @@ def test_the_relaxed_coupling_damps_the_cube_s_oscillation_and_keeps_its_buoyanc
     assert np.all(zigzag[0.5] < 0.1 * zigzag[1.0]), zigzag
     assert drift[0.5] < 0.5 * drift[1.0], drift
     assert abs(z[1.0] - z[0.5]) < 0.1 * D, z
+
+
+def two_cubes(b_material="ice", domain=None):
+    """Two 2 cm cubes (d = 1 cm) side by side along x, 3 d apart face to face (centres +-2.5 cm),
+    in air, no floor: the contact threat's cases."""
+    a = box("a", "ice", (0.02, 0.02, 0.02), (-0.025, 0, 0.05), 263.15)
+    b = box("b", b_material, (0.02, 0.02, 0.02), (0.025, 0, 0.05), 263.15)
+    kw = {"domain": domain} if domain else {}
+    return scene([a, b], voxel_size_m=D, time_step_s=1 / 60, ambient={"heat_transfer_coefficient_w_m2k": 0.0},
+                 solver={**DFSPH, "contact_limit": "when_near"}, **kw)
+
+
+def threat(sim, v_a):
+    """contact.contact_threat at the scene's start with cube a's particles (x < 0) moving at v_a
+    [m/s]: 1.0 where a contact can begin within the step, 0.0 where none can."""
+    import warp as wp
+
+    from ice_melt_sim.solver import contact
+
+    st = sim.state
+    v = st.v.numpy()
+    v[: st.n][st.x.numpy()[: st.n, 0] < 0] = v_a
+    st.v.assign(v)
+    speeds = wp.zeros(4, dtype=float, device=sim.device)
+    speeds.assign(np.array([np.linalg.norm(v_a), 0.0, 0.0, 0.0]))  # (the fastest speed, as the plan's pass before)
+    sim.solver.build_grid(st.x, st.n)
+    dt = sim.scene.time_step_s
+    contact.eval_contact_threat(sim.model, st, sim.solver.grid, sim.solver.rigid, dt, 1.25 * dt, speeds, 0, 3)
+    return float(speeds.numpy()[3])
+
+
+@pytest.mark.parametrize("b_material", ["ice", "rigid"])
+def test_the_contact_threat_is_the_gap_closing_within_two_and_a_half_steps(b_material, device):
+    # Facing particles 3 d = 3 cm apart (gap: 4 cm between centres less one diameter). Within 2.5
+    # steps (41.7 ms) at speed v, plus gravity's fall over 1.25 steps for each (2 x 2.1 mm): at rest
+    # 4.3 mm, far short; at 0.5 m/s 25.1 mm, short; at 0.7 m/s 33.5 mm, past. Against another
+    # body's ice and against a rigid object alike
+    sim = Simulation(two_cubes(b_material), device=device)
+    assert sim.solver.rigid.count == (2 if b_material == "ice" else 1)
+    assert threat(sim, (0.0, 0.0, 0.0)) == 0.0
+    assert threat(sim, (0.5, 0.0, 0.0)) == 0.0
+    assert threat(sim, (0.7, 0.0, 0.0)) == 1.0
+    # speeds, not directions: moving away at 0.7 m/s counts too (conservative; a body's direction
+    # can turn within the step)
+    assert threat(sim, (-0.7, 0.0, 0.0)) == 1.0
+
+
+def test_the_contact_threat_counts_the_domain_s_faces(device):
+    # Cube a's outer particles 1.5 cm from the domain's -x face (x = -0.045 m), whose contact
+    # begins half a diameter out (contact.wall_contact): a gap of 1 cm. At rest 2.1 mm of fall,
+    # short; at 0.3 m/s toward it 12.5 + 2.1 mm, past
+    # (in the scene's own domain, its faces a margin away, the same speed threatens nothing: cube
+    # b's gap of 3 cm closes by 12.5 + 4.3 mm)
+    assert threat(Simulation(two_cubes(), device=device), (-0.3, 0.0, 0.0)) == 0.0
+    sim = Simulation(two_cubes(domain={"min_m": [-0.045, -0.1, -0.1], "max_m": [0.1, 0.1, 0.2]}), device=device)
+    assert threat(sim, (0.0, 0.0, 0.0)) == 0.0
+    assert threat(sim, (-0.3, 0.0, 0.0)) == 1.0
