@@ -1,3 +1,4 @@
+# NOT RUN in the thirty-ninth session: no machine could be had after it was written (kept for the next).
 # The thirty-ninth session's second GPU pair of calls (after the first copied .devwarp/a1 to
 # /tmp/devwarp/a): --fast with solver.contact_limit=when_near and solver.coupling_relaxation=0.5
 # (this tree) against --fast without them (.mid: 7e390c8), the statue first; the new tests on the card.
