@@ -127,7 +127,10 @@ class Simulation:
         self._last_key = None
         self.graph_captures = 0
         self.replayed = False  # the last step's substeps were a replayed graph
-        self._speed_buf = None  # (3,) float, solver.adaptive_cfl's fastest speed, heat's fastest pair (contacts), meeting speed
+        # (4,) float, solver.adaptive_cfl's fastest speed, heat's fastest pair (contacts), meeting speed, and 1 where
+        # a free body can touch something this step (solver.contact_limit: when_near)
+        self._speed_buf = None
+        self._grid_built_by_plan = False  # (the plan's contact threat built the grid over the live particles this step)
         self._adaptive_n = None  # solver.adaptive_cfl's count of the last step
         self._meeting = None  # solver.cfl_speed: meeting's coarse grid (cfl.MeetingSpeed), made at its first plan
         self._speeds_graph = SettledGraph(self.device)  # (the plan's speeds as a captured graph: _plan_adaptive)
@@ -219,6 +222,7 @@ class Simulation:
             # (the water's passes under a conditional node where the step begins dry: Solver.skip_dry_water)
             self.solver.dry_step = self.last_stats.n_water == 0 and not self.scene.emitters
             self.solver.reserve_water(self.last_stats.n_water)
+            self._grid_built_by_plan = False
             if self.scene.solver.adaptive_cfl:  # (after the emitters: their jets count; before the colliders take the count)
                 self._plan_adaptive(st)
             # radiation once per step (the paper's N photons per time step), where particles are now
@@ -227,7 +231,9 @@ class Simulation:
             self.solver.touching.invalidate()  # (bodies and their interiors change at a relabelling)
             self.solver.colliders.begin_step(self.control.colliders, st.time_s, self.substeps)
             self.solver.set_ambient(self.control)
-            self.solver.update_exposed_area(st)
+            # (nothing moves between the plan and here: radiation deposits heat, and scenes with
+            # colliders, which begin_step moves, have no contact threat)
+            self.solver.update_exposed_area(st, grid_built=self._grid_built_by_plan)
             self._substeps()
             st.step += 1
             st.time_s = st.step * self.scene.time_step_s
@@ -262,6 +268,7 @@ class Simulation:
             self._meeting = MeetingSpeed(self.model)
 
         near = self._contact_when_near(limits)
+        self._grid_built_by_plan = near
         rb = self.solver.rigid
 
         def launch_speeds():

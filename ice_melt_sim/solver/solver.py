@@ -133,18 +133,20 @@ class Solver:
     def heat_pairs(self) -> heat.HeatPairs | None:
         return self._heat_pairs if self.use_heat_pairs else None
 
-    def update_exposed_area(self, state: State) -> None:
+    def update_exposed_area(self, state: State, grid_built: bool = False) -> None:
         """The ice's area in the air by the surface-fit rule (exposed_area.py), once per time step
         (Simulation.step calls it before the substeps): what is exposed changes as particles melt
         or water covers them, slowly against a step, and two neighbour passes per substep would
         cost a quarter of an all-ice step. The same dA serves the flux and its booking, so the
-        energy books stay exact."""
+        energy books stay exact. grid_built: the grid is already over the live particles at their
+        positions now (the plan's contact threat built it this step)."""
         m = self.model
         self._area_step = state.step
         if m.params.area_rule != P.AREA_SURFACE_FIT or state.n == 0:
             return
         with self._timer("heat"):
-            self.build_grid(state.x, state.n)
+            if not grid_built:
+                self.build_grid(state.x, state.n)
             exposed_area.eval_exposed_area(m, state, self.grid, self.rigid, self.face_mask, self.area_air,
                                            self.surface_list)
 
